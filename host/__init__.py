@@ -1,0 +1,1 @@
+"""PC-side tools: rig simulator, recordings, feature pipeline, SONFIN trainer, exporter, CLI."""

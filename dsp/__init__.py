@@ -1,0 +1,1 @@
+"""Target-independent numerics for rotorfdi: number formats and kernels (no I/O, no chip memory map)."""
