@@ -1,0 +1,120 @@
+"""The one number-format interface every dsp kernel is written over.
+
+A kernel never touches numbers directly: it calls ``ar.add(a, b)``, ``ar.mul(a, b)``,
+``ar.store(v)`` ... on an :class:`Arith` object, so the same source runs as the float64 reference
+(``Float64Arith``), as IEEE single (``Ieee32Arith``), bit-exact TMS320C3x (``C3xArith``) or fixed
+point (``FixedArith``).  DESIGN.md, "Number formats: one contract".
+
+Values
+    A *register value* is what an arithmetic op takes and returns: a float (float64 / ieee32),
+    a 40-bit C3x extended-register image, or a raw fixed-point integer.  A *word* is what
+    ``store`` returns and ``load`` takes: a 32-bit memory word (c3x), a raw integer (fixed) or the
+    float itself.  Scalars and numpy arrays are both accepted; an array is a batch of
+    independent streams and every op works elementwise on it.
+
+Counting
+    Every primitive increments ``counts[MNEMONIC]`` once per call, whatever the batch size, so
+    ``counts`` is the instruction mix of ONE stream.  firmware_model turns it into cycles; no
+    file in dsp/ holds a cycle number.  Overflow, underflow and saturation are counted per element
+    in ``events`` -- never silent.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+
+from dsp import elementary
+
+__all__ = ["Arith", "make_arith", "FORMAT_NAMES"]
+
+FORMAT_NAMES = ("float64", "ieee32", "c3x", "q<m>.<n> (e.g. q8.24)")
+
+
+class Arith:
+    """Base of the number formats: counting plus the elementary routines.
+
+    Subclasses implement the primitives (``const``, ``load``, ``store``, ``to_float``, ``add``,
+    ``sub``, ``mul``, ``neg``, ``abs``, ``lt``, ``fix``, ``float_``, ``where``) and the two
+    exponent hooks the elementary routines need (``split_exp``, ``scale2``).
+    """
+
+    name = "abstract"
+
+    def __init__(self) -> None:
+        self.counts: Counter[str] = Counter()
+        self.events: Counter[str] = Counter()
+
+    # ---- bookkeeping -----------------------------------------------------------------
+    def count(self, mnemonic: str, n: int = 1) -> None:
+        """Charge ``n`` executions of ``mnemonic`` (per stream)."""
+        self.counts[mnemonic] += n
+
+    def reset_counts(self) -> None:
+        """Forget the instruction counts (events are kept: they are a run's health record)."""
+        self.counts.clear()
+
+    # ---- compound primitives written once ----------------------------------------------
+    def mac(self, acc, a, b):
+        """acc + a*b: MPYF then ADDF (on the C3x the pair issues as MPYF3||ADDF3)."""
+        return self.add(acc, self.mul(a, b))
+
+    def gt(self, a, b):
+        """a > b, by the same CMPF as ``lt`` with the operands swapped."""
+        return self.lt(b, a)
+
+    # ---- elementary routines (the C3x has no divide or sqrt instruction) ----------------
+    def recip(self, a):
+        """1/a by Newton-Raphson from an exponent seed (dsp.elementary.recip)."""
+        return elementary.recip(self, a)
+
+    def div(self, a, b):
+        """a/b as a * (1/b)."""
+        return self.mul(a, self.recip(b))
+
+    def rsqrt(self, a):
+        """1/sqrt(a) by Newton-Raphson (dsp.elementary.rsqrt)."""
+        return elementary.rsqrt(self, a)
+
+    def sqrt(self, a):
+        """sqrt(a) = a * rsqrt(a); sqrt(0) = 0."""
+        return elementary.sqrt(self, a)
+
+    def exp(self, a):
+        """e**a by 2**n * p(f) (dsp.elementary.exp)."""
+        return elementary.exp(self, a)
+
+    def sin(self, a):
+        """sin(a) by turn reduction and an odd polynomial (dsp.elementary.sin)."""
+        return elementary.sin(self, a)
+
+    def cos(self, a):
+        """cos(a) = sin of the quarter-turn-shifted reduced angle (dsp.elementary.cos)."""
+        return elementary.cos(self, a)
+
+    def __repr__(self) -> str:
+        return f"<{type(self).__name__} {self.name}>"
+
+
+def make_arith(spec: str, **options) -> Arith:
+    """Build a format from its name: 'float64', 'ieee32', 'c3x' or a Q format like 'q8.24'.
+
+    ``options`` go to the format (for fixed: ``rounding``, ``overflow``).
+    """
+    key = spec.strip().lower()
+    if key == "float64":
+        from dsp.arith_float import Float64Arith
+        return Float64Arith()
+    if key == "ieee32":
+        from dsp.arith_float import Ieee32Arith
+        return Ieee32Arith()
+    if key == "c3x":
+        from dsp.arith_c3x import C3xArith
+        return C3xArith()
+    if key.startswith("q"):
+        from dsp.arith_fixed import FixedArith
+        from dsp.fixed import QFormat
+        return FixedArith(QFormat.parse(key), **options)
+    raise ValueError(f"unknown number format {spec!r}; expected one of {', '.join(FORMAT_NAMES)}")
+

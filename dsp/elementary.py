@@ -1,0 +1,159 @@
+"""Elementary routines as C3x firmware computes them, written once over the Arith interface.
+
+The TMS320C3x has no divide, square-root or transcendental instruction; firmware builds them from
+MPYF/ADDF/SUBF, FIX/FLOAT and integer operations on the float image (TI SPRU031 §11 style; cost
+anchors in reference/c3x.md §8).  Every routine here runs in whatever format ``ar`` is, so the
+c3x result is the chip's, the ieee32 result an IEEE single core's, and so on.
+
+Algorithms and their error budgets (documented in docs/arithmetic.md, tested per format):
+
+recip   seed y0 = (24/17 - 8/17 m) 2**-e  for |a| = m 2**e, m in [1, 2)   (|1 - a y0| <= 1/17),
+        then ``RECIP_ITERATIONS`` Newton-Raphson steps y <- y (2 - a y)   (error squares each step:
+        (1/17)**8 = 1.4e-10 after 3).  recip(0) saturates to +``ar.huge``.
+rsqrt   a = m 2**e with e made even (m in [1, 4)), linear minimax seed for m**-1/2, then
+        ``RSQRT_ITERATIONS`` steps y <- y (1.5 - (a/2) y**2).   sqrt(a) = a * rsqrt(a), sqrt(0) = 0.
+exp     n = floor(a log2 e), r = a - n ln2 (two-part ln2, Cody-Waite), e**r by a degree-9
+        polynomial on [0, ln2]; result = 2**n * p(r) (exponent built by integer ops).
+sin/cos k = nearest whole turn, r = a - k 2pi (two-part 2pi), t = r / 2pi in [-1/2, 1/2), folded
+        to [-1/4, 1/4] by symmetry, then sin(2 pi t) by an odd degree-11 polynomial; cos uses
+        t + 1/4.
+
+Polynomial coefficients are Chebyshev-node interpolants computed here in float64 and quantized to
+the target format on load (``ar.const``), as an assembler would from a coefficient table.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = [
+    "recip", "rsqrt", "sqrt", "exp", "sin", "cos",
+    "RECIP_ITERATIONS", "RSQRT_ITERATIONS", "EXP_COEFFS", "SIN_COEFFS", "RSQRT_SEED",
+]
+
+RECIP_ITERATIONS = 3
+RSQRT_ITERATIONS = 4
+
+
+def _chebyshev_fit(fn, lo: float, hi: float, deg: int) -> np.ndarray:
+    """Monomial coefficients (lowest first) of the Chebyshev-node interpolant of fn on [lo, hi]."""
+    k = np.arange(deg + 1)
+    nodes = 0.5 * (lo + hi) + 0.5 * (hi - lo) * np.cos(np.pi * (k + 0.5) / (deg + 1))
+    cheb = np.polynomial.Chebyshev.fit(nodes, fn(nodes), deg, domain=[lo, hi])
+    return cheb.convert(kind=np.polynomial.Polynomial).coef
+
+
+def _odd_sin_coeffs(deg: int) -> np.ndarray:
+    """Coefficients c1, c3, ... of sin(2 pi t) ~ sum c_k t**k on [-1/4, 1/4] (odd in t)."""
+    # Fit g(u) = sin(2 pi sqrt(u)) / sqrt(u) in u = t**2 on [0, 1/16]; sin = t * g(t**2).
+    def g(u):
+        r = np.sqrt(u)
+        return np.where(r > 0, np.sin(2 * np.pi * r) / np.where(r > 0, r, 1.0), 2 * np.pi)
+    return _chebyshev_fit(g, 0.0, 1.0 / 16.0, (deg - 1) // 2)
+
+
+def _rsqrt_seed() -> tuple[float, float]:
+    """Minimax line c0 + c1 m for m**-1/2 on [1, 4] in relative error.
+
+    g(m) = sqrt(m) (c0 + c1 m) must equioscillate: g(1) = g(4) = 1 - d and, at its maximum
+    m* = -c0 / (3 c1), g(m*) = 1 + d.  g(1) = g(4) gives c0 = -7 c1, so m* = 7/3 and with
+    c1 = -k: 6k = 1 - d, (14/3) sqrt(7/3) k = 1 + d, i.e. k = 2 / (6 + (14/3) sqrt(7/3)),
+    d = 1 - 6k = 0.0860.
+    """
+    k = 2.0 / (6.0 + 14.0 / 3.0 * math.sqrt(7.0 / 3.0))
+    return 7.0 * k, -k
+
+
+# e**r on [0, ln 2], widened by 1/64 each side for the rounding of n = floor(a log2 e).
+EXP_COEFFS = _chebyshev_fit(np.exp, -1.0 / 64.0, math.log(2.0) + 1.0 / 64.0, 9)
+SIN_COEFFS = _odd_sin_coeffs(11)
+RSQRT_SEED = _rsqrt_seed()
+_LOG2E = 1.0 / math.log(2.0)
+_INV_2PI = 1.0 / (2.0 * math.pi)
+# Two-part constants: the HI part has 8 significant bits, so n * HI is exact in any format with
+# >= 24-bit mantissas for |n| < 2**16; LO carries the rest.
+_LN2_HI = 177.0 / 256.0
+_LN2_LO = math.log(2.0) - _LN2_HI
+_TWO_PI_HI = 201.0 / 32.0
+_TWO_PI_LO = 2.0 * math.pi - _TWO_PI_HI
+
+
+def _horner(ar, coeffs, x):
+    """sum coeffs[k] x**k by Horner: one MPYF and one ADDF per coefficient after the first."""
+    p = ar.const(coeffs[-1])
+    for c in coeffs[-2::-1]:
+        p = ar.add(ar.mul(p, x), ar.const(c))
+    return p
+
+
+def recip(ar, a):
+    """1/a (eq. (9)'s division in the RLS gain, done without a divide instruction)."""
+    neg = ar.lt(a, ar.const(0.0))
+    x = ar.abs(a)
+    m, e = ar.split_exp(x)
+    y = ar.sub(ar.const(24.0 / 17.0), ar.mul(ar.const(8.0 / 17.0), m))
+    y = ar.scale2(y, -e)
+    two = ar.const(2.0)
+    for _ in range(RECIP_ITERATIONS):
+        y = ar.mul(y, ar.sub(two, ar.mul(x, y)))
+    y = ar.where(ar.is_zero(a), ar.const(ar.huge), y)
+    return ar.where(neg, ar.neg(y), y)
+
+
+def rsqrt(ar, a):
+    """1/sqrt(a) for a > 0; rsqrt(0) saturates to +huge; a < 0 is outside the domain."""
+    m, e = ar.split_exp(a)
+    odd = np.bitwise_and(e, 1)
+    ar.count("AND")
+    m = ar.where(odd.astype(bool) if np.ndim(odd) else bool(odd), ar.mul(m, ar.const(2.0)), m)
+    half_e = np.right_shift(np.subtract(e, odd), 1)   # (e - odd) / 2, exact: e - odd is even
+    ar.count("SUBI"); ar.count("ASH")
+    c0, c1 = RSQRT_SEED
+    y = ar.scale2(ar.add(ar.const(c0), ar.mul(ar.const(c1), m)), -half_e)
+    h = ar.mul(a, ar.const(0.5))
+    three_halves = ar.const(1.5)
+    for _ in range(RSQRT_ITERATIONS):
+        y = ar.mul(y, ar.sub(three_halves, ar.mul(h, ar.mul(y, y))))
+    return ar.where(ar.is_zero(a), ar.const(ar.huge), y)
+
+
+def sqrt(ar, a):
+    """sqrt(a) = a * rsqrt(a) for a >= 0 (exactly 0 at 0)."""
+    return ar.where(ar.is_zero(a), ar.const(0.0), ar.mul(a, rsqrt(ar, a)))
+
+
+def exp(ar, a):
+    """e**a = 2**n e**r, n = floor(a log2 e), r = a - n ln2 by a two-part (Cody-Waite) ln2."""
+    n = ar.fix(ar.mul(a, ar.const(_LOG2E)))
+    fn = ar.float_(n)
+    r = ar.sub(ar.sub(a, ar.mul(fn, ar.const(_LN2_HI))), ar.mul(fn, ar.const(_LN2_LO)))
+    return ar.scale2(_horner(ar, EXP_COEFFS, r), n)
+
+
+def _turns(ar, a):
+    """a / 2pi reduced to [-1/2, 1/2): k = nearest turn, r = a - k 2pi with a two-part 2pi."""
+    k = ar.fix(ar.add(ar.mul(a, ar.const(_INV_2PI)), ar.const(0.5)))
+    fk = ar.float_(k)
+    r = ar.sub(ar.sub(a, ar.mul(fk, ar.const(_TWO_PI_HI))), ar.mul(fk, ar.const(_TWO_PI_LO)))
+    return ar.mul(r, ar.const(_INV_2PI))
+
+
+def _sin_folded(ar, t):
+    """sin(2 pi t) for t in [-1/2, 1/2]: fold to [-1/4, 1/4] by symmetry, odd polynomial."""
+    half, quarter = ar.const(0.5), ar.const(0.25)
+    t = ar.where(ar.gt(t, quarter), ar.sub(half, t), t)
+    t = ar.where(ar.lt(t, ar.neg(quarter)), ar.sub(ar.neg(half), t), t)
+    return ar.mul(t, _horner(ar, SIN_COEFFS, ar.mul(t, t)))
+
+
+def sin(ar, a):
+    """sin(a), a in radians."""
+    return _sin_folded(ar, _turns(ar, a))
+
+
+def cos(ar, a):
+    """cos(a) = sin(2 pi (t + 1/4)), t the reduced turn, wrapped back into [-1/2, 1/2]."""
+    t = ar.add(_turns(ar, a), ar.const(0.25))
+    return _sin_folded(ar, ar.where(ar.gt(t, ar.const(0.5)), ar.sub(t, ar.const(1.0)), t))

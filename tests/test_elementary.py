@@ -1,0 +1,120 @@
+"""Elementary routines (recip, rsqrt, sqrt, exp, sin, cos) per format against float64.
+
+Unit u per format: ieee32 rounds to nearest, so one op costs <= 2**-24 relative (half an ulp of a
+24-bit significand); c3x truncates, and MPYF first truncates both operands to 24-bit mantissas, so
+one op costs < 2**-23 relative (a whole ulp, one-sided).  Bounds, in those units:
+
+recip  the Newton-Raphson limit after 3 steps from a 1/17 seed is (1/17)**8 = 1.4e-10 < u, and
+       the error of the last step y (2 - x y) passes through at first order: x*y (<= 2u on c3x:
+       both operands truncated; 1u ieee32), the subtraction (<= 1u), the final multiply (<= 2u)
+       -> 5u.
+rsqrt  y (1.5 - h y**2): an error eta in h y**2 enters the result as eta/2 (h y**2 = 1/2); eta <=
+       4u (h, y*y, the product), then the subtraction 1u and the final multiply 2u -> 5u; + 1u seed
+       parity multiply slack -> 6u.
+sqrt   a * rsqrt(a): + 2u -> 8u.
+exp    the Cody-Waite reduction is exact but for the last subtraction (<= 1u absolute in r, so
+       <= 1u relative in e**r) and the ulp of a itself (|a| u absolute); Horner over 10 positive
+       coefficients on r >= 0 is within gamma_18 ~ 18u (Higham, Accuracy and Stability, eq. 5.3);
+       the final 2**n multiply 2u -> (21 + |a|) u relative.
+sin    reduction: k*HI exact, a - k*HI exact (Sterbenz), - k*LO and /2pi <= 3u in t -> 2pi*3u; the
+cos    fold 0.5 - t is exact; t * P(t**2) with alternating coefficients of condition <= sinh(pi/2)
+       / sin(pi/2) = 2.3, Horner 6 terms -> 2.3 * gamma_12 ~ 28u -> 47u absolute.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from dsp.arith import make_arith
+
+UNIT = {"ieee32": 2.0**-24, "c3x": 2.0**-23}
+N = 20_000
+
+
+def _inputs(ar, x):
+    """Quantize the float64 test points to the target's memory words, as the firmware sees them."""
+    word = ar.encode(x)
+    return ar.load(word), ar.decode(word)
+
+
+def _run(ar, name, x):
+    v, exact_in = _inputs(ar, x)
+    got = np.asarray(ar.to_float(getattr(ar, name)(v)), dtype=np.float64)
+    return got, exact_in
+
+
+CASES = [
+    ("recip", lambda rng: rng.choice([-1, 1], N) * np.exp(rng.uniform(-40, 40, N)), lambda x: 1 / x, "rel", lambda x: 5.0),
+    ("rsqrt", lambda rng: np.exp(rng.uniform(-40, 40, N)), lambda x: 1 / np.sqrt(x), "rel", lambda x: 6.0),
+    ("sqrt", lambda rng: np.exp(rng.uniform(-40, 40, N)), np.sqrt, "rel", lambda x: 8.0),
+    ("exp", lambda rng: rng.uniform(-60, 60, N), np.exp, "rel", lambda x: 21.0 + np.abs(x)),
+    ("sin", lambda rng: rng.uniform(-200, 200, N), np.sin, "abs", lambda x: 47.0),
+    ("cos", lambda rng: rng.uniform(-200, 200, N), np.cos, "abs", lambda x: 47.0),
+]
+
+
+@pytest.mark.parametrize("fmt", sorted(UNIT))
+@pytest.mark.parametrize("name, draw, ref, kind, bound", CASES, ids=[c[0] for c in CASES])
+def test_elementary_format_within_stated_bound(fmt, name, draw, ref, kind, bound):
+    ar = make_arith(fmt)
+    rng = np.random.default_rng(20261212)
+    got, x = _run(ar, name, draw(rng))
+    want = ref(x)
+    err = np.abs(got - want) / (np.abs(want) if kind == "rel" else 1.0) / UNIT[fmt]
+    worst = int(np.argmax(err / bound(x)))
+    print(f"{fmt} {name}: max {err.max():.2f} u, rms {np.sqrt(np.mean(err**2)):.2f} u")
+    assert np.all(err <= bound(x)), (
+        f"{fmt} {name}({x[worst]!r}) = {got[worst]!r}, want {want[worst]!r}: "
+        f"{err[worst]:.2f} u > bound {bound(x)[worst] if np.ndim(bound(x)) else bound(x)} u")
+
+
+@pytest.mark.parametrize("fmt", sorted(UNIT))
+def test_recip_zero_saturates_to_huge(fmt):
+    ar = make_arith(fmt)
+    assert ar.to_float(ar.recip(ar.const(0.0))) == pytest.approx(ar.huge, rel=2.0**-22)
+
+
+@pytest.mark.parametrize("fmt", sorted(UNIT))
+def test_sqrt_zero_is_zero(fmt):
+    ar = make_arith(fmt)
+    assert ar.to_float(ar.sqrt(ar.const(0.0))) == 0.0
+
+
+@pytest.mark.parametrize("fmt", sorted(UNIT))
+def test_elementary_scalar_and_batch_paths_agree(fmt):
+    x = np.array([0.3, -2.5, 17.0, 1e-3, 5e4])
+    batch, scalar = make_arith(fmt), make_arith(fmt)
+    for name in ("recip", "sin", "cos", "exp"):
+        arr = batch.to_float(getattr(batch, name)(batch.load(batch.encode(x))))
+        one = [scalar.to_float(getattr(scalar, name)(scalar.load(scalar.encode(float(v))))) for v in x]
+        np.testing.assert_array_equal(np.asarray(arr, dtype=np.float64), np.asarray(one, dtype=np.float64))
+
+
+@pytest.mark.parametrize("fmt", sorted(UNIT))
+def test_recip_counts_are_per_stream_and_data_independent(fmt):
+    small, big = make_arith(fmt), make_arith(fmt)
+    small.recip(small.load(small.encode(3.0)))
+    big.recip(big.load(big.encode(np.linspace(1.0, 9.0, 64))))
+    assert small.counts == big.counts
+    assert small.counts["MPYF"] == 1 + 1 + 2 * 3   # seed slope, 2**-e, 2 per Newton-Raphson step
+
+
+def test_float64_elementary_is_numpy_reference():
+    ar = make_arith("float64")
+    x = np.linspace(0.1, 10.0, 101)
+    np.testing.assert_array_equal(ar.sqrt(x), np.sqrt(x))
+    np.testing.assert_array_equal(ar.sin(x), np.sin(x))
+    assert ar.recip(4.0) == 0.25
+
+
+def test_make_arith_unknown_format_names_choices():
+    with pytest.raises(ValueError, match="unknown number format 'c4x'.*c3x"):
+        make_arith("c4x")
+
+
+def test_exp_overflow_is_counted_not_silent():
+    ar = make_arith("ieee32")
+    r = ar.exp(ar.const(200.0))
+    assert not math.isfinite(float(r)) or float(r) >= ar.huge
+    assert ar.events["overflow"] >= 1
