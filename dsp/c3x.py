@@ -1,0 +1,684 @@
+"""Bit-exact TMS320C3x floating point: 32-bit memory words and 40-bit register images.
+
+The chip's formats and operations as TI SPRU031 §5.3-§5.9 describe them, with the project's
+decisions where TI is silent (``shared/reference/c3x.md`` §5: T1-T6, X1, U1-U3).  The format and
+every rounding rule are documented in ``docs/arithmetic-c3x.md``.
+
+Representation
+--------------
+* memory word: unsigned 32-bit int, ``e[31:24] s[23] f[22:0]``;
+* register image: int ``(e & 0xFF) << 32 | man32``, ``man32 = s[31] f[30:0]`` (40 bits);
+* value of a register: ``M * 2**(e - 31)`` with the Q2.31 mantissa
+  ``M = (s ? -2**32 : 2**31) + f``; ``e == -128`` is zero.
+
+Layers
+------
+The algorithms are written once, as numba ``@njit`` kernels on int64 scalars, so that other
+compiled code (the firmware's fast path) calls them directly: ``addf_st(a, b) -> (reg, st)`` and
+the other ``*_st`` kernels return the result and the status bits (ST started from 0); the
+flagless ``*_k`` kernels return one value.  The public functions (``addf``, ``stf``, ...) take
+Python ints or numpy integer arrays (elementwise, broadcast) and run the same kernels.  Array
+results are ``int64`` arrays: register images, memory words (values in ``[0, 2**32)``), FIX
+integers (signed) and status words alike; ``decode`` returns ``float64``.
+
+Q notation: ``Qi.f`` is a two's-complement number with ``i`` integer bits (sign included) and
+``f`` fraction bits; every shift is annotated with its Q transition.
+"""
+
+import math
+
+import numpy as np
+from numba import njit, vectorize
+
+__all__ = [
+    # status bits
+    "ST_C", "ST_V", "ST_Z", "ST_N", "ST_UF", "ST_LV", "ST_LUF",
+    # special images and words
+    "ZERO", "SAT_POS", "SAT_NEG", "SAT_POS_SINGLE", "WORD_ZERO", "WORD_MAX", "WORD_MIN",
+    "ENCODE_MODES",
+    # public functions (scalars or arrays)
+    "ldf", "stf", "ldf_imm", "addf", "subf", "mpyf", "negf", "absf", "rnd", "norm", "cmpf",
+    "fix", "float_", "encode", "decode", "decode_reg", "from_ieee32_bits", "to_ieee32_bits",
+    # compiled scalar kernels
+    "ldf_st", "ldf_imm_st", "addf_st", "subf_st", "mpyf_st", "negf_st", "absf_st", "rnd_st",
+    "norm_st", "cmpf_st", "fix_st", "float_st", "stf_k", "encode_k", "decode_k",
+    "decode_reg_k", "from_ieee32_bits_k", "to_ieee32_bits_k",
+]
+
+ST_C, ST_V, ST_Z, ST_N, ST_UF, ST_LV, ST_LUF = 0x01, 0x02, 0x04, 0x08, 0x10, 0x20, 0x40
+
+ZERO = 0x80_00000000             # canonical zero register (e = -128)
+SAT_POS = 0x7F_7FFFFFFF          # most positive extended, (2 - 2**-31) * 2**127
+SAT_NEG = 0x7F_80000000          # most negative, -2**128
+SAT_POS_SINGLE = 0x7F_7FFFFF00   # most positive single, as RND saturates [TI 13-202]
+WORD_ZERO = 0x80000000
+WORD_MAX = 0x7F7FFFFF            # (2 - 2**-23) * 2**127
+WORD_MIN = 0x7F800000            # -2**128
+
+ENCODE_MODES = {"rnd": 0, "away": 1, "rne": 2, "trunc": 3}
+"""Tie rules of ``encode``: TI RND (ties to +inf), GNU as (away), GCC c4x (even), MAME (trunc)."""
+
+_M32 = 0xFFFFFFFF
+_M40 = 0xFF_FFFFFFFF
+_OVF = ST_V | ST_LV
+_UNF = ST_UF | ST_LUF | ST_Z
+
+_JIT = {"cache": True, "nogil": True}
+
+
+# ---------------------------------------------------------------------------------------------
+# field helpers
+
+
+@njit(**_JIT)
+def _sext32(x):
+    """Low 32 bits of x as a signed int."""
+    return ((x & _M32) ^ 0x80000000) - 0x80000000
+
+
+@njit(**_JIT)
+def _exp(r):
+    """Signed exponent, bits 39..32 of a register image."""
+    return (((r >> 32) & 0xFF) ^ 0x80) - 0x80
+
+
+@njit(**_JIT)
+def _man(r):
+    """Q2.31 mantissa M of a register image (implied bit restored) [TI §5.3.1]."""
+    f = r & 0x7FFFFFFF
+    if r & 0x80000000:
+        return f - 0x1_00000000          # s = 1: M = -2 + f, in [-2**32, -2**31)
+    return f + 0x80000000                # s = 0: M = +1 + f, in [2**31, 2**32)
+
+
+@njit(**_JIT)
+def _pack(m, e):
+    """Register image from a normalized Q2.31 mantissa and an in-range exponent."""
+    f = m & 0x7FFFFFFF
+    if m < 0:
+        f |= 0x80000000
+    return ((e & 0xFF) << 32) | f
+
+
+@njit(**_JIT)
+def _bitlen(t):
+    """Bit length of t >= 0 (t < 2**64), by binary search."""
+    n = 0
+    for k in (32, 16, 8, 4, 2, 1):
+        if t >> k:
+            t >>= k
+            n += k
+    return n + t
+
+
+@njit(**_JIT)
+def _normalize(s, e):
+    """norm(S, E) of reference §3: value S * 2**(E-31), S != 0 -> (reg, st).
+
+    Shifts S to 32 significant bits (sign excluded), right shifts by floor, then saturates on
+    exponent overflow and flushes to zero on underflow [TI Fig. 5-16/5-17].
+    """
+    k = _bitlen(s ^ (s >> 63)) - 32      # magnitude bits beyond Q2.31
+    if k > 0:
+        s >>= k                          # Q(2+k).31 -> Q2.31 (floor)
+    else:
+        s <<= -k                         # Q(2+k).31 -> Q2.31 (exact)
+    e += k
+    if e > 127:
+        if s < 0:
+            return SAT_NEG, _OVF | ST_N
+        return SAT_POS, _OVF
+    if e < -127:
+        return ZERO, _UNF
+    if s < 0:
+        return _pack(s, e), ST_N
+    return _pack(s, e), 0
+
+
+@njit(**_JIT)
+def _is_zero(r):
+    """True when the exponent is -128 (whatever the mantissa bits: decision U2)."""
+    return (r & 0xFF_00000000) == 0x80_00000000
+
+
+@njit(**_JIT)
+def _copy(r):
+    """An operand passed through unchanged, with its N/Z flags (malformed zero -> ZERO, U2)."""
+    if _is_zero(r):
+        return ZERO, ST_Z
+    if r & 0x80000000:
+        return r, ST_N
+    return r, 0
+
+
+# ---------------------------------------------------------------------------------------------
+# compiled scalar kernels
+
+
+@njit(**_JIT)
+def ldf_st(w):
+    """LDF mem32 -> R: ``man = w[23:0] << 8``; N, Z; V = UF = 0 [TI §5.3.1, 13-140]."""
+    w &= _M32
+    r = ((w >> 24) << 32) | ((w & 0xFFFFFF) << 8)    # Q2.23 -> Q2.31 (exact)
+    if (w >> 24) == 0x80:
+        return r, ST_Z                   # the raw bits are kept (a copy); N = 0 for zero
+    if w & 0x800000:
+        return r, ST_N
+    return r, 0
+
+
+@njit(**_JIT)
+def ldf_imm_st(u):
+    """LDF #imm16: 4-bit exponent, ``e == -8`` is zero whatever the fraction (T6) [TI §5.3.1]."""
+    u &= 0xFFFF
+    e = ((u >> 12) ^ 0x8) - 0x8
+    if e == -8:
+        return ZERO, ST_Z
+    r = ((e & 0xFF) << 32) | ((u & 0xFFF) << 20)    # Q2.11 -> Q2.31 (exact)
+    if u & 0x800:
+        return r, ST_N
+    return r, 0
+
+
+@njit(**_JIT)
+def stf_k(r):
+    """STF R -> mem32: drop the 8 mantissa LSBs (truncation = floor) [TI §5.3.1]."""
+    return (((r >> 32) & 0xFF) << 24) | ((r & _M32) >> 8)    # Q2.31 -> Q2.23 (floor)
+
+
+@njit(**_JIT)
+def addf_st(a, b):
+    """ADDF: align the smaller-exponent mantissa by floor, add, normalize [TI §5.6, Fig. 5-17]."""
+    a &= _M40
+    b &= _M40
+    if _is_zero(a):
+        return _copy(b)
+    if _is_zero(b):
+        return _copy(a)
+    ea, eb = _exp(a), _exp(b)
+    if ea < eb:
+        a, b, ea, eb = b, a, eb, ea
+    d = ea - eb
+    if d >= 32:
+        return _copy(a)                  # U1: the smaller operand is lost entirely
+    s = _man(a) + (_man(b) >> d)         # Q2.31 at 2**ea -> Q3.31, b aligned by floor
+    if s == 0:
+        return ZERO, ST_Z                # T1: exact cancellation is no underflow
+    return _normalize(s, ea)
+
+
+@njit(**_JIT)
+def negf_st(a):
+    """NEGF: exact negation, renormalized (may overflow, T3, or underflow, T4) [TI 13-178]."""
+    a &= _M40
+    if _is_zero(a):
+        return ZERO, ST_Z
+    return _normalize(-_man(a), _exp(a))
+
+
+@njit(**_JIT)
+def subf_st(a, b):
+    """SUBF3 a - b: align by floor first, then subtract (U3); 0 - b = NEGF(b) (T2) [TI §5.6]."""
+    a &= _M40
+    b &= _M40
+    if _is_zero(b):
+        return _copy(a)
+    if _is_zero(a):
+        return negf_st(b)
+    ea, eb = _exp(a), _exp(b)
+    if ea >= eb:
+        if ea - eb >= 32:
+            return _copy(a)              # U1
+        s = _man(a) - (_man(b) >> (ea - eb))    # Q2.31 - Q2.31 (b floored) -> Q3.31
+        e = ea
+    else:
+        if eb - ea >= 32:
+            return negf_st(b)            # U1 (through NEGF: T3 applies)
+        s = (_man(a) >> (eb - ea)) - _man(b)    # Q2.31 (a floored) - Q2.31 -> Q3.31
+        e = eb
+    if s == 0:
+        return ZERO, ST_Z                # T1
+    return _normalize(s, e)
+
+
+@njit(**_JIT)
+def cmpf_st(a, b):
+    """CMPF: the status bits of SUBF3 a - b; no result is written [TI 13-89]."""
+    return subf_st(a, b)[1]
+
+
+@njit(**_JIT)
+def mpyf_st(a, b):
+    """MPYF: 24x24-bit product of the truncated mantissas, normalized [TI §5.5, Fig. 5-16]."""
+    a &= _M40
+    b &= _M40
+    if _is_zero(a) or _is_zero(b):
+        return ZERO, ST_Z
+    p = (_man(a) >> 8) * (_man(b) >> 8)  # Q2.31 -> Q2.23 (floor) each; Q2.23 x Q2.23 -> Q4.46
+    return _normalize(p, _exp(a) + _exp(b) - 15)    # Q4.46 read as Q.31 at exponent ea+eb-15
+
+
+@njit(**_JIT)
+def absf_st(a):
+    """ABSF: exact |value|; |-2**128| overflows to SAT_POS with V [TI 13-38]."""
+    a &= _M40
+    if _is_zero(a):
+        return ZERO, ST_Z
+    return _normalize(abs(_man(a)), _exp(a))
+
+
+@njit(**_JIT)
+def rnd_st(a):
+    """RND: round to a single mantissa, nearest, ties toward +inf; Z unchanged [TI 13-202]."""
+    a &= _M40
+    if _is_zero(a):
+        return ZERO, ST_UF | ST_LUF      # a zero source underflows
+    m = (_man(a) + 0x80) >> 8            # Q2.31 -> Q2.23 (nearest, ties to +inf; X1 included)
+    r, st = _normalize(m << 8, _exp(a))  # Q2.23 -> Q2.31 (exact); a carry renormalizes
+    if st & ST_V:
+        r = SAT_POS_SINGLE               # only a positive carry at e = 127 can overflow
+    return r, st & ~ST_Z
+
+
+@njit(**_JIT)
+def norm_st(a):
+    """NORM: mantissa as a plain Q1.31 number (no implied bit), normalized (T5) [TI §5.7].
+
+    A zero mantissa gives ZERO with Z; an exponent underflow (including every ``e == -128``
+    source with a nonzero mantissa) gives ZERO with UF and LUF, Z = 0 [TI 13-182].
+    """
+    a &= _M40
+    m = _sext32(a)                       # Q1.31, implied bit = sign bit
+    if m == 0:
+        return ZERO, ST_Z
+    r, st = _normalize(m, _exp(a))       # left shifts only: Q1.31 -> Q2.31
+    return r, st & ~ST_Z
+
+
+@njit(**_JIT)
+def fix_st(a):
+    """FIX: floor(value) as int32, saturating when the exponent exceeds 30; UF = 0 [TI §5.9]."""
+    a &= _M40
+    if _is_zero(a):
+        return 0, ST_Z
+    e = _exp(a)
+    m = _man(a)
+    if e > 30:
+        if m < 0:
+            return -0x80000000, _OVF | ST_N
+        return 0x7FFFFFFF, _OVF
+    i = m >> min(31 - e, 63)             # Q2.31 at 2**e -> integer (floor)
+    if i < 0:
+        return i, ST_N
+    if i == 0:
+        return i, ST_Z
+    return i, 0
+
+
+@njit(**_JIT)
+def float_st(i):
+    """FLOAT: low 32 bits of i as int32, converted exactly; 0 -> ZERO; V = UF = 0 [TI 13-113]."""
+    i = _sext32(i)
+    if i == 0:
+        return ZERO, ST_Z
+    return _normalize(i, 31)             # integer = Q32.0 read as Q.31 at exponent 31
+
+
+@njit(**_JIT)
+def _round_shift(n, neg, sh, mode):
+    """Signed integer nearest to +-n / 2**sh under an ENCODE_MODES tie rule (n >= 0, sh >= 1)."""
+    half = 1 << (sh - 1)
+    v = -n if neg else n
+    if mode == 0:                        # TI RND: ties toward +inf
+        return (v + half) >> sh
+    if mode == 1:                        # GNU as: ties away from zero
+        q = (n + half) >> sh
+    elif mode == 2:                      # GCC c4x: ties to even
+        q = v >> sh
+        rem = v - (q << sh)
+        if rem > half or (rem == half and (q & 1)):
+            q += 1
+        return q
+    else:                                # MAME: magnitude truncated
+        q = n >> sh
+    return -q if neg else q
+
+
+@njit(**_JIT)
+def encode_k(x, mode):
+    """Nearest single word to a double; saturate above range, flush below [TI §5.3, 13-202].
+
+    NaN maps like an IEEE NaN in TI Table 5-1 (by its sign); the Python wrapper rejects it.
+    """
+    if x != x or math.isinf(x):
+        return WORD_MIN if math.copysign(1.0, x) < 0 else WORD_MAX
+    if x == 0.0:
+        return WORD_ZERO
+    fr, ex = math.frexp(abs(x))          # |x| = fr * 2**ex, fr in [0.5, 1)
+    n = int(math.ldexp(fr, 53))          # |x| = n * 2**(ex-53), n < 2**53 exact
+    e = ex - 1
+    q = _round_shift(n, x < 0.0, 29, mode)    # Q.53 -> Q2.23 at exponent e (rounded)
+    if q == 0x1000000:
+        q, e = 0x800000, e + 1           # +2 * 2**e -> +1 * 2**(e+1)
+    elif q == -0x800000:
+        q, e = -0x1000000, e - 1         # -1 * 2**e -> -2 * 2**(e-1)
+    if e > 127:
+        return WORD_MIN if q < 0 else WORD_MAX
+    if e < -127:
+        return WORD_ZERO
+    w = ((e & 0xFF) << 24) | (q & 0x7FFFFF)
+    if q < 0:
+        w |= 0x800000
+    return w
+
+
+@njit(**_JIT)
+def decode_k(w):
+    """Exact value of a single word as a double (a 24-bit mantissa always fits)."""
+    w &= _M32
+    e = ((w >> 24) ^ 0x80) - 0x80
+    if e == -128:
+        return 0.0
+    f = w & 0x7FFFFF
+    m = f - 0x1000000 if w & 0x800000 else f + 0x800000    # Q2.23 mantissa
+    return math.ldexp(float(m), e - 23)
+
+
+@njit(**_JIT)
+def decode_reg_k(r):
+    """Exact value of a register image as a double (32 significant bits fit)."""
+    r &= _M40
+    if _is_zero(r):
+        return 0.0
+    return math.ldexp(float(_man(r)), _exp(r) - 31)
+
+
+@njit(**_JIT)
+def from_ieee32_bits_k(u):
+    """IEEE-754 single bits -> C3x single word, TI Table 5-1 (exact bit mapping) [TI §5.4]."""
+    u &= _M32
+    neg = u >> 31
+    ei = (u >> 23) & 0xFF
+    f = u & 0x7FFFFF
+    if ei == 0:
+        return WORD_ZERO                 # zero and denormals
+    if ei == 255:
+        return WORD_MIN if neg else WORD_MAX
+    if not neg:
+        return (((ei - 127) & 0xFF) << 24) | f
+    if f == 0:
+        return (((ei - 128) & 0xFF) << 24) | 0x800000    # -2**k = -2 * 2**(k-1)
+    return (((ei - 127) & 0xFF) << 24) | 0x800000 | ((-f) & 0x7FFFFF)
+
+
+@njit(**_JIT)
+def to_ieee32_bits_k(w):
+    """C3x single word -> IEEE-754 single bits, TI Table 5-2 [TI §5.4]."""
+    w &= _M32
+    e = ((w >> 24) ^ 0x80) - 0x80
+    f = w & 0x7FFFFF
+    if e <= -127:
+        return 0                         # zero and the 2**-127 binade -> +0
+    if not (w & 0x800000):
+        return ((e + 127) << 23) | f
+    if f == 0:
+        if e == 127:
+            return 0xFF800000            # -2**128 -> -inf
+        return 0x80000000 | ((e + 128) << 23)
+    return 0x80000000 | ((e + 127) << 23) | ((-f) & 0x7FFFFF)
+
+
+# ---------------------------------------------------------------------------------------------
+# array kernels: one ufunc per op; flagged results packed as st << 40 | value40
+
+_I1 = ["int64(int64)"]
+_I2 = ["int64(int64, int64)"]
+
+
+@njit(**_JIT)
+def _packed(r, st):
+    return (st << 40) | (r & _M40)
+
+
+@vectorize(_I1, cache=True)
+def _ldf_v(w):
+    return _packed(*ldf_st(w))
+
+
+@vectorize(_I1, cache=True)
+def _ldf_imm_v(u):
+    return _packed(*ldf_imm_st(u))
+
+
+@vectorize(_I1, cache=True)
+def _stf_v(r):
+    return stf_k(r)
+
+
+@vectorize(_I2, cache=True)
+def _addf_v(a, b):
+    return _packed(*addf_st(a, b))
+
+
+@vectorize(_I2, cache=True)
+def _subf_v(a, b):
+    return _packed(*subf_st(a, b))
+
+
+@vectorize(_I2, cache=True)
+def _mpyf_v(a, b):
+    return _packed(*mpyf_st(a, b))
+
+
+@vectorize(_I2, cache=True)
+def _cmpf_v(a, b):
+    return cmpf_st(a, b)
+
+
+@vectorize(_I1, cache=True)
+def _negf_v(a):
+    return _packed(*negf_st(a))
+
+
+@vectorize(_I1, cache=True)
+def _absf_v(a):
+    return _packed(*absf_st(a))
+
+
+@vectorize(_I1, cache=True)
+def _rnd_v(a):
+    return _packed(*rnd_st(a))
+
+
+@vectorize(_I1, cache=True)
+def _norm_v(a):
+    return _packed(*norm_st(a))
+
+
+@vectorize(_I1, cache=True)
+def _fix_v(a):
+    return _packed(*fix_st(a))
+
+
+@vectorize(_I1, cache=True)
+def _float_v(i):
+    return _packed(*float_st(i))
+
+
+@vectorize(["int64(float64, int64)"], cache=True)
+def _encode_v(x, mode):
+    return encode_k(x, mode)
+
+
+@vectorize(["float64(int64)"], cache=True)
+def _decode_v(w):
+    return decode_k(w)
+
+
+@vectorize(["float64(int64)"], cache=True)
+def _decode_reg_v(r):
+    return decode_reg_k(r)
+
+
+@vectorize(_I1, cache=True)
+def _from_ieee_v(u):
+    return from_ieee32_bits_k(u)
+
+
+@vectorize(_I1, cache=True)
+def _to_ieee_v(w):
+    return to_ieee32_bits_k(w)
+
+
+# ---------------------------------------------------------------------------------------------
+# dispatch: Python ints -> scalar kernel, ndarrays -> ufunc
+
+
+def _i64(x):
+    """A Python int reduced to its low 64 bits, as a signed int64 value."""
+    x = int(x) & 0xFFFF_FFFF_FFFF_FFFF
+    return x - (1 << 64) if x >> 63 else x
+
+
+def _arr(x):
+    """An integer array (any integer dtype, any shape) as int64 with the same low 64 bits."""
+    x = np.asarray(x)
+    if x.dtype.kind not in "iub":
+        raise TypeError(f"c3x: expected an integer array, got dtype {x.dtype}")
+    return x.astype(np.int64)
+
+
+def _flagged(kernel, ufunc, with_flags, *args):
+    """Run a (reg, st) op on scalars or arrays; return reg, or (reg, st) with_flags."""
+    if any(isinstance(x, np.ndarray) for x in args):
+        p = ufunc(*[_arr(x) for x in args])
+        r = p & _M40
+        return (r, p >> 40) if with_flags else r
+    r, st = kernel(*[_i64(x) for x in args])
+    return (int(r), int(st)) if with_flags else int(r)
+
+
+def _plain(kernel, ufunc, x):
+    """Run a one-value integer op on a scalar or an array."""
+    if isinstance(x, np.ndarray):
+        return ufunc(_arr(x))
+    return int(kernel(_i64(x)))
+
+
+# ---------------------------------------------------------------------------------------------
+# public functions
+
+
+def ldf(word, *, with_flags=False):
+    """LDF: memory word(s) -> register image(s) (exact; raw bits kept) [TI §5.3.1]."""
+    return _flagged(ldf_st, _ldf_v, with_flags, word)
+
+
+def ldf_imm(u16, *, with_flags=False):
+    """LDF #imm: 16-bit short immediate(s) -> register image(s); e = -8 is 0 (T6) [TI §5.3.1]."""
+    return _flagged(ldf_imm_st, _ldf_imm_v, with_flags, u16)
+
+
+def stf(reg):
+    """STF: register image(s) -> memory word(s), 8 mantissa LSBs truncated [TI §5.3.1]."""
+    return _plain(stf_k, _stf_v, reg)
+
+
+def addf(a, b, *, with_flags=False):
+    """ADDF3 a + b on register images [TI §5.6]; see ``addf_st``."""
+    return _flagged(addf_st, _addf_v, with_flags, a, b)
+
+
+def subf(a, b, *, with_flags=False):
+    """SUBF3 a - b on register images, aligned then subtracted (U3) [TI §5.6]."""
+    return _flagged(subf_st, _subf_v, with_flags, a, b)
+
+
+def mpyf(a, b, *, with_flags=False):
+    """MPYF3 a * b on register images (24-bit operand mantissas) [TI §5.5]."""
+    return _flagged(mpyf_st, _mpyf_v, with_flags, a, b)
+
+
+def negf(a, *, with_flags=False):
+    """NEGF -a on register images [TI 13-178]."""
+    return _flagged(negf_st, _negf_v, with_flags, a)
+
+
+def absf(a, *, with_flags=False):
+    """ABSF |a| on register images [TI 13-38]."""
+    return _flagged(absf_st, _absf_v, with_flags, a)
+
+
+def rnd(a, *, with_flags=False):
+    """RND: round register image(s) to single precision [TI §5.8, 13-202]."""
+    return _flagged(rnd_st, _rnd_v, with_flags, a)
+
+
+def norm(a, *, with_flags=False):
+    """NORM: normalize register image(s) holding an unnormalized mantissa [TI §5.7]."""
+    return _flagged(norm_st, _norm_v, with_flags, a)
+
+
+def cmpf(a, b):
+    """CMPF: status bits of a - b (int, or int64 array) [TI 13-89]."""
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return _cmpf_v(_arr(a), _arr(b))
+    return int(cmpf_st(_i64(a), _i64(b)))
+
+
+def fix(reg, *, with_flags=False):
+    """FIX: floor to a signed 32-bit int, saturating [TI §5.9]; exponent bits not modelled."""
+    if isinstance(reg, np.ndarray):
+        p = _fix_v(_arr(reg))
+        i = ((p & _M32) ^ 0x80000000) - 0x80000000
+        return (i, p >> 40) if with_flags else i
+    i, st = fix_st(_i64(reg))
+    return (int(i), int(st)) if with_flags else int(i)
+
+
+def float_(i, *, with_flags=False):
+    """FLOAT: int32 (low 32 bits of i, two's complement) -> register image, exact [TI 13-113]."""
+    return _flagged(float_st, _float_v, with_flags, i)
+
+
+def encode(x, mode="rnd"):
+    """Nearest single word(s) to float(s), ties by ``mode`` (ENCODE_MODES); saturate / flush.
+
+    Raises ValueError on NaN or an unknown mode.  Arrays give int64 words.
+    """
+    if mode not in ENCODE_MODES:
+        raise ValueError(f"c3x.encode: mode must be one of {sorted(ENCODE_MODES)}, got {mode!r}")
+    code = ENCODE_MODES[mode]
+    if isinstance(x, np.ndarray):
+        x = x.astype(np.float64)
+        if np.isnan(x).any():
+            raise ValueError("c3x.encode: NaN has no C3x representation")
+        return _encode_v(x, code)
+    x = float(x)
+    if x != x:
+        raise ValueError("c3x.encode: NaN has no C3x representation")
+    return int(encode_k(x, code))
+
+
+def decode(word):
+    """Exact value of memory word(s) as float (float64 array for arrays)."""
+    if isinstance(word, np.ndarray):
+        return _decode_v(_arr(word))
+    return float(decode_k(_i64(word)))
+
+
+def decode_reg(reg):
+    """Exact value of register image(s) as float (float64 array for arrays)."""
+    if isinstance(reg, np.ndarray):
+        return _decode_reg_v(_arr(reg))
+    return float(decode_reg_k(_i64(reg)))
+
+
+def from_ieee32_bits(u32):
+    """IEEE-754 single bit pattern(s) -> C3x word(s), TI Table 5-1 [TI §5.4]."""
+    return _plain(from_ieee32_bits_k, _from_ieee_v, u32)
+
+
+def to_ieee32_bits(word):
+    """C3x word(s) -> IEEE-754 single bit pattern(s), TI Table 5-2 [TI §5.4]."""
+    return _plain(to_ieee32_bits_k, _to_ieee_v, word)
