@@ -1,0 +1,59 @@
+"""The one table of TMS320C3x cycle costs, and counts -> cycles.
+
+No other file in rotorfdi writes a cycle number (DESIGN.md "Cycle counting").  dsp counts the
+primitives a kernel executes by mnemonic; this module prices them.  Costs are for operands in
+on-chip RAM or cache with no pipeline conflicts (reference/c3x.md §7.2); external-memory wait
+states and register-group stalls are separate, named charges.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+__all__ = ["OpCost", "OP_COSTS", "CLOCKS", "cycles_of", "UnknownMnemonic"]
+
+
+@dataclass(frozen=True)
+class OpCost:
+    """Cycles of one instruction and where the number comes from."""
+
+    cycles: int
+    source: str
+
+
+_ONE = "TI SPRU031 ch. 13, single-cycle class (c3x.md §7.2)"
+OP_COSTS: dict[str, OpCost] = {
+    **{m: OpCost(1, _ONE) for m in (
+        "LDF", "LDI", "STF", "STI", "ADDF", "SUBF", "MPYF", "CMPF", "NEGF", "ABSF", "FIX",
+        "FLOAT", "NORM", "RND", "LDFcond", "LDIcond", "PUSH", "POP", "PUSHF", "POPF", "NOP",
+        "ADDI", "SUBI", "MPYI", "CMPI", "ASH", "LSH", "AND", "OR", "XOR", "NEGI", "ABSI",
+        "ADDC", "SUBB", "TSTB")},
+    "MPYF||ADDF": OpCost(1, "TI SPRU031 ch. 13, parallel MPYF3||ADDF3"),
+    "B": OpCost(4, "TI SPRU031 §7.2, standard branch (pipeline flush)"),
+    "Bcond": OpCost(4, "TI SPRU031 §7.2 / 13-79"),
+    "BD": OpCost(1, "TI SPRU031 §7.2, delayed branch (+3 slot instructions counted separately)"),
+    "DBcondD": OpCost(1, "TI SPRU031 §7.2, delayed decrement-and-branch"),
+    "CALL": OpCost(4, "TI SPRU031 §7.3"),
+    "CALLcond": OpCost(5, "TI SPRU031 §7.3"),
+    "RETS": OpCost(4, "TI SPRU031 §7.2 (returns are standard-branch class)"),
+    "RETI": OpCost(4, "TI SPRU031 §7.2"),
+    "RPTS": OpCost(4, "TI SPRU031 §7.1, setup; 0 per iteration"),
+    "RPTB": OpCost(4, "TI SPRU031 §7.1, setup; 0 per iteration"),
+    "TRAP": OpCost(5, "TI SPRU031 §7.3 / 13-243"),
+}
+
+# Instruction clock per part: H1 = CLKIN / 2 (c3x.md §7.1).
+CLOCKS = {40: 20_000_000, 50: 25_000_000, 60: 30_000_000}
+
+
+class UnknownMnemonic(KeyError):
+    """A count names an instruction the cost table does not price."""
+
+
+def cycles_of(counts: Mapping[str, int]) -> int:
+    """Total cycles of an instruction mix (on-chip operands, no conflicts)."""
+    missing = sorted(set(counts) - set(OP_COSTS))
+    if missing:
+        raise UnknownMnemonic(f"no cycle cost for {', '.join(missing)} (firmware_model/cycles.py)")
+    return sum(OP_COSTS[m].cycles * n for m, n in counts.items())
