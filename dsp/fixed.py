@@ -1,0 +1,683 @@
+# fixed.py - integer-backed signed fixed point (Q formats), exact rounding, counted overflow
+"""Signed two's-complement fixed point on plain integers.
+
+A value is a *raw* integer ``r`` in a :class:`QFormat` ``Q(word, frac)``; it means
+``r * 2**-frac``. Raws are Python ints (scalar path) or numpy ``int64`` arrays
+(batch path, elementwise, identical results). Every rounding decision is made on
+integers: no float and no fxpmath is ever in the loop.
+
+Conventions
+-----------
+- ``Qm.n``: ``m`` integer bits *including the sign bit*, ``n`` fraction bits,
+  ``word = m + n`` (2..64). ``n`` may be negative or exceed ``word``.
+- Exact by default: a product of ``Q(wa, fa)`` and ``Q(wb, fb)`` is exact in
+  ``Q(wa + wb, fa + fb)``; it becomes a stored value only through an explicit
+  requantize step (``quantize``) with a named :class:`Rounding` and
+  :class:`Overflow`.
+- Overflow is never silent: each op counts the elements that left the
+  destination range into an optional :class:`FixedStatus`.
+- Intermediates that could leave int64 (products wider than 64 bits, shifts by
+  62 bits or more) are computed in Python ints (``object`` arrays) and brought
+  back to ``int64`` at the end; 64-bit sums use a modular add with an explicit
+  carry-out test.
+- ``mpy_ops``/``add_ops``/... give the TMS320C3x integer instructions an op
+  needs, by mnemonic; ``firmware_model`` turns them into cycles.
+
+See ``docs/arithmetic-fixed.md`` for the tie tables and the C3x derivations.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+import re
+from collections import Counter
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import numpy as np
+
+__all__ = [
+    "QFormat", "Rounding", "Overflow", "FixedStatus",
+    "quantize", "from_float", "to_float", "format_raw", "product_format",
+    "add", "sub", "neg", "mul", "mac", "shift_left", "shift_right", "compare",
+    "mpy_ops", "add_ops", "sub_ops", "neg_ops", "compare_ops", "quantize_ops",
+    "mac_ops",
+]
+
+_U64 = np.uint64
+_QNAME = re.compile(r"\s*[qQ](-?\d+)\.(-?\d+)\s*")
+
+
+@dataclass(frozen=True)
+class QFormat:
+    """Signed two's-complement format ``Qm.n`` with ``word = m + n`` bits.
+
+    Parameters
+    ----------
+    word : int
+        Total bits including the sign, 2..64.
+    frac : int
+        Fraction bits (any integer; the LSB weighs ``2**-frac``).
+    """
+
+    word: int
+    frac: int
+
+    def __post_init__(self) -> None:
+        if not (_is_int(self.word) and 2 <= self.word <= 64):
+            raise ValueError(f"QFormat word must be an int in 2..64, got {self.word!r}")
+        if not _is_int(self.frac):
+            raise ValueError(f"QFormat frac must be an int, got {self.frac!r}")
+
+    @classmethod
+    def parse(cls, text: str) -> QFormat:
+        """Build from ``"q1.31"`` / ``"Q16.16"`` (``Qm.n``, m counts the sign)."""
+        match = _QNAME.fullmatch(text)
+        if match is None:
+            raise ValueError(f"not a Q format: {text!r} (expected e.g. 'q1.31')")
+        m, n = int(match.group(1)), int(match.group(2))
+        return cls(m + n, n)
+
+    @property
+    def int_bits(self) -> int:
+        """Integer bits ``m`` including the sign bit."""
+        return self.word - self.frac
+
+    @property
+    def min_raw(self) -> int:
+        """Most negative raw integer, ``-2**(word-1)``."""
+        return -(1 << (self.word - 1))
+
+    @property
+    def max_raw(self) -> int:
+        """Most positive raw integer, ``2**(word-1) - 1``."""
+        return (1 << (self.word - 1)) - 1
+
+    @property
+    def lsb(self) -> Fraction:
+        """Weight of one LSB, exactly ``2**-frac``."""
+        return Fraction(2) ** -self.frac
+
+    @property
+    def lsb_float(self) -> float:
+        """Weight of one LSB as a float."""
+        return math.ldexp(1.0, -self.frac)
+
+    def __str__(self) -> str:
+        return f"Q{self.int_bits}.{self.frac}"
+
+
+class Rounding(enum.Enum):
+    """Rounding rule of a requantize step, named by what it does to ties.
+
+    FLOOR: toward -inf (an arithmetic right shift). TOWARD_ZERO: drop the
+    fraction of the magnitude. HALF_UP: nearest, ties toward +inf (add half an
+    LSB, then shift; the C3x RND rule). HALF_EVEN: nearest, ties to even.
+    HALF_AWAY: nearest, ties away from zero.
+    """
+
+    FLOOR = "floor"
+    TOWARD_ZERO = "toward_zero"
+    HALF_UP = "half_up"
+    HALF_EVEN = "half_even"
+    HALF_AWAY = "half_away"
+
+
+class Overflow(enum.Enum):
+    """What a result outside the destination range becomes."""
+
+    SATURATE = "saturate"
+    WRAP = "wrap"
+
+
+@dataclass
+class FixedStatus:
+    """Mutable overflow counter shared by a run.
+
+    Attributes
+    ----------
+    overflows : int
+        Elements that left their destination range (saturated or wrapped).
+    by_op : Counter
+        The same count split by op name (``"add"``, ``"mul"``, ...).
+    """
+
+    overflows: int = 0
+    by_op: Counter = field(default_factory=Counter)
+
+    def record(self, op: str, count: int) -> None:
+        """Add ``count`` overflow events of ``op``."""
+        if count:
+            self.overflows += count
+            self.by_op[op] += count
+
+
+# ---------------------------------------------------------------- conversions
+
+def quantize(raw, src_frac: int, dst: QFormat, rounding: Rounding,
+             overflow: Overflow, status: FixedStatus | None = None):
+    """Requantize an integer with ``src_frac`` fraction bits into ``dst``.
+
+    Parameters
+    ----------
+    raw : int or ndarray
+        Source integers of any width (object arrays allowed).
+    src_frac : int
+        Fraction bits of ``raw``.
+    dst : QFormat
+        Destination format.
+    rounding, overflow : Rounding, Overflow
+        Rules for dropped bits and for out-of-range results.
+    status : FixedStatus, optional
+        Receives the overflow count under ``"quantize"``.
+
+    Returns
+    -------
+    int or ndarray of int64
+    """
+    y, n = _requant(_prep(raw), src_frac - dst.frac, dst, rounding, overflow)
+    return _finish(y, n, status, "quantize")
+
+
+def from_float(x, q: QFormat, rounding: Rounding, overflow: Overflow,
+               status: FixedStatus | None = None):
+    """Quantize float64 value(s) exactly (the double's exact value is rounded).
+
+    Parameters
+    ----------
+    x : float or ndarray of float
+        Finite values; NaN or infinity raises ValueError.
+    q, rounding, overflow, status
+        As in :func:`quantize` (op name ``"from_float"``).
+    """
+    if isinstance(x, np.ndarray):
+        y, n = _from_float_array(np.asarray(x, dtype=np.float64), q, rounding, overflow)
+        return _finish(y, n, status, "from_float")
+    if not math.isfinite(x):
+        raise ValueError(f"cannot quantize non-finite value {x!r}")
+    num, den = float(x).as_integer_ratio()  # den is a power of two: x = num * 2**-e
+    y, n = _requant(num, den.bit_length() - 1 - q.frac, q, rounding, overflow)
+    return _finish(y, n, status, "from_float")
+
+
+def to_float(raw, q: QFormat):
+    """Value(s) of raw integer(s) as float64 (nearest double)."""
+    if isinstance(raw, np.ndarray):
+        return np.ldexp(raw.astype(np.float64), -q.frac)
+    return math.ldexp(float(int(raw)), -q.frac)
+
+
+def format_raw(raw: int, q: QFormat) -> str:
+    """Bits of a raw scalar, e.g. ``Q(0x40000000, Q1.31)``."""
+    digits = -(-q.word // 4)
+    return f"Q(0x{int(raw) & ((1 << q.word) - 1):0{digits}X}, {q})"
+
+
+def product_format(qa: QFormat, qb: QFormat) -> tuple[int, int]:
+    """``(word, frac)`` of the exact product: ``(wa + wb, fa + fb)``."""
+    return qa.word + qb.word, qa.frac + qb.frac
+
+
+# ------------------------------------------------------------------------ ops
+
+def add(a, b, q: QFormat, overflow: Overflow, status: FixedStatus | None = None):
+    """``a + b`` in format ``q`` (no rounding needed; overflow per ``overflow``)."""
+    x, y = _check(a, q), _check(b, q)
+    s, n = _fit_sum(x, y, 1, q, overflow)  # Qm.n + Qm.n -> Q(m+1).n -> Qm.n (SAT|WRAP)
+    return _finish(s, n, status, "add")
+
+
+def sub(a, b, q: QFormat, overflow: Overflow, status: FixedStatus | None = None):
+    """``a - b`` in format ``q``."""
+    x, y = _check(a, q), _check(b, q)
+    s, n = _fit_sum(x, y, -1, q, overflow)  # Qm.n - Qm.n -> Q(m+1).n -> Qm.n (SAT|WRAP)
+    return _finish(s, n, status, "sub")
+
+
+def neg(a, q: QFormat, overflow: Overflow, status: FixedStatus | None = None):
+    """``-a`` in format ``q`` (only ``-min_raw`` overflows)."""
+    x = _check(a, q)
+    s, n = _fit_sum(0, x, -1, q, overflow)
+    return _finish(s, n, status, "neg")
+
+
+def mul(a, b, qa: QFormat, qb: QFormat, dst: QFormat, rounding: Rounding,
+        overflow: Overflow, status: FixedStatus | None = None):
+    """Exact product ``a * b``, then requantized into ``dst``.
+
+    ``Q(wa, fa) x Q(wb, fb) -> Q(wa+wb, fa+fb)`` exactly, then shift by
+    ``fa + fb - dst.frac`` with ``rounding`` and fit with ``overflow``.
+    """
+    x, y = _check(a, qa), _check(b, qb)
+    p = _product(x, y, qa.word + qb.word)
+    r, n = _requant(p, qa.frac + qb.frac - dst.frac, dst, rounding, overflow)
+    return _finish(r, n, status, "mul")
+
+
+def mac(acc, a, b, qacc: QFormat, qa: QFormat, qb: QFormat, rounding: Rounding,
+        overflow: Overflow, status: FixedStatus | None = None):
+    """``acc + a * b`` in the accumulator format ``qacc``.
+
+    The exact product is rounded once to ``qacc.frac`` (no range check), added
+    exactly to ``acc``, and only the sum is fitted to ``qacc`` (one overflow
+    check, as a wide adder with saturation at its output).
+    """
+    z, x, y = _check(acc, qacc), _check(a, qa), _check(b, qb)
+    bits = qa.word + qb.word
+    p = _product(x, y, bits)
+    shift = qa.frac + qb.frac - qacc.frac
+    if shift > 0:  # Q(wa+wb).(fa+fb) -> rounding -> Q.(facc), exact width shrinks
+        p = _round_shift(_widen_for_shift(p, shift), shift, rounding)
+    elif shift < 0:  # Q.(fa+fb) -> << -> Q.(facc), exact
+        p = (_lift(p) if bits - shift > 64 else p) << -shift
+    s, n = _fit_sum(z, p, 1, qacc, overflow)
+    return _finish(s, n, status, "mac")
+
+
+def shift_left(a, count: int, q: QFormat, overflow: Overflow,
+               status: FixedStatus | None = None):
+    """``a * 2**count`` in format ``q`` (exact bits, overflow per ``overflow``)."""
+    x = _check(a, q)
+    y, n = _requant(x, -_count_arg(count), q, Rounding.FLOOR, overflow)
+    return _finish(y, n, status, "shift_left")
+
+
+def shift_right(a, count: int, q: QFormat, rounding: Rounding):
+    """``a * 2**-count`` in format ``q``, rounded; it cannot overflow."""
+    x = _check(a, q)
+    y, _ = _requant(x, _count_arg(count), q, rounding, Overflow.SATURATE)
+    return _lower(y)
+
+
+def compare(a, b, qa: QFormat, qb: QFormat | None = None):
+    """Sign of ``a - b`` (-1, 0, 1), exact across formats."""
+    qb = qa if qb is None else qb
+    x, y = _check(a, qa), _check(b, qb)
+    f = max(qa.frac, qb.frac)
+    x = _align(x, f - qa.frac, qa.word)
+    y = _align(y, f - qb.frac, qb.word)
+    gt, lt = x > y, x < y
+    if isinstance(gt, np.ndarray):
+        return gt.astype(np.int64) - lt.astype(np.int64)
+    return int(gt) - int(lt)
+
+
+# ------------------------------------------------------------------- C3x cost
+
+def mpy_ops(qa: QFormat, qb: QFormat) -> dict[str, int]:
+    """C3x integer instructions for the exact product ``Q(wa+wb, fa+fb)``.
+
+    One ``MPYI`` (24x24 bits, low 32 bits of the product) when both words are
+    at most 24 bits and ``wa + wb <= 32``; otherwise 16-bit limbs, one
+    ``MPYI`` per limb pair, and shift/add-with-carry recombination into
+    ``ceil((wa+wb)/32)`` registers (derivation in docs/arithmetic-fixed.md).
+    """
+    wa, wb = qa.word, qb.word
+    if wa <= 24 and wb <= 24 and wa + wb <= 32:
+        return {"MPYI": 1}
+    na, nb = -(-wa // 16), -(-wb // 16)
+    ops = _split_ops(na) + _split_ops(nb)
+    ops["MPYI"] += na * nb
+    ops += _combine_ops(na, nb, -(-(wa + wb) // 32))
+    return dict(ops)
+
+
+def add_ops(q: QFormat, overflow: Overflow) -> dict[str, int]:
+    """C3x instructions of ``add`` (saturation at 32 bits is free with ST.OVM=1)."""
+    return _addsub_ops(q, overflow, "ADDI", "ADDC")
+
+
+def sub_ops(q: QFormat, overflow: Overflow) -> dict[str, int]:
+    """C3x instructions of ``sub`` (``SUBI``/``SUBB``)."""
+    return _addsub_ops(q, overflow, "SUBI", "SUBB")
+
+
+def neg_ops(q: QFormat, overflow: Overflow) -> dict[str, int]:
+    """C3x instructions of ``neg`` (``NEGI``, ``NEGB`` for the high word)."""
+    nw = _words(q.word)
+    ops = Counter({"NEGI": 1, "NEGB": nw - 1})
+    if overflow is Overflow.SATURATE and q.word not in (32, 64):
+        ops += Counter({"CMPI": 1, "LDIcond": nw})  # only -min overflows, to max
+    elif overflow is Overflow.SATURATE and q.word == 64:
+        ops["LDIcond"] += 2  # V after NEGB selects the stored max words
+    ops += _wrap_ops(q.word, overflow)
+    return _clean(ops)
+
+
+def compare_ops(q: QFormat) -> dict[str, int]:
+    """C3x instructions that set the flags for ``compare``."""
+    if q.word <= 32:
+        return {"CMPI": 1}
+    return {"SUBI": 1, "SUBB": 1, "OR": 1}  # SUBI3/SUBB3 to temps, OR3 for Z
+
+
+def quantize_ops(src_word: int, src_frac: int, dst: QFormat, rounding: Rounding,
+                 overflow: Overflow | None) -> dict[str, int]:
+    """C3x instructions to requantize ``Q(src_word, src_frac)`` into ``dst``.
+
+    Rounding bias add, then the ``ASH``/``LSH``/``OR`` word shuffle, then the
+    range fit (``overflow=None``: the value is known to fit, no check).
+    """
+    shift = src_frac - dst.frac
+    ns, nd = _words(src_word), _words(dst.word)
+    ops = _round_ops(rounding, ns) if shift > 0 else Counter()
+    for k in range(nd):
+        ops += _shift_word_ops(32 * k + shift, ns)
+    excess = (src_word - src_frac) - dst.int_bits
+    if excess == 0 and shift > 0 and rounding not in (Rounding.FLOOR, Rounding.TOWARD_ZERO):
+        excess = 1  # rounding up from the largest value can carry out
+    if overflow is Overflow.SATURATE and excess > 0:
+        ops += Counter({"ASH": 1, "CMPI": 2 * -(-excess // 32), "LDIcond": 2 * nd})
+    elif overflow is Overflow.WRAP and excess > 0:
+        ops += _wrap_ops(dst.word, overflow)
+    return _clean(ops)
+
+
+def mac_ops(qacc: QFormat, qa: QFormat, qb: QFormat, rounding: Rounding,
+            overflow: Overflow) -> dict[str, int]:
+    """C3x instructions of ``mac``: product, align to the accumulator, add."""
+    wp, fp = product_format(qa, qb)
+    ops = Counter(mpy_ops(qa, qb))
+    ops += Counter(quantize_ops(wp, fp, qacc, rounding, None))
+    ops += Counter(add_ops(qacc, overflow))
+    return _clean(ops)
+
+
+# ---------------------------------------------------- private: value handling
+
+def _is_int(v) -> bool:
+    return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
+
+
+def _prep(x):
+    """Python int, int64 array, or object array of Python ints."""
+    if isinstance(x, np.ndarray):
+        if x.dtype == object:
+            return x
+        if x.dtype.kind == "i" or (x.dtype.kind == "u" and x.dtype.itemsize < 8):
+            return x.astype(np.int64, copy=False)
+        if x.dtype.kind == "u":
+            return x.astype(object)
+        raise TypeError(f"raw values must be integers, got dtype {x.dtype}")
+    if _is_int(x):
+        return int(x)
+    raise TypeError(f"raw value must be an integer, got {type(x).__name__}")
+
+
+def _check(x, q: QFormat):
+    x = _prep(x)
+    if isinstance(x, np.ndarray):
+        bad = x.size and (x.min() < q.min_raw or x.max() > q.max_raw)
+    else:
+        bad = x < q.min_raw or x > q.max_raw
+    if bad:
+        raise ValueError(f"operand out of range for {q} (raw {q.min_raw}..{q.max_raw})")
+    return x
+
+
+def _is_i64(x) -> bool:
+    return isinstance(x, np.ndarray) and x.dtype == np.int64
+
+
+def _lift(x):
+    """int64 array -> object array of Python ints (exact beyond 64 bits)."""
+    return x.astype(object) if _is_i64(x) else x
+
+
+def _lower(x):
+    return x.astype(np.int64) if isinstance(x, np.ndarray) and x.dtype == object else x
+
+
+def _where(cond, a, b):
+    if isinstance(cond, (bool, np.bool_)) and not isinstance(a, np.ndarray) \
+            and not isinstance(b, np.ndarray):
+        return a if cond else b
+    return np.where(cond, a, b)
+
+
+def _nonzero(mask) -> int:
+    return int(np.count_nonzero(mask)) if isinstance(mask, np.ndarray) else int(bool(mask))
+
+
+def _finish(y, n: int, status: FixedStatus | None, op: str):
+    if status is not None:
+        status.record(op, n)
+    return _lower(y)
+
+
+def _count_arg(count: int) -> int:
+    if not _is_int(count) or count < 0:
+        raise ValueError(f"shift count must be a non-negative int, got {count!r}")
+    return int(count)
+
+
+def _product(x, y, bits: int):
+    """Exact product; int64 is safe while |p| <= 2**(bits-2) <= 2**62."""
+    if bits > 64 or (isinstance(x, np.ndarray) and x.dtype == object) \
+            or (isinstance(y, np.ndarray) and y.dtype == object):
+        return _lift(x) * _lift(y)
+    return x * y
+
+
+def _widen_for_shift(x, shift: int):
+    return _lift(x) if shift > 62 else x
+
+
+def _align(x, shift: int, word: int):
+    """``x << shift`` exactly (object arrays once past 63 bits)."""
+    if shift == 0:
+        return x
+    return (_lift(x) if word + shift > 63 else x) << shift
+
+
+# --------------------------------------------------- private: core integer ops
+
+def _round_shift(x, s: int, rounding: Rounding):
+    """``x * 2**-s`` rounded to an integer, ``s >= 1`` (int64 needs s <= 62)."""
+    q = x >> s  # floor
+    if rounding is Rounding.FLOOR:
+        return q
+    rem, half = x & ((1 << s) - 1), 1 << (s - 1)  # 0 <= rem < 2**s
+    if rounding is Rounding.HALF_UP:
+        up = rem >= half
+    elif rounding is Rounding.TOWARD_ZERO:
+        up = (rem != 0) & (q < 0)
+    elif rounding is Rounding.HALF_EVEN:
+        up = (rem > half) | ((rem == half) & ((q & 1) == 1))
+    else:  # HALF_AWAY
+        up = (rem > half) | ((rem == half) & (q >= 0))
+    return _where(up, q + 1, q)
+
+
+def _requant(x, shift: int, dst: QFormat, rounding: Rounding, overflow: Overflow):
+    """Shift ``x`` right by ``shift`` (left if negative) into ``dst``: (raw, n)."""
+    if shift > 0:
+        return _fit(_round_shift(_widen_for_shift(x, shift), shift, rounding), dst, overflow)
+    if shift < 0 and _is_i64(x):
+        return _shl_fit64(x, -shift, dst, overflow)
+    return _fit(x << -shift if shift else x, dst, overflow)
+
+
+def _fit(x, q: QFormat, overflow: Overflow):
+    """Fit exact integers into ``q``: (raw, overflow count)."""
+    return _select(x, q, overflow, x > q.max_raw, x < q.min_raw)
+
+
+def _select(v, q: QFormat, overflow: Overflow, hi, lo):
+    """``v`` is exact modulo 2**64; ``hi``/``lo`` mark true values out of range."""
+    n = _nonzero(hi) + _nonzero(lo)
+    if overflow is Overflow.SATURATE:
+        return _where(hi, q.max_raw, _where(lo, q.min_raw, v)), n
+    return (_wrap(v, q.word) if n else v), n
+
+
+def _wrap(v, word: int):
+    """Two's-complement wrap to ``word`` bits (sign-extend the low bits)."""
+    if _is_i64(v):
+        up = _U64(64 - word)
+        return (v.view(_U64) << up).view(np.int64) >> np.int64(64 - word)
+    half = 1 << (word - 1)
+    return ((v + half) & ((1 << word) - 1)) - half
+
+
+def _shl_fit64(x, k: int, q: QFormat, overflow: Overflow):
+    """int64 ``x << k`` fitted to ``q`` without leaving int64."""
+    hi = x > (q.max_raw >> k)
+    lo = x < -((-q.min_raw) >> k)  # x << k < min  <=>  x < ceil(min / 2**k)
+    if k >= 64:
+        shifted = np.zeros_like(x)
+    else:
+        shifted = (x.view(_U64) << _U64(k)).view(np.int64)  # exact mod 2**64
+    return _select(shifted, q, overflow, hi, lo)
+
+
+def _fit_sum(x, y, sign: int, q: QFormat, overflow: Overflow):
+    """Fit ``x + sign*y`` into ``q``; int64 uses a modular add + carry-out test."""
+    if not (_is_i64(x) or _is_i64(y)) or _has_object(x, y):
+        return _fit(_lift(x) + sign * _lift(y), q, overflow)
+    xa, ya = np.asarray(x, dtype=np.int64), np.asarray(y, dtype=np.int64)
+    if sign > 0:
+        s = (xa.view(_U64) + ya.view(_U64)).view(np.int64)
+        wrapped = ((xa ^ s) & (ya ^ s)) < 0  # the 65-bit sum left int64
+    else:
+        s = (xa.view(_U64) - ya.view(_U64)).view(np.int64)
+        wrapped = ((xa ^ ya) & (xa ^ s)) < 0
+    hi = np.where(wrapped, xa >= 0, s > q.max_raw)  # when wrapped, x has the true sign
+    lo = np.where(wrapped, xa < 0, s < q.min_raw)
+    return _select(s, q, overflow, hi, lo)
+
+
+def _has_object(*xs) -> bool:
+    return any(isinstance(x, np.ndarray) and x.dtype == object for x in xs)
+
+
+def _from_float_array(x: np.ndarray, q: QFormat, rounding: Rounding, overflow: Overflow):
+    """Exact float64 -> raw: ``x = mant * 2**t`` with a 53-bit integer ``mant``."""
+    if not np.all(np.isfinite(x)):
+        raise ValueError("cannot quantize non-finite values")
+    m, e = np.frexp(x)
+    mant = (m * 2.0 ** 53).astype(np.int64)  # exact: |m| in [0.5, 1)
+    t = e.astype(np.int64) - 53 + q.frac  # raw = mant * 2**t
+    s = np.minimum(-t, 55)  # |mant| < 2**53: shifts past 55 all round alike
+    right = _round_shift(mant, np.maximum(s, 1), rounding)
+    k = np.clip(t, 0, 63).astype(_U64)
+    left = (mant.view(_U64) << k).view(np.int64)  # exact while t <= 10
+    v = np.where(t < 0, right, left)
+    huge = (t > 10) & (mant != 0)  # |mant| >= 2**52, so |true raw| >= 2**63
+    hi = np.where(huge, mant > 0, v > q.max_raw)
+    lo = np.where(huge, mant < 0, v < q.min_raw)
+    return _select(v, q, overflow, hi, lo)
+
+
+# ------------------------------------------------------ private: C3x op counts
+
+def _words(bits: int) -> int:
+    return -(-bits // 32)
+
+
+def _clean(ops: Counter) -> dict[str, int]:
+    return {k: v for k, v in ops.items() if v}
+
+
+def _split_ops(n: int) -> Counter:
+    """Extract ``n`` 16-bit limbs: low limbs unsigned (AND / LSH), top signed (ASH)."""
+    ops = Counter()
+    for k in range(n if n > 1 else 0):
+        top = k == n - 1
+        if top and k % 2 == 0:
+            continue  # the top limb alone in its register is already sign-extended
+        ops["ASH" if top else ("LSH" if k % 2 else "AND")] += 1
+    return ops
+
+
+def _combine_ops(na: int, nb: int, nr: int) -> Counter:
+    """Sum the limb products ``p_ij * 2**(16(i+j))`` into ``nr`` registers."""
+    parts = [(i + j, i == na - 1 or j == nb - 1) for i in range(na) for j in range(nb)]
+    ops, fill = Counter(), None  # fill: None, "zero" or "sign" (from a signed init)
+    for k in range(nr):
+        pick = _pick_init(parts, k, nr)
+        if pick is not None:
+            parts.remove(pick)
+            fill = "sign" if pick[1] else "zero"
+        elif fill == "sign":
+            ops["ASH"] += 1  # ASH3 31: sign word of the register below
+            fill = "copy"
+        else:
+            ops["LDI"] += 1  # LDI 0, or a copy of the sign word
+    for offset, signed in parts:
+        ops += _add_part_ops(offset, signed, nr)
+    return ops
+
+
+def _pick_init(parts, k: int, nr: int):
+    """A product that can be register ``k``'s first value (MPYI3 writes it there)."""
+    here = [p for p in parts if p[0] == 2 * k]
+    for p in sorted(here, key=lambda p: p[1]):
+        higher = any(o > 2 * k + 1 and o % 2 == 0 for o, _ in parts)
+        if not p[1] or k == nr - 1 or not higher:
+            return p
+    return None
+
+
+def _add_part_ops(offset: int, signed: bool, nr: int) -> Counter:
+    """ADDI/ADDC chain for one 32-bit product at bit ``16 * offset``."""
+    k = offset // 2
+    ops = Counter({"ADDI": 1})
+    if offset % 2:  # split: LSH3 16 -> low half, ASH/LSH -16 -> high half
+        ops["LSH"] += 1
+        if k + 1 < nr:
+            ops["ASH" if signed else "LSH"] += 1
+            ops["ADDC"] += 1
+        k += 1
+    above = nr - 1 - k
+    if above > 0:
+        ops["ASH"] += signed  # sign word ASH3 31, else ADDC #0 carries
+        ops["ADDC"] += above
+    return ops
+
+
+def _round_ops(rounding: Rounding, ns: int) -> Counter:
+    """Bias add before the shift, over ``ns`` source registers."""
+    chain = Counter({"ADDI": 1, "ADDC": ns - 1})
+    if rounding is Rounding.FLOOR:
+        return Counter()
+    if rounding is Rounding.HALF_UP:  # + 2**(s-1)
+        return chain
+    if rounding is Rounding.TOWARD_ZERO:  # + (sign >>> (32-s)) = 2**s - 1 if negative
+        return Counter({"ASH": 1, "LSH": 1}) + chain
+    if rounding is Rounding.HALF_AWAY:  # + 2**(s-1) + sign (sign = 0 or -1)
+        return Counter({"ASH": 1}) + chain + chain
+    return Counter({"LSH": 1, "AND": 1}) + chain + chain  # HALF_EVEN: + 2**(s-1)-1 + bit s
+
+
+def _shift_word_ops(bit: int, ns: int) -> Counter:
+    """Build one destination register from source bits ``bit .. bit+31``."""
+    w, r = bit // 32, bit % 32
+    if w >= ns or (w == ns - 1 and r):
+        return Counter({"ASH": 1})  # from the top register (or its sign)
+    if w + (r > 0) < 0:
+        return Counter({"LDI": 1})  # all zero bits
+    if r == 0:
+        return Counter()  # whole register, no instruction
+    if w < 0:
+        return Counter({"LSH": 1})
+    return Counter({"LSH": 2, "OR": 1})  # straddles two registers
+
+
+def _wrap_ops(word: int, overflow: Overflow) -> Counter:
+    if overflow is Overflow.WRAP and word % 32:
+        return Counter({"ASH": 2})  # sign-extend the top register: ASH left, ASH right
+    return Counter()
+
+
+def _addsub_ops(q: QFormat, overflow: Overflow, low: str, carry: str) -> dict[str, int]:
+    nw = _words(q.word)
+    ops = Counter({low: 1, carry: nw - 1})
+    if overflow is Overflow.SATURATE:
+        if q.word == 64:  # sat words from the sign, LDIV after the carry op
+            ops += Counter({"ASH": 1, "XOR": 1, "NOT": 1, "LDIcond": 2})
+        elif q.word != 32:  # 32 bits: ST.OVM = 1 saturates in hardware
+            ops += Counter({"CMPI": 2, "LDIcond": 2 * nw})
+    ops += _wrap_ops(q.word, overflow)
+    return _clean(ops)
