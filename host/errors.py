@@ -1,0 +1,31 @@
+"""Error types of the host tools; the CLI prints one line and exits 1 on these."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+__all__ = ["RecordingError"]
+
+
+class RecordingError(ValueError):
+    """A recording (or an imported file) is malformed.
+
+    Carries the ``path``, and the 1-based ``line`` or the header/column ``field`` where the
+    problem is, so the message reads ``file:line: what is wrong``.
+    """
+
+    def __init__(self, path: str | Path | None, message: str, *, line: int | None = None,
+                 field: str | None = None):
+        self.path = None if path is None else str(path)
+        self.line = line
+        self.field = field
+        self.message = message
+        super().__init__(self._format())
+
+    def _format(self) -> str:
+        where = self.path or "<recording>"
+        if self.line is not None:
+            where += f":{self.line}"
+        if self.field is not None:
+            where += f": field {self.field!r}"
+        return f"{where}: {self.message}"
