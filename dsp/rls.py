@@ -1,0 +1,234 @@
+"""Recursive least squares with forgetting factor: paper eqs. (6)-(11), written once over ``dsp.arith``.
+
+Per sample (eqs. 8-11), with h = P(k-1) psi(k):
+
+    eps   = y(k) - psi^T theta(k-1)                        (8)
+    den   = lam + psi^T h                                  (10, denominator)
+    g     = h / den       (division as h * recip(den): the C3x has no divide)
+    theta = theta + g eps                                  (9)
+    P     = (P - g h^T) / lam                              (11)
+
+P is kept exactly symmetric by storing only its upper triangle (row-major, d(d+1)/2 words) and
+computing each entry once; ``g h^T`` is the symmetric form of ``F psi^T P`` since h = P psi.
+
+Safeguards, counted and never silent (``RlsState.resets``, ``RlsState.bad_denominators``,
+``RlsState.diverged``):
+  * den <= 0 (P has lost positive definiteness numerically): theta is kept, P is reset to p0 I;
+  * trace(P) > ``trace_max`` after the update (covariance wind-up, e.g. lam < 1 at constant
+    speed): P is reset to p0 I.
+The check is one CMPF per call; the reset routine runs (and is counted) only when some stream
+needs it, like the branch the firmware takes.
+
+Register / memory schedule of :func:`rls_step` (C3x; d = len(psi))
+    memory: theta (d words), P (d(d+1)/2 words), h (d scratch words: a spill);
+    phase 1 (d+2 registers): psi in R0..R(d-1), accumulator, product.  eps and den accumulate
+      in the same two registers after h; psi is dead after den.  d <= 6 fits the 8 registers.
+    h spill: h_i is STF'ed as soon as it is complete and reloaded as a memory operand (d STF,
+      d(d+5)/2 LDF of h per call); on c3x the STF truncates h to a single -- that is the
+      firmware's arithmetic.
+    recip(den) (dsp.elementary.recip) uses its own 4 registers while only eps is live.
+    phase 3 (6 registers): r = 1/den, eps, 1/lam, g_i, product, trace accumulator.
+    With lam = 1 the 1/lam multiplies are not executed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from dsp.svf import check_words
+
+__all__ = ["RlsState", "rls_init", "rls_step", "rls_run", "rls_reference", "tri_index",
+           "p_matrix"]
+
+
+@dataclass
+class RlsState:
+    """theta (d words), P upper triangle (d(d+1)/2 words) and the health counters."""
+
+    theta: list
+    p: list
+    p0: float
+    batch: tuple = ()
+    resets: np.ndarray = field(default=None)
+    bad_denominators: np.ndarray = field(default=None)
+
+    def __post_init__(self):
+        if self.resets is None:
+            self.resets = np.zeros(self.batch, dtype=np.int64)
+        if self.bad_denominators is None:
+            self.bad_denominators = np.zeros(self.batch, dtype=np.int64)
+
+    @property
+    def dim(self) -> int:
+        """Number of parameters d."""
+        return len(self.theta)
+
+    @property
+    def diverged(self):
+        """True (per stream) once any reset or bad denominator happened."""
+        return (self.resets + self.bad_denominators) > 0
+
+
+def tri_index(d: int) -> list[tuple[int, int]]:
+    """(i, j), j >= i, in the row-major order P's upper triangle is stored."""
+    return [(i, j) for i in range(d) for j in range(i, d)]
+
+
+def _slot(d: int, i: int, j: int) -> int:
+    i, j = min(i, j), max(i, j)
+    return i * d - i * (i - 1) // 2 + (j - i)
+
+
+def _check_lam(lam) -> float:
+    if not np.isfinite(lam) or not 0.0 < lam <= 1.0:
+        raise ValueError(f"lam must lie in (0, 1], got {lam!r}")
+    return float(lam)
+
+
+def rls_init(d: int, *, p0: float, ar, theta0=None, batch: tuple = ()) -> RlsState:
+    """theta(0) = theta0 (default 0), P(0) = p0 I (paper step 1), as words of shape ``batch``."""
+    if isinstance(d, bool) or not isinstance(d, (int, np.integer)) or d < 1:
+        raise ValueError(f"d must be an integer >= 1, got {d!r}")
+    if not np.isfinite(p0) or p0 <= 0:
+        raise ValueError(f"p0 must be finite and > 0, got {p0!r}")
+    th = np.zeros(d) if theta0 is None else np.asarray(theta0, dtype=np.float64)
+    if th.shape != (d,) or not np.all(np.isfinite(th)):
+        raise ValueError(f"theta0 must be {d} finite values, got {theta0!r}")
+    full = np.zeros(batch)
+    theta = [ar.encode(full + t) if batch else ar.encode(float(t)) for t in th]
+    p = [ar.encode(full + (p0 if i == j else 0.0)) if batch else
+         ar.encode(p0 if i == j else 0.0) for i, j in tri_index(d)]
+    return RlsState(theta, p, float(p0), tuple(batch))
+
+
+def rls_step(state: RlsState, psi: list, y, *, lam: float, ar,
+             trace_max: float | None = None):
+    """One RLS update (eqs. 8-11).
+
+    Parameters
+    ----------
+    state : RlsState
+        theta(k-1), P(k-1) as words; updated in place and returned.
+    psi : list of words
+        The data vector psi(k) (d words in memory).
+    y : word
+        The regressand y(k).
+    lam : float
+        Forgetting factor in (0, 1].
+    ar : Arith
+        The number format.
+    trace_max : float, optional
+        Reset P to p0 I when trace(P) exceeds this (counted in ``state.resets``).
+
+    Returns
+    -------
+    (state, eps) : the updated state and the a-priori error eps(k) as a word.
+    """
+    lam = _check_lam(lam)
+    d = state.dim
+    check_words("psi", psi, length=d)
+    check_words("y", y)
+    regs = [ar.load(w) for w in psi]
+    h = [ar.store(_dot(ar, [state.p[_slot(d, i, j)] for j in range(d)], regs)) for i in range(d)]
+    eps = ar.load(y)
+    for th, ps in zip(state.theta, regs):
+        eps = ar.sub(eps, ar.mul(ps, ar.load(th)))
+    den = ar.const(lam)
+    for ps, hw in zip(regs, h):
+        den = ar.mac(den, ps, ar.load(hw))
+    bad = np.logical_not(ar.gt(den, ar.const(0.0)))
+    if np.any(bad):
+        den = ar.where(bad, ar.const(1.0), den)
+    old_theta = state.theta
+    trace = _update(state, h, ar.recip(den), eps, lam, ar)
+    if np.any(bad):
+        state.theta = [ar.store(ar.where(bad, ar.load(o), ar.load(n)))
+                       for o, n in zip(old_theta, state.theta)]
+        _reset_p(state, bad, ar)
+        state.bad_denominators = state.bad_denominators + bad
+    if trace_max is not None:
+        big = ar.gt(trace, ar.const(trace_max))
+        if np.any(big):
+            _reset_p(state, big, ar)
+            state.resets = state.resets + big
+    return state, ar.store(eps)
+
+
+def _dot(ar, words, regs):
+    """sum_j load(words[j]) * regs[j] in one accumulator."""
+    acc = ar.mul(ar.load(words[0]), regs[0])
+    for w, r in zip(words[1:], regs[1:]):
+        acc = ar.mac(acc, ar.load(w), r)
+    return acc
+
+
+def _update(state: RlsState, h: list, r, eps, lam: float, ar):
+    """theta += g eps; P_ij = (P_ij - g_i h_j) / lam for j >= i; returns trace(P) (register)."""
+    d = state.dim
+    inv_lam = None if lam == 1.0 else ar.const(1.0 / lam)
+    theta, p, trace = [], list(state.p), None
+    for i in range(d):
+        g = ar.mul(ar.load(h[i]), r)
+        theta.append(ar.store(ar.mac(ar.load(state.theta[i]), g, eps)))
+        for j in range(i, d):
+            s = _slot(d, i, j)
+            v = ar.sub(ar.load(p[s]), ar.mul(g, ar.load(h[j])))
+            v = v if inv_lam is None else ar.mul(v, inv_lam)
+            if i == j:
+                trace = v if trace is None else ar.add(trace, v)
+            p[s] = ar.store(v)
+    state.theta, state.p = theta, p
+    return trace
+
+
+def _reset_p(state: RlsState, cond, ar) -> None:
+    """P := p0 I where ``cond`` (per stream); LDFcond + STF per entry."""
+    p0, zero = ar.const(state.p0), ar.const(0.0)
+    state.p = [ar.store(ar.where(cond, p0 if i == j else zero, ar.load(w)))
+               for (i, j), w in zip(tri_index(state.dim), state.p)]
+
+
+def p_matrix(state: RlsState, *, ar) -> np.ndarray:
+    """The full symmetric P as float64 (observation only), shape (d, d, *batch)."""
+    d = state.dim
+    return np.array([[ar.decode(state.p[_slot(d, i, j)]) for j in range(d)] for i in range(d)])
+
+
+def rls_run(psi, y, *, lam: float, p0: float, ar, trace_max: float | None = None,
+            theta0=None) -> tuple[RlsState, np.ndarray]:
+    """Run :func:`rls_step` over a record: psi (K, d, *batch), y (K, *batch) as float64.
+
+    Returns the final state and the theta history (K, d, *batch) as float64 decodes.
+    """
+    psi, y = np.asarray(psi, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    if psi.ndim < 2 or y.shape != (psi.shape[0],) + psi.shape[2:]:
+        raise ValueError(f"psi must be (K, d, ...) and y (K, ...); got {psi.shape}, {y.shape}")
+    if not (np.all(np.isfinite(psi)) and np.all(np.isfinite(y))):
+        raise ValueError("psi/y: non-finite sample")
+    state = rls_init(psi.shape[1], p0=p0, ar=ar, theta0=theta0, batch=y.shape[1:])
+    hist = np.empty(psi.shape)
+    for k in range(psi.shape[0]):
+        state, _ = rls_step(state, [ar.encode(v) for v in psi[k]], ar.encode(y[k]),
+                            lam=lam, ar=ar, trace_max=trace_max)
+        hist[k] = [ar.decode(w) for w in state.theta]
+    return state, hist
+
+
+def rls_reference(psi, y, *, lam: float, p0: float, theta0=None) -> np.ndarray:
+    """Textbook float64 RLS (numpy, eqs. 8-11 with full P): the kernel's oracle. Returns theta (K, d)."""
+    lam = _check_lam(lam)
+    psi, y = np.asarray(psi, dtype=np.float64), np.asarray(y, dtype=np.float64)
+    d = psi.shape[1]
+    theta = np.zeros(d) if theta0 is None else np.array(theta0, dtype=np.float64)
+    p = p0 * np.eye(d)
+    hist = np.empty_like(psi)
+    for k in range(psi.shape[0]):
+        h = p @ psi[k]
+        g = h / (lam + psi[k] @ h)
+        theta = theta + g * (y[k] - psi[k] @ theta)
+        p = (p - np.outer(g, h)) / lam
+        p = 0.5 * (p + p.T)
+        hist[k] = theta
+    return hist

@@ -1,0 +1,116 @@
+"""Windowed mean and standard deviation of a feature stream (Welford), written once over ``dsp.arith``.
+
+The DI method and the decision windows summarise each estimated quantity (paper section II) by
+its mean and standard deviation over N samples.  Welford's update avoids the catastrophic
+cancellation of sum(x^2) - N mean^2 and needs O(1) memory: per stream two words (mean, M2) and
+one integer count.  Windows are consecutive blocks of N samples (tumbling): after the N-th
+sample :func:`window_finish` gives (mean, std) and the state restarts.
+
+    n    = n + 1
+    d    = x - mean
+    mean = mean + d * (1/n)           1/n by ar.recip(FLOAT n): the C3x has no divide
+    M2   = M2 + d * (x - mean)
+    std  = sqrt(M2 * 1/(N-1))         sample standard deviation (1/(N-1) a table constant)
+
+Register / memory schedule of :func:`window_step` (C3x)
+    memory: mean, M2 (words), n (integer word); registers: x, d, 1/n, mean -- plus recip's own
+    temporaries while x and d are live (6 of 8); no spills.  Per call: ADDI, FLOAT, recip,
+    3 LDF, 2 MPYF, 2 ADDF, 2 SUBF, 2 STF.  window_finish: MPYF, CMPF, LDFcond, sqrt, STF.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from dsp.svf import check_words
+
+__all__ = ["WindowState", "window_init", "window_step", "window_finish", "window_run",
+           "window_reference"]
+
+
+@dataclass
+class WindowState:
+    """Welford accumulators of one window: count ``n`` (int), ``mean`` and ``m2`` words."""
+
+    n_window: int
+    n: int
+    mean: object
+    m2: object
+
+
+def _check_window(n_window) -> int:
+    if isinstance(n_window, bool) or not isinstance(n_window, (int, np.integer)) or n_window < 2:
+        raise ValueError(f"n_window must be an integer >= 2, got {n_window!r}")
+    return int(n_window)
+
+
+def window_init(*, n_window: int, ar, batch: tuple = ()) -> WindowState:
+    """Empty window of ``n_window`` samples, words of shape ``batch``."""
+    n_window = _check_window(n_window)
+    zero = ar.encode(np.zeros(batch)) if batch else ar.encode(0.0)
+    return WindowState(n_window, 0, zero, zero)
+
+
+def window_step(state: WindowState, x, *, ar) -> WindowState:
+    """Add one sample ``x`` (a word) to the window (Welford update).
+
+    Parameters
+    ----------
+    state : WindowState
+        The running window; updated in place and returned.
+    x : word
+        The new sample.
+    ar : Arith
+        The number format.
+    """
+    check_words("x", x)
+    if state.n >= state.n_window:
+        raise ValueError(f"window full ({state.n_window} samples): call window_finish first")
+    state.n += 1
+    ar.count("ADDI")
+    inv_n = ar.recip(ar.float_(state.n))
+    xv, mean = ar.load(x), ar.load(state.mean)
+    d = ar.sub(xv, mean)
+    mean = ar.mac(mean, d, inv_n)
+    state.mean = ar.store(mean)
+    state.m2 = ar.store(ar.mac(ar.load(state.m2), d, ar.sub(xv, mean)))
+    return state
+
+
+def window_finish(state: WindowState, *, ar) -> tuple:
+    """(mean, std) words of a full window; the state restarts empty."""
+    if state.n != state.n_window:
+        raise ValueError(f"window holds {state.n} of {state.n_window} samples")
+    var = ar.mul(ar.load(state.m2), ar.const(1.0 / (state.n_window - 1)))
+    var = ar.where(ar.lt(var, ar.const(0.0)), ar.const(0.0), var)
+    result = (state.mean, ar.store(ar.sqrt(var)))
+    zero = ar.store(ar.const(0.0))
+    state.n, state.mean, state.m2 = 0, zero, zero
+    return result
+
+
+def window_run(x, *, n_window: int, ar) -> tuple[np.ndarray, np.ndarray]:
+    """Means and stds (float64 decodes) of consecutive windows of a record x (K, *batch)."""
+    x = np.asarray(x, dtype=np.float64)
+    n_window = _check_window(n_window)
+    if x.ndim < 1 or not np.all(np.isfinite(x)):
+        raise ValueError("x must be a finite record with a leading time axis")
+    state = window_init(n_window=n_window, ar=ar, batch=x.shape[1:])
+    means, stds = [], []
+    for k in range(x.shape[0] - x.shape[0] % n_window):
+        window_step(state, ar.encode(x[k]), ar=ar)
+        if state.n == n_window:
+            m, s = window_finish(state, ar=ar)
+            means.append(ar.decode(m))
+            stds.append(ar.decode(s))
+    return np.array(means), np.array(stds)
+
+
+def window_reference(x, *, n_window: int) -> tuple[np.ndarray, np.ndarray]:
+    """Textbook float64 block mean and sample std (numpy): the kernel's oracle."""
+    x = np.asarray(x, dtype=np.float64)
+    k = x.shape[0] - x.shape[0] % n_window
+    blocks = x[:k].reshape((k // n_window, n_window) + x.shape[1:])
+    return blocks.mean(axis=1), blocks.std(axis=1, ddof=1)
