@@ -56,7 +56,7 @@ def draw_restart(rig: RigSpec, rng: np.random.Generator) -> Draws:
                  stiffness=tuple(1.0 + var["stiffness"] * rng.standard_normal(2)),
                  damping=1.0 + var["damping"] * rng.standard_normal(),
                  severity=1.0 + var["severity"] * rng.standard_normal(),
-                 angle=0.1 * rng.standard_normal(),
+                 angle=var["angle"] * rng.standard_normal(),
                  phi0=rng.uniform(0.0, 2.0 * math.pi),
                  phase=rng.uniform(0.0, 2.0 * math.pi))
 

@@ -127,7 +127,8 @@ class RigSpec:
     internal_rate_hz: float = 10_000.0
     settle_s: float = 1.5
     variation: dict = field(default_factory=lambda: {"speed": 0.003, "stiffness": 0.01,
-                                                     "damping": 0.03, "severity": 0.05})
+                                                     "damping": 0.03, "severity": 0.05,
+                                                     "angle": 0.1})
 
     @property
     def speed_rad_s(self) -> float:

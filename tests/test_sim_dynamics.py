@@ -1,0 +1,87 @@
+"""Linear dynamics of the simulator against the closed-form Jeffcott model (eqs. 19-29)."""
+
+import dataclasses as dc
+import math
+
+import numpy as np
+import pytest
+
+from host.sim import faults, protocol, rigs, rotor, sensors
+
+NO_VARIATION = {"speed": 0.0, "stiffness": 0.0, "damping": 0.0, "severity": 0.0, "angle": 0.0}
+
+
+def quiet(rig):
+    """The rig with ideal sensors (no noise, runout, ADC) and no run-to-run variation."""
+    probe = dc.replace(rig.probe, noise_um_rms=0.0, runout_um=(0.0, 0.0, 0.0), kp_jitter_s=0.0)
+    return dc.replace(rig, probe=probe, adc=dc.replace(rig.adc, bits=0),
+                      variation=NO_VARIATION)
+
+
+def closed_form(rot, axis):
+    """w0 = sqrt(K'/M), K' = K/(1 + K/(2 K_b)), xi = d/(2 sqrt(K' M)), written out here."""
+    k_eff = rot.k_shaft / (1.0 + rot.k_shaft / (2.0 * rot.k_bearing[axis]))
+    return math.sqrt(k_eff / rot.mass_kg), rot.damping[axis] / (2.0 * math.sqrt(k_eff * rot.mass_kg))
+
+
+def free_decay_poles(rig, fs=200.0, seconds=3.0):
+    """Displace the standing disc, integrate, AA-sample at fs, fit AR(2) poles per axis."""
+    p = faults.build_params(rig, "normal", 0.0, faults.NEUTRAL)
+    p[rotor.ECC] = p[rotor.FBP] = 0.0     # free: no unbalance, no blade-pass force
+    decim = round(rig.internal_rate_hz / fs)
+    h = 1.0 / (fs * decim)
+    n = round(seconds * fs) * decim
+    y_eq = faults.static_equilibrium(rig)
+    s0 = np.array([50e-6, y_eq[1] + 30e-6, 0.0, 0.0, 0.0, 0.0])
+    setup = rotor.ModelSetup(p=p, w_ref=np.zeros(n + 1), gate=np.ones(n + 1),
+                             kick_phi=np.zeros(0), kick_ns=np.zeros(0), s0=s0, h=h)
+    states, _ = rotor.integrate(setup)
+    y = sensors.aa_decimate(states[:-1, :2] - np.array(y_eq), decim, 1.0 / h)
+    out = []
+    for axis in range(2):
+        x = y[40:-40, axis]           # skip the FIR edge transients
+        a = np.linalg.lstsq(np.c_[x[1:-1], x[:-2]], x[2:], rcond=None)[0]
+        z = np.roots([1.0, -a[0], -a[1]])[0]
+        s = np.log(z) * fs
+        out.append((abs(s), -s.real / abs(s)))
+    return out
+
+
+@pytest.mark.parametrize("name", ["rotor-kit", "fan"])
+def test_free_decay_natural_frequency_and_damping_match_closed_form(name):
+    rig = quiet(rigs.get_rig(name))
+    for axis, (w_sim, xi_sim) in enumerate(free_decay_poles(rig)):
+        w_cf, xi_cf = closed_form(rig.rotor, axis)
+        assert abs(w_sim / w_cf - 1) < 0.01, (axis, w_sim, w_cf)
+        assert abs(xi_sim / xi_cf - 1) < 0.01, (axis, xi_sim, xi_cf)
+
+
+def one_x(rec):
+    """Complex 1X of y1, y2 referred to the keyphasor: y = Re(Y e^{i phi})."""
+    t, kp = rec.t, rec.keyphasor
+    inside = (t >= kp[0]) & (t < kp[-1])
+    k = np.searchsorted(kp, t[inside], side="right") - 1
+    phi = 2 * np.pi * (k + (t[inside] - kp[k]) / (kp[k + 1] - kp[k]))
+    basis = np.c_[np.cos(phi), -np.sin(phi), np.ones_like(phi)]
+    out = []
+    for y in (rec.y1, rec.y2):
+        c = np.linalg.lstsq(basis, y[inside], rcond=None)[0]
+        out.append(complex(c[0], c[1]))
+    return out, 2 * np.pi / np.mean(np.diff(kp))
+
+
+@pytest.mark.parametrize("name", ["rotor-kit", "fan"])
+def test_steady_unbalance_response_matches_closed_form_within_2_percent(name):
+    rig = quiet(rigs.get_rig(name))
+    rec = protocol.simulate(rig, "imbalance", seconds=4.0, seed=5,
+                            profile=protocol.SpeedProfile(wander=False))
+    (y1, y2), omega = one_x(rec)
+    fa, ro = rig.faults, rig.rotor
+    ecc = ro.e_residual_m * np.exp(1j * ro.beta_residual_rad) \
+        + fa.e_added_m * np.exp(1j * fa.beta_added_rad)
+    for axis, got, rot90 in ((0, y1, 1.0), (1, y2, -1j)):
+        w0, xi = closed_form(ro, axis)
+        r = omega / w0
+        want = 1e6 * ecc * r * r / (1 - r * r + 2j * xi * r) * rot90
+        assert abs(got - want) / abs(want) < 0.02, (axis, got, want)
+        assert abs(abs(got) / abs(want) - 1) < 0.02
