@@ -1,0 +1,76 @@
+"""``rotorfdi simulate``: write simulated rig recordings (one condition, or the protocol set).
+
+    rotorfdi simulate --rig rotor-kit|fan --condition NAME --seconds S --seed N --out FILE.csv
+    rotorfdi simulate --rig R --all-conditions --restarts N --seconds S --seed N --out DIR
+
+``--all-conditions`` writes ``<rig>_<condition>_r<k>.csv`` for every condition of the rig and
+restarts k = 0..N (0 is the training run, 1..N the recall runs, as in the paper's protocol).
+Written paths go to stdout, one per line; progress goes to stderr.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from tqdm import tqdm
+
+from .recording import write_recording
+from .sim import CONDITIONS, RIGS, SpeedProfile, get_rig, simulate, simulate_protocol
+from .sim.protocol import PROFILES
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(sub) -> None:
+    """Add the ``simulate`` subcommand to the ``rotorfdi`` subparsers."""
+    p = sub.add_parser("simulate", help="simulate rig recordings (CSV)", description=__doc__)
+    p.add_argument("--rig", required=True, choices=sorted(RIGS))
+    what = p.add_mutually_exclusive_group(required=True)
+    what.add_argument("--condition", choices=CONDITIONS, help="one condition, one file")
+    what.add_argument("--all-conditions", action="store_true",
+                      help="every condition of the rig and restarts 0..N, into DIR")
+    p.add_argument("--restarts", type=int, default=5, metavar="N",
+                   help="recall restarts after the training run (default 5)")
+    p.add_argument("--seconds", type=float, default=12.0, metavar="S",
+                   help="recorded seconds per file (default 12, as the paper)")
+    p.add_argument("--seed", type=int, default=0, metavar="N")
+    p.add_argument("--restart", type=int, default=0, metavar="K",
+                   help="restart index of a single file (default 0)")
+    p.add_argument("--severity", type=float, default=1.0,
+                   help="fault severity, 0 = healthy, 1 = nominal (single file)")
+    p.add_argument("--rate", type=float, default=200.0, metavar="HZ",
+                   help="acquisition rate (default 200 Hz)")
+    p.add_argument("--profile", choices=PROFILES, default="constant",
+                   help="speed profile of a single file (default constant)")
+    p.add_argument("--out", required=True, type=Path, metavar="FILE_OR_DIR")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    """Simulate and write; 2 on an unusable combination of options, else 0."""
+    rig = get_rig(args.rig)
+    if args.seconds <= 0 or args.rate <= 0 or args.restarts < 0:
+        return _usage("--seconds, --rate must be positive and --restarts >= 0")
+    if args.all_conditions:
+        bar = lambda runs: tqdm(runs, desc=f"simulate {rig.name}", unit="file",
+                                file=sys.stderr)
+        paths = simulate_protocol(rig, args.out, restarts=args.restarts,
+                                  seconds=args.seconds, seed=args.seed, fs=args.rate,
+                                  progress=bar)
+    else:
+        if args.condition not in rig.conditions:
+            return _usage(f"rig {rig.name} has no condition {args.condition!r} "
+                          f"(choose from {', '.join(rig.conditions)})")
+        rec = simulate(rig, args.condition, seconds=args.seconds, seed=args.seed,
+                       restart=args.restart, severity=args.severity, fs=args.rate,
+                       profile=SpeedProfile(kind=args.profile))
+        paths = [write_recording(rec, args.out)]
+    for path in paths:
+        print(path)
+    return 0
+
+
+def _usage(message: str) -> int:
+    print(f"rotorfdi simulate: error: {message}", file=sys.stderr)
+    return 2
