@@ -64,6 +64,13 @@ _OVF = ST_V | ST_LV
 _UNF = ST_UF | ST_LUF | ST_Z
 
 _JIT = {"cache": True, "nogil": True}
+# signatures of the public kernels: int64 only, so no caller can compile an unsigned variant
+_R1 = "UniTuple(int64, 2)(int64)"
+_R2 = "UniTuple(int64, 2)(int64, int64)"
+_S2 = "int64(int64, int64)"
+_W1 = "int64(int64)"
+_D1 = "float64(int64)"
+_E = "int64(float64, int64)"
 
 
 # ---------------------------------------------------------------------------------------------
@@ -84,7 +91,7 @@ def _exp(r):
 
 @njit(**_JIT)
 def _man(r):
-    """Q2.31 mantissa M of a register image (implied bit restored) [TI §5.3.1]."""
+    """Q2.31 mantissa M of a register image (implied bit restored) [TI §5.3]."""
     f = r & 0x7FFFFFFF
     if r & 0x80000000:
         return f - 0x1_00000000          # s = 1: M = -2 + f, in [-2**32, -2**31)
@@ -155,9 +162,9 @@ def _copy(r):
 # compiled scalar kernels
 
 
-@njit(**_JIT)
+@njit(_R1, **_JIT)
 def ldf_st(w):
-    """LDF mem32 -> R: ``man = w[23:0] << 8``; N, Z; V = UF = 0 [TI §5.3.1, 13-140]."""
+    """LDF mem32 -> R: ``man = w[23:0] << 8``; N, Z; V = UF = 0 [TI §5.3, ch. 13 LDF]."""
     w &= _M32
     r = ((w >> 24) << 32) | ((w & 0xFFFFFF) << 8)    # Q2.23 -> Q2.31 (exact)
     if (w >> 24) == 0x80:
@@ -167,9 +174,9 @@ def ldf_st(w):
     return r, 0
 
 
-@njit(**_JIT)
+@njit(_R1, **_JIT)
 def ldf_imm_st(u):
-    """LDF #imm16: 4-bit exponent, ``e == -8`` is zero whatever the fraction (T6) [TI §5.3.1]."""
+    """LDF #imm16: 4-bit exponent, ``e == -8`` is zero whatever the fraction (T6) [TI §5.3]."""
     u &= 0xFFFF
     e = ((u >> 12) ^ 0x8) - 0x8
     if e == -8:
@@ -180,13 +187,13 @@ def ldf_imm_st(u):
     return r, 0
 
 
-@njit(**_JIT)
+@njit(_W1, **_JIT)
 def stf_k(r):
-    """STF R -> mem32: drop the 8 mantissa LSBs (truncation = floor) [TI §5.3.1]."""
+    """STF R -> mem32: drop the 8 mantissa LSBs (truncation = floor) [TI §5.3]."""
     return (((r >> 32) & 0xFF) << 24) | ((r & _M32) >> 8)    # Q2.31 -> Q2.23 (floor)
 
 
-@njit(**_JIT)
+@njit(_R2, **_JIT)
 def addf_st(a, b):
     """ADDF: align the smaller-exponent mantissa by floor, add, normalize [TI §5.6, Fig. 5-17]."""
     a &= _M40
@@ -207,16 +214,16 @@ def addf_st(a, b):
     return _normalize(s, ea)
 
 
-@njit(**_JIT)
+@njit(_R1, **_JIT)
 def negf_st(a):
-    """NEGF: exact negation, renormalized (may overflow, T3, or underflow, T4) [TI 13-178]."""
+    """NEGF: exact negation, renormalized (may overflow, T3, or underflow, T4) [TI ch. 13 NEGF]."""
     a &= _M40
     if _is_zero(a):
         return ZERO, ST_Z
     return _normalize(-_man(a), _exp(a))
 
 
-@njit(**_JIT)
+@njit(_R2, **_JIT)
 def subf_st(a, b):
     """SUBF3 a - b: align by floor first, then subtract (U3); 0 - b = NEGF(b) (T2) [TI §5.6]."""
     a &= _M40
@@ -241,13 +248,13 @@ def subf_st(a, b):
     return _normalize(s, e)
 
 
-@njit(**_JIT)
+@njit(_S2, **_JIT)
 def cmpf_st(a, b):
-    """CMPF: the status bits of SUBF3 a - b; no result is written [TI 13-89]."""
+    """CMPF: the status bits of SUBF3 a - b; no result is written [TI §5.6, ch. 13 CMPF]."""
     return subf_st(a, b)[1]
 
 
-@njit(**_JIT)
+@njit(_R2, **_JIT)
 def mpyf_st(a, b):
     """MPYF: 24x24-bit product of the truncated mantissas, normalized [TI §5.5, Fig. 5-16]."""
     a &= _M40
@@ -258,18 +265,18 @@ def mpyf_st(a, b):
     return _normalize(p, _exp(a) + _exp(b) - 15)    # Q4.46 read as Q.31 at exponent ea+eb-15
 
 
-@njit(**_JIT)
+@njit(_R1, **_JIT)
 def absf_st(a):
-    """ABSF: exact |value|; |-2**128| overflows to SAT_POS with V [TI 13-38]."""
+    """ABSF: exact |value|; |-2**128| overflows to SAT_POS with V [TI ch. 13 ABSF]."""
     a &= _M40
     if _is_zero(a):
         return ZERO, ST_Z
     return _normalize(abs(_man(a)), _exp(a))
 
 
-@njit(**_JIT)
+@njit(_R1, **_JIT)
 def rnd_st(a):
-    """RND: round to a single mantissa, nearest, ties toward +inf; Z unchanged [TI 13-202]."""
+    """RND: round to a single mantissa, nearest, ties toward +inf; Z unchanged [TI §5.8, 13-202]."""
     a &= _M40
     if _is_zero(a):
         return ZERO, ST_UF | ST_LUF      # a zero source underflows
@@ -280,9 +287,9 @@ def rnd_st(a):
     return r, st & ~ST_Z
 
 
-@njit(**_JIT)
+@njit(_R1, **_JIT)
 def norm_st(a):
-    """NORM: mantissa as a plain Q1.31 number (no implied bit), normalized (T5) [TI §5.7].
+    """NORM: mantissa as a plain Q1.31 number (no implied bit), normalized (T5) [TI §5.7, 13-182].
 
     A zero mantissa gives ZERO with Z; an exponent underflow (including every ``e == -128``
     source with a nonzero mantissa) gives ZERO with UF and LUF, Z = 0 [TI 13-182].
@@ -295,9 +302,9 @@ def norm_st(a):
     return r, st & ~ST_Z
 
 
-@njit(**_JIT)
+@njit(_R1, **_JIT)
 def fix_st(a):
-    """FIX: floor(value) as int32, saturating when the exponent exceeds 30; UF = 0 [TI §5.9]."""
+    """FIX: floor(value) as int32, saturating when the exponent exceeds 30; UF = 0 [TI §5.9, 13-99]."""
     a &= _M40
     if _is_zero(a):
         return 0, ST_Z
@@ -315,9 +322,9 @@ def fix_st(a):
     return i, 0
 
 
-@njit(**_JIT)
+@njit(_R1, **_JIT)
 def float_st(i):
-    """FLOAT: low 32 bits of i as int32, converted exactly; 0 -> ZERO; V = UF = 0 [TI 13-113]."""
+    """FLOAT: low 32 bits of i as int32, converted exactly; 0 -> ZERO; V = UF = 0 [TI ch. 13 FLOAT]."""
     i = _sext32(i)
     if i == 0:
         return ZERO, ST_Z
@@ -344,7 +351,7 @@ def _round_shift(n, neg, sh, mode):
     return -q if neg else q
 
 
-@njit(**_JIT)
+@njit(_E, **_JIT)
 def encode_k(x, mode):
     """Nearest single word to a double; saturate above range, flush below [TI §5.3, 13-202].
 
@@ -372,7 +379,7 @@ def encode_k(x, mode):
     return w
 
 
-@njit(**_JIT)
+@njit(_D1, **_JIT)
 def decode_k(w):
     """Exact value of a single word as a double (a 24-bit mantissa always fits)."""
     w &= _M32
@@ -384,7 +391,7 @@ def decode_k(w):
     return math.ldexp(float(m), e - 23)
 
 
-@njit(**_JIT)
+@njit(_D1, **_JIT)
 def decode_reg_k(r):
     """Exact value of a register image as a double (32 significant bits fit)."""
     r &= _M40
@@ -393,7 +400,7 @@ def decode_reg_k(r):
     return math.ldexp(float(_man(r)), _exp(r) - 31)
 
 
-@njit(**_JIT)
+@njit(_W1, **_JIT)
 def from_ieee32_bits_k(u):
     """IEEE-754 single bits -> C3x single word, TI Table 5-1 (exact bit mapping) [TI §5.4]."""
     u &= _M32
@@ -411,7 +418,7 @@ def from_ieee32_bits_k(u):
     return (((ei - 127) & 0xFF) << 24) | 0x800000 | ((-f) & 0x7FFFFF)
 
 
-@njit(**_JIT)
+@njit(_W1, **_JIT)
 def to_ieee32_bits_k(w):
     """C3x single word -> IEEE-754 single bits, TI Table 5-2 [TI §5.4]."""
     w &= _M32
@@ -533,9 +540,13 @@ def _to_ieee_v(w):
 # ---------------------------------------------------------------------------------------------
 # dispatch: Python ints -> scalar kernel, ndarrays -> ufunc
 
+_I64_MIN, _I64_END = -(1 << 63), 1 << 63
 
-def _i64(x):
-    """A Python int reduced to its low 64 bits, as a signed int64 value."""
+
+def _int(x):
+    """A scalar as an int64-range Python int holding its low 64 bits."""
+    if type(x) is int and _I64_MIN <= x < _I64_END:
+        return x
     x = int(x) & 0xFFFF_FFFF_FFFF_FFFF
     return x - (1 << 64) if x >> 63 else x
 
@@ -545,140 +556,362 @@ def _arr(x):
     x = np.asarray(x)
     if x.dtype.kind not in "iub":
         raise TypeError(f"c3x: expected an integer array, got dtype {x.dtype}")
-    return x.astype(np.int64)
+    return x.astype(np.int64, copy=False)
 
 
-def _flagged(kernel, ufunc, with_flags, *args):
-    """Run a (reg, st) op on scalars or arrays; return reg, or (reg, st) with_flags."""
-    if any(isinstance(x, np.ndarray) for x in args):
-        p = ufunc(*[_arr(x) for x in args])
-        r = p & _M40
-        return (r, p >> 40) if with_flags else r
-    r, st = kernel(*[_i64(x) for x in args])
-    return (int(r), int(st)) if with_flags else int(r)
+def _split(p, with_flags):
+    """Unpack ufunc results ``st << 40 | reg40`` into reg, or (reg, st)."""
+    p = np.asarray(p)
+    r = p & _M40
+    return (r, p >> 40) if with_flags else r
+
+
+def _flagged1(kernel, ufunc, with_flags, a):
+    """Run a one-operand (reg, st) op on a scalar or an array."""
+    if isinstance(a, np.ndarray):
+        return _split(ufunc(_arr(a)), with_flags)
+    r, st = kernel(_int(a))
+    return (r, st) if with_flags else r
+
+
+def _flagged2(kernel, ufunc, with_flags, a, b):
+    """Run a two-operand (reg, st) op on scalars, or elementwise (broadcast) on arrays."""
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return _split(ufunc(_arr(a), _arr(b)), with_flags)
+    r, st = kernel(_int(a), _int(b))
+    return (r, st) if with_flags else r
 
 
 def _plain(kernel, ufunc, x):
-    """Run a one-value integer op on a scalar or an array."""
+    """Run a one-value op on a scalar or an array."""
     if isinstance(x, np.ndarray):
-        return ufunc(_arr(x))
-    return int(kernel(_i64(x)))
+        return np.asarray(ufunc(_arr(x)))
+    return kernel(_int(x))
 
 
 # ---------------------------------------------------------------------------------------------
 # public functions
+#
+# Parameters common to all of them: register operands (``a``, ``b``, ``reg``) are register
+# images, word operands memory words, each a Python int or a numpy integer array (any integer
+# dtype; arrays broadcast).  ``with_flags=True`` adds the status bits (ST started from 0).
+# Scalars give Python ints, arrays give int64 arrays (see the module docstring).
 
 
 def ldf(word, *, with_flags=False):
-    """LDF: memory word(s) -> register image(s) (exact; raw bits kept) [TI §5.3.1]."""
-    return _flagged(ldf_st, _ldf_v, with_flags, word)
+    """LDF mem -> R: exact, the raw bits are kept [TI §5.3].
+
+    Parameters
+    ----------
+    word : int or ndarray
+        Memory word(s).
+    with_flags : bool
+        Also return the status bits (N, Z; V = UF = 0).
+
+    Returns
+    -------
+    reg or (reg, st)
+    """
+    return _flagged1(ldf_st, _ldf_v, with_flags, word)
 
 
 def ldf_imm(u16, *, with_flags=False):
-    """LDF #imm: 16-bit short immediate(s) -> register image(s); e = -8 is 0 (T6) [TI §5.3.1]."""
-    return _flagged(ldf_imm_st, _ldf_imm_v, with_flags, u16)
+    """LDF #imm: short-immediate float -> register; e = -8 is zero (T6) [TI §5.3].
+
+    Parameters
+    ----------
+    u16 : int or ndarray
+        16-bit immediate field(s) ``e[15:12] s[11] f[10:0]``.
+    with_flags : bool
+        Also return the status bits (N, Z).
+
+    Returns
+    -------
+    reg or (reg, st)
+    """
+    return _flagged1(ldf_imm_st, _ldf_imm_v, with_flags, u16)
 
 
 def stf(reg):
-    """STF: register image(s) -> memory word(s), 8 mantissa LSBs truncated [TI §5.3.1]."""
+    """STF R -> mem: the 8 mantissa LSBs are dropped (floor) [TI §5.3].
+
+    Parameters
+    ----------
+    reg : int or ndarray
+        Register image(s).
+
+    Returns
+    -------
+    word : int or int64 ndarray
+        Memory word(s), in ``[0, 2**32)``.
+    """
     return _plain(stf_k, _stf_v, reg)
 
 
 def addf(a, b, *, with_flags=False):
-    """ADDF3 a + b on register images [TI §5.6]; see ``addf_st``."""
-    return _flagged(addf_st, _addf_v, with_flags, a, b)
+    """ADDF3 a + b: floor alignment, no guard bits, normalize [TI §5.6].
+
+    Parameters
+    ----------
+    a, b : int or ndarray
+        Register images.
+    with_flags : bool
+        Also return the status bits (N, Z, V, UF, LV, LUF).
+
+    Returns
+    -------
+    reg or (reg, st)
+    """
+    return _flagged2(addf_st, _addf_v, with_flags, a, b)
 
 
 def subf(a, b, *, with_flags=False):
-    """SUBF3 a - b on register images, aligned then subtracted (U3) [TI §5.6]."""
-    return _flagged(subf_st, _subf_v, with_flags, a, b)
+    """SUBF3 a - b: align by floor, then subtract (U3) [TI §5.6].
+
+    Parameters
+    ----------
+    a, b : int or ndarray
+        Register images (minuend, subtrahend).
+    with_flags : bool
+        Also return the status bits (N, Z, V, UF, LV, LUF).
+
+    Returns
+    -------
+    reg or (reg, st)
+    """
+    return _flagged2(subf_st, _subf_v, with_flags, a, b)
 
 
 def mpyf(a, b, *, with_flags=False):
-    """MPYF3 a * b on register images (24-bit operand mantissas) [TI §5.5]."""
-    return _flagged(mpyf_st, _mpyf_v, with_flags, a, b)
+    """MPYF3 a * b: 24x24-bit product of truncated mantissas [TI §5.5].
+
+    Parameters
+    ----------
+    a, b : int or ndarray
+        Register images.
+    with_flags : bool
+        Also return the status bits (N, Z, V, UF, LV, LUF).
+
+    Returns
+    -------
+    reg or (reg, st)
+    """
+    return _flagged2(mpyf_st, _mpyf_v, with_flags, a, b)
 
 
 def negf(a, *, with_flags=False):
-    """NEGF -a on register images [TI 13-178]."""
-    return _flagged(negf_st, _negf_v, with_flags, a)
+    """NEGF -a, exact then renormalized (T3, T4) [TI ch. 13 NEGF].
+
+    Parameters
+    ----------
+    a : int or ndarray
+        Register image(s).
+    with_flags : bool
+        Also return the status bits (N, Z, V, UF, LV, LUF).
+
+    Returns
+    -------
+    reg or (reg, st)
+    """
+    return _flagged1(negf_st, _negf_v, with_flags, a)
 
 
 def absf(a, *, with_flags=False):
-    """ABSF |a| on register images [TI 13-38]."""
-    return _flagged(absf_st, _absf_v, with_flags, a)
+    """ABSF |a|; |-2**128| saturates with V [TI ch. 13 ABSF].
+
+    Parameters
+    ----------
+    a : int or ndarray
+        Register image(s).
+    with_flags : bool
+        Also return the status bits (Z, V, LV).
+
+    Returns
+    -------
+    reg or (reg, st)
+    """
+    return _flagged1(absf_st, _absf_v, with_flags, a)
 
 
 def rnd(a, *, with_flags=False):
-    """RND: round register image(s) to single precision [TI §5.8, 13-202]."""
-    return _flagged(rnd_st, _rnd_v, with_flags, a)
+    """RND to single precision: nearest, ties toward +inf (X1) [TI §5.8, 13-202].
+
+    Parameters
+    ----------
+    a : int or ndarray
+        Register image(s).
+    with_flags : bool
+        Also return the status bits (N, V, UF, LV, LUF; Z is never written).
+
+    Returns
+    -------
+    reg or (reg, st)
+    """
+    return _flagged1(rnd_st, _rnd_v, with_flags, a)
 
 
 def norm(a, *, with_flags=False):
-    """NORM: normalize register image(s) holding an unnormalized mantissa [TI §5.7]."""
-    return _flagged(norm_st, _norm_v, with_flags, a)
+    """NORM of an unnormalized mantissa (no implied bit, T5) [TI §5.7, 13-182].
+
+    Parameters
+    ----------
+    a : int or ndarray
+        Register image(s) whose 32 mantissa bits are a plain two's-complement number.
+    with_flags : bool
+        Also return the status bits (N, Z, UF, LUF).
+
+    Returns
+    -------
+    reg or (reg, st)
+    """
+    return _flagged1(norm_st, _norm_v, with_flags, a)
 
 
 def cmpf(a, b):
-    """CMPF: status bits of a - b (int, or int64 array) [TI 13-89]."""
+    """CMPF: the status bits of SUBF3 a - b [TI §5.6, ch. 13 CMPF].
+
+    Parameters
+    ----------
+    a, b : int or ndarray
+        Register images.
+
+    Returns
+    -------
+    st : int or int64 ndarray
+    """
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
-        return _cmpf_v(_arr(a), _arr(b))
-    return int(cmpf_st(_i64(a), _i64(b)))
+        return np.asarray(_cmpf_v(_arr(a), _arr(b)))
+    return cmpf_st(_int(a), _int(b))
 
 
 def fix(reg, *, with_flags=False):
-    """FIX: floor to a signed 32-bit int, saturating [TI §5.9]; exponent bits not modelled."""
+    """FIX: floor to a signed int32, saturating above 2**31 [TI §5.9, 13-99].
+
+    Parameters
+    ----------
+    reg : int or ndarray
+        Register image(s).
+    with_flags : bool
+        Also return the status bits (N, Z, V, LV; UF = 0).
+
+    Returns
+    -------
+    i or (i, st)
+        Signed integer(s); the destination's exponent bits are not modelled.
+    """
     if isinstance(reg, np.ndarray):
-        p = _fix_v(_arr(reg))
+        p = np.asarray(_fix_v(_arr(reg)))
         i = ((p & _M32) ^ 0x80000000) - 0x80000000
         return (i, p >> 40) if with_flags else i
-    i, st = fix_st(_i64(reg))
-    return (int(i), int(st)) if with_flags else int(i)
+    i, st = fix_st(_int(reg))
+    return (i, st) if with_flags else i
 
 
 def float_(i, *, with_flags=False):
-    """FLOAT: int32 (low 32 bits of i, two's complement) -> register image, exact [TI 13-113]."""
-    return _flagged(float_st, _float_v, with_flags, i)
+    """FLOAT: int32 -> register image, exact; 0 -> ZERO [TI ch. 13 FLOAT].
+
+    Parameters
+    ----------
+    i : int or ndarray
+        Integer(s); the low 32 bits are read as two's complement.
+    with_flags : bool
+        Also return the status bits (N, Z).
+
+    Returns
+    -------
+    reg or (reg, st)
+    """
+    return _flagged1(float_st, _float_v, with_flags, i)
 
 
 def encode(x, mode="rnd"):
-    """Nearest single word(s) to float(s), ties by ``mode`` (ENCODE_MODES); saturate / flush.
+    """Nearest single word to a float; saturate above range, flush below [TI §5.3, 13-202].
 
-    Raises ValueError on NaN or an unknown mode.  Arrays give int64 words.
+    Parameters
+    ----------
+    x : float or ndarray
+        Value(s); NaN raises ValueError.
+    mode : {'rnd', 'away', 'rne', 'trunc'}
+        Tie rule (ENCODE_MODES): TI RND (ties to +inf), GNU as (away from zero), GCC c4x (to
+        even), MAME (magnitude truncated).
+
+    Returns
+    -------
+    word : int or int64 ndarray
     """
     if mode not in ENCODE_MODES:
         raise ValueError(f"c3x.encode: mode must be one of {sorted(ENCODE_MODES)}, got {mode!r}")
     code = ENCODE_MODES[mode]
     if isinstance(x, np.ndarray):
-        x = x.astype(np.float64)
+        x = x.astype(np.float64, copy=False)
         if np.isnan(x).any():
             raise ValueError("c3x.encode: NaN has no C3x representation")
-        return _encode_v(x, code)
+        return np.asarray(_encode_v(x, code))
     x = float(x)
     if x != x:
         raise ValueError("c3x.encode: NaN has no C3x representation")
-    return int(encode_k(x, code))
+    return encode_k(x, code)
 
 
 def decode(word):
-    """Exact value of memory word(s) as float (float64 array for arrays)."""
+    """Exact value of a memory word [TI §5.3].
+
+    Parameters
+    ----------
+    word : int or ndarray
+        Memory word(s).
+
+    Returns
+    -------
+    float or float64 ndarray
+    """
     if isinstance(word, np.ndarray):
-        return _decode_v(_arr(word))
-    return float(decode_k(_i64(word)))
+        return np.asarray(_decode_v(_arr(word)))
+    return decode_k(_int(word))
 
 
 def decode_reg(reg):
-    """Exact value of register image(s) as float (float64 array for arrays)."""
+    """Exact value of a register image (32 significant bits fit a double) [TI §5.3].
+
+    Parameters
+    ----------
+    reg : int or ndarray
+        Register image(s).
+
+    Returns
+    -------
+    float or float64 ndarray
+    """
     if isinstance(reg, np.ndarray):
-        return _decode_reg_v(_arr(reg))
-    return float(decode_reg_k(_i64(reg)))
+        return np.asarray(_decode_reg_v(_arr(reg)))
+    return decode_reg_k(_int(reg))
 
 
 def from_ieee32_bits(u32):
-    """IEEE-754 single bit pattern(s) -> C3x word(s), TI Table 5-1 [TI §5.4]."""
+    """IEEE-754 single bits -> C3x single word, TI Table 5-1 [TI §5.4].
+
+    Parameters
+    ----------
+    u32 : int or ndarray
+        IEEE single bit pattern(s).
+
+    Returns
+    -------
+    word : int or int64 ndarray
+    """
     return _plain(from_ieee32_bits_k, _from_ieee_v, u32)
 
 
 def to_ieee32_bits(word):
-    """C3x word(s) -> IEEE-754 single bit pattern(s), TI Table 5-2 [TI §5.4]."""
+    """C3x single word -> IEEE-754 single bits, TI Table 5-2 [TI §5.4].
+
+    Parameters
+    ----------
+    word : int or ndarray
+        Memory word(s).
+
+    Returns
+    -------
+    u32 : int or int64 ndarray
+    """
     return _plain(to_ieee32_bits_k, _to_ieee_v, word)
