@@ -562,7 +562,7 @@ def _from_float_array(x: np.ndarray, q: QFormat, rounding: Rounding, overflow: O
     s = np.minimum(-t, 55)  # |mant| < 2**53: shifts past 55 all round alike
     right = _round_shift(mant, np.maximum(s, 1), rounding)
     k = np.clip(t, 0, 63).astype(_U64)
-    left = (mant.view(_U64) << k).view(np.int64)  # exact while t <= 10
+    left = np.where(t > 63, 0, (mant.view(_U64) << k).view(np.int64))  # mod 2**64; exact if t <= 10
     v = np.where(t < 0, right, left)
     huge = (t > 10) & (mant != 0)  # |mant| >= 2**52, so |true raw| >= 2**63
     hi = np.where(huge, mant > 0, v > q.max_raw)
@@ -675,8 +675,8 @@ def _addsub_ops(q: QFormat, overflow: Overflow, low: str, carry: str) -> dict[st
     nw = _words(q.word)
     ops = Counter({low: 1, carry: nw - 1})
     if overflow is Overflow.SATURATE:
-        if q.word == 64:  # sat words from the sign, LDIV after the carry op
-            ops += Counter({"ASH": 1, "XOR": 1, "NOT": 1, "LDIcond": 2})
+        if q.word == 64:  # sat words = sign XOR 0x7FFFFFFF / 0xFFFFFFFF, LDIV after ADDC
+            ops += Counter({"ASH": 1, "XOR": 2, "LDIcond": 2})
         elif q.word != 32:  # 32 bits: ST.OVM = 1 saturates in hardware
             ops += Counter({"CMPI": 2, "LDIcond": 2 * nw})
     ops += _wrap_ops(q.word, overflow)
