@@ -276,7 +276,7 @@ def absf_st(a):
 
 @njit(_R1, **_JIT)
 def rnd_st(a):
-    """RND: round to a single mantissa, nearest, ties toward +inf; Z unchanged [TI §5.8, 13-202]."""
+    """RND: round to a single mantissa, nearest, ties to +inf; Z unchanged [TI §5.8, 13-202]."""
     a &= _M40
     if _is_zero(a):
         return ZERO, ST_UF | ST_LUF      # a zero source underflows
@@ -304,7 +304,7 @@ def norm_st(a):
 
 @njit(_R1, **_JIT)
 def fix_st(a):
-    """FIX: floor(value) as int32, saturating when the exponent exceeds 30; UF = 0 [TI §5.9, 13-99]."""
+    """FIX: floor(value) as int32, saturating for exponents above 30; UF = 0 [TI §5.9, 13-99]."""
     a &= _M40
     if _is_zero(a):
         return 0, ST_Z
@@ -324,7 +324,7 @@ def fix_st(a):
 
 @njit(_R1, **_JIT)
 def float_st(i):
-    """FLOAT: low 32 bits of i as int32, converted exactly; 0 -> ZERO; V = UF = 0 [TI ch. 13 FLOAT]."""
+    """FLOAT: low 32 bits of i as int32, exact; 0 -> ZERO; V = UF = 0 [TI ch. 13 FLOAT]."""
     i = _sext32(i)
     if i == 0:
         return ZERO, ST_Z

@@ -218,6 +218,7 @@ zeros = st.sampled_from([ZERO, 0x80_12345678, 0x80_80000000, 0x80_FFFFFFFF])
 operands = st.one_of(regs, regs, regs, zeros)
 words = st.integers(0, M32)
 normal_words = words.filter(lambda w: w >> 24 != 0x80)
+modes = st.sampled_from(sorted(c3x.ENCODE_MODES))
 
 
 def clamp_exp(e):
@@ -353,7 +354,7 @@ def test_ldf_mem_any_word_equals_oracle_value(w):
     assert value_reg(c3x.ldf(w)) == value_word(w)
 
 
-@given(normal_words, st.sampled_from(sorted(c3x.ENCODE_MODES)))
+@given(normal_words, modes)
 def test_encode_decode_normalized_word_round_trips(w, mode):
     assert c3x.encode(c3x.decode(w), mode) == w
 
@@ -373,7 +374,7 @@ near_ties = st.builds(lambda w, k, s: c3x.decode(w) * (1 + s * 2.0**-k),
                       normal_words, st.integers(23, 26), st.sampled_from([-1, 1]))
 
 
-@given(st.one_of(finite, near_ties, st.floats(-1e-38, 1e-38)), st.sampled_from(sorted(c3x.ENCODE_MODES)))
+@given(st.one_of(finite, near_ties, st.floats(-1e-38, 1e-38)), modes)
 def test_encode_any_mode_matches_exact_oracle(x, mode):
     assert c3x.encode(x, mode) == o_encode(x, mode)
 
@@ -393,7 +394,7 @@ def test_encode_negative_exact_tie_follows_mode(mode, want):
     assert c3x.encode(-(1 + 2.0**-23 + 2.0**-24), mode) == want
 
 
-@given(st.floats(min_value=2.0**128, allow_infinity=True), st.sampled_from(sorted(c3x.ENCODE_MODES)))
+@given(st.floats(min_value=2.0**128, allow_infinity=True), modes)
 def test_encode_above_range_saturates_by_sign(x, mode):
     assert c3x.encode(x, mode) == WORD_MAX
     assert c3x.encode(-x, mode) == WORD_MIN
@@ -911,3 +912,24 @@ def test_encode_kernel_compiled_equals_python(mode):
     rng = np.random.default_rng(RNG_SEED + 5)
     for x in (rng.standard_normal(1500) * np.exp2(rng.integers(-140, 140, 1500))).tolist():
         assert c3x.encode_k(x, mode) == c3x.encode_k.py_func(x, mode)
+
+
+def test_kernels_callable_from_njit_code_give_the_same_bits():
+    from numba import njit
+
+    @njit
+    def mac(x, y, acc):
+        flags = 0
+        for i in range(x.size):
+            p, s1 = c3x.mpyf_st(x[i], y[i])
+            acc, s2 = c3x.addf_st(acc, p)
+            flags |= s1 | s2
+        return c3x.stf_k(acc), flags
+
+    a, b = random_pairs(np.random.default_rng(RNG_SEED + 6), 200)
+    acc, flags = ZERO, 0
+    for x, y in zip(a.tolist(), b.tolist()):
+        p, s1 = c3x.mpyf(x, y, with_flags=True)
+        acc, s2 = c3x.addf(acc, p, with_flags=True)
+        flags |= s1 | s2
+    assert mac(a, b, ZERO) == (c3x.stf(acc), flags)
