@@ -85,3 +85,31 @@ def test_steady_unbalance_response_matches_closed_form_within_2_percent(name):
         want = 1e6 * ecc * r * r / (1 - r * r + 2j * xi * r) * rot90
         assert abs(got - want) / abs(want) < 0.02, (axis, got, want)
         assert abs(abs(got) / abs(want) - 1) < 0.02
+
+
+def test_rig_closed_form_helpers_agree_with_eqs_19_to_29():
+    for rig in rigs.RIGS.values():
+        for axis in range(2):
+            w0, xi = closed_form(rig.rotor, axis)
+            assert math.isclose(rigs.natural_frequency(rig.rotor, axis), w0, rel_tol=1e-12)
+            assert math.isclose(rigs.damping_ratio(rig.rotor, axis), xi, rel_tol=1e-12)
+
+
+def kp_speed_rpm(rec):
+    return 60.0 / np.diff(rec.keyphasor)
+
+
+def test_ramp_up_and_coast_down_profiles_follow_the_motor_model():
+    ramp = protocol.simulate("rotor-kit", "normal", seconds=8.0, seed=1,
+                             profile=protocol.SpeedProfile(kind="ramp", ramp_s=6.0))
+    rpm = kp_speed_rpm(ramp)
+    assert 550 < rpm[0] < 700 and 1450 < rpm[-1] < 1550 and np.all(np.diff(rpm) > -5)
+    coast = protocol.simulate("rotor-kit", "normal", seconds=4.0, seed=1,
+                              profile=protocol.SpeedProfile(kind="coast"))
+    rpm = kp_speed_rpm(coast)
+    # viscous loss only: w(t) = w0 exp(-c_v t / I_p)
+    rig = rigs.get_rig("rotor-kit")
+    tau = rig.rotor.ip_kgm2 / rig.motor.c_viscous
+    t_mid = 0.5 * (coast.keyphasor[1:] + coast.keyphasor[:-1])
+    model = rpm[0] * np.exp(-(t_mid - t_mid[0]) / tau)
+    np.testing.assert_allclose(rpm, model, rtol=0.01)

@@ -21,14 +21,14 @@ PINNED = json.loads((DATA / "ross_jeffcott.json").read_text())
 
 
 def simulator_numbers(rig, unbalance_kgm):
-    """First two natural frequencies (free decay) and the complex 1X (m) at the disc."""
-    poles = free_decay_poles(rig)
+    """Natural frequencies, damping ratios (free decay) and the complex 1X (m) at the disc."""
+    poles = sorted(free_decay_poles(rig))
     ro = dc.replace(rig.rotor, e_residual_m=unbalance_kgm / rig.rotor.mass_kg,
                     beta_residual_rad=0.0)
     rec = protocol.simulate(dc.replace(rig, rotor=ro), "normal", seconds=4.0, seed=2,
                             profile=protocol.SpeedProfile(wander=False))
     (y1, y2), _ = one_x(rec)
-    return sorted(w for w, _ in poles), np.array([y1, y2]) * 1e-6
+    return poles, np.array([y1, y2]) * 1e-6
 
 
 def pinned_1x(entry):
@@ -43,8 +43,9 @@ def test_simulator_matches_pinned_ross_within_2_percent(name):
     assert inputs["mass_kg"] == rig.rotor.mass_kg and inputs["k_bearing"] == list(rig.rotor.k_bearing)
     assert inputs["damping"] == list(rig.rotor.damping)
     assert abs(inputs["k_shaft"] / rig.rotor.k_shaft - 1) < 1e-12
-    wn, resp = simulator_numbers(rig, inputs["unbalance_kgm"])
-    np.testing.assert_allclose(wn, entry["wn_rad_s"], rtol=0.02)
+    poles, resp = simulator_numbers(rig, inputs["unbalance_kgm"])
+    np.testing.assert_allclose([w for w, _ in poles], entry["wn_rad_s"], rtol=0.02)
+    np.testing.assert_allclose([xi for _, xi in poles], entry["damping_ratio"], rtol=0.02)
     want = pinned_1x(entry)
     assert np.all(np.abs(resp - want) / np.abs(want) < 0.02), (resp, want)
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-__all__ = ["P_NAMES", "N_PARAMS", "ModelSetup", "integrate", "pidx"]
+__all__ = ["P_NAMES", "N_PARAMS", "ModelSetup", "integrate"]
 
 P_NAMES = (
     "M", "K1", "K2", "D1", "D2", "G", "IP", "CM", "CV", "CQ", "ECC", "BETA",
@@ -28,11 +28,6 @@ P_NAMES = (
 N_PARAMS = len(P_NAMES)
 (M, K1, K2, D1, D2, G, IP, CM, CV, CQ, ECC, BETA, KINK, K2SOFT, FP1, FP2, MA1, MA2, MA3,
  MPSI, N0, KC, ED, WD, PSID, MU, RDISC, VD, YREF2, VEPS, FBP, NBLADE) = range(N_PARAMS)
-
-
-def pidx(name: str) -> int:
-    """Index of parameter ``name`` in the vector."""
-    return P_NAMES.index(name)
 
 
 @dataclass
