@@ -1,10 +1,13 @@
 """Restarts: the same seed gives the same file bytes; another seed or restart differs."""
 
+import dataclasses as dc
+
 import numpy as np
 import pytest
 
+from host.errors import RecordingError
 from host.recording import read_recording, write_recording
-from host.sim import protocol_runs, simulate, simulate_protocol
+from host.sim import get_rig, protocol_runs, simulate, simulate_protocol
 
 
 def test_same_seed_gives_identical_file_bytes(tmp_path):
@@ -37,3 +40,14 @@ def test_protocol_writes_one_valid_file_per_condition_and_restart(tmp_path):
 def test_unknown_condition_for_rig_is_rejected():
     with pytest.raises(ValueError, match="disturbance"):
         simulate("fan", "disturbance", seconds=1.0)
+
+
+def test_adc_clipping_is_counted_and_flagged(tmp_path):
+    rig = get_rig("rotor-kit")
+    small = dc.replace(rig, adc=dc.replace(rig.adc, full_scale_v=0.1))   # +-12.7 um
+    rec = simulate(small, "imbalance", seconds=1.0, seed=1)
+    assert int(rec.metadata["adc_clipped_y1"]) > 0
+    assert rec.y1.max() <= 0.1 / 7.87e-3 + 1e-9
+    path = write_recording(rec, tmp_path / "clipped.csv")
+    with pytest.raises(RecordingError, match="clipped"):
+        read_recording(path, allow_clipped=False)
