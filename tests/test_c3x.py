@@ -19,9 +19,9 @@ from dsp.c3x import (
     WORD_ZERO, ZERO,
 )
 
-settings.register_profile(
-    "c3x", max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-settings.load_profile("c3x")
+# local to this file (no global profile): sized to keep the file well under a minute
+PROP = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+PROP_CORE = settings(PROP, max_examples=1000)   # the ADDF/SUBF/MPYF oracle comparisons
 
 M32 = 0xFFFFFFFF
 OVF = ST_V | ST_LV
@@ -344,26 +344,31 @@ def test_stf_ext_positive_drops_low_eight_bits():
     assert c3x.stf(0x00_000000FF) == 0x00000000
 
 
+@PROP
 @given(normal_words)
 def test_stf_ldf_normalized_word_round_trips(w):
     assert c3x.stf(c3x.ldf(w)) == w
 
 
+@PROP
 @given(words)
 def test_ldf_mem_any_word_equals_oracle_value(w):
     assert value_reg(c3x.ldf(w)) == value_word(w)
 
 
+@PROP
 @given(normal_words, modes)
 def test_encode_decode_normalized_word_round_trips(w, mode):
     assert c3x.encode(c3x.decode(w), mode) == w
 
 
+@PROP
 @given(words)
 def test_decode_single_any_word_is_exact(w):
     assert Fraction(c3x.decode(w)) == value_word(w)
 
 
+@PROP
 @given(regs)
 def test_decode_reg_any_image_is_exact(r):
     assert Fraction(c3x.decode_reg(r)) == value_reg(r)
@@ -374,6 +379,7 @@ near_ties = st.builds(lambda w, k, s: c3x.decode(w) * (1 + s * 2.0**-k),
                       normal_words, st.integers(23, 26), st.sampled_from([-1, 1]))
 
 
+@PROP
 @given(st.one_of(finite, near_ties, st.floats(-1e-38, 1e-38)), modes)
 def test_encode_any_mode_matches_exact_oracle(x, mode):
     assert c3x.encode(x, mode) == o_encode(x, mode)
@@ -394,6 +400,7 @@ def test_encode_negative_exact_tie_follows_mode(mode, want):
     assert c3x.encode(-(1 + 2.0**-23 + 2.0**-24), mode) == want
 
 
+@PROP
 @given(st.floats(min_value=2.0**128, allow_infinity=True), modes)
 def test_encode_above_range_saturates_by_sign(x, mode):
     assert c3x.encode(x, mode) == WORD_MAX
@@ -408,6 +415,7 @@ def test_encode_minus_two_to_128_is_representable():
     assert c3x.encode(-(2.0**128)) == WORD_MIN
 
 
+@PROP
 @given(st.floats(min_value=0.0, max_value=2.0**-128, exclude_max=True))
 def test_encode_below_range_flushes_to_zero(x):
     assert c3x.encode(x) == WORD_ZERO
@@ -435,6 +443,7 @@ def ieee_value(u):
     return float(np.array([u], dtype=np.uint32).view(np.float32)[0])
 
 
+@PROP
 @given(words.filter(lambda u: 0 < (u >> 23) & 0xFF < 255))
 def test_from_ieee32_bits_normal_maps_exactly(u):
     assert value_word(c3x.from_ieee32_bits(u)) == Fraction(ieee_value(u))
@@ -449,6 +458,7 @@ def test_from_ieee32_bits_table_5_1_case(u, word):
     assert c3x.from_ieee32_bits(u) == word
 
 
+@PROP
 @given(words.filter(lambda w: sexp(w, 24) >= -126 and w != WORD_MIN))
 def test_to_ieee32_bits_in_range_word_maps_exactly(w):
     assert Fraction(ieee_value(c3x.to_ieee32_bits(w))) == value_word(w)
@@ -667,12 +677,29 @@ def test_subf_ext_exponent_gap_32_larger_subtrahend_gives_negation_u1():
     assert c3x.subf(reg(2.0**-40), reg(1.0), with_flags=True) == (0xFF_80000000, ST_N)
 
 
-@pytest.mark.parametrize("junk", [0x80_12345678, 0x80_80000000, 0x80_FFFFFFFF])
-def test_addf_ext_malformed_zero_operand_is_canonical_zero_u2(junk):
+MALFORMED_ZEROS = [0x80_12345678, 0x80_80000000, 0x80_FFFFFFFF]
+
+
+@pytest.mark.parametrize("junk", MALFORMED_ZEROS)
+def test_addf_ext_malformed_zero_operand_returns_other_operand_u2(junk):
     assert c3x.addf(junk, reg(1.5), with_flags=True) == (reg(1.5), 0)
     assert c3x.addf(reg(1.5), junk, with_flags=True) == (reg(1.5), 0)
+
+
+@pytest.mark.parametrize("junk", MALFORMED_ZEROS)
+def test_addf_ext_two_malformed_zeros_give_canonical_zero_u2(junk):
     assert c3x.addf(junk, junk, with_flags=True) == (ZERO, ST_Z)
+
+
+@pytest.mark.parametrize("junk", MALFORMED_ZEROS)
+def test_subf_ext_malformed_zero_is_value_zero_u2(junk):
     assert c3x.subf(junk, junk, with_flags=True) == (ZERO, ST_Z)
+    assert c3x.subf(reg(1.5), junk, with_flags=True) == (reg(1.5), 0)
+    assert c3x.subf(junk, reg(1.5), with_flags=True) == (reg(-1.5), ST_N)
+
+
+@pytest.mark.parametrize("junk", MALFORMED_ZEROS)
+def test_mpyf_ext_malformed_zero_operand_gives_canonical_zero_u2(junk):
     assert c3x.mpyf(junk, reg(3.0), with_flags=True) == (ZERO, ST_Z)
 
 
@@ -686,21 +713,25 @@ def test_subf_ext_aligns_before_subtracting_u3():
 # properties: exact oracle, §3 bounds, symmetry
 
 
+@PROP_CORE
 @given(pairs())
 def test_addf_ext_random_operands_match_oracle(ab):
     assert c3x.addf(*ab, with_flags=True) == o_addsub(*ab, +1)
 
 
+@PROP_CORE
 @given(pairs())
 def test_subf_ext_random_operands_match_oracle(ab):
     assert c3x.subf(*ab, with_flags=True) == o_addsub(*ab, -1)
 
 
+@PROP
 @given(pairs())
 def test_cmpf_ext_random_operands_give_subf_flags(ab):
     assert c3x.cmpf(*ab) == o_addsub(*ab, -1)[1]
 
 
+@PROP_CORE
 @given(operands, operands)
 def test_mpyf_ext_random_operands_match_oracle(a, b):
     assert c3x.mpyf(a, b, with_flags=True) == o_mpyf(a, b)
@@ -708,22 +739,26 @@ def test_mpyf_ext_random_operands_match_oracle(a, b):
 
 @pytest.mark.parametrize("name, oracle", [("negf", o_negf), ("absf", o_absf), ("rnd", o_rnd),
                                           ("norm", o_norm), ("fix", o_fix)])
+@PROP
 @given(a=operands)
 def test_unary_ext_random_operand_matches_oracle(name, oracle, a):
     assert getattr(c3x, name)(a, with_flags=True) == oracle(a)
 
 
+@PROP
 @given(st.one_of(st.integers(-2**31, 2**31 - 1), st.integers(0, M32)))
 def test_float_int_random_matches_oracle(i):
     assert c3x.float_(i, with_flags=True) == o_float(i)
 
 
+@PROP
 @given(pairs())
 def test_addf_ext_commutative(ab):
     a, b = ab
     assert c3x.addf(a, b, with_flags=True) == c3x.addf(b, a, with_flags=True)
 
 
+@PROP
 @given(operands, operands)
 def test_mpyf_ext_commutative(a, b):
     assert c3x.mpyf(a, b, with_flags=True) == c3x.mpyf(b, a, with_flags=True)
@@ -743,6 +778,7 @@ def gap_below_32(a, b):
     return abs(sexp(a, 32) - sexp(b, 32)) < 32
 
 
+@PROP
 @given(pairs().filter(lambda ab: gap_below_32(*ab)))
 def test_addf_ext_error_within_truncation_bound(ab):
     """§3: exact - R in [0, 2**k) ulp, k = normalization left shift (no guard bits)."""
@@ -754,6 +790,7 @@ def test_addf_ext_error_within_truncation_bound(ab):
         assert 0 <= err < 2**k
 
 
+@PROP
 @given(pairs().filter(lambda ab: gap_below_32(*ab)))
 def test_subf_ext_error_within_truncation_bound(ab):
     """§3: exact - R in (-2**k, 2**k) ulp."""
@@ -765,6 +802,7 @@ def test_subf_ext_error_within_truncation_bound(ab):
         assert -(2**k) < err < 2**k
 
 
+@PROP
 @given(regs, regs)
 def test_mpyf_ext_error_within_truncation_bound(a, b):
     """§3: exact - R in [0, 1) ulp of the product of the truncated 24-bit operands."""
@@ -774,6 +812,7 @@ def test_mpyf_ext_error_within_truncation_bound(a, b):
         assert 0 <= err < 1
 
 
+@PROP
 @given(st.integers(127 - 40, 127), mans, st.integers(127 - 40, 127), mans)
 def test_mpyf_ext_large_exponents_saturate_by_sign(ea, ma, eb, mb):
     a, b = ((ea & 0xFF) << 32) | ma, ((eb & 0xFF) << 32) | mb
@@ -782,6 +821,7 @@ def test_mpyf_ext_large_exponents_saturate_by_sign(ea, ma, eb, mb):
     assert st_ & OVF == OVF
 
 
+@PROP
 @given(st.integers(-127, -127 + 40), mans, st.integers(-127, -127 + 40), mans)
 def test_mpyf_ext_small_exponents_flush_to_zero(ea, ma, eb, mb):
     a, b = ((ea & 0xFF) << 32) | ma, ((eb & 0xFF) << 32) | mb
