@@ -238,7 +238,7 @@ def sub(a, b, q: QFormat, overflow: Overflow, status: FixedStatus | None = None)
 def neg(a, q: QFormat, overflow: Overflow, status: FixedStatus | None = None):
     """``-a`` in format ``q`` (only ``-min_raw`` overflows)."""
     x = _check(a, q)
-    s, n = _fit_sum(0, x, -1, q, overflow)
+    s, n = _fit_sum(0, x, -1, q, overflow)  # -Qm.n -> Q(m+1).n -> Qm.n (SAT|WRAP)
     return _finish(s, n, status, "neg")
 
 
@@ -250,8 +250,8 @@ def mul(a, b, qa: QFormat, qb: QFormat, dst: QFormat, rounding: Rounding,
     ``fa + fb - dst.frac`` with ``rounding`` and fit with ``overflow``.
     """
     x, y = _check(a, qa), _check(b, qb)
-    p = _product(x, y, qa.word + qb.word)
-    r, n = _requant(p, qa.frac + qb.frac - dst.frac, dst, rounding, overflow)
+    p = _product(x, y, qa.word + qb.word)  # Qma.fa x Qmb.fb -> Q(ma+mb).(fa+fb), exact
+    r, n = _requant(p, qa.frac + qb.frac - dst.frac, dst, rounding, overflow)  # -> dst
     return _finish(r, n, status, "mul")
 
 
@@ -267,11 +267,11 @@ def mac(acc, a, b, qacc: QFormat, qa: QFormat, qb: QFormat, rounding: Rounding,
     bits = qa.word + qb.word
     p = _product(x, y, bits)
     shift = qa.frac + qb.frac - qacc.frac
-    if shift > 0:  # Q(wa+wb).(fa+fb) -> rounding -> Q.(facc), exact width shrinks
+    if shift > 0:  # Q(ma+mb).(fa+fb) -> rounding -> Q(ma+mb).facc, no range check
         p = _round_shift(_widen_for_shift(p, shift), shift, rounding)
-    elif shift < 0:  # Q.(fa+fb) -> << -> Q.(facc), exact
+    elif shift < 0:  # Q(ma+mb).(fa+fb) -> << -> Q(ma+mb).facc, exact
         p = (_lift(p) if bits - shift > 64 else p) << -shift
-    s, n = _fit_sum(z, p, 1, qacc, overflow)
+    s, n = _fit_sum(z, p, 1, qacc, overflow)  # Qacc + product -> exact -> Qacc (SAT|WRAP)
     return _finish(s, n, status, "mac")
 
 
@@ -279,14 +279,14 @@ def shift_left(a, count: int, q: QFormat, overflow: Overflow,
                status: FixedStatus | None = None):
     """``a * 2**count`` in format ``q`` (exact bits, overflow per ``overflow``)."""
     x = _check(a, q)
-    y, n = _requant(x, -_count_arg(count), q, Rounding.FLOOR, overflow)
+    y, n = _requant(x, -_count_arg(count), q, Rounding.FLOOR, overflow)  # Qm.n -> Q(m+c).n -> Qm.n
     return _finish(y, n, status, "shift_left")
 
 
 def shift_right(a, count: int, q: QFormat, rounding: Rounding):
     """``a * 2**-count`` in format ``q``, rounded; it cannot overflow."""
     x = _check(a, q)
-    y, _ = _requant(x, _count_arg(count), q, rounding, Overflow.SATURATE)
+    y, _ = _requant(x, _count_arg(count), q, rounding, Overflow.SATURATE)  # Qm.(n+c) -> Qm.n
     return _lower(y)
 
 
@@ -295,8 +295,8 @@ def compare(a, b, qa: QFormat, qb: QFormat | None = None):
     qb = qa if qb is None else qb
     x, y = _check(a, qa), _check(b, qb)
     f = max(qa.frac, qb.frac)
-    x = _align(x, f - qa.frac, qa.word)
-    y = _align(y, f - qb.frac, qb.word)
+    x = _align(x, f - qa.frac, qa.word)  # Qma.fa -> << -> Qma.f, exact
+    y = _align(y, f - qb.frac, qb.word)  # Qmb.fb -> << -> Qmb.f, exact
     gt, lt = x > y, x < y
     if isinstance(gt, np.ndarray):
         return gt.astype(np.int64) - lt.astype(np.int64)
@@ -368,7 +368,10 @@ def quantize_ops(src_word: int, src_frac: int, dst: QFormat, rounding: Rounding,
     if excess == 0 and shift > 0 and rounding not in (Rounding.FLOOR, Rounding.TOWARD_ZERO):
         excess = 1  # rounding up from the largest value can carry out
     if overflow is Overflow.SATURATE and excess > 0:
-        ops += Counter({"ASH": 1, "CMPI": 2 * -(-excess // 32), "LDIcond": 2 * nd})
+        if excess <= 32 * nd - dst.word:  # excess bits still in the result registers
+            ops += Counter({"CMPI": 2, "LDIcond": 2 * nd})
+        else:  # ASH3 the bits above the destination out of the source, test them
+            ops += Counter({"ASH": 1, "CMPI": 2 * -(-excess // 32), "LDIcond": 2 * nd})
     elif overflow is Overflow.WRAP and excess > 0:
         ops += _wrap_ops(dst.word, overflow)
     return _clean(ops)
@@ -475,7 +478,7 @@ def _align(x, shift: int, word: int):
 
 def _round_shift(x, s: int, rounding: Rounding):
     """``x * 2**-s`` rounded to an integer, ``s >= 1`` (int64 needs s <= 62)."""
-    q = x >> s  # floor
+    q = x >> s  # Qm.(n+s) -> floor -> Qm.n
     if rounding is Rounding.FLOOR:
         return q
     rem, half = x & ((1 << s) - 1), 1 << (s - 1)  # 0 <= rem < 2**s
@@ -496,7 +499,9 @@ def _requant(x, shift: int, dst: QFormat, rounding: Rounding, overflow: Overflow
         return _fit(_round_shift(_widen_for_shift(x, shift), shift, rounding), dst, overflow)
     if shift < 0 and _is_i64(x):
         return _shl_fit64(x, -shift, dst, overflow)
-    return _fit(x << -shift if shift else x, dst, overflow)
+    if shift == 0:
+        return _fit(x.copy() if isinstance(x, np.ndarray) else x, dst, overflow)
+    return _fit(x << -shift, dst, overflow)  # Q.n -> << -> Q.(n-shift), exact Python ints
 
 
 def _fit(x, q: QFormat, overflow: Overflow):
@@ -515,7 +520,7 @@ def _select(v, q: QFormat, overflow: Overflow, hi, lo):
 def _wrap(v, word: int):
     """Two's-complement wrap to ``word`` bits (sign-extend the low bits)."""
     if _is_i64(v):
-        up = _U64(64 - word)
+        up = _U64(64 - word)  # keep the low `word` bits, sign-extend from bit word-1
         return (v.view(_U64) << up).view(np.int64) >> np.int64(64 - word)
     half = 1 << (word - 1)
     return ((v + half) & ((1 << word) - 1)) - half
@@ -528,7 +533,7 @@ def _shl_fit64(x, k: int, q: QFormat, overflow: Overflow):
     if k >= 64:
         shifted = np.zeros_like(x)
     else:
-        shifted = (x.view(_U64) << _U64(k)).view(np.int64)  # exact mod 2**64
+        shifted = (x.view(_U64) << _U64(k)).view(np.int64)  # Q.n -> << k -> Q.(n+k) mod 2**64
     return _select(shifted, q, overflow, hi, lo)
 
 

@@ -590,8 +590,9 @@ def test_quantize_ops_q2_62_to_q1_31_half_up_sat():
         "ADDI": 1, "ADDC": 1, "LSH": 2, "OR": 1, "ASH": 1, "CMPI": 2, "LDIcond": 2}
 
 
-def test_quantize_ops_q2_30_to_q1_15_floor_is_one_ash_plus_sat():
-    assert quantize_ops(32, 30, Q15, Rounding.FLOOR, SAT) == {"ASH": 2, "CMPI": 2, "LDIcond": 2}
+def test_quantize_ops_q2_30_to_q1_15_floor_is_one_ash_plus_clamp():
+    # Q2.30 -> ASH -15 -> Q17.15 in one register -> CMPI/LDIcond both bounds -> Q1.15
+    assert quantize_ops(32, 30, Q15, Rounding.FLOOR, SAT) == {"ASH": 1, "CMPI": 2, "LDIcond": 2}
     assert quantize_ops(32, 30, Q15, Rounding.FLOOR, WRAP) == {"ASH": 3}
 
 
