@@ -5,7 +5,9 @@ form so that its states are the filtered signal and its first n-1 time derivativ
 paper ref. 23).  The prototype is Butterworth with cutoff ``cutoff`` rad/s (the paper: 4th order,
 2*pi*200 rad/s); it is discretized at the sample rate ``fs`` *exactly* for a zero-order-hold
 input (matrix exponential; DESIGN.md "The paper, read as an engineer") or, optionally, by the
-bilinear (Tustin) rule.
+bilinear (Tustin) rule or exactly for a piecewise-linear input (first-order hold, 'foh').  FOH
+removes most of the hold's error on the derivative states (docs/kernels.md: at 2 kHz with the
+200 Hz SVF the identified xi bias drops from +6.4% to +0.2%) for n more output rows per sample.
 
 Scaling.  The states are held in normalised time tau = cutoff * t:
 ``x[j] = y_F^(j) / cutoff**j``, so every coefficient and state is O(1) whatever the cutoff -- a
@@ -21,7 +23,7 @@ Register / memory schedule of :func:`svf_step` (C3x)
     registers: u (1), accumulator (1), product (1) -- 3 of 8, no spills.  Per row i:
     ``acc = Bd[i]*u; acc += Ad[i, j]*x[j]`` (MPYF with both operands from memory, ADDF), STF.
     Counts per call (ZOH): n*(n+1) MPYF, n*n ADDF, n*(2n+1) LDF, n STF.
-    Bilinear adds the output rows: n*(n+1) MPYF, n*n ADDF, n*(2n+1) LDF, n STF.
+    Bilinear and FOH add the output rows: n*(n+1) MPYF, n*n ADDF, n*(2n+1) LDF, n STF.
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ __all__ = [
 ]
 
 DEFAULT_CUTOFF = 2.0 * np.pi * 200.0
-_METHODS = ("zoh", "bilinear")
+_METHODS = ("zoh", "bilinear", "foh")
 
 
 @dataclass(frozen=True)
@@ -109,8 +111,9 @@ def svf_design(*, order: int = 4, cutoff: float = DEFAULT_CUTOFF, fs: float = 20
         Butterworth cutoff in rad/s (paper: 2*pi*200).
     fs : float
         Sample rate in Hz.
-    method : {'zoh', 'bilinear'}
-        Exact zero-order-hold discretization (matrix exponential) or Tustin.
+    method : {'zoh', 'bilinear', 'foh'}
+        Exact zero-order-hold discretization (matrix exponential), Tustin, or exact
+        first-order hold (scipy.signal.cont2discrete).
 
     Returns
     -------
@@ -138,7 +141,7 @@ def svf_design(*, order: int = 4, cutoff: float = DEFAULT_CUTOFF, fs: float = 20
         c_d = d_d = None
     else:
         a_d, b2, c2, d2, _ = scipy.signal.cont2discrete(
-            (a_c, b_c[:, None], np.eye(n), np.zeros((n, 1))), h, method="bilinear")
+            (a_c, b_c[:, None], np.eye(n), np.zeros((n, 1))), h, method=method)
         b_d, c_d, d_d = b2[:, 0], c2, d2[:, 0]
     return SvfDesign(n, float(cutoff), float(fs), method, f, a_d, b_d, c_d, d_d,
                      float(cutoff) ** np.arange(n))

@@ -64,14 +64,15 @@ def test_ar_poles_to_continuous_inverts_sampled_poles():
     np.testing.assert_allclose([w0, xi], [W0, XI], rtol=1e-12)
 
 
+@pytest.mark.parametrize("method", ["zoh", "foh"])
 @pytest.mark.parametrize("fs, cutoff_hz, tol", [(2000.0, 200.0, (0.005, 0.10, 0.01)),
                                                 (200.0, 30.0, (0.01, 0.10, 0.05))])
-def test_ct_reference_identifies_runup(fs, cutoff_hz, tol):
-    cfg = chain.CtConfig(fs=fs, cutoff=2 * np.pi * cutoff_hz)
+def test_ct_reference_identifies_runup(fs, cutoff_hz, tol, method):
+    cfg = chain.CtConfig(fs=fs, cutoff=2 * np.pi * cutoff_hz, method=method)
     theta = chain.ct_reference(jeffcott_runup(fs=fs), cfg)
     for probe in (1, 2):
         err = _errors(theta[-1, probe - 1], probe, cfg.cutoff)
-        print(f"fs={fs:g} svf={cutoff_hz:g} Hz probe {probe}: w0 {err[0]:+.3%} "
+        print(f"{method} fs={fs:g} svf={cutoff_hz:g} Hz probe {probe}: w0 {err[0]:+.3%} "
               f"xi {err[1]:+.2%} e {err[2]:+.3%}")
         assert all(abs(x) <= t for x, t in zip(err, tol)), err
 

@@ -33,16 +33,17 @@ def test_svf_zoh_float64_matches_scipy_within_1e12_relative():
     assert np.all(rel < 1e-12)
 
 
+@pytest.mark.parametrize("method", ["bilinear", "foh"])
 @pytest.mark.parametrize("order", [1, 2, 3, 5])
-def test_svf_bilinear_float64_matches_scipy_in_normalised_time(order):
+def test_svf_bilinear_foh_float64_match_scipy_in_normalised_time(order, method):
     """Normalised time (cutoff 1 rad/s) keeps scipy's tf path well conditioned (rcond ~ 1)."""
     rng = np.random.default_rng(order)
     x = rng.standard_normal(300)
     fs = 200.0 / (2 * np.pi * 30)                        # 200 Hz sampling, 30 Hz cutoff
-    design = svf.svf_design(order=order, cutoff=1.0, fs=fs, method="bilinear")
+    design = svf.svf_design(order=order, cutoff=1.0, fs=fs, method=method)
     ar = make_arith("float64")
     got = svf.svf_run(x, svf.svf_coeffs(design, ar=ar), ar=ar)
-    want = _scipy_derivatives(x, order=order, cutoff=1.0, fs=fs, method="bilinear")
+    want = _scipy_derivatives(x, order=order, cutoff=1.0, fs=fs, method=method)
     rel = np.max(np.abs(got - want), axis=0) / np.max(np.abs(want), axis=0)
     assert np.all(rel < 1e-12), rel
 
