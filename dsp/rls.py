@@ -21,12 +21,14 @@ needs it, like the branch the firmware takes.
 
 Register / memory schedule of :func:`rls_step` (C3x; d = len(psi))
     memory: theta (d words), P (d(d+1)/2 words), h (d scratch words: a spill);
-    phase 1 (d+2 registers): psi in R0..R(d-1), accumulator, product.  eps and den accumulate
-      in the same two registers after h; psi is dead after den.  d <= 6 fits the 8 registers.
+    phase 1 (d+2 registers): psi in R0..R(d-1), accumulator, product.  eps is computed first
+      and stored at once (it is the kernel's output word anyway), then each h_i, then den in
+      the accumulator; psi is dead after den.  d <= 6 fits the 8 registers.
     h spill: h_i is STF'ed as soon as it is complete and reloaded as a memory operand (d STF,
       d(d+5)/2 LDF of h per call); on c3x the STF truncates h to a single -- that is the
       firmware's arithmetic.
-    recip(den) (dsp.elementary.recip) uses its own 4 registers while only eps is live.
+    recip(den) (dsp.elementary.recip) uses its own 4 registers while nothing else is live;
+      eps is reloaded once (LDF) for phase 3.
     phase 3 (6 registers): r = 1/den, eps, 1/lam, g_i, product, trace accumulator.
     With lam = 1 the 1/lam multiplies are not executed.
 """
@@ -131,10 +133,11 @@ def rls_step(state: RlsState, psi: list, y, *, lam: float, ar,
     check_words("psi", psi, length=d)
     check_words("y", y)
     regs = [ar.load(w) for w in psi]
-    h = [ar.store(_dot(ar, [state.p[_slot(d, i, j)] for j in range(d)], regs)) for i in range(d)]
     eps = ar.load(y)
     for th, ps in zip(state.theta, regs):
         eps = ar.sub(eps, ar.mul(ps, ar.load(th)))
+    eps_w = ar.store(eps)
+    h = [ar.store(_dot(ar, [state.p[_slot(d, i, j)] for j in range(d)], regs)) for i in range(d)]
     den = ar.const(lam)
     for ps, hw in zip(regs, h):
         den = ar.mac(den, ps, ar.load(hw))
@@ -142,7 +145,7 @@ def rls_step(state: RlsState, psi: list, y, *, lam: float, ar,
     if np.any(bad):
         den = ar.where(bad, ar.const(1.0), den)
     old_theta = state.theta
-    trace = _update(state, h, ar.recip(den), eps, lam, ar)
+    trace = _update(state, h, ar.recip(den), ar.load(eps_w), lam, ar)
     if np.any(bad):
         state.theta = [ar.store(ar.where(bad, ar.load(o), ar.load(n)))
                        for o, n in zip(old_theta, state.theta)]
@@ -153,7 +156,7 @@ def rls_step(state: RlsState, psi: list, y, *, lam: float, ar,
         if np.any(big):
             _reset_p(state, big, ar)
             state.resets = state.resets + big
-    return state, ar.store(eps)
+    return state, eps_w
 
 
 def _dot(ar, words, regs):
