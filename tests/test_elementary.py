@@ -118,3 +118,60 @@ def test_exp_overflow_is_counted_not_silent():
     r = ar.exp(ar.const(200.0))
     assert not math.isfinite(float(r)) or float(r) >= ar.huge
     assert ar.events["overflow"] >= 1
+
+
+# ---- fixed point: absolute error in LSBs of the working format --------------------------------
+#
+# Q8.24 (lsb = 2**-24, range [-128, 128)), HALF_UP rounding: every requantize costs <= 1/2 lsb.
+# recip  the last Newton-Raphson step y (2 - a y): the 1/2-lsb error of a*y is multiplied by y,
+#        the final product adds 1/2 lsb, the 2 - a*y subtraction is exact -> (1 + |y|) lsb;
+#        a factor 2 for the second-to-last step's residual, which the last step only halves
+#        near the range ends -> (1 + 2|y|) lsb.
+# rsqrt  r = y (1.5 - q), q = h y**2, so dr = y dq (the NR map is flat at its fixed point, so
+#        the incoming error of y drops out): dq = y**2 dh + h d(y*y) + 1/2 <= 1/(2a) + a/4 + 1/2
+#        (h = a/2 and y*y each rounded by 1/2 lsb), and the final product adds 1/2 -> with
+#        y = a**-1/2: (1 + y (1/(2a) + a/4 + 1)) lsb.
+# sqrt   a * rsqrt(a): |a| times the rsqrt bound, + 1/2 lsb.
+# exp    reduction (n*LO rounded) 1 lsb, Horner with 10 quantized coefficients <= 11 lsb, then the
+#        2**n shift multiplies the error by 2**n (n > 0) -> (12 * 2**max(n, 0) + 1) lsb.
+# sin    k*LO costs 1/2 lsb per turn, t = r/2pi costs (1/2 + pi/2) lsb in t, i.e. 2 pi x that in
+#  cos   the sine; Horner in t**2 and the final *t stay below 8 lsb -> (24 + |a|/4) lsb.
+LSB = 2.0**-24
+
+
+def _rsqrt_lsb(a):
+    return 1 + (1 / (2 * a) + a / 4 + 1) / np.sqrt(a)
+
+
+def _fixed_bounds(name, x):
+    if name == "recip":
+        return 1 + 2 * np.abs(1 / x)
+    if name == "rsqrt":
+        return _rsqrt_lsb(x)
+    if name == "sqrt":
+        return 0.5 + x * _rsqrt_lsb(x)
+    if name == "exp":
+        return 12 * 2.0 ** np.maximum(np.floor(x / math.log(2)), 0) + 1
+    return 24 + np.abs(x) / 4
+
+
+FIXED_CASES = [
+    ("recip", lambda rng: rng.choice([-1, 1], N) * np.exp(rng.uniform(math.log(0.05), math.log(100), N)), lambda x: 1 / x),
+    ("rsqrt", lambda rng: np.exp(rng.uniform(math.log(0.01), math.log(100), N)), lambda x: 1 / np.sqrt(x)),
+    ("sqrt", lambda rng: np.exp(rng.uniform(math.log(0.01), math.log(100), N)), np.sqrt),
+    ("exp", lambda rng: rng.uniform(-5, 4.8, N), np.exp),
+    ("sin", lambda rng: rng.uniform(-30, 30, N), np.sin),
+    ("cos", lambda rng: rng.uniform(-30, 30, N), np.cos),
+]
+
+
+@pytest.mark.parametrize("name, draw, ref", FIXED_CASES, ids=[c[0] for c in FIXED_CASES])
+def test_elementary_fixed_q8_24_within_stated_lsb_bound(name, draw, ref):
+    ar = make_arith("q8.24")
+    got, x = _run(ar, name, draw(np.random.default_rng(7)))
+    err = np.abs(got - ref(x)) / LSB
+    bound = _fixed_bounds(name, x)
+    worst = int(np.argmax(err / bound))
+    print(f"q8.24 {name}: max {err.max():.2f} lsb, rms {np.sqrt(np.mean(err**2)):.2f} lsb")
+    assert np.all(err <= bound), f"q8.24 {name}({x[worst]!r}): {err[worst]:.2f} lsb > {bound[worst]:.2f}"
+    assert ar.events["overflow"] == 0

@@ -1,0 +1,179 @@
+"""Fixed point behind the Arith interface (integer-exact through dsp.fixed).
+
+One Q format per Arith object holds every value (register and memory alike, as a C3x integer
+register or memory word holds it); products are exact in the double-width format and requantized
+to the working format with the object's rounding and overflow rule.  Every primitive charges the
+C3x integer instructions dsp.fixed derives for it (MPYI is 24 x 24 bits: a product of wider words
+costs the 16-bit limb decomposition), and every overflow is counted in ``events['overflow']``.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+
+from dsp import fixed
+from dsp.arith import Arith
+from dsp.fixed import Overflow, QFormat, Rounding
+
+__all__ = ["FixedArith"]
+
+
+class FixedArith(Arith):
+    """Signed fixed point in one Q format, e.g. ``FixedArith(QFormat.parse('q8.24'))``."""
+
+    def __init__(self, q: QFormat, *, rounding: Rounding = Rounding.HALF_UP,
+                 overflow: Overflow = Overflow.SATURATE) -> None:
+        super().__init__()
+        self.q, self.rounding, self.overflow = q, rounding, overflow
+        self.name = str(q).lower()
+        self.status = fixed.FixedStatus()
+        self.huge = fixed.to_float(q.max_raw, q)
+        pw, pf = fixed.product_format(q, q)
+        self._words = -(-q.word // 32)
+        self._ops = {
+            "add": fixed.add_ops(q, overflow), "sub": fixed.sub_ops(q, overflow),
+            "neg": fixed.neg_ops(q, overflow), "cmp": fixed.compare_ops(q),
+            "mul": dict(Counter(fixed.mpy_ops(q, q))
+                        + Counter(fixed.quantize_ops(pw, pf, q, rounding, overflow))),
+        }
+
+    # ---- bookkeeping -----------------------------------------------------------------
+    def _charge(self, kind: str) -> None:
+        for mnemonic, n in self._ops[kind].items():
+            self.count(mnemonic, n)
+
+    def _sync(self, before: int) -> None:
+        if self.status.overflows != before:
+            self.events["overflow"] += self.status.overflows - before
+
+    def _op(self, kind, fn, *args):
+        self._charge(kind)
+        before = self.status.overflows
+        r = fn(*args, status=self.status)
+        self._sync(before)
+        return r
+
+    # ---- memory -----------------------------------------------------------------------
+    def encode(self, x):
+        """float64 -> raw word, by the object's rounding (host side, overflow still counted)."""
+        before = self.status.overflows
+        r = fixed.from_float(np.asarray(x, dtype=np.float64) if np.ndim(x) else float(x),
+                             self.q, self.rounding, self.overflow, self.status)
+        self._sync(before)
+        return r
+
+    def decode(self, word):
+        return fixed.to_float(word, self.q)
+
+    def const(self, x):
+        self.count("LDI", self._words)
+        return self.encode(x)
+
+    def load(self, word):
+        self.count("LDI", self._words)
+        return word
+
+    def store(self, v):
+        self.count("STI", self._words)
+        return v
+
+    def to_float(self, v):
+        return fixed.to_float(v, self.q)
+
+    # ---- arithmetic ---------------------------------------------------------------------
+    def add(self, a, b):
+        return self._op("add", fixed.add, a, b, self.q, self.overflow)
+
+    def sub(self, a, b):
+        return self._op("sub", fixed.sub, a, b, self.q, self.overflow)
+
+    def mul(self, a, b):
+        return self._op("mul", fixed.mul, a, b, self.q, self.q, self.q, self.rounding,
+                        self.overflow)
+
+    def neg(self, a):
+        return self._op("neg", fixed.neg, a, self.q, self.overflow)
+
+    def abs(self, a):
+        """|a|: NEGI under a sign test (only the most negative value overflows)."""
+        return self.where(self.lt(a, 0), self.neg(a), a)
+
+    def lt(self, a, b):
+        self._charge("cmp")
+        return _as_bool(fixed.compare(a, b, self.q) < 0)
+
+    def is_zero(self, a):
+        self._charge("cmp")
+        return _as_bool(np.asarray(a) == 0)
+
+    def where(self, cond, a, b):
+        self.count("LDIcond", self._words)
+        if isinstance(cond, np.ndarray) or isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+            return np.where(cond, a, b).astype(np.int64)
+        return a if cond else b
+
+    def fix(self, a):
+        """floor(a) as int32: an arithmetic right shift by the fraction length, saturated."""
+        self.count("ASH", self._words)
+        i = fixed.shift_right(a, self.q.frac, QFormat(self.q.word, 0), Rounding.FLOOR) \
+            if self.q.frac > 0 else a
+        clipped = np.clip(i, -(2**31), 2**31 - 1)
+        n = int(np.count_nonzero(np.asarray(clipped) != np.asarray(i)))
+        if n:
+            self.events["overflow"] += n
+        return clipped if np.ndim(clipped) else int(clipped)
+
+    def float_(self, i):
+        """int -> Q: a left shift by the fraction length (overflow counted)."""
+        self.count("ASH", self._words)
+        before = self.status.overflows
+        r = fixed.quantize(i, 0, self.q, Rounding.FLOOR, self.overflow, self.status)
+        self._sync(before)
+        return r
+
+    # ---- exponent hooks for dsp.elementary ------------------------------------------------
+    def split_exp(self, a):
+        """a = m 2**e, m in [1, 2) for a > 0: FLOAT, PUSHF, POP, ASH (exponent), ASH (shift)."""
+        for op in ("FLOAT", "PUSHF", "POP", "ASH", "ASH"):
+            self.count(op)
+        e = np.asarray(_bit_length(a), dtype=np.int64) - 1 - self.q.frac
+        m = self._shift(a, -e)
+        return m, (e if e.ndim else int(e))
+
+    def scale2(self, a, n):
+        """a * 2**n by an arithmetic shift (ASH), per element; overflow counted."""
+        self.count("ASH", self._words)
+        return self._shift(a, n)
+
+    def _shift(self, a, n):
+        """a * 2**n with the object's rounding and overflow; n scalar or per element."""
+        n = np.asarray(n, dtype=np.int64)
+        before = self.status.overflows
+        if n.ndim == 0:
+            r = fixed.quantize(a, self.q.frac - int(n), self.q, self.rounding, self.overflow,
+                               self.status)
+        else:
+            r = np.zeros(np.broadcast(np.asarray(a), n).shape, dtype=np.int64)
+            a_b = np.broadcast_to(np.asarray(a, dtype=np.int64), r.shape)
+            for k in np.unique(n):
+                sel = n == k
+                r[sel] = fixed.quantize(np.ascontiguousarray(a_b[sel]), self.q.frac - int(k),
+                                        self.q, self.rounding, self.overflow, self.status)
+        self._sync(before)
+        return r
+
+
+def _bit_length(a):
+    """Bit length of positive raw values, exactly (int64 arrays or Python ints)."""
+    if not isinstance(a, np.ndarray):
+        return max(int(a), 1).bit_length()
+    v = np.maximum(a.astype(np.int64), 1)
+    e = np.frexp(v.astype(np.float64))[1].astype(np.int64)   # may be one too big near 2**k
+    too_big = np.left_shift(np.int64(1), np.minimum(e - 1, 62)) > v
+    return e - too_big.astype(np.int64)
+
+
+def _as_bool(x):
+    return x if np.ndim(x) else bool(x)
