@@ -16,8 +16,8 @@ Conventions
   :class:`Overflow`.
 - Overflow is never silent: each op counts the elements that left the
   destination range into an optional :class:`FixedStatus`.
-- Intermediates that could leave int64 (products wider than 64 bits, shifts by
-  62 bits or more) are computed in Python ints (``object`` arrays) and brought
+- Intermediates that could leave int64 (products wider than 64 bits, right
+  shifts by 63 bits or more) are computed in Python ints (``object`` arrays) and brought
   back to ``int64`` at the end; 64-bit sums use a modular add with an explicit
   carry-out test.
 - ``mpy_ops``/``add_ops``/... give the TMS320C3x integer instructions an op
@@ -457,8 +457,7 @@ def _count_arg(count: int) -> int:
 
 def _product(x, y, bits: int):
     """Exact product; int64 is safe while |p| <= 2**(bits-2) <= 2**62."""
-    if bits > 64 or (isinstance(x, np.ndarray) and x.dtype == object) \
-            or (isinstance(y, np.ndarray) and y.dtype == object):
+    if bits > 64 or _has_object(x, y):  # Q(wa+wb) past int64: Python ints
         return _lift(x) * _lift(y)
     return x * y
 
