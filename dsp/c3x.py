@@ -91,7 +91,10 @@ def _exp(r):
 
 @njit(**_JIT)
 def _man(r):
-    """Q2.31 mantissa M of a register image (implied bit restored) [TI §5.3]."""
+    """Q2.31 mantissa M of a register image.
+
+    The implied bit is restored [TI §5.3].
+    """
     f = r & 0x7FFFFFFF
     if r & 0x80000000:
         return f - 0x1_00000000          # s = 1: M = -2 + f, in [-2**32, -2**31)
@@ -100,7 +103,7 @@ def _man(r):
 
 @njit(**_JIT)
 def _pack(m, e):
-    """Register image from a normalized Q2.31 mantissa and an in-range exponent."""
+    """Register image from a normalized Q2.31 mantissa and exponent."""
     f = m & 0x7FFFFFFF
     if m < 0:
         f |= 0x80000000
@@ -120,7 +123,7 @@ def _bitlen(t):
 
 @njit(**_JIT)
 def _normalize(s, e):
-    """norm(S, E) of reference §3: value S * 2**(E-31), S != 0 -> (reg, st).
+    """norm(S, E) of reference §3: S * 2**(E-31), S != 0 -> (reg, st).
 
     Shifts S to 32 significant bits (sign excluded), right shifts by floor, then saturates on
     exponent overflow and flushes to zero on underflow [TI Fig. 5-16/5-17].
@@ -144,13 +147,13 @@ def _normalize(s, e):
 
 @njit(**_JIT)
 def _is_zero(r):
-    """True when the exponent is -128 (whatever the mantissa bits: decision U2)."""
+    """True when the exponent is -128, whatever the mantissa (U2)."""
     return (r & 0xFF_00000000) == 0x80_00000000
 
 
 @njit(**_JIT)
 def _copy(r):
-    """An operand passed through unchanged, with its N/Z flags (malformed zero -> ZERO, U2)."""
+    """An operand passed through, with its flags (U2: ZERO if zero)."""
     if _is_zero(r):
         return ZERO, ST_Z
     if r & 0x80000000:
@@ -164,7 +167,10 @@ def _copy(r):
 
 @njit(_R1, **_JIT)
 def ldf_st(w):
-    """LDF mem32 -> R: ``man = w[23:0] << 8``; N, Z; V = UF = 0 [TI §5.3, ch. 13 LDF]."""
+    """LDF mem32 -> R, exact.
+
+    ``man = w[23:0] << 8``; N, Z; V = UF = 0 [TI §5.3, ch. 13 LDF].
+    """
     w &= _M32
     r = ((w >> 24) << 32) | ((w & 0xFFFFFF) << 8)    # Q2.23 -> Q2.31 (exact)
     if (w >> 24) == 0x80:
@@ -176,7 +182,10 @@ def ldf_st(w):
 
 @njit(_R1, **_JIT)
 def ldf_imm_st(u):
-    """LDF #imm16: 4-bit exponent, ``e == -8`` is zero whatever the fraction (T6) [TI §5.3]."""
+    """LDF #imm16: short-immediate float -> R.
+
+    4-bit exponent, ``e == -8`` is zero whatever the fraction (T6) [TI §5.3].
+    """
     u &= 0xFFFF
     e = ((u >> 12) ^ 0x8) - 0x8
     if e == -8:
@@ -189,13 +198,19 @@ def ldf_imm_st(u):
 
 @njit(_W1, **_JIT)
 def stf_k(r):
-    """STF R -> mem32: drop the 8 mantissa LSBs (truncation = floor) [TI §5.3]."""
+    """STF R -> mem32, truncating.
+
+    Drop the 8 mantissa LSBs (truncation = floor) [TI §5.3].
+    """
     return (((r >> 32) & 0xFF) << 24) | ((r & _M32) >> 8)    # Q2.31 -> Q2.23 (floor)
 
 
 @njit(_R2, **_JIT)
 def addf_st(a, b):
-    """ADDF: align the smaller-exponent mantissa by floor, add, normalize [TI §5.6, Fig. 5-17]."""
+    """ADDF3 a + b -> (reg, st).
+
+    Align the smaller-exponent mantissa by floor, add, normalize [TI §5.6, Fig. 5-17].
+    """
     a &= _M40
     b &= _M40
     if _is_zero(a):
@@ -216,7 +231,10 @@ def addf_st(a, b):
 
 @njit(_R1, **_JIT)
 def negf_st(a):
-    """NEGF: exact negation, renormalized (may overflow, T3, or underflow, T4) [TI ch. 13 NEGF]."""
+    """NEGF -a -> (reg, st).
+
+    Exact negation, renormalized (may overflow, T3, or underflow, T4) [TI ch. 13 NEGF].
+    """
     a &= _M40
     if _is_zero(a):
         return ZERO, ST_Z
@@ -225,7 +243,10 @@ def negf_st(a):
 
 @njit(_R2, **_JIT)
 def subf_st(a, b):
-    """SUBF3 a - b: align by floor first, then subtract (U3); 0 - b = NEGF(b) (T2) [TI §5.6]."""
+    """SUBF3 a - b -> (reg, st).
+
+    Align by floor first, then subtract (U3); 0 - b = NEGF(b) (T2) [TI §5.6].
+    """
     a &= _M40
     b &= _M40
     if _is_zero(b):
@@ -250,13 +271,19 @@ def subf_st(a, b):
 
 @njit(_S2, **_JIT)
 def cmpf_st(a, b):
-    """CMPF: the status bits of SUBF3 a - b; no result is written [TI §5.6, ch. 13 CMPF]."""
+    """CMPF: status bits of a - b.
+
+    The status bits of SUBF3 a - b; no result is written [TI §5.6, ch. 13 CMPF].
+    """
     return subf_st(a, b)[1]
 
 
 @njit(_R2, **_JIT)
 def mpyf_st(a, b):
-    """MPYF: 24x24-bit product of the truncated mantissas, normalized [TI §5.5, Fig. 5-16]."""
+    """MPYF3 a * b -> (reg, st).
+
+    24x24-bit product of the truncated mantissas, normalized [TI §5.5, Fig. 5-16].
+    """
     a &= _M40
     b &= _M40
     if _is_zero(a) or _is_zero(b):
@@ -267,7 +294,10 @@ def mpyf_st(a, b):
 
 @njit(_R1, **_JIT)
 def absf_st(a):
-    """ABSF: exact |value|; |-2**128| overflows to SAT_POS with V [TI ch. 13 ABSF]."""
+    """ABSF |a| -> (reg, st).
+
+    Exact |value|; |-2**128| overflows to SAT_POS with V [TI ch. 13 ABSF].
+    """
     a &= _M40
     if _is_zero(a):
         return ZERO, ST_Z
@@ -276,7 +306,10 @@ def absf_st(a):
 
 @njit(_R1, **_JIT)
 def rnd_st(a):
-    """RND: round to a single mantissa, nearest, ties to +inf; Z unchanged [TI §5.8, 13-202]."""
+    """RND to single precision -> (reg, st).
+
+    Round to a single mantissa, nearest, ties to +inf; Z unchanged [TI §5.8, 13-202].
+    """
     a &= _M40
     if _is_zero(a):
         return ZERO, ST_UF | ST_LUF      # a zero source underflows
@@ -289,7 +322,9 @@ def rnd_st(a):
 
 @njit(_R1, **_JIT)
 def norm_st(a):
-    """NORM: mantissa as a plain Q1.31 number (no implied bit), normalized (T5) [TI §5.7, 13-182].
+    """NORM of an unnormalized mantissa -> (reg, st).
+
+    Mantissa as a plain Q1.31 number (no implied bit), normalized (T5) [TI §5.7, 13-182].
 
     A zero mantissa gives ZERO with Z; an exponent underflow (including every ``e == -128``
     source with a nonzero mantissa) gives ZERO with UF and LUF, Z = 0 [TI 13-182].
@@ -304,7 +339,10 @@ def norm_st(a):
 
 @njit(_R1, **_JIT)
 def fix_st(a):
-    """FIX: floor(value) as int32, saturating for exponents above 30; UF = 0 [TI §5.9, 13-99]."""
+    """FIX: floor to int32 -> (int, st).
+
+    floor(value); exponents above 30 saturate; UF = 0 [TI §5.9, 13-99].
+    """
     a &= _M40
     if _is_zero(a):
         return 0, ST_Z
@@ -324,7 +362,10 @@ def fix_st(a):
 
 @njit(_R1, **_JIT)
 def float_st(i):
-    """FLOAT: low 32 bits of i as int32, exact; 0 -> ZERO; V = UF = 0 [TI ch. 13 FLOAT]."""
+    """FLOAT: int32 -> (reg, st).
+
+    The low 32 bits of i as int32, exact; 0 -> ZERO; V = UF = 0 [TI ch. 13 FLOAT].
+    """
     i = _sext32(i)
     if i == 0:
         return ZERO, ST_Z
@@ -333,7 +374,7 @@ def float_st(i):
 
 @njit(**_JIT)
 def _round_shift(n, neg, sh, mode):
-    """Signed integer nearest to +-n / 2**sh under an ENCODE_MODES tie rule (n >= 0, sh >= 1)."""
+    """Round +-n / 2**sh to an integer (n >= 0, mode: ENCODE_MODES)."""
     half = 1 << (sh - 1)
     v = -n if neg else n
     if mode == 0:                        # TI RND: ties toward +inf
@@ -353,7 +394,9 @@ def _round_shift(n, neg, sh, mode):
 
 @njit(_E, **_JIT)
 def encode_k(x, mode):
-    """Nearest single word to a double; saturate above range, flush below [TI §5.3, 13-202].
+    """Nearest single word to a double.
+
+    Saturates above the range, flushes below [TI §5.3, 13-202].
 
     NaN maps like an IEEE NaN in TI Table 5-1 (by its sign); the Python wrapper rejects it.
     """
@@ -381,7 +424,7 @@ def encode_k(x, mode):
 
 @njit(_D1, **_JIT)
 def decode_k(w):
-    """Exact value of a single word as a double (a 24-bit mantissa always fits)."""
+    """Exact value of a single word (24 bits fit a double)."""
     w &= _M32
     e = ((w >> 24) ^ 0x80) - 0x80
     if e == -128:
@@ -393,7 +436,7 @@ def decode_k(w):
 
 @njit(_D1, **_JIT)
 def decode_reg_k(r):
-    """Exact value of a register image as a double (32 significant bits fit)."""
+    """Exact value of a register image (32 bits fit a double)."""
     r &= _M40
     if _is_zero(r):
         return 0.0
@@ -402,7 +445,10 @@ def decode_reg_k(r):
 
 @njit(_W1, **_JIT)
 def from_ieee32_bits_k(u):
-    """IEEE-754 single bits -> C3x single word, TI Table 5-1 (exact bit mapping) [TI §5.4]."""
+    """IEEE-754 single bits -> C3x single word.
+
+    TI Table 5-1, an exact bit mapping [TI §5.4].
+    """
     u &= _M32
     neg = u >> 31
     ei = (u >> 23) & 0xFF
@@ -420,7 +466,10 @@ def from_ieee32_bits_k(u):
 
 @njit(_W1, **_JIT)
 def to_ieee32_bits_k(w):
-    """C3x single word -> IEEE-754 single bits, TI Table 5-2 [TI §5.4]."""
+    """C3x single word -> IEEE-754 single bits.
+
+    TI Table 5-2 [TI §5.4].
+    """
     w &= _M32
     e = ((w >> 24) ^ 0x80) - 0x80
     f = w & 0x7FFFFF
@@ -444,6 +493,7 @@ _I2 = ["int64(int64, int64)"]
 
 @njit(**_JIT)
 def _packed(r, st):
+    """One int64 per ufunc element: ``st << 40 | reg40``."""
     return (st << 40) | (r & _M40)
 
 
@@ -552,7 +602,7 @@ def _int(x):
 
 
 def _arr(x):
-    """An integer array (any integer dtype, any shape) as int64 with the same low 64 bits."""
+    """An integer array of any dtype as int64 (low 64 bits kept)."""
     x = np.asarray(x)
     if x.dtype.kind not in "iub":
         raise TypeError(f"c3x: expected an integer array, got dtype {x.dtype}")
@@ -560,7 +610,7 @@ def _arr(x):
 
 
 def _split(p, with_flags):
-    """Unpack ufunc results ``st << 40 | reg40`` into reg, or (reg, st)."""
+    """Unpack ufunc results ``st << 40 | reg40``."""
     p = np.asarray(p)
     r = p & _M40
     return (r, p >> 40) if with_flags else r
@@ -575,7 +625,7 @@ def _flagged1(kernel, ufunc, with_flags, a):
 
 
 def _flagged2(kernel, ufunc, with_flags, a, b):
-    """Run a two-operand (reg, st) op on scalars, or elementwise (broadcast) on arrays."""
+    """Run a two-operand (reg, st) op on scalars or arrays (broadcast)."""
     if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
         return _split(ufunc(_arr(a), _arr(b)), with_flags)
     r, st = kernel(_int(a), _int(b))
@@ -616,7 +666,9 @@ def ldf(word, *, with_flags=False):
 
 
 def ldf_imm(u16, *, with_flags=False):
-    """LDF #imm: short-immediate float -> register; e = -8 is zero (T6) [TI §5.3].
+    """LDF #imm: short-immediate float -> register image.
+
+    The exponent e = -8 is zero whatever the fraction bits (T6) [TI §5.3].
 
     Parameters
     ----------
@@ -633,7 +685,9 @@ def ldf_imm(u16, *, with_flags=False):
 
 
 def stf(reg):
-    """STF R -> mem: the 8 mantissa LSBs are dropped (floor) [TI §5.3].
+    """STF R -> mem, truncating.
+
+    The 8 mantissa LSBs are dropped (floor) [TI §5.3].
 
     Parameters
     ----------
@@ -649,7 +703,9 @@ def stf(reg):
 
 
 def addf(a, b, *, with_flags=False):
-    """ADDF3 a + b: floor alignment, no guard bits, normalize [TI §5.6].
+    """ADDF3 a + b on register images.
+
+    Floor alignment, no guard bits, normalize [TI §5.6].
 
     Parameters
     ----------
@@ -683,7 +739,9 @@ def subf(a, b, *, with_flags=False):
 
 
 def mpyf(a, b, *, with_flags=False):
-    """MPYF3 a * b: 24x24-bit product of truncated mantissas [TI §5.5].
+    """MPYF3 a * b on register images.
+
+    24x24-bit product of truncated mantissas [TI §5.5].
 
     Parameters
     ----------
@@ -734,7 +792,9 @@ def absf(a, *, with_flags=False):
 
 
 def rnd(a, *, with_flags=False):
-    """RND to single precision: nearest, ties toward +inf (X1) [TI §5.8, 13-202].
+    """RND: round to single precision.
+
+    Nearest, ties toward +inf (X1) [TI §5.8, 13-202].
 
     Parameters
     ----------
@@ -751,7 +811,9 @@ def rnd(a, *, with_flags=False):
 
 
 def norm(a, *, with_flags=False):
-    """NORM of an unnormalized mantissa (no implied bit, T5) [TI §5.7, 13-182].
+    """NORM: normalize an unnormalized mantissa.
+
+    No implied bit is assumed (T5) [TI §5.7, 13-182].
 
     Parameters
     ----------
@@ -785,7 +847,9 @@ def cmpf(a, b):
 
 
 def fix(reg, *, with_flags=False):
-    """FIX: floor to a signed int32, saturating above 2**31 [TI §5.9, 13-99].
+    """FIX: floor to a signed 32-bit int, saturating.
+
+    Exponents above 30 saturate to 0x7FFFFFFF / -2**31 [TI §5.9, 13-99].
 
     Parameters
     ----------
@@ -808,7 +872,9 @@ def fix(reg, *, with_flags=False):
 
 
 def float_(i, *, with_flags=False):
-    """FLOAT: int32 -> register image, exact; 0 -> ZERO [TI ch. 13 FLOAT].
+    """FLOAT: int32 -> register image, exact.
+
+    Reads the low 32 bits as two's complement; 0 -> ZERO [TI ch. 13 FLOAT].
 
     Parameters
     ----------
@@ -825,7 +891,9 @@ def float_(i, *, with_flags=False):
 
 
 def encode(x, mode="rnd"):
-    """Nearest single word to a float; saturate above range, flush below [TI §5.3, 13-202].
+    """Nearest single word to a float.
+
+    Saturates above the range, flushes below [TI §5.3, 13-202].
 
     Parameters
     ----------
@@ -871,7 +939,9 @@ def decode(word):
 
 
 def decode_reg(reg):
-    """Exact value of a register image (32 significant bits fit a double) [TI §5.3].
+    """Exact value of a register image.
+
+    32 significant bits always fit a double [TI §5.3].
 
     Parameters
     ----------
@@ -888,7 +958,9 @@ def decode_reg(reg):
 
 
 def from_ieee32_bits(u32):
-    """IEEE-754 single bits -> C3x single word, TI Table 5-1 [TI §5.4].
+    """IEEE-754 single bits -> C3x single word.
+
+    TI Table 5-1 [TI §5.4].
 
     Parameters
     ----------
@@ -903,7 +975,9 @@ def from_ieee32_bits(u32):
 
 
 def to_ieee32_bits(word):
-    """C3x single word -> IEEE-754 single bits, TI Table 5-2 [TI §5.4].
+    """C3x single word -> IEEE-754 single bits.
+
+    TI Table 5-2 [TI §5.4].
 
     Parameters
     ----------
