@@ -1,10 +1,12 @@
 """Restarts: the same seed gives the same file bytes; another seed or restart differs."""
 
+import argparse
 import dataclasses as dc
 
 import numpy as np
 import pytest
 
+from host import cmd_simulate
 from host.errors import RecordingError
 from host.recording import read_recording, write_recording
 from host.sim import get_rig, protocol_runs, simulate, simulate_protocol
@@ -51,3 +53,22 @@ def test_adc_clipping_is_counted_and_flagged(tmp_path):
     path = write_recording(rec, tmp_path / "clipped.csv")
     with pytest.raises(RecordingError, match="clipped"):
         read_recording(path, allow_clipped=False)
+
+
+def run_cli(argv):
+    parser = argparse.ArgumentParser()
+    cmd_simulate.add_parser(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(argv)
+    return args.run(args)
+
+
+def test_cli_writes_a_valid_recording_and_rejects_a_condition_the_rig_lacks(tmp_path, capsys):
+    out = tmp_path / "rec.csv"
+    assert run_cli(["simulate", "--rig", "rotor-kit", "--condition", "imbalance",
+                    "--seconds", "1", "--seed", "3", "--out", str(out)]) == 0
+    rec = read_recording(out)
+    assert rec.metadata["condition"] == "imbalance" and rec.metadata["seed"] == "3"
+    assert capsys.readouterr().out.strip() == str(out)
+    assert run_cli(["simulate", "--rig", "fan", "--condition", "disturbance",
+                    "--out", str(out)]) == 2
+    assert "no condition" in capsys.readouterr().err
