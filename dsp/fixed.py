@@ -29,6 +29,7 @@ See ``docs/arithmetic-fixed.md`` for the tie tables and the C3x derivations.
 from __future__ import annotations
 
 import enum
+import functools
 import math
 import re
 from collections import Counter
@@ -84,12 +85,12 @@ class QFormat:
         """Integer bits ``m`` including the sign bit."""
         return self.word - self.frac
 
-    @property
+    @functools.cached_property
     def min_raw(self) -> int:
         """Most negative raw integer, ``-2**(word-1)``."""
         return -(1 << (self.word - 1))
 
-    @property
+    @functools.cached_property
     def max_raw(self) -> int:
         """Most positive raw integer, ``2**(word-1) - 1``."""
         return (1 << (self.word - 1)) - 1
@@ -395,6 +396,8 @@ def _is_int(v) -> bool:
 
 def _prep(x):
     """Python int, int64 array, or object array of Python ints."""
+    if type(x) is int:
+        return x
     if isinstance(x, np.ndarray):
         if x.dtype == object:
             return x
@@ -433,8 +436,7 @@ def _lower(x):
 
 
 def _where(cond, a, b):
-    if isinstance(cond, (bool, np.bool_)) and not isinstance(a, np.ndarray) \
-            and not isinstance(b, np.ndarray):
+    if type(cond) is bool and not isinstance(a, np.ndarray) and not isinstance(b, np.ndarray):
         return a if cond else b
     return np.where(cond, a, b)
 
