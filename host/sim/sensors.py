@@ -56,7 +56,7 @@ def housing_response(kick_steps: np.ndarray, kick_ns: np.ndarray, n: int, h: flo
     r = exp(-zeta w T), theta = w sqrt(1 - zeta^2) T.
     """
     drive = np.zeros(n)
-    ok = kick_steps >= 0
+    ok = (kick_steps >= 0) & (kick_steps < n)
     np.add.at(drive, kick_steps[ok], um_per_ns * kick_ns[ok])
     w = 2.0 * np.pi * freq_hz
     r = np.exp(-zeta * w * h)
