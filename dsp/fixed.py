@@ -52,7 +52,7 @@ _QNAME = re.compile(r"\s*[qQ](-?\d+)\.(-?\d+)\s*")
 
 @dataclass(frozen=True)
 class QFormat:
-    """Signed two's-complement format ``Qm.n`` with ``word = m + n`` bits.
+    """Signed two's-complement format ``Qm.n``, ``word = m + n``.
 
     Parameters
     ----------
@@ -73,7 +73,7 @@ class QFormat:
 
     @classmethod
     def parse(cls, text: str) -> QFormat:
-        """Build from ``"q1.31"`` / ``"Q16.16"`` (``Qm.n``, m counts the sign)."""
+        """Build from ``"q1.31"`` / ``"Q16.16"`` (m counts the sign)."""
         match = _QNAME.fullmatch(text)
         if match is None:
             raise ValueError(f"not a Q format: {text!r} (expected e.g. 'q1.31')")
@@ -110,7 +110,7 @@ class QFormat:
 
 
 class Rounding(enum.Enum):
-    """Rounding rule of a requantize step, named by what it does to ties.
+    """Rounding rule of a requantize step, named by its tie rule.
 
     FLOOR: toward -inf (an arithmetic right shift). TOWARD_ZERO: drop the
     fraction of the magnitude. HALF_UP: nearest, ties toward +inf (add half an
@@ -158,7 +158,7 @@ class FixedStatus:
 
 def quantize(raw, src_frac: int, dst: QFormat, rounding: Rounding,
              overflow: Overflow, status: FixedStatus | None = None):
-    """Requantize an integer with ``src_frac`` fraction bits into ``dst``.
+    """Requantize integers with ``src_frac`` fraction bits to ``dst``.
 
     Parameters
     ----------
@@ -183,7 +183,7 @@ def quantize(raw, src_frac: int, dst: QFormat, rounding: Rounding,
 
 def from_float(x, q: QFormat, rounding: Rounding, overflow: Overflow,
                status: FixedStatus | None = None):
-    """Quantize float64 value(s) exactly (the double's exact value is rounded).
+    """Quantize float64 value(s); the exact double is rounded.
 
     Parameters
     ----------
@@ -223,7 +223,7 @@ def product_format(qa: QFormat, qb: QFormat) -> tuple[int, int]:
 # ------------------------------------------------------------------------ ops
 
 def add(a, b, q: QFormat, overflow: Overflow, status: FixedStatus | None = None):
-    """``a + b`` in format ``q`` (no rounding needed; overflow per ``overflow``)."""
+    """``a + b`` in format ``q``, fitted per ``overflow``."""
     x, y = _check(a, q), _check(b, q)
     s, n = _fit_sum(x, y, 1, q, overflow)  # Qm.n + Qm.n -> Q(m+1).n -> Qm.n (SAT|WRAP)
     return _finish(s, n, status, "add")
@@ -278,7 +278,7 @@ def mac(acc, a, b, qacc: QFormat, qa: QFormat, qb: QFormat, rounding: Rounding,
 
 def shift_left(a, count: int, q: QFormat, overflow: Overflow,
                status: FixedStatus | None = None):
-    """``a * 2**count`` in format ``q`` (exact bits, overflow per ``overflow``)."""
+    """``a * 2**count`` in format ``q``, fitted per ``overflow``."""
     x = _check(a, q)
     y, n = _requant(x, -_count_arg(count), q, Rounding.FLOOR, overflow)  # Qm.n -> Q(m+c).n -> Qm.n
     return _finish(y, n, status, "shift_left")
@@ -307,7 +307,7 @@ def compare(a, b, qa: QFormat, qb: QFormat | None = None):
 # ------------------------------------------------------------------- C3x cost
 
 def mpy_ops(qa: QFormat, qb: QFormat) -> dict[str, int]:
-    """C3x integer instructions for the exact product ``Q(wa+wb, fa+fb)``.
+    """C3x instructions for the exact product ``Q(wa+wb, fa+fb)``.
 
     One ``MPYI`` (24x24 bits, low 32 bits of the product) when both words are
     at most 24 bits and ``wa + wb <= 32``; otherwise 16-bit limbs, one
@@ -325,7 +325,10 @@ def mpy_ops(qa: QFormat, qb: QFormat) -> dict[str, int]:
 
 
 def add_ops(q: QFormat, overflow: Overflow) -> dict[str, int]:
-    """C3x instructions of ``add`` (saturation at 32 bits is free with ST.OVM=1)."""
+    """C3x instructions of ``add``.
+
+    Saturation of a 32-bit word is free with ST.OVM = 1.
+    """
     return _addsub_ops(q, overflow, "ADDI", "ADDC")
 
 
@@ -335,7 +338,7 @@ def sub_ops(q: QFormat, overflow: Overflow) -> dict[str, int]:
 
 
 def neg_ops(q: QFormat, overflow: Overflow) -> dict[str, int]:
-    """C3x instructions of ``neg`` (``NEGI``, ``NEGB`` for the high word)."""
+    """C3x instructions of ``neg`` (``NEGI``, + ``NEGB`` high word)."""
     nw = _words(q.word)
     ops = Counter({"NEGI": 1, "NEGB": nw - 1})
     if overflow is Overflow.SATURATE and q.word not in (32, 64):
@@ -355,7 +358,7 @@ def compare_ops(q: QFormat) -> dict[str, int]:
 
 def quantize_ops(src_word: int, src_frac: int, dst: QFormat, rounding: Rounding,
                  overflow: Overflow | None) -> dict[str, int]:
-    """C3x instructions to requantize ``Q(src_word, src_frac)`` into ``dst``.
+    """C3x instructions to requantize ``Q(src_word, src_frac)``.
 
     Rounding bias add, then the ``ASH``/``LSH``/``OR`` word shuffle, then the
     range fit (``overflow=None``: the value is known to fit, no check).
@@ -380,7 +383,7 @@ def quantize_ops(src_word: int, src_frac: int, dst: QFormat, rounding: Rounding,
 
 def mac_ops(qacc: QFormat, qa: QFormat, qb: QFormat, rounding: Rounding,
             overflow: Overflow) -> dict[str, int]:
-    """C3x instructions of ``mac``: product, align to the accumulator, add."""
+    """C3x instructions of ``mac``: product, align, add."""
     wp, fp = product_format(qa, qb)
     ops = Counter(mpy_ops(qa, qb))
     ops += Counter(quantize_ops(wp, fp, qacc, rounding, None))
@@ -427,7 +430,7 @@ def _is_i64(x) -> bool:
 
 
 def _lift(x):
-    """int64 array -> object array of Python ints (exact beyond 64 bits)."""
+    """int64 array -> object array of Python ints (exact)."""
     return x.astype(object) if _is_i64(x) else x
 
 
@@ -478,7 +481,7 @@ def _align(x, shift: int, word: int):
 # --------------------------------------------------- private: core integer ops
 
 def _round_shift(x, s: int, rounding: Rounding):
-    """``x * 2**-s`` rounded to an integer, ``s >= 1`` (int64 needs s <= 62)."""
+    """``x * 2**-s`` rounded, ``s >= 1`` (int64 needs s <= 62)."""
     q = x >> s  # Qm.(n+s) -> floor -> Qm.n
     if rounding is Rounding.FLOOR:
         return q
@@ -495,7 +498,7 @@ def _round_shift(x, s: int, rounding: Rounding):
 
 
 def _requant(x, shift: int, dst: QFormat, rounding: Rounding, overflow: Overflow):
-    """Shift ``x`` right by ``shift`` (left if negative) into ``dst``: (raw, n)."""
+    """Shift right by ``shift`` (left if < 0) into ``dst``: (raw, n)."""
     if shift > 0:
         return _fit(_round_shift(_widen_for_shift(x, shift), shift, rounding), dst, overflow)
     if shift < 0 and _is_i64(x):
@@ -511,7 +514,7 @@ def _fit(x, q: QFormat, overflow: Overflow):
 
 
 def _select(v, q: QFormat, overflow: Overflow, hi, lo):
-    """``v`` is exact modulo 2**64; ``hi``/``lo`` mark true values out of range."""
+    """Saturate or wrap ``v`` (exact mod 2**64) where hi/lo flag."""
     n = _nonzero(hi) + _nonzero(lo)
     if overflow is Overflow.SATURATE:
         return _where(hi, q.max_raw, _where(lo, q.min_raw, v)), n
@@ -519,7 +522,7 @@ def _select(v, q: QFormat, overflow: Overflow, hi, lo):
 
 
 def _wrap(v, word: int):
-    """Two's-complement wrap to ``word`` bits (sign-extend the low bits)."""
+    """Two's-complement wrap to ``word`` bits."""
     if _is_i64(v):
         up = _U64(64 - word)  # keep the low `word` bits, sign-extend from bit word-1
         return (v.view(_U64) << up).view(np.int64) >> np.int64(64 - word)
@@ -539,7 +542,7 @@ def _shl_fit64(x, k: int, q: QFormat, overflow: Overflow):
 
 
 def _fit_sum(x, y, sign: int, q: QFormat, overflow: Overflow):
-    """Fit ``x + sign*y`` into ``q``; int64 uses a modular add + carry-out test."""
+    """Fit ``x + sign*y`` into ``q`` (int64: modular add + carry-out)."""
     if not (_is_i64(x) or _is_i64(y)) or _has_object(x, y):
         return _fit(_lift(x) + sign * _lift(y), q, overflow)
     xa, ya = np.asarray(x, dtype=np.int64), np.asarray(y, dtype=np.int64)
@@ -559,7 +562,7 @@ def _has_object(*xs) -> bool:
 
 
 def _from_float_array(x: np.ndarray, q: QFormat, rounding: Rounding, overflow: Overflow):
-    """Exact float64 -> raw: ``x = mant * 2**t`` with a 53-bit integer ``mant``."""
+    """Exact float64 -> raw via ``x = mant * 2**t``, 53-bit ``mant``."""
     if not np.all(np.isfinite(x)):
         raise ValueError("cannot quantize non-finite values")
     m, e = np.frexp(x)
@@ -587,7 +590,7 @@ def _clean(ops: Counter) -> dict[str, int]:
 
 
 def _split_ops(n: int) -> Counter:
-    """Extract ``n`` 16-bit limbs: low limbs unsigned (AND / LSH), top signed (ASH)."""
+    """Extract ``n`` 16-bit limbs: low unsigned (AND/LSH), top ASH."""
     ops = Counter()
     for k in range(n if n > 1 else 0):
         top = k == n - 1
@@ -598,7 +601,7 @@ def _split_ops(n: int) -> Counter:
 
 
 def _combine_ops(na: int, nb: int, nr: int) -> Counter:
-    """Sum the limb products ``p_ij * 2**(16(i+j))`` into ``nr`` registers."""
+    """Sum limb products ``p_ij * 2**(16(i+j))`` into ``nr`` words."""
     parts = [(i + j, i == na - 1 or j == nb - 1) for i in range(na) for j in range(nb)]
     ops, fill = Counter(), None  # fill: None, "zero" or "sign" (from a signed init)
     for k in range(nr):
@@ -617,7 +620,7 @@ def _combine_ops(na: int, nb: int, nr: int) -> Counter:
 
 
 def _pick_init(parts, k: int, nr: int):
-    """A product that can be register ``k``'s first value (MPYI3 writes it there)."""
+    """A product that can be register ``k``'s first value (MPYI3 dst)."""
     here = [p for p in parts if p[0] == 2 * k]
     for p in sorted(here, key=lambda p: p[1]):
         higher = any(o > 2 * k + 1 and o % 2 == 0 for o, _ in parts)
@@ -658,7 +661,7 @@ def _round_ops(rounding: Rounding, ns: int) -> Counter:
 
 
 def _shift_word_ops(bit: int, ns: int) -> Counter:
-    """Build one destination register from source bits ``bit .. bit+31``."""
+    """One destination register from source bits ``bit..bit+31``."""
     w, r = bit // 32, bit % 32
     if w >= ns or (w == ns - 1 and r):
         return Counter({"ASH": 1})  # from the top register (or its sign)
