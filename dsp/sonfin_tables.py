@@ -36,20 +36,25 @@ class SonfinNetwork:
     def __post_init__(self) -> None:
         n = self.n_inputs
         m, r, o = len(self.mf_centre), self.n_rules, len(self.labels)
-        checks = [
-            ("mf_input", self.mf_input.shape == (m,) and np.all((0 <= self.mf_input) & (self.mf_input < n))),
-            ("mf_width", self.mf_width.shape == (m,) and np.all(self.mf_width > 0)),
-            ("rule_mf", self.rule_mf.shape == (r, n) and np.all((0 <= self.rule_mf) & (self.rule_mf < m))),
-            ("rule_mf inputs", np.all(self.mf_input[self.rule_mf] == np.arange(n)[None, :])),
-            ("consequent", self.consequent.shape == (o, r, 1 + n)),
-            ("term_mask", self.term_mask.shape == (o, r, n) and self.term_mask.dtype == bool),
-            ("masked terms are zero", np.all(self.consequent[:, :, 1:][~self.term_mask] == 0)),
-            ("lt", self.lt is None or self.lt.shape == (n, n)),
-            ("finite", all(np.all(np.isfinite(a)) for a in (self.mf_centre, self.mf_width, self.consequent))),
-        ]
-        bad = [name for name, ok in checks if not ok]
-        if bad or r < 1 or o < 1:
-            raise ValueError(f"inconsistent SONFIN network: {', '.join(bad) or 'no rules or no outputs'}")
+        checks = (   # evaluated in order, each only if the ones before hold
+            ("mf_input", lambda: self.mf_input.shape == (m,)
+             and np.all((0 <= self.mf_input) & (self.mf_input < n))),
+            ("mf_width", lambda: self.mf_width.shape == (m,) and np.all(self.mf_width > 0)),
+            ("rule_mf", lambda: self.rule_mf.shape == (r, n)
+             and np.all((0 <= self.rule_mf) & (self.rule_mf < m))),
+            ("rule_mf inputs", lambda: np.all(self.mf_input[self.rule_mf] == np.arange(n)[None, :])),
+            ("consequent", lambda: self.consequent.shape == (o, r, 1 + n)),
+            ("term_mask", lambda: self.term_mask.shape == (o, r, n) and self.term_mask.dtype == bool),
+            ("masked terms are zero", lambda: np.all(self.consequent[:, :, 1:][~self.term_mask] == 0)),
+            ("lt", lambda: self.lt is None or self.lt.shape == (n, n)),
+            ("finite", lambda: all(np.all(np.isfinite(a))
+                                   for a in (self.mf_centre, self.mf_width, self.consequent))),
+        )
+        if r < 1 or o < 1:
+            raise ValueError("inconsistent SONFIN network: no rules or no outputs")
+        for name, ok in checks:
+            if not ok():
+                raise ValueError(f"inconsistent SONFIN network: {name}")
 
     @property
     def n_inputs(self) -> int:
