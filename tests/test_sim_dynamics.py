@@ -113,3 +113,17 @@ def test_ramp_up_and_coast_down_profiles_follow_the_motor_model():
     t_mid = 0.5 * (coast.keyphasor[1:] + coast.keyphasor[:-1])
     model = rpm[0] * np.exp(-(t_mid - t_mid[0]) / tau)
     np.testing.assert_allclose(rpm, model, rtol=0.01)
+
+
+def test_gravity_sag_settles_at_g_over_k2():
+    rig = quiet(rigs.get_rig("rotor-kit"))
+    p = faults.build_params(rig, "normal", 0.0, faults.NEUTRAL)
+    n = 40_000
+    setup = rotor.ModelSetup(p=p, w_ref=np.zeros(n + 1), gate=np.ones(n + 1),
+                             kick_phi=np.zeros(0), kick_ns=np.zeros(0), s0=np.zeros(6),
+                             h=1e-4)
+    states, _ = rotor.integrate(setup)
+    k2 = rig.rotor.k_shaft / (1 + rig.rotor.k_shaft / (2 * rig.rotor.k_bearing[1]))
+    sag = -rig.rotor.mass_kg * rig.rotor.gravity / k2
+    assert abs(states[-1, 1] / sag - 1) < 1e-6 and abs(states[-1, 0]) < 1e-12
+    assert math.isclose(faults.static_equilibrium(rig)[1], sag, rel_tol=1e-12)
