@@ -93,6 +93,11 @@ def test_rig_closed_form_helpers_agree_with_eqs_19_to_29():
             w0, xi = closed_form(rig.rotor, axis)
             assert math.isclose(rigs.natural_frequency(rig.rotor, axis), w0, rel_tol=1e-12)
             assert math.isclose(rigs.damping_ratio(rig.rotor, axis), xi, rel_tol=1e-12)
+            r = rig.speed_rad_s / w0
+            want = 1e-5 * r * r / (1 - r * r + 2j * xi * r)
+            amp, lag = rigs.unbalance_response(rig.rotor, axis, rig.speed_rad_s, 1e-5)
+            assert math.isclose(amp, abs(want), rel_tol=1e-12)
+            assert math.isclose(lag, -np.angle(want), rel_tol=1e-12)
 
 
 def kp_speed_rpm(rec):
