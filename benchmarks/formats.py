@@ -14,8 +14,9 @@ import time
 import numpy as np
 from numba import njit
 
-from dsp import c3x
+from dsp import c3x, fixed
 from dsp.arith import make_arith
+from dsp.fixed import Overflow, QFormat, Rounding
 
 __all__ = ["measure", "main"]
 
@@ -75,6 +76,7 @@ def measure(min_seconds: float = 0.2) -> dict:
             "scalar": _rate(lambda: (c3x.addf(one_c3x, eps), c3x.mpyf(one_c3x, eps)), 2, min_seconds),
             "batch": _rate(lambda: (c3x.addf(ra, rb), c3x.mpyf(ra, rb)), 2 * BATCH, min_seconds),
         },
+        "q8.24": _fixed_rates(fa, fb, min_seconds),
     }
     for fmt in ("float64", "ieee32", "c3x", "q8.24"):
         try:
@@ -90,6 +92,19 @@ def measure(min_seconds: float = 0.2) -> dict:
     for fmt, paths in results.items():
         paths["ratio_to_float64"] = {p: paths[p] / base[p] for p in list(paths) if p in base and p != "ratio_to_float64"}
     return results
+
+
+def _fixed_rates(fa, fb, min_seconds: float) -> dict:
+    """dsp.fixed add + mul (Q8.24, HALF_UP, SATURATE) on Python ints and on int64 batches."""
+    q, rnd, sat = QFormat.parse("q8.24"), Rounding.HALF_UP, Overflow.SATURATE
+    xa, xb = fixed.from_float(fa / 4, q, rnd, sat), fixed.from_float(fb / 4, q, rnd, sat)
+    x, y = int(xa[0]), int(xb[0])
+    return {
+        "scalar": _rate(lambda: (fixed.add(x, y, q, sat), fixed.mul(x, y, q, q, q, rnd, sat)),
+                        2, min_seconds),
+        "batch": _rate(lambda: (fixed.add(xa, xb, q, sat), fixed.mul(xa, xb, q, q, q, rnd, sat)),
+                       2 * BATCH, min_seconds),
+    }
 
 
 def main(json: bool = False) -> dict:
