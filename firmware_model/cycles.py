@@ -28,7 +28,7 @@ OP_COSTS: dict[str, OpCost] = {
         "LDF", "LDI", "STF", "STI", "ADDF", "SUBF", "MPYF", "CMPF", "NEGF", "ABSF", "FIX",
         "FLOAT", "NORM", "RND", "LDFcond", "LDIcond", "PUSH", "POP", "PUSHF", "POPF", "NOP",
         "ADDI", "SUBI", "MPYI", "CMPI", "ASH", "LSH", "AND", "OR", "XOR", "NEGI", "ABSI",
-        "ADDC", "SUBB", "TSTB")},
+        "ADDC", "SUBB", "NEGB", "TSTB")},
     "MPYF||ADDF": OpCost(1, "TI SPRU031 ch. 13, parallel MPYF3||ADDF3"),
     "B": OpCost(4, "TI SPRU031 §7.2, standard branch (pipeline flush)"),
     "Bcond": OpCost(4, "TI SPRU031 §7.2 / 13-79"),
