@@ -33,7 +33,11 @@ _INPUTS = ("y1", "y2", "phi", "dphi", "ddphi")
 
 @dataclass(frozen=True)
 class CtConfig:
-    """Case-1 chain settings: SVF (order, cutoff rad/s, method), sample rate, RLS (lam, p0)."""
+    """Case-1 chain settings: SVF (order, cutoff rad/s, method), sample rate, RLS (lam, p0).
+
+    ``speed_unit``: rad/s per unit of the dphi input word (ddphi in units of speed_unit**2);
+    the record given to :func:`ct_run` is in rad/s and is divided by it before encoding.
+    """
 
     fs: float = 200.0
     cutoff: float = DEFAULT_CUTOFF
@@ -42,11 +46,13 @@ class CtConfig:
     lam: float = 1.0
     p0: float = 1e6
     trace_max: float | None = None
+    speed_unit: float = 1.0
 
 
 @dataclass(frozen=True)
 class DtConfig:
-    """Case-2 chain settings: forcing form (eq. 45 'literal' or 'unbalance'), w_ref, RLS."""
+    """Case-2 chain settings: forcing form (eq. 45 'literal' or 'unbalance'), w_ref, RLS;
+    ``speed_unit`` as in :class:`CtConfig`."""
 
     fs: float = 200.0
     forcing: str = "unbalance"
@@ -54,6 +60,7 @@ class DtConfig:
     lam: float = 1.0
     p0: float = 1e6
     trace_max: float | None = None
+    speed_unit: float = 1.0
 
 
 def ct_init(cfg: CtConfig, *, ar, batch: tuple = ()) -> dict:
@@ -72,7 +79,7 @@ def ct_step(st: dict, x: dict, *, ar) -> dict:
     _check_inputs(x)
     cfg, co, svf = st["cfg"], st["coeffs"], st["svf"]
     u_c, u_s = rm.ct_forcing(ar.load(x["phi"]), ar.load(x["dphi"]), ar.load(x["ddphi"]),
-                             omega_s=cfg.cutoff, ar=ar)
+                             omega_s=cfg.cutoff, ar=ar, speed_unit=cfg.speed_unit)
     out = {}
     for key, u in (("uc", u_c), ("us", u_s), ("y1", ar.load(x["y1"])), ("y2", ar.load(x["y2"]))):
         svf[key], out[key] = svf_step(svf[key], u, co, ar=ar)
@@ -85,7 +92,7 @@ def ct_step(st: dict, x: dict, *, ar) -> dict:
 
 def ct_run(rec: dict, cfg: CtConfig, *, ar) -> tuple[dict, np.ndarray]:
     """Run the CT chain over a record (arrays (K, *batch)); returns (state, theta (K, 2, 4, ...))."""
-    rec = _check_record(rec)
+    rec = _scaled(_check_record(rec), cfg.speed_unit)
     k_len, batch = rec["y1"].shape[0], rec["y1"].shape[1:]
     st = ct_init(cfg, ar=ar, batch=batch)
     hist = np.empty((k_len, 2, rm.CT_DIM) + batch)
@@ -110,7 +117,8 @@ def dt_step(st: dict, x: dict, *, ar) -> dict:
     _check_inputs(x)
     cfg, lg = st["cfg"], st["lags"]
     f1, f2 = rm.dt_forcing(ar.load(x["phi"]), ar.load(x["dphi"]), ar.load(x["ddphi"]),
-                           forcing=cfg.forcing, omega_ref=cfg.omega_ref, ar=ar)
+                           forcing=cfg.forcing, omega_ref=cfg.omega_ref, ar=ar,
+                           speed_unit=cfg.speed_unit)
     f1, f2 = ar.store(f1), ar.store(f2)
     for i, key in enumerate(("y1", "y2")):
         psi = [lg[key + "_1"], lg[key + "_2"], f1, lg["f1_1"], f2, lg["f2_1"]]
@@ -123,7 +131,7 @@ def dt_step(st: dict, x: dict, *, ar) -> dict:
 
 def dt_run(rec: dict, cfg: DtConfig, *, ar) -> tuple[dict, np.ndarray]:
     """Run the DT chain over a record; returns (state, theta (K, 2, 6, ...))."""
-    rec = _check_record(rec)
+    rec = _scaled(_check_record(rec), cfg.speed_unit)
     k_len, batch = rec["y1"].shape[0], rec["y1"].shape[1:]
     st = dt_init(cfg, ar=ar, batch=batch)
     hist = np.empty((k_len, 2, rm.DT_DIM) + batch)
@@ -153,6 +161,11 @@ def _check_record(rec: dict) -> dict:
         if not np.all(np.isfinite(v)):
             raise ValueError(f"{n}: non-finite sample")
     return out
+
+
+def _scaled(rec: dict, speed_unit: float) -> dict:
+    """The record as the input words hold it: speed in speed_unit, acceleration in its square."""
+    return dict(rec, dphi=rec["dphi"] / speed_unit, ddphi=rec["ddphi"] / speed_unit ** 2)
 
 
 def ct_reference(rec: dict, cfg: CtConfig) -> np.ndarray:

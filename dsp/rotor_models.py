@@ -37,25 +37,28 @@ DT_DIM = 6
 DT_FORCING = ("literal", "unbalance")
 
 
-def ct_forcing(phi, dphi, ddphi, *, omega_s: float, ar):
+def ct_forcing(phi, dphi, ddphi, *, omega_s: float, ar, speed_unit: float = 1.0):
     """Normalised forcing regressors (u~_c, u~_s) of eqs. (26)-(27) in registers.
 
     Parameters
     ----------
     phi, dphi, ddphi : register values
-        Keyphasor angle (rad, reduced modulo 2 pi), speed (rad/s), acceleration (rad/s^2).
+        Keyphasor angle (rad, reduced modulo 2 pi), speed in units of ``speed_unit`` rad/s,
+        acceleration in units of ``speed_unit**2`` rad/s^2.
     omega_s : float
         The time scale (the SVF cutoff, rad/s).
     ar : Arith
         The number format.
+    speed_unit : float
+        rad/s per input unit (1 for float formats; e.g. 2 pi 100 so a Q8.24 word holds it).
 
     Notes
     -----
     Registers: phi, w^2, a, then sin/cos (their own temporaries); 5 MPYF, 1 ADDF, 1 SUBF,
     2 constant loads plus the sin and cos routines.  No spills.
     """
-    w = ar.mul(dphi, ar.const(1.0 / omega_s))
-    a = ar.mul(ddphi, ar.const(1.0 / omega_s ** 2))
+    w = ar.mul(dphi, ar.const(speed_unit / omega_s))
+    a = ar.mul(ddphi, ar.const((speed_unit / omega_s) ** 2))
     w2 = ar.mul(w, w)
     s, c = ar.sin(phi), ar.cos(phi)
     u_c = ar.add(ar.mul(a, s), ar.mul(w2, c))
@@ -111,18 +114,20 @@ def ct_recover(theta: list, *, probe: int, omega_s: float, ar) -> dict:
     return {"omega0": ar.store(omega0), "xi": ar.store(xi), "e": ar.store(e), "phi0": phi0}
 
 
-def dt_forcing(phi, dphi, ddphi, *, forcing: str, omega_ref: float, ar):
+def dt_forcing(phi, dphi, ddphi, *, forcing: str, omega_ref: float, ar,
+               speed_unit: float = 1.0):
     """(f1(k), f2(k)) of eq. (45) in registers, scaled by 1/omega_ref^2.
 
     ``forcing='literal'``: (w' cos phi, w' sin phi) as the paper prints it;
     ``forcing='unbalance'``: (w^2 cos phi, w^2 sin phi), the unbalance force of eqs. (21)-(22).
+    Inputs as for :func:`ct_forcing` (``speed_unit`` rad/s per unit of dphi).
     """
     if forcing not in DT_FORCING:
         raise ValueError(f"forcing must be one of {DT_FORCING}, got {forcing!r}")
     if forcing == "literal":
-        amp = ar.mul(ddphi, ar.const(1.0 / omega_ref ** 2))
+        amp = ar.mul(ddphi, ar.const((speed_unit / omega_ref) ** 2))
     else:
-        w = ar.mul(dphi, ar.const(1.0 / omega_ref))
+        w = ar.mul(dphi, ar.const(speed_unit / omega_ref))
         amp = ar.mul(w, w)
     return ar.mul(amp, ar.cos(phi)), ar.mul(amp, ar.sin(phi))
 

@@ -2,20 +2,22 @@
 
 The DI method and the decision windows summarise each estimated quantity (paper section II) by
 its mean and standard deviation over N samples.  Welford's update avoids the catastrophic
-cancellation of sum(x^2) - N mean^2 and needs O(1) memory: per stream two words (mean, M2) and
-one integer count.  Windows are consecutive blocks of N samples (tumbling): after the N-th
-sample :func:`window_finish` gives (mean, std) and the state restarts.
+cancellation of sum(x^2) - N mean^2 and needs O(1) memory: per stream two words (mean, S) and
+one integer count.  S is the running *mean* square deviation M2/n (West's weighted form), not
+M2 itself, so it stays within the data's variance range instead of growing N-fold -- that is
+what lets a fixed-point word hold it.  Windows are consecutive blocks of N samples (tumbling):
+after the N-th sample :func:`window_finish` gives (mean, std) and the state restarts.
 
     n    = n + 1
     d    = x - mean
     mean = mean + d * (1/n)           1/n by ar.recip(FLOAT n): the C3x has no divide
-    M2   = M2 + d * (x - mean)
-    std  = sqrt(M2 * 1/(N-1))         sample standard deviation (1/(N-1) a table constant)
+    S    = S + (d * (x - mean) - S) * (1/n)
+    std  = sqrt(S * N/(N-1))          sample standard deviation (N/(N-1) a table constant)
 
 Register / memory schedule of :func:`window_step` (C3x)
-    memory: mean, M2 (words), n (integer word); registers: x, d, 1/n, mean -- plus recip's own
-    temporaries while x and d are live (6 of 8); no spills.  Per call: ADDI, FLOAT, recip,
-    3 LDF, 2 MPYF, 2 ADDF, 2 SUBF, 2 STF.  window_finish: MPYF, CMPF, LDFcond, sqrt, STF.
+    memory: mean, S (words), n (integer word); registers: x, d, 1/n, mean, S -- plus recip's
+    own temporaries while only x is live; no spills.  Per call: ADDI, FLOAT, recip, 3 LDF,
+    3 MPYF, 2 ADDF, 3 SUBF, 2 STF.  window_finish: MPYF, CMPF, LDFcond, sqrt, STF.
 """
 
 from __future__ import annotations
@@ -32,12 +34,12 @@ __all__ = ["WindowState", "window_init", "window_step", "window_finish", "window
 
 @dataclass
 class WindowState:
-    """Welford accumulators of one window: count ``n`` (int), ``mean`` and ``m2`` words."""
+    """Welford accumulators of one window: count ``n`` (int), ``mean`` and ``s`` = M2/n words."""
 
     n_window: int
     n: int
     mean: object
-    m2: object
+    s: object
 
 
 def _check_window(n_window) -> int:
@@ -75,7 +77,8 @@ def window_step(state: WindowState, x, *, ar) -> WindowState:
     d = ar.sub(xv, mean)
     mean = ar.mac(mean, d, inv_n)
     state.mean = ar.store(mean)
-    state.m2 = ar.store(ar.mac(ar.load(state.m2), d, ar.sub(xv, mean)))
+    s = ar.load(state.s)
+    state.s = ar.store(ar.mac(s, ar.sub(ar.mul(d, ar.sub(xv, mean)), s), inv_n))
     return state
 
 
@@ -83,11 +86,11 @@ def window_finish(state: WindowState, *, ar) -> tuple:
     """(mean, std) words of a full window; the state restarts empty."""
     if state.n != state.n_window:
         raise ValueError(f"window holds {state.n} of {state.n_window} samples")
-    var = ar.mul(ar.load(state.m2), ar.const(1.0 / (state.n_window - 1)))
+    var = ar.mul(ar.load(state.s), ar.const(state.n_window / (state.n_window - 1)))
     var = ar.where(ar.lt(var, ar.const(0.0)), ar.const(0.0), var)
     result = (state.mean, ar.store(ar.sqrt(var)))
     zero = ar.store(ar.const(0.0))
-    state.n, state.mean, state.m2 = 0, zero, zero
+    state.n, state.mean, state.s = 0, zero, zero
     return result
 
 

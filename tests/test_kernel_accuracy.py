@@ -107,18 +107,31 @@ def _rls_data(rng, k=300, d=4, batch=16):
     return psi, y
 
 
-def _kappa(psi, lam, p0):
-    k, d, batch = psi.shape
+def _normal_matrix(psi, lam, p0):
+    k, d, _ = psi.shape
     w = lam ** (k - 1 - np.arange(k))
-    r = np.einsum("k,kib,kjb->bij", w, psi, psi) + lam ** k / p0 * np.eye(d)
-    return float(np.max(np.linalg.cond(r)))
+    return np.einsum("k,kib,kjb->bij", w, psi, psi) + lam ** k / p0 * np.eye(d)
+
+
+def _kappa(psi, lam, p0):
+    return float(np.max(np.linalg.cond(_normal_matrix(psi, lam, p0))))
+
+
+def _rls_units(fmt, psi, lam, p0, theta):
+    """(u for P/h/g, u for the theta store), relative.  Fixed point: 1 LSB = 2**-n absolute,
+    relative to the smallest entry scale of P, 1/lambda_max(R_K), and to max|theta|."""
+    if fmt in FLOAT_UNITS:
+        return FLOAT_UNITS[fmt][2], FLOAT_UNITS[fmt][2]
+    lsb = 2.0 ** -_frac_bits(fmt)
+    lam_max = float(np.max(np.linalg.eigvalsh(_normal_matrix(psi, lam, p0))))
+    return lsb * max(1.0, lam_max), lsb / float(np.min(np.max(np.abs(theta), axis=0)))
 
 
 def _memory(k, lam):
     return (k + 1) / 2 if lam == 1.0 else min((k + 1) / 2, 1 / (1 - lam))
 
 
-def _rls_unit(fmt):
+def _unit(fmt):
     if fmt in FLOAT_UNITS:
         return FLOAT_UNITS[fmt][2]
     return 2.0 ** -_frac_bits(fmt)
@@ -127,15 +140,14 @@ def _rls_unit(fmt):
 @pytest.mark.parametrize("fmt", FORMATS)
 @pytest.mark.parametrize("lam", [1.0, 0.99])
 def test_rls_format_vs_float64_within_perturbation_bound(fmt, lam):
-    """Fixed point: P's entries are >= ~1/(K sigma^2) ~ 0.1 here, so 1 LSB is <= 10 LSB relative."""
     psi, y = _rls_data(np.random.default_rng(8))
     p0, d = 10.0, psi.shape[1]
     _, want = rls.rls_run(psi, y, lam=lam, p0=p0, ar=make_arith("float64"))
     ar = make_arith(fmt)
     state, got = rls.rls_run(psi, y, lam=lam, p0=p0, ar=ar)
     rel = np.abs(got[-1] - want[-1]) / np.max(np.abs(want[-1]), axis=0)
-    u = _rls_unit(fmt) * (1.0 if fmt in FLOAT_UNITS else 10.0)
-    bound = _kappa(psi, lam, p0) * (4 * d + 8) * u + _memory(len(y), lam) * u
+    u, u_th = _rls_units(fmt, psi, lam, p0, want[-1])
+    bound = _kappa(psi, lam, p0) * (4 * d + 8) * u + _memory(len(y), lam) * u_th
     mx = _report(f"rls[lam={lam:g}]", fmt, rel, bound)
     assert mx <= bound
     assert not np.any(state.diverged)
@@ -144,13 +156,14 @@ def test_rls_format_vs_float64_within_perturbation_bound(fmt, lam):
 @pytest.mark.parametrize("fmt", FORMATS)
 def test_window_stats_format_vs_float64_within_welford_bound(fmt):
     """mean: e_k = (1 - 1/k) e_(k-1) + delta_k gives e_N <= (N + 1)/2 * 3u max|x| (3 roundings
-    per update); std: Chan-Golub-LeVeque, relative <= 4 N u (1 + |mean|/sigma)."""
+    per update); std: Chan-Golub-LeVeque, relative <= 4 N u (1 + |mean|/sigma).  Fixed point:
+    u = 1 LSB absolute; here max|x| >= 1 and sigma ~ 1, so the same forms bound it."""
     rng = np.random.default_rng(9)
     n = 128
     x = 2.0 + rng.standard_normal((n * 2, 16))
     m, s = window_stats.window_run(x, n_window=n, ar=make_arith(fmt))
     mr, sr = window_stats.window_reference(x, n_window=n)
-    u = _rls_unit(fmt)
+    u = _unit(fmt)
     bound_m = (n + 1) / 2 * 3 * u * np.max(np.abs(x))
     bound_s = 4 * n * u * (1 + np.max(np.abs(mr) / sr))
     mx_m = _report("window_mean", fmt, m - mr, bound_m)
@@ -167,16 +180,16 @@ def _runup_snippet():
 @pytest.mark.parametrize("fmt", FORMATS)
 def test_ct_chain_format_vs_float64_theta_within_bound(fmt):
     rec = _runup_snippet()
-    cfg = chain.CtConfig(fs=200.0, cutoff=2 * np.pi * 30, p0=10.0)
+    cfg = chain.CtConfig(fs=200.0, cutoff=2 * np.pi * 30, p0=10.0, speed_unit=2 * np.pi * 100)
     _, want = chain.ct_run(rec, cfg, ar=make_arith("float64"))
     ar = make_arith(fmt)
     _, got = chain.ct_run(rec, cfg, ar=ar)
     np.testing.assert_allclose(want, chain.ct_reference(rec, cfg), rtol=1e-9, atol=1e-12)
-    u = _rls_unit(fmt) * (1.0 if fmt in FLOAT_UNITS else 10.0)
     for probe, (psi, eps_svf) in enumerate(_ct_psi(rec, cfg, fmt)):
         rel = np.abs(got[-1, probe] - want[-1, probe]) / np.max(np.abs(want[-1, probe]))
+        u, u_th = _rls_units(fmt, psi[..., None], cfg.lam, cfg.p0, want[-1, probe][:, None])
         bound = (_kappa(psi[..., None], cfg.lam, cfg.p0) * ((4 * 4 + 8) * u + eps_svf)
-                 + _memory(len(rec["y1"]), cfg.lam) * u)
+                 + _memory(len(rec["y1"]), cfg.lam) * u_th)
         mx = _report(f"ct_chain_theta[probe{probe + 1}]", fmt, rel, bound)
         assert mx <= bound
     print(f"ops per sample ({fmt}): {sum(ar.counts.values()) / len(rec['y1']):.0f}")
@@ -194,7 +207,7 @@ def _ct_psi(rec, cfg, fmt):
     forcing = [a * s + w * w * c, a * c - w * w * s]
     fu = [svf.svf_reference(f, design) for f in forcing]
     eps_f = max(_svf_bound(fmt, design, f, t) / np.max(np.abs(t)) for f, t in zip(forcing, fu))
-    eps_f += 51 * _rls_unit(fmt) * max(np.max(np.abs(f)) / np.max(np.abs(t[:, 0]))
+    eps_f += 51 * _unit(fmt) * max(np.max(np.abs(f)) / np.max(np.abs(t[:, 0]))
                                        for f, t in zip(forcing, fu))
     out = []
     for key in ("y1", "y2"):

@@ -40,7 +40,7 @@ def test_window_state_is_o1_and_restarts_after_finish():
     m, s = ws.window_finish(st, ar=ar)
     assert ar.decode(m) == 2.5 and np.isclose(ar.decode(s), np.sqrt(5.0 / 3.0), rtol=1e-15)
     assert st.n == 0 and ar.decode(st.mean) == 0.0
-    assert set(vars(st)) == {"n_window", "n", "mean", "m2"}
+    assert set(vars(st)) == {"n_window", "n", "mean", "s"}
 
 
 def test_window_bad_input_raises_valueerror():
