@@ -47,20 +47,30 @@ def _rate(ar, rec: dict, cfg, min_seconds: float) -> tuple[float, float]:
             return n / elapsed, sum(ar.counts.values()) / n
 
 
-def measure(min_seconds: float = 1.0) -> dict:
-    """{format: {samples_per_s, primitives_per_sample, batch_samples_per_s, ratio_to_float64}}."""
-    cfg = chain.CtConfig(fs=200.0, cutoff=2 * np.pi * 30, p0=10.0)
+def measure(min_seconds: float = 1.0, rounds: int = 3) -> dict:
+    """{format: {samples_per_s, primitives_per_sample, batch_samples_per_s, ratio_to_float64}}.
+
+    Formats are measured round-robin, ``rounds`` times each, and the best round is kept, so a
+    burst of load from other processes does not bias one format's ratio.
+    """
+    cfg = chain.CtConfig(fs=200.0, cutoff=2 * np.pi * 30, p0=10.0, speed_unit=2 * np.pi * 100)
     one, many = _record(200), _record(50, (BATCH,))
-    results = {}
+    fmts = []
     for fmt in FORMATS:
         try:
-            ar = make_arith(fmt)
+            make_arith(fmt)
         except ImportError:
             continue
-        rate, prims = _rate(ar, one, cfg, min_seconds)
-        batch_rate, _ = _rate(make_arith(fmt), many, cfg, min_seconds / 2)
-        results[fmt] = {"samples_per_s": rate, "primitives_per_sample": prims,
-                        "batch_streams": BATCH, "batch_samples_per_s": BATCH * batch_rate}
+        fmts.append(fmt)
+    best = {f: [0.0, 0.0, 0.0] for f in fmts}
+    for _ in range(rounds):
+        for fmt in fmts:
+            rate, prims = _rate(make_arith(fmt), one, cfg, min_seconds / rounds)
+            batch_rate, _ = _rate(make_arith(fmt), many, cfg, min_seconds / (2 * rounds))
+            b = best[fmt]
+            best[fmt] = [max(b[0], rate), prims, max(b[2], BATCH * batch_rate)]
+    results = {f: {"samples_per_s": b[0], "primitives_per_sample": b[1],
+                   "batch_streams": BATCH, "batch_samples_per_s": b[2]} for f, b in best.items()}
     base = results["float64"]["samples_per_s"]
     for fmt, entry in results.items():
         if fmt != "float64":
