@@ -1,0 +1,80 @@
+"""Keyphasor kernel: angle and speed from pulse times, per format.
+
+A 25 Hz shaft with its pulse at angle 0 sampled at 200 Hz: between pulses the extrapolated phase
+must equal the true angle since the mark.  Bounds: float64 -- the period is the difference of
+exact-ish times (error ~1e-15 s), so phi is exact to ~1e-12 rad; c3x -- recip and the products
+truncate to 24-bit mantissas, relative error <= ~6 * 2**-23 in omega, so phi (<= 2 pi) is within
+2 pi * 6 * 2**-23 = 4.5e-6 rad plus the since accumulation (8 additions of T, each truncating
+< 2**-23 relative -> 8 * 2**-23 * 0.04 s * omega = 2.4e-6 rad): 1e-5 rad.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from dsp.arith import make_arith
+from dsp.keyphasor import keyphasor_run
+
+FS = 200.0
+
+
+def _pulses(freq, seconds, fs=FS, phase0=0.3, accel=0.0):
+    """Per-sample (pulse, delta) and the true angle at each sample for a shaft of given speed."""
+    t = np.arange(int(seconds * fs)) / fs
+    angle = 2 * math.pi * (freq * t + 0.5 * accel * t**2) + phase0
+    turns = np.floor(angle / (2 * math.pi))
+    pulse = np.diff(turns, prepend=turns[0]) > 0
+    # time of the crossing: solve the angle = 2 pi * turns within the interval (linear is exact at
+    # constant speed; with accel the quadratic is solved exactly)
+    delta = np.zeros_like(t)
+    for k in np.flatnonzero(pulse):
+        target = 2 * math.pi * turns[k] - phase0
+        a, b, c = math.pi * accel, 2 * math.pi * freq, -target
+        tp = (-b + math.sqrt(b * b - 4 * a * c)) / (2 * a) if accel else -c / b
+        delta[k] = t[k] - tp
+    since_mark = np.mod(angle, 2 * math.pi)
+    return pulse, delta, since_mark
+
+
+@pytest.mark.parametrize("fmt, tol", [("float64", 1e-9), ("c3x", 1e-5), ("ieee32", 1e-5)])
+def test_keyphasor_constant_speed_phase_and_speed(fmt, tol):
+    pulse, delta, true_phi = _pulses(25.0, 2.0)
+    out = keyphasor_run(pulse, delta, fs=FS, ar=make_arith(fmt))
+    ok = out["valid"]
+    assert ok.sum() > 0.8 * len(ok)
+    assert np.max(np.abs(out["phi"][ok] - true_phi[ok])) < tol
+    assert np.max(np.abs(out["dphi"][ok] / (2 * math.pi * 25.0) - 1)) < tol
+    assert not out["lost"].any()
+
+
+def test_keyphasor_ramp_tracks_acceleration():
+    pulse, delta, true_phi = _pulses(20.0, 3.0, accel=4.0)   # 4 Hz/s run-up
+    out = keyphasor_run(pulse, delta, fs=FS, ar=make_arith("float64"))
+    ok = out["valid"]
+    # domega is the finite difference of per-revolution mean speeds: exact for a linear ramp
+    assert np.allclose(out["ddphi"][ok], 2 * math.pi * 4.0, rtol=1e-6)
+    # phase: quadratic extrapolation from the last mark with the speed of the last period,
+    # which lags the instantaneous speed by accel * period / 2 -> error <= 2 pi accel period^2/2
+    assert np.max(np.abs(out["phi"][ok] - true_phi[ok])) < 2 * math.pi * 4.0 * 0.05**2
+
+
+def test_keyphasor_dropout_is_flagged():
+    pulse, delta, _ = _pulses(25.0, 2.0)
+    pulse[200:240] = False
+    out = keyphasor_run(pulse, delta, fs=FS, ar=make_arith("float64"))
+    assert out["lost"][215:240].all() and not out["lost"][:200].any()
+
+
+def test_keyphasor_batch_equals_scalar_streams():
+    a, da, _ = _pulses(25.0, 0.5)
+    b, db, _ = _pulses(22.0, 0.5, phase0=1.0)
+    ar = make_arith("c3x")
+    both = keyphasor_run(np.stack([a, b], 1), np.stack([da, db], 1), fs=FS, ar=ar)
+    one = keyphasor_run(b, db, fs=FS, ar=make_arith("c3x"))
+    np.testing.assert_array_equal(both["phi"][:, 1], one["phi"])
+
+
+def test_keyphasor_bad_delta_is_named():
+    with pytest.raises(ValueError, match="delta"):
+        keyphasor_run(np.array([True]), np.array([0.01]), fs=FS, ar=make_arith("float64"))
