@@ -1,0 +1,147 @@
+"""Feature pipeline: recordings -> keyphasor -> SVF/RLS chain -> process coefficients -> window stats.
+
+The same dsp kernels the firmware runs (dsp.keyphasor, dsp.chain, dsp.rotor_models,
+dsp.window_stats), in whatever number format is given -- float64 for training, c3x to see what
+the chip would compute.  Recordings of equal length run as one batch of streams.
+
+Per-sample coefficients (paper Table I / section I):
+  case 1 (ct): omega01, omega02 (rad/s), xi1, xi2, e (um; the mean of the two probes' estimates,
+               eqs. 36-38 corrected, docs/errata.md)
+  case 2 (dt): the twelve ARX parameters theta_1, theta_2 (eqs. 45-47)
+Features are the mean and standard deviation of each coefficient over consecutive windows of N
+samples, after a settling time that lets the keyphasor and the RLS converge.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from dsp import rotor_models as rm
+from dsp.arith import Arith, make_arith
+from dsp.chain import CtConfig, DtConfig, ct_run, dt_run
+from dsp.keyphasor import keyphasor_run
+from dsp.window_stats import window_run
+from host.recording import Recording, pulse_rows
+
+__all__ = ["FeatureConfig", "FeatureSet", "coefficient_names", "feature_names",
+           "keyphasor_inputs", "coefficients", "extract"]
+
+_CT_NAMES = ("omega01", "omega02", "xi1", "xi2", "e")
+_DT_NAMES = tuple(f"{p}_{i}" for i in (1, 2) for p in ("a1", "a2", "b1", "b2", "b3", "b4"))
+
+
+@dataclass(frozen=True)
+class FeatureConfig:
+    """What the feature generator computes; the exported tables carry it to the firmware.
+
+    cutoff: SVF cutoff (rad/s); the paper's literal 2 pi 200 at 200 Hz sampling gives biased
+    coefficients (DESIGN.md "SVF and sample rate"), the default 2 pi 30 identifies the rotor.
+    lam: RLS forgetting factor (memory ~ 1/(1 - lam) samples, so the estimates keep moving and
+    their spread over a window is informative).
+    """
+
+    model: str = "ct"
+    fs: float = 200.0
+    cutoff: float = 2 * math.pi * 30.0
+    order: int = 4
+    method: str = "zoh"
+    lam: float = 0.995
+    p0: float = 1e3
+    forcing: str = "unbalance"
+    window: int = 128
+    settle_s: float = 2.0
+
+    def chain(self) -> CtConfig | DtConfig:
+        """The dsp chain configuration."""
+        if self.model == "ct":
+            return CtConfig(fs=self.fs, cutoff=self.cutoff, order=self.order, method=self.method,
+                            lam=self.lam, p0=self.p0)
+        if self.model == "dt":
+            return DtConfig(fs=self.fs, forcing=self.forcing, lam=self.lam, p0=self.p0)
+        raise ValueError(f"model must be 'ct' or 'dt', got {self.model!r}")
+
+
+@dataclass
+class FeatureSet:
+    """Window features X (n, F) with their names, the label and recording of each row."""
+
+    x: np.ndarray
+    names: tuple[str, ...]
+    labels: np.ndarray
+    recording: np.ndarray
+
+
+def coefficient_names(model: str) -> tuple[str, ...]:
+    """Names of the per-sample coefficients of a model case."""
+    return _CT_NAMES if model == "ct" else _DT_NAMES
+
+
+def feature_names(model: str) -> tuple[str, ...]:
+    """Names of the window features: mean and std of each coefficient."""
+    return tuple(f"{s}({c})" for c in coefficient_names(model) for s in ("mean", "std"))
+
+
+def keyphasor_inputs(rec: Recording) -> tuple[np.ndarray, np.ndarray]:
+    """Per-sample pulse flag and delta (s from the pulse to the sample instant)."""
+    pulse, delta = np.zeros(rec.n, dtype=bool), np.zeros(rec.n)
+    rows = pulse_rows(rec.keyphasor, rec.t0, rec.fs)
+    inside = (rows >= 0) & (rows < rec.n)
+    rows, times = rows[inside], rec.keyphasor[inside]
+    pulse[rows] = True
+    delta[rows] = np.clip(rec.t[rows] - times, 0.0, np.nextafter(1.0 / rec.fs, 0.0))
+    return pulse, delta
+
+
+def coefficients(recs: list[Recording], cfg: FeatureConfig, ar: Arith) -> np.ndarray:
+    """Per-sample coefficients (K, B, C) of equal-length recordings, as ``ar`` computes them."""
+    kp = [keyphasor_inputs(r) for r in recs]
+    pulse, delta = np.stack([p for p, _ in kp], 1), np.stack([d for _, d in kp], 1)
+    ang = keyphasor_run(pulse, delta, fs=cfg.fs, ar=ar)
+    rec = {"y1": np.stack([r.y1 for r in recs], 1), "y2": np.stack([r.y2 for r in recs], 1),
+           "phi": ang["phi"], "dphi": ang["dphi"], "ddphi": ang["ddphi"]}
+    if cfg.model == "ct":
+        _, theta = ct_run(rec, cfg.chain(), ar=ar)            # (K, 2, 4, B)
+        return _ct_coefficients(theta, cfg, ar)
+    _, theta = dt_run(rec, cfg.chain(), ar=ar)                # (K, 2, 6, B)
+    return np.moveaxis(theta.reshape(theta.shape[0], 12, -1), 1, 2)
+
+
+def _ct_coefficients(theta: np.ndarray, cfg: FeatureConfig, ar: Arith) -> np.ndarray:
+    out = []
+    for probe in (1, 2):
+        words = [ar.encode(theta[:, probe - 1, j]) for j in range(rm.CT_DIM)]
+        c = rm.ct_recover(words, probe=probe, omega_s=cfg.cutoff, ar=ar)
+        out.append({k: ar.decode(c[k]) for k in ("omega0", "xi", "e")})
+    p1, p2 = out
+    return np.stack([p1["omega0"], p2["omega0"], p1["xi"], p2["xi"],
+                     0.5 * (p1["e"] + p2["e"])], axis=-1)
+
+
+def extract(recs: list[Recording], cfg: FeatureConfig, *, fmt: str = "float64") -> FeatureSet:
+    """Window features of labelled recordings (label = metadata 'condition')."""
+    if not recs:
+        raise ValueError("no recordings given")
+    rows, labels, owner = [], [], []
+    by_length: dict[int, list[int]] = {}
+    for i, r in enumerate(recs):
+        if abs(r.fs - cfg.fs) > 1e-9 * cfg.fs:
+            raise ValueError(f"recording {r.metadata.get('path', i)}: sample rate {r.fs} Hz, "
+                             f"features configured for {cfg.fs} Hz")
+        by_length.setdefault(r.n, []).append(i)
+    settle = int(round(cfg.settle_s * cfg.fs))
+    for n, idx in sorted(by_length.items()):
+        if n - settle < cfg.window:
+            raise ValueError(f"recordings of {n} samples are shorter than settling + one window")
+        coef = coefficients([recs[i] for i in idx], cfg, make_arith(fmt))[settle:]
+        k, b, c = coef.shape
+        means, stds = window_run(coef.reshape(k, b * c), n_window=cfg.window, ar=make_arith(fmt))
+        feats = np.stack([means.reshape(-1, b, c), stds.reshape(-1, b, c)], axis=-1)
+        for j, i in enumerate(idx):
+            rows.append(feats[:, j].reshape(feats.shape[0], 2 * c))
+            labels += [recs[i].metadata.get("condition", "unknown")] * feats.shape[0]
+            owner += [i] * feats.shape[0]
+    return FeatureSet(np.concatenate(rows), feature_names(cfg.model), np.array(labels),
+                      np.array(owner))

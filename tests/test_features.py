@@ -1,0 +1,57 @@
+"""Feature pipeline: shapes and names, batch = one-by-one, and the c3x pipeline near float64."""
+
+import numpy as np
+import pytest
+
+from host.features import FeatureConfig, extract, feature_names, keyphasor_inputs
+from host.sim import simulate
+
+CFG = FeatureConfig(settle_s=1.0, window=64)
+
+
+@pytest.fixture(scope="module")
+def recs():
+    return [simulate("rotor-kit", c, seconds=2.0, seed=4) for c in ("normal", "imbalance")]
+
+
+def test_features_shapes_names_and_labels(recs):
+    fs = extract(recs, CFG)
+    n_win = (400 - 200) // 64
+    assert fs.x.shape == (2 * n_win, 10) and fs.names == feature_names("ct")
+    assert list(fs.labels) == ["normal"] * n_win + ["imbalance"] * n_win
+    assert np.all(np.isfinite(fs.x))
+
+
+def test_features_batch_equals_one_recording_at_a_time(recs):
+    both = extract(recs, CFG)
+    one = extract(recs[1:], CFG)
+    np.testing.assert_array_equal(both.x[both.recording == 1], one.x)
+
+
+def test_features_keyphasor_inputs_one_pulse_per_revolution(recs):
+    pulse, delta = keyphasor_inputs(recs[0])
+    assert abs(pulse.sum() - 25 * 2.0) <= 1                 # 1500 rpm for 2 s
+    assert np.all((delta >= 0) & (delta < 1 / 200.0))
+
+
+def test_features_c3x_pipeline_tracks_float64(recs):
+    """The whole chain in C3x arithmetic against float64, per window feature.
+
+    The RLS with lam = 0.995 has a memory of ~200 samples; each sample's update truncates to
+    24-bit mantissas (2**-23 = 1.2e-7 relative), and those errors random-walk through the
+    covariance: measured here up to 2e-3 relative (xi2, the least excited coefficient).  The bound 1e-2 relative on
+    the window means (of a feature scale) is a sanity bound, not a precision claim: it fails if
+    any stage is wired differently in the two formats (a wrong schedule gives O(1) errors).
+    """
+    f64 = extract(recs, CFG)
+    c3x = extract(recs, CFG, fmt="c3x")
+    means = slice(0, None, 2)
+    scale = np.abs(f64.x[:, means]).max(axis=0)
+    rel = np.abs(c3x.x[:, means] - f64.x[:, means]) / scale
+    print("c3x vs float64 window means, max rel per coefficient:", rel.max(axis=0))
+    assert rel.max() < 1e-2
+
+
+def test_features_wrong_rate_is_named(recs):
+    with pytest.raises(ValueError, match="sample rate"):
+        extract(recs, FeatureConfig(fs=1000.0))
