@@ -120,8 +120,33 @@ def _ct_coefficients(theta: np.ndarray, cfg: FeatureConfig, ar: Arith) -> np.nda
                      0.5 * (p1["e"] + p2["e"])], axis=-1)
 
 
-def extract(recs: list[Recording], cfg: FeatureConfig, *, fmt: str = "float64") -> FeatureSet:
-    """Window features of labelled recordings (label = metadata 'condition')."""
+def _windows(coef: np.ndarray, cfg: FeatureConfig, fmt: str, hop: int | None) -> np.ndarray:
+    """Mean/std features (n_win, B, 2C) of consecutive windows, or of windows every ``hop``.
+
+    Sliding windows run through the same window kernel: each start offset o < N (step hop) is
+    one more stream of the batch, coefficient record coef[o:], so one pass gives them all.
+    """
+    k, b, c = coef.shape
+    offsets = [0] if hop is None else list(range(0, min(cfg.window, k - cfg.window + 1), hop))
+    span = k // cfg.window * cfg.window        # offset streams run short: edge-padded, dropped
+    x = np.stack([np.concatenate([coef[o:o + span], np.repeat(coef[-1:], o, axis=0)])[:span]
+                  for o in offsets], axis=1)                          # (span, O, B, C)
+    means, stds = window_run(x.reshape(span, -1), n_window=cfg.window, ar=make_arith(fmt))
+    feats = np.stack([means.reshape(-1, len(offsets), b, c), stds.reshape(-1, len(offsets), b, c)],
+                     axis=-1)                                           # (W, O, B, C, 2)
+    start = (np.arange(feats.shape[0])[:, None] * cfg.window + np.array(offsets)[None, :]).ravel()
+    order = np.argsort(start, kind="stable")
+    order = order[start[order] + cfg.window <= k]
+    return feats.reshape(-1, b, c, 2)[order].reshape(-1, b, 2 * c)
+
+
+def extract(recs: list[Recording], cfg: FeatureConfig, *, fmt: str = "float64",
+            hop: int | None = None) -> FeatureSet:
+    """Window features of labelled recordings (label = metadata 'condition').
+
+    ``hop=None``: consecutive windows (the firmware's decision windows); an integer: windows
+    starting every ``hop`` samples (training sets, e.g. the paper's 128 per condition).
+    """
     if not recs:
         raise ValueError("no recordings given")
     rows, labels, owner = [], [], []
@@ -136,11 +161,9 @@ def extract(recs: list[Recording], cfg: FeatureConfig, *, fmt: str = "float64") 
         if n - settle < cfg.window:
             raise ValueError(f"recordings of {n} samples are shorter than settling + one window")
         coef = coefficients([recs[i] for i in idx], cfg, make_arith(fmt))[settle:]
-        k, b, c = coef.shape
-        means, stds = window_run(coef.reshape(k, b * c), n_window=cfg.window, ar=make_arith(fmt))
-        feats = np.stack([means.reshape(-1, b, c), stds.reshape(-1, b, c)], axis=-1)
+        feats = _windows(coef, cfg, fmt, hop)
         for j, i in enumerate(idx):
-            rows.append(feats[:, j].reshape(feats.shape[0], 2 * c))
+            rows.append(feats[:, j])
             labels += [recs[i].metadata.get("condition", "unknown")] * feats.shape[0]
             owner += [i] * feats.shape[0]
     return FeatureSet(np.concatenate(rows), feature_names(cfg.model), np.array(labels),

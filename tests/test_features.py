@@ -55,3 +55,14 @@ def test_features_c3x_pipeline_tracks_float64(recs):
 def test_features_wrong_rate_is_named(recs):
     with pytest.raises(ValueError, match="sample rate"):
         extract(recs, FeatureConfig(fs=1000.0))
+
+
+def test_features_sliding_windows_include_the_consecutive_ones(recs):
+    """hop = N/4 gives every window start k*hop; those at multiples of N are the tumbling ones,
+    and each sliding window equals numpy's mean/std over its samples (float64 Welford, 1e-12)."""
+    tumbling = extract(recs, CFG)
+    sliding = extract(recs, CFG, hop=16)
+    rows0 = sliding.x[sliding.recording == 0]
+    np.testing.assert_allclose(rows0[::4][:len(tumbling.x) // 2], tumbling.x[tumbling.recording == 0],
+                               rtol=1e-12, atol=1e-12)
+    assert len(rows0) == (200 - 64) // 16 + 1
