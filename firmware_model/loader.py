@@ -1,0 +1,250 @@
+"""Load and validate a network-tables image (the boot loader's checks, docs/tables.md).
+
+:func:`load_tables` checks, in this order, and stops at the first failure with a
+:class:`~firmware_model.errors.TableError` subclass naming the field: magic, truncation of the
+header, ABI version and header size, declared total length against the image length, CRC-32,
+reserved fields, number format, counts against the documented limits (before anything is sized
+from them), model case and front-end settings, the section directory against the counts, the
+section contents (indices, finite values, Q ranges, strings, padding), the SONFIN network's own
+consistency, and finally what the caller expects (model case, feature count).
+
+The loader never mutates anything: it returns a new frozen :class:`NetworkTables` whose arrays
+are read-only, so a rejected image leaves the firmware exactly as it was.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from types import MappingProxyType
+
+import numpy as np
+
+from dsp.arith import make_arith
+from dsp.sonfin_tables import SonfinNetwork
+from firmware_model.errors import (TableConfigError, TableConsistencyError, TableCrcError,
+                                   TableError, TableFormatError, TableLimitError,
+                                   TableMagicError, TableMismatchError, TableSizeError,
+                                   TableTruncatedError, TableValueError, TableVersionError)
+from firmware_model.tables import (DIR_ENTRY_BYTES, FORCINGS, HEADER_BYTES, MAGIC, MAX_FEATURES,
+                                   MAX_INPUTS, MAX_MF, MAX_NAME_BYTES, MAX_OUTPUTS, MAX_RULES,
+                                   MODELS, SECTIONS, STRINGS, SVF_METHODS, VALUE, VERSION, BITS,
+                                   FdiConfig, FeatureSelection, Header, InputScaling,
+                                   NetworkTables, check_description, crc_of, fixed_words,
+                                   format_name, read_directory, reciprocal_words, section_items,
+                                   unpack_bits, unpack_strings, words_per_value, words_to_values)
+
+__all__ = ["load_tables", "load_file"]
+
+
+def load_tables(data: bytes, *, model: str | None = None,
+                n_features: int | None = None) -> NetworkTables:
+    """Validate an image and decode it.
+
+    Parameters
+    ----------
+    data : bytes
+        The whole image.
+    model : {'ct', 'dt'}, optional
+        The model case the firmware runs; tables for the other one are refused.
+    n_features : int, optional
+        The features the firmware's pipeline produces; tables for another count are refused.
+
+    Returns
+    -------
+    NetworkTables
+        New, frozen, arrays read-only.
+
+    Raises
+    ------
+    TableError
+        A subclass naming the first bad field (see the module docstring for the order).
+    """
+    data = bytes(data)
+    h = _frame(data)
+    fmt = _number_format(h)
+    _limits(h)
+    config = _config(h)
+    words = _sections(data, h)
+    tables = _decode(h, fmt, config, words)
+    _expect(config, model, n_features)
+    return tables
+
+
+def load_file(path: str | Path, **expect) -> NetworkTables:
+    """:func:`load_tables` of a file; errors name the file (OSError passes through)."""
+    data = Path(path).read_bytes()
+    try:
+        return load_tables(data, **expect)
+    except TableError as exc:
+        raise exc.with_path(str(path)) from None
+
+
+# ---- header -------------------------------------------------------------------------------
+
+def _frame(data: bytes) -> Header:
+    head = data[:len(MAGIC)]
+    if head != MAGIC[:len(head)]:
+        raise TableMagicError("magic", f"{head!r}, expected {MAGIC!r}: not a network-tables image")
+    if len(data) < HEADER_BYTES:
+        raise TableTruncatedError("header", f"image is {len(data)} bytes, the header alone is "
+                                  f"{HEADER_BYTES}")
+    h = Header.unpack(data)
+    if h.version != VERSION:
+        raise TableVersionError("version", f"{h.version}; this firmware reads version {VERSION}")
+    if h.header_bytes != HEADER_BYTES:
+        raise TableVersionError("header_bytes", f"{h.header_bytes}, version {VERSION} has "
+                                f"{HEADER_BYTES}")
+    if h.total_bytes > len(data):
+        raise TableTruncatedError("total_bytes", f"header declares {h.total_bytes} bytes, the "
+                                  f"image has {len(data)}")
+    if h.total_bytes < len(data):
+        raise TableSizeError("total_bytes", f"{len(data) - h.total_bytes} bytes after the "
+                             f"declared end at {h.total_bytes}")
+    crc = crc_of(data)
+    if crc != h.crc32:
+        raise TableCrcError("crc32", f"stored 0x{h.crc32:08X}, computed 0x{crc:08X}: the image "
+                            "is damaged")
+    for name in ("reserved0", "reserved1"):
+        if getattr(h, name):
+            raise TableVersionError(name, f"{getattr(h, name)}, must be 0 in version {VERSION}")
+    return h
+
+
+def _number_format(h: Header) -> str:
+    fmt = format_name(h.fmt_kind, h.q_word, h.q_frac)
+    if h.words_per_value != words_per_value(fmt):
+        raise TableFormatError("words_per_value", f"{h.words_per_value}, {fmt} takes "
+                               f"{words_per_value(fmt)}")
+    return fmt
+
+
+def _limits(h: Header) -> None:
+    for name, hi in (("n_features", MAX_FEATURES), ("n_inputs", MAX_INPUTS), ("n_mf", MAX_MF),
+                     ("n_rules", MAX_RULES), ("n_outputs", MAX_OUTPUTS)):
+        v = getattr(h, name)
+        if not 1 <= v <= hi:
+            raise TableLimitError(name, f"{v}, expected 1..{hi}")
+    if h.n_inputs > h.n_features:
+        raise TableLimitError("n_inputs", f"{h.n_inputs} selected of {h.n_features} features")
+    if h.has_lt not in (0, 1):
+        raise TableFormatError("has_lt", f"{h.has_lt}, expected 0 or 1")
+    if h.n_sections != len(SECTIONS):
+        raise TableSizeError("n_sections", f"{h.n_sections}, version {VERSION} has "
+                             f"{len(SECTIONS)}")
+
+
+def _config(h: Header) -> FdiConfig:
+    codes = {}
+    for name, names in (("model", MODELS), ("forcing", FORCINGS), ("svf_method", SVF_METHODS)):
+        code = getattr(h, name)
+        if code >= len(names):
+            raise TableConfigError(name, f"code {code}, expected 0..{len(names) - 1} "
+                                   f"({', '.join(names)})")
+        codes[name] = names[code]
+    return FdiConfig(**codes, n_features=h.n_features, window=h.window, fs=h.fs,
+                     svf_order=h.svf_order, svf_cutoff=h.svf_cutoff, lam=h.lam, p0=h.p0,
+                     trace_max=h.trace_max, omega_ref=h.omega_ref, speed_unit=h.speed_unit,
+                     alarm_latch=h.alarm_latch)
+
+
+# ---- sections -------------------------------------------------------------------------------
+
+def _sections(data: bytes, h: Header) -> dict[str, np.ndarray]:
+    items, offset = section_items(h), HEADER_BYTES + DIR_ENTRY_BYTES * len(SECTIONS)
+    if h.total_bytes < offset:
+        raise TableSizeError("total_bytes", f"{h.total_bytes} cannot hold the header and "
+                             f"directory ({offset} bytes)")
+    out = {}
+    for s, (sid, kind, reserved, off, n_words, n_items) in zip(
+            SECTIONS, read_directory(data, len(SECTIONS))):
+        if (sid, kind, reserved) != (s.id, s.kind, 0):
+            raise TableSizeError(s.name, f"directory entry (id {sid}, kind {kind}, reserved "
+                                 f"{reserved}), expected (id {s.id}, kind {s.kind}, 0)")
+        if n_items != items[s.name]:
+            raise TableSizeError(s.name, f"{n_items} items, the header counts imply "
+                                 f"{items[s.name]}")
+        if off != offset:
+            raise TableSizeError(s.name, f"offset {off}, expected {offset} (contiguous)")
+        _check_words(s, n_words, items[s.name], h.words_per_value)
+        if off + 4 * n_words > h.total_bytes:
+            raise TableSizeError(s.name, f"{n_words} words run past the image end")
+        out[s.name] = np.frombuffer(data, dtype="<u4", count=n_words, offset=off)
+        offset += 4 * n_words
+    if offset != h.total_bytes:
+        raise TableSizeError("total_bytes", f"{h.total_bytes}, the sections end at {offset}")
+    return out
+
+
+def _check_words(s, n_words: int, n_items: int, wpv: int) -> None:
+    if s.kind == STRINGS:
+        lo, hi = -(-3 * n_items // 4), -(-(2 + MAX_NAME_BYTES) * n_items // 4)
+        if not lo <= n_words <= hi:
+            raise TableSizeError(s.name, f"{n_words} words for {n_items} strings, expected "
+                                 f"{lo}..{hi}")
+        return
+    want = {VALUE: n_items * wpv, BITS: -(-n_items // 32)}.get(s.kind, n_items)
+    if n_words != want:
+        raise TableSizeError(s.name, f"{n_words} words, the header counts imply {want}")
+
+
+def _decode(h: Header, fmt: str, config: FdiConfig, words: dict) -> NetworkTables:
+    ar = make_arith(fmt)
+    vals = {s.name: _values(s.name, words[s.name], fmt, ar) for s in SECTIONS if s.kind == VALUE}
+    n, r, o = h.n_inputs, h.n_rules, h.n_outputs
+    network = _network(vals, words, n, r, o)
+    want = reciprocal_words(words["mf_width"], fmt, ar)
+    bad = np.flatnonzero(want != words["mf_inv_width"])
+    if bad.size:
+        raise TableConsistencyError("mf_inv_width", f"word {bad[0]} is not the {fmt} "
+                                    f"reciprocal of mf_width[{bad[0]}]")
+    selection = FeatureSelection(tuple(int(i) for i in _ints(words["sel_index"])),
+                                 unpack_strings(words["feature_names"], n, "feature_names"))
+    scaling = InputScaling(vals["input_offset"], vals["input_scale"])
+    check_description(config, selection, scaling, network)
+    return NetworkTables(fmt, config, selection, scaling, network, MappingProxyType(words),
+                         h.crc32, h.total_bytes)
+
+
+def _network(vals: dict, words: dict, n: int, r: int, o: int) -> SonfinNetwork:
+    mask = unpack_bits(words["term_mask"], o * r * n, "term_mask").reshape(o, r, n)
+    labels = unpack_strings(words["labels"], o, "labels")
+    try:
+        return SonfinNetwork(
+            mf_input=_ints(words["mf_input"]), mf_centre=vals["mf_centre"],
+            mf_width=vals["mf_width"], rule_mf=_ints(words["rule_mf"]).reshape(r, n),
+            consequent=vals["consequent"].reshape(o, r, 1 + n), term_mask=_frozen(mask),
+            labels=labels, lt=vals["lt"].reshape(n, n) if vals["lt"].size else None)
+    except ValueError as exc:
+        raise TableConsistencyError("network", str(exc)) from None
+
+
+def _values(name: str, words: np.ndarray, fmt: str, ar) -> np.ndarray:
+    raw = words_to_values(words, fmt)
+    q = fixed_words(fmt)
+    if q is not None:
+        bad = np.flatnonzero((raw < q.min_raw) | (raw > q.max_raw))
+        if bad.size:
+            raise TableValueError(name, f"value {bad[0]} is not a sign-extended {fmt} word")
+    v = np.asarray(ar.decode(raw), dtype=np.float64)
+    bad = np.flatnonzero(~np.isfinite(v))
+    if bad.size:
+        raise TableValueError(name, f"value {bad[0]} is not finite")
+    return _frozen(v)
+
+
+def _ints(words: np.ndarray) -> np.ndarray:
+    return _frozen(words.view("<i4").astype(np.int64))
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a.setflags(write=False)
+    return a
+
+
+def _expect(config: FdiConfig, model: str | None, n_features: int | None) -> None:
+    if model is not None and model != config.model:
+        raise TableMismatchError("model", f"tables are for {config.model!r}, the firmware runs "
+                                 f"{model!r}")
+    if n_features is not None and n_features != config.n_features:
+        raise TableMismatchError("n_features", f"tables are for {config.n_features} features, "
+                                 f"the firmware's pipeline gives {n_features}")

@@ -1,0 +1,119 @@
+"""Network-tables export: a float64 network description -> the firmware's binary image.
+
+Every value array is quantized to target words by ``dsp.arith.make_arith(fmt).encode`` (c3x: TI
+RND rounding to C3x singles; qM.N: dsp.fixed, round half up, a value out of range is refused;
+ieee32: nearest binary32; float64: as is) and laid out by ``firmware_model.tables``, the ABI the
+loader reads.  The image is loaded back before it is returned, so an image the firmware would
+refuse is never written.  Layout: ``docs/tables.md``.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from dsp.arith import make_arith
+from dsp.sonfin_tables import SonfinNetwork
+from firmware_model.errors import TableValueError
+from firmware_model.loader import load_tables
+from firmware_model.tables import (FdiConfig, FeatureSelection, InputScaling, build_image,
+                                   check_description, fixed_words, format_name, format_fields,
+                                   reciprocal_words, values_to_words, words_to_values)
+
+__all__ = ["export_tables", "write_image"]
+
+_REL_TOL = 2.0 ** -20      # float formats round with relative error <= 2**-24; more is overflow
+
+
+def export_tables(network: SonfinNetwork, *, config: FdiConfig, selection: FeatureSelection,
+                  scaling: InputScaling, number_format: str) -> bytes:
+    """Build the tables image of a trained network for one number format.
+
+    Parameters
+    ----------
+    network : SonfinNetwork
+        The trained network (float64 arrays).
+    config : FdiConfig
+        Model case, front end and decision settings the network was trained with.
+    selection : FeatureSelection
+        Pipeline indices and names of the network's inputs, in input order.
+    scaling : InputScaling
+        Per-input ``offset`` and ``scale``, applied on target as ``(x - offset) * scale``.
+    number_format : str
+        'float64', 'ieee32', 'c3x' or a Q format such as 'q8.24'.
+
+    Returns
+    -------
+    bytes
+        The sealed image, already validated by ``firmware_model.loader.load_tables``.
+
+    Raises
+    ------
+    TableError
+        A value that does not fit the format (naming the array), or an inconsistent description.
+    """
+    fmt = format_name(*format_fields(number_format))
+    check_description(config, selection, scaling, network)
+    ar = make_arith(fmt)
+    arrays = {"input_offset": scaling.offset, "input_scale": scaling.scale,
+              "mf_centre": network.mf_centre, "mf_width": network.mf_width,
+              "consequent": network.consequent}
+    if network.lt is not None:
+        arrays["lt"] = network.lt
+    values = {name: _quantize(name, x, fmt, ar) for name, x in arrays.items()}
+    values["mf_inv_width"] = _inverse_widths(values["mf_width"], fmt, ar)
+    image = build_image(number_format=fmt, config=config, selection=selection,
+                        network=network, values=values)
+    load_tables(image)
+    return image
+
+
+def write_image(path: str | Path, image_bytes: bytes) -> None:
+    """Write an image to ``path`` whole: a temporary file in the same folder, then a rename."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(image_bytes)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        os.unlink(tmp)
+        raise
+
+
+def _quantize(name: str, x, fmt: str, ar) -> np.ndarray:
+    """float64 array -> memory words, refusing values the format cannot hold."""
+    x = np.asarray(x, dtype=np.float64).ravel()
+    before = ar.events["overflow"]
+    with np.errstate(over="ignore"):
+        words = ar.encode(x)
+    _check_range(name, x, words, fmt, ar, ar.events["overflow"] - before)
+    return values_to_words(words, fmt)
+
+
+def _inverse_widths(width_words: np.ndarray, fmt: str, ar) -> np.ndarray:
+    before = ar.events["overflow"]
+    with np.errstate(over="ignore"):
+        words = reciprocal_words(width_words, fmt, ar)
+    inv = 1.0 / ar.decode(words_to_values(width_words, fmt))
+    _check_range("mf_inv_width", inv, words_to_values(words, fmt), fmt, ar,
+                 ar.events["overflow"] - before)
+    return words
+
+
+def _check_range(name: str, x: np.ndarray, words, fmt: str, ar, overflows: int) -> None:
+    if fixed_words(fmt) is not None:
+        bad = overflows > 0
+    else:
+        got = np.asarray(ar.decode(words), dtype=np.float64)
+        with np.errstate(invalid="ignore"):
+            err = np.abs(got - x) > _REL_TOL * np.abs(x)
+        bad = np.any(~np.isfinite(got) | (err & (np.abs(x) >= 1.0)))
+    if bad:
+        big = float(x[np.argmax(np.abs(x))])
+        raise TableValueError(name, f"does not fit {fmt} (largest magnitude {big:.6g})")
