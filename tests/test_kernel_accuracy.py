@@ -218,23 +218,35 @@ def _ct_psi(rec, cfg, fmt):
     return out
 
 
-@pytest.mark.parametrize("kernel", ["svf", "rls", "window"])
-def test_cycle_mix_per_call_is_reported_and_same_for_c3x_and_ieee32(kernel):
-    """The counting path reports the instruction mix of one call; the two float cores execute
-    the same kernel program, so the mixes agree outside the format-specific elementary hooks."""
+def _one_call(kernel, ar):
+    if kernel == "svf":
+        co = svf.svf_coeffs(svf.svf_design(), ar=ar)
+        svf.svf_step(svf.svf_init(co, ar=ar), ar.const(0.5), co, ar=ar)
+    elif kernel == "rls":
+        st = rls.rls_init(4, p0=10.0, ar=ar)
+        rls.rls_step(st, [ar.encode(0.5)] * 4, ar.encode(1.0), lam=0.99, ar=ar)
+    elif kernel == "window":
+        st = window_stats.window_init(n_window=4, ar=ar)
+        window_stats.window_step(st, ar.encode(0.5), ar=ar)
+    else:
+        st = chain.ct_init(chain.CtConfig(), ar=ar)
+        ar.reset_counts()
+        chain.ct_step(st, {k: ar.encode(0.5) for k in ("y1", "y2", "phi", "dphi", "ddphi")},
+                      ar=ar)
+
+
+@pytest.mark.parametrize("kernel", ["svf", "rls", "window", "ct_step"])
+def test_cycle_mix_per_call_is_priced_and_same_for_c3x_and_ieee32(kernel):
+    """The counting path reports the instruction mix of one call and firmware_model prices it
+    (on-chip operands); the two float cores execute the same kernel program, so the mixes agree
+    outside the format-specific elementary hooks."""
+    from firmware_model.cycles import cycles_of
     mixes = {}
     for fmt in ("ieee32", "c3x"):
         ar = make_arith(fmt)
-        if kernel == "svf":
-            co = svf.svf_coeffs(svf.svf_design(), ar=ar)
-            svf.svf_step(svf.svf_init(co, ar=ar), ar.const(0.5), co, ar=ar)
-        elif kernel == "rls":
-            st = rls.rls_init(4, p0=10.0, ar=ar)
-            rls.rls_step(st, [ar.encode(0.5)] * 4, ar.encode(1.0), lam=0.99, ar=ar)
-        else:
-            st = window_stats.window_init(n_window=4, ar=ar)
-            window_stats.window_step(st, ar.encode(0.5), ar=ar)
+        _one_call(kernel, ar)
         mixes[fmt] = dict(ar.counts)
-        print(f"\nCYCLEMIX {kernel} {fmt} {sorted(mixes[fmt].items())}")
+        print(f"\nCYCLEMIX {kernel} {fmt} cycles={cycles_of(mixes[fmt])} "
+              f"{sorted(mixes[fmt].items())}")
     core = ("MPYF", "ADDF", "SUBF", "STF")
     assert all(mixes["ieee32"].get(m) == mixes["c3x"].get(m) for m in core)
