@@ -91,7 +91,7 @@ def ct_step(st: dict, x: dict, *, ar) -> dict:
 
 
 def ct_run(rec: dict, cfg: CtConfig, *, ar) -> tuple[dict, np.ndarray]:
-    """Run the CT chain over a record (arrays (K, *batch)); returns (state, theta (K, 2, 4, ...))."""
+    """Run the CT chain over a record (arrays (K, *batch)); returns (state, theta (K, 2, 4, ..))."""
     rec = _scaled(_check_record(rec), cfg.speed_unit)
     k_len, batch = rec["y1"].shape[0], rec["y1"].shape[1:]
     st = ct_init(cfg, ar=ar, batch=batch)

@@ -1,4 +1,4 @@
-"""Recursive least squares with forgetting factor: paper eqs. (6)-(11), written once over ``dsp.arith``.
+"""Recursive least squares with forgetting factor (paper eqs. 6-11), once over ``dsp.arith``.
 
 Per sample (eqs. 8-11), with h = P(k-1) psi(k):
 
@@ -220,7 +220,7 @@ def rls_run(psi, y, *, lam: float, p0: float, ar, trace_max: float | None = None
 
 
 def rls_reference(psi, y, *, lam: float, p0: float, theta0=None) -> np.ndarray:
-    """Textbook float64 RLS (numpy, eqs. 8-11 with full P): the kernel's oracle. Returns theta (K, d)."""
+    """Textbook float64 RLS (numpy, eqs. 8-11, full P): the kernel's oracle; theta (K, d)."""
     lam = _check_lam(lam)
     psi, y = np.asarray(psi, dtype=np.float64), np.asarray(y, dtype=np.float64)
     d = psi.shape[1]

@@ -1,4 +1,4 @@
-"""Rotor models for the RLS: continuous Jeffcott (case 1, eqs. 24-38) and discrete ARX(2) (case 2, eqs. 45-47).
+"""Rotor models: continuous Jeffcott (case 1, eqs. 24-38) and discrete ARX(2) (case 2, eqs. 45-47).
 
 Case 1 (continuous time).  Eqs. (26)-(27) with the keyphasor angle phi and speed phi', phi'':
 
@@ -11,7 +11,7 @@ regressor is O(1).  Both probes use the same data vector layout
 ``psi_i = [y~_i'', y~_i', u~_c, u~_s]`` and regressand ``y~_i`` (the filtered y_i), with
 
     probe 1: theta_1 = [-A1, -A2, e cos(phi0) A1, e sin(phi0) A1]      (eqs. 31, 33)
-    probe 2: theta_2 = [-A1, -A2, e sin(phi0) A1, -e cos(phi0) A1]     (eqs. 32, 34, columns reordered)
+    probe 2: theta_2 = [-A1, -A2, e sin(phi0) A1, -e cos(phi0) A1]     (eqs. 32, 34, reordered)
 
 where A1 = (ws/w0)^2, A2 = 2 xi ws/w0.  Recovery (eqs. 36-38 corrected, docs/errata.md):
 w0 = ws / sqrt(A1), xi = A2 / (2 sqrt(A1)), e = sqrt(b1^2 + b2^2) / A1 (in y's unit).
@@ -76,7 +76,7 @@ def ct_theta(*, probe: int, omega0: float, xi: float, e: float, phi0: float,
     return np.array([-a1, -a2] + forcing)
 
 
-def ct_recover(theta: list, *, probe: int, omega_s: float, ar) -> dict:
+def ct_recover(theta: list, *, probe: int, omega_s: float, ar, omega_unit: float = 1.0) -> dict:
     """Process coefficients from theta_i (eqs. 36-38, corrected): w0, xi, e as words, phi0 float.
 
     Parameters
@@ -89,11 +89,14 @@ def ct_recover(theta: list, *, probe: int, omega_s: float, ar) -> dict:
         The SVF time scale (rad/s).
     ar : Arith
         The number format.
+    omega_unit : float
+        rad/s per unit of the returned omega0 word (1 for float formats; e.g. 2 pi 100 so a
+        Q8.24 word holds it).
 
     Returns
     -------
-    dict with 'omega0', 'xi', 'e' (words in ``ar``'s format) and 'phi0' (float64, host side:
-    the interface has no atan2).
+    dict with 'omega0' (in ``omega_unit``), 'xi', 'e' (words in ``ar``'s format) and 'phi0'
+    (float64, host side: the interface has no atan2).
 
     Notes
     -----
@@ -105,7 +108,7 @@ def ct_recover(theta: list, *, probe: int, omega_s: float, ar) -> dict:
         raise ValueError(f"theta must hold {CT_DIM} words, got {len(theta)}")
     a1 = ar.abs(ar.load(theta[0]))
     r = ar.rsqrt(a1)
-    omega0 = ar.mul(r, ar.const(omega_s))
+    omega0 = ar.mul(r, ar.const(omega_s / omega_unit))
     xi = ar.mul(ar.mul(ar.neg(ar.load(theta[1])), r), ar.const(0.5))
     b1, b2 = ar.load(theta[2]), ar.load(theta[3])
     e = ar.mul(ar.sqrt(ar.mac(ar.mul(b1, b1), b2, b2)), ar.mul(r, r))

@@ -16,7 +16,8 @@ x^[k+1] = Ad x^[k] + Bd u[k] + delta[k] with, row-wise,
 eps_rel = u_coef + u_in + (n + 1) u_op (coefficient, input and the n+1 MPYF/ADDF roundings of a
 row).  The error e = x^ - x obeys e[k+1] = Ad e[k] + delta[k], so
     max_k |e[k]|_inf <= G max_k |delta[k]|_inf,   G = sum_{j>=0} |Ad^j|_inf,
-evaluated on the float64 trajectory.  Fixed point: |delta| <= 2**-n ((n + 2) + (|Ad||x| + |Bd||u|)/2).
+evaluated on the float64 trajectory.
+Fixed point: |delta| <= 2**-n ((n + 2) + (|Ad||x| + |Bd||u|)/2).
 
 RLS bound (first-order perturbation of the least-squares problem the recursion solves,
 min sum lam^(K-k) (y - psi^T theta)^2 + lam^K |theta|^2/p0, normal matrix R_K).  Each sample
@@ -250,3 +251,25 @@ def test_cycle_mix_per_call_is_priced_and_same_for_c3x_and_ieee32(kernel):
               f"{sorted(mixes[fmt].items())}")
     core = ("MPYF", "ADDF", "SUBF", "STF")
     assert all(mixes["ieee32"].get(m) == mixes["c3x"].get(m) for m in core)
+
+
+@pytest.mark.parametrize("fmt", FORMATS)
+@pytest.mark.parametrize("probe", [1, 2])
+def test_ct_recover_format_vs_float64_within_elementary_bounds(fmt, probe):
+    """w0 = ws rsqrt(A1): encode u + rsqrt 6u + MPYF 2u -> 9u; xi = -A2 r / 2: + NEGF, 2 MPYF
+    -> 13u; e = sqrt(b1^2 + b2^2) r^2: encode 2u + MAC 4u + sqrt 8u + r^2 (2 x 6u + 2u) + MPYF
+    2u -> 30u (relative; dsp.elementary's bounds).  Fixed point: the same counts of 1-LSB
+    roundings, relative to the smallest intermediate (A2 ~ 0.034 at ws = 2 pi 30); omega0 is
+    returned in units of 2 pi 100 rad/s so that Q8.24 holds it."""
+    from test_rotor_models import E, PHI0, W0, XI
+    from dsp import rotor_models as rm
+    ws = 2 * np.pi * 30
+    theta = rm.ct_theta(probe=probe, omega0=W0, xi=XI, e=E, phi0=PHI0, omega_s=ws)
+    ar, unit = make_arith(fmt), 2 * np.pi * 100
+    got = rm.ct_recover([ar.encode(v) for v in theta], probe=probe, omega_s=ws, ar=ar,
+                        omega_unit=unit)
+    u = _unit(fmt) if fmt in FLOAT_UNITS else _unit(fmt) / min(abs(theta[1]), 1 / 4.1)
+    for name, want, units in (("omega0", W0 / unit, 9), ("xi", XI, 13), ("e", E, 30)):
+        rel = ar.decode(got[name]) / want - 1
+        _report(f"ct_recover[probe{probe}].{name}", fmt, rel, units * u)
+        assert abs(rel) <= units * u

@@ -133,3 +133,14 @@ def test_chain_bad_input_raises_valueerror_naming_channel():
         chain.dt_init(chain.DtConfig(forcing="omega-dot"), ar=ar)
     with pytest.raises(ValueError, match="probe"):
         rm.ct_recover([0.0] * 4, probe=3, omega_s=1.0, ar=ar)
+
+
+def test_ct_kernel_chain_batch_of_streams_equals_each_stream():
+    runs = [jeffcott_runup(fs=200.0, rng=np.random.default_rng(s)) for s in (1, 2)]
+    recs = [{k: v[3000:3080] for k, v in run.items()} for run in runs]
+    batch = {k: np.stack([r[k] for r in recs], axis=-1) for k in recs[0]}
+    cfg = chain.CtConfig(fs=200.0, cutoff=2 * np.pi * 30, p0=1e3)
+    _, both = chain.ct_run(batch, cfg, ar=make_arith("c3x"))
+    for s, rec in enumerate(recs):
+        _, one = chain.ct_run(rec, cfg, ar=make_arith("c3x"))
+        np.testing.assert_array_equal(both[..., s], one)

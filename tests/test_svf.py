@@ -1,4 +1,4 @@
-"""SVF kernel (dsp.svf, eq. 12): float64 kernel vs scipy.signal, derivatives vs analytic, bad input."""
+"""SVF kernel (dsp.svf, eq. 12): float64 vs scipy.signal, derivatives vs analytic, bad input."""
 
 import numpy as np
 import pytest

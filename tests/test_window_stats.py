@@ -1,4 +1,4 @@
-"""Windowed statistics (dsp.window_stats): Welford vs numpy, no catastrophic cancellation, bad input."""
+"""Windowed statistics (dsp.window_stats): Welford vs numpy, no cancellation, bad input."""
 
 import numpy as np
 import pytest
