@@ -114,13 +114,15 @@ def train_sonfin(X, y, *, labels, rng: np.random.Generator, epochs: int = 10,
         sim = max(rho_min, rho * rho_decay**t)
         structure = structure_epochs is None or t < structure_epochs
         tally = _Tally()
-        for p in rng.permutation(len(X)):
-            _present(model, rls, X[p], D[p], structure, tally, f_in=thr, rho=sim,
-                     eta=eta, eta_lt=eta_lt, sigma_min=sigma_min, grow_kw=grow_kw)
-        fw = forward(model, X)
+        with np.errstate(over="ignore", invalid="ignore"):   # checked below, reported as such
+            for p in rng.permutation(len(X)):
+                _present(model, rls, X[p], D[p], structure, tally, f_in=thr, rho=sim,
+                         eta=eta, eta_lt=eta_lt, sigma_min=sigma_min, grow_kw=grow_kw)
+            fw = forward(model, X)
         mse = float(np.mean((D - fw.y) ** 2))
-        if not np.isfinite(mse):
-            raise TrainingError(f"training diverged in epoch {t + 1}: non-finite outputs")
+        if not (np.isfinite(mse) and np.all(np.isfinite(rls.S))):
+            raise TrainingError(f"training diverged in epoch {t + 1}: non-finite outputs or "
+                                "RLS covariance (check eta, alpha, lam)")
         added = []
         if last_mse is not None and abs(last_mse - mse) <= plateau * last_mse:
             added = select_terms(model, fw.phi, X, D, rls.order, rls.theta,

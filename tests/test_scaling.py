@@ -1,0 +1,44 @@
+"""host.scaling: the documented ranges, the target's (x - offset) * scale form, bad features named."""
+
+import numpy as np
+import pytest
+
+from host.scaling import fit_scaling
+
+
+def _data():
+    rng = np.random.default_rng(0)
+    return np.column_stack([rng.normal(220.0, 3.0, 200), rng.normal(0.02, 0.004, 200),
+                            rng.uniform(1e-4, 3e-4, 200)])
+
+
+def test_scaling_zscore_gives_zero_mean_unit_std_on_training_set():
+    X = _data()
+    s = fit_scaling(X, ["w01", "xi1", "e"])
+    Z = s.apply(X)
+    np.testing.assert_allclose(Z.mean(axis=0), 0.0, atol=1e-12)
+    np.testing.assert_allclose(Z.std(axis=0), 1.0, rtol=1e-12)
+    np.testing.assert_array_equal(Z, (X - s.offset) * s.scale)
+
+
+def test_scaling_minmax_maps_training_range_to_plus_minus_one():
+    X = _data()
+    Z = fit_scaling(X, ["a", "b", "c"], method="minmax").apply(X)
+    np.testing.assert_allclose(Z.min(axis=0), -1.0, atol=1e-12)
+    np.testing.assert_allclose(Z.max(axis=0), 1.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("col, value, match", [(1, 5.0, "feature 'b': constant"),
+                                               (2, np.nan, "feature 'c': non-finite")])
+def test_scaling_bad_feature_is_named(col, value, match):
+    X = _data()
+    X[:, col] = value
+    with pytest.raises(ValueError, match=match):
+        fit_scaling(X, ["a", "b", "c"])
+
+
+def test_scaling_unknown_method_and_wrong_width_rejected():
+    with pytest.raises(ValueError, match="unknown scaling method"):
+        fit_scaling(_data(), ["a", "b", "c"], method="robust")
+    with pytest.raises(ValueError, match="features"):
+        fit_scaling(_data(), ["a", "b", "c"]).apply(np.zeros((2, 2)))
