@@ -35,6 +35,8 @@ from firmware_model.tables import (DIR_ENTRY_BYTES, FORCINGS, HEADER_BYTES, MAGI
 
 __all__ = ["load_tables", "load_file"]
 
+_TERMS = [s.name for s in SECTIONS].index("terms")
+
 
 def load_tables(data: bytes, *, model: str | None = None,
                 n_features: int | None = None) -> NetworkTables:
@@ -150,13 +152,16 @@ def _config(h: Header) -> FdiConfig:
 # ---- sections -------------------------------------------------------------------------------
 
 def _sections(data: bytes, h: Header) -> dict[str, np.ndarray]:
-    items, offset = section_items(h), HEADER_BYTES + DIR_ENTRY_BYTES * len(SECTIONS)
+    offset = HEADER_BYTES + DIR_ENTRY_BYTES * len(SECTIONS)
     if h.total_bytes < offset:
         raise TableSizeError("total_bytes", f"{h.total_bytes} cannot hold the header and "
                              f"directory ({offset} bytes)")
-    out = {}
-    for s, (sid, kind, reserved, off, n_words, n_items) in zip(
-            SECTIONS, read_directory(data, len(SECTIONS))):
+    directory = read_directory(data, len(SECTIONS))
+    n_terms, most = directory[_TERMS][5], h.n_outputs * h.n_rules * h.n_inputs
+    if n_terms > most:
+        raise TableSizeError("terms", f"{n_terms} consequent terms, at most {most} fit the mask")
+    items, out = section_items(h, n_terms), {}
+    for s, (sid, kind, reserved, off, n_words, n_items) in zip(SECTIONS, directory):
         if (sid, kind, reserved) != (s.id, s.kind, 0):
             raise TableSizeError(s.name, f"directory entry (id {sid}, kind {kind}, reserved "
                                  f"{reserved}), expected (id {s.id}, kind {s.kind}, 0)")
@@ -207,12 +212,18 @@ def _decode(h: Header, fmt: str, config: FdiConfig, words: dict) -> NetworkTable
 
 def _network(vals: dict, words: dict, n: int, r: int, o: int) -> SonfinNetwork:
     mask = unpack_bits(words["term_mask"], o * r * n, "term_mask").reshape(o, r, n)
+    if mask.sum() != vals["terms"].size:
+        raise TableConsistencyError("terms", f"{vals['terms'].size} consequent terms, term_mask "
+                                    f"has {mask.sum()} bits set")
+    consequent = np.zeros((o, r, 1 + n))
+    consequent[:, :, 0] = vals["a0"].reshape(o, r)
+    consequent[:, :, 1:][mask] = vals["terms"]
     labels = unpack_strings(words["labels"], o, "labels")
     try:
         return SonfinNetwork(
             mf_input=_ints(words["mf_input"]), mf_centre=vals["mf_centre"],
             mf_width=vals["mf_width"], rule_mf=_ints(words["rule_mf"]).reshape(r, n),
-            consequent=vals["consequent"].reshape(o, r, 1 + n), term_mask=_frozen(mask),
+            consequent=_frozen(consequent), term_mask=_frozen(mask),
             labels=labels, lt=vals["lt"].reshape(n, n) if vals["lt"].size else None)
     except ValueError as exc:
         raise TableConsistencyError("network", str(exc)) from None
@@ -225,11 +236,11 @@ def _values(name: str, words: np.ndarray, fmt: str, ar) -> np.ndarray:
         bad = np.flatnonzero((raw < q.min_raw) | (raw > q.max_raw))
         if bad.size:
             raise TableValueError(name, f"value {bad[0]} is not a sign-extended {fmt} word")
-    v = np.asarray(ar.decode(raw), dtype=np.float64)
-    bad = np.flatnonzero(~np.isfinite(v))
+    with np.errstate(invalid="ignore"):      # a signalling NaN pattern must not warn
+        bad = np.flatnonzero(~np.isfinite(raw))
     if bad.size:
         raise TableValueError(name, f"value {bad[0]} is not finite")
-    return _frozen(v)
+    return _frozen(np.asarray(ar.decode(raw), dtype=np.float64))
 
 
 def _ints(words: np.ndarray) -> np.ndarray:

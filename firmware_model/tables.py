@@ -79,7 +79,7 @@ class Section:
 SECTIONS = tuple(Section(i + 1, name, kind) for i, (name, kind) in enumerate((
     ("sel_index", INT), ("input_offset", VALUE), ("input_scale", VALUE),
     ("mf_input", INT), ("mf_centre", VALUE), ("mf_width", VALUE), ("mf_inv_width", VALUE),
-    ("rule_mf", INT), ("consequent", VALUE), ("term_mask", BITS), ("lt", VALUE),
+    ("rule_mf", INT), ("a0", VALUE), ("term_mask", BITS), ("terms", VALUE), ("lt", VALUE),
     ("feature_names", STRINGS), ("labels", STRINGS))))
 """Every section, in image order; version 1 always has all of them (``lt`` may be empty)."""
 
@@ -371,12 +371,15 @@ def reciprocal_words(width_words: np.ndarray, number_format: str, ar) -> np.ndar
 
 # ---- layout, building and the CRC --------------------------------------------------------
 
-def section_items(h: Header) -> dict[str, int]:
-    """Elements of each section as the header counts imply (values, ints, bits or strings)."""
+def section_items(h: Header, n_terms: int) -> dict[str, int]:
+    """Elements of each section (values, ints, bits or strings) given the counts and ``n_terms``.
+
+    ``n_terms`` is the number of present consequent terms (set bits of term_mask).
+    """
     n, m, r, o = h.n_inputs, h.n_mf, h.n_rules, h.n_outputs
     return {"sel_index": n, "input_offset": n, "input_scale": n, "mf_input": m,
             "mf_centre": m, "mf_width": m, "mf_inv_width": m, "rule_mf": r * n,
-            "consequent": o * r * (1 + n), "term_mask": o * r * n, "lt": n * n * h.has_lt,
+            "a0": o * r, "term_mask": o * r * n, "terms": n_terms, "lt": n * n * h.has_lt,
             "feature_names": n, "labels": o}
 
 
@@ -392,7 +395,7 @@ def build_image(*, number_format: str, config: FdiConfig, selection: FeatureSele
                 "labels": pack_strings(network.labels)}
     header = _header_for(number_format, config, network)
     sections.setdefault("lt", np.zeros(0, dtype="<u4"))
-    items = section_items(header)
+    items = section_items(header, int(network.term_mask.sum()))
     offset = HEADER_BYTES + DIR_ENTRY_BYTES * len(SECTIONS)
     directory, body = bytearray(), bytearray()
     for s in SECTIONS:

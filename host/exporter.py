@@ -60,7 +60,8 @@ def export_tables(network: SonfinNetwork, *, config: FdiConfig, selection: Featu
     ar = make_arith(fmt)
     arrays = {"input_offset": scaling.offset, "input_scale": scaling.scale,
               "mf_centre": network.mf_centre, "mf_width": network.mf_width,
-              "consequent": network.consequent}
+              "a0": network.consequent[:, :, 0],
+              "terms": network.consequent[:, :, 1:][network.term_mask]}
     if network.lt is not None:
         arrays["lt"] = network.lt
     values = {name: _quantize(name, x, fmt, ar) for name, x in arrays.items()}

@@ -1,0 +1,146 @@
+"""``rotorfdi tables inspect FILE [--json]``: show what a network-tables image holds.
+
+The image is validated by the firmware's own loader first; a bad image is one line on stderr
+naming the file and field, exit 1.  A good one prints its header, front-end configuration,
+feature selection, every section (kind, shape, words, offset, first decoded values) and the
+CRC status; with ``--json`` exactly one JSON object on stdout.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict
+from pathlib import Path
+
+import numpy as np
+
+from dsp.arith import make_arith
+from firmware_model.loader import load_file
+from firmware_model.tables import (BITS, INT, SECTIONS, STRINGS, VALUE, VERSION, Header,
+                                   NetworkTables, crc_of, read_directory)
+
+__all__ = ["add_parser", "run", "describe"]
+
+_SHOWN = 4      # decoded values printed per section
+
+
+def add_parser(sub) -> None:
+    """Add the ``tables`` subcommand (``tables inspect``) to the ``rotorfdi`` subparsers."""
+    p = sub.add_parser("tables", help="network-tables images", description=__doc__)
+    tsub = p.add_subparsers(dest="tables_command", metavar="ACTION")
+    tsub.required = True
+    q = tsub.add_parser("inspect", help="validate and print a tables image")
+    q.add_argument("file", type=Path, metavar="FILE")
+    q.add_argument("--json", action="store_true", help="one JSON object on stdout")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    """Inspect ``args.file``; TableError and OSError propagate to the CLI (exit 1)."""
+    tables = load_file(args.file)
+    report = describe(tables, args.file.read_bytes())
+    if args.json:
+        print(json.dumps(report))
+    else:
+        print(_text(args.file, report))
+    return 0
+
+
+def describe(tables: NetworkTables, image: bytes) -> dict:
+    """Plain-data description of a loaded image (the JSON form)."""
+    h = Header.unpack(image)
+    net = tables.network
+    return {
+        "abi_version": VERSION, "number_format": tables.number_format,
+        "image_bytes": tables.image_bytes,
+        "crc32": {"stored": f"0x{h.crc32:08X}", "computed": f"0x{crc_of(image):08X}",
+                  "ok": h.crc32 == crc_of(image)},
+        "config": asdict(tables.config),
+        "counts": {"features": h.n_features, "inputs": net.n_inputs,
+                   "membership_functions": len(net.mf_centre), "rules": net.n_rules,
+                   "outputs": net.n_outputs, "linear_transform": net.lt is not None},
+        "selection": [{"index": i, "name": n, "offset": float(o), "scale": float(s)}
+                      for i, n, o, s in zip(tables.selection.indices, tables.selection.names,
+                                            tables.scaling.offset, tables.scaling.scale)],
+        "labels": list(net.labels),
+        "sections": _sections(tables, image, h),
+        "words_total": sum(tables.words_used().values()),
+    }
+
+
+def _sections(tables: NetworkTables, image: bytes, h: Header) -> list[dict]:
+    ar = make_arith(tables.number_format)
+    out = []
+    for s, entry in zip(SECTIONS, read_directory(image, h.n_sections)):
+        words = tables.words[s.name]
+        out.append({"name": s.name, "kind": _KIND[s.kind], "items": entry[5],
+                    "shape": list(_shape(tables, s.name)), "words": int(words.size),
+                    "offset": entry[3], "first": _first(tables, s, ar)})
+    return out
+
+
+_KIND = {VALUE: "value", INT: "int32", BITS: "bits", STRINGS: "strings"}
+
+
+def _shape(tables: NetworkTables, name: str) -> tuple:
+    net = tables.network
+    arrays = {"sel_index": tables.selection.indices, "input_offset": tables.scaling.offset,
+              "input_scale": tables.scaling.scale, "mf_input": net.mf_input,
+              "mf_centre": net.mf_centre, "mf_width": net.mf_width,
+              "mf_inv_width": net.mf_width, "rule_mf": net.rule_mf,
+              "a0": net.consequent[:, :, 0], "term_mask": net.term_mask,
+              "terms": net.consequent[:, :, 1:][net.term_mask],
+              "lt": net.lt if net.lt is not None else np.zeros(0),
+              "feature_names": tables.selection.names, "labels": net.labels}
+    return np.shape(arrays[name])
+
+
+def _first(tables: NetworkTables, s, ar) -> list:
+    if s.kind == STRINGS:
+        return list((tables.selection.names if s.name == "feature_names"
+                     else tables.network.labels)[:_SHOWN])
+    if s.kind == BITS:
+        return [bool(b) for b in tables.network.term_mask.ravel()[:_SHOWN]]
+    words = tables.words[s.name]
+    if s.kind == INT:
+        return [int(v) for v in words.view("<i4")[:_SHOWN]]
+    values = ar.decode(tables.target_words(s.name))
+    return [float(v) for v in np.ravel(values)[:_SHOWN]]
+
+
+def _text(path: Path, r: dict) -> str:
+    c, n = r["config"], r["counts"]
+    crc = r["crc32"]
+    lines = [
+        f"{path}: network tables, ABI version {r['abi_version']}, {r['image_bytes']} bytes, "
+        f"{r['words_total']} section words",
+        f"  number format  {r['number_format']}",
+        f"  crc32          {crc['stored']} (zlib CRC-32, field zeroed): "
+        f"{'ok' if crc['ok'] else 'MISMATCH, computed ' + crc['computed']}",
+        f"  model          {c['model']}" + (f", forcing {c['forcing']}" if c["model"] == "dt"
+                                            else ""),
+        f"  sampling       {c['fs']:g} Hz, window {c['window']} samples, alarm after "
+        f"{c['alarm_latch']} fault windows",
+        f"  SVF            order {c['svf_order']}, cutoff {c['svf_cutoff']:.6g} rad/s, "
+        f"{c['svf_method']}",
+        f"  RLS            lambda {c['lam']:.9g}, P(0) {c['p0']:.6g}, trace bound "
+        f"{c['trace_max'] or 'none'}, omega_ref {c['omega_ref']:.6g} rad/s, speed unit "
+        f"{c['speed_unit']:.6g} rad/s",
+        f"  counts         {n['features']} features, {n['inputs']} inputs, "
+        f"{n['membership_functions']} membership functions, {n['rules']} rules, "
+        f"{n['outputs']} outputs, linear transform {'yes' if n['linear_transform'] else 'no'}",
+        "  selected inputs (x - offset) * scale:",
+        *(f"    [{s['index']:3d}] {s['name']:<24} offset {s['offset']:<12.6g} scale "
+          f"{s['scale']:.6g}" for s in r["selection"]),
+        f"  labels         {', '.join(r['labels'])}",
+        "  sections:",
+        *(f"    {s['name']:<14} {s['kind']:<7} shape {str(tuple(s['shape'])):<12} "
+          f"{s['words']:6d} words at byte {s['offset']:<6d} {_fmt(s['first'], s['items'])}"
+          for s in r["sections"]),
+    ]
+    return "\n".join(lines)
+
+
+def _fmt(first: list, items: int) -> str:
+    shown = ", ".join(f"{v:.6g}" if isinstance(v, float) else str(v) for v in first)
+    return f"[{shown}{', ...' if items > len(first) else ''}]"
