@@ -64,7 +64,7 @@ class DtConfig:
 
 
 def ct_init(cfg: CtConfig, *, ar, batch: tuple = ()) -> dict:
-    """Coefficient tables and zero state of the CT chain."""
+    """Coefficient tables and zero state of the CT chain ``cfg`` in ``ar``, streams ``batch``."""
     if cfg.order < 3:
         raise ValueError(f"order must be >= 3 for the CT model (needs y''), got {cfg.order}")
     co = svf_coeffs(svf_design(order=cfg.order, cutoff=cfg.cutoff, fs=cfg.fs,
@@ -75,7 +75,8 @@ def ct_init(cfg: CtConfig, *, ar, batch: tuple = ()) -> dict:
 
 
 def ct_step(st: dict, x: dict, *, ar) -> dict:
-    """One sample of the CT chain; ``x`` maps 'y1','y2','phi','dphi','ddphi' to words."""
+    """One sample of the CT chain state ``st`` in ``ar``; ``x`` maps 'y1', 'y2', 'phi', 'dphi',
+    'ddphi' to words."""
     _check_inputs(x)
     cfg, co, svf = st["cfg"], st["coeffs"], st["svf"]
     u_c, u_s = rm.ct_forcing(ar.load(x["phi"]), ar.load(x["dphi"]), ar.load(x["ddphi"]),
@@ -91,7 +92,10 @@ def ct_step(st: dict, x: dict, *, ar) -> dict:
 
 
 def ct_run(rec: dict, cfg: CtConfig, *, ar) -> tuple[dict, np.ndarray]:
-    """Run the CT chain over a record (arrays (K, *batch)); returns (state, theta (K, 2, 4, ..))."""
+    """Run the CT chain ``cfg`` over a record (arrays (K, *batch)) in ``ar``.
+
+    Returns (state, theta history (K, 2, 4, *batch) as float64 decodes).
+    """
     rec = _scaled(_check_record(rec), cfg.speed_unit)
     k_len, batch = rec["y1"].shape[0], rec["y1"].shape[1:]
     st = ct_init(cfg, ar=ar, batch=batch)
@@ -103,7 +107,8 @@ def ct_run(rec: dict, cfg: CtConfig, *, ar) -> tuple[dict, np.ndarray]:
 
 
 def dt_init(cfg: DtConfig, *, ar, batch: tuple = ()) -> dict:
-    """Zero state of the DT chain: lag words and two RLS of dimension 6."""
+    """Zero state of the DT chain ``cfg`` in ``ar`` (lag words, two RLS of dimension 6), streams
+    ``batch``."""
     if cfg.forcing not in rm.DT_FORCING:
         raise ValueError(f"forcing must be one of {rm.DT_FORCING}, got {cfg.forcing!r}")
     zero = ar.encode(np.zeros(batch)) if batch else ar.encode(0.0)
@@ -113,7 +118,7 @@ def dt_init(cfg: DtConfig, *, ar, batch: tuple = ()) -> dict:
 
 
 def dt_step(st: dict, x: dict, *, ar) -> dict:
-    """One sample of the DT chain (eqs. 45-47); ``x`` as for :func:`ct_step`."""
+    """One DT chain sample (eqs. 45-47) in ``ar``; ``st`` and ``x`` as for :func:`ct_step`."""
     _check_inputs(x)
     cfg, lg = st["cfg"], st["lags"]
     f1, f2 = rm.dt_forcing(ar.load(x["phi"]), ar.load(x["dphi"]), ar.load(x["ddphi"]),
@@ -130,7 +135,7 @@ def dt_step(st: dict, x: dict, *, ar) -> dict:
 
 
 def dt_run(rec: dict, cfg: DtConfig, *, ar) -> tuple[dict, np.ndarray]:
-    """Run the DT chain over a record; returns (state, theta (K, 2, 6, ...))."""
+    """Run the DT chain ``cfg`` over a record in ``ar``; returns (state, theta (K, 2, 6, ...))."""
     rec = _scaled(_check_record(rec), cfg.speed_unit)
     k_len, batch = rec["y1"].shape[0], rec["y1"].shape[1:]
     st = dt_init(cfg, ar=ar, batch=batch)
@@ -169,7 +174,10 @@ def _scaled(rec: dict, speed_unit: float) -> dict:
 
 
 def ct_reference(rec: dict, cfg: CtConfig) -> np.ndarray:
-    """Plain float64 CT chain (scipy SVF, numpy forcing, textbook RLS): theta (K, 2, 4)."""
+    """Plain float64 CT chain ``cfg`` over record ``rec`` (scipy SVF, numpy, textbook RLS).
+
+    Returns theta (K, 2, 4).
+    """
     rec = _check_record(rec)
     design = svf_design(order=cfg.order, cutoff=cfg.cutoff, fs=cfg.fs, method=cfg.method)
     w, a = rec["dphi"] / cfg.cutoff, rec["ddphi"] / cfg.cutoff ** 2
@@ -185,7 +193,7 @@ def ct_reference(rec: dict, cfg: CtConfig) -> np.ndarray:
 
 
 def dt_reference(rec: dict, cfg: DtConfig) -> np.ndarray:
-    """Plain float64 DT chain (numpy regressors, textbook RLS): theta (K, 2, 6)."""
+    """Plain float64 DT chain ``cfg`` over record ``rec`` (numpy, textbook RLS): theta (K, 2, 6)."""
     rec = _check_record(rec)
     if cfg.forcing == "literal":
         amp = rec["ddphi"] / cfg.omega_ref ** 2

@@ -90,7 +90,8 @@ def _check_lam(lam) -> float:
 
 
 def rls_init(d: int, *, p0: float, ar, theta0=None, batch: tuple = ()) -> RlsState:
-    """theta(0) = theta0 (default 0), P(0) = p0 I (paper step 1), as words of shape ``batch``."""
+    """d parameters: theta(0) = theta0 (default 0), P(0) = p0 I (step 1), ``ar`` words of shape
+    ``batch``."""
     if isinstance(d, bool) or not isinstance(d, (int, np.integer)) or d < 1:
         raise ValueError(f"d must be an integer >= 1, got {d!r}")
     if not np.isfinite(p0) or p0 <= 0:
@@ -194,7 +195,7 @@ def _reset_p(state: RlsState, cond, ar) -> None:
 
 
 def p_matrix(state: RlsState, *, ar) -> np.ndarray:
-    """The full symmetric P as float64 (observation only), shape (d, d, *batch)."""
+    """The full symmetric P of ``state`` decoded from ``ar`` words, shape (d, d, *batch)."""
     d = state.dim
     return np.array([[ar.decode(state.p[_slot(d, i, j)]) for j in range(d)] for i in range(d)])
 
@@ -203,7 +204,9 @@ def rls_run(psi, y, *, lam: float, p0: float, ar, trace_max: float | None = None
             theta0=None) -> tuple[RlsState, np.ndarray]:
     """Run :func:`rls_step` over a record: psi (K, d, *batch), y (K, *batch) as float64.
 
-    Returns the final state and the theta history (K, d, *batch) as float64 decodes.
+    ``lam``, ``p0``, ``trace_max``, ``theta0`` and ``ar`` as for :func:`rls_init` /
+    :func:`rls_step`.  Returns the final state and the theta history (K, d, *batch) as float64
+    decodes.
     """
     psi, y = np.asarray(psi, dtype=np.float64), np.asarray(y, dtype=np.float64)
     if psi.ndim < 2 or y.shape != (psi.shape[0],) + psi.shape[2:]:
@@ -220,7 +223,11 @@ def rls_run(psi, y, *, lam: float, p0: float, ar, trace_max: float | None = None
 
 
 def rls_reference(psi, y, *, lam: float, p0: float, theta0=None) -> np.ndarray:
-    """Textbook float64 RLS (numpy, eqs. 8-11, full P): the kernel's oracle; theta (K, d)."""
+    """Textbook float64 RLS (numpy, eqs. 8-11, full P): the kernel's oracle.
+
+    psi (K, d) and y (K,) the record; lam, p0, theta0 as for :func:`rls_run`.  Returns theta
+    (K, d).
+    """
     lam = _check_lam(lam)
     psi, y = np.asarray(psi, dtype=np.float64), np.asarray(y, dtype=np.float64)
     d = psi.shape[1]

@@ -68,7 +68,8 @@ def ct_forcing(phi, dphi, ddphi, *, omega_s: float, ar, speed_unit: float = 1.0)
 
 def ct_theta(*, probe: int, omega0: float, xi: float, e: float, phi0: float,
              omega_s: float) -> np.ndarray:
-    """The true theta_i (float64) of a Jeffcott rotor: the inverse of :func:`ct_recover`."""
+    """The true theta of ``probe`` for a Jeffcott rotor (omega0, xi, e, phi0) at time scale
+    ``omega_s``: the inverse of :func:`ct_recover` (float64)."""
     _check_probe(probe)
     a1, a2 = (omega_s / omega0) ** 2, 2.0 * xi * omega_s / omega0
     b_cos, b_sin = e * np.cos(phi0) * a1, e * np.sin(phi0) * a1
@@ -123,7 +124,7 @@ def dt_forcing(phi, dphi, ddphi, *, forcing: str, omega_ref: float, ar,
 
     ``forcing='literal'``: (w' cos phi, w' sin phi) as the paper prints it;
     ``forcing='unbalance'``: (w^2 cos phi, w^2 sin phi), the unbalance force of eqs. (21)-(22).
-    Inputs as for :func:`ct_forcing` (``speed_unit`` rad/s per unit of dphi).
+    phi, dphi, ddphi, ar, speed_unit as for :func:`ct_forcing`.
     """
     if forcing not in DT_FORCING:
         raise ValueError(f"forcing must be one of {DT_FORCING}, got {forcing!r}")
@@ -136,14 +137,14 @@ def dt_forcing(phi, dphi, ddphi, *, forcing: str, omega_ref: float, ar,
 
 
 def dt_theta_ar(*, omega0: float, xi: float, fs: float) -> np.ndarray:
-    """True AR part [-a1, -a2] (float64) of the sampled second-order system (poles e^{sT})."""
+    """True AR part [-a1, -a2] of the 2nd-order system (omega0, xi) sampled at fs (z = e^{sT})."""
     s = -xi * omega0 + 1j * omega0 * np.sqrt(1.0 - xi ** 2)
     z = np.exp(s / fs)
     return np.array([2.0 * z.real, -abs(z) ** 2])
 
 
 def ar_poles_to_continuous(theta_ar, *, fs: float) -> tuple[np.ndarray, np.ndarray]:
-    """w0 and xi from the AR part of theta (theta[0] = -a1, theta[1] = -a2) via s = ln(z) fs.
+    """w0 and xi from the AR part ``theta_ar`` (theta[0] = -a1, theta[1] = -a2): s = ln(z) fs.
 
     Works elementwise on arrays of estimates.  Real pole pairs give the geometric mean
     frequency and xi >= 1 (as the continuous pair would).

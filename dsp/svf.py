@@ -167,7 +167,7 @@ def svf_coeffs(design: SvfDesign, *, ar) -> SvfCoeffs:
 
 
 def svf_init(coeffs: SvfCoeffs, *, ar, batch: tuple = ()) -> list:
-    """Zero state: ``order`` words, each of shape ``batch``."""
+    """Zero state of ``coeffs``' filter: ``order`` words of ``ar``, each of shape ``batch``."""
     zero = ar.encode(np.zeros(batch)) if batch else ar.encode(0.0)
     return [zero for _ in range(coeffs.design.order)]
 
@@ -210,9 +210,9 @@ def svf_step(state: list, u, coeffs: SvfCoeffs, *, ar) -> tuple[list, list]:
 
 
 def svf_run(x, coeffs: SvfCoeffs, *, ar) -> np.ndarray:
-    """Filter a record ``x`` (shape (K,) or (K, batch...)) and return outputs (K, order, ...).
+    """Filter a record ``x`` (shape (K,) or (K, batch...)) with ``coeffs`` in ``ar``.
 
-    Values returned are float64 decodes of the output words (observation only).
+    Returns the outputs (K, order, ...) as float64 decodes of the words (observation only).
     """
     x = np.asarray(x, dtype=np.float64)
     if x.ndim < 1 or x.shape[0] < 1:
@@ -229,7 +229,7 @@ def svf_run(x, coeffs: SvfCoeffs, *, ar) -> np.ndarray:
 
 
 def svf_reference(x, design: SvfDesign) -> np.ndarray:
-    """Plain float64 SVF (scipy.signal.dlsim on the design matrices): the kernel's oracle.
+    """Plain float64 SVF of record ``x`` (K,) by scipy.signal.dlsim on ``design``: the oracle.
 
     Returns the outputs (K, order) in the kernel's normalised units.
     """

@@ -49,7 +49,7 @@ def _check_window(n_window) -> int:
 
 
 def window_init(*, n_window: int, ar, batch: tuple = ()) -> WindowState:
-    """Empty window of ``n_window`` samples, words of shape ``batch``."""
+    """Empty window of ``n_window`` samples, ``ar`` words of shape ``batch``."""
     n_window = _check_window(n_window)
     zero = ar.encode(np.zeros(batch)) if batch else ar.encode(0.0)
     return WindowState(n_window, 0, zero, zero)
@@ -95,7 +95,8 @@ def window_finish(state: WindowState, *, ar) -> tuple:
 
 
 def window_run(x, *, n_window: int, ar) -> tuple[np.ndarray, np.ndarray]:
-    """Means and stds (float64 decodes) of consecutive windows of a record x (K, *batch)."""
+    """Means and stds (float64 decodes) of consecutive ``n_window`` windows of x (K, *batch)
+    computed in ``ar``."""
     x = np.asarray(x, dtype=np.float64)
     n_window = _check_window(n_window)
     if x.ndim < 1 or not np.all(np.isfinite(x)):
@@ -112,7 +113,7 @@ def window_run(x, *, n_window: int, ar) -> tuple[np.ndarray, np.ndarray]:
 
 
 def window_reference(x, *, n_window: int) -> tuple[np.ndarray, np.ndarray]:
-    """Textbook float64 block mean and sample std (numpy): the kernel's oracle."""
+    """Textbook float64 mean and sample std of consecutive ``n_window`` blocks of x: the oracle."""
     x = np.asarray(x, dtype=np.float64)
     k = x.shape[0] - x.shape[0] % n_window
     blocks = x[:k].reshape((k // n_window, n_window) + x.shape[1:])
