@@ -8,6 +8,8 @@ plain lstsq comparison differs from it by O(1 / (p0 sigma_min)) ~ 1e-11 here.
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from dsp import rls
 from dsp.arith import make_arith
@@ -129,3 +131,16 @@ def test_rls_bad_shapes_and_values_raise_valueerror_naming_them():
         rls.rls_init(3, p0=0.0, ar=ar)
     with pytest.raises(ValueError, match="psi"):
         rls.rls_run(np.ones((5, 3)), np.ones(4), lam=1.0, p0=1.0, ar=ar)
+
+
+@settings(max_examples=20, deadline=None)
+@given(d=st.integers(1, 6), lam=st.floats(0.9, 1.0), p0=st.floats(1.0, 1e4),
+       seed=st.integers(0, 2**32 - 1))
+def test_rls_kernel_equals_textbook_reference_for_any_setting(d, lam, p0, seed):
+    """Property: packed symmetric update == full-matrix textbook RLS (float64)."""
+    rng = np.random.default_rng(seed)
+    psi = rng.standard_normal((30, d))
+    y = psi @ rng.standard_normal(d) + 0.1 * rng.standard_normal(30)
+    _, hist = rls.rls_run(psi, y, lam=lam, p0=p0, ar=make_arith("float64"))
+    ref = rls.rls_reference(psi, y, lam=lam, p0=p0)
+    np.testing.assert_allclose(hist, ref, rtol=1e-8, atol=1e-9 * np.max(np.abs(ref)))

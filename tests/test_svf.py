@@ -3,6 +3,8 @@
 import numpy as np
 import pytest
 import scipy.signal as ss
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from dsp import svf
 from dsp.arith import make_arith
@@ -112,3 +114,17 @@ def test_svf_non_finite_or_misshaped_input_raises_valueerror():
         svf.svf_step([0.0, 0.0], ar.const(1.0), co, ar=ar)
     with pytest.raises(ValueError, match="state"):
         svf.svf_step([0.0, np.nan, 0.0, 0.0], ar.const(1.0), co, ar=ar)
+
+
+@settings(max_examples=25, deadline=None)
+@given(order=st.integers(1, 6), ratio=st.floats(0.02, 2.0), method=st.sampled_from(["zoh", "foh", "bilinear"]),
+       seed=st.integers(0, 2**32 - 1))
+def test_svf_kernel_equals_dlsim_reference_for_any_design(order, ratio, method, seed):
+    """Property: for any order, cutoff/fs ratio and method the kernel is the state recursion."""
+    design = svf.svf_design(order=order, cutoff=2 * np.pi * 200.0 * ratio, fs=200.0,
+                            method=method)
+    x = np.random.default_rng(seed).standard_normal(40)
+    ar = make_arith("float64")
+    got = svf.svf_run(x, svf.svf_coeffs(design, ar=ar), ar=ar)
+    want = svf.svf_reference(x, design)
+    assert np.max(np.abs(got - want)) <= 1e-12 * max(1.0, np.max(np.abs(want)))
