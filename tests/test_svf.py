@@ -117,8 +117,8 @@ def test_svf_non_finite_or_misshaped_input_raises_valueerror():
 
 
 @settings(max_examples=25, deadline=None)
-@given(order=st.integers(1, 6), ratio=st.floats(0.02, 2.0), method=st.sampled_from(["zoh", "foh", "bilinear"]),
-       seed=st.integers(0, 2**32 - 1))
+@given(order=st.integers(1, 6), ratio=st.floats(0.02, 2.0),
+       method=st.sampled_from(["zoh", "foh", "bilinear"]), seed=st.integers(0, 2**32 - 1))
 def test_svf_kernel_equals_dlsim_reference_for_any_design(order, ratio, method, seed):
     """Property: for any order, cutoff/fs ratio and method the kernel is the state recursion."""
     design = svf.svf_design(order=order, cutoff=2 * np.pi * 200.0 * ratio, fs=200.0,
