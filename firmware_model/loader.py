@@ -14,8 +14,10 @@ are read-only, so a rejected image leaves the firmware exactly as it was.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from types import MappingProxyType
+from typing import Mapping
 
 import numpy as np
 
@@ -25,17 +27,46 @@ from firmware_model.errors import (TableConfigError, TableConsistencyError, Tabl
                                    TableError, TableFormatError, TableLimitError,
                                    TableMagicError, TableMismatchError, TableSizeError,
                                    TableTruncatedError, TableValueError, TableVersionError)
-from firmware_model.tables import (DIR_ENTRY_BYTES, FORCINGS, HEADER_BYTES, MAGIC, MAX_FEATURES,
-                                   MAX_INPUTS, MAX_MF, MAX_NAME_BYTES, MAX_OUTPUTS, MAX_RULES,
-                                   MODELS, SECTIONS, STRINGS, SVF_METHODS, VALUE, VERSION, BITS,
-                                   FdiConfig, FeatureSelection, Header, InputScaling,
-                                   NetworkTables, check_description, crc_of, fixed_words,
-                                   format_name, read_directory, reciprocal_words, section_items,
-                                   unpack_bits, unpack_strings, words_per_value, words_to_values)
+from firmware_model.tables import (BITS, DIR_ENTRY_BYTES, FORCINGS, HEADER_BYTES, MAGIC,
+                                   MAX_FEATURES, MAX_INPUTS, MAX_MF, MAX_NAME_BYTES, MAX_OUTPUTS,
+                                   MAX_RULES, MODELS, SECTIONS, STRINGS, SVF_METHODS, VALUE,
+                                   VERSION, FdiConfig, FeatureSelection, Header, InputScaling,
+                                   crc_of, fixed_words, format_name, read_directory,
+                                   reciprocal_words, section_items, unpack_bits, unpack_strings,
+                                   words_per_value, words_to_values)
 
-__all__ = ["load_tables", "load_file"]
+__all__ = ["NetworkTables", "load_tables", "load_file", "check_description"]
 
 _TERMS = [s.name for s in SECTIONS].index("terms")
+_KINDS = MappingProxyType({s.name: s.kind for s in SECTIONS})
+
+
+@dataclass(frozen=True)
+class NetworkTables:
+    """A loaded, validated image: values and memory words.
+
+    ``network`` and ``scaling`` hold the decoded float64 values (exactly the quantized ones);
+    ``words[name]`` is each section as it sits in target memory (read-only uint32).
+    """
+
+    number_format: str
+    config: FdiConfig
+    selection: FeatureSelection
+    scaling: InputScaling
+    network: SonfinNetwork
+    words: Mapping[str, np.ndarray]
+    crc32: int
+    image_bytes: int
+
+    def words_used(self) -> dict[str, int]:
+        """Target words per section, for RAM0/RAM1/external placement."""
+        return {name: int(w.size) for name, w in self.words.items()}
+
+    def target_words(self, name: str):
+        """A value section as format words (what ``Arith.load`` takes)."""
+        if _KINDS[name] != VALUE:
+            raise KeyError(f"{name} is not a value section")
+        return words_to_values(self.words[name], self.number_format)
 
 
 def load_tables(data: bytes, *, model: str | None = None,
@@ -81,7 +112,32 @@ def load_file(path: str | Path, **expect) -> NetworkTables:
         raise exc.with_path(str(path)) from None
 
 
-# ---- header -------------------------------------------------------------------------------
+def check_description(config: FdiConfig, selection: FeatureSelection, scaling: InputScaling,
+                      network: SonfinNetwork) -> None:
+    """Check selection, scaling and network fit the config.
+
+    Raises TableConsistencyError or TableValueError naming the section.
+    """
+    n, idx = network.n_inputs, selection.indices
+    if len(idx) != n or len(selection.names) != n:
+        raise TableConsistencyError("sel_index", f"{len(idx)} indices and {len(selection.names)}"
+                                    f" names for a network of {n} inputs")
+    bad = [i for i in idx if not 0 <= i < config.n_features]
+    if bad:
+        raise TableValueError("sel_index", f"feature {bad[0]} is not below n_features "
+                              f"{config.n_features}")
+    for field, items in (("sel_index", idx), ("feature_names", selection.names),
+                         ("labels", network.labels)):
+        if len(set(items)) != len(items):
+            raise TableValueError(field, "holds a duplicate entry")
+    for field, v in (("input_offset", scaling.offset), ("input_scale", scaling.scale)):
+        if np.shape(v) != (n,) or not np.all(np.isfinite(v)):
+            raise TableValueError(field, f"expected {n} finite values")
+    if np.any(np.asarray(scaling.scale) == 0):
+        raise TableValueError("input_scale", "a zero scale would erase its input")
+
+
+# ---- header ----------------------------------------------------------------------------------
 
 def _frame(data: bytes) -> Header:
     head = data[:len(MAGIC)]
@@ -149,7 +205,7 @@ def _config(h: Header) -> FdiConfig:
                      alarm_latch=h.alarm_latch)
 
 
-# ---- sections -------------------------------------------------------------------------------
+# ---- sections --------------------------------------------------------------------------------
 
 def _sections(data: bytes, h: Header) -> dict[str, np.ndarray]:
     offset = HEADER_BYTES + DIR_ENTRY_BYTES * len(SECTIONS)

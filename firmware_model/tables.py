@@ -20,28 +20,26 @@ from __future__ import annotations
 import struct
 import unicodedata
 import zlib
-from dataclasses import astuple, dataclass, replace
-from types import MappingProxyType
+from collections import namedtuple
+from dataclasses import dataclass
 from typing import Mapping
 
 import numpy as np
 
-from dsp.chain import CtConfig, DtConfig
 from dsp.fixed import QFormat
 from dsp.sonfin_tables import SonfinNetwork
-from firmware_model.errors import (TableConfigError, TableConsistencyError, TableFormatError,
-                                   TableLimitError, TableValueError)
+from firmware_model.errors import (TableConfigError, TableFormatError, TableLimitError,
+                                   TableValueError)
 
 __all__ = [
     "MAGIC", "VERSION", "HEADER_BYTES", "DIR_ENTRY_BYTES", "CRC_OFFSET", "MAX_FEATURES",
     "MAX_INPUTS", "MAX_MF", "MAX_RULES", "MAX_OUTPUTS", "MAX_NAME_BYTES", "MAX_WINDOW",
     "MAX_SVF_ORDER", "MAX_ALARM_LATCH", "FORMAT_KINDS", "MODELS", "FORCINGS", "SVF_METHODS",
-    "VALUE", "INT", "BITS", "STRINGS", "SECTIONS", "Section", "Header", "FdiConfig",
-    "FeatureSelection", "InputScaling", "NetworkTables", "format_fields", "format_name",
-    "words_per_value", "values_to_words", "words_to_values", "pack_strings", "unpack_strings",
-    "pack_bits", "unpack_bits", "section_items", "fixed_words", "build_image", "read_directory",
-    "check_description", "reciprocal_words", "crc_of",
-    "seal", "patch_header",
+    "VALUE", "INT", "BITS", "STRINGS", "SECTIONS", "Section", "HEADER_FIELDS", "Header",
+    "FdiConfig", "FeatureSelection", "InputScaling", "format_fields",
+    "format_name", "words_per_value", "values_to_words", "words_to_values", "fixed_words",
+    "pack_strings", "unpack_strings", "pack_bits", "unpack_bits", "reciprocal_words",
+    "section_items", "build_image", "read_directory", "crc_of", "seal", "patch_header",
 ]
 
 MAGIC = b"RFDI"
@@ -69,7 +67,7 @@ VALUE, INT, BITS, STRINGS = 0, 1, 2, 3        # section kinds
 
 @dataclass(frozen=True)
 class Section:
-    """One section of the image: directory ``id``, ``name`` and element ``kind``."""
+    """One section: directory ``id``, ``name``, element ``kind``."""
 
     id: int
     name: str
@@ -83,59 +81,39 @@ SECTIONS = tuple(Section(i + 1, name, kind) for i, (name, kind) in enumerate((
     ("feature_names", STRINGS), ("labels", STRINGS))))
 """Every section, in image order; version 1 always has all of them (``lt`` may be empty)."""
 
-_HEADER = struct.Struct("<4sHHIIBBbBBBBBHHHHHBBHHII7d")
+HEADER_FIELDS = (
+    ("magic", "4s"), ("version", "H"), ("header_bytes", "H"), ("total_bytes", "I"),
+    ("crc32", "I"), ("fmt_kind", "B"), ("q_word", "B"), ("q_frac", "b"),
+    ("words_per_value", "B"), ("model", "B"), ("forcing", "B"), ("svf_method", "B"),
+    ("svf_order", "B"), ("n_features", "H"), ("n_inputs", "H"), ("n_mf", "H"),
+    ("n_rules", "H"), ("n_outputs", "H"), ("has_lt", "B"), ("reserved0", "B"),
+    ("n_sections", "H"), ("alarm_latch", "H"), ("window", "I"), ("reserved1", "I"),
+    ("fs", "d"), ("svf_cutoff", "d"), ("lam", "d"), ("p0", "d"), ("trace_max", "d"),
+    ("omega_ref", "d"), ("speed_unit", "d"))
+"""(name, struct code) of every header field, in byte order, little-endian, no padding."""
+
+_HEADER = struct.Struct("<" + "".join(code for _, code in HEADER_FIELDS))
 _DIR = struct.Struct("<HBBIII")
 
 
-@dataclass(frozen=True)
-class Header:
-    """The 104-byte header, field for field (offsets and meaning: docs/tables.md)."""
+class Header(namedtuple("_HeaderFields", [name for name, _ in HEADER_FIELDS])):
+    """The 104-byte header, field for field (docs/tables.md)."""
 
-    magic: bytes
-    version: int
-    header_bytes: int
-    total_bytes: int
-    crc32: int
-    fmt_kind: int
-    q_word: int
-    q_frac: int
-    words_per_value: int
-    model: int
-    forcing: int
-    svf_method: int
-    svf_order: int
-    n_features: int
-    n_inputs: int
-    n_mf: int
-    n_rules: int
-    n_outputs: int
-    has_lt: int
-    reserved0: int
-    n_sections: int
-    alarm_latch: int
-    window: int
-    reserved1: int
-    fs: float
-    svf_cutoff: float
-    lam: float
-    p0: float
-    trace_max: float
-    omega_ref: float
-    speed_unit: float
+    __slots__ = ()
 
     @classmethod
     def unpack(cls, data: bytes) -> Header:
         """Parse the first HEADER_BYTES bytes (no checks)."""
-        return cls(*_HEADER.unpack_from(data, 0))
+        return cls._make(_HEADER.unpack_from(data, 0))
 
     def pack(self) -> bytes:
         """The header's bytes."""
-        return _HEADER.pack(*astuple(self))
+        return _HEADER.pack(*self)
 
 
 @dataclass(frozen=True)
 class FdiConfig:
-    """The firmware's front end and decision settings; checked on construction.
+    """Front-end and decision settings, checked on construction.
 
     ``forcing`` is 'none' for the CT model, 'literal' or 'unbalance' for DT (eq. 45).
     ``svf_cutoff``, ``omega_ref`` in rad/s; ``trace_max`` bounds trace P (0: no bound);
@@ -162,20 +140,13 @@ class FdiConfig:
         _check_choices(self)
         _check_numbers(self)
 
-    def chain_config(self) -> CtConfig | DtConfig:
-        """The dsp.chain settings of this model case."""
-        bound = self.trace_max or None
-        if self.model == "ct":
-            return CtConfig(fs=self.fs, cutoff=self.svf_cutoff, order=self.svf_order,
-                            method=self.svf_method, lam=self.lam, p0=self.p0,
-                            trace_max=bound, speed_unit=self.speed_unit)
-        return DtConfig(fs=self.fs, forcing=self.forcing, omega_ref=self.omega_ref,
-                        lam=self.lam, p0=self.p0, trace_max=bound, speed_unit=self.speed_unit)
-
 
 @dataclass(frozen=True)
 class FeatureSelection:
-    """DI-selected features: pipeline ``indices`` and ``names``, in network-input order."""
+    """DI-selected features, in network-input order.
+
+    ``indices`` into the pipeline's features, and their ``names``.
+    """
 
     indices: tuple[int, ...]
     names: tuple[str, ...]
@@ -183,46 +154,19 @@ class FeatureSelection:
 
 @dataclass(frozen=True)
 class InputScaling:
-    """Per-input scaling applied on target as ``(x - offset) * scale``; arrays of shape (n,)."""
+    """Per-input scaling, on target ``(x - offset) * scale``.
+
+    ``offset`` and ``scale`` are float64 arrays of shape (n,).
+    """
 
     offset: np.ndarray
     scale: np.ndarray
 
 
-@dataclass(frozen=True)
-class NetworkTables:
-    """A loaded, validated image: decoded float64 values plus the memory words per section.
-
-    ``words[name]`` is the section exactly as it sits in target memory (read-only uint32).
-    """
-
-    number_format: str
-    config: FdiConfig
-    selection: FeatureSelection
-    scaling: InputScaling
-    network: SonfinNetwork
-    words: Mapping[str, np.ndarray]
-    crc32: int
-    image_bytes: int
-
-    def words_used(self) -> dict[str, int]:
-        """Target words per section, for placing them in RAM0/RAM1 or external memory."""
-        return {name: int(w.size) for name, w in self.words.items()}
-
-    def target_words(self, name: str):
-        """A value section as the format's words (what ``Arith.load`` takes)."""
-        if _SECTION[name].kind != VALUE:
-            raise KeyError(f"{name} is not a value section")
-        return words_to_values(self.words[name], self.number_format)
-
-
-_SECTION = MappingProxyType({s.name: s for s in SECTIONS})
-
-
-# ---- number formats -----------------------------------------------------------------------
+# ---- number formats --------------------------------------------------------------------------
 
 def format_fields(number_format: str) -> tuple[int, int, int]:
-    """(fmt_kind, q_word, q_frac) header codes of a format name such as 'c3x' or 'q8.24'."""
+    """Header codes (fmt_kind, q_word, q_frac) of a format name."""
     key = number_format.strip().lower()
     if key in FORMAT_KINDS[:3]:
         return FORMAT_KINDS.index(key), 0, 0
@@ -236,7 +180,7 @@ def format_fields(number_format: str) -> tuple[int, int, int]:
 
 
 def format_name(fmt_kind: int, q_word: int, q_frac: int) -> str:
-    """The canonical format name of the header codes; TableFormatError if they name none."""
+    """Canonical format name of header codes (TableFormatError)."""
     if not 0 <= fmt_kind < len(FORMAT_KINDS):
         raise TableFormatError("fmt_kind", f"{fmt_kind} is no number format "
                                f"(0..{len(FORMAT_KINDS) - 1}: {', '.join(FORMAT_KINDS)})")
@@ -250,13 +194,13 @@ def format_name(fmt_kind: int, q_word: int, q_frac: int) -> str:
 
 
 def words_per_value(number_format: str) -> int:
-    """Target words one value takes: 2 for float64 and Q words over 32 bits, else 1."""
+    """Target words per value: 2 for float64 and Q over 32 bits."""
     kind, q_word, _ = format_fields(number_format)
     return 2 if FORMAT_KINDS[kind] == "float64" or q_word > 32 else 1
 
 
 def values_to_words(values, number_format: str) -> np.ndarray:
-    """Format words (what ``Arith.encode`` returns) -> flat uint32 memory words."""
+    """Format words (``Arith.encode``) -> flat uint32 memory words."""
     kind = FORMAT_KINDS[format_fields(number_format)[0]]
     v = np.asarray(values).ravel()
     if kind == "float64":
@@ -269,7 +213,7 @@ def values_to_words(values, number_format: str) -> np.ndarray:
 
 
 def words_to_values(words: np.ndarray, number_format: str):
-    """Flat uint32 memory words -> format words (what ``Arith.decode``/``load`` take)."""
+    """Flat uint32 memory words -> format words (``Arith.load``)."""
     kind = FORMAT_KINDS[format_fields(number_format)[0]]
     w = np.ascontiguousarray(words, dtype="<u4")
     if kind == "float64":
@@ -278,7 +222,8 @@ def words_to_values(words: np.ndarray, number_format: str):
         return w.view("<f4").astype(np.float32)
     if kind == "c3x":
         return w.astype(np.int64)
-    return (w.view("<i4") if words_per_value(number_format) == 1 else w.view("<i8")).astype(np.int64)
+    raw = w.view("<i4") if words_per_value(number_format) == 1 else w.view("<i8")
+    return raw.astype(np.int64)
 
 
 def fixed_words(number_format: str) -> QFormat | None:
@@ -287,10 +232,10 @@ def fixed_words(number_format: str) -> QFormat | None:
     return QFormat(q_word, q_frac) if FORMAT_KINDS[kind] == "fixed" else None
 
 
-# ---- strings and bits -----------------------------------------------------------------------
+# ---- strings and bits ------------------------------------------------------------------------
 
 def pack_strings(strings) -> np.ndarray:
-    """Each string as u16 byte length + UTF-8 bytes, zero-padded to whole words."""
+    """Strings as u16 length + UTF-8 bytes, zero-padded to words."""
     out = bytearray()
     for s in strings:
         raw = _check_name(s)
@@ -300,7 +245,7 @@ def pack_strings(strings) -> np.ndarray:
 
 
 def unpack_strings(words: np.ndarray, count: int, field: str) -> tuple[str, ...]:
-    """Inverse of :func:`pack_strings`; TableValueError on any malformed entry or padding."""
+    """Inverse of :func:`pack_strings` (TableValueError if malformed)."""
     raw, pos, out = np.ascontiguousarray(words, dtype="<u4").tobytes(), 0, []
     for k in range(count):
         if pos + 2 > len(raw):
@@ -320,14 +265,14 @@ def unpack_strings(words: np.ndarray, count: int, field: str) -> tuple[str, ...]
 
 
 def pack_bits(mask: np.ndarray) -> np.ndarray:
-    """Bool array (C order) -> words, bit k in word k // 32 at bit k % 32, zero-padded."""
+    """Bools (C order) -> words: bit k is word k//32, bit k%32."""
     flat = np.asarray(mask, dtype=bool).ravel()
     pad = np.concatenate([flat, np.zeros(-flat.size % 32, dtype=bool)])
     return np.packbits(pad, bitorder="little").view("<u4").copy()
 
 
 def unpack_bits(words: np.ndarray, count: int, field: str) -> np.ndarray:
-    """Inverse of :func:`pack_bits`; TableValueError if a padding bit is set."""
+    """Inverse of :func:`pack_bits` (TableValueError on padding bits)."""
     bits = np.unpackbits(np.ascontiguousarray(words, dtype="<u4").view(np.uint8),
                          bitorder="little").astype(bool)
     if bits[count:].any():
@@ -335,32 +280,14 @@ def unpack_bits(words: np.ndarray, count: int, field: str) -> np.ndarray:
     return bits[:count]
 
 
-# ---- checks shared by the exporter and the loader ---------------------------------------------
-
-def check_description(config: FdiConfig, selection: FeatureSelection, scaling: InputScaling,
-                      network: SonfinNetwork) -> None:
-    """Raise a TableError unless selection, scaling and network fit together and the config."""
-    n, idx = network.n_inputs, selection.indices
-    if len(idx) != n or len(selection.names) != n:
-        raise TableConsistencyError("sel_index", f"{len(idx)} indices and {len(selection.names)}"
-                                    f" names for a network of {n} inputs")
-    bad = [i for i in idx if not 0 <= i < config.n_features]
-    if bad:
-        raise TableValueError("sel_index", f"feature {bad[0]} is not below n_features "
-                              f"{config.n_features}")
-    for field, items in (("sel_index", idx), ("feature_names", selection.names),
-                         ("labels", network.labels)):
-        if len(set(items)) != len(items):
-            raise TableValueError(field, "holds a duplicate entry")
-    for field, v in (("input_offset", scaling.offset), ("input_scale", scaling.scale)):
-        if np.shape(v) != (n,) or not np.all(np.isfinite(v)):
-            raise TableValueError(field, f"expected {n} finite values")
-    if np.any(np.asarray(scaling.scale) == 0):
-        raise TableValueError("input_scale", "a zero scale would erase its input")
-
+# ---- the reciprocal widths -------------------------------------------------------------------
 
 def reciprocal_words(width_words: np.ndarray, number_format: str, ar) -> np.ndarray:
-    """mf_inv_width words: 1/w of each stored width w, rounded in float64, then encoded."""
+    """mf_inv_width words from mf_width words.
+
+    1/w of each *stored* width w, rounded in float64, then ``ar.encode``-d; the loader
+    recomputes it and insists on the same words.
+    """
     width = ar.decode(words_to_values(width_words, number_format))
     with np.errstate(over="ignore", divide="ignore"):
         inv = 1.0 / width
@@ -369,10 +296,10 @@ def reciprocal_words(width_words: np.ndarray, number_format: str, ar) -> np.ndar
         return values_to_words(ar.encode(inv), number_format)
 
 
-# ---- layout, building and the CRC --------------------------------------------------------
+# ---- layout, building and the CRC ------------------------------------------------------------
 
 def section_items(h: Header, n_terms: int) -> dict[str, int]:
-    """Elements of each section (values, ints, bits or strings) given the counts and ``n_terms``.
+    """Elements per section implied by the header counts.
 
     ``n_terms`` is the number of present consequent terms (set bits of term_mask).
     """
@@ -385,7 +312,11 @@ def section_items(h: Header, n_terms: int) -> dict[str, int]:
 
 def build_image(*, number_format: str, config: FdiConfig, selection: FeatureSelection,
                 network: SonfinNetwork, values: Mapping[str, np.ndarray]) -> bytes:
-    """The sealed image; ``values`` maps each value section to its memory words (uint32)."""
+    """Lay out and seal an image.
+
+    ``values`` maps each value section to its memory words (uint32, already quantized);
+    the int, bit and string sections are taken from ``selection`` and ``network``.
+    """
     sections = {**values,
                 "sel_index": np.asarray(selection.indices, dtype="<i4").view("<u4"),
                 "mf_input": network.mf_input.astype("<i4").view("<u4"),
@@ -403,34 +334,38 @@ def build_image(*, number_format: str, config: FdiConfig, selection: FeatureSele
         directory += _DIR.pack(s.id, s.kind, 0, offset, words.size, items[s.name])
         body += words.tobytes()
         offset += 4 * words.size
-    header = replace(header, total_bytes=offset)
+    header = header._replace(total_bytes=offset)
     return seal(header.pack() + bytes(directory) + bytes(body))
 
 
 def read_directory(data: bytes, n_sections: int) -> list[tuple[int, ...]]:
-    """The directory entries (id, kind, reserved, offset, n_words, n_items), unchecked."""
+    """Directory entries (id, kind, 0, offset, n_words, n_items)."""
     return [_DIR.unpack_from(data, HEADER_BYTES + k * DIR_ENTRY_BYTES) for k in range(n_sections)]
 
 
 def crc_of(data: bytes) -> int:
-    """zlib CRC-32 (ISO-HDLC, poly 0x04C11DB7 reflected) of ``data`` with the CRC field zeroed."""
+    """CRC-32 of ``data`` with the CRC field zeroed.
+
+    zlib.crc32: CRC-32/ISO-HDLC, polynomial 0x04C11DB7 (reflected 0xEDB88320), initial and
+    final XOR 0xFFFFFFFF.
+    """
     crc = zlib.crc32(data[:CRC_OFFSET])
     crc = zlib.crc32(bytes(4), crc)
     return zlib.crc32(data[CRC_OFFSET + 4:], crc) & 0xFFFFFFFF
 
 
 def seal(data: bytes) -> bytes:
-    """``data`` with its CRC field set to its CRC (a tool for writers and corpus generators)."""
+    """``data`` with its CRC field set to its CRC."""
     return data[:CRC_OFFSET] + struct.pack("<I", crc_of(data)) + data[CRC_OFFSET + 4:]
 
 
 def patch_header(data: bytes, **changes) -> bytes:
-    """``data`` with header fields replaced and the CRC recomputed (builds test images)."""
-    header = replace(Header.unpack(data), **changes)
+    """``data`` with header fields replaced, CRC recomputed."""
+    header = Header.unpack(data)._replace(**changes)
     return seal(header.pack() + data[HEADER_BYTES:])
 
 
-# ---- private helpers ------------------------------------------------------------------------
+# ---- private helpers -------------------------------------------------------------------------
 
 def _header_for(number_format: str, config: FdiConfig, network: SonfinNetwork) -> Header:
     kind, q_word, q_frac = format_fields(number_format)
@@ -480,7 +415,11 @@ def _check_numbers(c: FdiConfig) -> None:
               ("p0", 0.0, np.inf), ("omega_ref", 0.0, np.inf), ("speed_unit", 0.0, np.inf))
     for name, lo, hi in floats:
         v = getattr(c, name)
-        if not (np.isfinite(v) and lo < v <= hi):
+        if not (_is_real(v) and np.isfinite(v) and lo < v <= hi):
             raise TableConfigError(name, f"{v!r}, expected finite, > {lo:g} and <= {hi:g}")
-    if not (np.isfinite(c.trace_max) and c.trace_max >= 0):
+    if not (_is_real(c.trace_max) and np.isfinite(c.trace_max) and c.trace_max >= 0):
         raise TableConfigError("trace_max", f"{c.trace_max!r}, expected finite and >= 0")
+
+
+def _is_real(v) -> bool:
+    return not isinstance(v, bool) and isinstance(v, (int, float, np.integer, np.floating))

@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from dsp.arith import make_arith
-from firmware_model.loader import load_file
-from firmware_model.tables import (BITS, INT, SECTIONS, STRINGS, VALUE, VERSION, Header,
-                                   NetworkTables, crc_of, read_directory)
+from firmware_model.loader import NetworkTables, load_file
+from firmware_model.tables import (BITS, INT, SECTIONS, STRINGS, VALUE, VERSION, Header, crc_of,
+                                   read_directory)
 
 __all__ = ["add_parser", "run", "describe"]
 

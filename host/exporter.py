@@ -18,10 +18,10 @@ import numpy as np
 from dsp.arith import make_arith
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.errors import TableValueError
-from firmware_model.loader import load_tables
+from firmware_model.loader import check_description, load_tables
 from firmware_model.tables import (FdiConfig, FeatureSelection, InputScaling, build_image,
-                                   check_description, fixed_words, format_name, format_fields,
-                                   reciprocal_words, values_to_words, words_to_values)
+                                   fixed_words, format_fields, format_name, reciprocal_words,
+                                   values_to_words, words_to_values)
 
 __all__ = ["export_tables", "write_image"]
 

@@ -64,7 +64,7 @@ def _raises(cls, data, field, **expect):
     return err
 
 
-# ---- the valid image ------------------------------------------------------------------------
+# ---- the valid image -------------------------------------------------------------------------
 
 def test_valid_image_loads_and_expectations_that_hold_pass(image):
     t = load_tables(image, model="ct", n_features=10)
@@ -127,7 +127,7 @@ def test_file_errors_name_the_file(tmp_path, image):
         load_file(path)
 
 
-# ---- number format ----------------------------------------------------------------------------
+# ---- number format ---------------------------------------------------------------------------
 
 @pytest.mark.parametrize("change, field", [
     ({"fmt_kind": 9}, "fmt_kind"), ({"fmt_kind": 3, "q_word": 70}, "q_word"),
@@ -146,7 +146,7 @@ def test_a_c3x_image_relabelled_q_has_words_out_of_range(image):
     _raises(E.TableValueError, data, "input_offset")
 
 
-# ---- model case, feature count, configuration ----------------------------------------------
+# ---- model case, feature count, configuration ------------------------------------------------
 
 def test_tables_for_another_model_case(image):
     err = _raises(E.TableMismatchError, image, "model", model="dt")
@@ -172,7 +172,7 @@ def test_dt_with_ct_forcing_code_is_refused(image):
     _raises(E.TableConfigError, T.patch_header(image, model=1), "forcing")
 
 
-# ---- absurd and inconsistent counts -----------------------------------------------------------
+# ---- absurd and inconsistent counts ----------------------------------------------------------
 
 @pytest.mark.parametrize("field, value", [
     ("n_rules", T.MAX_RULES + 1), ("n_rules", 0xFFFF), ("n_rules", 0),
@@ -211,7 +211,7 @@ def test_directory_entries_that_disagree_with_the_counts(image, name, column, de
     _raises(E.TableSizeError, _set_dir(image, name, column, old + delta), field)
 
 
-# ---- section contents -----------------------------------------------------------------------------
+# ---- section contents ------------------------------------------------------------------------
 
 def test_non_finite_value_is_refused(image_f64):
     off, _ = _section(image_f64, "mf_centre")
@@ -262,7 +262,7 @@ def test_duplicate_labels_are_refused(image):
     _raises(E.TableValueError, T.seal(bytes(data)), "labels")
 
 
-# ---- fuzzing: only TableError escapes ------------------------------------------------------------
+# ---- fuzzing: only TableError escapes --------------------------------------------------------
 
 def _only_table_errors(data):
     try:
@@ -309,7 +309,7 @@ def test_fuzz_resealed_mutations_raise_only_table_errors(image, data):
 @given(st.data())
 def test_fuzz_header_fields_raise_only_table_errors(image, data):
     header = T.Header.unpack(image)
-    ints = [f for f, v in vars(header).items() if isinstance(v, int) and f != "crc32"]
+    ints = [f for f, v in header._asdict().items() if isinstance(v, int) and f != "crc32"]
     field = data.draw(st.sampled_from(ints + ["fs", "lam", "p0", "svf_cutoff", "trace_max"]))
     if isinstance(getattr(header, field), float):
         value = data.draw(st.floats(allow_nan=True, allow_infinity=True))
@@ -320,4 +320,4 @@ def test_fuzz_header_fields_raise_only_table_errors(image, data):
     _only_table_errors(T.patch_header(image, **{field: value}))
 
 
-_CODE = dict(zip(T.Header.__dataclass_fields__, ["4s", *"HHIIBBbBBBBBHHHHHBBHHII", *"d" * 7]))
+_CODE = dict(T.HEADER_FIELDS)

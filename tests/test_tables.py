@@ -54,10 +54,12 @@ def _quantized(fmt, x):
     return ar.decode(ar.encode(np.asarray(x, dtype=np.float64)))
 
 
-# ---- layout constants -------------------------------------------------------------------------
+# ---- layout constants ------------------------------------------------------------------------
 
 def test_header_struct_is_104_bytes_and_sections_are_numbered_in_order():
-    assert struct.calcsize("<4sHHIIBBbBBBBBHHHHHBBHHII7d") == T.HEADER_BYTES == 104
+    codes = "".join(code for _, code in T.HEADER_FIELDS)
+    assert codes == "4sHHIIBBbBBBBBHHHHHBBHHII" + "d" * 7
+    assert struct.calcsize("<" + codes) == T.HEADER_BYTES == 104
     assert [s.id for s in T.SECTIONS] == list(range(1, len(T.SECTIONS) + 1))
 
 
@@ -81,7 +83,7 @@ def test_format_name_rejects_codes_that_name_no_format():
         T.format_fields("bfloat16")
 
 
-# ---- words ----------------------------------------------------------------------------------
+# ---- words -----------------------------------------------------------------------------------
 
 @pytest.mark.parametrize("fmt, x, words", [
     ("c3x", [1.0, 0.1, -1.0, 0.0], [0x00000000, 0xFC4CCCCD, 0xFF800000, 0x80000000]),
@@ -127,7 +129,7 @@ def test_crc_is_zlib_crc32_of_the_image_with_the_field_zeroed():
     assert T.seal(image) == image
 
 
-# ---- export -> load round trip ----------------------------------------------------------------
+# ---- export -> load round trip ---------------------------------------------------------------
 
 @pytest.mark.parametrize("fmt", FORMATS)
 @pytest.mark.parametrize("lt", [False, True])
@@ -219,17 +221,11 @@ def test_export_refuses_a_selection_that_does_not_fit_the_network():
 @pytest.mark.parametrize("change, field", [
     ({"model": "xx"}, "model"), ({"forcing": "literal"}, "forcing"), ({"lam": 1.5}, "lam"),
     ({"window": 1}, "window"), ({"svf_order": 2}, "svf_order"), ({"p0": float("nan")}, "p0"),
-    ({"alarm_latch": 0}, "alarm_latch"), ({"trace_max": -1.0}, "trace_max")])
+    ({"alarm_latch": 0}, "alarm_latch"), ({"trace_max": -1.0}, "trace_max"),
+    ({"fs": "200"}, "fs"), ({"window": 128.0}, "window")])
 def test_config_refuses_out_of_range_fields(change, field):
     with pytest.raises(TableConfigError, match=field):
         T.FdiConfig(**{"model": "ct", "n_features": 10, "window": 128, **change})
-
-
-def test_chain_config_carries_the_front_end_settings():
-    ct = T.FdiConfig(model="ct", n_features=10, window=128, svf_cutoff=100.0, lam=0.99)
-    assert (ct.chain_config().cutoff, ct.chain_config().lam) == (100.0, 0.99)
-    dt = T.FdiConfig(model="dt", n_features=12, window=128, forcing="literal", trace_max=1e8)
-    assert (dt.chain_config().forcing, dt.chain_config().trace_max) == ("literal", 1e8)
 
 
 def test_write_image_replaces_the_file_whole(tmp_path):
@@ -242,7 +238,7 @@ def test_write_image_replaces_the_file_whole(tmp_path):
     assert load_file(path).crc32 == T.crc_of(image)
 
 
-# ---- tables inspect -----------------------------------------------------------------------------
+# ---- tables inspect --------------------------------------------------------------------------
 
 def _inspect(argv):
     parser = argparse.ArgumentParser()
