@@ -30,7 +30,8 @@ Register / memory schedule of :func:`rls_step` (C3x; d = len(psi))
     recip(den) (dsp.elementary.recip) uses its own 4 registers while nothing else is live;
       eps is reloaded once (LDF) for phase 3.
     phase 3 (6 registers): r = 1/den, eps, 1/lam, g_i, product, trace accumulator.
-    With lam = 1 the 1/lam multiplies are not executed.
+    With lam = 1 the 1/lam multiplies are not executed; without ``trace_max`` neither is the
+    trace (d-1 ADDF).
 """
 
 from __future__ import annotations
@@ -146,7 +147,7 @@ def rls_step(state: RlsState, psi: list, y, *, lam: float, ar,
     if np.any(bad):
         den = ar.where(bad, ar.const(1.0), den)
     old_theta = state.theta
-    trace = _update(state, h, ar.recip(den), ar.load(eps_w), lam, ar)
+    trace = _update(state, h, ar.recip(den), ar.load(eps_w), lam, ar, trace_max is not None)
     if np.any(bad):
         state.theta = [ar.store(ar.where(bad, ar.load(o), ar.load(n)))
                        for o, n in zip(old_theta, state.theta)]
@@ -168,8 +169,8 @@ def _dot(ar, words, regs):
     return acc
 
 
-def _update(state: RlsState, h: list, r, eps, lam: float, ar):
-    """theta += g eps; P_ij = (P_ij - g_i h_j) / lam for j >= i; returns trace(P) (register)."""
+def _update(state: RlsState, h: list, r, eps, lam: float, ar, with_trace: bool):
+    """theta += g eps; P_ij = (P_ij - g_i h_j) / lam for j >= i; trace(P) if ``with_trace``."""
     d = state.dim
     inv_lam = None if lam == 1.0 else ar.const(1.0 / lam)
     theta, p, trace = [], list(state.p), None
@@ -180,7 +181,7 @@ def _update(state: RlsState, h: list, r, eps, lam: float, ar):
             s = _slot(d, i, j)
             v = ar.sub(ar.load(p[s]), ar.mul(g, ar.load(h[j])))
             v = v if inv_lam is None else ar.mul(v, inv_lam)
-            if i == j:
+            if with_trace and i == j:
                 trace = v if trace is None else ar.add(trace, v)
             p[s] = ar.store(v)
     state.theta, state.p = theta, p
