@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dsp.sonfin import S_CAP
-from host.sonfin.model import SonfinModel, forward, regressors
+from host.sonfin.model import Forward, SonfinModel, forward, regressors
 
 __all__ = ["ConsequentRls", "PremiseGradient", "premise_gradient", "premise_step"]
 
@@ -83,9 +83,13 @@ class PremiseGradient:
     lt: np.ndarray | None
 
 
-def premise_gradient(model: SonfinModel, x: np.ndarray, d: np.ndarray) -> PremiseGradient:
-    """Back-propagated gradient of one pattern's squared error (see module docstring)."""
-    fw = forward(model, x[None])
+def premise_gradient(model: SonfinModel, x: np.ndarray, d: np.ndarray,
+                     fw: Forward | None = None) -> PremiseGradient:
+    """Back-propagated gradient of one pattern's squared error (see module docstring).
+
+    ``fw`` is the forward pass of ``x`` alone at the current parameters, if already computed.
+    """
+    fw = forward(model, x[None]) if fw is None else fw
     e, y, f = d - fw.y[0], fw.y[0], fw.f[0]
     live = (fw.s[0] - fw.smin[0]) < S_CAP
     g_s = (e[:, None] * (f - y[:, None])).sum(axis=0) * fw.phi[0] * live

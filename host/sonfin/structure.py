@@ -23,7 +23,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from host.sonfin.model import SonfinModel, regressors
 
@@ -86,6 +85,23 @@ def grow_rule(model: SonfinModel, u: np.ndarray, target: np.ndarray, smin: float
     return RuleGrowth(True, new, reused)
 
 
+def _orthonormal_basis(Phi: np.ndarray) -> np.ndarray:
+    """Orthonormal basis of span(Phi) by Gram-Schmidt, each column orthogonalized twice.
+
+    A column whose remainder is below 1e-10 of its norm is dependent and skipped.  (Column by
+    column in numpy: LAPACK's threaded QR is 30x slower on this 2-core class under load.)
+    """
+    basis = np.zeros((Phi.shape[0], 0))
+    for col in Phi.T:
+        w = col
+        for _ in range(2):
+            w = w - basis @ (basis.T @ w)
+        norm, ref = np.linalg.norm(w), np.linalg.norm(col)
+        if norm > 1e-10 * ref and norm > 0:
+            basis = np.column_stack([basis, w / norm])
+    return basis
+
+
 def _add_set(model: SonfinModel, j: int, centre: float, width: float) -> int:
     model.centre = np.append(model.centre, centre)
     model.width = np.append(model.width, width)
@@ -102,7 +118,7 @@ def select_terms(model: SonfinModel, phi: np.ndarray, X: np.ndarray, D: np.ndarr
     """
     Phi = regressors(phi, X, order)
     r = D - Phi @ theta
-    Q = scipy.linalg.orth(Phi) if Phi.size else np.zeros((len(X), 0))
+    Q = _orthonormal_basis(Phi)
     cand = [(i, j) for i in range(model.n_rules) for j in range(model.n_inputs)
             if not model.terms[i, j]]
     added: list[tuple[int, int, float]] = []

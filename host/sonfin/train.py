@@ -137,19 +137,19 @@ def train_sonfin(X, y, *, labels, rng: np.random.Generator, epochs: int = 10,
 
 def _present(model, rls, x, d, structure, tally, *, f_in, rho, eta, eta_lt, sigma_min, grow_kw):
     """Steps 1-5 of the module docstring for one pattern."""
+    fw = forward(model, x[None]) if model.n_rules else None
     if structure:
-        smin = None
-        if model.n_rules:
-            smin = float(forward(model, x[None]).smin[0])
+        smin = None if fw is None else float(fw.smin[0])
         g = grow_rule(model, model.transform(x[None])[0], d, smin, f_in=f_in, rho=rho, **grow_kw)
         if g.created:
             rls.grow(model.n_rules - 1, 0, d)
             tally.created += 1
             tally.reused += g.reused_sets
-    if not model.n_rules:
+            fw = forward(model, x[None])
+    if fw is None:
         return
-    grad = premise_gradient(model, x, d) if eta > 0 else None
-    rls.step(model, forward(model, x[None]).phi[0], x, d)
+    grad = premise_gradient(model, x, d, fw) if eta > 0 else None
+    rls.step(model, fw.phi[0], x, d)
     if grad is not None:
         premise_step(model, grad, eta=eta, eta_lt=eta_lt, sigma_min=sigma_min)
 
