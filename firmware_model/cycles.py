@@ -41,6 +41,11 @@ OP_COSTS: dict[str, OpCost] = {
     "RPTS": OpCost(4, "TI SPRU031 §7.1, setup; 0 per iteration"),
     "RPTB": OpCost(4, "TI SPRU031 §7.1, setup; 0 per iteration"),
     "TRAP": OpCost(5, "TI SPRU031 §7.3 / 13-243"),
+    # Named external-bus charges (c3x.md §7.4, [unverified] there): read = 1 + w per transfer,
+    # write = 2 + w per transfer; a 32-bit word from 8/16-bit memory takes 4/2 transfers.
+    "WAIT": OpCost(1, "TI SPRU031 §5.3 (STRBx/IOSTRB WTCNT): one wait state of one transfer"),
+    "XWRITE": OpCost(1, "c3x.md §7.4: an external write takes 2 cycles, 1 more than on chip"),
+    "XBUS": OpCost(1, "TI SPRU031 §5.3 (physical width < 32): one more bus transfer"),
 }
 
 # Instruction clock per part: H1 = CLKIN / 2 (c3x.md §7.1).

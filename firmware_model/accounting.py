@@ -1,0 +1,109 @@
+"""Cycle accounting: a kernel call's executed mnemonics -> cycles, with call and memory costs.
+
+Per kernel call (DESIGN.md "Cycle counting"):
+
+    cycles = cycles_of(counts)                       the call's own instruction mix (cycles.py)
+           + CALL + RETS                             unless the code is inline in the ISR
+           + bus charges of its memory accesses      WAIT / XWRITE / XBUS, cycles.py
+
+Memory accesses are attributed by an approximation (docs/firmware.md): every LDF/LDI (read)
+and STF/STI (write) of a kernel goes to the region its *home array* (its state block) was
+placed in, every PUSH/PUSHF (write) and POP/POPF (read) to the region of the stack.  An access
+to an external region with w wait states and a b-bit bus costs t = 32/b transfers of 1 + w
+cycles (read) or 2 + w (write) instead of 1 (c3x.md §7.4): the extra cycles are charged as
+``WAIT`` = t w per access, ``XWRITE`` = t per write, ``XBUS`` = t - 1 per access.  On-chip RAM
+and the peripheral bus cost nothing extra.  Counts are per stream: a batch of streams runs the
+same instructions (data-independent control flow), so one ledger serves the batch.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from firmware_model.cycles import cycles_of
+from firmware_model.memmap import Region
+
+__all__ = ["CALL_OVERHEAD", "KernelStats", "bus_charges", "Ledger"]
+
+CALL_OVERHEAD = Counter({"CALL": 1, "RETS": 1})
+_READS, _WRITES = ("LDF", "LDI"), ("STF", "STI")
+_STACK_READS, _STACK_WRITES = ("POP", "POPF"), ("PUSH", "PUSHF")
+
+
+@dataclass
+class KernelStats:
+    """Cycles per call of one kernel: calls, min, max and total (mean = total / calls)."""
+
+    calls: int = 0
+    min: int = 0
+    max: int = 0
+    total: int = 0
+
+    @property
+    def mean(self) -> float:
+        """Mean cycles per call."""
+        return self.total / self.calls if self.calls else 0.0
+
+    def add(self, cycles: int) -> None:
+        """Record one call."""
+        self.min = cycles if not self.calls else min(self.min, cycles)
+        self.max = max(self.max, cycles)
+        self.calls += 1
+        self.total += cycles
+
+
+def bus_charges(region: Region, reads: int, writes: int) -> Counter:
+    """Extra-cycle mnemonics of ``reads`` + ``writes`` word accesses to ``region``.
+
+    Parameters
+    ----------
+    region : Region
+        Where the words live; only ``kind == 'external'`` costs extra.
+    reads, writes : int
+        Word accesses (per stream).
+    """
+    if region.kind != "external" or not reads + writes:
+        return Counter()
+    t = region.transfers()
+    out = Counter({"WAIT": (reads + writes) * t * region.wait_states, "XWRITE": writes * t,
+                   "XBUS": (reads + writes) * (t - 1)})
+    return +out
+
+
+class Ledger:
+    """Prices kernel calls and keeps per-kernel statistics.
+
+    Parameters
+    ----------
+    homes : mapping
+        Kernel name -> the Region of its home array.
+    stack : Region
+        Where the stack was placed.
+    """
+
+    def __init__(self, homes: Mapping[str, Region], stack: Region) -> None:
+        self.homes = dict(homes)
+        self.stack = stack
+        self.kernels: dict[str, KernelStats] = {}
+
+    def price(self, kernel: str, counts: Mapping[str, int], *, inline: bool = False) -> int:
+        """Cycles of one call of ``kernel`` with instruction mix ``counts`` (not recorded)."""
+        mix = Counter(counts)
+        if not inline:
+            mix += CALL_OVERHEAD
+        return cycles_of(mix) + cycles_of(self.memory(kernel, counts))
+
+    def memory(self, kernel: str, counts: Mapping[str, int]) -> Counter:
+        """The bus-charge mnemonics of a call's memory accesses (home array and stack)."""
+        home = self.homes[kernel]
+        get = lambda names: sum(counts.get(m, 0) for m in names)   # noqa: E731
+        return (bus_charges(home, get(_READS), get(_WRITES))
+                + bus_charges(self.stack, get(_STACK_READS), get(_STACK_WRITES)))
+
+    def charge(self, kernel: str, counts: Mapping[str, int], *, inline: bool = False) -> int:
+        """Price one call and record it in the kernel's statistics; returns its cycles."""
+        cycles = self.price(kernel, counts, inline=inline)
+        self.kernels.setdefault(kernel, KernelStats()).add(cycles)
+        return cycles

@@ -1,0 +1,317 @@
+"""The FDI firmware: boot (load and validate the tables), then the sample ISR.
+
+Boot: :func:`boot` runs the loader's checks (firmware_model.loader); a bad image leaves the
+firmware unloaded and the status says why.
+
+Sample ISR (TINT0, once per sample; paper Fig. 1), every step a kernel of dsp/ in the
+firmware's number format, for a batch of streams at once:
+
+    context save        ST, R0-R7 (PUSH + PUSHF), AR0-AR7, IR0, IR1, BK, DP, RS, RE, RC
+    adc                 LDI of both channels from IOSTRB                       (inline)
+    acquire             codes -> micrometres (FLOAT, MPYF); the photo-switch latch -> delta
+    keyphasor           phi, phi', phi'' (dsp.keyphasor)
+    chain               SVF + regressors + RLS x 2 (dsp.chain: case 1 CT or case 2 DT)
+    -- from the end of the settling time on: --
+    coefficients        omega01, omega02, xi1, xi2, e (dsp.rotor_models.ct_recover) -- CT only
+    window              Welford mean/std of every coefficient (dsp.window_stats)
+    -- at a window end: --
+    window_finish       mean, std -> the 2C window features
+    sonfin              DI-selected features -> scaling -> SONFIN recall (dsp.sonfin)
+    decision            alarm: latched after ``alarm_latch`` consecutive fault windows
+    hostlink            the record to the FIFO (IOSTRB)                        (inline)
+    context restore, RETI
+
+The photo-switch ISR (external interrupt) only reads timer 1 and stores the latch and a flag:
+its cost is :data:`PHOTO_ISR`.  Case 1 / case 2 and every setting come from the tables.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+
+from dsp import rotor_models as rm
+from dsp.arith import make_arith
+from dsp.chain import CtConfig, DtConfig, ct_init, ct_step, dt_init, dt_step
+from dsp.keyphasor import keyphasor_init, keyphasor_step
+from dsp.sonfin import quantize_network, sonfin_recall
+from dsp.window_stats import window_finish, window_init, window_step
+from firmware_model.adc import AdcConfig, scale_codes
+from firmware_model.errors import TableError
+from firmware_model.hostlink import record_words
+from firmware_model.loader import NetworkTables, load_tables
+from firmware_model.memmap import ArraySpec
+from firmware_model.tables import SECTIONS, VALUE, FdiConfig, words_per_value
+
+__all__ = ["BootStatus", "WindowOut", "Firmware", "boot", "chain_config", "ISR_CONTEXT", "PHOTO_ISR",
+           "STACK_WORDS", "HOMES"]
+
+ISR_CONTEXT = Counter({"TRAP": 1, "PUSH": 24, "PUSHF": 8, "POP": 24, "POPF": 8, "RETI": 1})
+"""Interrupt entry (TRAP class, 5), full context save/restore (c3x.md §7.5), RETI."""
+PHOTO_ISR = Counter({"TRAP": 1, "PUSH": 2, "LDI": 1, "STI": 2, "POP": 2, "RETI": 1})
+"""Photo-switch ISR: save ST, R0; LDI timer-1 counter; STI latch, flag; restore; RETI."""
+STACK_WORDS = 35
+"""32 context words + interrupt PC + a kernel's return address + the PUSHF/POP scratch word."""
+HOMES = {"isr": "stack", "acquire": "io", "photo_isr": "io", "keyphasor": "keyphasor",
+         "chain": "chain", "coefficients": "coefficients", "window": "window",
+         "window_finish": "window", "sonfin": "sonfin_tables", "decision": "alarm"}
+"""Kernel -> the array its loads and stores are attributed to (adc, hostlink: IOSTRB)."""
+
+_CT_COEF, _DT_COEF = 5, 12
+_TIMING_INT = {"LDI": 3, "ADDI": 1, "SUBI": 1, "STI": 2}   # flag, latch, tick count; clear flag
+_FLOAT_OPS = ("FLOAT", "LDF", "MPYF", "STF")
+
+
+@dataclass(frozen=True)
+class BootStatus:
+    """Result of boot: ``loaded``, and either the tables or the ``reason`` they were refused."""
+
+    loaded: bool
+    reason: str | None
+    tables: NetworkTables | None
+
+
+def boot(image: bytes, *, path: str | None = None) -> BootStatus:
+    """Load and validate a network-tables image (firmware_model.loader checks).
+
+    Parameters
+    ----------
+    image : bytes
+        The whole image.
+    path : str, optional
+        The file it came from, named in the reason.
+    """
+    try:
+        return BootStatus(True, None, load_tables(image))
+    except TableError as exc:
+        return BootStatus(False, str(exc.with_path(path) if path else exc), None)
+
+
+def chain_config(fdi: FdiConfig) -> CtConfig | DtConfig:
+    """The dsp.chain settings of the tables' model case (trace_max 0 = no bound)."""
+    bound = fdi.trace_max or None
+    if fdi.model == "ct":
+        return CtConfig(fs=fdi.fs, cutoff=fdi.svf_cutoff, order=fdi.svf_order,
+                        method=fdi.svf_method, lam=fdi.lam, p0=fdi.p0, trace_max=bound,
+                        speed_unit=fdi.speed_unit)
+    return DtConfig(fs=fdi.fs, forcing=fdi.forcing, omega_ref=fdi.omega_ref, lam=fdi.lam,
+                    p0=fdi.p0, trace_max=bound, speed_unit=fdi.speed_unit)
+
+
+@dataclass(frozen=True)
+class WindowOut:
+    """One window end over the batch: features (B, 2C), scores (B, O) and decision (B,)."""
+
+    index: int
+    features: np.ndarray
+    scores: np.ndarray | None
+    decision: np.ndarray | None
+    alarm: np.ndarray
+
+
+class Firmware:
+    """The firmware's state and ISR for ``batch`` streams in number format ``fmt``.
+
+    Parameters
+    ----------
+    fdi : FdiConfig
+        Front end and decision settings (from the tables).
+    fmt : str
+        Number format ('c3x', 'ieee32', 'float64', 'qM.N').
+    batch : int
+        Streams replayed at once.
+    settle : int
+        Samples before the first window (keyphasor and RLS convergence).
+    tables : NetworkTables, optional
+        The loaded network; without it the ISR stops at the window features.
+    adc : AdcConfig, optional
+        The analog input; None feeds micrometres straight in (ideal front end).
+    tick_s : float, optional
+        Timer tick (s) for hardware pulse latches; None takes exact deltas.
+    """
+
+    def __init__(self, fdi: FdiConfig, *, fmt: str, batch: int, settle: int,
+                 tables: NetworkTables | None = None, adc: AdcConfig | None = None,
+                 tick_s: float | None = None) -> None:
+        self.ar = ar = make_arith(fmt)
+        self.fdi, self.fmt, self.batch, self.settle = fdi, fmt, batch, settle
+        self.adc, self.tick_s, self.tables = adc, tick_s, tables
+        self.cfg = chain_config(fdi)
+        shape = (batch,)
+        self.kp = keyphasor_init(ar=ar, batch=shape)
+        init = ct_init if fdi.model == "ct" else dt_init
+        self.chain = init(self.cfg, ar=ar, batch=shape)
+        self.n_coef = _CT_COEF if fdi.model == "ct" else _DT_COEF
+        self.win = window_init(n_window=fdi.window, ar=ar, batch=(self.n_coef, batch))
+        self.net = None if tables is None else quantize_network(
+            ar, tables.network, offset=tables.scaling.offset, scale=tables.scaling.scale)
+        labels = () if tables is None else tables.network.labels
+        self.normal = labels.index("normal") if "normal" in labels else 0
+        self.run_len, self.alarm = np.zeros(batch, dtype=np.int64), np.zeros(batch, dtype=bool)
+        self.lost = np.zeros(batch, dtype=bool)
+        self.events: Counter[str] = Counter()
+        self.k, self.windows, self.ledger, self._cycles = 0, 0, None, 0
+
+    # ---- memory -------------------------------------------------------------------------
+    def arrays(self) -> list[ArraySpec]:
+        """Every array the firmware keeps, sized in target words (one stream's worth)."""
+        v, c, once = words_per_value(self.fmt), self.n_coef, 1.0 / self.fdi.window
+        out = [ArraySpec("stack", STACK_WORDS, 1.0), ArraySpec("io", 5 + 3 * v, 1.0),
+               ArraySpec("keyphasor", 8 * v, 1.0), ArraySpec("chain", _chain_values(self.chain) * v, 1.0),
+               ArraySpec("coefficients", (c if self.fdi.model == "ct" else 0) * v, 1.0),
+               ArraySpec("window", 4 * c * v + 1, 1.0), ArraySpec("alarm", 3, once)]
+        if self.tables is not None:
+            tables, scratch = _sonfin_words(self.tables, self.fmt)
+            out += [ArraySpec("sonfin_tables", tables, once), ArraySpec("sonfin_scratch", scratch, once)]
+        return out
+
+    def attach(self, ledger) -> None:
+        """Give the firmware the Ledger that prices its kernels (after linking)."""
+        self.ledger = ledger
+
+    # ---- the ISRs ----------------------------------------------------------------------
+    def photo_isr_cycles(self) -> int:
+        """Cycles of one photo-switch ISR (recorded in the ledger as 'photo_isr')."""
+        return self.ledger.price("photo_isr", PHOTO_ISR, inline=True)
+
+    def sample(self, y1, y2, pulse, timing) -> tuple[int, WindowOut | None]:
+        """One sample ISR over the batch; returns (cycles, window output or None).
+
+        ``y1``, ``y2``: ADC codes (int) or micrometres (ideal); ``pulse``: bool per stream;
+        ``timing``: timer ticks from the latch (int) or exact delta (s).
+        """
+        self._cycles = 0
+        self._charge("isr", ISR_CONTEXT, inline=True)
+        x = self._acquire(y1, y2, timing)
+        x.update(self._kernel("keyphasor", self._keyphasor, pulse, x.pop("delta")))
+        step = ct_step if self.fdi.model == "ct" else dt_step
+        self._kernel("chain", step, self.chain, x, ar=self.ar)
+        out = None
+        if self.k >= self.settle:
+            coef = self._coefficients()
+            self._kernel("window", window_step, self.win, np.stack(coef), ar=self.ar,
+                         scale=self.n_coef)
+            if self.win.n == self.win.n_window:
+                out = self._window_end()
+        self.k += 1
+        return self._cycles, out
+
+    # ---- ISR steps ----------------------------------------------------------------------
+    def _acquire(self, y1, y2, timing) -> dict:
+        if self.adc is not None:
+            self._charge("adc", {"LDI": 2}, inline=True)
+        return self._kernel("acquire", self._acquire_words, y1, y2, timing, inline=True)
+
+    def _acquire_words(self, y1, y2, timing) -> dict:
+        ar = self.ar
+        for m, n in _TIMING_INT.items():
+            ar.count(m, n)
+        if self.adc is not None:
+            words = {"y1": scale_codes(y1, self.adc, ar=ar), "y2": scale_codes(y2, self.adc, ar=ar)}
+        else:
+            words = {"y1": ar.encode(y1), "y2": ar.encode(y2)}
+            for m in _FLOAT_OPS:
+                ar.count(m, 2)
+        if self.tick_s is not None:
+            words["delta"] = ar.store(ar.mul(ar.float_(timing), ar.const(self.tick_s)))
+        else:
+            words["delta"] = ar.encode(timing)
+            for m in _FLOAT_OPS:
+                ar.count(m)
+        return words
+
+    def _keyphasor(self, pulse, delta) -> dict:
+        ar, su = self.ar, self.fdi.speed_unit
+        self.kp, phi, dphi, ddphi, _, lost = keyphasor_step(self.kp, pulse, delta,
+                                                            fs=self.fdi.fs, ar=ar)
+        if su != 1.0:
+            dphi, ddphi = ar.mul(dphi, ar.const(1.0 / su)), ar.mul(ddphi, ar.const(1.0 / su ** 2))
+        lost = np.asarray(lost, dtype=bool)
+        self.events["keyphasor_lost_samples"] += int(np.count_nonzero(lost))
+        self.events["keyphasor_dropouts"] += int(np.count_nonzero(lost & ~self.lost))
+        self.lost = lost
+        return {"phi": ar.store(phi), "dphi": ar.store(dphi), "ddphi": ar.store(ddphi)}
+
+    def _coefficients(self) -> list:
+        if self.fdi.model == "dt":
+            return [w for r in self.chain["rls"] for w in r.theta]
+        return self._kernel("coefficients", self._ct_coefficients)
+
+    def _ct_coefficients(self) -> list:
+        ar = self.ar
+        p1, p2 = (rm.ct_recover(self.chain["rls"][i].theta, probe=i + 1,
+                                omega_s=self.cfg.cutoff, ar=ar) for i in (0, 1))
+        e = ar.store(ar.mul(ar.const(0.5), ar.add(ar.load(p1["e"]), ar.load(p2["e"]))))
+        return [p1["omega0"], p2["omega0"], p1["xi"], p2["xi"], e]
+
+    def _window_end(self) -> WindowOut:
+        ar = self.ar
+        means, stds = self._kernel("window_finish", window_finish, self.win, ar=ar,
+                                   scale=self.n_coef)
+        words = [w for c in range(self.n_coef) for w in (means[c], stds[c])]
+        feats = np.stack([np.asarray(ar.decode(w), dtype=np.float64) for w in words], axis=1)
+        scores = decision = None
+        if self.net is not None:
+            sel = [words[i] for i in self.tables.selection.indices]
+            res = self._kernel("sonfin", sonfin_recall, ar, self.net, sel)
+            scores = np.stack([np.asarray(ar.decode(w), dtype=np.float64) for w in res.scores], 1)
+            decision = np.broadcast_to(np.asarray(res.decision, dtype=np.int64), (self.batch,))
+            self._decide(decision)
+            n_out = len(res.scores) + len(sel)
+            self._charge("hostlink", {"STI": 4, "STF": n_out}, inline=True)
+        self.windows += 1
+        return WindowOut(self.windows - 1, feats, scores, decision, self.alarm.copy())
+
+    def _decide(self, decision: np.ndarray) -> None:
+        """Consecutive fault windows per stream; the alarm latches at ``alarm_latch``."""
+        fault = decision != self.normal
+        self.run_len = np.where(fault, self.run_len + 1, 0)
+        self.alarm |= self.run_len >= self.fdi.alarm_latch
+        self._charge("decision", {"LDI": 3, "CMPI": 2, "ADDI": 1, "LDIcond": 2, "STI": 2})
+
+    # ---- accounting ---------------------------------------------------------------------
+    def _kernel(self, name, fn, *args, scale: int = 1, inline: bool = False, **kw):
+        """Run ``fn`` and charge its counts delta (times ``scale`` parallel lanes) to ``name``."""
+        self.ar.reset_counts()
+        result = fn(*args, **kw)
+        counts = self.ar.counts
+        if scale != 1:
+            counts = Counter({m: n * scale for m, n in counts.items()})
+        self._charge(name, counts, inline=inline)
+        return result
+
+    def _charge(self, name, counts, *, inline: bool = False) -> None:
+        self._cycles += self.ledger.charge(name, counts, inline=inline)
+
+
+def _chain_values(chain: dict) -> int:
+    """Value words of the chain's state and tables (SVF tables and states, lags, theta, P, h)."""
+    n = sum(len(r.theta) * 2 + len(r.p) for r in chain["rls"])        # theta, h, P
+    if "svf" in chain:
+        co = chain["coeffs"]
+        tabs = [co.a, co.b] + [t for t in (co.c, co.d) if t is not None]
+        n += sum(np.size(np.asarray(t, dtype=object)) for t in tabs)
+        n += sum(len(s) for s in chain["svf"].values())
+    else:
+        n += len(chain["lags"]) + 2                                    # lags, f1(k), f2(k)
+    return n
+
+
+def _sonfin_words(tables: NetworkTables, fmt: str) -> tuple[int, int]:
+    """(tables, scratch) words of the recall in format ``fmt``.
+
+    Tables: the image's sections the recall reads (tables.words_used(); mf_width and the
+    strings stay on the host), value sections re-sized to ``fmt``'s words per value.
+    Scratch (dsp.sonfin schedule): x_s, u (with lt), q, s, F' and the scores.
+    """
+    host_only = ("mf_width", "feature_names", "labels")
+    ratio = words_per_value(fmt) / words_per_value(tables.number_format)
+    kinds = {s.name: s.kind for s in SECTIONS}
+    words = sum(int(n * ratio) if kinds[name] == VALUE else n
+                for name, n in tables.words_used().items() if name not in host_only)
+    net = tables.network
+    n, m, r, o = net.n_inputs, len(net.mf_centre), net.n_rules, net.n_outputs
+    scratch = n + (n if net.lt is not None else 0) + m + 2 * r + o
+    return words, scratch * words_per_value(fmt)

@@ -1,0 +1,303 @@
+"""The TMS320C32 target: clock grade, memory map, timers, ADC, host link and the firmware.
+
+``Target(TargetConfig(...))`` wires the pieces; :meth:`Target.boot` loads a tables image;
+:meth:`Target.run` replays recordings (any objects with ``t0``, ``fs``, ``y1``, ``y2`` (um)
+and ``keyphasor`` pulse times, e.g. host.recording.Recording) through the firmware and returns
+a :class:`RunTrace`.  Recordings of equal length replay at once as a batch of streams; cycles
+are per stream (every stream runs the same instructions).  Records stream out through the
+``on_record`` callback as each window ends, so an interrupted run keeps what it produced.
+
+Timing per sample period (budget = 2 * timer-0 period cycles, c3x.md §7.6): the sample ISR
+plus the photo-switch ISR when a pulse fell in the period (on any stream: pessimistic).  A
+period whose ISRs exceed the budget is an overrun (the next TINT0 arrives before RETI).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from firmware_model.accounting import KernelStats, Ledger
+from firmware_model.adc import AdcConfig, adc_codes
+from firmware_model.hostlink import DiagnosisRecord, HostLink
+from firmware_model.memmap import (DEVICE_ADDRESSES, MemoryImage, c32_map, link, region_of)
+from firmware_model.program import HOMES, BootStatus, Firmware, boot
+from firmware_model.loader import NetworkTables
+from firmware_model.tables import FdiConfig
+from firmware_model.timer import TimerSetup, capture_pulses, timer0_setup
+
+__all__ = ["TargetConfig", "IsrStats", "RunTrace", "Target", "FirmwareNotLoaded"]
+
+FRONTENDS = ("hardware", "ideal")
+
+
+class FirmwareNotLoaded(RuntimeError):
+    """run() without loaded tables and without a front-end configuration."""
+
+
+@dataclass(frozen=True)
+class TargetConfig:
+    """The card: clock grade, external wait states, sample rate, number format, front end.
+
+    ``rate`` None takes the tables' design rate; ``fmt`` None the tables' number format.
+    ``frontend='ideal'`` feeds exact micrometres and pulse times (no ADC, no timer latch).
+    ``placement`` is the linker policy ('onchip', 'hot', 'external'), ``pin`` explicit
+    placements {array: region}.  ``settle_s``: seconds before the first decision window.
+    """
+
+    clock: int = 60
+    wait_states: int = 0
+    iostrb_wait_states: int = 1
+    rate: float | None = None
+    fmt: str | None = None
+    latency_cycles: int = 6
+    frontend: str = "hardware"
+    adc: AdcConfig = field(default_factory=AdcConfig)
+    placement: str = "onchip"
+    pin: Mapping[str, str] = field(default_factory=dict)
+    settle_s: float = 2.0
+    sram_words: int = 32768
+    fifo_depth: int = 16
+
+    def __post_init__(self) -> None:
+        if self.frontend not in FRONTENDS:
+            raise ValueError(f"frontend {self.frontend!r}; expected one of {FRONTENDS}")
+        if not (np.isfinite(self.settle_s) and self.settle_s >= 0):
+            raise ValueError(f"settle_s must be >= 0, got {self.settle_s!r}")
+
+
+@dataclass(frozen=True)
+class IsrStats:
+    """Sample-period cycles: min/mean/max, budget, overruns and CPU load (%)."""
+
+    periods: int
+    min: int
+    mean: float
+    max: int
+    budget: int
+    overruns: int
+    load_percent: float
+    worst_percent: float
+
+
+@dataclass
+class RunTrace:
+    """What a run produced: per-window records, cycles, memory, events.
+
+    ``kernels`` maps each kernel to cycles per call (min/mean/max); ``isr`` covers whole
+    sample periods (sample ISR + photo-switch ISR); ``memory`` is words used per region and
+    ``placements`` where each array went; ``events`` counts overflow/underflow, covariance
+    resets, keyphasor dropouts, ADC clipping and host-link drops.
+    """
+
+    fmt: str
+    model: str
+    timer: TimerSetup
+    streams: tuple[str, ...]
+    labels: tuple[str, ...]
+    feature_names: tuple[str, ...]
+    windows: list[DiagnosisRecord]
+    kernels: dict[str, KernelStats]
+    isr: IsrStats
+    memory: dict[str, int]
+    placements: tuple
+    events: dict[str, int]
+    samples: int
+
+
+class Target:
+    """A TMS320C32 card running the FDI firmware.
+
+    Parameters
+    ----------
+    config : TargetConfig
+        Clock, memory, timer, front end and number format.
+    """
+
+    def __init__(self, config: TargetConfig = TargetConfig()) -> None:
+        self.config = config
+        self.regions = c32_map(strb0_wait=config.wait_states,
+                               iostrb_wait=config.iostrb_wait_states)
+        self.status = BootStatus(False, "no tables loaded", None)
+
+    @property
+    def tables(self) -> NetworkTables | None:
+        """The loaded tables, or None."""
+        return self.status.tables
+
+    def boot(self, image: bytes | NetworkTables, *, path: str | None = None) -> BootStatus:
+        """Load and validate a tables image; a bad one leaves the target as it was."""
+        if isinstance(image, NetworkTables):
+            status = BootStatus(True, None, image)
+        else:
+            status = boot(image, path=path)
+        if status.loaded:
+            self.status = status
+        return status
+
+    def run(self, recordings: Sequence, *, fdi: FdiConfig | None = None,
+            names: Sequence[str] | None = None,
+            on_record: Callable[[DiagnosisRecord], None] | None = None,
+            progress: Callable[[int], None] | None = None) -> RunTrace:
+        """Replay recordings through the firmware.
+
+        Parameters
+        ----------
+        recordings : sequence
+            Recording-like objects at the design sample rate.
+        fdi : FdiConfig, optional
+            Front end to run without tables (window features only); ignored once booted.
+        names : sequence of str, optional
+            Stream names (default: ``metadata['path']`` or the index).
+        on_record : callable, optional
+            Called with each DiagnosisRecord as its window ends.
+        progress : callable, optional
+            Called with the number of samples just processed (per batch step).
+        """
+        fdi = self.tables.config if self.tables is not None else fdi
+        if fdi is None:
+            raise FirmwareNotLoaded(f"firmware not loaded ({self.status.reason}) and no "
+                                    "front-end configuration given")
+        recs = list(recordings)
+        if not recs:
+            raise ValueError("no recordings given")
+        _check_rates(recs, fdi)
+        names = tuple(names) if names is not None else tuple(
+            str(getattr(r, "metadata", {}).get("path", i)) for i, r in enumerate(recs))
+        return _Run(self, fdi, recs, names, on_record, progress).trace()
+
+
+class _Run:
+    """One run: group recordings by length, link, replay each group, gather the trace."""
+
+    def __init__(self, target: Target, fdi: FdiConfig, recs, names, on_record, progress):
+        cfg = target.config
+        self.cfg, self.fdi, self.tables = cfg, fdi, target.tables
+        self.fmt = cfg.fmt or (self.tables.number_format if self.tables else "c3x")
+        self.timer = timer0_setup(cfg.rate or fdi.fs, cfg.clock)
+        self.recs, self.names = recs, names
+        self.on_record, self.progress = on_record, progress
+        self.link = HostLink(cfg.fifo_depth)
+        self.settle = int(round(cfg.settle_s * fdi.fs))
+        self.events: Counter[str] = Counter()
+        self.records: list[DiagnosisRecord] = []
+        self.periods = np.zeros(0, dtype=np.int64)
+        self.regions = target.regions
+        self.image: MemoryImage | None = None
+        self.ledger: Ledger | None = None
+        self.samples = 0
+
+    def trace(self) -> RunTrace:
+        groups: dict[int, list[int]] = {}
+        for i, r in enumerate(self.recs):
+            groups.setdefault(len(r.y1), []).append(i)
+        cycles = []
+        for _, idx in sorted(groups.items()):
+            cycles.append(self._group(idx))
+        self.periods = np.concatenate(cycles)
+        labels = self.tables.network.labels if self.tables else ()
+        names = self.tables.selection.names if self.tables else ()
+        return RunTrace(self.fmt, self.fdi.model, self.timer, self.names, labels, names,
+                        self.records, dict(self.ledger.kernels), self._isr_stats(),
+                        self.image.words_used(), self.image.placements,
+                        dict(self.events), self.samples)
+
+    def _firmware(self, batch: int) -> Firmware:
+        hardware = self.cfg.frontend == "hardware"
+        fw = Firmware(self.fdi, fmt=self.fmt, batch=batch, settle=self.settle,
+                      tables=self.tables, adc=self.cfg.adc if hardware else None,
+                      tick_s=self.timer.tick_s if hardware else None)
+        if self.image is None:
+            self.image = link(fw.arrays(), regions=self.regions, policy=self.cfg.placement,
+                              pin=self.cfg.pin, sram_words=self.cfg.sram_words)
+            iostrb = region_of(DEVICE_ADDRESSES["adc_y1"], self.regions)
+            homes = {k: self.image.region(a) for k, a in HOMES.items()
+                     if any(p.name == a for p in self.image.placements)}
+            homes.update(adc=iostrb, hostlink=iostrb)
+            self.ledger = Ledger(homes, self.image.region("stack"))
+        fw.attach(self.ledger)
+        return fw
+
+    def _group(self, idx: list[int]) -> np.ndarray:
+        recs = [self.recs[i] for i in idx]
+        fw = self._firmware(len(recs))
+        y1, y2, pulse, timing = self._inputs(recs)
+        photo = fw.photo_isr_cycles()
+        n = y1.shape[0]
+        period = np.empty(n, dtype=np.int64)
+        for k in range(n):
+            cycles, out = fw.sample(y1[k], y2[k], pulse[k], timing[k])
+            if pulse[k].any():
+                cycles += photo
+            period[k] = cycles
+            if out is not None:
+                self._emit(out, idx, k, cycles, recs)
+            if self.progress is not None:
+                self.progress(1)
+        self._photo_stats(pulse, photo)
+        self._gather_events(fw)
+        self.samples += n * len(recs)
+        return period
+
+    def _inputs(self, recs):
+        cfg, hardware = self.cfg, self.cfg.frontend == "hardware"
+        y = [np.stack([np.asarray(getattr(r, ch), dtype=np.float64) for r in recs], 1)
+             for ch in ("y1", "y2")]
+        if hardware:
+            readings = [adc_codes(v, cfg.adc) for v in y]
+            self.events["adc_clipped"] += int(sum(int(rd.clipped.sum()) for rd in readings))
+            y = [rd.codes for rd in readings]
+        caps = [capture_pulses(r.keyphasor, t0=r.t0, n=len(r.y1), setup=self.timer, fs=r.fs,
+                               latency_cycles=cfg.latency_cycles, ideal=not hardware)
+                for r in recs]
+        self.events["keyphasor_pulses_dropped"] += sum(c.dropped for c in caps)
+        self.events["keyphasor_pulses_overwritten"] += sum(c.overwritten for c in caps)
+        pulse = np.stack([c.pulse for c in caps], 1)
+        timing = np.stack([c.ticks if hardware else c.delta for c in caps], 1)
+        return y[0], y[1], pulse, timing
+
+    def _emit(self, out, idx, k, cycles, recs) -> None:
+        for j, i in enumerate(idx):
+            dec = None if out.decision is None else int(out.decision[j])
+            rec = DiagnosisRecord(
+                stream=i, window=out.index, t=float(recs[j].t0 + k / recs[j].fs), decision=dec,
+                label=None if dec is None else self.tables.network.labels[dec],
+                scores=() if out.scores is None else tuple(out.scores[j].tolist()),
+                features=tuple(out.features[j].tolist()), alarm=bool(out.alarm[j]),
+                cycles=int(cycles))
+            self.link.push(rec)
+        for rec in self.link.drain():
+            self.records.append(rec)
+            if self.on_record is not None:
+                self.on_record(rec)
+
+    def _photo_stats(self, pulse: np.ndarray, photo: int) -> None:
+        stats = self.ledger.kernels.setdefault("photo_isr", KernelStats())
+        for _ in range(int(np.count_nonzero(pulse.any(axis=1)))):
+            stats.add(photo)
+
+    def _gather_events(self, fw: Firmware) -> None:
+        ev = self.events
+        ev.update(fw.events)
+        ev.update({k: int(v) for k, v in fw.ar.events.items()})
+        for r in fw.chain["rls"]:
+            ev["rls_covariance_resets"] += int(np.sum(r.resets))
+            ev["rls_bad_denominators"] += int(np.sum(r.bad_denominators))
+        ev["hostlink_dropped"] = self.link.dropped
+
+    def _isr_stats(self) -> IsrStats:
+        p, budget = self.periods, self.timer.budget_cycles
+        return IsrStats(int(p.size), int(p.min()), float(p.mean()), int(p.max()), budget,
+                        int(np.count_nonzero(p > budget)), 100.0 * float(p.mean()) / budget,
+                        100.0 * float(p.max()) / budget)
+
+
+def _check_rates(recs, fdi: FdiConfig) -> None:
+    for i, r in enumerate(recs):
+        if abs(r.fs - fdi.fs) > 1e-9 * fdi.fs:
+            where = getattr(r, "metadata", {}).get("path", f"recording {i}")
+            raise ValueError(f"{where}: sample rate {r.fs:g} Hz, the firmware is designed "
+                             f"for {fdi.fs:g} Hz")
