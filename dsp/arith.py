@@ -64,6 +64,27 @@ class Arith:
         """a > b, by the same CMPF as ``lt`` with the operands swapped."""
         return self.lt(b, a)
 
+    # ---- integer ALU (exponent arithmetic of the elementary routines) -------------------
+    def iand(self, i, mask: int):
+        """i & mask (AND #mask); a nonzero result is a true condition for ``where``."""
+        self.count("AND")
+        return _int(np.bitwise_and(i, mask))
+
+    def isub(self, i, j):
+        """i - j (SUBI)."""
+        self.count("SUBI")
+        return _int(np.subtract(i, j))
+
+    def ineg(self, i):
+        """-i (NEGI)."""
+        self.count("NEGI")
+        return _int(np.negative(i))
+
+    def ash(self, i, n: int):
+        """Arithmetic shift of i by the constant n (ASH #n): left for n > 0, right for n < 0."""
+        self.count("ASH")
+        return _int(np.left_shift(i, n) if n >= 0 else np.right_shift(i, -n))
+
     # ---- elementary routines (the C3x has no divide or sqrt instruction) ----------------
     def recip(self, a):
         """1/a by Newton-Raphson from an exponent seed (dsp.elementary.recip)."""
@@ -95,6 +116,11 @@ class Arith:
 
     def __repr__(self) -> str:
         return f"<{type(self).__name__} {self.name}>"
+
+
+def _int(x):
+    """A numpy integer result as a Python int when scalar (as the formats return FIX)."""
+    return x if np.ndim(x) else int(x)
 
 
 def make_arith(spec: str, **options) -> Arith:

@@ -67,12 +67,14 @@ class C3xArith(Arith):
         return reg
 
     def _note(self, st):
-        over = np.count_nonzero(np.bitwise_and(st, _V))
-        under = np.count_nonzero(np.bitwise_and(st, _UF))
-        if over:
-            self.events["overflow"] += int(over)
-        if under:
-            self.events["underflow"] += int(under)
+        self._tally("overflow", np.bitwise_and(st, _V))
+        self._tally("underflow", np.bitwise_and(st, _UF))
+
+    def _tally(self, event, mask):
+        """events[event] += number of nonzero elements of mask (no key for none)."""
+        n = int(np.count_nonzero(mask))
+        if n:
+            self.events[event] += n
 
     def add(self, a, b):
         return self._flagged("ADDF", c3x.addf, a, b)
@@ -134,7 +136,7 @@ class C3xArith(Arith):
         """a * 2**n: 2**n assembled as the word n << 24 (range-checked), LDF, MPYF.
 
         n > 127 saturates (overflow event), n < -127 flushes to 0 (underflow event), as the
-        firmware's range check on n does.
+        firmware's range check on n does.  Branch-free, so the counts never depend on n.
         """
         for op in ("CMPI", "CMPI", "LSH", "STI", "LDF"):
             self.count(op)
@@ -142,14 +144,12 @@ class C3xArith(Arith):
         over, under = n > 127, n < -127
         word = np.where(under, 0x80000000, np.left_shift(np.clip(n, -127, 127) & 0xFF, 24))
         r = self.mul(a, c3x.ldf(word if word.ndim else int(word)))
-        if np.any(over | under):
-            nonzero = np.bitwise_and(np.right_shift(a, 32), 0xFF) != _ZERO_EXP
-            self.events["overflow"] += int(np.count_nonzero(over & nonzero))
-            self.events["underflow"] += int(np.count_nonzero(under & nonzero))
-            big = np.where(self.lt(a, self.const(0.0)), 0x7F_80000000, 0x7F_7FFFFFFF)
-            r = np.where(over & nonzero, big, r).astype(np.int64)
-            r = r if r.ndim else int(r)
-        return r
+        nonzero = np.bitwise_and(np.right_shift(a, 32), 0xFF) != _ZERO_EXP
+        self._tally("overflow", over & nonzero)
+        self._tally("underflow", under & nonzero)
+        big = np.where(np.bitwise_and(a, 0x80000000) != 0, c3x.SAT_NEG, c3x.SAT_POS)
+        r = np.where(over & nonzero, big, r).astype(np.int64)
+        return r if r.ndim else int(r)
 
 
 def _as_bool(x):

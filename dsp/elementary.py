@@ -94,7 +94,7 @@ def recip(ar, a):
     x = ar.abs(a)
     m, e = ar.split_exp(x)
     y = ar.sub(ar.const(24.0 / 17.0), ar.mul(ar.const(8.0 / 17.0), m))
-    y = ar.scale2(y, -e)
+    y = ar.scale2(y, ar.ineg(e))
     two = ar.const(2.0)
     for _ in range(RECIP_ITERATIONS):
         y = ar.mul(y, ar.sub(two, ar.mul(x, y)))
@@ -105,13 +105,11 @@ def recip(ar, a):
 def rsqrt(ar, a):
     """1/sqrt(a) for a > 0; rsqrt(0) saturates to +huge; a < 0 is outside the domain."""
     m, e = ar.split_exp(a)
-    odd = np.bitwise_and(e, 1)
-    ar.count("AND")
-    m = ar.where(odd.astype(bool) if np.ndim(odd) else bool(odd), ar.mul(m, ar.const(2.0)), m)
-    half_e = np.right_shift(np.subtract(e, odd), 1)   # (e - odd) / 2, exact: e - odd is even
-    ar.count("SUBI"); ar.count("ASH")
+    odd = ar.iand(e, 1)
+    m = ar.where(odd, ar.mul(m, ar.const(2.0)), m)
+    half_e = ar.ash(ar.isub(e, odd), -1)              # (e - odd) / 2, exact: e - odd is even
     c0, c1 = RSQRT_SEED
-    y = ar.scale2(ar.add(ar.const(c0), ar.mul(ar.const(c1), m)), -half_e)
+    y = ar.scale2(ar.add(ar.const(c0), ar.mul(ar.const(c1), m)), ar.ineg(half_e))
     h = ar.mul(a, ar.const(0.5))
     three_halves = ar.const(1.5)
     for _ in range(RSQRT_ITERATIONS):
