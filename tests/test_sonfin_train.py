@@ -206,3 +206,13 @@ def test_train_divergence_is_reported():
     X, y = np.array([[0.0], [1.0], [2.0], [3.0]]), np.array([0, 1, 0, 1])
     with pytest.raises(TrainingError, match="diverged"):
         train_sonfin(X, y, labels=("a", "b"), rng=np.random.default_rng(0), eta=1e300, epochs=2)
+
+
+@pytest.mark.parametrize("kw, match", [(dict(f_in=1.5), "f_in must be in"),
+                                       (dict(epochs=0), "epochs must be"),
+                                       (dict(sigma_init=-1.0), "sigma_init must be"),
+                                       (dict(lam=0.0), "lam must be")])
+def test_train_bad_hyperparameter_is_named(kw, match):
+    with pytest.raises(ValueError, match=match):
+        train_sonfin(np.zeros((2, 1)), np.array([0, 1]), labels=("a", "b"),
+                     rng=np.random.default_rng(0), **kw)

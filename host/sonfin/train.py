@@ -102,45 +102,54 @@ def train_sonfin(X, y, *, labels, rng: np.random.Generator, epochs: int = 10,
     -------
     (SonfinNetwork, TrainingReport)
     """
+    hp = dict(sigma_init=sigma_init, sigma_max=sigma_init if sigma_max is None else sigma_max,
+              beta=beta, f_in=f_in, f_in_decay=f_in_decay, f_in_min=f_in_min, rho=rho,
+              rho_decay=rho_decay, rho_min=rho_min, alpha=alpha, eta=eta, sigma_min=sigma_min,
+              eta_lt=eta_lt, term_threshold=term_threshold, plateau=plateau, lam=lam)
+    _check_hyper(epochs, structure_epochs, hp)
     X, D = _check_inputs(X, y, labels)
-    sigma_max = sigma_init if sigma_max is None else sigma_max
     model = SonfinModel.empty(X.shape[1], D.shape[1], linear_transform=linear_transform)
     rls = ConsequentRls(D.shape[1], lam=lam, alpha=alpha)
-    grow_kw = dict(beta=beta, sigma_init=sigma_init, sigma_max=sigma_max)
     rec = {k: [] for k in TrainingReport.__dataclass_fields__ if k != "elapsed_s"}
     start, last_mse = time.perf_counter(), None
     for t in range(epochs):
-        thr = max(f_in_min, f_in * f_in_decay**t)
-        sim = max(rho_min, rho * rho_decay**t)
         structure = structure_epochs is None or t < structure_epochs
-        tally = _Tally()
-        with np.errstate(over="ignore", invalid="ignore"):   # checked below, reported as such
-            for p in rng.permutation(len(X)):
-                _present(model, rls, X[p], D[p], structure, tally, f_in=thr, rho=sim,
-                         eta=eta, eta_lt=eta_lt, sigma_min=sigma_min, grow_kw=grow_kw)
-            fw = forward(model, X)
-        mse = float(np.mean((D - fw.y) ** 2))
-        if not (np.isfinite(mse) and np.all(np.isfinite(rls.S))):
-            raise TrainingError(f"training diverged in epoch {t + 1}: non-finite outputs or "
-                                "RLS covariance (check eta, alpha, lam)")
-        added = []
-        if last_mse is not None and abs(last_mse - mse) <= plateau * last_mse:
-            added = select_terms(model, fw.phi, X, D, rls.order, rls.theta,
-                                 threshold=term_threshold)
-            for i, j, _ in added:
-                rls.grow(i, 1 + j, np.zeros(D.shape[1]))
-        last_mse = mse
-        _record(rec, model, tally, len(added), mse,
-                float(np.mean(fw.y.argmax(axis=1) == D.argmax(axis=1))), thr, sim)
+        last_mse = _epoch(model, rls, X, D, rng.permutation(len(X)), t, structure, last_mse,
+                          hp, rec)
     return to_network(model, labels), TrainingReport(**rec, elapsed_s=time.perf_counter() - start)
 
 
-def _present(model, rls, x, d, structure, tally, *, f_in, rho, eta, eta_lt, sigma_min, grow_kw):
+def _epoch(model, rls, X, D, order, t, structure, last_mse, hp, rec) -> float:
+    """One pass in ``order``, then the epoch-end checks; appends to ``rec``, returns the MSE."""
+    thr = max(hp["f_in_min"], hp["f_in"] * hp["f_in_decay"] ** t)
+    sim = max(hp["rho_min"], hp["rho"] * hp["rho_decay"] ** t)
+    tally = _Tally()
+    with np.errstate(over="ignore", invalid="ignore"):   # checked below, reported as such
+        for p in order:
+            _present(model, rls, X[p], D[p], structure, tally, thr, sim, hp)
+        fw = forward(model, X)
+    mse = float(np.mean((D - fw.y) ** 2))
+    if not (np.isfinite(mse) and np.all(np.isfinite(rls.S))):
+        raise TrainingError(f"training diverged in epoch {t + 1}: non-finite outputs or "
+                            "RLS covariance (check eta, alpha, lam)")
+    added = []
+    if last_mse is not None and abs(last_mse - mse) <= hp["plateau"] * last_mse:
+        added = select_terms(model, fw.phi, X, D, rls.order, rls.theta,
+                             threshold=hp["term_threshold"])
+        for i, j, _ in added:
+            rls.grow(i, 1 + j, np.zeros(D.shape[1]))
+    _record(rec, model, tally, len(added), mse,
+            float(np.mean(fw.y.argmax(axis=1) == D.argmax(axis=1))), thr, sim)
+    return mse
+
+
+def _present(model, rls, x, d, structure, tally, f_in, rho, hp):
     """Steps 1-5 of the module docstring for one pattern."""
     fw = forward(model, x[None]) if model.n_rules else None
     if structure:
         smin = None if fw is None else float(fw.smin[0])
-        g = grow_rule(model, model.transform(x[None])[0], d, smin, f_in=f_in, rho=rho, **grow_kw)
+        g = grow_rule(model, model.transform(x[None])[0], d, smin, f_in=f_in, rho=rho,
+                      beta=hp["beta"], sigma_init=hp["sigma_init"], sigma_max=hp["sigma_max"])
         if g.created:
             rls.grow(model.n_rules - 1, 0, d)
             tally.created += 1
@@ -148,10 +157,35 @@ def _present(model, rls, x, d, structure, tally, *, f_in, rho, eta, eta_lt, sigm
             fw = forward(model, x[None])
     if fw is None:
         return
-    grad = premise_gradient(model, x, d, fw) if eta > 0 else None
+    grad = premise_gradient(model, x, d, fw) if hp["eta"] > 0 else None
     rls.step(model, fw.phi[0], x, d)
     if grad is not None:
-        premise_step(model, grad, eta=eta, eta_lt=eta_lt, sigma_min=sigma_min)
+        premise_step(model, grad, eta=hp["eta"], eta_lt=hp["eta_lt"], sigma_min=hp["sigma_min"])
+
+
+_SPEC = {   # name -> (valid, requirement)
+    "sigma_init": (lambda v: v > 0, "> 0"), "sigma_max": (lambda v: v > 0, "> 0"),
+    "beta": (lambda v: v > 0, "> 0"), "f_in": (lambda v: 0 < v < 1, "in (0, 1)"),
+    "f_in_decay": (lambda v: 0 < v <= 1, "in (0, 1]"), "f_in_min": (lambda v: 0 < v < 1, "in (0, 1)"),
+    "rho": (lambda v: 0 < v <= 1, "in (0, 1]"), "rho_decay": (lambda v: 0 < v <= 1, "in (0, 1]"),
+    "rho_min": (lambda v: 0 < v <= 1, "in (0, 1]"), "lam": (lambda v: 0 < v <= 1, "in (0, 1]"),
+    "alpha": (lambda v: v > 0, "> 0"), "eta": (lambda v: v >= 0, ">= 0"),
+    "sigma_min": (lambda v: v > 0, "> 0"), "eta_lt": (lambda v: v >= 0, ">= 0"),
+    "term_threshold": (lambda v: 0 < v <= 1, "in (0, 1]"), "plateau": (lambda v: v >= 0, ">= 0"),
+}
+
+
+def _check_hyper(epochs, structure_epochs, hp) -> None:
+    """Reject an out-of-range hyperparameter by name."""
+    for name, value in (("epochs", epochs), ("structure_epochs", structure_epochs)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int)
+                                  or value < (1 if name == "epochs" else 0)):
+            raise ValueError(f"{name} must be an integer >= {1 if name == 'epochs' else 0}, "
+                             f"got {value!r}")
+    for name, (valid, need) in _SPEC.items():
+        v = hp[name]
+        if not (isinstance(v, (int, float)) and np.isfinite(v) and valid(v)):
+            raise ValueError(f"{name} must be {need}, got {v!r}")
 
 
 def _record(rec, model, tally, n_added, mse, acc, thr, sim):
