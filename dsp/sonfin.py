@@ -104,21 +104,25 @@ def quantize_network(ar, net: SonfinNetwork, *, offset=None, scale=None) -> Sonf
     if (offset is None) != (scale is None):
         raise ValueError("offset and scale go together: give both or neither")
     n = net.n_inputs
-    enc = lambda v: [ar.encode(float(t)) for t in np.ravel(v)]   # noqa: E731
-    terms = tuple(tuple(tuple((j, ar.encode(float(net.consequent[o, i, 1 + j])))
+
+    def words(values):
+        return [ar.encode(float(v)) for v in np.ravel(values)]
+
+    terms = tuple(tuple(tuple((int(j), ar.encode(float(net.consequent[o, i, 1 + j])))
                               for j in np.flatnonzero(net.term_mask[o, i]))
                         for i in range(net.n_rules)) for o in range(net.n_outputs))
-    lt = None if net.lt is None else [enc(row) for row in np.asarray(net.lt, dtype=float)]
     if offset is not None:
         offset, scale = (np.asarray(v, dtype=np.float64) for v in (offset, scale))
         if offset.shape != (n,) or scale.shape != (n,):
             raise ValueError(f"offset and scale must have shape ({n},)")
-        offset, scale = enc(offset), enc(scale)
-    return SonfinWords(ar.name, tuple(net.labels), np.array(net.mf_input), enc(net.mf_centre),
-                       enc(1.0 / np.asarray(net.mf_width, dtype=np.float64)),
-                       np.array(net.rule_mf), [enc(net.consequent[o, :, 0])
-                                               for o in range(net.n_outputs)],
-                       terms, lt, offset, scale)
+        offset, scale = words(offset), words(scale)
+    return SonfinWords(
+        format=ar.name, labels=tuple(net.labels), mf_input=np.array(net.mf_input),
+        centre=words(net.mf_centre), inv_width=words(1.0 / np.asarray(net.mf_width, dtype=float)),
+        rule_mf=np.array(net.rule_mf), a0=[words(net.consequent[o, :, 0])
+                                           for o in range(net.n_outputs)],
+        terms=terms, lt=None if net.lt is None else [words(row) for row in net.lt],
+        offset=offset, scale=scale)
 
 
 def sonfin_recall(ar, tables: SonfinWords, x: list) -> SonfinOutput:

@@ -26,6 +26,7 @@ import pytest
 from dsp.arith import make_arith
 from dsp.sonfin import S_CAP, quantize_network, recall_batch, sonfin_recall
 from dsp.sonfin_tables import SonfinNetwork
+from host.sonfin import train_sonfin
 
 UNIT = {"c3x": 2.0**-23, "ieee32": 2.0**-24}
 E_MUL = {"c3x": 2.0, "ieee32": 1.0}
@@ -58,6 +59,7 @@ def _textbook(net, X, offset=None, scale=None):
 
 def _bound(net, X, fmt):
     u_, em = UNIT[fmt], E_MUL[fmt] * UNIT[fmt]
+    n, r = net.n_inputs, net.n_rules
     y, inter = _textbook(net, X)
     uu, phi, f = inter["u"], inter["phi"], inter["f"]
     iw, c = 1.0 / net.mf_width, net.mf_centre
@@ -67,14 +69,14 @@ def _bound(net, X, fmt):
     q = d * d
     dq = 2 * np.abs(d) * dd + (em + u_) * q
     s = q[:, net.rule_mf].sum(axis=2)
-    ds = dq[:, net.rule_mf].sum(axis=2) + (N_IN + 1) * u_ * s
+    ds = dq[:, net.rule_mf].sum(axis=2) + (n + 1) * u_ * s
     D = np.minimum(s - s.min(axis=1, keepdims=True), S_CAP)
     rF = ds + u_ * D + (21 + D) * u_ + u_
-    rT = (phi * rF).sum(axis=1) + N_RULES * u_
+    rT = (phi * rF).sum(axis=1) + r * u_
     mag = np.abs(net.consequent[None, :, :, 0]) + np.einsum(
         "orj,bj->bor", np.abs(net.consequent[:, :, 1:]), np.abs(X))
-    df = ((N_IN + 3) * u_ + em) * mag
-    dy = np.einsum("br,bor->bo", phi, np.abs(f) * (rF + em + N_RULES * u_)[:, None, :] + df)
+    df = ((n + 3) * u_ + em) * mag
+    dy = np.einsum("br,bor->bo", phi, np.abs(f) * (rF + em + r * u_)[:, None, :] + df)
     dy += np.abs(y) * (rT + 5 * u_ + em + u_)[:, None]
     return y, dy + 1e-12 * (1 + np.abs(y))
 
@@ -111,6 +113,23 @@ def test_sonfin_recall_target_within_derived_bound(fmt):
     assert np.all(err <= bound), f"worst err/bound {np.max(err / bound):.3f}"
     assert np.max(err) > 0                          # the target really is a different arithmetic
     assert not ar.events
+
+
+@pytest.mark.parametrize("fmt", sorted(UNIT))
+def test_sonfin_recall_trained_network_target_within_bound_same_decisions(fmt):
+    """Trainer -> SonfinNetwork -> target words -> recall: within the bound, same classes."""
+    rng = np.random.default_rng(17)
+    means = rng.normal(0.0, 3.0, (3, 3))
+    X = np.concatenate([m + rng.normal(size=(40, 3)) for m in means])
+    y = np.repeat(np.arange(3), 40)
+    net, _ = train_sonfin((X - X.mean(0)) / X.std(0), y, labels=("a", "b", "c"),
+                          rng=np.random.default_rng(0), epochs=3)
+    Xs = (X - X.mean(0)) / X.std(0)
+    ar = make_arith(fmt)
+    got, _ = recall_batch(ar, quantize_network(ar, net), Xs)
+    ref, bound = _bound(net, Xs, fmt)
+    assert np.all(np.abs(got - ref) <= bound)
+    assert np.array_equal(got.argmax(axis=1), ref.argmax(axis=1)) and not ar.events
 
 
 def test_sonfin_recall_counts_skip_absent_terms():
