@@ -14,6 +14,11 @@ cycles (read) or 2 + w (write) instead of 1 (c3x.md §7.4): the extra cycles are
 ``WAIT`` = t w per access, ``XWRITE`` = t per write, ``XBUS`` = t - 1 per access.  On-chip RAM
 and the peripheral bus cost nothing extra.  Counts are per stream: a batch of streams runs the
 same instructions (data-independent control flow), so one ledger serves the batch.
+
+The float64 reference format counts its elementary functions as one pseudo-op each (RECIP,
+RSQRT, SQRT, EXP, SIN, COS: numpy does the work); they are priced as the instruction mix of
+the firmware's own routine (dsp.elementary run once in c3x), so every format's run reports
+the cycles the C32 would spend on the same schedule.
 """
 
 from __future__ import annotations
@@ -21,15 +26,21 @@ from __future__ import annotations
 from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass
+from functools import lru_cache
 
+from dsp.arith import make_arith
 from firmware_model.cycles import cycles_of
 from firmware_model.memmap import Region
 
-__all__ = ["CALL_OVERHEAD", "KernelStats", "bus_charges", "Ledger"]
+__all__ = ["CALL_OVERHEAD", "ROUTINES", "KernelStats", "bus_charges", "routine_mix",
+           "expand", "Ledger"]
 
 CALL_OVERHEAD = Counter({"CALL": 1, "RETS": 1})
 _READS, _WRITES = ("LDF", "LDI"), ("STF", "STI")
 _STACK_READS, _STACK_WRITES = ("POP", "POPF"), ("PUSH", "PUSHF")
+ROUTINES = {"RECIP": ("recip", 1.5), "RSQRT": ("rsqrt", 1.5), "SQRT": ("sqrt", 1.5),
+            "EXP": ("exp", -0.5), "SIN": ("sin", 0.3), "COS": ("cos", 0.3)}
+"""Pseudo-op -> (Arith method, a sample argument): the routines float64 counts as one op."""
 
 
 @dataclass
@@ -52,6 +63,28 @@ class KernelStats:
         self.max = max(self.max, cycles)
         self.calls += 1
         self.total += cycles
+
+
+@lru_cache(maxsize=None)
+def _mix(op: str) -> tuple:
+    ar = make_arith("c3x")
+    method, arg = ROUTINES[op]
+    getattr(ar, method)(ar.load(ar.encode(arg)))
+    ar.counts["LDF"] -= 1
+    return tuple(sorted((+ar.counts).items()))
+
+
+def routine_mix(op: str) -> Counter:
+    """The instruction mix of the firmware routine behind pseudo-op ``op`` (e.g. 'RECIP')."""
+    return Counter(dict(_mix(op)))
+
+
+def expand(counts: Mapping[str, int]) -> Counter:
+    """``counts`` with every pseudo-op replaced by its routine's mix."""
+    out = Counter({m: n for m, n in counts.items() if m not in ROUTINES})
+    for op in set(counts) & set(ROUTINES):
+        out.update({m: n * counts[op] for m, n in routine_mix(op).items()})
+    return out
 
 
 def bus_charges(region: Region, reads: int, writes: int) -> Counter:
@@ -87,9 +120,12 @@ class Ledger:
         self.homes = dict(homes)
         self.stack = stack
         self.kernels: dict[str, KernelStats] = {}
+        self.seen: set[str] = set()
 
     def price(self, kernel: str, counts: Mapping[str, int], *, inline: bool = False) -> int:
         """Cycles of one call of ``kernel`` with instruction mix ``counts`` (not recorded)."""
+        counts = expand(counts)
+        self.seen.update(counts)
         mix = Counter(counts)
         if not inline:
             mix += CALL_OVERHEAD

@@ -90,7 +90,8 @@ class RunTrace:
     ``kernels`` maps each kernel to cycles per call (min/mean/max); ``isr`` covers whole
     sample periods (sample ISR + photo-switch ISR); ``memory`` is words used per region and
     ``placements`` where each array went; ``events`` counts overflow/underflow, covariance
-    resets, keyphasor dropouts, ADC clipping and host-link drops.
+    resets, keyphasor dropouts, ADC clipping and host-link drops; ``mnemonics`` every
+    instruction the run priced (all of them are in cycles.OP_COSTS, or it would have failed).
     """
 
     fmt: str
@@ -106,6 +107,7 @@ class RunTrace:
     placements: tuple
     events: dict[str, int]
     samples: int
+    mnemonics: tuple[str, ...] = ()
 
 
 class Target:
@@ -203,7 +205,7 @@ class _Run:
         return RunTrace(self.fmt, self.fdi.model, self.timer, self.names, labels, names,
                         self.records, dict(self.ledger.kernels), self._isr_stats(),
                         self.image.words_used(), self.image.placements,
-                        dict(self.events), self.samples)
+                        dict(self.events), self.samples, tuple(sorted(self.ledger.seen)))
 
     def _firmware(self, batch: int) -> Firmware:
         hardware = self.cfg.frontend == "hardware"

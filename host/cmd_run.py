@@ -1,0 +1,195 @@
+"""``rotorfdi run``: the firmware model (TMS320C32) on recordings.
+
+    rotorfdi run --tables TABLES RECORDING... [--format F] [--clock 40|50|60] [--wait-states N]
+                 [--rate HZ] [--out LOG.jsonl] [--json] [--check]
+
+Boots the firmware with the tables (a bad image: one line naming the field, exit 1), replays
+the recordings (equal lengths as one batch of streams) and prints per-window diagnoses and a
+summary: decisions, cycles per kernel, worst sample period against the budget, overruns,
+memory per region, events.  ``--out`` streams the diagnosis log as JSON lines, flushed per
+window, into ``LOG.jsonl.part``, renamed to LOG.jsonl when the run is whole (an interrupted
+run keeps the part file).  ``--check`` also runs the float64 firmware and reports the fraction
+of windows with the same decision, listing each disagreement with its float64 score margin.
+``--json`` prints one JSON object on stdout; progress goes to stderr.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+from tqdm import tqdm
+
+from firmware_model.memmap import POLICIES
+from firmware_model.target import Target, TargetConfig
+
+from .recording import read_recording
+
+__all__ = ["add_parser", "run", "summary"]
+
+
+def add_parser(sub) -> None:
+    """Add the ``run`` subcommand to the ``rotorfdi`` subparsers."""
+    p = sub.add_parser("run", help="run the firmware model on recordings", description=__doc__)
+    p.add_argument("recordings", nargs="+", type=Path, metavar="RECORDING")
+    p.add_argument("--tables", required=True, type=Path, metavar="TABLES")
+    p.add_argument("--format", dest="fmt", default=None, metavar="F",
+                   help="number format: c3x, ieee32, float64, qM.N (default: the tables')")
+    p.add_argument("--clock", type=int, choices=(40, 50, 60), default=60,
+                   help="C32 grade, MHz CLKIN (default 60)")
+    p.add_argument("--wait-states", type=int, default=0, metavar="N",
+                   help="external data SRAM (STRB0) wait states 0..7 (default 0)")
+    p.add_argument("--rate", type=float, default=None, metavar="HZ",
+                   help="timer-0 sample rate (default: the tables' design rate)")
+    p.add_argument("--settle", type=float, default=2.0, metavar="S",
+                   help="seconds before the first decision window (default 2)")
+    p.add_argument("--placement", choices=POLICIES, default="onchip",
+                   help="linker policy for the firmware arrays (default onchip)")
+    p.add_argument("--out", type=Path, metavar="LOG.jsonl", help="diagnosis log (JSON lines)")
+    p.add_argument("--json", action="store_true", help="one JSON summary object on stdout")
+    p.add_argument("--check", action="store_true", help="compare with the float64 firmware")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    """Boot, replay, report; 1 on a refused image, 2 on unusable options."""
+    if not 0 <= args.wait_states <= 7 or (args.rate is not None and not args.rate > 0) \
+            or not args.settle >= 0:
+        print("rotorfdi run: error: --wait-states must be 0..7, --rate > 0, --settle >= 0",
+              file=sys.stderr)
+        return 2
+    config = TargetConfig(clock=args.clock, wait_states=args.wait_states, rate=args.rate,
+                          fmt=args.fmt, placement=args.placement, settle_s=args.settle)
+    target = Target(config)
+    status = target.boot(args.tables.read_bytes(), path=str(args.tables))
+    if not status.loaded:
+        print(f"rotorfdi run: error: {status.reason}", file=sys.stderr)
+        return 1
+    recs = [read_recording(p) for p in args.recordings]
+    names = [str(p) for p in args.recordings]
+    trace = _replay(target, recs, names, args)
+    out = summary(trace)
+    if args.check:
+        ref = Target(replace(config, fmt="float64"))
+        ref.boot(status.tables)
+        out.update(_agreement(trace, ref.run(recs, names=names)))
+    if args.json:
+        print(json.dumps(out))
+    else:
+        _print_text(out)
+    return 0
+
+
+def _replay(target: Target, recs, names, args):
+    steps = sum({len(r.y1) for r in recs})
+    log = _Log(args.out, names) if args.out else None
+    with tqdm(total=steps, desc=f"run {target.config.fmt or 'tables format'}", unit="sample",
+              file=sys.stderr, disable=None) as bar:
+        try:
+            trace = target.run(recs, names=names, progress=bar.update,
+                               on_record=None if log is None else log.write)
+        except BaseException:
+            if log is not None:
+                log.close(whole=False)
+            raise
+    if log is not None:
+        log.close(whole=True)
+    return trace
+
+
+class _Log:
+    """JSON-lines diagnosis log: written to ``<path>.part``, renamed when the run is whole."""
+
+    def __init__(self, path: Path, names: list[str]) -> None:
+        self.path, self.part, self.names = path, path.with_name(path.name + ".part"), names
+        self.fh = open(self.part, "w", encoding="utf-8")
+
+    def write(self, rec) -> None:
+        self.fh.write(json.dumps({"recording": self.names[rec.stream], **_record(rec)}) + "\n")
+        self.fh.flush()
+
+    def close(self, *, whole: bool) -> None:
+        self.fh.close()
+        if whole:
+            os.replace(self.part, self.path)
+
+
+def _record(rec) -> dict:
+    return {"stream": rec.stream, "window": rec.window, "t": round(rec.t, 9), "class": rec.label,
+            "scores": list(rec.scores), "features": list(rec.features), "alarm": rec.alarm,
+            "cycles": rec.cycles}
+
+
+def summary(trace) -> dict:
+    """The run's summary as a JSON-ready dict (the ``--json`` object)."""
+    isr, mem = trace.isr, trace.memory
+    decisions = [{"recording": trace.streams[r.stream], "window": r.window, "t": round(r.t, 9),
+                  "class": r.label, "scores": list(r.scores), "alarm": r.alarm}
+                 for r in trace.windows]
+    alarms = {name: False for name in trace.streams}
+    for r in trace.windows:
+        alarms[trace.streams[r.stream]] |= r.alarm
+    return {
+        "format": trace.fmt, "model": trace.model, "clock": trace.timer.clock,
+        "rate_hz": trace.timer.rate_requested, "rate_achieved_hz": trace.timer.rate_achieved,
+        "timer_period": trace.timer.period, "windows": len(trace.windows),
+        "decisions": decisions, "alarms": alarms,
+        "cycles": {"isr_worst": isr.max, "isr_mean": isr.mean, "isr_min": isr.min,
+                   "budget": isr.budget, "load_percent": isr.load_percent,
+                   "worst_percent": isr.worst_percent,
+                   "per_kernel": {k: {"calls": s.calls, "min": s.min, "mean": s.mean,
+                                      "max": s.max} for k, s in trace.kernels.items()}},
+        "overruns": isr.overruns,
+        "memory": {"ram0_words": mem.get("RAM0", 0), "ram1_words": mem.get("RAM1", 0),
+                   "external_words": mem.get("STRB0", 0),
+                   "placements": {p.name: p.region for p in trace.placements}},
+        "events": trace.events,
+    }
+
+
+def _agreement(trace, ref) -> dict:
+    key = lambda r: (r.stream, r.window)    # noqa: E731
+    want = {key(r): r for r in ref.windows}
+    diffs = []
+    for r in trace.windows:
+        f = want[key(r)]
+        if r.decision != f.decision:
+            margin = float(max(f.scores) - f.scores[r.decision])
+            diffs.append({"recording": trace.streams[r.stream], "window": r.window,
+                          "t": round(r.t, 9), "class": r.label, "float64_class": f.label,
+                          "float64_margin": margin})
+    n = len(trace.windows)
+    return {"agreement_with_float64": 1.0 - len(diffs) / n if n else 1.0,
+            "disagreements": diffs}
+
+
+def _print_text(out: dict) -> None:
+    for d in out["decisions"]:
+        flag = "  ALARM" if d["alarm"] else ""
+        print(f"{d['recording']}  window {d['window']:4d}  t={d['t']:9.3f} s  {d['class']}{flag}")
+    c = out["cycles"]
+    print(f"\n{out['windows']} windows, format {out['format']}, model {out['model']}, "
+          f"C32-{out['clock']}, {out['rate_hz']:g} Hz (achieved {out['rate_achieved_hz']:.6g} Hz,"
+          f" period {out['timer_period']})")
+    print(f"sample period: worst {c['isr_worst']} / budget {c['budget']} cycles "
+          f"({c['worst_percent']:.2f} %), mean load {c['load_percent']:.2f} %, "
+          f"overruns {out['overruns']}")
+    print("cycles per call (min / mean / max):")
+    for k, s in c["per_kernel"].items():
+        print(f"  {k:14s} {s['min']:7d} {s['mean']:10.1f} {s['max']:7d}   x{s['calls']}")
+    m = out["memory"]
+    print(f"memory words: RAM0 {m['ram0_words']}/256, RAM1 {m['ram1_words']}/256, "
+          f"external {m['external_words']}")
+    events = {k: v for k, v in out["events"].items() if v}
+    print("events: " + (", ".join(f"{k} {v}" for k, v in sorted(events.items())) or "none"))
+    if "agreement_with_float64" in out:
+        print(f"agreement with float64: {out['agreement_with_float64']:.4f} "
+              f"({len(out['disagreements'])} disagreements)")
+        for d in out["disagreements"]:
+            print(f"  {d['recording']} window {d['window']}: {d['class']} vs float64 "
+                  f"{d['float64_class']} (float64 margin {d['float64_margin']:.3g})")
+    alarms = [k for k, v in out["alarms"].items() if v]
+    print("alarm latched: " + (", ".join(alarms) if alarms else "none"))
