@@ -13,9 +13,10 @@ The six layers of reference/sonfin.md §1.1 as the firmware evaluates them, for 
 
 Choices (documented in docs/sonfin.md):
   * **one exp per rule** (exp of the summed squared distances), not one per membership function
-    and a product: the C3x has no exp instruction (dsp.elementary.exp, 45 ops), aligned
-    clustering gives R <= M rules than fuzzy sets for the networks we train, and the sum has one
-    rounding where the product has n;
+    and a product: the C3x has no exp instruction (dsp.elementary.exp, 45 ops); the trained
+    networks have R/M = 0.78-1.09 rules per fuzzy set, so neither form is clearly cheaper
+    (+-10 %); the per-rule sum has one rounding where the product has n, and it allows the
+    min shift below, which decided it;
   * the **min shift** leaves phi_i = F_i / sum F unchanged mathematically but makes the nearest
     rule fire exactly 1, so the normalization never divides by an underflowed sum;
     ``nearest = s_min = -ln max_i F_i`` is returned for a reject test (one CMPF);
