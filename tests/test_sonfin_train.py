@@ -216,3 +216,21 @@ def test_train_bad_hyperparameter_is_named(kw, match):
     with pytest.raises(ValueError, match=match):
         train_sonfin(np.zeros((2, 1)), np.array([0, 1]), labels=("a", "b"),
                      rng=np.random.default_rng(0), **kw)
+
+
+def test_train_iris_through_c3x_tables_with_scaling():
+    """scikit-learn's bundled iris, stratified 50/50: host z-scoring fitted on the training half,
+    then the raw features through c3x tables that carry the scaling (0.947 measured, 22 rules)."""
+    datasets = pytest.importorskip("sklearn.datasets")
+    from host.scaling import fit_scaling
+    X, y = datasets.load_iris(return_X_y=True)
+    rng = np.random.default_rng(0)
+    tr = np.concatenate([rng.permutation(np.flatnonzero(y == c))[:25] for c in range(3)])
+    te = np.setdiff1d(np.arange(len(y)), tr)
+    sc = fit_scaling(X[tr], ["sepal_l", "sepal_w", "petal_l", "petal_w"])
+    net, _ = train_sonfin(sc.apply(X[tr]), y[tr], labels=("setosa", "versicolor", "virginica"),
+                          rng=np.random.default_rng(0))
+    ar = make_arith("c3x")
+    scores, _ = recall_batch(ar, quantize_network(ar, net, offset=sc.offset, scale=sc.scale), X[te])
+    assert np.mean(scores.argmax(axis=1) == y[te]) >= 0.9
+    assert net.n_rules <= 30
