@@ -21,47 +21,35 @@ import numpy as np
 
 from dsp import rotor_models as rm
 from dsp.arith import Arith, make_arith
-from dsp.chain import CtConfig, DtConfig, ct_run, dt_run
+from dsp.chain import ct_run, dt_run
 from dsp.keyphasor import keyphasor_run
 from dsp.window_stats import window_run
+from firmware_model.program import chain_config
+from firmware_model.tables import FdiConfig
 from host.recording import Recording, pulse_rows
 
-__all__ = ["FeatureConfig", "FeatureSet", "coefficient_names", "feature_names",
+__all__ = ["default_config", "SETTLE_S", "FeatureSet", "coefficient_names", "feature_names",
            "keyphasor_inputs", "coefficients", "extract"]
 
 _CT_NAMES = ("omega01", "omega02", "xi1", "xi2", "e")
 _DT_NAMES = tuple(f"{p}_{i}" for i in (1, 2) for p in ("a1", "a2", "b1", "b2", "b3", "b4"))
+SETTLE_S = 2.0
+"""Seconds discarded at the start of a recording while the keyphasor and the RLS converge."""
 
 
-@dataclass(frozen=True)
-class FeatureConfig:
-    """What the feature generator computes; the exported tables carry it to the firmware.
+def default_config(model: str = "ct", **settings) -> FdiConfig:
+    """The project's default front end for a model case (any FdiConfig field can be given).
 
-    cutoff: SVF cutoff (rad/s); the paper's literal 2 pi 200 at 200 Hz sampling gives biased
-    coefficients (DESIGN.md "SVF and sample rate"), the default 2 pi 30 identifies the rotor.
-    lam: RLS forgetting factor (memory ~ 1/(1 - lam) samples, so the estimates keep moving and
-    their spread over a window is informative).
+    svf_cutoff 2 pi 30 rad/s: the paper's literal 2 pi 200 at 200 Hz sampling gives biased
+    coefficients (DESIGN.md "SVF and sample rate"); 2 pi 30 identifies the rotor.  lam 0.995:
+    the RLS memory is ~200 samples, so the estimates keep moving and their spread over a window
+    is informative.  window 200 samples: the paper's recall sets (12 s in 10 sets, less the
+    settling time).
     """
-
-    model: str = "ct"
-    fs: float = 200.0
-    cutoff: float = 2 * math.pi * 30.0
-    order: int = 4
-    method: str = "zoh"
-    lam: float = 0.995
-    p0: float = 1e3
-    forcing: str = "unbalance"
-    window: int = 128
-    settle_s: float = 2.0
-
-    def chain(self) -> CtConfig | DtConfig:
-        """The dsp chain configuration."""
-        if self.model == "ct":
-            return CtConfig(fs=self.fs, cutoff=self.cutoff, order=self.order, method=self.method,
-                            lam=self.lam, p0=self.p0)
-        if self.model == "dt":
-            return DtConfig(fs=self.fs, forcing=self.forcing, lam=self.lam, p0=self.p0)
-        raise ValueError(f"model must be 'ct' or 'dt', got {self.model!r}")
+    base = dict(model=model, n_features=len(feature_names(model)), window=200,
+                forcing="none" if model == "ct" else "unbalance",
+                svf_cutoff=2 * math.pi * 30.0, lam=0.995, p0=1e3)
+    return FdiConfig(**{**base, **settings})
 
 
 @dataclass
@@ -95,7 +83,7 @@ def keyphasor_inputs(rec: Recording) -> tuple[np.ndarray, np.ndarray]:
     return pulse, delta
 
 
-def coefficients(recs: list[Recording], cfg: FeatureConfig, ar: Arith) -> np.ndarray:
+def coefficients(recs: list[Recording], cfg: FdiConfig, ar: Arith) -> np.ndarray:
     """Per-sample coefficients (K, B, C) of equal-length recordings, as ``ar`` computes them."""
     kp = [keyphasor_inputs(r) for r in recs]
     pulse, delta = np.stack([p for p, _ in kp], 1), np.stack([d for _, d in kp], 1)
@@ -103,24 +91,24 @@ def coefficients(recs: list[Recording], cfg: FeatureConfig, ar: Arith) -> np.nda
     rec = {"y1": np.stack([r.y1 for r in recs], 1), "y2": np.stack([r.y2 for r in recs], 1),
            "phi": ang["phi"], "dphi": ang["dphi"], "ddphi": ang["ddphi"]}
     if cfg.model == "ct":
-        _, theta = ct_run(rec, cfg.chain(), ar=ar)            # (K, 2, 4, B)
+        _, theta = ct_run(rec, chain_config(cfg), ar=ar)      # (K, 2, 4, B)
         return _ct_coefficients(theta, cfg, ar)
-    _, theta = dt_run(rec, cfg.chain(), ar=ar)                # (K, 2, 6, B)
+    _, theta = dt_run(rec, chain_config(cfg), ar=ar)          # (K, 2, 6, B)
     return np.moveaxis(theta.reshape(theta.shape[0], 12, -1), 1, 2)
 
 
-def _ct_coefficients(theta: np.ndarray, cfg: FeatureConfig, ar: Arith) -> np.ndarray:
+def _ct_coefficients(theta: np.ndarray, cfg: FdiConfig, ar: Arith) -> np.ndarray:
     out = []
     for probe in (1, 2):
         words = [ar.encode(theta[:, probe - 1, j]) for j in range(rm.CT_DIM)]
-        c = rm.ct_recover(words, probe=probe, omega_s=cfg.cutoff, ar=ar)
+        c = rm.ct_recover(words, probe=probe, omega_s=cfg.svf_cutoff, ar=ar)
         out.append({k: ar.decode(c[k]) for k in ("omega0", "xi", "e")})
     p1, p2 = out
     return np.stack([p1["omega0"], p2["omega0"], p1["xi"], p2["xi"],
                      0.5 * (p1["e"] + p2["e"])], axis=-1)
 
 
-def _windows(coef: np.ndarray, cfg: FeatureConfig, fmt: str, hop: int | None) -> np.ndarray:
+def _windows(coef: np.ndarray, cfg: FdiConfig, fmt: str, hop: int | None) -> np.ndarray:
     """Mean/std features (n_win, B, 2C) of consecutive windows, or of windows every ``hop``.
 
     Sliding windows run through the same window kernel: each start offset o < N (step hop) is
@@ -140,8 +128,8 @@ def _windows(coef: np.ndarray, cfg: FeatureConfig, fmt: str, hop: int | None) ->
     return feats.reshape(-1, b, c, 2)[order].reshape(-1, b, 2 * c)
 
 
-def extract(recs: list[Recording], cfg: FeatureConfig, *, fmt: str = "float64",
-            hop: int | None = None) -> FeatureSet:
+def extract(recs: list[Recording], cfg: FdiConfig, *, fmt: str = "float64",
+            hop: int | None = None, settle_s: float = SETTLE_S) -> FeatureSet:
     """Window features of labelled recordings (label = metadata 'condition').
 
     ``hop=None``: consecutive windows (the firmware's decision windows); an integer: windows
@@ -156,7 +144,7 @@ def extract(recs: list[Recording], cfg: FeatureConfig, *, fmt: str = "float64",
             raise ValueError(f"recording {r.metadata.get('path', i)}: sample rate {r.fs} Hz, "
                              f"features configured for {cfg.fs} Hz")
         by_length.setdefault(r.n, []).append(i)
-    settle = int(round(cfg.settle_s * cfg.fs))
+    settle = int(round(settle_s * cfg.fs))
     for n, idx in sorted(by_length.items()):
         if n - settle < cfg.window:
             raise ValueError(f"recordings of {n} samples are shorter than settling + one window")

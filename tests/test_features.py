@@ -3,10 +3,11 @@
 import numpy as np
 import pytest
 
-from host.features import FeatureConfig, extract, feature_names, keyphasor_inputs
+from host.features import default_config, extract, feature_names, keyphasor_inputs
 from host.sim import simulate
 
-CFG = FeatureConfig(settle_s=1.0, window=64)
+CFG = default_config("ct", window=64)
+SETTLE = dict(settle_s=1.0)
 
 
 @pytest.fixture(scope="module")
@@ -15,7 +16,7 @@ def recs():
 
 
 def test_features_shapes_names_and_labels(recs):
-    fs = extract(recs, CFG)
+    fs = extract(recs, CFG, **SETTLE)
     n_win = (400 - 200) // 64
     assert fs.x.shape == (2 * n_win, 10) and fs.names == feature_names("ct")
     assert list(fs.labels) == ["normal"] * n_win + ["imbalance"] * n_win
@@ -23,8 +24,8 @@ def test_features_shapes_names_and_labels(recs):
 
 
 def test_features_batch_equals_one_recording_at_a_time(recs):
-    both = extract(recs, CFG)
-    one = extract(recs[1:], CFG)
+    both = extract(recs, CFG, **SETTLE)
+    one = extract(recs[1:], CFG, **SETTLE)
     np.testing.assert_array_equal(both.x[both.recording == 1], one.x)
 
 
@@ -43,8 +44,8 @@ def test_features_c3x_pipeline_tracks_float64(recs):
     the window means (of a feature scale) is a sanity bound, not a precision claim: it fails if
     any stage is wired differently in the two formats (a wrong schedule gives O(1) errors).
     """
-    f64 = extract(recs, CFG)
-    c3x = extract(recs, CFG, fmt="c3x")
+    f64 = extract(recs, CFG, **SETTLE)
+    c3x = extract(recs, CFG, fmt="c3x", **SETTLE)
     means = slice(0, None, 2)
     scale = np.abs(f64.x[:, means]).max(axis=0)
     rel = np.abs(c3x.x[:, means] - f64.x[:, means]) / scale
@@ -54,14 +55,14 @@ def test_features_c3x_pipeline_tracks_float64(recs):
 
 def test_features_wrong_rate_is_named(recs):
     with pytest.raises(ValueError, match="sample rate"):
-        extract(recs, FeatureConfig(fs=1000.0))
+        extract(recs, default_config("ct", fs=1000.0))
 
 
 def test_features_sliding_windows_include_the_consecutive_ones(recs):
     """hop = N/4 gives every window start k*hop; those at multiples of N are the tumbling ones,
     and each sliding window equals numpy's mean/std over its samples (float64 Welford, 1e-12)."""
-    tumbling = extract(recs, CFG)
-    sliding = extract(recs, CFG, hop=16)
+    tumbling = extract(recs, CFG, **SETTLE)
+    sliding = extract(recs, CFG, hop=16, **SETTLE)
     rows0 = sliding.x[sliding.recording == 0]
     np.testing.assert_allclose(rows0[::4][:len(tumbling.x) // 2], tumbling.x[tumbling.recording == 0],
                                rtol=1e-12, atol=1e-12)
