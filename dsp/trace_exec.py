@@ -1,0 +1,399 @@
+"""The compiled executor of traced tapes (dsp.trace): one numba interpreter for every format.
+
+:func:`compile_step` traces a kernel step (all its paths), flattens the paths into one tape --
+an int64 table ``(op, out, a, b, c, out2)`` with GUARD jumps and one END per path -- and lowers
+each value opcode to its format's variant (c3x: the ``dsp.c3x.*_st`` kernels with their status
+bits; float64; ieee32: float32 arithmetic, round to nearest-even).  :meth:`CompiledKernel.run`
+loops over streams, samples and the tape in compiled code, carrying the state slots from one
+sample to the next.  Values of float formats travel as their float64 bit patterns in the same
+int64 slot file, so one interpreter (compiled once, cached) serves all formats.
+
+Counts are the tape's: each END carries its path's static counts, the interpreter counts how
+often each path ran per stream.  Events (V / UF flags, IEEE overflow to non-finite) are counted
+per stream exactly where the counting path counts them.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+
+import numpy as np
+from numba import njit
+
+from dsp import c3x
+from dsp.arith import Arith, make_arith
+from dsp.trace import OPS, SIGNATURES, TraceError, trace_paths
+
+__all__ = ["compile_step", "CompiledKernel", "RunResult", "FORMATS"]
+
+FORMATS = ("c3x", "float64", "ieee32")
+_I32_MIN, _I32_MAX = -(2 ** 31), 2 ** 31 - 1
+_DBL_MAX = float(np.finfo(np.float64).max)
+
+
+class RunResult:
+    """Outputs (K, *batch) per name, final state (batch) per name, counts and events."""
+
+    def __init__(self, outputs, state, path_counts, leaf_runs, events):
+        self.outputs, self.state = outputs, state
+        self._path_counts, self.leaf_runs = path_counts, leaf_runs
+        self.events_per_stream = events
+
+    def counts(self, stream: int | None = None) -> Counter:
+        """Instruction mix of one stream (``stream``), or summed over streams (None)."""
+        runs = self.leaf_runs.sum(0) if stream is None else self.leaf_runs[stream]
+        total = Counter()
+        for mix, n in zip(self._path_counts, runs):
+            for m, c in mix.items():
+                total[m] += int(c * n)
+        return total
+
+    @property
+    def events(self) -> Counter:
+        """Events summed over streams, keys only for nonzero totals (as Arith.events)."""
+        ov, uf = self.events_per_stream.sum(0)
+        return Counter({k: int(v) for k, v in (("overflow", ov), ("underflow", uf)) if v})
+
+
+class CompiledKernel:
+    """A traced step, flattened and lowered for one format; :meth:`run` executes it compiled."""
+
+    def __init__(self, step, target: Arith, state_spec: dict, input_spec: dict):
+        if target.name not in FORMATS:
+            raise TraceError(f"no compiled executor for format {target.name!r} ({FORMATS})")
+        self.fmt, self.target = FORMATS.index(target.name), target
+        self.state_spec, self.input_spec = dict(state_spec), dict(input_spec)
+        paths = trace_paths(step, target, state_spec, input_spec)
+        self.paths = [p for p, _, _ in paths]
+        self._lower(paths, paths[0][0].pool)
+
+    # ---- flattening ------------------------------------------------------------------------
+    def _lower(self, paths, pool):
+        nc = {f: len(pool.values[f]) for f in "vi"}
+        glob = {f: (lambda s, f=f: s + nc[f] if s >= 0 else -1 - s) for f in "vi"}
+        rows, entry, fixups = [], {}, []
+        for leaf, (path, start, parent) in enumerate(paths):
+            if parent is not None:
+                entry[(id(parent[0]), parent[1])] = len(rows)
+            for at in range(start, len(path.ops)):
+                name, outs, ins, imm = path.ops[at]
+                if name == "EXP" and self.fmt == 1:
+                    raise TraceError("float64 EXP: numpy's exp is not libm's (bits differ)")
+                out_k, in_k = SIGNATURES[name]
+                row = [OPS[name], 0, 0, 0, 0, 0]
+                for j, (s, f) in enumerate(zip(ins, in_k)):
+                    row[2 + j] = glob[f](s)
+                for j, (s, f) in enumerate(zip(outs, out_k)):
+                    row[1 if j == 0 else 5] = glob[f](s)
+                if name in ("IAND", "ASH"):
+                    row[3] = imm
+                if name == "GUARD":
+                    fixups.append((len(rows), (id(path), at)))
+                rows.append(row)
+            rows.append([OPS["END"], 0, leaf, 0, 0, 0])
+        for r, key in fixups:
+            rows[r][3] = entry[key]
+        self.tape = np.array(rows, dtype=np.int64).reshape(-1, 6)
+        size = {f: nc[f] + max(p.n[f] for p in self.paths) for f in "vi"}
+        self.v0, self.i0 = np.zeros(size["v"], np.int64), np.zeros(size["i"], np.int64)
+        self.v0[:nc["v"]], self.i0[:nc["i"]] = pool.values["v"], pool.values["i"]
+        root = self.paths[0]
+        self._state = _split(self.state_spec, root.state_in, glob)
+        self._inputs = _split(self.input_spec, root.inputs, glob)
+        self.output_kinds = {n: k for n, (_, _, k) in root.outputs.items()}
+        self._leaf_state = [np.array([[glob[f](p.state_out[n][1]) for n in names]
+                                      for p in self.paths], np.int64).reshape(len(self.paths), -1)
+                            for f, names in zip("vi", self._state[2])]
+        self._leaf_out = []
+        for f in "vi":
+            names = [n for n, (ff, _, _) in root.outputs.items() if ff == f]
+            self._leaf_out.append((names, np.array([[glob[f](p.outputs[n][1]) for n in names]
+                                                    for p in self.paths], np.int64)
+                                   .reshape(len(self.paths), -1)))
+        self.path_counts = [p.counts for p in self.paths]
+
+    # ---- running ------------------------------------------------------------------------------
+    def _to_v(self, words) -> np.ndarray:
+        a = np.asarray(words)
+        return a.astype(np.int64) if self.fmt == 0 else a.astype(np.float64).view(np.int64)
+
+    def _from_v(self, bits: np.ndarray) -> np.ndarray:
+        if self.fmt == 0:
+            return bits
+        f = bits.view(np.float64)
+        return f.astype(np.float32) if self.fmt == 2 else f
+
+    def run(self, inputs: dict, state: dict | None = None) -> RunResult:
+        """Run over ``inputs`` {name: (K, *batch) words/flags}; ``state`` {name: words} or the
+        spec's initial words.  Returns outputs (K, *batch), the final state and the counts."""
+        first = np.asarray(inputs[next(iter(self.input_spec))])
+        k_len, batch = first.shape[0], first.shape[1:]
+        b = int(np.prod(batch, dtype=np.int64))
+        state = {n: state[n] if state and n in state else init
+                 for n, (_, init) in self.state_spec.items()}
+        files = []
+        for names, conv in ((self._state[2][0], self._to_v), (self._state[2][1], _ints)):
+            files.append(np.stack([np.broadcast_to(conv(np.asarray(state[n])), batch).reshape(b)
+                                   for n in names], 1) if names else np.zeros((b, 0), np.int64))
+        ins = []
+        for names, conv in ((self._inputs[2][0], self._to_v), (self._inputs[2][1], _ints)):
+            arrs = [np.asarray(inputs[n]) for n in names]
+            if any(a.shape != first.shape for a in arrs):
+                raise ValueError(f"inputs {names}: shapes differ from {first.shape}")
+            ins.append(np.ascontiguousarray(np.stack(
+                [np.asarray(conv(a)).astype(np.int64).reshape(k_len, b).T for a in arrs], 2))
+                if names else np.zeros((b, k_len, 0), np.int64))
+        (ov_names, ov_slots), (oi_names, oi_slots) = self._leaf_out
+        out_v = np.zeros((b, k_len, len(ov_names)), np.int64)
+        out_i = np.zeros((b, k_len, len(oi_names)), np.int64)
+        runs = np.zeros((b, len(self.paths)), np.int64)
+        events = np.zeros((b, 2), np.int64)
+        _run(self.fmt, self.tape, self.v0, self.i0, self._state[1][0], self._state[1][1], files[0],
+             files[1], self._inputs[1][0], self._inputs[1][1], ins[0], ins[1],
+             self._leaf_state[0], self._leaf_state[1], ov_slots, oi_slots, out_v, out_i, runs,
+             events)
+        outputs = {}
+        for names, arr, is_v in ((ov_names, out_v, True), (oi_names, out_i, False)):
+            for j, n in enumerate(names):
+                col = np.ascontiguousarray(arr[:, :, j].T)
+                col = self._from_v(col) if is_v else \
+                    col.astype(bool) if self.output_kinds[n] == "bool" else col
+                outputs[n] = col.reshape((k_len,) + batch)
+        final = {}
+        for names, arr, is_v in ((self._state[2][0], files[0], True),
+                                 (self._state[2][1], files[1], False)):
+            for j, n in enumerate(names):
+                col = np.ascontiguousarray(arr[:, j])
+                col = self._from_v(col) if is_v else col
+                final[n] = col.reshape(batch) if batch else col[0].item()
+        return RunResult(outputs, final, self.path_counts, runs, events)
+
+
+def _split(spec: dict, slots: dict, glob) -> tuple:
+    """(kinds, (v slots, i slots), (v names, i names)) of a state or input spec."""
+    names = ([n for n, k in spec.items() if _kind(k) in ("word", "reg")],
+             [n for n, k in spec.items() if _kind(k) not in ("word", "reg")])
+    return (spec, tuple(np.array([glob[f](slots[n]) for n in ns], np.int64)
+                        for f, ns in zip("vi", names)), names)
+
+
+def _ints(a) -> np.ndarray:
+    return np.asarray(a).astype(np.int64)
+
+
+def _kind(k):
+    return k[0] if isinstance(k, tuple) else k
+
+
+def compile_step(step, fmt, state_spec: dict, input_spec: dict) -> CompiledKernel:
+    """Trace ``step(ar, state, inputs) -> (state, outputs)`` for ``fmt`` (name or Arith).
+
+    ``state_spec``: {name: (kind, initial word)}, ``input_spec``: {name: kind}; kinds are
+    'word' (memory word), 'reg' (register value), 'int', 'bool'.
+    """
+    target = make_arith(fmt) if isinstance(fmt, str) else fmt
+    return CompiledKernel(step, target, state_spec, input_spec)
+
+
+# ---------------------------------------------------------------------------------------------
+# the interpreter
+
+(_LOAD, _STORE, _ADD, _SUB, _MUL, _NEG, _ABS, _LT, _ISZERO, _WHERE, _FIX, _FLOAT, _SPLIT,
+ _SCALE2, _RECIP, _RSQRT, _SQRT, _EXP, _SIN, _COS, _IAND, _ISUB, _INEG, _ASH, _BAND, _BOR, _BNOT,
+ _IADD, _GUARD, _END) = range(30)
+assert list(OPS.values()) == list(range(30)) and list(OPS)[_END] == "END"
+
+
+@njit(cache=True, nogil=True)
+def _ffix(x, ev):
+    """FIX of the IEEE formats: floor, saturate to int32 (counted), NaN -> 0."""
+    f = np.floor(x)
+    if f > _I32_MAX or f < _I32_MIN:
+        ev[0] += 1
+    if math.isnan(f):
+        return 0
+    return int(min(max(f, _I32_MIN), _I32_MAX))
+
+
+@njit(cache=True, nogil=True)
+def _fin(r, ev):
+    if not math.isfinite(r):
+        ev[0] += 1
+    return r
+
+
+@njit(cache=True, nogil=True)
+def _flags(st, ev):
+    if st & c3x.ST_V:
+        ev[0] += 1
+    if st & c3x.ST_UF:
+        ev[1] += 1
+
+
+@njit(cache=True, nogil=True)
+def _scale2_c3x(a, n, ev):
+    """C3xArith.scale2: MPYF by the word n << 24, saturating n > 127, flushing n < -127."""
+    word = 0x80000000 if n < -127 else (min(max(n, -127), 127) & 0xFF) << 24
+    r, st = c3x.mpyf_st(a, c3x.ldf_st(word)[0])
+    _flags(st, ev)
+    if ((a >> 32) & 0xFF) != 0x80:
+        if n > 127:
+            ev[0] += 1
+            r = c3x.SAT_NEG if a & 0x80000000 else c3x.SAT_POS
+        elif n < -127:
+            ev[1] += 1
+    return r
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _run(fmt, tape, v0, i0, sv, si, st_v, st_i, inv, ini, in_v, in_i, lsv, lsi, lov, loi,
+         out_v, out_i, runs, events):
+    """Streams x samples x tape.  fmt: 0 c3x, 1 float64, 2 ieee32 (values as float64 bits)."""
+    tv, ti = np.empty(sv.size, np.int64), np.empty(si.size, np.int64)
+    for b in range(in_v.shape[0]):
+        v, iv, ev = v0.copy(), i0.copy(), events[b]
+        vf = v.view(np.float64)
+        for j in range(sv.size):
+            v[sv[j]] = st_v[b, j]
+        for j in range(si.size):
+            iv[si[j]] = st_i[b, j]
+        for k in range(in_v.shape[1]):
+            for j in range(inv.size):
+                v[inv[j]] = in_v[b, k, j]
+            for j in range(ini.size):
+                iv[ini[j]] = in_i[b, k, j]
+            pc = 0
+            while True:
+                op, o, x, y, z = tape[pc, 0], tape[pc, 1], tape[pc, 2], tape[pc, 3], tape[pc, 4]
+                pc += 1
+                if op == _MUL:
+                    if fmt == 0:
+                        r, st = c3x.mpyf_st(v[x], v[y])
+                        _flags(st, ev)
+                        v[o] = r
+                    elif fmt == 1:
+                        vf[o] = _fin(vf[x] * vf[y], ev)
+                    else:
+                        vf[o] = _fin(np.float32(vf[x]) * np.float32(vf[y]), ev)
+                elif op == _ADD:
+                    if fmt == 0:
+                        r, st = c3x.addf_st(v[x], v[y])
+                        _flags(st, ev)
+                        v[o] = r
+                    elif fmt == 1:
+                        vf[o] = _fin(vf[x] + vf[y], ev)
+                    else:
+                        vf[o] = _fin(np.float32(vf[x]) + np.float32(vf[y]), ev)
+                elif op == _SUB:
+                    if fmt == 0:
+                        r, st = c3x.subf_st(v[x], v[y])
+                        _flags(st, ev)
+                        v[o] = r
+                    elif fmt == 1:
+                        vf[o] = _fin(vf[x] - vf[y], ev)
+                    else:
+                        vf[o] = _fin(np.float32(vf[x]) - np.float32(vf[y]), ev)
+                elif op == _LOAD:
+                    v[o] = c3x.ldf_st(v[x])[0] if fmt == 0 else v[x]
+                elif op == _STORE:
+                    v[o] = c3x.stf_k(v[x]) if fmt == 0 else v[x]
+                elif op == _WHERE:
+                    v[o] = v[y] if iv[x] != 0 else v[z]
+                elif op == _NEG or op == _ABS:
+                    if fmt == 0:
+                        r, st = c3x.negf_st(v[x]) if op == _NEG else c3x.absf_st(v[x])
+                        _flags(st, ev)
+                        v[o] = r
+                    else:
+                        vf[o] = -vf[x] if op == _NEG else abs(vf[x])
+                elif op == _LT:
+                    if fmt == 0:
+                        iv[o] = 1 if c3x.cmpf_st(v[x], v[y]) & c3x.ST_N else 0
+                    else:
+                        iv[o] = 1 if vf[x] < vf[y] else 0
+                elif op == _ISZERO:
+                    if fmt == 0:
+                        iv[o] = 1 if ((v[x] >> 32) & 0xFF) == 0x80 else 0
+                    else:
+                        iv[o] = 1 if vf[x] == 0.0 else 0
+                elif op == _FIX:
+                    if fmt == 0:
+                        r, st = c3x.fix_st(v[x])
+                        _flags(st, ev)
+                        iv[o] = r
+                    else:
+                        iv[o] = _ffix(vf[x], ev)
+                elif op == _FLOAT:
+                    if fmt == 0:
+                        v[o] = c3x.float_st(iv[x])[0]
+                    elif fmt == 1:
+                        vf[o] = float(iv[x])
+                    else:
+                        vf[o] = np.float32(iv[x])
+                elif op == _SPLIT:
+                    if fmt == 0:
+                        w = c3x.stf_k(v[x])
+                        v[o] = c3x.ldf_st(w & 0xFFFFFF)[0]
+                        iv[tape[pc - 1, 5]] = (((w >> 24) & 0xFF) ^ 0x80) - 0x80
+                    else:
+                        m, e = math.frexp(vf[x])
+                        vf[o] = m * 2.0
+                        iv[tape[pc - 1, 5]] = e - 1
+                elif op == _SCALE2:
+                    n = iv[y]
+                    if fmt == 0:
+                        v[o] = _scale2_c3x(v[x], n, ev)
+                    elif fmt == 1:
+                        vf[o] = _fin(vf[x] * math.ldexp(1.0, min(max(n, -1074), 1023)), ev)
+                    else:
+                        p = np.float32(math.ldexp(1.0, min(max(n, -1074), 1023)))
+                        vf[o] = _fin(np.float32(vf[x]) * p, ev)
+                elif op == _RECIP:
+                    vf[o] = _fin(1.0 / vf[x], ev)
+                elif op == _RSQRT:
+                    vf[o] = _fin(1.0 / np.sqrt(vf[x]), ev)
+                elif op == _SQRT:
+                    vf[o] = _fin(np.sqrt(vf[x]), ev)
+                elif op == _SIN:
+                    vf[o] = _fin(np.sin(vf[x]), ev)
+                elif op == _COS:
+                    vf[o] = _fin(np.cos(vf[x]), ev)
+                elif op == _IAND:
+                    iv[o] = iv[x] & y
+                elif op == _ISUB:
+                    iv[o] = iv[x] - iv[y]
+                elif op == _INEG:
+                    iv[o] = -iv[x]
+                elif op == _ASH:
+                    iv[o] = iv[x] << y if y >= 0 else iv[x] >> -y
+                elif op == _BAND:
+                    iv[o] = 1 if iv[x] != 0 and iv[y] != 0 else 0
+                elif op == _BOR:
+                    iv[o] = 1 if iv[x] != 0 or iv[y] != 0 else 0
+                elif op == _BNOT:
+                    iv[o] = 1 if iv[x] == 0 else 0
+                elif op == _IADD:
+                    iv[o] = iv[x] + iv[y]
+                elif op == _GUARD:
+                    if iv[x] != 0:
+                        pc = y
+                else:                                    # END of path x
+                    for j in range(lov.shape[1]):
+                        out_v[b, k, j] = v[lov[x, j]]
+                    for j in range(loi.shape[1]):
+                        out_i[b, k, j] = iv[loi[x, j]]
+                    for j in range(sv.size):
+                        tv[j] = v[lsv[x, j]]
+                    for j in range(si.size):
+                        ti[j] = iv[lsi[x, j]]
+                    for j in range(sv.size):
+                        v[sv[j]] = tv[j]
+                    for j in range(si.size):
+                        iv[si[j]] = ti[j]
+                    runs[b, x] += 1
+                    break
+        for j in range(sv.size):
+            st_v[b, j] = v[sv[j]]
+        for j in range(si.size):
+            st_i[b, j] = iv[si[j]]
