@@ -1,6 +1,7 @@
 """The firmware model end to end: features and recall against the host, cycles, memory, boot."""
 
 from collections import Counter
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -18,18 +19,11 @@ from firmware_model.program import ISR_CONTEXT, chain_config
 from firmware_model.tables import FdiConfig, FeatureSelection, InputScaling
 from firmware_model.target import FirmwareNotLoaded, Target, TargetConfig
 from host.exporter import export_tables
-from host.features import FeatureConfig, extract, feature_names
+from host.features import default_config, extract, feature_names
 from host.sim import simulate
 
 CONDITIONS = ("normal", "imbalance", "misalignment", "looseness", "faulty-bearing", "disturbance")
 LABELS = ("normal", "imbalance", "looseness")
-
-
-def fdi_of(cfg: FeatureConfig, **kw) -> FdiConfig:
-    """The tables' front end equal to a host feature configuration."""
-    return FdiConfig(model=cfg.model, n_features=len(feature_names(cfg.model)),
-                     window=cfg.window, forcing="none" if cfg.model == "ct" else cfg.forcing,
-                     svf_cutoff=cfg.cutoff, lam=cfg.lam, p0=cfg.p0, **kw)
 
 
 def network(n: int, *, constant: int | None = None, seed: int = 0) -> SonfinNetwork:
@@ -48,12 +42,12 @@ def network(n: int, *, constant: int | None = None, seed: int = 0) -> SonfinNetw
                          consequent=cons, term_mask=mask, labels=LABELS)
 
 
-def image(cfg: FeatureConfig, fmt: str, *, constant=None, alarm_latch=3) -> bytes:
+def image(cfg: FdiConfig, fmt: str, *, constant=None, alarm_latch=3) -> bytes:
     idx = (0, 2, 8)
     net = network(len(idx), constant=constant)
     sel = FeatureSelection(idx, tuple(feature_names(cfg.model)[i] for i in idx))
     scaling = InputScaling(np.array([150.0, 0.0, 0.2]), np.array([0.1, 100.0, 10.0]))
-    return export_tables(net, config=fdi_of(cfg, alarm_latch=alarm_latch), selection=sel,
+    return export_tables(net, config=replace(cfg, alarm_latch=alarm_latch), selection=sel,
                          scaling=scaling, number_format=fmt)
 
 
@@ -70,7 +64,7 @@ def short_recs():
 def c3x_run():
     """c3x firmware, hardware front end, tables loaded: 6 conditions x 3 s in one batch."""
     recs = [simulate("rotor-kit", c, seconds=3.0, seed=4) for c in CONDITIONS]
-    cfg = FeatureConfig(window=64, settle_s=2.0)
+    cfg = default_config(window=64)
     target = Target(TargetConfig(fmt="c3x"))
     assert target.boot(image(cfg, "c3x")).loaded
     return recs, cfg, target.run(recs)
@@ -78,22 +72,22 @@ def c3x_run():
 
 @pytest.mark.parametrize("model", ["ct", "dt"])
 def test_float64_firmware_equals_host_features_bit_for_bit(short_recs, model):
-    cfg = FeatureConfig(model=model, window=32, settle_s=0.5)
-    want = extract(short_recs, cfg, fmt="float64").x
+    cfg = default_config(model, window=32)
+    want = extract(short_recs, cfg, fmt="float64", settle_s=0.5).x
     trace = Target(TargetConfig(fmt="float64", frontend="ideal", settle_s=0.5)).run(
-        short_recs, fdi=fdi_of(cfg))
+        short_recs, fdi=cfg)
     assert np.array_equal(features(trace), want)
 
 
 def test_float64_firmware_recall_equals_host_recall(short_recs):
-    cfg = FeatureConfig(window=32, settle_s=0.5)
+    cfg = default_config(window=32)
     target = Target(TargetConfig(fmt="float64", frontend="ideal", settle_s=0.5))
     assert target.boot(image(cfg, "float64")).loaded
     trace = target.run(short_recs)
     t = target.tables
     ar = make_arith("float64")
     words = quantize_network(ar, t.network, offset=t.scaling.offset, scale=t.scaling.scale)
-    x = extract(short_recs, cfg, fmt="float64").x[:, list(t.selection.indices)]
+    x = extract(short_recs, cfg, fmt="float64", settle_s=0.5).x[:, list(t.selection.indices)]
     scores, _ = recall_batch(ar, words, x)
     got = sorted(trace.windows, key=lambda w: (w.stream, w.window))
     assert np.array_equal(np.array([w.scores for w in got]), scores)
@@ -133,7 +127,7 @@ def test_memory_report_and_events(c3x_run):
 
 
 def test_overrun_detected_when_the_rate_is_pushed(short_recs):
-    cfg = FeatureConfig(window=32, settle_s=0.5)
+    cfg = default_config(window=32)
     runs = {}
     for rate in (200.0, 20_000.0):
         target = Target(TargetConfig(fmt="float64", rate=rate, settle_s=0.5))
@@ -146,7 +140,7 @@ def test_overrun_detected_when_the_rate_is_pushed(short_recs):
 
 def _chain_accesses(cfg):
     ar = make_arith("float64")
-    st = ct_init(chain_config(fdi_of(cfg)), ar=ar, batch=(1,))
+    st = ct_init(chain_config(cfg), ar=ar, batch=(1,))
     ar.reset_counts()
     ct_step(st, {n: np.ones(1) for n in ("y1", "y2", "phi", "dphi", "ddphi")}, ar=ar)
     c = expand(ar.counts)
@@ -154,11 +148,11 @@ def _chain_accesses(cfg):
 
 
 def test_external_state_costs_exactly_its_accesses_times_the_wait_states(short_recs):
-    cfg = FeatureConfig(window=32, settle_s=0.5)
+    cfg = default_config(window=32)
     chain = {}
     for pin, w in (({}, 0), ({"chain": "STRB0"}, 0), ({"chain": "STRB0"}, 3)):
         t = Target(TargetConfig(fmt="float64", wait_states=w, pin=pin, settle_s=0.5))
-        chain[(bool(pin), w)] = t.run(short_recs[:1], fdi=fdi_of(cfg)).kernels["chain"].max
+        chain[(bool(pin), w)] = t.run(short_recs[:1], fdi=cfg).kernels["chain"].max
     reads, writes = _chain_accesses(cfg)
     assert chain[(True, 0)] - chain[(False, 0)] == writes             # 2-cycle external write
     assert chain[(True, 3)] - chain[(True, 0)] == 3 * (reads + writes)
@@ -180,7 +174,7 @@ def test_kernel_cycles_equal_the_sum_of_its_primitives():
 
 
 def test_bad_image_leaves_the_firmware_as_it_was():
-    cfg = FeatureConfig(window=32)
+    cfg = default_config(window=32)
     good = image(cfg, "c3x")
     target = Target()
     assert target.boot(good).loaded
@@ -195,7 +189,7 @@ def test_bad_image_leaves_the_firmware_as_it_was():
 
 
 def test_alarm_latches_after_consecutive_fault_windows(short_recs):
-    cfg = FeatureConfig(window=16, settle_s=0.5)
+    cfg = default_config(window=16)
     target = Target(TargetConfig(fmt="float64", settle_s=0.5))
     target.boot(image(cfg, "float64", constant=1, alarm_latch=3))
     trace = target.run(short_recs[:1])
@@ -206,17 +200,17 @@ def test_alarm_latches_after_consecutive_fault_windows(short_recs):
 def test_missing_pulses_are_detected(short_recs):
     rec = simulate("rotor-kit", "normal", seconds=1.5, seed=1)
     rec.keyphasor = np.delete(rec.keyphasor, [20, 21, 22])
-    cfg = FeatureConfig(window=32, settle_s=0.5)
-    trace = Target(TargetConfig(fmt="float64", settle_s=0.5)).run([rec], fdi=fdi_of(cfg))
+    cfg = default_config(window=32)
+    trace = Target(TargetConfig(fmt="float64", settle_s=0.5)).run([rec], fdi=cfg)
     assert trace.events["keyphasor_dropouts"] == 1
     assert trace.events["keyphasor_lost_samples"] > 0
 
 
 def test_unequal_lengths_run_as_separate_batches(short_recs):
-    cfg = FeatureConfig(window=32, settle_s=0.5)
+    cfg = default_config(window=32)
     longer = simulate("rotor-kit", "normal", seconds=2.0, seed=1)
     trace = Target(TargetConfig(fmt="float64", settle_s=0.5)).run(
-        [short_recs[0], longer], fdi=fdi_of(cfg), names=["a", "b"])
+        [short_recs[0], longer], fdi=cfg, names=["a", "b"])
     per = Counter(w.stream for w in trace.windows)
     assert per == {0: 6, 1: 9} and trace.streams == ("a", "b")
 
