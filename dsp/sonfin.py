@@ -1,4 +1,6 @@
-"""SONFIN recall (Juang & Lin, IEEE TFS 6(1), 1998; Bai et al. 2000 eq. (44)), written once over ``dsp.arith``.
+"""SONFIN recall, written once over ``dsp.arith``.
+
+Juang & Lin, IEEE TFS 6(1), 1998; Bai et al. 2000, eq. (44).
 
 The six layers of reference/sonfin.md §1.1 as the firmware evaluates them, for the network of
 ``dsp.sonfin_tables.SonfinNetwork`` quantized to target words by :func:`quantize_network`:
@@ -50,7 +52,10 @@ S_CAP = 60.0
 
 @dataclass(frozen=True)
 class SonfinWords:
-    """A network as the firmware holds it: target words plus integer index tables."""
+    """A network as the firmware holds it.
+
+    Target words plus integer index tables.
+    """
 
     format: str
     labels: tuple[str, ...]
@@ -77,7 +82,10 @@ class SonfinWords:
 
 @dataclass(frozen=True)
 class SonfinOutput:
-    """One recall: output words, relative firing words, s_min and the decision."""
+    """One recall's outputs.
+
+    Output words, relative firing words, s_min and the decision.
+    """
 
     scores: list          # O words y_o
     firing: list          # R words F'_i = F_i / max_r F_r
@@ -127,7 +135,7 @@ def quantize_network(ar, net: SonfinNetwork, *, offset=None, scale=None) -> Sonf
 
 
 def sonfin_recall(ar, tables: SonfinWords, x: list) -> SonfinOutput:
-    """Recall one pattern (or a batch of streams) through the six layers.
+    """Recall one pattern (or a batch of streams).
 
     Parameters
     ----------
@@ -158,7 +166,9 @@ def sonfin_recall(ar, tables: SonfinWords, x: list) -> SonfinOutput:
 
 
 def recall_batch(ar, tables: SonfinWords, X) -> tuple[np.ndarray, np.ndarray]:
-    """Host-side helper: encode X (B, n), recall all rows as streams, decode.
+    """Recall the rows of X (B, n) as streams (host side).
+
+    Encodes X, runs :func:`sonfin_recall`, decodes.
 
     Returns scores (B, O) and relative firing (B, R) as float64.
     """
@@ -171,7 +181,10 @@ def recall_batch(ar, tables: SonfinWords, X) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _scaled(ar, tables, x):
-    """x_s = (x - offset) * scale, stored (n words); the identity when the tables carry none."""
+    """x_s = (x - offset) * scale, stored (n words).
+
+    The identity when the tables carry no scaling.
+    """
     if tables.offset is None:
         return list(x)
     return [ar.store(ar.mul(ar.sub(ar.load(xj), ar.load(o)), ar.load(sc)))
@@ -190,7 +203,10 @@ def _transform(ar, lt, xs):
 
 
 def _memberships(ar, tables, u):
-    """q_k = ((u_j(k) - c_k) iw_k)**2 for every fuzzy set, stored (M words), input by input."""
+    """q_k = ((u_j(k) - c_k) iw_k)**2, stored (M words).
+
+    Loops input by input, so u_j is loaded once.
+    """
     q = [None] * len(tables.centre)
     for j, uj in enumerate(u):
         reg = ar.load(uj)
@@ -201,7 +217,7 @@ def _memberships(ar, tables, u):
 
 
 def _rule_distances(ar, rule_mf, q):
-    """s_i = sum_j q_{k(i,j)} (stored) and the running minimum s_min (register)."""
+    """s_i = sum_j q_{k(i,j)} (stored) and s_min (register)."""
     s, smin = [], None
     for ks in rule_mf:
         acc = ar.load(q[ks[0]])
@@ -213,7 +229,10 @@ def _rule_distances(ar, rule_mf, q):
 
 
 def _firing(ar, s, smin):
-    """F'_i = exp(-min(s_i - s_min, S_CAP)) stored, and their sum (register)."""
+    """F'_i = exp(-min(s_i - s_min, S_CAP)) and their sum.
+
+    F'_i stored, the sum in a register.
+    """
     cap = ar.const(S_CAP)
     firing, total = [], None
     for si in s:
@@ -238,7 +257,10 @@ def _weighted_sum(ar, tables, o, firing, xs):
 
 
 def _argmax(ar, scores):
-    """Index of the largest score: CMPF, LDFcond, LDIcond per output after the first."""
+    """Index of the first largest score.
+
+    CMPF, LDFcond, LDIcond per output after the first.
+    """
     best, idx = ar.load(scores[0]), 0
     for o, w in enumerate(scores[1:], start=1):
         v = ar.load(w)

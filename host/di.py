@@ -1,4 +1,6 @@
-"""The DI ("discriminatory information") feature selection of Bai et al. 2000, section II, Fig. 7.
+"""DI ("discriminatory information") feature selection.
+
+Bai et al. 2000, section II, Fig. 7.
 
 For feature k, normal statistics (mu_n, s_n) and fault c statistics (mu_c, s_c) over the
 samples of each condition (128 per condition in the paper; s with ``ddof``, default 1):
@@ -49,7 +51,10 @@ class DiVerdict:
 
     @property
     def direction(self) -> str:
-        """Table I notation: '+' / '-' for a kept increase / decrease, '*' insignificant."""
+        """Table I notation: '+', '-' or '*'.
+
+        '+' / '-' for a kept increase / decrease, '*' insignificant.
+        """
         if not self.keep:
             return "*"
         return "+" if self.mean_fault > self.mean_normal else "-"
@@ -57,7 +62,10 @@ class DiVerdict:
 
 @dataclass(frozen=True)
 class DiReport:
-    """Verdicts per (feature, fault) and the selected features, in input order."""
+    """Verdicts per (feature, fault) and the selected features.
+
+    Features are in input order.
+    """
 
     features: tuple[str, ...]
     faults: tuple[str, ...]
@@ -149,7 +157,9 @@ def _check_samples(samples, names, normal, ddof):
 
 
 def render_di_table(report: DiReport) -> str:
-    """Verdict table: one row per feature, one column per fault (+/-/* as in Table I).
+    """Render the verdict table as text.
+
+    One row per feature, one column per fault (+/-/* as in Table I).
 
     A rejected cell shows why: 'a' failed the mean shift, 'b' the 2-sigma separation.
     """

@@ -1,4 +1,6 @@
-"""Input scaling of the selected features before SONFIN (Bai et al. 2000: "proper scaling").
+"""Input scaling of the selected features before SONFIN.
+
+Bai et al. 2000 ask for "proper scaling".
 
 Default ``zscore``: offset = training mean, scale = 1 / training std (ddof 0), so the scaled
 features have mean 0 and unit variance on the training set.  Chosen because the SONFIN widths
@@ -34,7 +36,10 @@ class InputScaling:
     scale: np.ndarray       # (n,)
 
     def apply(self, X) -> np.ndarray:
-        """Scale X (N, n) or (n,) in float64, in the target's operation order."""
+        """Scale X (N, n) or (n,) in float64.
+
+        In the target's operation order.
+        """
         X = np.asarray(X, dtype=np.float64)
         if X.shape[-1] != len(self.offset):
             raise ValueError(f"X has {X.shape[-1]} features, the scaling {len(self.offset)}")

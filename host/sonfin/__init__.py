@@ -1,4 +1,6 @@
-"""SONFIN trainer (Juang & Lin, IEEE TFS 6(1), 1998): structure and parameter learning in float64.
+"""SONFIN trainer: structure and parameter learning in float64.
+
+Juang & Lin, IEEE TFS 6(1), 1998.
 
 The trained network is a ``dsp.sonfin_tables.SonfinNetwork``; ``dsp.sonfin`` recalls it in any
 number format.  See docs/sonfin.md.

@@ -1,4 +1,6 @@
-"""SONFIN parameter learning: RLS for the consequents, back-propagation for the premises.
+"""SONFIN parameter learning: RLS and back-propagation.
+
+RLS for the consequents, back-propagation for the premises.
 
 Consequents (reference/sonfin.md §1.3; Juang & Lin 1998): with psi the layer-5 regressor
 (``host.sonfin.model.regressors``) and theta (D, O) one column per output,
@@ -31,7 +33,10 @@ __all__ = ["ConsequentRls", "PremiseGradient", "premise_gradient", "premise_step
 
 
 class ConsequentRls:
-    """RLS over the present consequent parameters, in the order they were created."""
+    """RLS over the present consequent parameters.
+
+    Parameters are kept in the order they were created.
+    """
 
     def __init__(self, n_outputs: int, *, lam: float, alpha: float):
         if not 0.0 < lam <= 1.0:
@@ -44,7 +49,10 @@ class ConsequentRls:
         self.S = np.zeros((0, 0))
 
     def grow(self, rule: int, column: int, value) -> None:
-        """Append parameter a[:, rule, column] with initial ``value`` (O,) and S block alpha."""
+        """Append parameter a[:, rule, column].
+
+        Initial ``value`` (O,), S block alpha.
+        """
         d = len(self.order)
         self.order = np.vstack([self.order, [[rule, column]]])
         self.theta = np.vstack([self.theta, np.asarray(value, dtype=np.float64)[None]])
@@ -54,7 +62,10 @@ class ConsequentRls:
         self.S = S
 
     def update(self, psi: np.ndarray, d: np.ndarray) -> np.ndarray:
-        """One RLS step on regressor psi (D,) and target d (O,); returns the a-priori error."""
+        """One RLS step; returns the a-priori error.
+
+        Regressor psi (D,), target d (O,).
+        """
         h = self.S @ psi
         k = h / (self.lam + psi @ h)
         e = d - psi @ self.theta
@@ -68,7 +79,7 @@ class ConsequentRls:
         model.a[:, self.order[:, 0], self.order[:, 1]] = self.theta.T
 
     def step(self, model: SonfinModel, phi: np.ndarray, x: np.ndarray, d: np.ndarray):
-        """Update from one pattern's normalized firing phi (R,) and input x (n,)."""
+        """Update from one pattern's phi (R,) and x (n,)."""
         e = self.update(regressors(phi[None], x[None], self.order)[0], d)
         self.write(model)
         return e
@@ -76,7 +87,10 @@ class ConsequentRls:
 
 @dataclass(frozen=True)
 class PremiseGradient:
-    """dE/dc (M,), dE/dw (M,) and dE/dR (n, n) or None, with E = 1/2 ||d - y||**2."""
+    """Premise gradients of E = 1/2 ||d - y||**2.
+
+    dE/dc (M,), dE/dw (M,) and dE/dR (n, n) or None.
+    """
 
     centre: np.ndarray
     width: np.ndarray
@@ -85,7 +99,9 @@ class PremiseGradient:
 
 def premise_gradient(model: SonfinModel, x: np.ndarray, d: np.ndarray,
                      fw: Forward | None = None) -> PremiseGradient:
-    """Back-propagated gradient of one pattern's squared error (see module docstring).
+    """Back-propagated gradient of one pattern's error.
+
+    The equations are in the module docstring.
 
     ``fw`` is the forward pass of ``x`` alone at the current parameters, if already computed.
     """
@@ -107,7 +123,10 @@ def premise_gradient(model: SonfinModel, x: np.ndarray, d: np.ndarray,
 
 def premise_step(model: SonfinModel, grad: PremiseGradient, *, eta: float, eta_lt: float,
                  sigma_min: float) -> None:
-    """Gradient step on centres and widths (widths floored at sigma_min) and on R."""
+    """Gradient step on centres, widths and R.
+
+    Widths are floored at sigma_min.
+    """
     model.centre = model.centre - eta * grad.centre
     model.width = np.maximum(sigma_min, model.width - eta * grad.width)
     if grad.lt is not None:

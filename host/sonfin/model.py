@@ -1,4 +1,6 @@
-"""The trainable SONFIN state and its float64 forward pass (Juang & Lin 1998, six layers).
+"""The trainable SONFIN state and its float64 forward pass.
+
+Juang & Lin 1998, the six layers.
 
 The forward pass is the same mathematics as ``dsp.sonfin.sonfin_recall`` (one definition: a test
 holds the two equal to ~1e-12 on the exported network), vectorized over a batch of patterns:
@@ -28,7 +30,10 @@ __all__ = ["SonfinModel", "Forward", "forward", "regressors", "to_network"]
 
 @dataclass
 class SonfinModel:
-    """Growable SONFIN parameters: M fuzzy sets, R rules, O outputs, n inputs."""
+    """Growable SONFIN parameters.
+
+    M fuzzy sets, R rules, O outputs, n inputs.
+    """
 
     n_inputs: int
     n_outputs: int
@@ -82,7 +87,10 @@ class Forward:
 
 
 def forward(model: SonfinModel, X: np.ndarray) -> Forward:
-    """The six layers for patterns X (B, n), float64, in the recall kernel's operation order."""
+    """The six layers for patterns X (B, n) in float64.
+
+    In the recall kernel's operation order.
+    """
     u = model.transform(X)
     d = (u[:, model.mf_input] - model.centre) * (1.0 / model.width)
     q = d * d
@@ -98,7 +106,9 @@ def forward(model: SonfinModel, X: np.ndarray) -> Forward:
 
 
 def regressors(phi: np.ndarray, X: np.ndarray, order: np.ndarray) -> np.ndarray:
-    """Layer-5 regressor psi (B, D) for the parameters ``order`` (D, 2) = (rule, column).
+    """Layer-5 regressor psi (B, D) for parameters ``order``.
+
+    ``order`` is (D, 2) = (rule, column).
 
     Column 0 is a0 (psi = phi_i), column 1 + j is input j's term (psi = phi_i x_j), so
     y = psi @ theta with theta[p, o] = a[o, order[p, 0], order[p, 1]].
@@ -108,7 +118,10 @@ def regressors(phi: np.ndarray, X: np.ndarray, order: np.ndarray) -> np.ndarray:
 
 
 def to_network(model: SonfinModel, labels) -> SonfinNetwork:
-    """Export as the firmware's network description (term sets broadcast to every output)."""
+    """Export as the firmware's network description.
+
+    Term sets are broadcast to every output.
+    """
     o, r, n = model.n_outputs, model.n_rules, model.n_inputs
     mask = np.broadcast_to(model.terms[None], (o, r, n)).copy()
     a = model.a.copy()

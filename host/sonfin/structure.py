@@ -1,4 +1,6 @@
-"""SONFIN structure learning: aligned clustering, fuzzy-set reuse, consequent term growth.
+"""SONFIN structure learning.
+
+Aligned clustering, fuzzy-set reuse, consequent term growth.
 
 Juang & Lin 1998 as reconstructed in reference/sonfin.md §1.2 (tags there):
 
@@ -32,7 +34,10 @@ _SQRT_PI = float(np.sqrt(np.pi))
 
 
 def similarity(m1, s1, m2, s2):
-    """E(A, B) of Gaussians (m1, s1), (m2, s2) via their triangles, elementwise in [0, 1]."""
+    """Similarity E(A, B) of two Gaussian fuzzy sets.
+
+    (m1, s1), (m2, s2) via their triangles, elementwise, in [0, 1].
+    """
     m1, s1, m2, s2 = np.broadcast_arrays(*(np.asarray(v, dtype=np.float64) for v in (m1, s1, m2, s2)))
     swap = m1 < m2                                 # the closed form wants m1 >= m2
     m1, m2 = np.where(swap, m2, m1), np.where(swap, m1, m2)
@@ -58,7 +63,9 @@ class RuleGrowth:
 def grow_rule(model: SonfinModel, u: np.ndarray, target: np.ndarray, smin: float | None, *,
               f_in: float, rho: float, beta: float, sigma_init: float,
               sigma_max: float) -> RuleGrowth:
-    """Steps (a)-(c) for one pattern (u in the transformed input space); grows ``model``.
+    """Structure steps (a)-(c) for one pattern.
+
+    u is in the transformed input space; grows ``model`` in place.
 
     ``smin`` is -ln max_i F_i(u) (None when there are no rules yet).
     """
@@ -86,7 +93,9 @@ def grow_rule(model: SonfinModel, u: np.ndarray, target: np.ndarray, smin: float
 
 
 def _orthonormal_basis(Phi: np.ndarray) -> np.ndarray:
-    """Orthonormal basis of span(Phi) by Gram-Schmidt, each column orthogonalized twice.
+    """Orthonormal basis of span(Phi) by Gram-Schmidt.
+
+    Each column is orthogonalized twice.
 
     A column whose remainder is below 1e-10 of its norm is dependent and skipped.  (Column by
     column in numpy: LAPACK's threaded QR is 30x slower on this 2-core class under load.)
@@ -112,7 +121,9 @@ def _add_set(model: SonfinModel, j: int, centre: float, width: float) -> int:
 def select_terms(model: SonfinModel, phi: np.ndarray, X: np.ndarray, D: np.ndarray,
                  order: np.ndarray, theta: np.ndarray, *, threshold: float,
                  max_terms: int | None = None) -> list[tuple[int, int, float]]:
-    """Step (d) on a window (phi (N, R), X (N, n), targets D (N, O)); marks ``model.terms``.
+    """Structure step (d): add significant consequent terms.
+
+    On a window phi (N, R), X (N, n), targets D (N, O); marks ``model.terms``.
 
     Returns the added (rule, input, ERR) in the order chosen.  The caller grows the RLS.
     """

@@ -1,4 +1,6 @@
-"""SONFIN training: simultaneous structure and parameter learning (Juang & Lin 1998).
+"""SONFIN training: structure and parameter learning.
+
+Simultaneous, as in Juang & Lin 1998.
 
 Per pattern, in a shuffled order drawn from an explicit Generator (reference/sonfin.md §1.4):
 
@@ -31,12 +33,15 @@ __all__ = ["TrainingError", "TrainingReport", "train_sonfin", "render_training_r
 
 
 class TrainingError(RuntimeError):
-    """Training diverged (non-finite parameters) or produced an unusable network."""
+    """Training diverged or produced an unusable network."""
 
 
 @dataclass(frozen=True)
 class TrainingReport:
-    """Per-epoch record of one training run (lists have one entry per epoch)."""
+    """Per-epoch record of one training run.
+
+    Each list has one entry per epoch.
+    """
 
     rules_created: list[int]
     rules_total: list[int]
@@ -120,7 +125,10 @@ def train_sonfin(X, y, *, labels, rng: np.random.Generator, epochs: int = 10,
 
 
 def _epoch(model, rls, X, D, order, t, structure, last_mse, hp, rec) -> float:
-    """One pass in ``order``, then the epoch-end checks; appends to ``rec``, returns the MSE."""
+    """One pass in ``order``, then the epoch-end checks.
+
+    Appends to ``rec``; returns the MSE.
+    """
     thr = max(hp["f_in_min"], hp["f_in"] * hp["f_in_decay"] ** t)
     sim = max(hp["rho_min"], hp["rho"] * hp["rho_decay"] ** t)
     tally = _Tally()
