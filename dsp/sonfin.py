@@ -20,7 +20,7 @@ Choices (documented in docs/sonfin.md):
     (+-10 %); the per-rule sum has one rounding where the product has n, and it allows the
     min shift below, which decided it;
   * the **min shift** leaves phi_i = F_i / sum F unchanged mathematically but makes the nearest
-    rule fire exactly 1, so the normalization never divides by an underflowed sum;
+    rule fire 1 (exp(0), to the routine's accuracy), so the normalization never divides by an underflowed sum;
     ``nearest = s_min = -ln max_i F_i`` is returned for a reject test (one CMPF);
   * the **cap** S_CAP = 60 keeps exp inside its tested domain [-60, 60] (docs/arithmetic.md) and
     out of the flush-to-zero path, so ``ar.events`` stays a health record (e**-60 = 9e-27);
