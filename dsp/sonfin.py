@@ -5,12 +5,13 @@ Juang & Lin, IEEE TFS 6(1), 1998; Bai et al. 2000, eq. (44).
 The six layers of reference/sonfin.md §1.1 as the firmware evaluates them, for the network of
 ``dsp.sonfin_tables.SonfinNetwork`` quantized to target words by :func:`quantize_network`:
 
-    x_s   = (x - offset) * scale                 input scaling (optional; scale precomputed: no divide)
+    x_s   = (x - offset) * scale                 optional input scaling (scale precomputed)
     u     = R x_s                                layer 1 (optional linear transformation)
     q_k   = ((u_j(k) - c_k) * iw_k)**2           layer 2, iw_k = 1/w_k precomputed on the host
     s_i   = sum_j q_{k(i, j)}                    layer 3: F_i = exp(-s_i)
     F'_i  = exp(-min(s_i - s_min, S_CAP))        s_min = min_i s_i, so the nearest rule fires 1
-    y_o   = (sum_i F'_i f_oi) * recip(sum_i F'_i)       layers 4-6, f_oi = a0 + sum_{j in T_oi} a_j x_s,j
+    y_o   = (sum_i F'_i f_oi) * recip(sum_i F'_i)       layers 4-6,
+            f_oi = a0 + sum_{j in T_oi} a_j x_s,j
     class = argmax_o y_o                         (the first of equal maxima)
 
 Choices (documented in docs/sonfin.md):
@@ -20,7 +21,8 @@ Choices (documented in docs/sonfin.md):
     (+-10 %); the per-rule sum has one rounding where the product has n, and it allows the
     min shift below, which decided it;
   * the **min shift** leaves phi_i = F_i / sum F unchanged mathematically but makes the nearest
-    rule fire 1 (exp(0), to the routine's accuracy), so the normalization never divides by an underflowed sum;
+    rule fire 1 (exp(0), to the routine's accuracy), so the normalization never divides by an
+    underflowed sum;
     ``nearest = s_min = -ln max_i F_i`` is returned for a reject test (one CMPF);
   * the **cap** S_CAP = 60 keeps exp inside its tested domain [-60, 60] (docs/arithmetic.md) and
     out of the flush-to-zero path, so ``ar.events`` stays a health record (e**-60 = 9e-27);
@@ -176,8 +178,10 @@ def recall_batch(ar, tables: SonfinWords, X) -> tuple[np.ndarray, np.ndarray]:
     if X.ndim != 2 or X.shape[1] != tables.n_inputs:
         raise ValueError(f"X must be (B, {tables.n_inputs}), got {X.shape}")
     out = sonfin_recall(ar, tables, [ar.encode(X[:, j]) for j in range(X.shape[1])])
-    dec = lambda ws: np.stack([np.asarray(ar.decode(w), dtype=np.float64) for w in ws], axis=1)  # noqa: E731
-    return dec(out.scores), dec(out.firing)
+    def decoded(words):
+        return np.stack([np.asarray(ar.decode(w), dtype=np.float64) for w in words], axis=1)
+
+    return decoded(out.scores), decoded(out.firing)
 
 
 def _scaled(ar, tables, x):

@@ -165,7 +165,8 @@ def render_di_table(report: DiReport) -> str:
     """
     width = max([len(c) for c in report.faults] + [5])
     fw = max([len(f) for f in report.features] + [7])
-    lines = [f"{'feature':<{fw}} " + " ".join(f"{c:>{width}}" for c in report.faults) + "  selected"]
+    head = " ".join(f"{c:>{width}}" for c in report.faults)
+    lines = [f"{'feature':<{fw}} {head}  selected"]
     for f in report.features:
         cells = [_cell(report.verdicts[f, c]) for c in report.faults]
         mark = "yes" if f in report.selected else "no"

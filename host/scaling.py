@@ -62,14 +62,12 @@ def fit_scaling(X, feature_names, *, method: str = "zscore") -> InputScaling:
         if not np.all(np.isfinite(X[:, j])):
             raise ValueError(f"feature {name!r}: non-finite values")
     if method == "zscore":
-        offset, spread = X.mean(axis=0), X.std(axis=0)
-        scale_of = lambda s: 1.0 / s          # noqa: E731
+        offset, spread, span = X.mean(axis=0), X.std(axis=0), 1.0
     else:
         lo, hi = X.min(axis=0), X.max(axis=0)
-        offset, spread = 0.5 * (lo + hi), hi - lo
-        scale_of = lambda s: 2.0 / s          # noqa: E731
+        offset, spread, span = 0.5 * (lo + hi), hi - lo, 2.0
     flat = spread <= 1e-12 * np.maximum(np.abs(offset), np.finfo(float).tiny)
     if np.any(flat):
         raise ValueError(f"feature {names[int(np.flatnonzero(flat)[0])]!r}: constant over the "
                          "training set, cannot be scaled")
-    return InputScaling(method, names, offset, scale_of(spread))
+    return InputScaling(method, names, offset, span / spread)

@@ -1,4 +1,4 @@
-"""host.scaling: the documented ranges, the target's (x - offset) * scale form, bad features named."""
+"""host.scaling: documented ranges, the target's (x - offset) * scale form, bad features named."""
 
 import numpy as np
 import pytest

@@ -47,7 +47,7 @@ def _network(rng, *, term_prob=0.4, lt=False):
 
 
 def _textbook(net, X, offset=None, scale=None):
-    """Six layers as written in reference/sonfin.md §1.1: products of memberships, phi = F/sum F."""
+    """The six layers of reference/sonfin.md §1.1: products of memberships, phi = F / sum F."""
     xs = X if offset is None else (X - offset) * scale
     u = xs if net.lt is None else xs @ net.lt.T
     mu = np.exp(-((u[:, net.mf_input] - net.mf_centre) / net.mf_width) ** 2)
@@ -133,7 +133,7 @@ def test_sonfin_recall_trained_network_target_within_bound_same_decisions(fmt):
 
 
 def test_sonfin_recall_counts_skip_absent_terms():
-    """Per-stream op counts equal the schedule's formula; each present term costs 2 LDF, MPYF, ADDF."""
+    """Per-stream counts equal the schedule's formula; a present term costs 2 LDF, MPYF, ADDF."""
     rng = np.random.default_rng(12)
     net = _network(rng)
     ar = make_arith("float64")

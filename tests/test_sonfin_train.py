@@ -1,4 +1,4 @@
-"""host.sonfin training: accuracy, structure, determinism, and each learning rule against its math."""
+"""host.sonfin training: accuracy, structure, determinism, each learning rule against its math."""
 
 import numpy as np
 import pytest
@@ -133,7 +133,7 @@ def test_term_growth_adds_only_significant_terms(slope, expect):
 
 def test_rls_equals_batch_weighted_least_squares_on_fixed_structure():
     """RLS from theta0, S0 = alpha I, forgetting lam minimizes
-    sum_k lam**(N-k) ||d_k - theta^T psi_k||**2 + lam**N (theta - theta0)^T (theta - theta0) / alpha."""
+    sum_k lam**(N-k) ||d_k - theta^T psi_k||**2 + lam**N ||theta - theta0||**2 / alpha."""
     rng = np.random.default_rng(7)
     n_par, o, n, lam, alpha = 5, 3, 60, 0.97, 100.0
     Psi, Dm = rng.normal(size=(n, n_par)), rng.normal(size=(n, o))

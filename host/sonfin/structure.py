@@ -38,17 +38,22 @@ def similarity(m1, s1, m2, s2):
 
     (m1, s1), (m2, s2) via their triangles, elementwise, in [0, 1].
     """
-    m1, s1, m2, s2 = np.broadcast_arrays(*(np.asarray(v, dtype=np.float64) for v in (m1, s1, m2, s2)))
+    m1, s1, m2, s2 = np.broadcast_arrays(*(np.asarray(v, dtype=np.float64)
+                                           for v in (m1, s1, m2, s2)))
     swap = m1 < m2                                 # the closed form wants m1 >= m2
     m1, m2 = np.where(swap, m2, m1), np.where(swap, m1, m2)
     s1, s2 = np.where(swap, s2, s1), np.where(swap, s1, s2)
-    h2 = lambda z: np.maximum(z, 0.0) ** 2         # noqa: E731
     dm, diff = m2 - m1, _SQRT_PI * (s1 - s2)
-    inter = h2(dm + _SQRT_PI * (s1 + s2)) / (2 * _SQRT_PI * (s1 + s2))
+    inter = _h2(dm + _SQRT_PI * (s1 + s2)) / (2 * _SQRT_PI * (s1 + s2))
     same = diff == 0
     safe = np.where(same, 1.0, diff)
-    inter = inter + np.where(same, 0.0, h2(dm + diff) / (-2 * safe) + h2(dm - diff) / (2 * safe))
+    inter = inter + np.where(same, 0.0, _h2(dm + diff) / (-2 * safe) + _h2(dm - diff) / (2 * safe))
     return inter / (_SQRT_PI * (s1 + s2) - inter)
+
+
+def _h2(z):
+    """max(z, 0)**2, the h**2 of the closed form."""
+    return np.maximum(z, 0.0) ** 2
 
 
 @dataclass(frozen=True)

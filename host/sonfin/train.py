@@ -174,7 +174,8 @@ def _present(model, rls, x, d, structure, tally, f_in, rho, hp):
 _SPEC = {   # name -> (valid, requirement)
     "sigma_init": (lambda v: v > 0, "> 0"), "sigma_max": (lambda v: v > 0, "> 0"),
     "beta": (lambda v: v > 0, "> 0"), "f_in": (lambda v: 0 < v < 1, "in (0, 1)"),
-    "f_in_decay": (lambda v: 0 < v <= 1, "in (0, 1]"), "f_in_min": (lambda v: 0 < v < 1, "in (0, 1)"),
+    "f_in_decay": (lambda v: 0 < v <= 1, "in (0, 1]"),
+    "f_in_min": (lambda v: 0 < v < 1, "in (0, 1)"),
     "rho": (lambda v: 0 < v <= 1, "in (0, 1]"), "rho_decay": (lambda v: 0 < v <= 1, "in (0, 1]"),
     "rho_min": (lambda v: 0 < v <= 1, "in (0, 1]"), "lam": (lambda v: 0 < v <= 1, "in (0, 1]"),
     "alpha": (lambda v: v > 0, "> 0"), "eta": (lambda v: v >= 0, ">= 0"),
