@@ -35,7 +35,8 @@ class AdcConfig:
     offset_v: float | None = None
 
     def __post_init__(self) -> None:
-        if isinstance(self.bits, bool) or not isinstance(self.bits, int) or not 2 <= self.bits <= 24:
+        bits = self.bits
+        if isinstance(bits, bool) or not isinstance(bits, int) or not 2 <= bits <= 24:
             raise ValueError(f"ADC bits must be an integer 2..24, got {self.bits!r}")
         if not (np.isfinite(self.full_scale_v) and self.full_scale_v > 0):
             raise ValueError(f"full_scale_v must be positive, got {self.full_scale_v!r}")

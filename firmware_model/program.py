@@ -45,8 +45,8 @@ from firmware_model.loader import NetworkTables, load_tables
 from firmware_model.memmap import ArraySpec
 from firmware_model.tables import SECTIONS, VALUE, FdiConfig, words_per_value
 
-__all__ = ["BootStatus", "WindowOut", "Firmware", "boot", "chain_config", "ISR_CONTEXT", "PHOTO_ISR",
-           "STACK_WORDS", "HOMES"]
+__all__ = ["BootStatus", "WindowOut", "Firmware", "boot", "chain_config", "ISR_CONTEXT",
+           "PHOTO_ISR", "STACK_WORDS", "HOMES"]
 
 ISR_CONTEXT = Counter({"TRAP": 1, "PUSH": 24, "PUSHF": 8, "POP": 24, "POPF": 8, "RETI": 1})
 """Interrupt entry (TRAP class, 5), full context save/restore (c3x.md §7.5), RETI."""
@@ -158,13 +158,16 @@ class Firmware:
     def arrays(self) -> list[ArraySpec]:
         """Every array the firmware keeps, sized in target words (one stream's worth)."""
         v, c, once = words_per_value(self.fmt), self.n_coef, 1.0 / self.fdi.window
+        ct = self.fdi.model == "ct"
         out = [ArraySpec("stack", STACK_WORDS, 1.0), ArraySpec("io", 5 + 3 * v, 1.0),
-               ArraySpec("keyphasor", 8 * v, 1.0), ArraySpec("chain", _chain_values(self.chain) * v, 1.0),
-               ArraySpec("coefficients", (c if self.fdi.model == "ct" else 0) * v, 1.0),
+               ArraySpec("keyphasor", 8 * v, 1.0),
+               ArraySpec("chain", _chain_values(self.chain) * v, 1.0),
+               ArraySpec("coefficients", (c if ct else 0) * v, 1.0),
                ArraySpec("window", 4 * c * v + 1, 1.0), ArraySpec("alarm", 3, once)]
         if self.tables is not None:
             tables, scratch = _sonfin_words(self.tables, self.fmt)
-            out += [ArraySpec("sonfin_tables", tables, once), ArraySpec("sonfin_scratch", scratch, once)]
+            out += [ArraySpec("sonfin_tables", tables, once),
+                    ArraySpec("sonfin_scratch", scratch, once)]
         return out
 
     def attach(self, ledger) -> None:

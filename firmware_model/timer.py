@@ -120,7 +120,8 @@ def capture_pulses(times, *, t0: float, n: int, setup: TimerSetup, fs: float,
     times = np.asarray(times, dtype=np.float64)
     if ideal:
         return _ideal(times, t0, n, fs)
-    if isinstance(latency_cycles, bool) or not isinstance(latency_cycles, int) or latency_cycles < 0:
+    lat = latency_cycles
+    if isinstance(lat, bool) or not isinstance(lat, int) or lat < 0:
         raise ValueError(f"latency_cycles must be an integer >= 0, got {latency_cycles!r}")
     latch = np.floor((times - t0) * setup.f_timer + latency_cycles / 2.0).astype(np.int64)
     rows = -(-latch // setup.period)                 # first TINT0 at or after the latch
