@@ -126,11 +126,11 @@ def _account(ar: Arith, res: RunResult) -> None:
     ar.events.update(res.events)
 
 
-def _chain_run(rec, cfg, ar, init, kernel, flat, rebuild, dim):
+def _chain_run(rec, cfg, ar, engine, init, kernel, flat, rebuild, dim):
     rec = chain._scaled(chain._check_record(rec), cfg.speed_unit)
     batch = rec["y1"].shape[1:]
     ck = kernel(cfg, ar.name)
-    res = ck.run({n: ar.encode(rec[n]) for n in _INPUTS})
+    res = ck.run({n: ar.encode(rec[n]) for n in _INPUTS}, engine=engine)
     _account(ar, res)
     st0 = init(cfg, ar=ar, batch=batch)
     st = rebuild({n: res.state[n] for n in flat(st0)}, st0)
@@ -141,24 +141,28 @@ def _chain_run(rec, cfg, ar, init, kernel, flat, rebuild, dim):
     return st, theta
 
 
-def ct_run(rec: dict, cfg: chain.CtConfig, *, ar: Arith) -> tuple[dict, np.ndarray]:
-    """As dsp.chain.ct_run, compiled: (state, theta (K, 2, 4, *batch))."""
-    return _chain_run(rec, cfg, ar, chain.ct_init, ct_kernel, _ct_flat, _ct_from, rm.CT_DIM)
+def ct_run(rec: dict, cfg: chain.CtConfig, *, ar: Arith,
+           engine: str = "codegen") -> tuple[dict, np.ndarray]:
+    """As dsp.chain.ct_run, compiled: (state, theta (K, 2, 4, *batch)); engine as
+    :meth:`CompiledKernel.run`."""
+    return _chain_run(rec, cfg, ar, engine, chain.ct_init, ct_kernel, _ct_flat, _ct_from, rm.CT_DIM)
 
 
-def dt_run(rec: dict, cfg: chain.DtConfig, *, ar: Arith) -> tuple[dict, np.ndarray]:
+def dt_run(rec: dict, cfg: chain.DtConfig, *, ar: Arith,
+           engine: str = "codegen") -> tuple[dict, np.ndarray]:
     """As dsp.chain.dt_run, compiled: (state, theta (K, 2, 6, *batch))."""
-    return _chain_run(rec, cfg, ar, chain.dt_init, dt_kernel, _dt_flat, _dt_from, rm.DT_DIM)
+    return _chain_run(rec, cfg, ar, engine, chain.dt_init, dt_kernel, _dt_flat, _dt_from, rm.DT_DIM)
 
 
-def keyphasor_run(pulse, delta, *, fs: float, ar: Arith) -> dict:
+def keyphasor_run(pulse, delta, *, fs: float, ar: Arith, engine: str = "codegen") -> dict:
     """As dsp.keyphasor.keyphasor_run, compiled: float64 phi, dphi, ddphi; bool valid, lost."""
     pulse, delta = np.asarray(pulse, dtype=bool), np.asarray(delta, dtype=np.float64)
     if pulse.shape != delta.shape:
         raise ValueError(f"pulse and delta shapes differ: {pulse.shape} vs {delta.shape}")
     if not np.all(np.isfinite(delta)) or np.any((delta < 0) | (delta >= 1.0 / fs)):
         raise ValueError("delta must be finite and in [0, 1/fs)")
-    res = keyphasor_kernel(float(fs), ar.name).run({"pulse": pulse, "delta": ar.encode(delta)})
+    res = keyphasor_kernel(float(fs), ar.name).run(
+        {"pulse": pulse, "delta": ar.encode(delta)}, engine=engine)
     _account(ar, res)
     out = {k: np.asarray(ar.to_float(res.outputs[k]), dtype=np.float64)
            for k in ("phi", "dphi", "ddphi")}

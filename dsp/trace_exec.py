@@ -112,60 +112,70 @@ class CompiledKernel:
                                                     for p in self.paths], np.int64)
                                    .reshape(len(self.paths), -1)))
         self.path_counts = [p.counts for p in self.paths]
+        self.tree, self.pool = paths, pool
+        self.state_names, self.input_names = self._state[2], self._inputs[2]
+        self.output_slots = self._leaf_out
 
     # ---- running ------------------------------------------------------------------------------
-    def _to_v(self, words) -> np.ndarray:
-        a = np.asarray(words)
-        return a.astype(np.int64) if self.fmt == 0 else a.astype(np.float64).view(np.int64)
+    @property
+    def v_dtype(self):
+        """dtype of the value file: int64 (c3x images), float64, float32 (ieee32)."""
+        return (np.int64, np.float64, np.float32)[self.fmt]
 
-    def _from_v(self, bits: np.ndarray) -> np.ndarray:
-        if self.fmt == 0:
-            return bits
-        f = bits.view(np.float64)
-        return f.astype(np.float32) if self.fmt == 2 else f
+    def _bits(self, a: np.ndarray) -> np.ndarray:
+        return a if self.fmt == 0 else np.ascontiguousarray(a, np.float64).view(np.int64)
 
-    def run(self, inputs: dict, state: dict | None = None) -> RunResult:
+    def run(self, inputs: dict, state: dict | None = None, *, engine: str = "codegen") -> RunResult:
         """Run over ``inputs`` {name: (K, *batch) words/flags}; ``state`` {name: words} or the
-        spec's initial words.  Returns outputs (K, *batch), the final state and the counts."""
+        spec's initial words.  ``engine``: 'codegen' (straight-line code generated from the
+        tape, dsp.trace_codegen) or 'interp' (the tape interpreter).  Returns outputs
+        (K, *batch), the final state and the counts."""
         first = np.asarray(inputs[next(iter(self.input_spec))])
         k_len, batch = first.shape[0], first.shape[1:]
         b = int(np.prod(batch, dtype=np.int64))
         state = {n: state[n] if state and n in state else init
                  for n, (_, init) in self.state_spec.items()}
-        files = []
-        for names, conv in ((self._state[2][0], self._to_v), (self._state[2][1], _ints)):
-            files.append(np.stack([np.broadcast_to(conv(np.asarray(state[n])), batch).reshape(b)
-                                   for n in names], 1) if names else np.zeros((b, 0), np.int64))
+        dt = (self.v_dtype, np.int64)
+        files = [np.stack([np.broadcast_to(np.asarray(state[n]).astype(d), batch).reshape(b)
+                           for n in names], 1) if names else np.zeros((b, 0), d)
+                 for names, d in zip(self._state[2], dt)]
         ins = []
-        for names, conv in ((self._inputs[2][0], self._to_v), (self._inputs[2][1], _ints)):
+        for names, d in zip(self._inputs[2], dt):
             arrs = [np.asarray(inputs[n]) for n in names]
             if any(a.shape != first.shape for a in arrs):
                 raise ValueError(f"inputs {names}: shapes differ from {first.shape}")
-            ins.append(np.ascontiguousarray(np.stack(
-                [np.asarray(conv(a)).astype(np.int64).reshape(k_len, b).T for a in arrs], 2))
-                if names else np.zeros((b, k_len, 0), np.int64))
+            ins.append(np.ascontiguousarray(np.stack([a.astype(d).reshape(k_len, b).T
+                                                      for a in arrs], 2))
+                       if names else np.zeros((b, k_len, 0), d))
         (ov_names, ov_slots), (oi_names, oi_slots) = self._leaf_out
-        out_v = np.zeros((b, k_len, len(ov_names)), np.int64)
+        out_v = np.zeros((b, k_len, len(ov_names)), self.v_dtype)
         out_i = np.zeros((b, k_len, len(oi_names)), np.int64)
         runs = np.zeros((b, len(self.paths)), np.int64)
         events = np.zeros((b, 2), np.int64)
-        _run(self.fmt, self.tape, self.v0, self.i0, self._state[1][0], self._state[1][1], files[0],
-             files[1], self._inputs[1][0], self._inputs[1][1], ins[0], ins[1],
-             self._leaf_state[0], self._leaf_state[1], ov_slots, oi_slots, out_v, out_i, runs,
-             events)
+        if engine == "codegen":
+            from dsp.trace_codegen import generated
+            generated(self)(files[0], files[1], ins[0], ins[1], out_v, out_i, runs, events)
+        elif engine == "interp":
+            st_v, bits_out = self._bits(files[0]), self._bits(out_v)
+            _run(self.fmt, self.tape, self.v0, self.i0, self._state[1][0], self._state[1][1],
+                 st_v, files[1], self._inputs[1][0], self._inputs[1][1], self._bits(ins[0]),
+                 ins[1], self._leaf_state[0], self._leaf_state[1], ov_slots, oi_slots,
+                 bits_out, out_i, runs, events)
+            files[0], out_v = (x if self.fmt == 0 else x.view(np.float64).astype(self.v_dtype)
+                               for x in (st_v, bits_out))
+        else:
+            raise ValueError(f"engine must be 'codegen' or 'interp', got {engine!r}")
         outputs = {}
-        for names, arr, is_v in ((ov_names, out_v, True), (oi_names, out_i, False)):
+        for names, arr in ((ov_names, out_v), (oi_names, out_i)):
             for j, n in enumerate(names):
                 col = np.ascontiguousarray(arr[:, :, j].T)
-                col = self._from_v(col) if is_v else \
-                    col.astype(bool) if self.output_kinds[n] == "bool" else col
+                if self.output_kinds[n] == "bool":
+                    col = col.astype(bool)
                 outputs[n] = col.reshape((k_len,) + batch)
         final = {}
-        for names, arr, is_v in ((self._state[2][0], files[0], True),
-                                 (self._state[2][1], files[1], False)):
+        for names, arr in zip(self._state[2], files):
             for j, n in enumerate(names):
                 col = np.ascontiguousarray(arr[:, j])
-                col = self._from_v(col) if is_v else col
                 final[n] = col.reshape(batch) if batch else col[0].item()
         return RunResult(outputs, final, self.path_counts, runs, events)
 
@@ -176,10 +186,6 @@ def _split(spec: dict, slots: dict, glob) -> tuple:
              [n for n, k in spec.items() if _kind(k) not in ("word", "reg")])
     return (spec, tuple(np.array([glob[f](slots[n]) for n in ns], np.int64)
                         for f, ns in zip("vi", names)), names)
-
-
-def _ints(a) -> np.ndarray:
-    return np.asarray(a).astype(np.int64)
 
 
 def _kind(k):
@@ -206,14 +212,13 @@ assert list(OPS.values()) == list(range(30)) and list(OPS)[_END] == "END"
 
 
 @njit(cache=True, nogil=True)
-def _ffix(x, ev):
-    """FIX of the IEEE formats: floor, saturate to int32 (counted), NaN -> 0."""
+def _ffix(x):
+    """FIX of the IEEE formats: (floor saturated to int32, NaN -> 0; 1 if it saturated)."""
     f = np.floor(x)
-    if f > _I32_MAX or f < _I32_MIN:
-        ev[0] += 1
+    over = 1 if f > _I32_MAX or f < _I32_MIN else 0
     if math.isnan(f):
-        return 0
-    return int(min(max(f, _I32_MIN), _I32_MAX))
+        return 0, over
+    return int(min(max(f, _I32_MIN), _I32_MAX)), over
 
 
 @njit(cache=True, nogil=True)
@@ -232,18 +237,19 @@ def _flags(st, ev):
 
 
 @njit(cache=True, nogil=True)
-def _scale2_c3x(a, n, ev):
-    """C3xArith.scale2: MPYF by the word n << 24, saturating n > 127, flushing n < -127."""
+def _scale2_c3x(a, n):
+    """C3xArith.scale2 -> (r, overflows, underflows): MPYF by the word n << 24, saturating
+    n > 127, flushing n < -127."""
     word = 0x80000000 if n < -127 else (min(max(n, -127), 127) & 0xFF) << 24
     r, st = c3x.mpyf_st(a, c3x.ldf_st(word)[0])
-    _flags(st, ev)
+    ov, uf = (st >> 1) & 1, (st >> 4) & 1
     if ((a >> 32) & 0xFF) != 0x80:
         if n > 127:
-            ev[0] += 1
+            ov += 1
             r = c3x.SAT_NEG if a & 0x80000000 else c3x.SAT_POS
         elif n < -127:
-            ev[1] += 1
-    return r
+            uf += 1
+    return r, ov, uf
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -323,7 +329,8 @@ def _run(fmt, tape, v0, i0, sv, si, st_v, st_i, inv, ini, in_v, in_i, lsv, lsi, 
                         _flags(st, ev)
                         iv[o] = r
                     else:
-                        iv[o] = _ffix(vf[x], ev)
+                        iv[o], over = _ffix(vf[x])
+                        ev[0] += over
                 elif op == _FLOAT:
                     if fmt == 0:
                         v[o] = c3x.float_st(iv[x])[0]
@@ -343,7 +350,9 @@ def _run(fmt, tape, v0, i0, sv, si, st_v, st_i, inv, ini, in_v, in_i, lsv, lsi, 
                 elif op == _SCALE2:
                     n = iv[y]
                     if fmt == 0:
-                        v[o] = _scale2_c3x(v[x], n, ev)
+                        v[o], over, under = _scale2_c3x(v[x], n)
+                        ev[0] += over
+                        ev[1] += under
                     elif fmt == 1:
                         vf[o] = _fin(vf[x] * math.ldexp(1.0, min(max(n, -1074), 1023)), ev)
                     else:

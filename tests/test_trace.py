@@ -1,0 +1,248 @@
+"""The compiled fast path (dsp.trace, dsp.trace_exec, dsp.trace_codegen, dsp.chain_fast) against
+the counting path: bit-identical words, identical per-stream counts and events."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dsp import chain, chain_fast
+from dsp.arith import make_arith
+from dsp.keyphasor import KeyphasorState, keyphasor_init, keyphasor_step
+from dsp.rls import rls_init, rls_step
+from dsp.svf import svf_coeffs, svf_design, svf_init, svf_step
+from dsp.trace import TraceError
+from dsp.trace_exec import compile_step
+
+FORMATS = ("c3x", "float64", "ieee32")
+ENGINES = ("interp",)
+K = 240
+
+
+def _same(a, b) -> bool:
+    return np.asarray(a).dtype == np.asarray(b).dtype and np.array_equal(a, b)
+
+
+def _counting(step, fmt, state_spec, inputs):
+    """Run ``step`` on the counting path one sample at a time: (outputs, state, counts, events)."""
+    ar = make_arith(fmt)
+    state = {n: w for n, (_, w) in state_spec.items()}
+    outs = []
+    for k in range(len(next(iter(inputs.values())))):
+        state, out = step(ar, state, {n: v[k] for n, v in inputs.items()})
+        outs.append(out)
+    return ({n: np.array([o[n] for o in outs]) for n in outs[0]}, state, ar.counts, ar.events)
+
+
+def _check(fmt, step, state_spec, input_spec, inputs, engines=ENGINES):
+    ref_out, ref_state, ref_counts, ref_events = _counting(step, fmt, state_spec, inputs)
+    ck = compile_step(step, fmt, state_spec, input_spec)
+    for engine in engines:
+        res = ck.run(inputs, engine=engine)
+        for n, want in ref_out.items():
+            assert _same(want, res.outputs[n]), (engine, n)
+        for n, want in ref_state.items():
+            assert np.array_equal(want, res.state[n]), (engine, n)
+        assert res.counts() == ref_counts, engine
+        assert res.events == ref_events, engine
+    return ck, res
+
+
+# ---- kernels as steps ------------------------------------------------------------------------
+def _svf_case(fmt, seed, method="zoh"):
+    ar = make_arith(fmt)
+    co = svf_coeffs(svf_design(order=4, cutoff=2 * np.pi * 30, fs=200.0, method=method), ar=ar)
+    spec = {f"x{j}": ("word", w) for j, w in enumerate(svf_init(co, ar=ar))}
+
+    def step(ar, s, x):
+        new, out = svf_step([s[f"x{j}"] for j in range(4)], ar.load(x["u"]), co, ar=ar)
+        return {f"x{j}": w for j, w in enumerate(new)}, {f"y{j}": w for j, w in enumerate(out)}
+    u = np.random.default_rng(seed).normal(size=K)
+    return step, spec, {"u": "word"}, {"u": ar.encode(u)}
+
+
+def _rls_case(fmt, seed, trace_max):
+    ar, d = make_arith(fmt), 4
+    st0 = rls_init(d, p0=10.0, ar=ar)
+    spec = {f"t{j}": ("word", w) for j, w in enumerate(st0.theta)}
+    spec.update({f"p{j}": ("word", w) for j, w in enumerate(st0.p)})
+    spec.update(resets=("int", 0), bad=("int", 0))
+
+    def step(ar, s, x):
+        st = type(st0)([s[f"t{j}"] for j in range(d)], [s[f"p{j}"] for j in range(len(st0.p))],
+                       st0.p0, (), s["resets"], s["bad"])
+        st, eps = rls_step(st, [x[f"psi{j}"] for j in range(d)], x["y"], ar=ar,
+                           lam=0.99 if trace_max is None else 0.9, trace_max=trace_max)
+        new = {f"t{j}": w for j, w in enumerate(st.theta)}
+        new.update({f"p{j}": w for j, w in enumerate(st.p)})
+        new.update(resets=st.resets, bad=st.bad_denominators)
+        return new, {"eps": eps, **{f"theta{j}": w for j, w in enumerate(st.theta)}}
+    rng = np.random.default_rng(seed)
+    psi, theta = rng.normal(size=(K, d)), np.array([0.5, -1.0, 2.0, 0.25])
+    psi[80:200] *= 1e-3                       # no excitation: P winds up to trace_max
+    y = psi @ theta + 0.01 * rng.normal(size=K)
+    inputs = {f"psi{j}": ar.encode(psi[:, j]) for j in range(d)}
+    inputs["y"] = ar.encode(y)
+    return step, spec, {n: "word" for n in inputs}, inputs
+
+
+def _keyphasor_case(fmt, seed):
+    ar, fs = make_arith(fmt), 200.0
+    st0 = keyphasor_init(ar=ar)
+    fields = ("since", "period", "omega", "domega", "pulses")
+
+    def step(ar, s, x):
+        st, phi, dphi, ddphi, valid, lost = keyphasor_step(
+            KeyphasorState(*(s[f] for f in fields)), x["pulse"], x["delta"], fs=fs, ar=ar)
+        return ({f: getattr(st, f) for f in fields},
+                {"phi": phi, "dphi": dphi, "ddphi": ddphi, "valid": valid, "lost": lost})
+    rng = np.random.default_rng(seed)
+    pulse = rng.random(K) < 0.12
+    pulse[100:140] = False                                           # a dropout
+    delta = np.where(pulse, rng.uniform(0, 1 / fs, K), 0.0)
+    return (step, {f: ("word", getattr(st0, f)) for f in fields},
+            {"pulse": "bool", "delta": "word"}, {"pulse": pulse, "delta": ar.encode(delta)})
+
+
+def _zoo_case(fmt, seed):
+    """Every elementary routine, FIX/FLOAT and extreme operands (overflow, underflow events)."""
+    ar = make_arith(fmt)
+
+    def step(ar, s, x):
+        a = ar.load(x["a"])
+        big = ar.mul(a, ar.const(1e36))
+        outs = {"recip": ar.recip(a), "rsqrt": ar.rsqrt(ar.abs(a)), "sqrt": ar.sqrt(ar.abs(a)),
+                "sin": ar.sin(a), "cos": ar.cos(a), "sq": ar.store(ar.mul(big, big)),
+                "tiny": ar.store(ar.mul(ar.mul(a, ar.const(1e-30)), ar.const(1e-20))),
+                "fix": ar.fix(ar.mul(a, ar.const(1e8))), "float": ar.float_(ar.fix(a)),
+                "zero": ar.is_zero(ar.sub(a, a)), "acc": ar.add(ar.load(s["acc"]), a)}
+        if fmt != "float64":
+            outs["exp"] = ar.exp(ar.mul(a, ar.const(45.0)))
+        return {"acc": ar.store(outs["acc"])}, outs
+    a = np.random.default_rng(seed).normal(scale=3.0, size=K)
+    a[:4] = [0.0, 1e-3, -50.0, 7.0]
+    return step, {"acc": ("word", ar.encode(0.0))}, {"a": "word"}, {"a": ar.encode(a)}
+
+
+# ---- kernel tests ---------------------------------------------------------------------------
+@pytest.mark.parametrize("fmt", FORMATS)
+@pytest.mark.parametrize("seed", [0, 1])
+def test_svf_bits_counts(fmt, seed):
+    _check(fmt, *_svf_case(fmt, seed, method="foh" if seed else "zoh"))
+
+
+@pytest.mark.parametrize("fmt", FORMATS)
+@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("trace_max", [None, 45.0])
+def test_rls_bits_counts_including_reset_path(fmt, seed, trace_max):
+    ck, _ = _check(fmt, *_rls_case(fmt, seed, trace_max))
+    assert len(ck.paths) == (1 if trace_max is None else 2) * 2   # bad-denominator guard too
+
+
+def test_rls_reset_path_really_runs():
+    step, spec, ins_spec, inputs = _rls_case("c3x", 0, 45.0)
+    res = compile_step(step, "c3x", spec, ins_spec).run(inputs, engine="interp")
+    assert 0 < res.state["resets"] < K // 2 and res.leaf_runs[0, 0] > K // 2
+
+
+@pytest.mark.parametrize("fmt", FORMATS)
+@pytest.mark.parametrize("seed", [0, 1])
+def test_keyphasor_bits_counts(fmt, seed):
+    _check(fmt, *_keyphasor_case(fmt, seed))
+
+
+@pytest.mark.parametrize("fmt", FORMATS)
+def test_elementary_and_events(fmt):
+    _, res = _check(fmt, *_zoo_case(fmt, 3))
+    assert res.events["overflow"] > 0
+    assert res.events["underflow"] > 0 or fmt != "c3x"
+
+
+def test_batch_streams_match_single_streams():
+    step, spec, ins_spec, inputs = _rls_case("c3x", 0, 45.0)
+    ck = compile_step(step, "c3x", spec, ins_spec)
+    batch = {n: np.stack([v, v[::-1]], 1) for n, v in inputs.items()}
+    res = ck.run(batch, engine="interp")
+    for b in range(2):
+        one = ck.run({n: v[:, b] for n, v in batch.items()}, engine="interp")
+        assert all(np.array_equal(res.outputs[n][:, b], one.outputs[n]) for n in one.outputs)
+        assert res.counts(b) == one.counts()
+
+
+# ---- the chains (the interpreter: the generated CT code compiles for minutes once) ----------
+def _record(seed, n=K, batch=()):
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / 200.0
+    f = 45.0 + rng.uniform(-5, 5) + 0.5 * t
+    phi = np.mod(2 * np.pi * np.cumsum(f) / 200.0, 2 * np.pi)
+    shape = (n,) + batch
+    noise = rng.normal(scale=0.01, size=(2,) + shape)
+    rec = {"y1": 0.3 * np.cos(phi + 0.6)[(...,) + (None,) * len(batch)] + noise[0],
+           "y2": 0.3 * np.sin(phi + 0.6)[(...,) + (None,) * len(batch)] + noise[1],
+           "phi": phi, "dphi": 2 * np.pi * f, "ddphi": np.full(n, np.pi)}
+    return {k: np.broadcast_to(v[(...,) + (None,) * (len(shape) - v.ndim)], shape).copy()
+            for k, v in rec.items()}
+
+
+@pytest.mark.parametrize("fmt", FORMATS)
+@pytest.mark.parametrize("model", ["ct", "dt"])
+@pytest.mark.parametrize("seed", [0, 1])
+def test_chain_bits_counts(fmt, model, seed):
+    if model == "ct":
+        cfg = chain.CtConfig(cutoff=2 * np.pi * 30, p0=10.0, lam=0.995,
+                             speed_unit=2 * np.pi * 100)
+        slow, fast = chain.ct_run, chain_fast.ct_run
+    else:
+        cfg = chain.DtConfig(p0=10.0, lam=0.995, speed_unit=2 * np.pi * 100,
+                             forcing="literal" if seed else "unbalance")
+        slow, fast = chain.dt_run, chain_fast.dt_run
+    rec = _record(seed)
+    a1, a2 = make_arith(fmt), make_arith(fmt)
+    st1, th1 = slow(rec, cfg, ar=a1)
+    st2, th2 = fast(rec, cfg, ar=a2, engine="interp")
+    assert np.array_equal(th1, th2)
+    assert a1.counts == a2.counts and a1.events == a2.events
+    for r1, r2 in zip(st1["rls"], st2["rls"]):
+        assert np.array_equal(r1.p, r2.p) and np.array_equal(r1.theta, r2.theta)
+
+
+def test_chain_batch_equals_streams():
+    cfg = chain.DtConfig(p0=10.0, lam=0.995)
+    rec = _record(2, n=120, batch=(3,))
+    _, th = chain_fast.dt_run(rec, cfg, ar=make_arith("c3x"), engine="interp")
+    _, th0 = chain.dt_run({k: v[:, 1] for k, v in rec.items()}, cfg, ar=make_arith("c3x"))
+    assert np.array_equal(th[..., 1], th0)
+
+
+@pytest.mark.parametrize("fmt", FORMATS)
+def test_keyphasor_run_matches(fmt):
+    from dsp.keyphasor import keyphasor_run
+    _, _, _, inputs = _keyphasor_case(fmt, 5)
+    pulse, delta = inputs["pulse"], make_arith(fmt).decode(inputs["delta"])
+    want = keyphasor_run(pulse, delta, fs=200.0, ar=make_arith(fmt))
+    got = chain_fast.keyphasor_run(pulse, delta, fs=200.0, ar=make_arith(fmt), engine="interp")
+    assert all(np.array_equal(want[k], got[k]) for k in want)
+
+
+# ---- what tracing refuses --------------------------------------------------------------------
+def test_python_branch_on_data_is_caught():
+    def step(ar, s, x):
+        v = ar.load(x["a"])
+        return s, {"r": ar.neg(v) if ar.lt(v, ar.const(0.0)) else v}
+    with pytest.raises(TraceError, match="branched in Python"):
+        compile_step(step, "c3x", {}, {"a": "word"})
+
+
+def test_numpy_on_values_is_caught():
+    def step(ar, s, x):
+        return s, {"r": np.sqrt(ar.load(x["a"]))}
+    with pytest.raises(TraceError, match="sqrt"):
+        compile_step(step, "float64", {}, {"a": "word"})
+
+
+def test_unsupported_format_and_float64_exp():
+    with pytest.raises(TraceError, match="format"):
+        compile_step(lambda ar, s, x: (s, {}), "q8.24", {}, {"a": "word"})
+    with pytest.raises(TraceError, match="EXP"):
+        compile_step(lambda ar, s, x: (s, {"e": ar.exp(ar.load(x["a"]))}), "float64", {},
+                     {"a": "word"})
