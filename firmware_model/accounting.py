@@ -57,12 +57,14 @@ class KernelStats:
         """Mean cycles per call."""
         return self.total / self.calls if self.calls else 0.0
 
-    def add(self, cycles: int) -> None:
-        """Record one call."""
+    def add(self, cycles: int, n: int = 1) -> None:
+        """Record ``n`` calls of ``cycles`` each."""
+        if n <= 0:
+            return
         self.min = cycles if not self.calls else min(self.min, cycles)
         self.max = max(self.max, cycles)
-        self.calls += 1
-        self.total += cycles
+        self.calls += n
+        self.total += n * cycles
 
 
 @lru_cache(maxsize=None)

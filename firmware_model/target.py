@@ -186,7 +186,8 @@ class _Run:
         self.settle = int(round(cfg.settle_s * fdi.fs))
         self.events: Counter[str] = Counter()
         self.records: list[DiagnosisRecord] = []
-        self.periods = np.zeros(0, dtype=np.int64)
+        self.periods = KernelStats()           # sample-period cycles, kept as running stats
+        self.overruns = 0
         self.regions = target.regions
         self.image: MemoryImage | None = None
         self.ledger: Ledger | None = None
@@ -196,10 +197,8 @@ class _Run:
         groups: dict[int, list[int]] = {}
         for i, r in enumerate(self.recs):
             groups.setdefault(len(r.y1), []).append(i)
-        cycles = []
         for _, idx in sorted(groups.items()):
-            cycles.append(self._group(idx))
-        self.periods = np.concatenate(cycles)
+            self._group(idx)
         labels = self.tables.network.labels if self.tables else ()
         names = self.tables.selection.names if self.tables else ()
         return RunTrace(self.fmt, self.fdi.model, self.timer, self.names, labels, names,
@@ -223,18 +222,18 @@ class _Run:
         fw.attach(self.ledger)
         return fw
 
-    def _group(self, idx: list[int]) -> np.ndarray:
+    def _group(self, idx: list[int]) -> None:
         recs = [self.recs[i] for i in idx]
         fw = self._firmware(len(recs))
         y1, y2, pulse, timing = self._inputs(recs)
         photo = fw.photo_isr_cycles()
-        n = y1.shape[0]
-        period = np.empty(n, dtype=np.int64)
+        n, budget = y1.shape[0], self.timer.budget_cycles
         for k in range(n):
             cycles, out = fw.sample(y1[k], y2[k], pulse[k], timing[k])
             if pulse[k].any():
                 cycles += photo
-            period[k] = cycles
+            self.periods.add(cycles)
+            self.overruns += cycles > budget
             if out is not None:
                 self._emit(out, idx, k, cycles, recs)
             if self.progress is not None:
@@ -242,7 +241,6 @@ class _Run:
         self._photo_stats(pulse, photo)
         self._gather_events(fw)
         self.samples += n * len(recs)
-        return period
 
     def _inputs(self, recs):
         cfg, hardware = self.cfg, self.cfg.frontend == "hardware"
@@ -278,8 +276,7 @@ class _Run:
 
     def _photo_stats(self, pulse: np.ndarray, photo: int) -> None:
         stats = self.ledger.kernels.setdefault("photo_isr", KernelStats())
-        for _ in range(int(np.count_nonzero(pulse.any(axis=1)))):
-            stats.add(photo)
+        stats.add(photo, int(np.count_nonzero(pulse.any(axis=1))))
 
     def _gather_events(self, fw: Firmware) -> None:
         ev = self.events
@@ -292,9 +289,8 @@ class _Run:
 
     def _isr_stats(self) -> IsrStats:
         p, budget = self.periods, self.timer.budget_cycles
-        return IsrStats(int(p.size), int(p.min()), float(p.mean()), int(p.max()), budget,
-                        int(np.count_nonzero(p > budget)), 100.0 * float(p.mean()) / budget,
-                        100.0 * float(p.max()) / budget)
+        return IsrStats(p.calls, p.min, p.mean, p.max, budget, int(self.overruns),
+                        100.0 * p.mean / budget, 100.0 * p.max / budget)
 
 
 def _check_rates(recs, fdi: FdiConfig) -> None:
