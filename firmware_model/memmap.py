@@ -31,7 +31,7 @@ raises :class:`LinkError` naming the array and the words free in each region.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 __all__ = ["Region", "ArraySpec", "Placement", "MemoryImage", "UnmappedAddress", "LinkError",
            "c32_map", "C32_MAP", "PERIPHERAL_REGISTERS", "DEVICE_ADDRESSES", "region_of",

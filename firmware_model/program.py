@@ -262,8 +262,9 @@ class Firmware:
             scores = np.stack([np.asarray(ar.decode(w), dtype=np.float64) for w in res.scores], 1)
             decision = np.broadcast_to(np.asarray(res.decision, dtype=np.int64), (self.batch,))
             self._decide(decision)
-            n_out = len(res.scores) + len(sel)
-            self._charge("hostlink", {"STI": 4, "STF": n_out}, inline=True)
+            header = record_words(0, 0)
+            self._charge("hostlink", {"STI": header, "STF": len(res.scores) + len(sel)},
+                         inline=True)
         self.windows += 1
         return WindowOut(self.windows - 1, feats, scores, decision, self.alarm.copy())
 
