@@ -268,11 +268,11 @@ class _Run:
                 scores=() if out.scores is None else tuple(out.scores[j].tolist()),
                 features=tuple(out.features[j].tolist()), alarm=bool(out.alarm[j]),
                 cycles=int(cycles))
-            self.link.push(rec)
-        for rec in self.link.drain():
-            self.records.append(rec)
-            if self.on_record is not None:
-                self.on_record(rec)
+            self.link.push(rec)                # each stream is one card: the PC drains
+            for got in self.link.drain():      # its FIFO after every window
+                self.records.append(got)
+                if self.on_record is not None:
+                    self.on_record(got)
 
     def _photo_stats(self, pulse: np.ndarray, photo: int) -> None:
         stats = self.ledger.kernels.setdefault("photo_isr", KernelStats())
