@@ -162,6 +162,13 @@ class InputScaling:
     offset: np.ndarray
     scale: np.ndarray
 
+    def apply(self, x) -> np.ndarray:
+        """Scale features x (N, n) or (n,) in float64, in the target's operation order."""
+        x = np.asarray(x, dtype=np.float64)
+        if x.shape[-1] != len(self.offset):
+            raise ValueError(f"x has {x.shape[-1]} features, the scaling {len(self.offset)}")
+        return (x - self.offset) * self.scale
+
 
 # ---- number formats --------------------------------------------------------------------------
 

@@ -12,38 +12,19 @@ fixed-point inputs.
 
 Either way the target computes x_s = (x - offset) * scale with ``scale`` precomputed here, so no
 division runs on the DSP; (offset, scale) are data that go into the network tables
-(``dsp.sonfin.quantize_network(..., offset=, scale=)``).
+(``firmware_model.tables.InputScaling``, the one definition the exporter, loader and
+firmware share).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-__all__ = ["InputScaling", "fit_scaling", "METHODS"]
+from firmware_model.tables import InputScaling
+
+__all__ = ["fit_scaling", "METHODS"]
 
 METHODS = ("zscore", "minmax")
-
-
-@dataclass(frozen=True)
-class InputScaling:
-    """x_s = (x - offset) * scale per feature."""
-
-    method: str
-    feature_names: tuple[str, ...]
-    offset: np.ndarray      # (n,)
-    scale: np.ndarray       # (n,)
-
-    def apply(self, X) -> np.ndarray:
-        """Scale X (N, n) or (n,) in float64.
-
-        In the target's operation order.
-        """
-        X = np.asarray(X, dtype=np.float64)
-        if X.shape[-1] != len(self.offset):
-            raise ValueError(f"X has {X.shape[-1]} features, the scaling {len(self.offset)}")
-        return (X - self.offset) * self.scale
 
 
 def fit_scaling(X, feature_names, *, method: str = "zscore") -> InputScaling:
@@ -70,4 +51,4 @@ def fit_scaling(X, feature_names, *, method: str = "zscore") -> InputScaling:
     if np.any(flat):
         raise ValueError(f"feature {names[int(np.flatnonzero(flat)[0])]!r}: constant over the "
                          "training set, cannot be scaled")
-    return InputScaling(method, names, offset, span / spread)
+    return InputScaling(offset, span / spread)

@@ -72,8 +72,8 @@ def train(recs: list[Recording], cfg: FdiConfig, *, seed: int = 0,
     y = np.array([labels.index(c) for c in feats.labels])
     net, report = train_sonfin(x, y, labels=labels, rng=np.random.default_rng(seed),
                                epochs=epochs)
-    return Trained(cfg, labels, feats, di, FeatureSelection(idx, di.selected),
-                   InputScaling(fitted.offset, fitted.scale), net, report)
+    return Trained(cfg, labels, feats, di, FeatureSelection(idx, di.selected), fitted, net,
+                   report)
 
 
 def export(trained: Trained, number_format: str) -> bytes:
