@@ -1,47 +1,137 @@
-"""`rotorfdi demo`: the main job on the built-in simulated rotor kit.
+"""`rotorfdi demo [--quick] [--out DIR]`: the main job on the built-in simulated rotor kit.
 
-What it runs grows with the project; today: the number formats side by side (the firmware's
-elementary routines in c3x, ieee32 and fixed point against float64, with their instruction
-counts), then, when the simulator is installed, a simulated rotor-kit recording per condition.
+1. simulate the kit: a training record per condition and recall restarts (the paper's protocol,
+   fewer restarts than `rotorfdi paper`);
+2. train SONFIN for case 1 (CT model) and case 2 (DT model) in float64 and export c3x tables;
+3. run the c3x firmware model (TMS320C32-60) on the recall records, diagnose every 1.2 s set;
+4. print the confusion matrices, the c3x-vs-float64 agreement and the cycle/memory budget, and
+   write PNG plots and the tables images to the output folder.
 """
 
 from __future__ import annotations
 
+import sys
+import time
+from pathlib import Path
+
 import numpy as np
+from tqdm import tqdm
 
 from dsp.arith import make_arith
+from firmware_model.loader import load_tables
+from firmware_model.target import Target, TargetConfig
+from host import plots
+from host.evaluate import confusion_matrix, evaluate
+from host.exporter import write_image
+from host.features import SETTLE_S, coefficient_names, coefficients
+from host.paper import paper_config, protocol_recordings
+from host.report import confusion_text, percent_table
+from host.train import export, train
 
 __all__ = ["add_parser", "run"]
 
-FORMATS = ("c3x", "ieee32", "q8.24")
-ROUTINES = (("recip", 0.05, 100.0), ("sqrt", 0.01, 100.0), ("exp", -5.0, 4.0),
-            ("sin", -30.0, 30.0), ("cos", -30.0, 30.0))
+RIG = "rotor-kit"
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("demo", help="run the end-to-end demo on the simulated rotor kit",
                        description=__doc__)
-    p.add_argument("--quick", action="store_true", help="smaller run")
+    p.add_argument("--quick", action="store_true", help="one recall restart instead of two")
     p.add_argument("--out", default="rotorfdi-demo", help="output folder (default %(default)s)")
+    p.add_argument("--seed", type=int, default=1, help="simulation seed (default %(default)s)")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
-    n = 200 if args.quick else 2000
-    ref = make_arith("float64")
-    print("Firmware elementary routines vs float64 (max error over the domain; cycles-to-be: counts)")
-    print(f"{'routine':<7} {'domain':<16} " + " ".join(f"{f:>22}" for f in FORMATS))
-    for name, lo, hi in ROUTINES:
-        x = np.linspace(lo, hi, n)
-        cells = []
-        for fmt in FORMATS:
-            ar = make_arith(fmt)
-            words = ar.encode(x)
-            got = np.asarray(ar.to_float(getattr(ar, name)(ar.load(words))), dtype=np.float64)
-            want = getattr(ref, name)(np.asarray(ar.decode(words), dtype=np.float64))
-            rel = name in ("recip", "sqrt", "exp")
-            err = np.max(np.abs(got - want) / (np.abs(want) if rel else 1.0))
-            ops = sum(ar.counts.values())
-            cells.append(f"{err:9.2e} {'rel' if rel else 'abs'} {ops:4d} ops")
-        print(f"{name:<7} [{lo:g}, {hi:g}]".ljust(25) + " ".join(f"{c:>22}" for c in cells))
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    restarts = 1 if args.quick else 2
+    n_cond = 6
+    with tqdm(total=n_cond * (1 + restarts), desc="simulate rotor kit", unit="rec",
+              file=sys.stderr) as bar:
+        training, recall = protocol_recordings(RIG, seed=args.seed, restarts=restarts,
+                                               progress=bar.update)
+    print(f"rotor kit: {len(training)} training records, {len(recall)} recall records of "
+          f"{training[0].n / training[0].fs:g} s at {training[0].fs:g} Hz "
+          f"({len(recall) * 10} diagnosis sets)\n")
+    plots.orbits(training, out / "orbits.png")
+    summary = {}
+    for model in ("ct", "dt"):
+        summary[model] = _case(model, training, recall, out, args.seed)
+    print(f"\nagreement of c3x firmware decisions with the float64 design: "
+          + ", ".join(f"{m.upper()} {s:.1%}" for m, s in summary.items()))
+    print(f"plots and tables in {out}/  ({time.perf_counter() - start:.0f} s)")
     return 0
+
+
+def _case(model: str, training, recall, out: Path, seed: int) -> float:
+    """Train, export, run the c3x firmware and report one model case; returns the agreement."""
+    cfg = paper_config(model)
+    stage = tqdm(total=3, desc=f"{model.upper()}: train", file=sys.stderr)
+    trained = train(training, cfg, seed=seed)
+    image = export(trained, "c3x")
+    write_image(out / f"tables_{model}_c3x.rfdi", image)
+    tables = load_tables(image)
+    stage.update(); stage.set_description(f"{model.upper()}: float64 recall")
+    ev64 = evaluate(tables, recall)
+    stage.update(); stage.set_description(f"{model.upper()}: c3x firmware")
+    target = Target(TargetConfig(clock=60, fmt="c3x", settle_s=SETTLE_S))
+    target.boot(tables)
+    trace = target.run(recall, names=[_name(r) for r in recall])
+    stage.update(); stage.close()
+    labels = tables.network.labels
+    fw_pred = _firmware_predictions(trace, len(recall), ev64)
+    fw_conf = confusion_matrix(ev64.true, fw_pred, labels)
+    agreement = float(np.mean(fw_pred == ev64.predicted))
+    case = "case 1, continuous-time" if model == "ct" else "case 2, discrete-time"
+    print(confusion_text(labels, percent_table(fw_conf),
+                         title=f"{model.upper()} model ({case}): c3x firmware diagnosis, "
+                               f"{len(fw_pred)} sets; rows = result, columns = condition"))
+    print(f"  float64 host recall accuracy {ev64.accuracy:.1%}; c3x firmware decisions equal to "
+          f"float64 in {agreement:.1%}; {trained.network.n_rules} rules on "
+          f"{len(trained.selection.names)} DI-selected features; tables {len(image)} bytes")
+    isr = trace.isr
+    print(f"  C32-60 sample ISR: mean {isr.mean:,.0f}, worst {isr.max:,} of {isr.budget:,} cycles "
+          f"({isr.worst_percent:.1f}% worst load), overruns {isr.overruns}; memory "
+          + ", ".join(f"{r} {w} words" for r, w in trace.memory.items() if w))
+    _plots(model, trained, tables, trace, fw_conf, training, out)
+    return agreement
+
+
+def _name(rec) -> str:
+    return f"{rec.metadata.get('condition')}_r{rec.metadata.get('restart')}"
+
+
+def _firmware_predictions(trace, n_streams: int, ev) -> np.ndarray:
+    """The firmware's window labels in the host evaluation's row order (recording, window)."""
+    by_stream = {s: [] for s in range(n_streams)}
+    for rec in trace.windows:
+        by_stream[rec.stream].append(rec.label)
+    pred = []
+    for s in dict.fromkeys(ev.recording):
+        n = int(np.count_nonzero(ev.recording == s))
+        if len(by_stream[s]) < n:
+            raise RuntimeError(f"firmware produced {len(by_stream[s])} windows for record {s}, "
+                               f"the host {n}")
+        pred += by_stream[s][:n]
+    return np.array(pred)
+
+
+def _plots(model, trained, tables, trace, fw_conf, training, out: Path) -> None:
+    labels = tables.network.labels
+    plots.confusion_heatmap(percent_table(fw_conf), labels, out / f"confusion_{model}.png",
+                            title=f"{model.upper()} model: c3x firmware diagnosis (%)")
+    samples = {c: trained.features.x[trained.features.labels == c] for c in labels}
+    plots.di_densities(samples, trained.features.names, trained.selection.names,
+                       out / f"di_{model}.png")
+    kernels = {k: (s.mean, s.max) for k, s in trace.kernels.items() if s.calls}
+    plots.cycle_budget(kernels, trace.isr.budget, out / f"cycles_{model}.png",
+                       title=f"{model.upper()} firmware on a C32-60: cycles per kernel call")
+    if model == "ct":
+        coef = coefficients(training, tables.config, make_arith("float64"))
+        t = np.arange(coef.shape[0]) / tables.config.fs
+        plots.coefficient_traces(t, coef, list(coefficient_names("ct")),
+                                 [r.metadata["condition"] for r in training],
+                                 out / "coefficients_ct.png",
+                                 title="CT process coefficients per condition (paper Fig. 9)")
