@@ -133,5 +133,5 @@ def _plots(model, trained, tables, trace, fw_conf, training, out: Path) -> None:
         t = np.arange(coef.shape[0]) / tables.config.fs
         plots.coefficient_traces(t, coef, list(coefficient_names("ct")),
                                  [r.metadata["condition"] for r in training],
-                                 out / "coefficients_ct.png",
+                                 out / "coefficients_ct.png", settle_s=SETTLE_S,
                                  title="CT process coefficients per condition (paper Fig. 9)")

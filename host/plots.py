@@ -26,24 +26,36 @@ def _save(fig, path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp.png")
-    fig.savefig(tmp, dpi=110, bbox_inches="tight")
+    fig.savefig(tmp, dpi=110)
     plt.close(fig)
     os.replace(tmp, path)
     return path
 
 
-def coefficient_traces(t, coef, names, conditions, path, *, title="") -> Path:
-    """Each coefficient against time, one line per condition (paper Figs. 9 and 11)."""
-    fig, axes = plt.subplots(len(names), 1, figsize=(9, 2.0 * len(names)), sharex=True)
+def coefficient_traces(t, coef, names, conditions, path, *, settle_s: float = 0.0,
+                       title="") -> Path:
+    """Each coefficient against time, one line per condition (paper Figs. 9 and 11).
+
+    The settling time is shaded and left out of the axis range, so the start-up transient of
+    the estimator does not flatten the traces.
+    """
+    fig, axes = plt.subplots(len(names), 1, figsize=(9, 2.0 * len(names)), sharex=True,
+                             layout="constrained")
+    steady = t >= settle_s
     for a, name in zip(np.atleast_1d(axes), names):
         j = names.index(name)
         for b, cond in enumerate(conditions):
             a.plot(t, coef[:, b, j], lw=0.9, color=_COLOURS[b % 10], label=cond)
+        lo, hi = np.percentile(coef[steady, :, j], [0.5, 99.5])
+        pad = 0.08 * (hi - lo) or 1e-9
+        a.set_ylim(lo - pad, hi + pad)
+        if settle_s > 0:
+            a.axvspan(t[0], settle_s, color="0.85", alpha=0.6, lw=0)
         a.set_ylabel(f"{name} [{_UNITS.get(name, '')}]")
         a.grid(alpha=0.3)
     axes[0].legend(ncol=min(6, len(conditions)), fontsize=8, loc="upper right")
     axes[0].set_title(title or "Estimated process coefficients per condition")
-    axes[-1].set_xlabel("time [s]")
+    axes[-1].set_xlabel("time [s]" + ("  (grey: estimator settling)" if settle_s > 0 else ""))
     return _save(fig, path)
 
 
@@ -52,7 +64,8 @@ def di_densities(samples: dict, names, selected, path, *, max_features: int = 6)
     show = list(selected[:max_features]) or list(names[:max_features])
     cols = min(3, len(show))
     rows = -(-len(show) // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.0 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.4 * cols, 3.2 * rows), squeeze=False,
+                             layout="constrained")
     for a, feat in zip(axes.ravel(), show):
         j = list(names).index(feat)
         lo = min(v[:, j].min() for v in samples.values())
@@ -68,14 +81,16 @@ def di_densities(samples: dict, names, selected, path, *, max_features: int = 6)
         a.set_ylabel("density [1/unit]")
     for a in axes.ravel()[len(show):]:
         a.axis("off")
-    axes[0, 0].legend(fontsize=7)
+    handles, names_ = axes[0, 0].get_legend_handles_labels()
+    fig.legend(handles, names_, loc="outside lower center", ncol=min(6, len(samples)), fontsize=8)
     fig.suptitle("DI method: feature densities per condition, 2σ regions shaded")
     return _save(fig, path)
 
 
 def confusion_heatmap(percent: np.ndarray, labels, path, *, title="") -> Path:
     """Rows = inferred result, columns = true condition, % of each column (paper Tables II-V)."""
-    fig, a = plt.subplots(figsize=(1.1 * len(labels) + 2.5, 1.0 * len(labels) + 1.5))
+    fig, a = plt.subplots(figsize=(1.1 * len(labels) + 2.5, 1.0 * len(labels) + 1.5),
+                          layout="constrained")
     im = a.imshow(percent, cmap="Blues", vmin=0, vmax=100)
     for i in range(len(labels)):
         for j in range(len(labels)):
@@ -95,7 +110,7 @@ def cycle_budget(kernels: dict, budget: int, path, *, title="") -> Path:
     names = list(kernels)
     mean = np.array([kernels[n][0] for n in names], dtype=float)
     worst = np.array([kernels[n][1] for n in names], dtype=float)
-    fig, a = plt.subplots(figsize=(8, 0.45 * len(names) + 1.8))
+    fig, a = plt.subplots(figsize=(8, 0.45 * len(names) + 1.8), layout="constrained")
     y = np.arange(len(names))
     a.barh(y, worst, color="#c9d6ea", label="worst call")
     a.barh(y, mean, color="#3b6ea8", label="mean call")
@@ -113,7 +128,8 @@ def orbits(recs, path, *, seconds: float = 0.4) -> Path:
     """Probe orbit y2 against y1 per condition (the last ``seconds`` of each record)."""
     cols = min(3, len(recs))
     rows = -(-len(recs) // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(3.4 * cols, 3.4 * rows), squeeze=False)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 3.6 * rows), squeeze=False,
+                             layout="constrained")
     for a, rec in zip(axes.ravel(), recs):
         n = int(seconds * rec.fs)
         a.plot(rec.y1[-n:], rec.y2[-n:], lw=0.8, marker=".", ms=2)
