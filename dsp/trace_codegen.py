@@ -31,18 +31,26 @@ import numpy as np
 from numba import njit
 from dsp.c3x import (ldf_st, stf_k, addf_st, subf_st, mpyf_st, negf_st, absf_st, cmpf_st,
                      fix_st, float_st)
-from dsp.trace_exec import _scale2_c3x, _ffix
+from dsp.trace_exec import (_flagged, _fin, _sel, _ffix, _split_c3x, _split_ieee, _scale2_c3x,
+                            _pow2)
 '''
-_C3X_FLAGGED = {"ADD": "addf_st", "SUB": "subf_st", "MUL": "mpyf_st", "NEG": "negf_st",
-                "ABS": "absf_st"}
-_FLOAT_BINARY = {"ADD": "+", "SUB": "-", "MUL": "*"}
-_F64_NATIVE = {"RECIP": "1.0 / {x}", "RSQRT": "1.0 / np.sqrt({x})", "SQRT": "np.sqrt({x})",
-               "SIN": "np.sin({x})", "COS": "np.cos({x})"}
-_INT = {"ISUB": "{x} - {y}", "INEG": "-{x}", "IADD": "{x} + {y}",
-        "BAND": "1 if {x} != 0 and {y} != 0 else 0", "BOR": "1 if {x} != 0 or {y} != 0 else 0",
-        "BNOT": "1 if {x} == 0 else 0"}
-_CHECK = "ov += 0 if math.isfinite({o}) else 1"
-_FLAGS = ("ov += (_st >> 1) & 1", "uf += (_st >> 4) & 1")
+_C3X = {"ADD": "_flagged(addf_st({x}, {y}), ev)", "SUB": "_flagged(subf_st({x}, {y}), ev)",
+        "MUL": "_flagged(mpyf_st({x}, {y}), ev)", "NEG": "_flagged(negf_st({x}), ev)",
+        "ABS": "_flagged(absf_st({x}), ev)", "LOAD": "ldf_st({x})[0]", "STORE": "stf_k({x})",
+        "LT": "(cmpf_st({x}, {y}) >> 3) & 1", "ISZERO": "int((({x} >> 32) & 0xFF) == 0x80)",
+        "FIX": "_flagged(fix_st({x}), ev)", "FLOAT": "float_st({x})[0]",
+        "SCALE2": "_scale2_c3x({x}, {y}, ev)", "SPLIT": "_split_c3x({x})"}
+_IEEE = {"ADD": "_fin({w}({x} + {y}), ev)", "SUB": "_fin({w}({x} - {y}), ev)",
+         "MUL": "_fin({w}({x} * {y}), ev)", "NEG": "-{x}", "ABS": "abs({x})", "LOAD": "{x}",
+         "STORE": "{x}", "LT": "int({x} < {y})", "ISZERO": "int({x} == 0.0)",
+         "FIX": "_ffix(float({x}), ev)", "FLOAT": "{w}({x})",
+         "SCALE2": "_fin({w}({x} * {w}(_pow2({y}))), ev)", "SPLIT": "_split_ieee({x})",
+         "RECIP": "_fin(1.0 / {x}, ev)", "RSQRT": "_fin(1.0 / np.sqrt({x}), ev)",
+         "SQRT": "_fin(np.sqrt({x}), ev)", "SIN": "_fin(np.sin({x}), ev)",
+         "COS": "_fin(np.cos({x}), ev)"}
+_COMMON = {"ISUB": "{x} - {y}", "INEG": "-{x}", "IADD": "{x} + {y}", "IAND": "{x} & {imm}",
+           "BAND": "int({x} != 0) & int({y} != 0)", "BOR": "int({x} != 0) | int({y} != 0)",
+           "BNOT": "int({x} == 0)", "WHERE": "_sel({x}, {y}, {z})"}
 _modules: dict = {}
 
 
@@ -52,46 +60,22 @@ def cache_dir() -> FsPath:
                   or FsPath.home() / ".cache" / "rotorfdi" / "tapes")
 
 
-def _op_lines(fmt: int, name: str, o: str, x: str, y: str, z: str, o2: str, imm: int) -> list:
-    """Source lines of one primitive (fmt 0 c3x, 1 float64, 2 ieee32)."""
-    f = dict(o=o, x=x, y=y, z=z)
-    if name in _INT:
-        return [f"{o} = " + _INT[name].format(**f)]
-    if name == "IAND":
-        return [f"{o} = {x} & {imm}"]
+def _op_line(fmt: int, name: str, outs: list, x: str, y: str, z: str, imm: int) -> str:
+    """The source line of one primitive (fmt 0 c3x, 1 float64, 2 ieee32).
+
+    One expression per op, the primitives' semantics being the small functions of
+    dsp.trace_exec the interpreter calls too; no ``if`` expressions and one name per slot, so
+    the whole step stays one block for numba's passes (they are slow on many blocks x names).
+    """
     if name == "ASH":
-        return [f"{o} = {x} << {imm}" if imm >= 0 else f"{o} = {x} >> {-imm}"]
-    if name == "WHERE":
-        return [f"{o} = {y} if {x} != 0 else {z}"]
-    if fmt == 0:
-        if name in _C3X_FLAGGED:
-            args = f"{x}, {y}" if name in _FLOAT_BINARY else x
-            return [f"{o}, _st = {_C3X_FLAGGED[name]}({args})", *_FLAGS]
-        return {
-            "LOAD": [f"{o} = ldf_st({x})[0]"], "STORE": [f"{o} = stf_k({x})"],
-            "LT": [f"{o} = (cmpf_st({x}, {y}) >> 3) & 1"],
-            "ISZERO": [f"{o} = 1 if (({x} >> 32) & 0xFF) == 0x80 else 0"],
-            "FIX": [f"{o}, _st = fix_st({x})", *_FLAGS], "FLOAT": [f"{o} = float_st({x})[0]"],
-            "SPLIT": [f"_w = stf_k({x})", f"{o} = ldf_st(_w & 0xFFFFFF)[0]",
-                      f"{o2} = (((_w >> 24) & 0xFF) ^ 0x80) - 0x80"],
-            "SCALE2": [f"{o}, _a, _b = _scale2_c3x({x}, {y})", "ov += _a", "uf += _b"],
-        }[name]
-    wrap = "np.float32({})" if fmt == 2 else "{}"
-    if name in _FLOAT_BINARY:
-        return [f"{o} = " + wrap.format(f"{x} {_FLOAT_BINARY[name]} {y}"), _CHECK.format(o=o)]
-    if name in _F64_NATIVE and fmt == 1:
-        return [f"{o} = " + _F64_NATIVE[name].format(x=x), _CHECK.format(o=o)]
-    scale = f"math.ldexp(1.0, min(max({y}, -1074), 1023))"
-    return {
-        "LOAD": [f"{o} = {x}"], "STORE": [f"{o} = {x}"], "NEG": [f"{o} = -{x}"],
-        "ABS": [f"{o} = abs({x})"], "LT": [f"{o} = 1 if {x} < {y} else 0"],
-        "ISZERO": [f"{o} = 1 if {x} == 0.0 else 0"],
-        "FIX": [f"{o}, _a = _ffix(float({x}))", "ov += _a"],
-        "FLOAT": [f"{o} = " + wrap.format(f"float({x})" if fmt == 1 else x)],
-        "SPLIT": [f"_m, _e = math.frexp(float({x}))", f"{o} = " + wrap.format("_m * 2.0"),
-                  f"{o2} = int(_e) - 1"],
-        "SCALE2": [f"{o} = " + wrap.format(f"{x} * " + wrap.format(scale)), _CHECK.format(o=o)],
-    }[name]
+        expr = f"{x} << {imm}" if imm >= 0 else f"{x} >> {-imm}"
+    else:
+        table = _COMMON if name in _COMMON else _C3X if fmt == 0 else _IEEE
+        w = "np.float32" if fmt == 2 else "float" if name == "FLOAT" else ""
+        expr = table[name].format(x=x, y=y, z=z, imm=imm, w=w)
+        if fmt == 2 and name == "SPLIT":
+            return f"{outs[0]}m, {outs[1]} = {expr}\n{outs[0]} = np.float32({outs[0]}m)"
+    return f"{', '.join(outs)} = {expr}"
 
 
 def _const(fmt: int, bits: int) -> str:
@@ -104,17 +88,21 @@ def _const(fmt: int, bits: int) -> str:
 def source(kernel) -> str:
     """The Python source of the generated ``run`` function of ``kernel`` (a CompiledKernel)."""
     fmt, pool = kernel.fmt, kernel.pool
-    names = {"v": lambda s: f"v{s}" if s >= 0 else f"K{-1 - s}",
-             "i": lambda s: f"i{s}" if s >= 0 else str(pool.values["i"][-1 - s])}
+
+    def ref(scope, f, s):
+        if s < 0:
+            return f"K{-1 - s}" if f == "v" else str(pool.values["i"][-1 - s])
+        return scope.get((f, s), f"{f}{s}")
     lines = [f"K{k} = {_const(fmt, bits)}" for k, bits in enumerate(pool.values["v"])]
     lines += ["", "", "@njit(cache=True, nogil=True, error_model='numpy')",
               "def run(st_v, st_i, in_v, in_i, out_v, out_i, runs, events):",
-              "    for b in range(in_v.shape[0]):", "        ov = 0", "        uf = 0"]
+              "    for b in range(in_v.shape[0]):", "        ev = np.zeros(2, np.int64)",
+              "        sv = st_v[b].copy()", "        si = st_i[b].copy()"]
     root = kernel.tree[0][0]
     sv, si = ([root.state_in[n] for n in ns] for ns in kernel.state_names)
-    lines += [f"        v{s} = st_v[b, {j}]" for j, s in enumerate(sv)]
-    lines += [f"        i{s} = st_i[b, {j}]" for j, s in enumerate(si)]
     lines.append("        for k in range(in_v.shape[1]):")
+    lines += [f"            v{s} = sv[{j}]" for j, s in enumerate(sv)]
+    lines += [f"            i{s} = si[{j}]" for j, s in enumerate(si)]
     lines += [f"            v{root.inputs[n]} = in_v[b, k, {j}]"
               for j, n in enumerate(kernel.input_names[0])]
     lines += [f"            i{root.inputs[n]} = in_i[b, k, {j}]"
@@ -122,34 +110,36 @@ def source(kernel) -> str:
     children = {(id(p[0]), p[1]): (path, start) for path, start, p in kernel.tree if p}
     leaf = {id(path): j for j, (path, _, _) in enumerate(kernel.tree)}
 
-    def body(path, start, ind):
+    def body(path, start, ind, scope):
+        """Emit path.ops[start:]; slots it defines get names of its own (one definition each:
+        numba's SSA pass is slow on names defined in several branches)."""
+        tag = f"_{leaf[id(path)]}" if start else ""
         for at in range(start, len(path.ops)):
             name, outs, ins, imm = path.ops[at]
             if name == "GUARD":
                 child, cstart = children[(id(path), at)]
-                lines.append(f"{ind}if {names['i'](ins[0])} != 0:")
-                body(child, cstart, ind + "    ")
+                lines.append(f"{ind}if {ref(scope, 'i', ins[0])} != 0:")
+                body(child, cstart, ind + "    ", dict(scope))
                 lines.append(f"{ind}else:")
                 ind += "    "
                 continue
             out_k, in_k = SIGNATURES[name]
-            args = [names[f](s) for s, f in zip(ins, in_k)] + ["", "", ""]
-            o = [names[f](s) for s, f in zip(outs, out_k)] + [""]
-            lines.extend(ind + t for t in _op_lines(fmt, name, o[0], *args[:3], o[1], imm))
+            args = [ref(scope, f, s) for s, f in zip(ins, in_k)] + ["", "", ""]
+            for s, f in zip(outs, out_k):
+                scope[(f, s)] = f"{f}{s}{tag}"
+            o = [ref(scope, f, s) for s, f in zip(outs, out_k)]
+            lines.extend(ind + line for line in _op_line(fmt, name, o, *args[:3], imm).split("\n"))
         for f, arr, (onames, _) in zip("vi", ("out_v", "out_i"), kernel.output_slots):
-            lines.extend(f"{ind}{arr}[b, k, {j}] = {names[f](path.outputs[n][1])}"
+            lines.extend(f"{ind}{arr}[b, k, {j}] = {ref(scope, f, path.outputs[n][1])}"
                          for j, n in enumerate(onames))
         for f, ns in zip("vi", kernel.state_names):
-            if ns:
-                lhs = ", ".join(names[f](root.state_in[n]) for n in ns)
-                rhs = ", ".join(names[f](path.state_out[n][1]) for n in ns)
-                lines.append(f"{ind}{lhs}, = {rhs},")
+            lines.extend(f"{ind}s{f}[{j}] = {ref(scope, f, path.state_out[n][1])}"
+                         for j, n in enumerate(ns))
         lines.append(f"{ind}runs[b, {leaf[id(path)]}] += 1")
 
-    body(root, 0, " " * 12)
-    lines += [f"        st_v[b, {j}] = v{s}" for j, s in enumerate(sv)]
-    lines += [f"        st_i[b, {j}] = i{s}" for j, s in enumerate(si)]
-    lines += ["        events[b, 0] += ov", "        events[b, 1] += uf", ""]
+    body(root, 0, " " * 12, {})
+    lines += ["        st_v[b] = sv", "        st_i[b] = si", "        events[b, 0] += ev[0]",
+              "        events[b, 1] += ev[1]", ""]
     return _HEADER + "\n\n" + "\n".join(lines)
 
 

@@ -211,45 +211,71 @@ def compile_step(step, fmt, state_spec: dict, input_spec: dict) -> CompiledKerne
 assert list(OPS.values()) == list(range(30)) and list(OPS)[_END] == "END"
 
 
+# ---- the primitives' semantics, shared by the interpreter and the generated code ------------
 @njit(cache=True, nogil=True)
-def _ffix(x):
-    """FIX of the IEEE formats: (floor saturated to int32, NaN -> 0; 1 if it saturated)."""
-    f = np.floor(x)
-    over = 1 if f > _I32_MAX or f < _I32_MIN else 0
-    if math.isnan(f):
-        return 0, over
-    return int(min(max(f, _I32_MIN), _I32_MAX)), over
-
-
-@njit(cache=True, nogil=True)
-def _fin(r, ev):
-    if not math.isfinite(r):
-        ev[0] += 1
+def _flagged(r_st, ev):
+    """The result of a ``dsp.c3x.*_st`` kernel; its V and UF status bits counted into ev."""
+    r, st = r_st
+    ev[0] += (st >> 1) & 1               # ST_V
+    ev[1] += (st >> 4) & 1               # ST_UF
     return r
 
 
 @njit(cache=True, nogil=True)
-def _flags(st, ev):
-    if st & c3x.ST_V:
-        ev[0] += 1
-    if st & c3x.ST_UF:
-        ev[1] += 1
+def _fin(r, ev):
+    """An IEEE result; a non-finite one counted as overflow (as _IeeeArith._finite)."""
+    ev[0] += 1 - int(math.isfinite(r))
+    return r
 
 
 @njit(cache=True, nogil=True)
-def _scale2_c3x(a, n):
-    """C3xArith.scale2 -> (r, overflows, underflows): MPYF by the word n << 24, saturating
-    n > 127, flushing n < -127."""
+def _sel(c, a, b):
+    """a where c else b (LDFcond)."""
+    return a if c != 0 else b
+
+
+@njit(cache=True, nogil=True)
+def _ffix(x, ev):
+    """FIX of the IEEE formats: floor saturated to int32 (counted), NaN -> 0."""
+    f = np.floor(x)
+    ev[0] += int(f > _I32_MAX or f < _I32_MIN)
+    if math.isnan(f):
+        return 0
+    return int(min(max(f, _I32_MIN), _I32_MAX))
+
+
+@njit(cache=True, nogil=True)
+def _split_c3x(a):
+    """C3xArith.split_exp: (m, e) from the stored single (PUSHF; POP; ASH; AND; PUSH; POPF)."""
+    w = c3x.stf_k(a)
+    return c3x.ldf_st(w & 0xFFFFFF)[0], (((w >> 24) & 0xFF) ^ 0x80) - 0x80
+
+
+@njit(cache=True, nogil=True)
+def _split_ieee(x):
+    """_IeeeArith.split_exp: (m, e), m = 2 frexp mantissa (exact in either precision)."""
+    m, e = math.frexp(float(x))
+    return m * 2.0, int(e) - 1
+
+
+@njit(cache=True, nogil=True)
+def _scale2_c3x(a, n, ev):
+    """C3xArith.scale2: MPYF by the word n << 24, saturating n > 127, flushing n < -127."""
     word = 0x80000000 if n < -127 else (min(max(n, -127), 127) & 0xFF) << 24
-    r, st = c3x.mpyf_st(a, c3x.ldf_st(word)[0])
-    ov, uf = (st >> 1) & 1, (st >> 4) & 1
+    r = _flagged(c3x.mpyf_st(a, c3x.ldf_st(word)[0]), ev)
     if ((a >> 32) & 0xFF) != 0x80:
         if n > 127:
-            ov += 1
+            ev[0] += 1
             r = c3x.SAT_NEG if a & 0x80000000 else c3x.SAT_POS
         elif n < -127:
-            uf += 1
-    return r, ov, uf
+            ev[1] += 1
+    return r
+
+
+@njit(cache=True, nogil=True)
+def _pow2(n):
+    """2**n as _IeeeArith.scale2 builds it (n clipped to the float64 range)."""
+    return math.ldexp(1.0, min(max(n, -1074), 1023))
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -275,27 +301,21 @@ def _run(fmt, tape, v0, i0, sv, si, st_v, st_i, inv, ini, in_v, in_i, lsv, lsi, 
                 pc += 1
                 if op == _MUL:
                     if fmt == 0:
-                        r, st = c3x.mpyf_st(v[x], v[y])
-                        _flags(st, ev)
-                        v[o] = r
+                        v[o] = _flagged(c3x.mpyf_st(v[x], v[y]), ev)
                     elif fmt == 1:
                         vf[o] = _fin(vf[x] * vf[y], ev)
                     else:
                         vf[o] = _fin(np.float32(vf[x]) * np.float32(vf[y]), ev)
                 elif op == _ADD:
                     if fmt == 0:
-                        r, st = c3x.addf_st(v[x], v[y])
-                        _flags(st, ev)
-                        v[o] = r
+                        v[o] = _flagged(c3x.addf_st(v[x], v[y]), ev)
                     elif fmt == 1:
                         vf[o] = _fin(vf[x] + vf[y], ev)
                     else:
                         vf[o] = _fin(np.float32(vf[x]) + np.float32(vf[y]), ev)
                 elif op == _SUB:
                     if fmt == 0:
-                        r, st = c3x.subf_st(v[x], v[y])
-                        _flags(st, ev)
-                        v[o] = r
+                        v[o] = _flagged(c3x.subf_st(v[x], v[y]), ev)
                     elif fmt == 1:
                         vf[o] = _fin(vf[x] - vf[y], ev)
                     else:
@@ -305,12 +325,11 @@ def _run(fmt, tape, v0, i0, sv, si, st_v, st_i, inv, ini, in_v, in_i, lsv, lsi, 
                 elif op == _STORE:
                     v[o] = c3x.stf_k(v[x]) if fmt == 0 else v[x]
                 elif op == _WHERE:
-                    v[o] = v[y] if iv[x] != 0 else v[z]
+                    v[o] = _sel(iv[x], v[y], v[z])
                 elif op == _NEG or op == _ABS:
                     if fmt == 0:
-                        r, st = c3x.negf_st(v[x]) if op == _NEG else c3x.absf_st(v[x])
-                        _flags(st, ev)
-                        v[o] = r
+                        v[o] = _flagged(c3x.negf_st(v[x]) if op == _NEG else c3x.absf_st(v[x]),
+                                        ev)
                     else:
                         vf[o] = -vf[x] if op == _NEG else abs(vf[x])
                 elif op == _LT:
@@ -325,12 +344,9 @@ def _run(fmt, tape, v0, i0, sv, si, st_v, st_i, inv, ini, in_v, in_i, lsv, lsi, 
                         iv[o] = 1 if vf[x] == 0.0 else 0
                 elif op == _FIX:
                     if fmt == 0:
-                        r, st = c3x.fix_st(v[x])
-                        _flags(st, ev)
-                        iv[o] = r
+                        iv[o] = _flagged(c3x.fix_st(v[x]), ev)
                     else:
-                        iv[o], over = _ffix(vf[x])
-                        ev[0] += over
+                        iv[o] = _ffix(vf[x], ev)
                 elif op == _FLOAT:
                     if fmt == 0:
                         v[o] = c3x.float_st(iv[x])[0]
@@ -340,24 +356,17 @@ def _run(fmt, tape, v0, i0, sv, si, st_v, st_i, inv, ini, in_v, in_i, lsv, lsi, 
                         vf[o] = np.float32(iv[x])
                 elif op == _SPLIT:
                     if fmt == 0:
-                        w = c3x.stf_k(v[x])
-                        v[o] = c3x.ldf_st(w & 0xFFFFFF)[0]
-                        iv[tape[pc - 1, 5]] = (((w >> 24) & 0xFF) ^ 0x80) - 0x80
+                        v[o], iv[tape[pc - 1, 5]] = _split_c3x(v[x])
                     else:
-                        m, e = math.frexp(vf[x])
-                        vf[o] = m * 2.0
-                        iv[tape[pc - 1, 5]] = e - 1
+                        vf[o], iv[tape[pc - 1, 5]] = _split_ieee(vf[x])
                 elif op == _SCALE2:
                     n = iv[y]
                     if fmt == 0:
-                        v[o], over, under = _scale2_c3x(v[x], n)
-                        ev[0] += over
-                        ev[1] += under
+                        v[o] = _scale2_c3x(v[x], n, ev)
                     elif fmt == 1:
-                        vf[o] = _fin(vf[x] * math.ldexp(1.0, min(max(n, -1074), 1023)), ev)
+                        vf[o] = _fin(vf[x] * _pow2(n), ev)
                     else:
-                        p = np.float32(math.ldexp(1.0, min(max(n, -1074), 1023)))
-                        vf[o] = _fin(np.float32(vf[x]) * p, ev)
+                        vf[o] = _fin(np.float32(vf[x]) * np.float32(_pow2(n)), ev)
                 elif op == _RECIP:
                     vf[o] = _fin(1.0 / vf[x], ev)
                 elif op == _RSQRT:
