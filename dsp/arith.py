@@ -60,6 +60,13 @@ class Arith:
         """acc + a*b: MPYF then ADDF (on the C3x the pair issues as MPYF3||ADDF3)."""
         return self.add(acc, self.mul(a, b))
 
+    def rnd(self, a):
+        """Round a register to the memory word's precision before a store (c3x RND).
+
+        The identity where registers already hold memory precision (float64, ieee32, fixed).
+        """
+        return a
+
     def gt(self, a, b):
         """a > b, by the same CMPF as ``lt`` with the operands swapped."""
         return self.lt(b, a)

@@ -91,6 +91,10 @@ class C3xArith(Arith):
     def abs(self, a):
         return self._flagged("ABSF", c3x.absf, a)
 
+    def rnd(self, a):
+        """RND: nearest single, ties toward +inf, so the next STF loses nothing [TI §5.8]."""
+        return self._flagged("RND", c3x.rnd, a)
+
     def lt(self, a, b):
         """a < b from the N flag of CMPF a - b (saturating, so no wrap-around)."""
         self.count("CMPF")

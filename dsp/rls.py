@@ -32,6 +32,10 @@ Register / memory schedule of :func:`rls_step` (C3x; d = len(psi))
     phase 3 (6 registers): r = 1/den, eps, 1/lam, g_i, product, trace accumulator.
     With lam = 1 the 1/lam multiplies are not executed; without ``trace_max`` neither is the
     trace (d-1 ADDF).
+    theta and P are rounded (``ar.rnd``: the C3x RND instruction) before each store: a
+    truncating STF biases every entry of the recursion the same way and P drifts out of
+    positive definiteness; rounding to nearest removes the bias for one cycle per word
+    (c3x-vs-float64 CT feature error 0.012 -> 0.005 relative on the rotor kit, docs/results.md).
 """
 
 from __future__ import annotations
@@ -176,14 +180,14 @@ def _update(state: RlsState, h: list, r, eps, lam: float, ar, with_trace: bool):
     theta, p, trace = [], list(state.p), None
     for i in range(d):
         g = ar.mul(ar.load(h[i]), r)
-        theta.append(ar.store(ar.mac(ar.load(state.theta[i]), g, eps)))
+        theta.append(ar.store(ar.rnd(ar.mac(ar.load(state.theta[i]), g, eps))))
         for j in range(i, d):
             s = _slot(d, i, j)
             v = ar.sub(ar.load(p[s]), ar.mul(g, ar.load(h[j])))
             v = v if inv_lam is None else ar.mul(v, inv_lam)
             if with_trace and i == j:
                 trace = v if trace is None else ar.add(trace, v)
-            p[s] = ar.store(v)
+            p[s] = ar.store(ar.rnd(v))
     state.theta, state.p = theta, p
     return trace
 
