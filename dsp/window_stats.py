@@ -3,7 +3,8 @@
 The DI method and the decision windows summarise each estimated quantity (paper section II) by
 its mean and standard deviation over N samples.  Welford's update avoids the catastrophic
 cancellation of sum(x^2) - N mean^2 and needs O(1) memory: per stream two words (mean, S) and
-one integer count.  S is the running *mean* square deviation M2/n (West's weighted form), not
+one integer count; both words are rounded (C3x RND) before they are stored, so the
+truncating STF does not bias the running sums.  S is the running *mean* square deviation M2/n (West's weighted form), not
 M2 itself, so it stays within the data's variance range instead of growing N-fold -- that is
 what lets a fixed-point word hold it.  Windows are consecutive blocks of N samples (tumbling):
 after the N-th sample :func:`window_finish` gives (mean, std) and the state restarts.
@@ -17,7 +18,7 @@ after the N-th sample :func:`window_finish` gives (mean, std) and the state rest
 Register / memory schedule of :func:`window_step` (C3x)
     memory: mean, S (words), n (integer word); registers: x, d, 1/n, mean, S -- plus recip's
     own temporaries while only x is live; no spills.  Per call: ADDI, FLOAT, recip, 3 LDF,
-    3 MPYF, 2 ADDF, 3 SUBF, 2 STF.  window_finish: MPYF, CMPF, LDFcond, sqrt, STF.
+    3 MPYF, 2 ADDF, 3 SUBF, 2 RND, 2 STF.  window_finish: MPYF, CMPF, LDFcond, sqrt, STF.
 """
 
 from __future__ import annotations
@@ -75,10 +76,10 @@ def window_step(state: WindowState, x, *, ar) -> WindowState:
     inv_n = ar.recip(ar.float_(state.n))
     xv, mean = ar.load(x), ar.load(state.mean)
     d = ar.sub(xv, mean)
-    mean = ar.mac(mean, d, inv_n)
+    mean = ar.rnd(ar.mac(mean, d, inv_n))           # RND before STF: no one-sided drift
     state.mean = ar.store(mean)
     s = ar.load(state.s)
-    state.s = ar.store(ar.mac(s, ar.sub(ar.mul(d, ar.sub(xv, mean)), s), inv_n))
+    state.s = ar.store(ar.rnd(ar.mac(s, ar.sub(ar.mul(d, ar.sub(xv, mean)), s), inv_n)))
     return state
 
 
