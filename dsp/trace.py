@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import copy
 from collections import Counter
+from types import FunctionType
 
 import numpy as np
 
@@ -38,7 +39,7 @@ __all__ = ["TraceError", "Sym", "TracingArith", "Path", "trace_paths", "OPS", "S
 # opcode: (result kinds, operand kinds); kinds: v = value/word, i = integer/condition
 SIGNATURES = {
     "LOAD": ("v", "v"), "STORE": ("v", "v"), "ADD": ("v", "vv"), "SUB": ("v", "vv"),
-    "MUL": ("v", "vv"), "NEG": ("v", "v"), "ABS": ("v", "v"), "LT": ("i", "vv"),
+    "MUL": ("v", "vv"), "NEG": ("v", "v"), "ABS": ("v", "v"), "RND": ("v", "v"), "LT": ("i", "vv"),
     "ISZERO": ("i", "v"), "WHERE": ("v", "ivv"), "FIX": ("i", "v"), "FLOAT": ("v", "i"),
     "SPLIT": ("vi", "v"), "SCALE2": ("v", "vi"),
     "RECIP": ("v", "v"), "RSQRT": ("v", "v"), "SQRT": ("v", "v"), "EXP": ("v", "v"),
@@ -230,6 +231,11 @@ class TracingArith(Arith):
             if getattr(cls, m) is not getattr(Arith, m):
                 raise TraceError(f"{cls.__name__} overrides {m}: give it an opcode first")
         self._native = {m for m in ELEMENTARY if getattr(cls, m) is not getattr(Arith, m)}
+        own = set(vars(TracingArith))
+        for klass in cls.__mro__[:cls.__mro__.index(Arith)]:
+            for m, f in vars(klass).items():
+                if isinstance(f, FunctionType) and not m.startswith("_") and m not in own:
+                    raise TraceError(f"{klass.__name__}.{m} has no opcode: teach dsp.trace it")
         self._scratch = copy.deepcopy(self._target)
         self._mixes: dict = {}
 
@@ -293,6 +299,11 @@ class TracingArith(Arith):
 
     def abs(self, a):
         return self._op("ABS", "abs", (a,))
+
+    def rnd(self, a):
+        if type(self._target).rnd is Arith.rnd:
+            return Arith.rnd(self, a)                # the target's identity, as it is
+        return self._op("RND", "rnd", (a,))
 
     def lt(self, a, b):
         return self._op("LT", "lt", (a, b), "bool")

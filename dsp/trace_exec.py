@@ -29,7 +29,6 @@ __all__ = ["compile_step", "CompiledKernel", "RunResult", "FORMATS"]
 
 FORMATS = ("c3x", "float64", "ieee32")
 _I32_MIN, _I32_MAX = -(2 ** 31), 2 ** 31 - 1
-_DBL_MAX = float(np.finfo(np.float64).max)
 
 
 class RunResult:
@@ -205,10 +204,10 @@ def compile_step(step, fmt, state_spec: dict, input_spec: dict) -> CompiledKerne
 # ---------------------------------------------------------------------------------------------
 # the interpreter
 
-(_LOAD, _STORE, _ADD, _SUB, _MUL, _NEG, _ABS, _LT, _ISZERO, _WHERE, _FIX, _FLOAT, _SPLIT,
+(_LOAD, _STORE, _ADD, _SUB, _MUL, _NEG, _ABS, _RND, _LT, _ISZERO, _WHERE, _FIX, _FLOAT, _SPLIT,
  _SCALE2, _RECIP, _RSQRT, _SQRT, _EXP, _SIN, _COS, _IAND, _ISUB, _INEG, _ASH, _BAND, _BOR, _BNOT,
- _IADD, _GUARD, _END) = range(30)
-assert list(OPS.values()) == list(range(30)) and list(OPS)[_END] == "END"
+ _IADD, _GUARD, _END) = range(31)
+assert list(OPS)[_RND] == "RND" and list(OPS)[_END] == "END" and len(OPS) == 31
 
 
 # ---- the primitives' semantics, shared by the interpreter and the generated code ------------
@@ -332,6 +331,8 @@ def _run(fmt, tape, v0, i0, sv, si, st_v, st_i, inv, ini, in_v, in_i, lsv, lsi, 
                                         ev)
                     else:
                         vf[o] = -vf[x] if op == _NEG else abs(vf[x])
+                elif op == _RND:                         # c3x only (identity elsewhere)
+                    v[o] = _flagged(c3x.rnd_st(v[x]), ev)
                 elif op == _LT:
                     if fmt == 0:
                         iv[o] = 1 if c3x.cmpf_st(v[x], v[y]) & c3x.ST_N else 0

@@ -15,7 +15,7 @@ from dsp.trace import TraceError
 from dsp.trace_exec import compile_step
 
 FORMATS = ("c3x", "float64", "ieee32")
-ENGINES = ("interp",)
+ENGINES = ("interp",)          # the generated engine: test_codegen_matches_counting_path
 K = 240
 
 
@@ -158,6 +158,16 @@ def test_elementary_and_events(fmt):
     assert res.events["underflow"] > 0 or fmt != "c3x"
 
 
+@pytest.mark.parametrize("case, fmt", [
+    ("svf", "c3x"), ("svf", "float64"), ("svf", "ieee32"), ("rls", "c3x"), ("rls", "ieee32"),
+    ("keyphasor", "c3x"), ("zoo", "c3x"), ("zoo", "ieee32")])
+def test_codegen_matches_counting_path(case, fmt):
+    """The generated straight-line engine (compiled once per tape, cached on disk)."""
+    make = {"svf": lambda: _svf_case(fmt, 0), "rls": lambda: _rls_case(fmt, 0, 45.0),
+            "keyphasor": lambda: _keyphasor_case(fmt, 0), "zoo": lambda: _zoo_case(fmt, 3)}
+    _check(fmt, *make[case](), engines=("codegen", "interp"))
+
+
 def test_batch_streams_match_single_streams():
     step, spec, ins_spec, inputs = _rls_case("c3x", 0, 45.0)
     ck = compile_step(step, "c3x", spec, ins_spec)
@@ -246,3 +256,13 @@ def test_unsupported_format_and_float64_exp():
     with pytest.raises(TraceError, match="EXP"):
         compile_step(lambda ar, s, x: (s, {"e": ar.exp(ar.load(x["a"]))}), "float64", {},
                      {"a": "word"})
+
+
+def test_a_primitive_the_tracer_does_not_know_is_refused():
+    from dsp.arith_c3x import C3xArith
+
+    class Extended(C3xArith):
+        def fma(self, a, b, c):
+            return self.add(self.mul(a, b), c)
+    with pytest.raises(TraceError, match="fma has no opcode"):
+        compile_step(lambda ar, s, x: (s, {}), Extended(), {}, {"a": "word"})
