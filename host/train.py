@@ -19,6 +19,7 @@ from host.exporter import export_tables
 from host.features import SETTLE_S, FeatureSet, extract
 from host.recording import Recording
 from host.scaling import fit_scaling
+from host.sim.rigs import CONDITIONS
 from host.sonfin.train import TrainingReport, train_sonfin
 
 __all__ = ["Trained", "training_hop", "train", "export"]
@@ -54,7 +55,8 @@ def train(recs: list[Recording], cfg: FdiConfig, *, seed: int = 0,
           per_condition: int = SAMPLES_PER_CONDITION, epochs: int = 10,
           di_shift: float = 0.2, di_sigma: float = 2.0) -> Trained:
     """Run the training stage on labelled recordings (one or more per condition)."""
-    labels = tuple(dict.fromkeys(r.metadata.get("condition", "unknown") for r in recs))
+    found = dict.fromkeys(r.metadata.get("condition", "unknown") for r in recs)
+    labels = tuple([c for c in CONDITIONS if c in found] + [c for c in found if c not in CONDITIONS])
     if "normal" not in labels or len(labels) < 2:
         raise ValueError(f"training needs 'normal' and at least one fault; got {list(labels)}")
     hop = training_hop(min(r.n for r in recs), cfg, per_condition=per_condition)
