@@ -76,6 +76,9 @@ class BootStatus:
 def boot(image: bytes, *, path: str | None = None) -> BootStatus:
     """Load and validate a network-tables image (firmware_model.loader checks).
 
+    The image's ``n_features`` must be the count this firmware's pipeline gives for the
+    image's model case (10 for CT, 24 for DT), or the selection could index past it.
+
     Parameters
     ----------
     image : bytes
@@ -84,7 +87,9 @@ def boot(image: bytes, *, path: str | None = None) -> BootStatus:
         The file it came from, named in the reason.
     """
     try:
-        return BootStatus(True, None, load_tables(image))
+        tables = load_tables(image)
+        want = 2 * (_CT_COEF if tables.config.model == "ct" else _DT_COEF)
+        return BootStatus(True, None, load_tables(image, n_features=want))
     except TableError as exc:
         return BootStatus(False, str(exc.with_path(path) if path else exc), None)
 
