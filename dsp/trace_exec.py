@@ -1,12 +1,13 @@
 """The compiled executor of traced tapes (dsp.trace): one numba interpreter for every format.
 
-:func:`compile_step` traces a kernel step (all its paths), flattens the paths into one tape --
-an int64 table ``(op, out, a, b, c, out2)`` with GUARD jumps and one END per path -- and lowers
-each value opcode to its format's variant (c3x: the ``dsp.c3x.*_st`` kernels with their status
-bits; float64; ieee32: float32 arithmetic, round to nearest-even).  :meth:`CompiledKernel.run`
-loops over streams, samples and the tape in compiled code, carrying the state slots from one
-sample to the next.  Values of float formats travel as their float64 bit patterns in the same
-int64 slot file, so one interpreter (compiled once, cached) serves all formats.
+:func:`compile_step` traces a kernel step (all its paths) and flattens the paths into one tape --
+an int64 table ``(op, out, a, b, c, out2)`` with GUARD jumps and one END per path.
+:meth:`CompiledKernel.run` loops over streams, samples and the tape in compiled code, carrying
+the state slots from one sample to the next; each opcode runs its format's semantics (c3x: the
+``dsp.c3x.*_st`` kernels with their status bits; float64; ieee32: float32 arithmetic, round to
+nearest-even), written once below as small numba functions that the generated engine
+(dsp.trace_codegen) calls too.  Values of float formats travel as their float64 bit patterns in
+the int64 slot file, so one interpreter (compiled once, cached) serves every tape and format.
 
 Counts are the tape's: each END carries its path's static counts, the interpreter counts how
 often each path ran per stream.  Events (V / UF flags, IEEE overflow to non-finite) are counted
@@ -175,7 +176,8 @@ class CompiledKernel:
         for names, arr in zip(self._state[2], files):
             for j, n in enumerate(names):
                 col = np.ascontiguousarray(arr[:, j])
-                final[n] = col.reshape(batch) if batch else col[0].item()
+                final[n] = col.reshape(batch) if batch else \
+                    col[0].item() if col.dtype.kind == "i" else col[0]   # np.float32 stays
         return RunResult(outputs, final, self.path_counts, runs, events)
 
 
