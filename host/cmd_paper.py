@@ -51,7 +51,7 @@ def run_protocol(rig: str, model: str, seed: int, *, quiet: bool = False) -> dic
     stages.update(); stages.close()
     result = {"rig": rig, "model": model, "trained": trained, "tables": tables,
               "float64": ev64, "c3x": evc3x, "training": training, "recall": recall}
-    if model == "ct":
+    if model == "ct" and rig == "rotor-kit":          # the paper's Table I is the kit's
         result["table1"] = table1_signs(extract(training + recall, cfg))
     return result
 
