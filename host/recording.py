@@ -189,11 +189,15 @@ def _columns(lines: list[str], i: int, path: Path) -> list[int]:
 
 def _parse_rows(lines, first, cols, fs, t0, path):
     """Parse and validate the data rows; returns (y1, y2, pulse times)."""
-    if lines and lines[-1] == "":
+    ended = bool(lines) and lines[-1] == ""
+    if ended:
         lines = lines[:-1]
     n = len(lines) - first
     if n <= 0:
         raise RecordingError(path, "no data rows", line=first + 1)
+    if not ended:       # a cut inside the last field can still parse: refuse it
+        raise RecordingError(path, "last row has no line end (truncated file)",
+                             line=len(lines))
     y = np.empty((2, n))
     pulses = []
     width = max(cols) + 1
