@@ -62,12 +62,12 @@ def measure(n: int = 200_000, rounds: int = 3) -> dict:
         t = time.perf_counter()
         ck = chain_fast.ct_kernel(_CFG, fmt)
         words = _words(fmt, n)
-        ck.run({k: v[:2] for k, v in words.items()})                  # compile (or load) once
+        ck.run({k: v[:2] for k, v in words.items()}, engine="codegen")   # compile or load
         prepare = time.perf_counter() - t
         ck.run({k: v[:2] for k, v in words.items()}, engine="interp")
         short = {k: v[: n // 10] for k, v in words.items()}
         results[fmt] = {
-            "samples_per_s": _best(lambda: ck.run(words), n, rounds),
+            "samples_per_s": _best(lambda: ck.run(words, engine="codegen"), n, rounds),
             "interp_samples_per_s": _best(lambda: ck.run(short, engine="interp"), n // 10, rounds),
             "counting_samples_per_s": _counting_rate(fmt, 300),
             "prepare_s": prepare,

@@ -142,19 +142,19 @@ def _chain_run(rec, cfg, ar, engine, init, kernel, flat, rebuild, dim):
 
 
 def ct_run(rec: dict, cfg: chain.CtConfig, *, ar: Arith,
-           engine: str = "codegen") -> tuple[dict, np.ndarray]:
+           engine: str = "auto") -> tuple[dict, np.ndarray]:
     """As dsp.chain.ct_run, compiled: (state, theta (K, 2, 4, *batch)); engine as
     :meth:`CompiledKernel.run`."""
     return _chain_run(rec, cfg, ar, engine, chain.ct_init, ct_kernel, _ct_flat, _ct_from, rm.CT_DIM)
 
 
 def dt_run(rec: dict, cfg: chain.DtConfig, *, ar: Arith,
-           engine: str = "codegen") -> tuple[dict, np.ndarray]:
+           engine: str = "auto") -> tuple[dict, np.ndarray]:
     """As dsp.chain.dt_run, compiled: (state, theta (K, 2, 6, *batch))."""
     return _chain_run(rec, cfg, ar, engine, chain.dt_init, dt_kernel, _dt_flat, _dt_from, rm.DT_DIM)
 
 
-def keyphasor_run(pulse, delta, *, fs: float, ar: Arith, engine: str = "codegen") -> dict:
+def keyphasor_run(pulse, delta, *, fs: float, ar: Arith, engine: str = "auto") -> dict:
     """As dsp.keyphasor.keyphasor_run, compiled: float64 phi, dphi, ddphi; bool valid, lost."""
     pulse, delta = np.asarray(pulse, dtype=bool), np.asarray(delta, dtype=np.float64)
     if pulse.shape != delta.shape:

@@ -26,9 +26,10 @@ from dsp import c3x
 from dsp.arith import Arith, make_arith
 from dsp.trace import OPS, SIGNATURES, TraceError, trace_paths
 
-__all__ = ["compile_step", "CompiledKernel", "RunResult", "FORMATS"]
+__all__ = ["compile_step", "CompiledKernel", "RunResult", "FORMATS", "AUTO_CODEGEN_SAMPLES"]
 
 FORMATS = ("c3x", "float64", "ieee32")
+AUTO_CODEGEN_SAMPLES = 2_000_000      # samples x streams from which 'auto' compiles the tape
 _I32_MIN, _I32_MAX = -(2 ** 31), 2 ** 31 - 1
 
 
@@ -125,11 +126,13 @@ class CompiledKernel:
     def _bits(self, a: np.ndarray) -> np.ndarray:
         return a if self.fmt == 0 else np.ascontiguousarray(a, np.float64).view(np.int64)
 
-    def run(self, inputs: dict, state: dict | None = None, *, engine: str = "codegen") -> RunResult:
+    def run(self, inputs: dict, state: dict | None = None, *, engine: str = "auto") -> RunResult:
         """Run over ``inputs`` {name: (K, *batch) words/flags}; ``state`` {name: words} or the
         spec's initial words.  ``engine``: 'codegen' (straight-line code generated from the
-        tape, dsp.trace_codegen) or 'interp' (the tape interpreter).  Returns outputs
-        (K, *batch), the final state and the counts."""
+        tape, dsp.trace_codegen), 'interp' (the tape interpreter) or 'auto': codegen when its
+        machine code is cached or the run has ``AUTO_CODEGEN_SAMPLES`` samples or more (its
+        first compile costs tens of seconds), else interp.  Returns outputs (K, *batch), the
+        final state and the counts."""
         first = np.asarray(inputs[next(iter(self.input_spec))])
         k_len, batch = first.shape[0], first.shape[1:]
         b = int(np.prod(batch, dtype=np.int64))
@@ -152,6 +155,10 @@ class CompiledKernel:
         out_i = np.zeros((b, k_len, len(oi_names)), np.int64)
         runs = np.zeros((b, len(self.paths)), np.int64)
         events = np.zeros((b, 2), np.int64)
+        if engine == "auto":
+            from dsp.trace_codegen import is_cached
+            engine = "codegen" if k_len * b >= AUTO_CODEGEN_SAMPLES or is_cached(self) \
+                else "interp"
         if engine == "codegen":
             from dsp.trace_codegen import generated
             generated(self)(files[0], files[1], ins[0], ins[1], out_v, out_i, runs, events)
@@ -164,7 +171,7 @@ class CompiledKernel:
             files[0], out_v = (x if self.fmt == 0 else x.view(np.float64).astype(self.v_dtype)
                                for x in (st_v, bits_out))
         else:
-            raise ValueError(f"engine must be 'codegen' or 'interp', got {engine!r}")
+            raise ValueError(f"engine must be 'auto', 'codegen' or 'interp', got {engine!r}")
         outputs = {}
         for names, arr in ((ov_names, out_v), (oi_names, out_i)):
             for j, n in enumerate(names):
