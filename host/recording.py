@@ -124,10 +124,15 @@ def read_recording(path: str | Path, *, allow_clipped: bool = True) -> Recording
     """
     path = Path(path)
     try:
-        with open(path, encoding="utf-8") as fh:
-            lines = fh.read().split("\n")
-    except (OSError, UnicodeDecodeError) as exc:
+        raw = path.read_bytes()
+    except OSError as exc:
         raise RecordingError(path, f"cannot read: {exc}") from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise RecordingError(path, f"not UTF-8 text (byte 0x{raw[exc.start]:02x})",
+                             line=raw.count(b"\n", 0, exc.start) + 1) from None
+    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")  # as text mode
     meta, start = _parse_header(lines, path)
     fs, t0, scale = _header_numbers(meta, path)
     cols = _columns(lines, start, path)
