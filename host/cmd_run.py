@@ -8,24 +8,35 @@ the recordings (equal lengths as one batch of streams) and prints per-window dia
 summary: decisions, cycles per kernel, worst sample period against the budget, overruns,
 memory per region, events.  ``--out`` streams the diagnosis log as JSON lines, flushed per
 window, into ``LOG.jsonl.part``, renamed to LOG.jsonl when the run is whole (an interrupted
-run keeps the part file).  ``--check`` also runs the float64 firmware and reports the fraction
+run keeps the part file; SIGINT or SIGTERM stops the run, reports how many samples and
+windows it got through, exits 130 / 143).  ``--check`` also runs the float64 firmware and reports the fraction
 of windows with the same decision, listing each disagreement with its float64 score margin.
 ``--json`` prints one JSON object on stdout; progress goes to stderr.
+
+Degraded inputs are flagged in ``input_flags`` (docs/reliability.md): a recording whose header
+declares ADC samples clipped at acquisition, a keyphasor with fewer than three pulses (speed and
+angle never valid: every window is diagnosed without them), and each keyphasor gap longer than
+1.5 revolutions (the firmware's dropout rule) with the decision windows it overlaps.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import signal
 import sys
+import threading
 from dataclasses import replace
 from pathlib import Path
 
 from tqdm import tqdm
 
+import numpy as np
+
 from firmware_model.memmap import POLICIES
 from firmware_model.target import Target, TargetConfig
 
+from .errors import RecordingError
 from .recording import read_recording
 
 __all__ = ["add_parser", "run", "summary"]
@@ -70,8 +81,14 @@ def run(args) -> int:
         return 1
     recs = [read_recording(p) for p in args.recordings]
     names = [str(p) for p in args.recordings]
+    for rec, name in zip(recs, names):
+        rec.metadata.setdefault("path", name)       # errors from the target name the file
     trace = _replay(target, recs, names, args)
+    if isinstance(trace, int):
+        return trace
     out = summary(trace)
+    out["input_flags"] = [f for rec, name in zip(recs, names)
+                          for f in input_flags(rec, name, status.tables.config, args.settle)]
     if args.check:
         ref = Target(replace(config, fmt="float64"))
         ref.boot(status.tables)
@@ -83,21 +100,82 @@ def run(args) -> int:
     return 0
 
 
+class _Stopped(KeyboardInterrupt):
+    """SIGTERM, raised where the run is, so the log is closed as on Ctrl-C."""
+
+
+def _on_sigterm(signum, frame):
+    raise _Stopped()
+
+
 def _replay(target: Target, recs, names, args):
+    """The trace, or the exit code (130 SIGINT, 143 SIGTERM) of an interrupted run."""
     steps = sum({len(r.y1) for r in recs})
     log = _Log(args.out, names) if args.out else None
-    with tqdm(total=steps, desc=f"run {target.config.fmt or 'tables format'}", unit="sample",
-              file=sys.stderr, disable=None) as bar:
-        try:
-            trace = target.run(recs, names=names, progress=bar.update,
-                               on_record=None if log is None else log.write)
-        except BaseException:
-            if log is not None:
-                log.close(whole=False)
-            raise
+    windows = [0]
+
+    def record(rec):
+        windows[0] += 1
+        if log is not None:
+            log.write(rec)
+
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if main else None
+    try:
+        with tqdm(total=steps, desc=f"run {target.config.fmt or 'tables format'}",
+                  unit="sample", file=sys.stderr, disable=None) as bar:
+            try:
+                trace = target.run(recs, names=names, progress=bar.update, on_record=record)
+            except BaseException as exc:
+                if log is not None:
+                    log.close(whole=False)
+                if not isinstance(exc, KeyboardInterrupt):
+                    raise
+                kept = f", kept in {log.part}" if log is not None else ""
+                sig = "SIGTERM" if isinstance(exc, _Stopped) else "SIGINT"
+                print(f"rotorfdi run: interrupted ({sig}) after {bar.n} of {steps} sample "
+                      f"periods, {windows[0]} windows{kept}", file=sys.stderr)
+                return 143 if isinstance(exc, _Stopped) else 130
+    finally:
+        if main:
+            signal.signal(signal.SIGTERM, previous)
     if log is not None:
         log.close(whole=True)
     return trace
+
+
+def input_flags(rec, name: str, fdi, settle_s: float) -> list[dict]:
+    """Degraded-mode flags of one recording (see the module docstring)."""
+    flags = []
+    for key in ("adc_clipped_y1", "adc_clipped_y2"):
+        text = str(rec.metadata.get(key, "0")).strip() or "0"
+        if not text.isdigit():
+            raise RecordingError(name, f"{text[:20]!r} is not a sample count", field=key)
+        n = int(text)
+        if n > 0:
+            flags.append({"recording": name, "flag": "adc_clipped_at_acquisition",
+                          "field": key, "samples": n})
+    kp = np.asarray(rec.keyphasor, dtype=float)
+    if kp.size < 3:
+        flags.append({"recording": name, "flag": "keyphasor_never_valid", "pulses": int(kp.size),
+                      "detail": "speed and shaft angle never valid: every window diagnosed "
+                                "without the forcing terms"})
+        return flags
+    t_end = rec.t0 + (rec.n - 1) / rec.fs
+    period = np.diff(kp)
+    gaps = [(s, e, p) for s, e, p in zip(kp[1:-1], kp[2:], period[:-1]) if e - s > 1.5 * p]
+    if t_end - kp[-1] > 1.5 * period[-1]:
+        gaps.append((kp[-1], t_end, period[-1]))
+    settle, window = int(round(settle_s * fdi.fs)), fdi.window
+    last = (rec.n - settle) // window - 1
+    for s, e, p in gaps:
+        k0 = int(np.ceil((s + 1.5 * p - rec.t0) * rec.fs))
+        k1 = int(np.floor((e - rec.t0) * rec.fs))
+        w0, w1 = max(0, (k0 - settle) // window), min(last, (k1 - settle) // window)
+        flags.append({"recording": name, "flag": "keyphasor_lost",
+                      "t_from": round(float(s + 1.5 * p), 9), "t_to": round(float(e), 9),
+                      "windows": [int(w0), int(w1)] if w0 <= w1 else []})
+    return flags
 
 
 class _Log:
@@ -183,6 +261,9 @@ def _print_text(out: dict) -> None:
     m = out["memory"]
     print(f"memory words: RAM0 {m['ram0_words']}/256, RAM1 {m['ram1_words']}/256, "
           f"external {m['external_words']}")
+    for f in out.get("input_flags", []):
+        detail = ", ".join(f"{k} {v}" for k, v in f.items() if k not in ("recording", "flag"))
+        print(f"DEGRADED {f['recording']}: {f['flag']} ({detail})")
     events = {k: v for k, v in out["events"].items() if v}
     print("events: " + (", ".join(f"{k} {v}" for k, v in sorted(events.items())) or "none"))
     if "agreement_with_float64" in out:
