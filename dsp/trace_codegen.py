@@ -18,6 +18,7 @@ import hashlib
 import importlib.util
 import os
 import sys
+import tempfile
 from pathlib import Path as FsPath
 
 import numpy as np
@@ -57,9 +58,17 @@ _modules: dict = {}
 
 
 def cache_dir() -> FsPath:
-    """Where generated sources (and numba's cache of them) live."""
-    return FsPath(os.environ.get("ROTORFDI_CACHE")
-                  or FsPath.home() / ".cache" / "rotorfdi" / "tapes")
+    """Where generated sources (and numba's cache of them) live: $ROTORFDI_CACHE, else
+    ~/.cache/rotorfdi/tapes, else (not writable) the system temp directory."""
+    for d in (os.environ.get("ROTORFDI_CACHE"), FsPath.home() / ".cache" / "rotorfdi" / "tapes"):
+        if d:
+            try:
+                FsPath(d).mkdir(parents=True, exist_ok=True)
+            except OSError:
+                continue
+            if os.access(d, os.W_OK):
+                return FsPath(d)
+    return FsPath(tempfile.gettempdir()) / "rotorfdi-tapes"
 
 
 def _op_line(fmt: int, name: str, outs: list, x: str, y: str, z: str, imm: int) -> str:
@@ -162,7 +171,7 @@ def generated(kernel):
     if key not in _modules:
         path = cache_dir() / f"tape_{key}.py"
         if not path.exists():
-            path.parent.mkdir(parents=True, exist_ok=True)
+            path.parent.mkdir(parents=True, exist_ok=True)      # (the temp-dir fallback)
             tmp = path.with_suffix(f".{os.getpid()}.tmp")
             tmp.write_text(src)
             os.replace(tmp, path)
