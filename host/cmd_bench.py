@@ -10,7 +10,8 @@ import sys
 
 __all__ = ["add_parser", "run", "main"]
 
-SUITES = {"formats": "benchmarks.formats", "kernels": "benchmarks.kernels", "sim": "benchmarks.sim"}
+SUITES = {"formats": "benchmarks.formats", "kernels": "benchmarks.kernels", "sim": "benchmarks.sim",
+          "firmware": "benchmarks.firmware"}
 
 
 def add_parser(sub) -> None:
