@@ -9,8 +9,9 @@ summary: decisions, cycles per kernel, worst sample period against the budget, o
 memory per region, events.  ``--out`` streams the diagnosis log as JSON lines, flushed per
 window, into ``LOG.jsonl.part``, renamed to LOG.jsonl when the run is whole (an interrupted
 run keeps the part file; SIGINT or SIGTERM stops the run, reports how many samples and
-windows it got through, exits 130 / 143).  ``--check`` also runs the float64 firmware and reports the fraction
-of windows with the same decision, listing each disagreement with its float64 score margin.
+windows it got through, exits 130 / 143).  ``--check`` also runs the float64 firmware and
+reports the fraction of windows with the same decision, listing each disagreement with its
+float64 score margin.
 ``--json`` prints one JSON object on stdout; progress goes to stderr.
 
 Degraded inputs are flagged in ``input_flags`` (docs/reliability.md): a recording whose header
@@ -112,20 +113,14 @@ def _replay(target: Target, recs, names, args):
     """The trace, or the exit code (130 SIGINT, 143 SIGTERM) of an interrupted run."""
     steps = sum({len(r.y1) for r in recs})
     log = _Log(args.out, names) if args.out else None
-    windows = [0]
-
-    def record(rec):
-        windows[0] += 1
-        if log is not None:
-            log.write(rec)
-
     main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if main else None
     try:
         with tqdm(total=steps, desc=f"run {target.config.fmt or 'tables format'}",
                   unit="sample", file=sys.stderr, disable=None) as bar:
+            got = _Progress(bar, log)
             try:
-                trace = target.run(recs, names=names, progress=bar.update, on_record=record)
+                trace = target.run(recs, names=names, progress=got.step, on_record=got.record)
             except BaseException as exc:
                 if log is not None:
                     log.close(whole=False)
@@ -133,8 +128,8 @@ def _replay(target: Target, recs, names, args):
                     raise
                 kept = f", kept in {log.part}" if log is not None else ""
                 sig = "SIGTERM" if isinstance(exc, _Stopped) else "SIGINT"
-                print(f"rotorfdi run: interrupted ({sig}) after {bar.n} of {steps} sample "
-                      f"periods, {windows[0]} windows{kept}", file=sys.stderr)
+                print(f"rotorfdi run: interrupted ({sig}) after {got.periods} of {steps} sample "
+                      f"periods, {got.windows} windows{kept}", file=sys.stderr)
                 return 143 if isinstance(exc, _Stopped) else 130
     finally:
         if main:
@@ -142,6 +137,22 @@ def _replay(target: Target, recs, names, args):
     if log is not None:
         log.close(whole=True)
     return trace
+
+
+class _Progress:
+    """How far a run got: sample periods done, windows delivered (logged first, if logging)."""
+
+    def __init__(self, bar, log) -> None:
+        self.bar, self.log, self.periods, self.windows = bar, log, 0, 0
+
+    def step(self, n: int) -> None:
+        self.periods += n
+        self.bar.update(n)
+
+    def record(self, rec) -> None:
+        if self.log is not None:
+            self.log.write(rec)
+        self.windows += 1
 
 
 def input_flags(rec, name: str, fdi, settle_s: float) -> list[dict]:
