@@ -142,7 +142,10 @@ def read_recording(path: str | Path, *, allow_clipped: bool = True) -> Recording
                                                  if k not in _RESERVED})
     if not allow_clipped:
         for key in ("adc_clipped_y1", "adc_clipped_y2"):
-            if int(meta.get(key, "0") or 0) > 0:
+            count = meta.get(key, "0") or "0"
+            if not (count.isascii() and count.isdigit()):
+                raise RecordingError(path, f"{count[:20]!r} is not a sample count", field=key)
+            if int(count) > 0:
                 raise RecordingError(path, "recording has clipped ADC samples", field=key)
     return rec
 
