@@ -160,7 +160,7 @@ def input_flags(rec, name: str, fdi, settle_s: float) -> list[dict]:
     flags = []
     for key in ("adc_clipped_y1", "adc_clipped_y2"):
         text = str(rec.metadata.get(key, "0")).strip() or "0"
-        if not text.isdigit():
+        if not (text.isascii() and text.isdigit()):
             raise RecordingError(name, f"{text[:20]!r} is not a sample count", field=key)
         n = int(text)
         if n > 0:
