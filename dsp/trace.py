@@ -54,7 +54,7 @@ _COMPOUND = ("mac", "gt", "div")
 
 
 class TraceError(TypeError):
-    """A kernel did something a fixed tape cannot hold (a Python branch on data, numpy on values)."""
+    """A kernel did what a fixed tape cannot hold (a Python branch on data, numpy on values)."""
 
 
 class Sym:
@@ -98,7 +98,7 @@ class Sym:
     __radd__ = __add__
 
     def __array__(self, dtype=None, copy=None):
-        """A dummy scalar of the target's word dtype, so shape/dtype validation (check_words) passes."""
+        """A dummy scalar of the target's word dtype: shape/dtype checks (check_words) pass."""
         return np.zeros((), dtype=dtype or self.rec.word_dtype)
 
     def __array_ufunc__(self, ufunc, method, *inputs, **kwargs):
