@@ -29,6 +29,8 @@ import math
 
 import numpy as np
 from numba import njit, vectorize
+from numba.cpython.unsafe.numbers import leading_zeros
+from numba.extending import overload
 
 __all__ = [
     # status bits
@@ -110,15 +112,18 @@ def _pack(m, e):
     return ((e & 0xFF) << 32) | f
 
 
-@njit(**_JIT)
 def _bitlen(t):
-    """Bit length of t >= 0 (t < 2**64), by binary search."""
-    n = 0
-    for k in (32, 16, 8, 4, 2, 1):
-        if t >> k:
-            t >>= k
-            n += k
-    return n + t
+    """Bit length of t >= 0 (t < 2**63); Python's int.bit_length outside compiled code."""
+    return int(t).bit_length()
+
+
+@overload(_bitlen, jit_options=_JIT)
+def _bitlen_compiled(t):
+    """In compiled code: 64 - count-leading-zeros, branch-free (LZCNT/BSR) instead of a search
+    whose data-dependent branches mispredict; the Python path above is its cross-check."""
+    def impl(t):
+        return 64 - leading_zeros(t)
+    return impl
 
 
 @njit(**_JIT)
