@@ -11,7 +11,7 @@ import sys
 __all__ = ["add_parser", "run", "main"]
 
 SUITES = {"formats": "benchmarks.formats", "kernels": "benchmarks.kernels", "sim": "benchmarks.sim",
-          "firmware": "benchmarks.firmware"}
+          "firmware": "benchmarks.firmware", "fast": "benchmarks.fast"}
 
 
 def add_parser(sub) -> None:

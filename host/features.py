@@ -1,7 +1,9 @@
 """Feature pipeline: recordings -> keyphasor -> SVF/RLS chain -> process coefficients -> window stats.
 
 The same dsp kernels the firmware runs (dsp.keyphasor, dsp.chain, dsp.rotor_models,
-dsp.window_stats), in whatever number format is given -- float64 for training, c3x to see what
+dsp.window_stats) -- the chain and keyphasor through their compiled trace (dsp.chain_fast:
+the same bits and counts as the counting path, tests/test_trace.py) -- in whatever number
+format is given -- float64 for training, c3x to see what
 the chip would compute.  Recordings of equal length run as one batch of streams.
 
 Per-sample coefficients (paper Table I / section I):
@@ -21,8 +23,7 @@ import numpy as np
 
 from dsp import rotor_models as rm
 from dsp.arith import Arith, make_arith
-from dsp.chain import ct_run, dt_run
-from dsp.keyphasor import keyphasor_run
+from dsp.chain_fast import ct_run, dt_run, keyphasor_run
 from dsp.window_stats import window_run
 from firmware_model.program import chain_config
 from firmware_model.tables import FdiConfig
