@@ -96,14 +96,7 @@ def ct_run(rec: dict, cfg: CtConfig, *, ar) -> tuple[dict, np.ndarray]:
 
     Returns (state, theta history (K, 2, 4, *batch) as float64 decodes).
     """
-    rec = _scaled(_check_record(rec), cfg.speed_unit)
-    k_len, batch = rec["y1"].shape[0], rec["y1"].shape[1:]
-    st = ct_init(cfg, ar=ar, batch=batch)
-    hist = np.empty((k_len, 2, rm.CT_DIM) + batch)
-    for k in range(k_len):
-        ct_step(st, {n: ar.encode(rec[n][k]) for n in _INPUTS}, ar=ar)
-        hist[k] = [[ar.decode(w) for w in r.theta] for r in st["rls"]]
-    return st, hist
+    return _run(rec, cfg, ct_init, ct_step, rm.CT_DIM, ar)
 
 
 def dt_init(cfg: DtConfig, *, ar, batch: tuple = ()) -> dict:
@@ -136,12 +129,17 @@ def dt_step(st: dict, x: dict, *, ar) -> dict:
 
 def dt_run(rec: dict, cfg: DtConfig, *, ar) -> tuple[dict, np.ndarray]:
     """Run the DT chain ``cfg`` over a record in ``ar``; returns (state, theta (K, 2, 6, ...))."""
+    return _run(rec, cfg, dt_init, dt_step, rm.DT_DIM, ar)
+
+
+def _run(rec: dict, cfg, init, step, dim: int, ar) -> tuple[dict, np.ndarray]:
+    """The sample loop of both chains: encode the inputs, step, decode theta."""
     rec = _scaled(_check_record(rec), cfg.speed_unit)
     k_len, batch = rec["y1"].shape[0], rec["y1"].shape[1:]
-    st = dt_init(cfg, ar=ar, batch=batch)
-    hist = np.empty((k_len, 2, rm.DT_DIM) + batch)
+    st = init(cfg, ar=ar, batch=batch)
+    hist = np.empty((k_len, 2, dim) + batch)
     for k in range(k_len):
-        dt_step(st, {n: ar.encode(rec[n][k]) for n in _INPUTS}, ar=ar)
+        step(st, {n: ar.encode(rec[n][k]) for n in _INPUTS}, ar=ar)
         hist[k] = [[ar.decode(w) for w in r.theta] for r in st["rls"]]
     return st, hist
 
