@@ -268,8 +268,8 @@ def main() -> None:
     (HERE / "good_tables.bin").write_bytes(good)
     recs, tabs = recordings(text, _simulated("rec_other_rate.csv", fs=400.0)), tables(good)
     for name, (body, _, _) in recs.items():
-        (HERE / f"{name}.csv").write_bytes(body.encode("utf-8", "surrogateescape")
-                                           if name != "rec_binary" else body.encode("latin-1"))
+        (HERE / f"{name}.csv").write_bytes(body.encode("latin-1" if name == "rec_binary"
+                                                       else "utf-8"))
     for name, (image, _, _) in tabs.items():
         (HERE / f"{name}.bin").write_bytes(image)
     (HERE / "manifest.json").write_text(json.dumps(manifest(recs, tabs), indent=1) + "\n",
