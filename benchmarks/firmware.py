@@ -23,7 +23,8 @@ CONDITIONS = ("normal", "imbalance", "misalignment", "looseness", "disturbance",
 
 
 def measure(seconds: float = 4.0, formats=("float64", "c3x")) -> dict:
-    """Samples/s and real-time factor of Target.run for 1 and 6 streams per format."""
+    """Samples/s and real-time factor of Target.run per format: one stream at the top level,
+    six streams under ``batch6``; ``ratio`` = c3x / float64 real-time factor (one stream)."""
     cfg = paper_config("ct")
     training = [simulate("rotor-kit", c, seconds=SETTLE_S + 6.0, seed=3) for c in CONDITIONS]
     tables = load_tables(export(train(training, cfg, seed=0, epochs=3), "c3x"))
@@ -31,7 +32,7 @@ def measure(seconds: float = 4.0, formats=("float64", "c3x")) -> dict:
     out = {}
     for fmt in formats:
         entry = {}
-        for batch in (1, len(recs)):
+        for batch in (len(recs), 1):
             target = Target(TargetConfig(fmt=fmt, settle_s=SETTLE_S))
             target.boot(tables)
             target.run(recs[:batch])                       # warm-up: JIT and caches
@@ -39,14 +40,16 @@ def measure(seconds: float = 4.0, formats=("float64", "c3x")) -> dict:
             trace = target.run(recs[:batch])
             wall = time.perf_counter() - start
             samples = trace.samples * batch
-            entry[f"batch{batch}"] = {"samples_per_s": samples / wall,
-                                      "realtime_factor": samples / recs[0].fs / wall,
-                                      "mean_period_cycles": trace.isr.mean}
+            row = {"samples_per_s": samples / wall,
+                   "realtime_factor": samples / recs[0].fs / wall,
+                   "mean_period_cycles": trace.isr.mean, "worst_period_cycles": trace.isr.max,
+                   "budget_cycles": trace.isr.budget}
+            if batch == 1:
+                entry.update(row)
+            else:
+                entry[f"batch{batch}"] = row
         out[fmt] = entry
-    base = out[formats[0]]
-    for fmt in formats[1:]:
-        out[fmt]["ratio_to_" + formats[0]] = {
-            k: out[fmt][k]["samples_per_s"] / base[k]["samples_per_s"] for k in base}
+    out["ratio"] = out["c3x"]["realtime_factor"] / out["float64"]["realtime_factor"]
     return out
 
 
@@ -55,9 +58,10 @@ def main(json: bool = False) -> dict:
     res = measure()
     if not json:
         print(f"{'format':<8} {'streams':>7} {'samples/s':>12} {'x real time':>12} {'cycles/period':>14}")
-        for fmt, entry in res.items():
-            for key, row in entry.items():
-                if key.startswith("batch"):
-                    print(f"{fmt:<8} {key[5:]:>7} {row['samples_per_s']:>12,.0f} "
-                          f"{row['realtime_factor']:>12.2f} {row['mean_period_cycles']:>14,.0f}")
+        for fmt in ("float64", "c3x"):
+            many = len(CONDITIONS)
+            for streams, row in ((1, res[fmt]), (many, res[fmt][f"batch{many}"])):
+                print(f"{fmt:<8} {streams:>7} {row['samples_per_s']:>12,.0f} "
+                      f"{row['realtime_factor']:>12.2f} {row['mean_period_cycles']:>14,.0f}")
+        print(f"c3x / float64 real-time factor (one stream): {res['ratio']:.2f}")
     return res

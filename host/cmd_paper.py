@@ -30,16 +30,21 @@ def add_parser(sub) -> None:
     p.add_argument("--rig", choices=("rotor-kit", "fan"), default="rotor-kit")
     p.add_argument("--model", choices=("ct", "dt"), default="ct")
     p.add_argument("--seed", type=int, default=1, help="simulation seed (default %(default)s)")
+    p.add_argument("--restarts", type=int, default=5,
+                   help="recall restarts (the paper: 5; fewer for a quick look)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(run=run)
 
 
-def run_protocol(rig: str, model: str, seed: int, *, quiet: bool = False) -> dict:
+def run_protocol(rig: str, model: str, seed: int, *, restarts: int = 5,
+                 quiet: bool = False) -> dict:
     """Run the whole protocol; returns the result object (also used by the demo)."""
     cfg = paper_config(model)
     n_cond = len(PAPER_TABLES[(rig, model)][0])
-    with tqdm(total=6 * n_cond, desc="simulate", unit="rec", disable=quiet, file=sys.stderr) as bar:
-        training, recall = protocol_recordings(rig, seed=seed, progress=bar.update)
+    with tqdm(total=(1 + restarts) * n_cond, desc="simulate", unit="rec", disable=quiet,
+              file=sys.stderr) as bar:
+        training, recall = protocol_recordings(rig, seed=seed, restarts=restarts,
+                                               progress=bar.update)
     stages = tqdm(total=4, desc="train", disable=quiet, file=sys.stderr)
     trained = train(training, cfg, seed=seed)
     stages.update(); stages.set_description("export")
@@ -57,7 +62,10 @@ def run_protocol(rig: str, model: str, seed: int, *, quiet: bool = False) -> dic
 
 
 def run(args) -> int:
-    res = run_protocol(args.rig, args.model, args.seed, quiet=args.json)
+    if args.restarts < 1:
+        print("rotorfdi paper: error: --restarts must be at least 1", file=sys.stderr)
+        return 2
+    res = run_protocol(args.rig, args.model, args.seed, restarts=args.restarts, quiet=args.json)
     labels, paper, paper_avg = PAPER_TABLES[(args.rig, args.model)]
     ev, evc = res["float64"], res["c3x"]
     ours = percent_table(_reorder(ev, labels))
@@ -65,7 +73,7 @@ def run(args) -> int:
     t1 = res.get("table1")
     if args.json:
         out = {"accuracy": ev.accuracy, "confusion": ours.round(1).tolist(), "labels": list(labels),
-               "paper_accuracy": paper_avg / 100.0, "agreement_with_float64": agreement,
+               "paper_accuracy": round(paper_avg / 100.0, 4), "agreement_with_float64": agreement,
                "c3x_accuracy": evc.accuracy,
                "table1_agreement": None if t1 is None else {"agreeing": t1.agreeing, "cells": t1.cells}}
         json.dump(out, sys.stdout)

@@ -14,12 +14,15 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from firmware_model.loader import load_tables
 from host import plots
 from host.di import render_di_table
 from host.exporter import write_image
+from host.evaluate import confusion_matrix, recall_features
 from host.features import default_config
 from host.inputs import read_recordings
 from host.sonfin.train import render_training_report
+from host.report import percent_table
 from host.train import export, train
 
 __all__ = ["add_parser", "run"]
@@ -59,11 +62,11 @@ def run(args) -> int:
           f"{rep.elapsed_s:.1f} s")
     print(f"wrote {args.out} ({len(image)} bytes, {args.fmt})")
     if args.report:
-        _report(args.report, trained)
+        _report(args.report, trained, load_tables(image))
     return 0
 
 
-def _report(folder: Path, trained) -> None:
+def _report(folder: Path, trained, tables) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "di.txt").write_text(render_di_table(trained.di) + "\n", encoding="utf-8")
     (folder / "training.txt").write_text(render_training_report(trained.report) + "\n",
@@ -71,4 +74,8 @@ def _report(folder: Path, trained) -> None:
     feats = trained.features
     samples = {c: feats.x[feats.labels == c] for c in trained.labels}
     plots.di_densities(samples, feats.names, trained.selection.names, folder / "di.png")
-    print(f"reports in {folder}/ (di.txt, training.txt, di.png)")
+    _, predicted = recall_features(tables, feats)
+    conf = confusion_matrix(feats.labels, predicted, trained.labels)
+    plots.confusion_heatmap(percent_table(conf), trained.labels, folder / "confusion_training.png",
+                            title="Training windows recalled through the exported tables (%)")
+    print(f"reports in {folder}/ (di.txt, training.txt, di.png, confusion_training.png)")
