@@ -94,3 +94,14 @@ def test_e2e_recording_at_another_rate_than_the_tables_is_refused(tmp_path):
         lines = [ln for ln in r.stderr.splitlines() if ln.strip() and "%|" not in ln]
         assert r.returncode == 1 and len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
         assert "slow.csv" in lines[0] and "sample rate" in lines[0]
+
+
+def test_e2e_bench_formats_json_is_one_object_with_ratios():
+    r = rotorfdi("bench", "formats", "--json")
+    assert r.returncode == 0, r.stderr[-2000:]
+    out = json.loads(r.stdout)
+    res = out["results"]
+    assert {"float64", "c3x", "q8.24", "ieee32"} <= set(res)
+    assert res["c3x"]["compiled"] > 1e6                   # compiled C3x ops/s, measured
+    assert res["c3x"]["ratio_to_float64"]["batch"] == pytest.approx(
+        res["c3x"]["batch"] / res["float64"]["batch"])
