@@ -17,7 +17,9 @@ Two measurements, float64 firmware, the CT tables of tests/data/bad/good_tables.
   converts them all to ADC codes and pulse latches up front, and keeps every DiagnosisRecord
   in ``RunTrace.windows``), so
 * **whole**: ``Target.run`` on one in-memory recording of each length, in a forked child per
-  length; the child's peak RSS growth over its start is reported, with bytes per sample.
+  length: the bytes it holds per sample (the recording and the staged inputs, counted with
+  ``nbytes``) and per window record (``sys.getsizeof`` of the record and its contents), and
+  RSS / peak RSS before and after the run (the simulator's own peak comes before the run).
 
 Samples/s are the counting path's (one Python call per primitive); the 24 h figures are
 extrapolations from the measured slopes, labelled as such.
@@ -33,7 +35,7 @@ import platform
 import resource
 import sys
 import time
-from dataclasses import replace
+from dataclasses import fields, replace
 from pathlib import Path
 
 import numpy as np
@@ -57,8 +59,8 @@ def rss_mb() -> float:
 
 
 def peak_mb() -> float:
-    """Peak resident set size of this process so far, MB (ru_maxrss is in kB on Linux)."""
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1e3
+    """Peak resident set size of this process so far, MB (ru_maxrss is in KiB on Linux)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 / 1e6
 
 
 def signal_chunks(seconds: float, *, segment_s: float = SEGMENT_S, seed: int = 0):
@@ -109,19 +111,39 @@ def streaming(checkpoints_min, fmt: str = "float64") -> list[dict]:
 
 
 def _whole_child(minutes: float, fmt: str, queue) -> None:
-    base = peak_mb(), rss_mb()
     parts = list(signal_chunks(minutes * 60.0))
     rec = Recording(0.0, parts[0].fs, np.concatenate([p.y1 for p in parts]),
                     np.concatenate([p.y2 for p in parts]),
                     np.concatenate([p.keyphasor for p in parts]), dict(parts[0].metadata))
     del parts
+    target = _target(fmt)
+    staged = _Run(target, target.tables.config, [rec], ("whole",), None, None)._inputs([rec])
+    held = rec.y1.nbytes + rec.y2.nbytes + sum(a.nbytes for a in staged)
+    del staged
+    before, peak_before = rss_mb(), peak_mb()
     start = time.perf_counter()
-    trace = _target(fmt).run([rec])
+    trace = target.run([rec])
     wall = time.perf_counter() - start
     queue.put({"signal_min": minutes, "samples": rec.n, "windows": len(trace.windows),
-               "rss_growth_mb": round(rss_mb() - base[1], 1),
-               "peak_growth_mb": round(peak_mb() - max(base), 1),
+               "input_bytes_per_sample": round(held / rec.n, 1),
+               "record_bytes": _deep_size(trace.windows[-1]),
+               "rss_before_run_mb": round(before, 1), "rss_after_run_mb": round(rss_mb(), 1),
+               "peak_before_run_mb": round(peak_before, 1),
+               "peak_after_run_mb": round(peak_mb(), 1),
                "wall_s": round(wall, 1), "samples_per_s": round(rec.n / wall, 1)})
+
+
+def _deep_size(record) -> int:
+    """Bytes of a DiagnosisRecord with its tuples and numbers (the label string is shared)."""
+    size = sys.getsizeof(record) + sys.getsizeof(getattr(record, "__dict__", {}))
+    for f in fields(record):
+        v = getattr(record, f.name)
+        if isinstance(v, str):
+            continue
+        size += sys.getsizeof(v)
+        if isinstance(v, tuple):
+            size += sum(sys.getsizeof(x) for x in v)
+    return size
 
 
 def whole(lengths_min, fmt: str = "float64") -> list[dict]:
@@ -144,7 +166,7 @@ def _slope_mb_per_h(rows, key: str) -> float:
 
 def measure(minutes=(1, 5, 10), whole_min=(1, 3), fmt: str = "float64") -> dict:
     """Both measurements and their honest extrapolations to 24 h of 200 Hz signal."""
-    stream = streaming(minutes, fmt)
+    stream = streaming(minutes, fmt) if minutes else []
     runs = whole(whole_min, fmt) if whole_min else []
     out = {"machine": {"python": platform.python_version(), "cpu": platform.processor()
                        or platform.machine(), "cpus": os.cpu_count(),
@@ -152,17 +174,17 @@ def measure(minutes=(1, 5, 10), whole_min=(1, 3), fmt: str = "float64") -> dict:
            "format": fmt, "streaming": stream, "whole": runs}
     warm = stream[1:] if len(stream) > 2 else stream
     slope = _slope_mb_per_h(warm, "rss_mb") if len(warm) > 1 else None
-    rate = stream[-1]["samples_per_s"]
+    rate = (stream or runs)[-1]["samples_per_s"]
     out["extrapolated_24h"] = {
         "streaming_rss_slope_mb_per_h": None if slope is None else round(slope, 2),
         "streaming_rss_mb": None if slope is None else round(
             stream[-1]["rss_mb"] + slope * (24.0 - stream[-1]["signal_min"] / 60.0), 1),
         "counting_path_wall_h": round(DAY_S * 200.0 / rate / 3600.0, 1)}
-    if len(runs) > 1:
-        per = (runs[-1]["peak_growth_mb"] - runs[0]["peak_growth_mb"]) * 1e6 / (
-            runs[-1]["samples"] - runs[0]["samples"])
-        out["extrapolated_24h"].update(whole_bytes_per_sample=round(per, 1),
-                                       whole_peak_gb=round(per * DAY_S * 200.0 / 1e9, 2))
+    if runs:
+        r = runs[-1]
+        day, per_window = DAY_S * 200.0, r["samples"] / r["windows"]
+        held = r["input_bytes_per_sample"] * day + r["record_bytes"] * day / per_window
+        out["extrapolated_24h"]["whole_held_gb"] = round(held / 1e9, 2)
     return out
 
 
@@ -178,8 +200,11 @@ def main(json: bool = False, minutes=(1, 5, 10), whole_min=(1, 3)) -> dict:
                   f"{r['rss_mb']:7.1f} MB  peak {r['peak_rss_mb']:7.1f} MB  "
                   f"{r['samples_per_s']:8.1f} samples/s")
         for r in res["whole"]:
-            print(f"  Target.run whole {r['signal_min']:g} min: peak +{r['peak_growth_mb']} MB,"
-                  f" {r['samples_per_s']} samples/s")
+            print(f"  Target.run whole {r['signal_min']:g} min: holds "
+                  f"{r['input_bytes_per_sample']} B/sample of inputs + {r['record_bytes']} B "
+                  f"per window record; RSS {r['rss_before_run_mb']} -> {r['rss_after_run_mb']} "
+                  f"MB, peak {r['peak_before_run_mb']} -> {r['peak_after_run_mb']} MB, "
+                  f"{r['samples_per_s']} samples/s")
         print("extrapolated to 24 h: " + ", ".join(f"{k} {v}" for k, v in
                                                   res["extrapolated_24h"].items()))
     return res
