@@ -34,7 +34,7 @@ from firmware_model.errors import (TableConfigError, TableFormatError, TableLimi
 __all__ = [
     "MAGIC", "VERSION", "HEADER_BYTES", "DIR_ENTRY_BYTES", "CRC_OFFSET", "MAX_FEATURES",
     "MAX_INPUTS", "MAX_MF", "MAX_RULES", "MAX_OUTPUTS", "MAX_NAME_BYTES", "MAX_WINDOW",
-    "MAX_SVF_ORDER", "MAX_ALARM_LATCH", "FORMAT_KINDS", "MODELS", "FORCINGS", "SVF_METHODS",
+    "MAX_SVF_ORDER", "MAX_ALARM_LATCH", "LAM_MIN", "FORMAT_KINDS", "MODELS", "FORCINGS", "SVF_METHODS",
     "VALUE", "INT", "BITS", "STRINGS", "SECTIONS", "Section", "HEADER_FIELDS", "Header",
     "FdiConfig", "FeatureSelection", "InputScaling", "format_fields",
     "format_name", "words_per_value", "values_to_words", "words_to_values", "fixed_words",
@@ -57,6 +57,7 @@ MAX_NAME_BYTES = 64      # UTF-8 bytes of one feature name or label
 MAX_WINDOW = 1 << 20     # samples per decision window
 MAX_SVF_ORDER = 8
 MAX_ALARM_LATCH = 1000   # consecutive fault windows before the alarm latches
+LAM_MIN = 0.1            # forgetting factor floor (exclusive): nonsense below, P / lam overflows
 
 FORMAT_KINDS = ("float64", "ieee32", "c3x", "fixed")
 MODELS = ("ct", "dt")
@@ -418,7 +419,9 @@ def _check_numbers(c: FdiConfig) -> None:
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
             err = TableLimitError if name == "n_features" else TableConfigError
             raise err(name, f"{v!r}, expected an integer in {lo}..{hi}")
-    floats = (("fs", 0.0, np.inf), ("svf_cutoff", 0.0, np.inf), ("lam", 0.0, 1.0),
+    # lam > LAM_MIN: an RLS memory 1/(1 - lam) near one sample estimates nothing, and a tiny
+    # lam (e.g. 4.9e-150) makes P / lam overflow float64 at the first sample (docs/reliability.md).
+    floats = (("fs", 0.0, np.inf), ("svf_cutoff", 0.0, np.inf), ("lam", LAM_MIN, 1.0),
               ("p0", 0.0, np.inf), ("omega_ref", 0.0, np.inf), ("speed_unit", 0.0, np.inf))
     for name, lo, hi in floats:
         v = getattr(c, name)

@@ -297,5 +297,5 @@ def _check_rates(recs, fdi: FdiConfig) -> None:
     for i, r in enumerate(recs):
         if abs(r.fs - fdi.fs) > 1e-9 * fdi.fs:
             where = getattr(r, "metadata", {}).get("path", f"recording {i}")
-            raise ValueError(f"{where}: sample rate {r.fs:g} Hz, the firmware is designed "
-                             f"for {fdi.fs:g} Hz")
+            raise ValueError(f"{where}: sample rate {r.fs:.9g} Hz, the firmware is designed "
+                             f"for {fdi.fs:.9g} Hz")

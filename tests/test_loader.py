@@ -160,7 +160,8 @@ def test_tables_for_another_feature_count(image):
 @pytest.mark.parametrize("change, field", [
     ({"model": 2}, "model"), ({"forcing": 1}, "forcing"), ({"forcing": 9}, "forcing"),
     ({"svf_method": 3}, "svf_method"), ({"svf_order": 2}, "svf_order"), ({"lam": 1.01}, "lam"),
-    ({"lam": 0.0}, "lam"), ({"p0": float("inf")}, "p0"), ({"fs": -200.0}, "fs"),
+    ({"lam": 0.0}, "lam"), ({"lam": 4.9e-150}, "lam"), ({"p0": float("inf")}, "p0"),
+    ({"fs": -200.0}, "fs"),
     ({"svf_cutoff": float("nan")}, "svf_cutoff"), ({"window": 1}, "window"),
     ({"window": T.MAX_WINDOW + 1}, "window"), ({"alarm_latch": 0}, "alarm_latch"),
     ({"trace_max": -1.0}, "trace_max"), ({"speed_unit": 0.0}, "speed_unit")])
