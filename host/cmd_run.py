@@ -90,6 +90,12 @@ def run(args) -> int:
     out = summary(trace)
     out["input_flags"] = [f for rec, name in zip(recs, names)
                           for f in input_flags(rec, name, status.tables.config, args.settle)]
+    if abs(trace.timer.rate_requested - recs[0].fs) > 1e-9 * recs[0].fs:
+        out["input_flags"].append({
+            "recording": "*", "flag": "timing_study",
+            "detail": f"timer at {trace.timer.rate_requested:.9g} Hz replays the "
+                      f"{recs[0].fs:.9g} Hz samples faster or slower: cycles and overruns are "
+                      "the rate's, the diagnoses are not meaningful"})
     if args.check:
         ref = Target(replace(config, fmt="float64"))
         ref.boot(status.tables)

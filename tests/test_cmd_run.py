@@ -74,6 +74,7 @@ def test_text_report_and_pushed_rate(files, capsys):
     assert code == 0
     assert "budget 1000 cycles" in out and "overruns 0" not in out
     assert "chain" in out and "memory words: RAM0" in out
+    assert "DEGRADED *: timing_study" in out      # 200 Hz samples replayed at 20 kHz: said so
 
 
 def test_bad_tables_exit_1_with_one_line(files, capsys):
