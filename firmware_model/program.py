@@ -45,7 +45,8 @@ from firmware_model.loader import NetworkTables, load_tables
 from firmware_model.memmap import ArraySpec
 from firmware_model.tables import SECTIONS, VALUE, FdiConfig, words_per_value
 
-__all__ = ["BootStatus", "WindowOut", "Firmware", "boot", "chain_config", "ISR_CONTEXT",
+__all__ = ["BootStatus", "WindowOut", "Firmware", "boot", "chain_config", "ct_coefficients",
+           "ISR_CONTEXT",
            "PHOTO_ISR", "STACK_WORDS", "HOMES"]
 
 ISR_CONTEXT = Counter({"TRAP": 1, "PUSH": 24, "PUSHF": 8, "POP": 24, "POPF": 8, "RETI": 1})
@@ -103,6 +104,15 @@ def chain_config(fdi: FdiConfig) -> CtConfig | DtConfig:
                         speed_unit=fdi.speed_unit)
     return DtConfig(fs=fdi.fs, forcing=fdi.forcing, omega_ref=fdi.omega_ref, lam=fdi.lam,
                     p0=fdi.p0, trace_max=bound, speed_unit=fdi.speed_unit)
+
+
+def ct_coefficients(thetas: list, *, omega_s: float, ar) -> list:
+    """The five CT coefficient words omega01, omega02, xi1, xi2, e from both probes' theta words
+    (eqs. 36-38 corrected); e is the mean of the two probes' estimates.  Elementwise, so the
+    host runs it over whole theta histories."""
+    p1, p2 = (rm.ct_recover(thetas[i], probe=i + 1, omega_s=omega_s, ar=ar) for i in (0, 1))
+    e = ar.store(ar.mul(ar.const(0.5), ar.add(ar.load(p1["e"]), ar.load(p2["e"]))))
+    return [p1["omega0"], p2["omega0"], p1["xi"], p2["xi"], e]
 
 
 @dataclass(frozen=True)
@@ -248,11 +258,8 @@ class Firmware:
         return self._kernel("coefficients", self._ct_coefficients)
 
     def _ct_coefficients(self) -> list:
-        ar = self.ar
-        p1, p2 = (rm.ct_recover(self.chain["rls"][i].theta, probe=i + 1,
-                                omega_s=self.cfg.cutoff, ar=ar) for i in (0, 1))
-        e = ar.store(ar.mul(ar.const(0.5), ar.add(ar.load(p1["e"]), ar.load(p2["e"]))))
-        return [p1["omega0"], p2["omega0"], p1["xi"], p2["xi"], e]
+        return ct_coefficients([r.theta for r in self.chain["rls"]], omega_s=self.cfg.cutoff,
+                               ar=self.ar)
 
     def _window_end(self) -> WindowOut:
         ar = self.ar

@@ -25,7 +25,7 @@ from dsp import rotor_models as rm
 from dsp.arith import Arith, make_arith
 from dsp.chain_fast import ct_run, dt_run, keyphasor_run
 from dsp.window_stats import window_run
-from firmware_model.program import chain_config
+from firmware_model.program import chain_config, ct_coefficients
 from firmware_model.tables import FdiConfig
 from host.recording import Recording, pulse_rows
 
@@ -99,14 +99,10 @@ def coefficients(recs: list[Recording], cfg: FdiConfig, ar: Arith) -> np.ndarray
 
 
 def _ct_coefficients(theta: np.ndarray, cfg: FdiConfig, ar: Arith) -> np.ndarray:
-    out = []
-    for probe in (1, 2):
-        words = [ar.encode(theta[:, probe - 1, j]) for j in range(rm.CT_DIM)]
-        c = rm.ct_recover(words, probe=probe, omega_s=cfg.svf_cutoff, ar=ar)
-        out.append({k: ar.decode(c[k]) for k in ("omega0", "xi", "e")})
-    p1, p2 = out
-    return np.stack([p1["omega0"], p2["omega0"], p1["xi"], p2["xi"],
-                     0.5 * (p1["e"] + p2["e"])], axis=-1)
+    """(K, B, 5) coefficients from a theta history (K, 2, 4, B), by the firmware's routine."""
+    thetas = [[ar.encode(theta[:, probe, j]) for j in range(rm.CT_DIM)] for probe in (0, 1)]
+    words = ct_coefficients(thetas, omega_s=cfg.svf_cutoff, ar=ar)
+    return np.stack([np.asarray(ar.decode(w), dtype=np.float64) for w in words], axis=-1)
 
 
 def _windows(coef: np.ndarray, cfg: FdiConfig, fmt: str, hop: int | None) -> np.ndarray:
