@@ -46,8 +46,7 @@ from firmware_model.memmap import ArraySpec
 from firmware_model.tables import SECTIONS, VALUE, FdiConfig, words_per_value
 
 __all__ = ["BootStatus", "WindowOut", "Firmware", "boot", "chain_config", "ct_coefficients",
-           "ISR_CONTEXT",
-           "PHOTO_ISR", "STACK_WORDS", "HOMES"]
+           "ISR_CONTEXT", "PHOTO_ISR", "STACK_WORDS", "HOMES"]
 
 ISR_CONTEXT = Counter({"TRAP": 1, "PUSH": 24, "PUSHF": 8, "POP": 24, "POPF": 8, "RETI": 1})
 """Interrupt entry (TRAP class, 5), full context save/restore (c3x.md §7.5), RETI."""
