@@ -15,7 +15,7 @@ period whose ISRs exceed the budget is an overrun (the next TINT0 arrives before
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -29,7 +29,7 @@ from firmware_model.loader import NetworkTables
 from firmware_model.tables import FdiConfig
 from firmware_model.timer import TimerSetup, capture_pulses, timer0_setup
 
-__all__ = ["TargetConfig", "IsrStats", "RunTrace", "Target", "FirmwareNotLoaded"]
+__all__ = ["TargetConfig", "IsrStats", "RunTrace", "Target", "FirmwareNotLoaded", "run"]
 
 FRONTENDS = ("hardware", "ideal")
 
@@ -172,6 +172,53 @@ class Target:
         return _Run(self, fdi, recs, names, on_record, progress).trace()
 
 
+    def stream(self, chunks: Iterable, *, name: str = "stream",
+               fdi: FdiConfig | None = None) -> Iterator[DiagnosisRecord]:
+        """Replay one long recording given as consecutive chunks, yielding each window's record.
+
+        ``chunks`` are recording-like objects on one time base (each starts where the last
+        ended), e.g. read or generated piece by piece; the firmware state carries over from
+        chunk to chunk and nothing is retained, so memory stays flat however long the signal.
+        When the generator is exhausted, :attr:`last_trace` holds the run's cycle, memory and
+        event summary (its ``windows`` list is empty: the records were yielded).
+        """
+        fdi = self.tables.config if self.tables is not None else fdi
+        if fdi is None:
+            raise FirmwareNotLoaded(f"firmware not loaded ({self.status.reason}) and no "
+                                    "front-end configuration given")
+        chunks = iter(chunks)
+        first = next(chunks, None)
+        if first is None:
+            raise ValueError("no samples given")
+        handed: list[DiagnosisRecord] = []
+        run = _Run(self, fdi, [first], (name,), handed.append, None)
+        run.keep = False
+        fw = run._firmware(1)
+        photo = fw.photo_isr_cycles()
+        chunk = first
+        while chunk is not None:
+            _check_rates([chunk], fdi)
+            run._replay(fw, [0], [chunk], photo)
+            yield from handed
+            handed.clear()
+            chunk = next(chunks, None)
+        run._gather_events(fw)
+        self.last_trace = run.trace()
+
+
+def run(chunks: Iterable, tables: bytes | NetworkTables, *,
+        config: TargetConfig = TargetConfig(), name: str = "stream") -> Iterator[DiagnosisRecord]:
+    """Stream a recording (consecutive chunks) through a booted target; yields window records.
+
+    A bad tables image raises :class:`TableError` (via the boot status) before any sample runs.
+    """
+    target = Target(config)
+    status = target.boot(tables)
+    if not status.loaded:
+        raise FirmwareNotLoaded(status.reason)
+    return target.stream(chunks, name=name)
+
+
 class _Run:
     """One run: group recordings by length, link, replay each group, gather the trace."""
 
@@ -186,6 +233,7 @@ class _Run:
         self.settle = int(round(cfg.settle_s * fdi.fs))
         self.events: Counter[str] = Counter()
         self.records: list[DiagnosisRecord] = []
+        self.keep = True                       # False when streaming: records are handed out
         self.periods = KernelStats()           # sample-period cycles, kept as running stats
         self.overruns = 0
         self.regions = target.regions
@@ -194,11 +242,12 @@ class _Run:
         self.samples = 0
 
     def trace(self) -> RunTrace:
-        groups: dict[int, list[int]] = {}
-        for i, r in enumerate(self.recs):
-            groups.setdefault(len(r.y1), []).append(i)
-        for _, idx in sorted(groups.items()):
-            self._group(idx)
+        if self.keep:                          # a whole run: replay every group first
+            groups: dict[int, list[int]] = {}
+            for i, r in enumerate(self.recs):
+                groups.setdefault(len(r.y1), []).append(i)
+            for _, idx in sorted(groups.items()):
+                self._group(idx)
         labels = self.tables.network.labels if self.tables else ()
         names = self.tables.selection.names if self.tables else ()
         return RunTrace(self.fmt, self.fdi.model, self.timer, self.names, labels, names,
@@ -225,8 +274,12 @@ class _Run:
     def _group(self, idx: list[int]) -> None:
         recs = [self.recs[i] for i in idx]
         fw = self._firmware(len(recs))
+        self._replay(fw, idx, recs, fw.photo_isr_cycles())
+        self._gather_events(fw)
+
+    def _replay(self, fw: Firmware, idx: list[int], recs, photo: int) -> None:
+        """The sample loop: every TINT0 of ``recs`` (one batch) through the firmware."""
         y1, y2, pulse, timing = self._inputs(recs)
-        photo = fw.photo_isr_cycles()
         n, budget = y1.shape[0], self.timer.budget_cycles
         for k in range(n):
             cycles, out = fw.sample(y1[k], y2[k], pulse[k], timing[k])
@@ -239,7 +292,6 @@ class _Run:
             if self.progress is not None:
                 self.progress(1)
         self._photo_stats(pulse, photo)
-        self._gather_events(fw)
         self.samples += n * len(recs)
 
     def _inputs(self, recs):
@@ -270,7 +322,8 @@ class _Run:
                 cycles=int(cycles))
             self.link.push(rec)                # each stream is one card: the PC drains
             for got in self.link.drain():      # its FIFO after every window
-                self.records.append(got)
+                if self.keep:
+                    self.records.append(got)
                 if self.on_record is not None:
                     self.on_record(got)
 
