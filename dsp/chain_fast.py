@@ -85,23 +85,23 @@ def _dt_from(s: dict, st0: dict) -> dict:
 @lru_cache(maxsize=32)
 def ct_kernel(cfg: chain.CtConfig, fmt: str) -> CompiledKernel:
     """The CT chain step (dsp.chain.ct_step) compiled for ``fmt``; outputs theta{i}.{j}."""
-    st0 = chain.ct_init(cfg, ar=make_arith(fmt))
-
-    def step(ar, s, x):
-        st = chain.ct_step(_ct_from(s, st0), x, ar=ar)
-        return _ct_flat(st), _theta(st)
-    return compile_step(step, fmt, _spec(_ct_flat(st0)), _INPUTS)
+    return _chain_kernel(cfg, fmt, chain.ct_init, chain.ct_step, _ct_flat, _ct_from)
 
 
 @lru_cache(maxsize=32)
 def dt_kernel(cfg: chain.DtConfig, fmt: str) -> CompiledKernel:
     """The DT chain step (dsp.chain.dt_step) compiled for ``fmt``; outputs theta{i}.{j}."""
-    st0 = chain.dt_init(cfg, ar=make_arith(fmt))
+    return _chain_kernel(cfg, fmt, chain.dt_init, chain.dt_step, _dt_flat, _dt_from)
+
+
+def _chain_kernel(cfg, fmt: str, init, chain_step, flat, rebuild) -> CompiledKernel:
+    """Trace one chain step: the state flattened to named words, theta words as outputs."""
+    st0 = init(cfg, ar=make_arith(fmt))
 
     def step(ar, s, x):
-        st = chain.dt_step(_dt_from(s, st0), x, ar=ar)
-        return _dt_flat(st), _theta(st)
-    return compile_step(step, fmt, _spec(_dt_flat(st0)), _INPUTS)
+        st = chain_step(rebuild(s, st0), x, ar=ar)
+        return flat(st), _theta(st)
+    return compile_step(step, fmt, _spec(flat(st0)), _INPUTS)
 
 
 @lru_cache(maxsize=32)
