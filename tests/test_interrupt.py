@@ -1,6 +1,8 @@
 """`rotorfdi run --out LOG.jsonl` stopped mid-run by SIGINT or SIGTERM keeps what it produced.
 
-The run is a real subprocess on a 20 s recording; once its ``LOG.jsonl.part`` holds a few
+The run is a real subprocess on a 120 s recording (long enough that the signal always lands
+mid-replay, even when the machine is fast: the run stays busy for many seconds after the
+third window); once its ``LOG.jsonl.part`` holds a few
 windows the test signals it.  Asserted: a non-zero exit (130 / 143), every line of the part
 file complete and valid JSON, no LOG.jsonl (the run was not whole), and one stderr line saying
 how far the run got, whose window count matches the part file.
@@ -27,7 +29,7 @@ CORPUS = Path(__file__).parent / "data" / "bad"
 @pytest.fixture(scope="module")
 def long_recording(tmp_path_factory):
     path = tmp_path_factory.mktemp("interrupt") / "long.csv"
-    return write_recording(simulate("rotor-kit", "imbalance", seconds=20.0, seed=4), path)
+    return write_recording(simulate("rotor-kit", "imbalance", seconds=120.0, seed=4), path)
 
 
 def _lines_in(path: Path) -> int:
@@ -60,6 +62,6 @@ def test_a_signal_mid_run_leaves_a_valid_part_log(long_recording, tmp_path, sig,
                      rf"windows, kept in (\S+)", err)
     assert said, err
     done, total, windows = map(int, said.groups()[:3])
-    assert 0 < done < total == 4000 and said.group(4) == str(part)
+    assert 0 < done < total == 24000 and said.group(4) == str(part)
     assert len(records) - 1 <= windows <= len(records)
     assert "Traceback" not in err
