@@ -25,12 +25,17 @@ from dsp.arith import Arith, make_arith
 from dsp.keyphasor import KeyphasorState, keyphasor_init, keyphasor_step
 from dsp.rls import RlsState
 from dsp.trace_exec import CompiledKernel, RunResult, compile_step
+from dsp.window_stats import welford_update
 
-__all__ = ["ct_kernel", "dt_kernel", "keyphasor_kernel", "ct_run", "dt_run", "keyphasor_run"]
+__all__ = ["ct_kernel", "dt_kernel", "chain_kernel", "chain_words", "chain_state",
+           "keyphasor_kernel", "KEYPHASOR_WORDS", "window_kernel", "ct_run", "dt_run",
+           "keyphasor_run"]
 
 _SVF_KEYS = ("y1", "y2", "uc", "us")
 _INPUTS = {n: "word" for n in ("y1", "y2", "phi", "dphi", "ddphi")}
 _KP_FIELDS = ("since", "period", "omega", "domega", "pulses")
+KEYPHASOR_WORDS = _KP_FIELDS
+"""The keyphasor kernel's state names (the fields of dsp.keyphasor.KeyphasorState)."""
 
 
 # ---- state <-> flat named words ------------------------------------------------------------
@@ -104,6 +109,39 @@ def _chain_kernel(cfg, fmt: str, init, chain_step, flat, rebuild) -> CompiledKer
     return compile_step(step, fmt, _spec(flat(st0)), _INPUTS)
 
 
+def chain_kernel(cfg: chain.CtConfig | chain.DtConfig, fmt: str) -> CompiledKernel:
+    """The compiled chain step of ``cfg``'s model case (CT or DT)."""
+    return (ct_kernel if isinstance(cfg, chain.CtConfig) else dt_kernel)(cfg, fmt)
+
+
+def chain_words(st: dict) -> dict:
+    """A chain state (dsp.chain ct_init / dt_init) as the compiled kernel's named state."""
+    return (_ct_flat if "svf" in st else _dt_flat)(st)
+
+
+def chain_state(words: dict, st0: dict) -> dict:
+    """The chain state of ``st0``'s shape holding the kernel's final ``words`` (RLS reset and
+    bad-denominator counters as arrays)."""
+    st = (_ct_from if "svf" in st0 else _dt_from)(words, st0)
+    for r in st["rls"]:
+        r.resets, r.bad_denominators = (np.asarray(x) for x in (r.resets, r.bad_denominators))
+    return st
+
+
+@lru_cache(maxsize=32)
+def window_kernel(fmt: str) -> CompiledKernel:
+    """One lane of dsp.window_stats.window_step compiled for ``fmt``: state ``mean``, ``s``
+    (words), inputs ``x`` (word) and ``n`` (int: the count after this sample); no outputs (the
+    final state is the window's accumulators)."""
+    zero = make_arith(fmt).encode(0.0)
+
+    def step(ar, s, x):
+        mean, ss = welford_update(s["mean"], s["s"], x["x"], x["n"], ar=ar)
+        return {"mean": mean, "s": ss}, {}
+    return compile_step(step, fmt, {"mean": ("word", zero), "s": ("word", zero)},
+                        {"x": "word", "n": "int"})
+
+
 @lru_cache(maxsize=32)
 def keyphasor_kernel(fs: float, fmt: str) -> CompiledKernel:
     """keyphasor_step compiled for ``fmt``: inputs pulse (bool), delta (word); outputs phi,
@@ -126,16 +164,14 @@ def _account(ar: Arith, res: RunResult) -> None:
     ar.events.update(res.events)
 
 
-def _chain_run(rec, cfg, ar, engine, init, kernel, flat, rebuild, dim):
+def _chain_run(rec, cfg, ar, engine, init, kernel, flat, dim):
     rec = chain._scaled(chain._check_record(rec), cfg.speed_unit)
     batch = rec["y1"].shape[1:]
     ck = kernel(cfg, ar.name)
     res = ck.run({n: ar.encode(rec[n]) for n in _INPUTS}, engine=engine)
     _account(ar, res)
     st0 = init(cfg, ar=ar, batch=batch)
-    st = rebuild({n: res.state[n] for n in flat(st0)}, st0)
-    for i, r in enumerate(st["rls"]):
-        r.resets, r.bad_denominators = (np.asarray(x) for x in (r.resets, r.bad_denominators))
+    st = chain_state({n: res.state[n] for n in flat(st0)}, st0)
     theta = np.stack([np.stack([ar.decode(res.outputs[f"theta{i}.{j}"]) for j in range(dim)], 1)
                       for i in range(2)], 1)
     return st, theta
@@ -145,13 +181,13 @@ def ct_run(rec: dict, cfg: chain.CtConfig, *, ar: Arith,
            engine: str = "auto") -> tuple[dict, np.ndarray]:
     """As dsp.chain.ct_run, compiled: (state, theta (K, 2, 4, *batch)); engine as
     :meth:`CompiledKernel.run`."""
-    return _chain_run(rec, cfg, ar, engine, chain.ct_init, ct_kernel, _ct_flat, _ct_from, rm.CT_DIM)
+    return _chain_run(rec, cfg, ar, engine, chain.ct_init, ct_kernel, _ct_flat, rm.CT_DIM)
 
 
 def dt_run(rec: dict, cfg: chain.DtConfig, *, ar: Arith,
            engine: str = "auto") -> tuple[dict, np.ndarray]:
     """As dsp.chain.dt_run, compiled: (state, theta (K, 2, 6, *batch))."""
-    return _chain_run(rec, cfg, ar, engine, chain.dt_init, dt_kernel, _dt_flat, _dt_from, rm.DT_DIM)
+    return _chain_run(rec, cfg, ar, engine, chain.dt_init, dt_kernel, _dt_flat, rm.DT_DIM)
 
 
 def keyphasor_run(pulse, delta, *, fs: float, ar: Arith, engine: str = "auto") -> dict:

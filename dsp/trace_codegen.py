@@ -112,7 +112,7 @@ def source(kernel) -> str:
         return scope.get((f, s), f"{f}{s}")
     lines = [f"K{k} = {_const(fmt, bits)}" for k, bits in enumerate(pool.values["v"])]
     lines += ["", "", "@njit(cache=True, nogil=True, error_model='numpy')",
-              "def run(st_v, st_i, in_v, in_i, out_v, out_i, runs, events):",
+              "def run(st_v, st_i, in_v, in_i, out_v, out_i, runs, leaf, events):",
               "    for b in range(in_v.shape[0]):", "        ev = np.zeros(2, np.int64)",
               "        sv = st_v[b].copy()", "        si = st_i[b].copy()"]
     root = kernel.tree[0][0]
@@ -153,6 +153,7 @@ def source(kernel) -> str:
             lines.extend(f"{ind}s{f}[{j}] = {ref(scope, f, path.state_out[n][1])}"
                          for j, n in enumerate(ns))
         lines.append(f"{ind}runs[b, {leaf[id(path)]}] += 1")
+        lines.append(f"{ind}leaf[b, k] = {leaf[id(path)]}")
 
     body(root, 0, " " * 12, {})
     lines += ["        st_v[b] = sv", "        st_i[b] = si", "        events[b, 0] += ev[0]",

@@ -36,10 +36,12 @@ _I32_MIN, _I32_MAX = -(2 ** 31), 2 ** 31 - 1
 class RunResult:
     """Outputs (K, *batch) per name, final state (batch) per name, counts and events."""
 
-    def __init__(self, outputs, state, path_counts, leaf_runs, events):
+    def __init__(self, outputs, state, path_counts, leaf_runs, events, leaf):
         self.outputs, self.state = outputs, state
         self._path_counts, self.leaf_runs = path_counts, leaf_runs
         self.events_per_stream = events
+        self.leaf = leaf
+        """(K, *batch) int: the path (leaf of the tree) each stream's step k took."""
 
     def counts(self, stream: int | None = None) -> Counter:
         """Instruction mix of one stream (``stream``), or summed over streams (None)."""
@@ -154,6 +156,7 @@ class CompiledKernel:
         out_v = np.zeros((b, k_len, len(ov_names)), self.v_dtype)
         out_i = np.zeros((b, k_len, len(oi_names)), np.int64)
         runs = np.zeros((b, len(self.paths)), np.int64)
+        leaf = np.zeros((b, k_len), np.int64)
         events = np.zeros((b, 2), np.int64)
         if engine == "auto":
             from dsp.trace_codegen import is_cached
@@ -161,13 +164,13 @@ class CompiledKernel:
                 else "interp"
         if engine == "codegen":
             from dsp.trace_codegen import generated
-            generated(self)(files[0], files[1], ins[0], ins[1], out_v, out_i, runs, events)
+            generated(self)(files[0], files[1], ins[0], ins[1], out_v, out_i, runs, leaf, events)
         elif engine == "interp":
             st_v, bits_out = self._bits(files[0]), self._bits(out_v)
             _run(self.fmt, self.tape, self.v0, self.i0, self._state[1][0], self._state[1][1],
                  st_v, files[1], self._inputs[1][0], self._inputs[1][1], self._bits(ins[0]),
                  ins[1], self._leaf_state[0], self._leaf_state[1], ov_slots, oi_slots,
-                 bits_out, out_i, runs, events)
+                 bits_out, out_i, runs, leaf, events)
             files[0], out_v = (x if self.fmt == 0 else x.view(np.float64).astype(self.v_dtype)
                                for x in (st_v, bits_out))
         else:
@@ -185,7 +188,8 @@ class CompiledKernel:
                 col = np.ascontiguousarray(arr[:, j])
                 final[n] = col.reshape(batch) if batch else \
                     col[0].item() if col.dtype.kind == "i" else col[0]   # np.float32 stays
-        return RunResult(outputs, final, self.path_counts, runs, events)
+        return RunResult(outputs, final, self.path_counts, runs, events,
+                         np.ascontiguousarray(leaf.T).reshape((k_len,) + batch))
 
 
 def _split(spec: dict, slots: dict, glob) -> tuple:
@@ -288,7 +292,7 @@ def _pow2(n):
 
 @njit(cache=True, nogil=True, error_model="numpy")
 def _run(fmt, tape, v0, i0, sv, si, st_v, st_i, inv, ini, in_v, in_i, lsv, lsi, lov, loi,
-         out_v, out_i, runs, events):
+         out_v, out_i, runs, leaf, events):
     """Streams x samples x tape.  fmt: 0 c3x, 1 float64, 2 ieee32 (values as float64 bits)."""
     tv, ti = np.empty(sv.size, np.int64), np.empty(si.size, np.int64)
     for b in range(in_v.shape[0]):
@@ -420,6 +424,7 @@ def _run(fmt, tape, v0, i0, sv, si, st_v, st_i, inv, ini, in_v, in_i, lsv, lsi, 
                     for j in range(si.size):
                         iv[si[j]] = ti[j]
                     runs[b, x] += 1
+                    leaf[b, k] = x
                     break
         for j in range(sv.size):
             st_v[b, j] = v[sv[j]]

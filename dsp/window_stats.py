@@ -29,8 +29,8 @@ import numpy as np
 
 from dsp.svf import check_words
 
-__all__ = ["WindowState", "window_init", "window_step", "window_finish", "window_run",
-           "window_reference"]
+__all__ = ["WindowState", "window_init", "window_step", "welford_update", "window_finish",
+           "window_run", "window_reference"]
 
 
 @dataclass
@@ -72,15 +72,24 @@ def window_step(state: WindowState, x, *, ar) -> WindowState:
     if state.n >= state.n_window:
         raise ValueError(f"window full ({state.n_window} samples): call window_finish first")
     state.n += 1
+    state.mean, state.s = welford_update(state.mean, state.s, x, state.n, ar=ar)
+    return state
+
+
+def welford_update(mean_w, s_w, x, n, *, ar) -> tuple:
+    """The update of :func:`window_step` on words: (mean, S) after the n-th sample ``x``.
+
+    ``n`` is the new count (a Python int, or a traced integer in a compiled window kernel:
+    dsp.chain_fast.window_kernel); the ADDI that advanced it is charged here.
+    """
     ar.count("ADDI")
-    inv_n = ar.recip(ar.float_(state.n))
-    xv, mean = ar.load(x), ar.load(state.mean)
+    inv_n = ar.recip(ar.float_(n))
+    xv, mean = ar.load(x), ar.load(mean_w)
     d = ar.sub(xv, mean)
     mean = ar.rnd(ar.mac(mean, d, inv_n))           # RND before STF: no one-sided drift
-    state.mean = ar.store(mean)
-    s = ar.load(state.s)
-    state.s = ar.store(ar.rnd(ar.mac(s, ar.sub(ar.mul(d, ar.sub(xv, mean)), s), inv_n)))
-    return state
+    s = ar.load(s_w)
+    s = ar.rnd(ar.mac(s, ar.sub(ar.mul(d, ar.sub(xv, mean)), s), inv_n))
+    return ar.store(mean), ar.store(s)
 
 
 def window_finish(state: WindowState, *, ar) -> tuple:

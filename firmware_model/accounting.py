@@ -140,8 +140,10 @@ class Ledger:
         return (bus_charges(home, get(_READS), get(_WRITES))
                 + bus_charges(self.stack, get(_STACK_READS), get(_STACK_WRITES)))
 
-    def charge(self, kernel: str, counts: Mapping[str, int], *, inline: bool = False) -> int:
-        """Price one call and record it in the kernel's statistics; returns its cycles."""
+    def charge(self, kernel: str, counts: Mapping[str, int], *, inline: bool = False,
+               calls: int = 1) -> int:
+        """Price a call and record ``calls`` such calls in the kernel's statistics; returns the
+        cycles of one."""
         cycles = self.price(kernel, counts, inline=inline)
-        self.kernels.setdefault(kernel, KernelStats()).add(cycles)
+        self.kernels.setdefault(kernel, KernelStats()).add(cycles, calls)
         return cycles

@@ -46,7 +46,7 @@ from firmware_model.memmap import ArraySpec
 from firmware_model.tables import SECTIONS, VALUE, FdiConfig, words_per_value
 
 __all__ = ["BootStatus", "WindowOut", "Firmware", "boot", "chain_config", "ct_coefficients",
-           "ISR_CONTEXT", "PHOTO_ISR", "STACK_WORDS", "HOMES"]
+           "ISR_CONTEXT", "PHOTO_ISR", "STACK_WORDS", "HOMES", "lanes"]
 
 ISR_CONTEXT = Counter({"TRAP": 1, "PUSH": 24, "PUSHF": 8, "POP": 24, "POPF": 8, "RETI": 1})
 """Interrupt entry (TRAP class, 5), full context save/restore (c3x.md §7.5), RETI."""
@@ -240,42 +240,64 @@ class Firmware:
         return words
 
     def _keyphasor(self, pulse, delta) -> dict:
-        ar, su = self.ar, self.fdi.speed_unit
         self.kp, phi, dphi, ddphi, _, lost = keyphasor_step(self.kp, pulse, delta,
-                                                            fs=self.fdi.fs, ar=ar)
+                                                            fs=self.fdi.fs, ar=self.ar)
+        self.note_lost(lost)
+        return self.keyphasor_words(phi, dphi, ddphi)
+
+    def keyphasor_words(self, phi, dphi, ddphi) -> dict:
+        """The keyphasor's registers -> the words the chain reads (speed in speed_unit)."""
+        ar, su = self.ar, self.fdi.speed_unit
         if su != 1.0:
             dphi, ddphi = ar.mul(dphi, ar.const(1.0 / su)), ar.mul(ddphi, ar.const(1.0 / su ** 2))
-        lost = np.asarray(lost, dtype=bool)
-        self.events["keyphasor_lost_samples"] += int(np.count_nonzero(lost))
-        self.events["keyphasor_dropouts"] += int(np.count_nonzero(lost & ~self.lost))
-        self.lost = lost
         return {"phi": ar.store(phi), "dphi": ar.store(dphi), "ddphi": ar.store(ddphi)}
 
-    def _coefficients(self) -> list:
-        if self.fdi.model == "dt":
-            return [w for r in self.chain["rls"] for w in r.theta]
-        return self._kernel("coefficients", self._ct_coefficients)
+    def note_lost(self, lost) -> None:
+        """Count keyphasor-lost samples and dropouts (lost after valid) of one sample (B,) or
+        of consecutive samples (K, B)."""
+        lost = np.asarray(lost, dtype=bool).reshape(-1, self.batch)
+        before = np.concatenate([self.lost[None], lost[:-1]])
+        self.events["keyphasor_lost_samples"] += int(np.count_nonzero(lost))
+        self.events["keyphasor_dropouts"] += int(np.count_nonzero(lost & ~before))
+        self.lost = lost[-1].copy()
 
-    def _ct_coefficients(self) -> list:
-        return ct_coefficients([r.theta for r in self.chain["rls"]], omega_s=self.cfg.cutoff,
-                               ar=self.ar)
+    def _coefficients(self) -> list:
+        thetas = [r.theta for r in self.chain["rls"]]
+        if self.fdi.model == "dt":
+            return [w for t in thetas for w in t]
+        return self._kernel("coefficients", ct_coefficients, thetas, omega_s=self.cfg.cutoff,
+                            ar=self.ar)
 
     def _window_end(self) -> WindowOut:
+        return self.window_out(*self.finish_windows(self.win))
+
+    def finish_windows(self, win, *, calls: int = 1) -> tuple:
+        """window_finish, the DI-selected features, SONFIN recall and the host-link record for
+        ``calls`` window ends at once (the words of ``win`` carry a windows axis after the
+        coefficient axis when ``calls`` > 1: one vectorized pass, each window charged).
+
+        Returns (features (*windows, B, 2C), scores (*windows, B, O) or None, decisions or None).
+        """
         ar = self.ar
-        means, stds = self._kernel("window_finish", window_finish, self.win, ar=ar,
-                                   scale=self.n_coef)
+        means, stds = self._kernel("window_finish", window_finish, win, ar=ar,
+                                   scale=self.n_coef, calls=calls)
         words = [w for c in range(self.n_coef) for w in (means[c], stds[c])]
-        feats = np.stack([np.asarray(ar.decode(w), dtype=np.float64) for w in words], axis=1)
-        scores = decision = None
-        if self.net is not None:
-            sel = [words[i] for i in self.tables.selection.indices]
-            res = self._kernel("sonfin", sonfin_recall, ar, self.net, sel)
-            scores = np.stack([np.asarray(ar.decode(w), dtype=np.float64) for w in res.scores], 1)
-            decision = np.broadcast_to(np.asarray(res.decision, dtype=np.int64), (self.batch,))
+        feats = np.stack([np.asarray(ar.decode(w), dtype=np.float64) for w in words], axis=-1)
+        if self.net is None:
+            return feats, None, None
+        sel = [words[i] for i in self.tables.selection.indices]
+        res = self._kernel("sonfin", sonfin_recall, ar, self.net, sel, calls=calls)
+        scores = np.stack([np.asarray(ar.decode(w), dtype=np.float64) for w in res.scores], -1)
+        decision = np.broadcast_to(np.asarray(res.decision, dtype=np.int64), feats.shape[:-1])
+        header = record_words(0, 0)
+        self._charge("hostlink", {"STI": header, "STF": len(res.scores) + len(sel)},
+                     inline=True, calls=calls)
+        return feats, scores, decision
+
+    def window_out(self, feats, scores, decision) -> WindowOut:
+        """The alarm update of one window end and its output."""
+        if decision is not None:
             self._decide(decision)
-            header = record_words(0, 0)
-            self._charge("hostlink", {"STI": header, "STF": len(res.scores) + len(sel)},
-                         inline=True)
         self.windows += 1
         return WindowOut(self.windows - 1, feats, scores, decision, self.alarm.copy())
 
@@ -287,18 +309,25 @@ class Firmware:
         self._charge("decision", {"LDI": 3, "CMPI": 2, "ADDI": 1, "LDIcond": 2, "STI": 2})
 
     # ---- accounting ---------------------------------------------------------------------
-    def _kernel(self, name, fn, *args, scale: int = 1, inline: bool = False, **kw):
-        """Run ``fn`` and charge its counts delta (times ``scale`` parallel lanes) to ``name``."""
+    def _kernel(self, name, fn, *args, scale: int = 1, inline: bool = False, calls: int = 1,
+                **kw):
+        """Run ``fn`` and charge its counts delta (times ``scale`` parallel lanes) to ``name``,
+        as ``calls`` calls (a vectorized pass over that many samples or windows)."""
         self.ar.reset_counts()
         result = fn(*args, **kw)
-        counts = self.ar.counts
-        if scale != 1:
-            counts = Counter({m: n * scale for m, n in counts.items()})
-        self._charge(name, counts, inline=inline)
+        self._charge(name, lanes(self.ar.counts, scale), inline=inline, calls=calls)
         return result
 
-    def _charge(self, name, counts, *, inline: bool = False) -> None:
-        self._cycles += self.ledger.charge(name, counts, inline=inline)
+    def _charge(self, name, counts, *, inline: bool = False, calls: int = 1) -> int:
+        """Charge ``calls`` calls of mix ``counts``; adds one call's cycles to the period's."""
+        cycles = self.ledger.charge(name, counts, inline=inline, calls=calls)
+        self._cycles += cycles
+        return cycles
+
+
+def lanes(counts, scale: int) -> Counter:
+    """A one-lane instruction mix times ``scale`` parallel lanes (the window's coefficients)."""
+    return Counter(counts) if scale == 1 else Counter({m: n * scale for m, n in counts.items()})
 
 
 def _chain_values(chain: dict) -> int:

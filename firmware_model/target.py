@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from firmware_model.accounting import KernelStats, Ledger
+from firmware_model.compiled_isr import CompiledIsr, compiled_formats
 from firmware_model.adc import AdcConfig, adc_codes
 from firmware_model.hostlink import DiagnosisRecord, HostLink
 from firmware_model.memmap import (DEVICE_ADDRESSES, MemoryImage, c32_map, link, region_of)
@@ -32,6 +33,9 @@ from firmware_model.timer import TimerSetup, capture_pulses, timer0_setup
 __all__ = ["TargetConfig", "IsrStats", "RunTrace", "Target", "FirmwareNotLoaded", "run"]
 
 FRONTENDS = ("hardware", "ideal")
+ENGINES = ("auto", "compiled", "counting")
+BLOCK_SAMPLES = 12_000
+"""Periods per compiled block (a minute at 200 Hz): bounds the block's word arrays."""
 
 
 class FirmwareNotLoaded(RuntimeError):
@@ -46,6 +50,9 @@ class TargetConfig:
     ``frontend='ideal'`` feeds exact micrometres and pulse times (no ADC, no timer latch).
     ``placement`` is the linker policy ('onchip', 'hot', 'external'), ``pin`` explicit
     placements {array: region}.  ``settle_s``: seconds before the first decision window.
+    ``engine``: 'compiled' runs the ISR on compiled tapes (firmware_model.compiled_isr: same
+    words and cycles, c3x/float64/ieee32), 'counting' steps it sample by sample through the
+    counting arithmetic, 'auto' compiles when the format allows.
     """
 
     clock: int = 60
@@ -61,10 +68,13 @@ class TargetConfig:
     settle_s: float = 2.0
     sram_words: int = 32768
     fifo_depth: int = 16
+    engine: str = "auto"
 
     def __post_init__(self) -> None:
         if self.frontend not in FRONTENDS:
             raise ValueError(f"frontend {self.frontend!r}; expected one of {FRONTENDS}")
+        if self.engine not in ENGINES:
+            raise ValueError(f"engine {self.engine!r}; expected one of {ENGINES}")
         if not (np.isfinite(self.settle_s) and self.settle_s >= 0):
             raise ValueError(f"settle_s must be >= 0, got {self.settle_s!r}")
 
@@ -240,6 +250,7 @@ class _Run:
         self.image: MemoryImage | None = None
         self.ledger: Ledger | None = None
         self.samples = 0
+        self.isrs: dict[int, CompiledIsr] = {}   # id(Firmware) -> its compiled ISR
 
     def trace(self) -> RunTrace:
         if self.keep:                          # a whole run: replay every group first
@@ -278,8 +289,43 @@ class _Run:
         self._gather_events(fw)
 
     def _replay(self, fw: Firmware, idx: list[int], recs, photo: int) -> None:
-        """The sample loop: every TINT0 of ``recs`` (one batch) through the firmware."""
+        """Every TINT0 of ``recs`` (one batch) through the firmware."""
         y1, y2, pulse, timing = self._inputs(recs)
+        isr = self._compiled(fw)
+        if isr is not None:
+            self._replay_blocks(isr, idx, recs, photo, (y1, y2, pulse, timing))
+        else:
+            self._replay_samples(fw, idx, recs, photo, (y1, y2, pulse, timing))
+        self._photo_stats(pulse, photo)
+        self.samples += y1.shape[0] * len(recs)
+
+    def _compiled(self, fw: Firmware) -> CompiledIsr | None:
+        """The compiled ISR of ``fw`` when the engine calls for it (made once per firmware)."""
+        engine = self.cfg.engine
+        if engine == "counting" or (engine == "auto" and fw.fmt not in compiled_formats()):
+            return None
+        if id(fw) not in self.isrs:
+            self.isrs[id(fw)] = CompiledIsr(fw)
+        return self.isrs[id(fw)]
+
+    def _replay_blocks(self, isr: CompiledIsr, idx, recs, photo: int, inputs) -> None:
+        """The compiled ISR over blocks of BLOCK_SAMPLES periods."""
+        budget, n = self.timer.budget_cycles, inputs[0].shape[0]
+        for a in range(0, n, BLOCK_SAMPLES):
+            y1, y2, pulse, timing = (v[a:a + BLOCK_SAMPLES] for v in inputs)
+            cycles, outs = isr.block(y1, y2, pulse, timing)
+            cycles += photo * pulse.any(axis=1)
+            for v, c in zip(*np.unique(cycles, return_counts=True)):
+                self.periods.add(int(v), int(c))
+            self.overruns += int(np.count_nonzero(cycles > budget))
+            for k, out in outs:
+                self._emit(out, idx, a + k, cycles[k], recs)
+            if self.progress is not None:
+                self.progress(len(y1))
+
+    def _replay_samples(self, fw: Firmware, idx, recs, photo: int, inputs) -> None:
+        """The counting path: one Firmware.sample per period."""
+        y1, y2, pulse, timing = inputs
         n, budget = y1.shape[0], self.timer.budget_cycles
         for k in range(n):
             cycles, out = fw.sample(y1[k], y2[k], pulse[k], timing[k])
@@ -291,8 +337,6 @@ class _Run:
                 self._emit(out, idx, k, cycles, recs)
             if self.progress is not None:
                 self.progress(1)
-        self._photo_stats(pulse, photo)
-        self.samples += n * len(recs)
 
     def _inputs(self, recs):
         cfg, hardware = self.cfg, self.cfg.frontend == "hardware"

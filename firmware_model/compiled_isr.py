@@ -1,0 +1,182 @@
+"""The sample ISR of :class:`firmware_model.program.Firmware` on compiled tapes, a block at a time.
+
+The same kernels as :meth:`Firmware.sample`, the same words, the same charges -- reordered by
+kernel instead of by sample, which the data flow allows (each kernel only reads what the ones
+before it wrote):
+
+    acquire, coefficients, window_finish, sonfin   elementwise in time: one vectorized pass of
+                                                   the counting arithmetic over the block
+    keyphasor, chain, window                       recursive in time: the kernels' own steps
+                                                   traced once and run compiled
+                                                   (dsp.chain_fast, dsp.trace_exec)
+
+The window kernel runs each window of the block as its own lane from the cleared
+accumulators (windows are tumbling, so they are independent), the one left open at the block's
+end carries over.  Cycles: every compiled step reports the path it took (an RLS reset is a
+path of its own), each path's mix is priced once by the Ledger, and a sample period costs the
+sum over its kernels -- per stream; over a batch, the stream that spent the most.  For one
+stream the result equals the counting path's record for record and cycle for cycle
+(tests/test_compiled_isr.py); formats c3x, float64 and ieee32 (the fixed-point formats have
+no compiled executor and step the counting path).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+
+from dsp.chain_fast import (KEYPHASOR_WORDS, chain_kernel, chain_state, chain_words,
+                            keyphasor_kernel, window_kernel)
+from dsp.keyphasor import KeyphasorState
+from dsp.trace_exec import FORMATS
+from dsp.window_stats import WindowState
+from firmware_model.accounting import KernelStats
+from firmware_model.program import ISR_CONTEXT, Firmware, WindowOut, ct_coefficients, lanes
+
+__all__ = ["CompiledIsr", "compiled_formats"]
+
+
+def compiled_formats() -> tuple[str, ...]:
+    """Number formats the compiled ISR runs (the others step the counting path)."""
+    return tuple(FORMATS)
+
+
+class CompiledIsr:
+    """Runs blocks of samples through a :class:`Firmware` (its state, ledger and events).
+
+    Parameters
+    ----------
+    fw : Firmware
+        Attached to its ledger; its format must be one of :func:`compiled_formats`.
+    """
+
+    def __init__(self, fw: Firmware) -> None:
+        if fw.fmt not in FORMATS:
+            raise ValueError(f"no compiled ISR for format {fw.fmt!r} (compiled: {FORMATS})")
+        self.fw = fw
+        self.kp = keyphasor_kernel(float(fw.fdi.fs), fw.fmt)
+        self.chain = chain_kernel(fw.cfg, fw.fmt)
+        self.window = window_kernel(fw.fmt)
+
+    def block(self, y1, y2, pulse, timing) -> tuple[np.ndarray, list[tuple[int, WindowOut]]]:
+        """Samples (K, B) through the ISR; returns each period's sample-ISR cycles (K,) and the
+        window outputs, each with the block index of the sample that ended it."""
+        fw, n = self.fw, len(y1)
+        cycles = np.zeros(n, np.int64)
+        self._vector(cycles, "isr", None, ISR_CONTEXT)
+        if fw.adc is not None:
+            self._vector(cycles, "adc", None, {"LDI": 2})
+        x = self._vector(cycles, "acquire", fw._acquire_words, y1, y2, timing, inline=True)
+        x.update(self._keyphasor(pulse, x.pop("delta"), cycles))
+        theta = self._chain(x, cycles)
+        start = min(max(fw.settle - fw.k, 0), n)
+        outs = []
+        if start < n:
+            thetas = [[w[start:] for w in t] for t in theta]
+            if fw.fdi.model == "dt":
+                coef = [w for t in thetas for w in t]
+            else:
+                coef = self._vector(cycles[start:], "coefficients", ct_coefficients, thetas,
+                                    omega_s=fw.cfg.cutoff, ar=fw.ar)
+            outs = self._windows(np.stack(coef, 1), start, cycles)
+        fw.k += n
+        return cycles, outs
+
+    # ---- recursive kernels ----------------------------------------------------------------
+    def _keyphasor(self, pulse, delta, cycles) -> dict:
+        fw, ar = self.fw, self.fw.ar
+        res = self.kp.run({"pulse": pulse, "delta": delta},
+                          {f: getattr(fw.kp, f) for f in KEYPHASOR_WORDS})
+        fw.kp = KeyphasorState(*(res.state[f] for f in KEYPHASOR_WORDS))
+        fw.note_lost(res.outputs["lost"])
+        ar.reset_counts()
+        words = fw.keyphasor_words(res.outputs["phi"], res.outputs["dphi"], res.outputs["ddphi"])
+        self._paths(cycles, "keyphasor", self.kp, res, ar.counts)
+        return words
+
+    def _chain(self, x, cycles) -> list:
+        fw = self.fw
+        res = self.chain.run({k: x[k] for k in ("y1", "y2", "phi", "dphi", "ddphi")},
+                             chain_words(fw.chain))
+        fw.chain = chain_state(res.state, fw.chain)
+        self._paths(cycles, "chain", self.chain, res, Counter())
+        return [[res.outputs[f"theta{i}.{j}"] for j in range(len(r.theta))]
+                for i, r in enumerate(fw.chain["rls"])]
+
+    def _windows(self, coef, start, cycles) -> list[tuple[int, WindowOut]]:
+        """Coefficient words (K', C, B) from block index ``start`` on into the windows."""
+        fw, win = self.fw, self.fw.win
+        n_w, total = win.n_window, coef.shape[0]
+        head = min(n_w - win.n, total)                  # the rest of the open window
+        full = (total - head) // n_w
+        tail = total - head - full * n_w
+        done, ends = [], []
+        mean, s = self._welford(coef[:head], win.n, (win.mean, win.s))
+        if win.n + head == n_w:
+            done.append((mean, s))
+            ends.append(head - 1)
+            win.n, win.mean, win.s = 0, fw.ar.encode(0.0), fw.ar.encode(0.0)
+        else:
+            win.n, win.mean, win.s = win.n + head, mean, s
+        if full:                                        # every full window a lane of one run
+            x = coef[head:head + full * n_w].reshape((full, n_w) + coef.shape[1:])
+            m, v = self._welford(np.moveaxis(x, 1, 0), 0, None)      # (full, C, B)
+            done += list(zip(m, v))
+            ends += [head + (w + 1) * n_w - 1 for w in range(full)]
+        if tail:                                        # left open for the next block
+            win.n, (win.mean, win.s) = tail, self._welford(coef[total - tail:], 0, None)
+        price = fw.ledger.price("window", lanes(self.window.path_counts[0], fw.n_coef))
+        fw.ledger.kernels.setdefault("window", KernelStats()).add(price, total)
+        cycles[start:] += price
+        if not done:
+            return []
+        fw._cycles = 0
+        feats, scores, decision = fw.finish_windows(
+            WindowState(n_w, n_w, np.stack([m for m, _ in done], 1),
+                        np.stack([v for _, v in done], 1)), calls=len(done))
+        end = fw._cycles
+        outs = []
+        for w, k in enumerate(ends):
+            fw._cycles = 0
+            out = fw.window_out(feats[w], None if scores is None else scores[w],
+                                None if decision is None else decision[w])
+            cycles[start + k] += end + fw._cycles
+            outs.append((start + k, out))
+        return outs
+
+    def _welford(self, x, n0: int, state) -> tuple:
+        """A window segment (L, *lanes) from count ``n0`` and ``state`` (mean, S) words, or
+        from the cleared accumulators (None); returns the (mean, S) words after it."""
+        counts = np.broadcast_to(np.arange(n0 + 1, n0 + len(x) + 1).reshape(
+            (len(x),) + (1,) * (x.ndim - 1)), x.shape)
+        res = self.window.run({"x": x, "n": counts},
+                              None if state is None else {"mean": state[0], "s": state[1]})
+        self.fw.ar.events.update(res.events)
+        return res.state["mean"], res.state["s"]
+
+    # ---- accounting ---------------------------------------------------------------------------
+    def _vector(self, cycles, name, fn, *args, inline: bool = False, **kw):
+        """One vectorized pass of kernel ``name`` over the block's samples, charged as
+        ``len(cycles)`` calls; ``fn`` None: ``args[0]`` is the kernel's fixed mix.  Adds one
+        call's cycles to ``cycles``; returns what ``fn`` returned."""
+        fw = self.fw
+        fw._cycles = 0
+        if fn is None:
+            result = fw._charge(name, args[0], inline=True, calls=len(cycles))
+        else:
+            result = fw._kernel(name, fn, *args, inline=inline, calls=len(cycles), **kw)
+        cycles += fw._cycles
+        return result
+
+    def _paths(self, cycles, name, kernel, res, extra) -> None:
+        """Charge each step the price of the path it took (over a batch: the costliest
+        stream's) plus the fixed mix ``extra``; events of the run into the firmware's."""
+        ledger, fw = self.fw.ledger, self.fw
+        price = np.array([ledger.price(name, Counter(mix) + extra) for mix in kernel.path_counts])
+        per = price[res.leaf.reshape(len(res.leaf), -1)].max(axis=1)
+        stats = ledger.kernels.setdefault(name, KernelStats())
+        for v, c in zip(*np.unique(per, return_counts=True)):
+            stats.add(int(v), int(c))
+        cycles += per
+        fw.ar.events.update(res.events)
