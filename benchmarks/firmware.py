@@ -39,7 +39,7 @@ def measure(seconds: float = 4.0, formats=("float64", "c3x")) -> dict:
             start = time.perf_counter()
             trace = target.run(recs[:batch])
             wall = time.perf_counter() - start
-            samples = trace.samples * batch
+            samples = trace.samples                        # every stream's periods
             row = {"samples_per_s": samples / wall,
                    "realtime_factor": samples / recs[0].fs / wall,
                    "mean_period_cycles": trace.isr.mean, "worst_period_cycles": trace.isr.max,

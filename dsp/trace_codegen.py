@@ -162,8 +162,11 @@ def source(kernel) -> str:
 
 
 def _key(kernel) -> tuple[str, str]:
-    src = source(kernel)
-    return hashlib.sha1(src.encode()).hexdigest()[:16], src
+    """(hash, source) of the kernel's generated code, made once per kernel."""
+    if getattr(kernel, "_codegen_key", None) is None:
+        src = source(kernel)
+        kernel._codegen_key = hashlib.sha1(src.encode()).hexdigest()[:16], src
+    return kernel._codegen_key
 
 
 def is_cached(kernel) -> bool:

@@ -29,7 +29,7 @@ import numpy as np
 from dsp.chain_fast import (KEYPHASOR_WORDS, chain_kernel, chain_state, chain_words,
                             keyphasor_kernel, window_kernel)
 from dsp.keyphasor import KeyphasorState
-from dsp.trace_exec import FORMATS
+from dsp.trace_exec import AUTO_CODEGEN_SAMPLES, FORMATS
 from dsp.window_stats import WindowState
 from firmware_model.accounting import KernelStats
 from firmware_model.program import ISR_CONTEXT, Firmware, WindowOut, ct_coefficients, lanes
@@ -49,12 +49,20 @@ class CompiledIsr:
     ----------
     fw : Firmware
         Attached to its ledger; its format must be one of :func:`compiled_formats`.
+    engine : str
+        How the tapes run (dsp.trace_exec): 'codegen', 'interp', or 'auto': machine code when
+        cached or once ``expected`` plus the samples x streams run so far reach
+        AUTO_CODEGEN_SAMPLES.
+    expected : int
+        Samples x streams the caller expects to run (a hint for 'auto').
     """
 
-    def __init__(self, fw: Firmware) -> None:
+    def __init__(self, fw: Firmware, *, engine: str = "auto", expected: int = 0) -> None:
         if fw.fmt not in FORMATS:
             raise ValueError(f"no compiled ISR for format {fw.fmt!r} (compiled: {FORMATS})")
-        self.fw = fw
+        if engine not in ("auto", "codegen", "interp"):
+            raise ValueError(f"engine {engine!r}; expected 'auto', 'codegen' or 'interp'")
+        self.fw, self.streamed, self.choice = fw, expected, engine
         self.kp = keyphasor_kernel(float(fw.fdi.fs), fw.fmt)
         self.chain = chain_kernel(fw.cfg, fw.fmt)
         self.window = window_kernel(fw.fmt)
@@ -63,6 +71,9 @@ class CompiledIsr:
         """Samples (K, B) through the ISR; returns each period's sample-ISR cycles (K,) and the
         window outputs, each with the block index of the sample that ended it."""
         fw, n = self.fw, len(y1)
+        self.engine = self.choice if self.choice != "auto" else \
+            "codegen" if self.streamed >= AUTO_CODEGEN_SAMPLES else "auto"
+        self.streamed += n * fw.batch
         cycles = np.zeros(n, np.int64)
         self._vector(cycles, "isr", None, ISR_CONTEXT)
         if fw.adc is not None:
@@ -87,7 +98,7 @@ class CompiledIsr:
     def _keyphasor(self, pulse, delta, cycles) -> dict:
         fw, ar = self.fw, self.fw.ar
         res = self.kp.run({"pulse": pulse, "delta": delta},
-                          {f: getattr(fw.kp, f) for f in KEYPHASOR_WORDS})
+                          {f: getattr(fw.kp, f) for f in KEYPHASOR_WORDS}, engine=self.engine)
         fw.kp = KeyphasorState(*(res.state[f] for f in KEYPHASOR_WORDS))
         fw.note_lost(res.outputs["lost"])
         ar.reset_counts()
@@ -98,7 +109,7 @@ class CompiledIsr:
     def _chain(self, x, cycles) -> list:
         fw = self.fw
         res = self.chain.run({k: x[k] for k in ("y1", "y2", "phi", "dphi", "ddphi")},
-                             chain_words(fw.chain))
+                             chain_words(fw.chain), engine=self.engine)
         fw.chain = chain_state(res.state, fw.chain)
         self._paths(cycles, "chain", self.chain, res, Counter())
         return [[res.outputs[f"theta{i}.{j}"] for j in range(len(r.theta))]
@@ -151,7 +162,8 @@ class CompiledIsr:
         counts = np.broadcast_to(np.arange(n0 + 1, n0 + len(x) + 1).reshape(
             (len(x),) + (1,) * (x.ndim - 1)), x.shape)
         res = self.window.run({"x": x, "n": counts},
-                              None if state is None else {"mean": state[0], "s": state[1]})
+                              None if state is None else {"mean": state[0], "s": state[1]},
+                              engine=self.engine)
         self.fw.ar.events.update(res.events)
         return res.state["mean"], res.state["s"]
 

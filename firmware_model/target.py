@@ -30,12 +30,13 @@ from firmware_model.loader import NetworkTables
 from firmware_model.tables import FdiConfig
 from firmware_model.timer import TimerSetup, capture_pulses, timer0_setup
 
-__all__ = ["TargetConfig", "IsrStats", "RunTrace", "Target", "FirmwareNotLoaded", "run"]
+__all__ = ["TargetConfig", "IsrStats", "RunTrace", "Target", "FirmwareNotLoaded", "run",
+           "ENGINES", "BLOCK_SAMPLES"]
 
 FRONTENDS = ("hardware", "ideal")
-ENGINES = ("auto", "compiled", "counting")
-BLOCK_SAMPLES = 12_000
-"""Periods per compiled block (a minute at 200 Hz): bounds the block's word arrays."""
+ENGINES = ("auto", "codegen", "interp", "counting")
+BLOCK_SAMPLES = 60_000
+"""Periods per compiled block (5 min at 200 Hz; ~60 word arrays of that length per stream)."""
 
 
 class FirmwareNotLoaded(RuntimeError):
@@ -50,9 +51,12 @@ class TargetConfig:
     ``frontend='ideal'`` feeds exact micrometres and pulse times (no ADC, no timer latch).
     ``placement`` is the linker policy ('onchip', 'hot', 'external'), ``pin`` explicit
     placements {array: region}.  ``settle_s``: seconds before the first decision window.
-    ``engine``: 'compiled' runs the ISR on compiled tapes (firmware_model.compiled_isr: same
-    words and cycles, c3x/float64/ieee32), 'counting' steps it sample by sample through the
-    counting arithmetic, 'auto' compiles when the format allows.
+    ``engine``: 'counting' steps the ISR sample by sample through the counting arithmetic;
+    'interp' and 'codegen' run it on compiled tapes (firmware_model.compiled_isr: the same
+    words and cycles; c3x, float64, ieee32) executed by the tape interpreter or by generated
+    machine code (its first compile takes tens of seconds, then it is cached on disk); 'auto'
+    takes the counting path for the fixed-point formats and otherwise the tapes, as machine
+    code when it is cached or the run is long (dsp.trace_exec.AUTO_CODEGEN_SAMPLES).
     """
 
     clock: int = 60
@@ -291,7 +295,7 @@ class _Run:
     def _replay(self, fw: Firmware, idx: list[int], recs, photo: int) -> None:
         """Every TINT0 of ``recs`` (one batch) through the firmware."""
         y1, y2, pulse, timing = self._inputs(recs)
-        isr = self._compiled(fw)
+        isr = self._compiled(fw, y1.size)
         if isr is not None:
             self._replay_blocks(isr, idx, recs, photo, (y1, y2, pulse, timing))
         else:
@@ -299,13 +303,14 @@ class _Run:
         self._photo_stats(pulse, photo)
         self.samples += y1.shape[0] * len(recs)
 
-    def _compiled(self, fw: Firmware) -> CompiledIsr | None:
-        """The compiled ISR of ``fw`` when the engine calls for it (made once per firmware)."""
+    def _compiled(self, fw: Firmware, samples: int) -> CompiledIsr | None:
+        """The compiled ISR of ``fw`` when the engine calls for it (made once per firmware;
+        ``samples`` x streams of the first replay decide when its tapes get machine code)."""
         engine = self.cfg.engine
         if engine == "counting" or (engine == "auto" and fw.fmt not in compiled_formats()):
             return None
         if id(fw) not in self.isrs:
-            self.isrs[id(fw)] = CompiledIsr(fw)
+            self.isrs[id(fw)] = CompiledIsr(fw, engine=engine, expected=samples)
         return self.isrs[id(fw)]
 
     def _replay_blocks(self, isr: CompiledIsr, idx, recs, photo: int, inputs) -> None:

@@ -35,7 +35,7 @@ from tqdm import tqdm
 import numpy as np
 
 from firmware_model.memmap import POLICIES
-from firmware_model.target import Target, TargetConfig
+from firmware_model.target import ENGINES, Target, TargetConfig
 
 from .errors import RecordingError
 from .recording import read_recording
@@ -60,6 +60,10 @@ def add_parser(sub) -> None:
                    help="seconds before the first decision window (default 2)")
     p.add_argument("--placement", choices=POLICIES, default="onchip",
                    help="linker policy for the firmware arrays (default onchip)")
+    p.add_argument("--engine", choices=ENGINES, default="auto",
+                   help="how the firmware model executes: compiled tapes as machine code "
+                        "(codegen) or interpreted (interp), or the sample-by-sample counting "
+                        "path; auto picks (default; all give the same words and cycles)")
     p.add_argument("--out", type=Path, metavar="LOG.jsonl", help="diagnosis log (JSON lines)")
     p.add_argument("--json", action="store_true", help="one JSON summary object on stdout")
     p.add_argument("--check", action="store_true", help="compare with the float64 firmware")
@@ -74,7 +78,8 @@ def run(args) -> int:
               file=sys.stderr)
         return 2
     config = TargetConfig(clock=args.clock, wait_states=args.wait_states, rate=args.rate,
-                          fmt=args.fmt, placement=args.placement, settle_s=args.settle)
+                          fmt=args.fmt, placement=args.placement, settle_s=args.settle,
+                          engine=args.engine)
     target = Target(config)
     status = target.boot(args.tables.read_bytes(), path=str(args.tables))
     if not status.loaded:

@@ -1,9 +1,9 @@
 """`rotorfdi run --out LOG.jsonl` stopped mid-run by SIGINT or SIGTERM keeps what it produced.
 
-The run is a real subprocess on a 120 s recording (long enough that the signal always lands
-mid-replay, even when the machine is fast: the run stays busy for many seconds after the
-third window); once its ``LOG.jsonl.part`` holds a few
-windows the test signals it.  Asserted: a non-zero exit (130 / 143), every line of the part
+The run is a real subprocess on a 120 s recording stepped by the counting engine (slow enough
+that the signal always lands mid-replay, even when the machine is fast: the run stays busy for
+many seconds after the third window; the compiled engine would finish it in a fraction of a
+second); once its ``LOG.jsonl.part`` holds a few windows the test signals it.  Asserted: a non-zero exit (130 / 143), every line of the part
 file complete and valid JSON, no LOG.jsonl (the run was not whole), and one stderr line saying
 how far the run got, whose window count matches the part file.
 """
@@ -43,7 +43,8 @@ def test_a_signal_mid_run_leaves_a_valid_part_log(long_recording, tmp_path, sig,
     part = tmp_path / "log.jsonl.part"
     proc = subprocess.Popen(
         [sys.executable, "-m", "host.cli", "run", "--tables", str(CORPUS / "good_tables.bin"),
-         str(long_recording), "--format", "float64", "--settle", "0.25", "--out", str(log),
+         str(long_recording), "--format", "float64", "--engine", "counting", "--settle", "0.25",
+         "--out", str(log),
          "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 90
     while _lines_in(part) < 3 and proc.poll() is None and time.monotonic() < deadline:

@@ -1,0 +1,104 @@
+"""The compiled ISR (firmware_model.compiled_isr) is the counting path reordered: for one stream
+its run equals the sample-by-sample replay record for record and cycle for cycle.
+
+Exact equality is the right tolerance: both run the same kernels on the same words in the same
+format (the compiled tapes are traced from the kernels' own code, dsp/trace.py), and the cycle
+counts are the same instruction mixes priced by the same Ledger.  Small blocks make windows,
+the settling time and a keyphasor dropout straddle block boundaries.
+"""
+
+from dataclasses import replace
+
+import pytest
+
+import firmware_model.target as target_module
+from firmware_model.compiled_isr import CompiledIsr, compiled_formats
+from firmware_model.loader import load_tables
+from firmware_model.program import Firmware
+from firmware_model.target import Target, TargetConfig
+from host.features import default_config
+from host.sim import simulate
+from host.train import export, train
+
+CONDITIONS = ("normal", "imbalance", "misalignment", "looseness", "disturbance", "faulty-bearing")
+
+
+@pytest.fixture(scope="module", params=["ct", "dt"])
+def tables(request):
+    recs = [simulate("rotor-kit", c, seconds=4.0, seed=8) for c in CONDITIONS]
+    cfg = default_config(request.param, window=100)
+    return load_tables(export(train(recs, cfg, seed=0, epochs=2), "c3x"))
+
+
+@pytest.fixture(scope="module")
+def recording():
+    """4.5 s of imbalance with the photo switch blind from 2.0 to 2.6 s (a dropout)."""
+    rec = simulate("rotor-kit", "imbalance", seconds=4.5, seed=9, restart=1)
+    kp = rec.keyphasor
+    return replace(rec, keyphasor=kp[(kp < 2.0) | (kp > 2.6)])
+
+
+def _run(tables, rec, fmt, engine, block=None, monkeypatch=None):
+    if block is not None:
+        monkeypatch.setattr(target_module, "BLOCK_SAMPLES", block)
+    target = Target(TargetConfig(fmt=fmt, settle_s=0.73, engine=engine))
+    target.boot(tables)
+    return target.run([rec])
+
+
+@pytest.mark.parametrize("fmt, engine", [("c3x", "interp"), ("float64", "interp"),
+                                         ("ieee32", "interp"), ("c3x", "codegen")])
+def test_compiled_run_equals_counting_run(tables, recording, fmt, engine, monkeypatch):
+    want = _run(tables, recording, fmt, "counting")
+    got = _run(tables, recording, fmt, engine, block=137, monkeypatch=monkeypatch)
+    assert len(got.windows) == len(want.windows) == (900 - 146) // 100
+    assert got.windows == want.windows                  # features, scores, decision, cycles
+    assert got.kernels == want.kernels                  # calls, min, max, total per kernel
+    assert got.isr == want.isr and got.events == want.events
+    assert got.memory == want.memory and got.mnemonics == want.mnemonics
+    assert want.events["keyphasor_dropouts"] >= 1      # the dropout is exercised
+
+
+def test_a_guard_path_is_priced_as_its_own(tables, recording, monkeypatch):
+    """An RLS safeguard (den <= 0) is a path of its own on the tape: the chain's max cycles
+    must then exceed its min, and still equal the counting path's."""
+    want = _run(tables, recording, "c3x", "counting")
+    got = _run(tables, recording, "c3x", "interp", block=500, monkeypatch=monkeypatch)
+    bad = want.events.get("rls_bad_denominators", 0) + want.events.get("rls_covariance_resets", 0)
+    if tables.config.model == "dt":
+        assert bad > 0, "the DT fixture no longer takes the RLS safeguard: pick another"
+    chain = got.kernels["chain"]
+    assert (chain.max > chain.min) == (bad > 0)
+    assert chain == want.kernels["chain"]
+
+
+def test_a_batch_decides_as_its_streams_alone(tables, recording):
+    """Streams in one compiled batch give the records each gives alone (a period's cycles are
+    the costliest stream's)."""
+    other = simulate("rotor-kit", "misalignment", seconds=4.5, seed=4, restart=2)
+    target = Target(TargetConfig(fmt="c3x", settle_s=0.73, engine="interp"))
+    target.boot(tables)
+    both = target.run([recording, other])
+    alone = [target.run([r]) for r in (recording, other)]
+    for i, trace in enumerate(alone):
+        mine = [w for w in both.windows if w.stream == i]
+        assert [replace(w, stream=0, cycles=0) for w in mine] == \
+               [replace(w, cycles=0) for w in trace.windows]
+    assert both.isr.max >= max(t.isr.max for t in alone)
+
+
+def test_formats_without_a_compiled_executor_are_refused_or_stepped(tables, recording):
+    assert "q8.24" not in compiled_formats()
+    fw = Firmware(tables.config, fmt="q8.24", batch=1, settle=10, tables=tables)
+    with pytest.raises(ValueError, match="q8.24"):
+        CompiledIsr(fw)
+    auto = Target(TargetConfig(fmt="q8.24", settle_s=0.73))            # auto: counting path
+    auto.boot(tables)
+    assert len(auto.run([replace(recording, y1=recording.y1[:400], y2=recording.y2[:400],
+                                 keyphasor=recording.keyphasor[recording.keyphasor < 2.0])])
+               .windows) == (400 - 146) // 100
+
+
+def test_engine_is_validated():
+    with pytest.raises(ValueError, match="engine"):
+        TargetConfig(engine="fast")
