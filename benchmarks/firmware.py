@@ -1,9 +1,16 @@
 """`rotorfdi bench firmware`: the firmware model's speed against real time, per number format.
 
 Replays simulated rotor-kit records through the TMS320C32 model (c3x tables from a quick
-training) and reports samples per wall second, the real-time factor (signal seconds per wall
-second: > 1 is faster than the chip) for one stream and for a batch of streams, and the cycles
-the chip would spend (mean sample period), all measured in one run.
+training), all measured in one run:
+
+* real-time factor (signal seconds per wall second) of the c3x and float64 firmware on one
+  stream and on a batch of six, compiled tapes as machine code (the first run compiles them:
+  it is the warm-up, not timed), and ``ratio`` = c3x / float64 on one stream;
+* the counting engine (sample by sample through the counting arithmetic) on a short record,
+  for the speed-up of the compiled ISR over it;
+* worst-case and mean sample-period cycles and CPU load at 200 Hz on a C32-60, and the
+  highest sample rate the firmware sustains: the largest rate whose timer-0 budget holds the
+  worst period, checked by replaying at that rate (no overrun) and 5 % above it (overruns).
 """
 
 from __future__ import annotations
@@ -12,6 +19,7 @@ import time
 
 from firmware_model.loader import load_tables
 from firmware_model.target import Target, TargetConfig
+from firmware_model.timer import timer0_setup
 from host.features import SETTLE_S
 from host.paper import paper_config
 from host.sim import simulate
@@ -22,34 +30,56 @@ __all__ = ["measure", "main"]
 CONDITIONS = ("normal", "imbalance", "misalignment", "looseness", "disturbance", "faulty-bearing")
 
 
-def measure(seconds: float = 4.0, formats=("float64", "c3x")) -> dict:
-    """Samples/s and real-time factor of Target.run per format: one stream at the top level,
-    six streams under ``batch6``; ``ratio`` = c3x / float64 real-time factor (one stream)."""
-    cfg = paper_config("ct")
+def _timed(tables, recs, config: TargetConfig) -> tuple:
+    target = Target(config)
+    target.boot(tables)
+    start = time.perf_counter()
+    trace = target.run(recs)
+    return trace, time.perf_counter() - start
+
+
+def _row(trace, wall: float, fs: float) -> dict:
+    return {"samples_per_s": trace.samples / wall, "realtime_factor": trace.samples / fs / wall,
+            "mean_period_cycles": trace.isr.mean, "worst_period_cycles": trace.isr.max,
+            "budget_cycles": trace.isr.budget, "load_percent": trace.isr.load_percent,
+            "wall_s": wall}
+
+
+def highest_rate(worst_cycles: int, clock: int = 60) -> float:
+    """The largest timer-0 rate whose sample period holds ``worst_cycles`` instruction cycles:
+    the budget is 2 x the period register (c3x.md §7.6), so the period is ceil(worst / 2)."""
+    return timer0_setup(200.0, clock).f_timer / -(-worst_cycles // 2)
+
+
+def measure(seconds: float = 600.0, model: str = "ct") -> dict:
+    """The benchmark object (see the module docstring)."""
+    cfg = paper_config(model)
     training = [simulate("rotor-kit", c, seconds=SETTLE_S + 6.0, seed=3) for c in CONDITIONS]
     tables = load_tables(export(train(training, cfg, seed=0, epochs=3), "c3x"))
     recs = [simulate("rotor-kit", c, seconds=seconds, seed=3, restart=1) for c in CONDITIONS]
-    out = {}
-    for fmt in formats:
-        entry = {}
-        for batch in (len(recs), 1):
-            target = Target(TargetConfig(fmt=fmt, settle_s=SETTLE_S))
-            target.boot(tables)
-            target.run(recs[:batch])                       # warm-up: JIT and caches
-            start = time.perf_counter()
-            trace = target.run(recs[:batch])
-            wall = time.perf_counter() - start
-            samples = trace.samples                        # every stream's periods
-            row = {"samples_per_s": samples / wall,
-                   "realtime_factor": samples / recs[0].fs / wall,
-                   "mean_period_cycles": trace.isr.mean, "worst_period_cycles": trace.isr.max,
-                   "budget_cycles": trace.isr.budget}
-            if batch == 1:
-                entry.update(row)
-            else:
-                entry[f"batch{batch}"] = row
+    short = [simulate("rotor-kit", "imbalance", seconds=SETTLE_S + 3.0, seed=3, restart=1)]
+    fs = recs[0].fs
+    out: dict = {"model": model, "signal_s": seconds}
+    for fmt in ("float64", "c3x"):
+        config = TargetConfig(fmt=fmt, settle_s=SETTLE_S, engine="codegen")
+        _timed(tables, short, config)                   # warm-up: machine code, caches
+        entry = _row(*_timed(tables, recs[:1], config), fs)
+        entry["batch6"] = _row(*_timed(tables, recs, config), fs)
         out[fmt] = entry
     out["ratio"] = out["c3x"]["realtime_factor"] / out["float64"]["realtime_factor"]
+    counting = _row(*_timed(tables, short, TargetConfig(fmt="c3x", settle_s=SETTLE_S,
+                                                        engine="counting")), fs)
+    out["counting_c3x"] = counting
+    out["compiled_over_counting"] = out["c3x"]["realtime_factor"] / counting["realtime_factor"]
+    worst = out["c3x"]["worst_period_cycles"]
+    rate = highest_rate(worst)
+    at = {}
+    for name, r in (("at", rate), ("above", rate * 1.05)):
+        trace, _ = _timed(tables, recs[:1],
+                          TargetConfig(fmt="c3x", settle_s=SETTLE_S, rate=r, engine="codegen"))
+        at[name] = {"rate_hz": trace.timer.rate_achieved, "overruns": trace.isr.overruns,
+                    "worst_period_cycles": trace.isr.max, "budget_cycles": trace.isr.budget}
+    out["highest_rate"] = {"rate_hz": rate, **{f"replay_{k}": v for k, v in at.items()}}
     return out
 
 
@@ -57,11 +87,22 @@ def main(json: bool = False) -> dict:
     """Run and print (or return the object for --json)."""
     res = measure()
     if not json:
-        print(f"{'format':<8} {'streams':>7} {'samples/s':>12} {'x real time':>12} {'cycles/period':>14}")
+        print(f"{res['signal_s']:.0f} s of signal per stream, CT model, C32-60, compiled tapes "
+              "(machine code)")
+        print(f"{'format':<8} {'streams':>7} {'samples/s':>12} {'x real time':>12} "
+              f"{'mean cycles':>12} {'worst':>7} {'load %':>7}")
         for fmt in ("float64", "c3x"):
-            many = len(CONDITIONS)
-            for streams, row in ((1, res[fmt]), (many, res[fmt][f"batch{many}"])):
+            for streams, row in ((1, res[fmt]), (len(CONDITIONS), res[fmt]["batch6"])):
                 print(f"{fmt:<8} {streams:>7} {row['samples_per_s']:>12,.0f} "
-                      f"{row['realtime_factor']:>12.2f} {row['mean_period_cycles']:>14,.0f}")
-        print(f"c3x / float64 real-time factor (one stream): {res['ratio']:.2f}")
+                      f"{row['realtime_factor']:>12,.1f} {row['mean_period_cycles']:>12,.0f} "
+                      f"{row['worst_period_cycles']:>7,} {row['load_percent']:>7.2f}")
+        c = res["counting_c3x"]
+        print(f"c3x / float64 real-time factor (one stream): {res['ratio']:.3f}")
+        print(f"counting engine, c3x: {c['realtime_factor']:.2f} x real time; compiled ISR is "
+              f"{res['compiled_over_counting']:,.0f} x faster")
+        h = res["highest_rate"]
+        print(f"highest sustained rate: {h['rate_hz']:,.0f} Hz (worst period "
+              f"{res['c3x']['worst_period_cycles']:,} cycles); replay there: "
+              f"{h['replay_at']['overruns']} overruns; at +5 % "
+              f"({h['replay_above']['rate_hz']:,.0f} Hz): {h['replay_above']['overruns']} overruns")
     return res

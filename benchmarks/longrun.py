@@ -1,28 +1,25 @@
 """Long runs: does the firmware model's memory grow with the length of the recording?
 
-    python -m benchmarks.longrun [--json] [--minutes 1,5,10] [--whole 1,3]
+    python -m benchmarks.longrun [--json] [--minutes 10,60,1440] [--whole 1,3] [--format c3x]
 
 The signal is generated streaming: consecutive 60 s ``host.sim.simulate`` segments of the rotor
 kit (normal condition) shifted onto one continuous time base, each with its own seed, so no
 more than one segment is ever held.  (Segments are independent simulations: at each boundary
 the rotor phase jumps, which the keyphasor sees as one irregular revolution per minute.)
 
-Two measurements, float64 firmware, the CT tables of tests/data/bad/good_tables.bin (window 32):
+Two measurements, the CT tables of tests/data/bad/good_tables.bin (window 32), compiled ISR:
 
-* **streaming**: the firmware's sample ISR (``Firmware.sample``, the inner loop of
-  ``Target.run``) fed segment by segment, each diagnosis counted and dropped, as a host that
-  writes the log and forgets it.  Resident set size (``/proc/self/statm``) and peak RSS
-  (``resource.getrusage``) are taken at each checkpoint of signal time.  ``Target.run`` itself
-  cannot stream: it takes whole recordings (it stacks every channel into (n, streams) arrays,
-  converts them all to ADC codes and pulse latches up front, and keeps every DiagnosisRecord
-  in ``RunTrace.windows``), so
+* **streaming**: ``firmware_model.run`` fed the segments one by one, each diagnosis record
+  counted and dropped, as a host that writes the log and forgets it.  Resident set size
+  (``/proc/self/statm``) and peak RSS (``resource.getrusage``) are taken when the run asks
+  for the segment after each checkpoint of signal time (everything before it is processed).
 * **whole**: ``Target.run`` on one in-memory recording of each length, in a forked child per
   length: the bytes it holds per sample (the recording and the staged inputs, counted with
   ``nbytes``) and per window record (``sys.getsizeof`` of the record and its contents), and
   RSS / peak RSS before and after the run (the simulator's own peak comes before the run).
 
-Samples/s are the counting path's (one Python call per primitive); the 24 h figures are
-extrapolations from the measured slopes, labelled as such.
+Wall time is mostly the simulator's (about 100 x real time on one core); the firmware's own
+share is reported separately.
 """
 
 from __future__ import annotations
@@ -40,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from firmware_model.target import Target, TargetConfig, _Run
+from firmware_model.target import Target, TargetConfig, _Run, run
 from host.recording import Recording
 from host.sim import simulate
 
@@ -48,7 +45,6 @@ __all__ = ["signal_chunks", "measure", "main"]
 
 TABLES = Path(__file__).resolve().parent.parent / "tests" / "data" / "bad" / "good_tables.bin"
 SEGMENT_S = 60.0
-DAY_S = 86_400.0
 _PAGE = os.sysconf("SC_PAGE_SIZE")
 
 
@@ -82,31 +78,34 @@ def _target(fmt: str) -> Target:
     return target
 
 
-def streaming(checkpoints_min, fmt: str = "float64") -> list[dict]:
-    """RSS at each checkpoint (minutes of signal) of one streamed replay."""
-    target = _target(fmt)
+def streaming(checkpoints_min, fmt: str = "c3x") -> list[dict]:
+    """RSS at each checkpoint (minutes of signal) of one replay through firmware_model.run."""
     marks = sorted(float(m) * 60.0 for m in checkpoints_min)
-    chunks = signal_chunks(marks[-1])
-    first = next(chunks)
-    run = _Run(target, target.tables.config, [first], ("stream",), None, None)
-    fw = run._firmware(1)
-    due = [int(round(m * first.fs)) for m in marks]
-    rows, done, windows, start = [], 0, 0, time.perf_counter()
-    chunk = first
-    while chunk is not None:
-        y1, y2, pulse, timing = run._inputs([chunk])
-        for k in range(y1.shape[0]):
-            _, out = fw.sample(y1[k], y2[k], pulse[k], timing[k])
-            windows += out is not None
-            done += 1
-            if due and done >= due[0]:
+    rows, clock = [], {"samples": 0, "windows": 0, "sim_s": 0.0}
+    start = time.perf_counter()
+
+    def chunks():
+        source = signal_chunks(marks[-1])
+        while True:
+            t = time.perf_counter()
+            chunk = next(source, None)
+            clock["sim_s"] += time.perf_counter() - t
+            while marks and clock["samples"] >= int(round(marks[0] * 200.0)):
                 wall = time.perf_counter() - start
-                rows.append({"signal_min": due.pop(0) / first.fs / 60.0, "samples": done,
-                             "windows": windows, "rss_mb": round(rss_mb(), 1),
+                firmware = wall - clock["sim_s"]
+                rows.append({"signal_min": marks.pop(0) / 60.0, "samples": clock["samples"],
+                             "windows": clock["windows"], "rss_mb": round(rss_mb(), 1),
                              "peak_rss_mb": round(peak_mb(), 1), "wall_s": round(wall, 1),
-                             "samples_per_s": round(done / wall, 1)})
-        chunk = next(chunks, None)
-    rows[-1]["events"] = {k: v for k, v in run.events.items() if v}
+                             "firmware_wall_s": round(firmware, 1),
+                             "firmware_realtime_factor": round(
+                                 clock["samples"] / 200.0 / firmware, 1)})
+            if chunk is None:
+                return
+            clock["samples"] += chunk.n
+            yield chunk
+
+    for _ in run(chunks(), TABLES.read_bytes(), config=TargetConfig(fmt=fmt, settle_s=2.0)):
+        clock["windows"] += 1
     return rows
 
 
@@ -146,7 +145,7 @@ def _deep_size(record) -> int:
     return size
 
 
-def whole(lengths_min, fmt: str = "float64") -> list[dict]:
+def whole(lengths_min, fmt: str = "c3x") -> list[dict]:
     """Target.run on whole in-memory recordings, one forked child per length."""
     ctx = multiprocessing.get_context("fork")
     rows = []
@@ -159,54 +158,40 @@ def whole(lengths_min, fmt: str = "float64") -> list[dict]:
     return rows
 
 
-def _slope_mb_per_h(rows, key: str) -> float:
-    a, b = rows[0], rows[-1]
-    return (b[key] - a[key]) / ((b["signal_min"] - a["signal_min"]) / 60.0)
-
-
-def measure(minutes=(1, 5, 10), whole_min=(1, 3), fmt: str = "float64") -> dict:
-    """Both measurements and their honest extrapolations to 24 h of 200 Hz signal."""
-    stream = streaming(minutes, fmt) if minutes else []
-    runs = whole(whole_min, fmt) if whole_min else []
+def measure(minutes=(1, 5, 10), whole_min=(1, 3), fmt: str = "c3x") -> dict:
+    """Both measurements, with the machine they ran on."""
     out = {"machine": {"python": platform.python_version(), "cpu": platform.processor()
                        or platform.machine(), "cpus": os.cpu_count(),
                        "system": platform.platform()},
-           "format": fmt, "streaming": stream, "whole": runs}
-    warm = stream[1:] if len(stream) > 2 else stream
-    slope = _slope_mb_per_h(warm, "rss_mb") if len(warm) > 1 else None
-    rate = (stream or runs)[-1]["samples_per_s"]
-    out["extrapolated_24h"] = {
-        "streaming_rss_slope_mb_per_h": None if slope is None else round(slope, 2),
-        "streaming_rss_mb": None if slope is None else round(
-            stream[-1]["rss_mb"] + slope * (24.0 - stream[-1]["signal_min"] / 60.0), 1),
-        "counting_path_wall_h": round(DAY_S * 200.0 / rate / 3600.0, 1)}
-    if runs:
-        r = runs[-1]
-        day, per_window = DAY_S * 200.0, r["samples"] / r["windows"]
-        held = r["input_bytes_per_sample"] * day + r["record_bytes"] * day / per_window
-        out["extrapolated_24h"]["whole_held_gb"] = round(held / 1e9, 2)
+           "format": fmt, "streaming": streaming(minutes, fmt) if minutes else [],
+           "whole": whole(whole_min, fmt) if whole_min else []}
+    stream = out["streaming"]
+    if len(stream) > 1:
+        a, b = stream[0], stream[-1]
+        out["streaming_rss_growth_mb"] = round(b["rss_mb"] - a["rss_mb"], 1)
     return out
 
 
-def main(json: bool = False, minutes=(1, 5, 10), whole_min=(1, 3)) -> dict:
+def main(json: bool = False, minutes=(1, 5, 10), whole_min=(1, 3), fmt: str = "c3x") -> dict:
     """Run and print the figures (or return the object for --json)."""
-    res = measure(minutes, whole_min)
+    res = measure(minutes, whole_min, fmt)
     if not json:
         print(f"firmware model, {res['format']}, {res['machine']['cpu']} x"
               f"{res['machine']['cpus']}, Python {res['machine']['python']}")
-        print("streaming (Firmware.sample fed by 60 s segments):")
+        print("streaming (firmware_model.run fed by 60 s segments):")
         for r in res["streaming"]:
-            print(f"  {r['signal_min']:6.1f} min  {r['samples']:9d} samples  RSS "
-                  f"{r['rss_mb']:7.1f} MB  peak {r['peak_rss_mb']:7.1f} MB  "
-                  f"{r['samples_per_s']:8.1f} samples/s")
+            print(f"  {r['signal_min']:7.1f} min  {r['samples']:10d} samples  RSS "
+                  f"{r['rss_mb']:7.1f} MB  peak {r['peak_rss_mb']:7.1f} MB  firmware "
+                  f"{r['firmware_realtime_factor']:7.1f} x real time  (wall {r['wall_s']} s)")
+        if "streaming_rss_growth_mb" in res:
+            print(f"  RSS growth from the first to the last checkpoint: "
+                  f"{res['streaming_rss_growth_mb']} MB")
         for r in res["whole"]:
             print(f"  Target.run whole {r['signal_min']:g} min: holds "
                   f"{r['input_bytes_per_sample']} B/sample of inputs + {r['record_bytes']} B "
                   f"per window record; RSS {r['rss_before_run_mb']} -> {r['rss_after_run_mb']} "
                   f"MB, peak {r['peak_before_run_mb']} -> {r['peak_after_run_mb']} MB, "
                   f"{r['samples_per_s']} samples/s")
-        print("extrapolated to 24 h: " + ", ".join(f"{k} {v}" for k, v in
-                                                  res["extrapolated_24h"].items()))
     return res
 
 
@@ -216,9 +201,10 @@ def _cli(argv) -> int:
     p.add_argument("--json", action="store_true")
     p.add_argument("--minutes", default="1,5,10", help="streaming checkpoints, minutes")
     p.add_argument("--whole", default="1,3", help="Target.run lengths, minutes ('' for none)")
+    p.add_argument("--format", default="c3x", help="firmware number format (default c3x)")
     a = p.parse_args(argv)
     nums = lambda s: tuple(float(x) for x in s.split(",") if x)     # noqa: E731
-    res = main(json=a.json, minutes=nums(a.minutes), whole_min=nums(a.whole))
+    res = main(json=a.json, minutes=nums(a.minutes), whole_min=nums(a.whole), fmt=a.format)
     if a.json:
         print(jsonlib.dumps(res))
     return 0
