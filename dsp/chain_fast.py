@@ -130,16 +130,16 @@ def chain_state(words: dict, st0: dict) -> dict:
 
 @lru_cache(maxsize=32)
 def window_kernel(fmt: str) -> CompiledKernel:
-    """One lane of dsp.window_stats.window_step compiled for ``fmt``: state ``mean``, ``s``
-    (words), inputs ``x`` (word) and ``n`` (int: the count after this sample); no outputs (the
-    final state is the window's accumulators)."""
+    """One lane of dsp.window_stats.welford_update compiled for ``fmt``: state ``mean``, ``s``
+    (words), inputs ``x`` (word) and ``inv_n`` (register: 1/n of the count after this sample);
+    no outputs (the final state is the window's accumulators)."""
     zero = make_arith(fmt).encode(0.0)
 
     def step(ar, s, x):
-        mean, ss = welford_update(s["mean"], s["s"], x["x"], x["n"], ar=ar)
+        mean, ss = welford_update(s["mean"], s["s"], x["x"], x["inv_n"], ar=ar)
         return {"mean": mean, "s": ss}, {}
     return compile_step(step, fmt, {"mean": ("word", zero), "s": ("word", zero)},
-                        {"x": "word", "n": "int"})
+                        {"x": "word", "inv_n": "reg"})
 
 
 @lru_cache(maxsize=32)

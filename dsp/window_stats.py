@@ -16,8 +16,9 @@ after the N-th sample :func:`window_finish` gives (mean, std) and the state rest
     std  = sqrt(S * N/(N-1))          sample standard deviation (N/(N-1) a table constant)
 
 Register / memory schedule of :func:`window_step` (C3x)
-    memory: mean, S (words), n (integer word); registers: x, d, 1/n, mean, S -- plus recip's
-    own temporaries while only x is live; no spills.  Per call: ADDI, FLOAT, recip, 3 LDF,
+    memory: mean, S (words) per lane, n (integer word) shared by the lanes (a firmware's
+    coefficients, a batch's streams); registers: x, d, 1/n, mean, S; no spills.  Per sample,
+    once: ADDI, FLOAT, recip (:func:`window_inverse`); per lane (:func:`welford_update`): 3 LDF,
     3 MPYF, 2 ADDF, 3 SUBF, 2 RND, 2 STF.  window_finish: MPYF, CMPF, LDFcond, sqrt, STF.
 """
 
@@ -29,8 +30,8 @@ import numpy as np
 
 from dsp.svf import check_words
 
-__all__ = ["WindowState", "window_init", "window_step", "welford_update", "window_finish",
-           "window_run", "window_reference"]
+__all__ = ["WindowState", "window_init", "window_step", "window_advance", "window_inverse",
+           "welford_update", "window_finish", "window_run", "window_reference"]
 
 
 @dataclass
@@ -64,26 +65,35 @@ def window_step(state: WindowState, x, *, ar) -> WindowState:
     state : WindowState
         The running window; updated in place and returned.
     x : word
-        The new sample.
+        The new sample (words of every lane: the batch shares the count and 1/n).
     ar : Arith
         The number format.
     """
     check_words("x", x)
-    if state.n >= state.n_window:
-        raise ValueError(f"window full ({state.n_window} samples): call window_finish first")
-    state.n += 1
-    state.mean, state.s = welford_update(state.mean, state.s, x, state.n, ar=ar)
+    inv_n = window_advance(state, ar=ar)
+    state.mean, state.s = welford_update(state.mean, state.s, x, inv_n, ar=ar)
     return state
 
 
-def welford_update(mean_w, s_w, x, n, *, ar) -> tuple:
-    """The update of :func:`window_step` on words: (mean, S) after the n-th sample ``x``.
+def window_advance(state: WindowState, *, ar):
+    """Count the next sample in (n = n + 1) and return 1/n: once per sample for all lanes."""
+    if state.n >= state.n_window:
+        raise ValueError(f"window full ({state.n_window} samples): call window_finish first")
+    state.n += 1
+    return window_inverse(state.n, ar=ar)
 
-    ``n`` is the new count (a Python int, or a traced integer in a compiled window kernel:
-    dsp.chain_fast.window_kernel); the ADDI that advanced it is charged here.
-    """
+
+def window_inverse(n, *, ar):
+    """1/n (register) of the new count ``n`` (int or int array): ADDI (the count), FLOAT,
+    recip -- the C3x has no divide."""
     ar.count("ADDI")
-    inv_n = ar.recip(ar.float_(n))
+    return ar.recip(ar.float_(n))
+
+
+def welford_update(mean_w, s_w, x, inv_n, *, ar) -> tuple:
+    """One lane's update of :func:`window_step`: (mean, S) words after sample ``x`` given the
+    new count's ``inv_n`` (from :func:`window_inverse`, shared by every lane).  Compiled per
+    lane by dsp.chain_fast.window_kernel."""
     xv, mean = ar.load(x), ar.load(mean_w)
     d = ar.sub(xv, mean)
     mean = ar.rnd(ar.mac(mean, d, inv_n))           # RND before STF: no one-sided drift

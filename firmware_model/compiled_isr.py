@@ -30,7 +30,7 @@ from dsp.chain_fast import (KEYPHASOR_WORDS, chain_kernel, chain_state, chain_wo
                             keyphasor_kernel, window_kernel)
 from dsp.keyphasor import KeyphasorState
 from dsp.trace_exec import AUTO_CODEGEN_SAMPLES, FORMATS
-from dsp.window_stats import WindowState
+from dsp.window_stats import WindowState, window_inverse
 from firmware_model.accounting import KernelStats
 from firmware_model.program import ISR_CONTEXT, Firmware, WindowOut, ct_coefficients, lanes
 
@@ -66,6 +66,9 @@ class CompiledIsr:
         self.kp = keyphasor_kernel(float(fw.fdi.fs), fw.fmt)
         self.chain = chain_kernel(fw.cfg, fw.fmt)
         self.window = window_kernel(fw.fmt)
+        fw.ar.reset_counts()
+        window_inverse(1, ar=fw.ar)
+        self.once = Counter(fw.ar.counts)           # the window's count and 1/n, per sample
 
     def block(self, y1, y2, pulse, timing) -> tuple[np.ndarray, list[tuple[int, WindowOut]]]:
         """Samples (K, B) through the ISR; returns each period's sample-ISR cycles (K,) and the
@@ -137,7 +140,8 @@ class CompiledIsr:
             ends += [head + (w + 1) * n_w - 1 for w in range(full)]
         if tail:                                        # left open for the next block
             win.n, (win.mean, win.s) = tail, self._welford(coef[total - tail:], 0, None)
-        price = fw.ledger.price("window", lanes(self.window.path_counts[0], fw.n_coef))
+        price = fw.ledger.price("window", lanes(self.window.path_counts[0], fw.n_coef)
+                                + self.once)
         fw.ledger.kernels.setdefault("window", KernelStats()).add(price, total)
         cycles[start:] += price
         if not done:
@@ -159,9 +163,10 @@ class CompiledIsr:
     def _welford(self, x, n0: int, state) -> tuple:
         """A window segment (L, *lanes) from count ``n0`` and ``state`` (mean, S) words, or
         from the cleared accumulators (None); returns the (mean, S) words after it."""
-        counts = np.broadcast_to(np.arange(n0 + 1, n0 + len(x) + 1).reshape(
-            (len(x),) + (1,) * (x.ndim - 1)), x.shape)
-        res = self.window.run({"x": x, "n": counts},
+        inv_n = window_inverse(np.arange(n0 + 1, n0 + len(x) + 1), ar=self.fw.ar)
+        inv_n = np.broadcast_to(np.asarray(inv_n).reshape((len(x),) + (1,) * (x.ndim - 1)),
+                                x.shape)
+        res = self.window.run({"x": x, "inv_n": inv_n},
                               None if state is None else {"mean": state[0], "s": state[1]},
                               engine=self.engine)
         self.fw.ar.events.update(res.events)

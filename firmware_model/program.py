@@ -37,7 +37,7 @@ from dsp.arith import make_arith
 from dsp.chain import CtConfig, DtConfig, ct_init, ct_step, dt_init, dt_step
 from dsp.keyphasor import keyphasor_init, keyphasor_step
 from dsp.sonfin import quantize_network, sonfin_recall
-from dsp.window_stats import window_finish, window_init, window_step
+from dsp.window_stats import welford_update, window_advance, window_finish, window_init
 from firmware_model.adc import AdcConfig, scale_codes
 from firmware_model.errors import TableError
 from firmware_model.hostlink import record_words
@@ -208,8 +208,7 @@ class Firmware:
         out = None
         if self.k >= self.settle:
             coef = self._coefficients()
-            self._kernel("window", window_step, self.win, np.stack(coef), ar=self.ar,
-                         scale=self.n_coef)
+            self._window_step(np.stack(coef))
             if self.win.n == self.win.n_window:
                 out = self._window_end()
         self.k += 1
@@ -268,6 +267,16 @@ class Firmware:
         return self._kernel("coefficients", ct_coefficients, thetas, omega_s=self.cfg.cutoff,
                             ar=self.ar)
 
+    def _window_step(self, coef) -> None:
+        """Welford step of every coefficient lane: the count and 1/n once, the update per lane."""
+        ar = self.ar
+        ar.reset_counts()
+        inv_n = window_advance(self.win, ar=ar)
+        once = Counter(ar.counts)
+        self.win.mean, self.win.s = self._kernel("window", welford_update, self.win.mean,
+                                                 self.win.s, coef, inv_n, ar=ar,
+                                                 scale=self.n_coef, once=once)
+
     def _window_end(self) -> WindowOut:
         return self.window_out(*self.finish_windows(self.win))
 
@@ -310,12 +319,15 @@ class Firmware:
 
     # ---- accounting ---------------------------------------------------------------------
     def _kernel(self, name, fn, *args, scale: int = 1, inline: bool = False, calls: int = 1,
-                **kw):
-        """Run ``fn`` and charge its counts delta (times ``scale`` parallel lanes) to ``name``,
-        as ``calls`` calls (a vectorized pass over that many samples or windows)."""
+                once=None, **kw):
+        """Run ``fn`` and charge its counts delta (times ``scale`` parallel lanes, plus the
+        mix ``once`` shared by the lanes) to ``name``, as ``calls`` calls (a vectorized pass
+        over that many samples or windows)."""
         self.ar.reset_counts()
         result = fn(*args, **kw)
-        self._charge(name, lanes(self.ar.counts, scale), inline=inline, calls=calls)
+        counts = lanes(self.ar.counts, scale)
+        self._charge(name, counts if once is None else counts + once, inline=inline,
+                     calls=calls)
         return result
 
     def _charge(self, name, counts, *, inline: bool = False, calls: int = 1) -> int:
