@@ -30,6 +30,13 @@ OP_COSTS: dict[str, OpCost] = {
         "ADDI", "SUBI", "MPYI", "CMPI", "ASH", "LSH", "AND", "OR", "XOR", "NEGI", "ABSI",
         "ADDC", "SUBB", "NEGB", "TSTB")},
     "MPYF||ADDF": OpCost(1, "TI SPRU031 ch. 13, parallel MPYF3||ADDF3"),
+    # More parallel instruction words (one word, 1 cycle; c3x.md §3 "Parallel instructions",
+    # §7.2).  Only firmware_model.lower_bound schedules them: the emulated kernels issue every
+    # primitive alone.
+    **{m: OpCost(1, "TI SPRU031 ch. 13, parallel instruction (c3x.md §3, §7.2)") for m in (
+        "MPYF||SUBF", "MPYF||STF", "ADDF||STF", "SUBF||STF", "FLOAT||STF", "FIX||STF",
+        "ABSF||STF", "NEGF||STF", "LDF||STF", "ADDI||STI", "SUBI||STI", "STF||STF",
+        "STI||STI", "LDF||LDF", "LDI||LDI")},
     "B": OpCost(4, "TI SPRU031 §7.2, standard branch (pipeline flush)"),
     "Bcond": OpCost(4, "TI SPRU031 §7.2 / 13-79"),
     "BD": OpCost(1, "TI SPRU031 §7.2, delayed branch (+3 slot instructions counted separately)"),

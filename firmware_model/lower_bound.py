@@ -1,0 +1,381 @@
+"""Hand-counted lower bounds of the cycles per call of every kernel of the firmware ISR.
+
+The emulated kernels (firmware_model.program) price every primitive alone: each LDF, each
+MPYF, each ADDF is one instruction word.  A C3x assembly programmer writing the same
+arithmetic by hand would fold the operand loads into memory operands, issue multiplies and adds
+as parallel MPYF3||ADDF3 words, put stores in the free slot of a parallel word (xxx||STF,
+STF||STF), use repeat loops (RPTS/RPTB: setup only, no per-iteration cost) and inline the
+kernels into the ISR.  This module counts that schedule, per kernel, from the kernel's
+arithmetic and the configuration (model case, RLS dimension, SVF order and method, lambda,
+trace bound, speed unit; the SONFIN's inputs n, membership functions M, rules R, outputs O,
+consequent terms T, linear transform), and prices it with :func:`firmware_model.cycles.cycles_of`
+-- no cycle number is written here (DESIGN.md "Cycle counting").
+
+What every bound assumes (reference/c3x.md):
+
+* the SAME algorithm as the firmware's kernels (dsp/: the symmetric RLS update, Welford, one
+  exp per SONFIN rule, data-independent control flow with conditional loads, RND before the
+  stores of theta/P/window state, the elementary routines' iteration counts and polynomial
+  degrees) -- the bound measures the schedule, not a different algorithm;
+* every operand in on-chip RAM (no wait states, c3x.md §7.4), no pipeline conflicts
+  (register-group stalls, bank conflicts, c3x.md §7.3), program fetch from the cache;
+* operand loads free: the C3x's 3-operand and parallel forms read memory operands in the same
+  cycle (c3x.md §3 "Parallel instructions", §7.2); addressing (AR updates, index tables) free,
+  as in the emulation;
+* :func:`words`: a parallel word holds one MPYF3 and one ADDF3/SUBF3, or one operation and
+  one STF/STI, or two stores (c3x.md §3, §7.2: one word, 1 cycle) -- dependencies between the
+  operations are ignored, which is what makes it a bound;
+* RND, CMPF, CMPI, LDFcond, LDIcond have no parallel form (c3x.md §7.2: single-cycle class);
+* loops whose trip count comes from the tables (SVF order m, the SONFIN's n, M, R, O) are
+  repeat loops: RPTS (one-word body) or RPTB, 4 cycles of setup per entry, 0 per iteration
+  (c3x.md §7.1, §7.2); loops fixed by the model case (RLS d, the two probes, the C coefficient
+  lanes) are straight-line code;
+* the elementary routines (recip, rsqrt, sqrt, exp, sin/cos) are serial chains (each
+  Newton-Raphson or Horner step needs the last), counted as c3x.md §8 structures them, with the
+  firmware's own iteration counts and degrees (dsp.elementary) and without its range checks;
+* no CALL/RETS: the kernels are inlined into the ISR (the emulation charges CALL + RETS, 8
+  cycles, to every kernel that is not inline).
+
+So ``bound <= emulated cycles`` for every kernel call on on-chip memory (tests/test_lower_bound.py
+holds that on real c3x runs), and the ratio says how far the emulated schedule is from
+hand-optimal.  docs/firmware.md "Hand-counted lower bounds" tabulates the formulas and values.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+from dsp import elementary
+from dsp import rotor_models as rm
+from dsp.sonfin_tables import SonfinNetwork
+from firmware_model.cycles import cycles_of
+from firmware_model.hostlink import record_words
+from firmware_model.tables import FdiConfig
+
+__all__ = ["Bound", "KERNELS", "words", "matvec", "recip", "rsqrt", "sqrt", "exp", "sincos",
+           "kernel_bounds", "table_bounds"]
+
+KERNELS = ("isr", "adc", "acquire", "keyphasor", "chain", "coefficients", "window",
+           "window_finish", "sonfin", "decision", "hostlink", "photo_isr")
+"""The kernels of the firmware ISR, as firmware_model.program charges them."""
+
+CT_COEF, DT_COEF = 5, 12
+"""Coefficients per sample: omega01, omega02, xi1, xi2, e (CT); both probes' theta (DT)."""
+
+
+@dataclass(frozen=True)
+class Bound:
+    """A kernel's hand schedule: instruction words by mnemonic and the formula behind them."""
+
+    kernel: str
+    mix: Counter = field(repr=False)
+    formula: str
+
+    @property
+    def cycles(self) -> int:
+        """Cycles of the schedule (cycles.OP_COSTS)."""
+        return cycles_of(self.mix)
+
+
+def _c(**kw) -> Counter:
+    return Counter({k.replace("__", "||"): v for k, v in kw.items() if v})
+
+
+def words(*, mpy: int = 0, add: int = 0, store: int = 0, alu: Mapping[str, int] | None = None,
+          single: Mapping[str, int] | None = None, pair: str = "STF||STF") -> Counter:
+    """The fewest instruction words issuing ``mpy`` MPYF, ``add`` ADDF/SUBF, ``store`` stores,
+    the ``alu`` ops (one with a ||STF form: LDF, FLOAT, FIX, ABSF, NEGF, ADDI, SUBI) and the
+    ``single`` ops (no parallel form), every operand load folded into a memory operand.
+
+    min(mpy, add) MPYF3||ADDF3 words; each remaining multiply, add or alu op takes a word with
+    a free store slot (MPYF3||STF, ADDF3||STF, FLOAT||STF, ADDI||STI ...); stores left over go
+    two per word (``pair``: STF||STF or STI||STI) [c3x.md §3 "Parallel instructions", §7.2].
+    The count is max(mpy, add, ceil((mpy + add + alu + store) / 2)) + alu + singles, less when
+    the alu ops fill store slots; operand dependencies are ignored (a bound).
+    """
+    pairs = min(mpy, add)
+    mix = Counter({"MPYF||ADDF": pairs})
+    left = store
+    lone = [("MPYF", mpy - pairs), ("ADDF", add - pairs), *dict(alu or {}).items()]
+    for op, n in lone:
+        slot = min(n, left)
+        left -= slot
+        mix[f"{op}||{'STI' if op.endswith('I') else 'STF'}"] += slot
+        mix[op] += n - slot
+    mix[pair] += -(-left // 2)
+    mix.update(dict(single or {}))
+    return +mix
+
+
+def matvec(rows: int, cols: int) -> Counter:
+    """y = A x, ``rows`` x ``cols``, A and x in memory, rows inside one RPTB, each row a
+    dot product by RPTS: per row MPYF3, LDF 0, RPTS cols-2, (cols-1) x MPYF3||ADDF3, ADDF, STF;
+    rows (cols + 7) + 4 cycles [c3x.md §8 "matrix x vector"]."""
+    row = _c(MPYF=1, LDF=1, RPTS=1, MPYF__ADDF=cols - 1, ADDF=1, STF=1)
+    return _c(RPTB=1) + Counter({m: n * rows for m, n in row.items()})
+
+
+# ---- elementary routines: serial chains, c3x.md §8 structure, dsp.elementary's counts -------
+
+_EXP_IMAGE = _c(PUSHF=1, POP=1, ASH=1, NEGI=1, PUSH=1, POPF=1)
+"""Reciprocal seed from the exponent: the float image to an integer (PUSHF, POP), the exponent
+negated in place (ASH, NEGI), back (PUSH, POPF): 6 [c3x.md §8 "seed ... ≈ 6-8"]."""
+_RSQRT_IMAGE = _c(PUSHF=1, POP=1, AND=1, SUBI=1, ASH=1, NEGI=1, PUSH=1, POPF=1)
+"""rsqrt seed: as _EXP_IMAGE plus the exponent's parity (AND) made even (SUBI), halved (ASH):
+8 [c3x.md §8 "seed ≈ 8"]."""
+
+
+def recip() -> Counter:
+    """1/v: ABSF; exponent seed (6); linear mantissa seed 24/17 - 8/17 m (MPYF, SUBF); each of
+    the RECIP_ITERATIONS Newton steps y(2 - v y) = MPYF, SUBRF, MPYF; sign restored (NEGF,
+    LDFcond) [c3x.md §8 "reciprocal": seed + iterations x 3 + sign fix]."""
+    it = elementary.RECIP_ITERATIONS
+    return (_c(ABSF=1) + _EXP_IMAGE + _c(MPYF=1, SUBF=1) + _c(MPYF=2 * it, SUBF=it)
+            + _c(NEGF=1, LDFcond=1))
+
+
+def rsqrt() -> Counter:
+    """1/sqrt(v): seed (8); linear seed c0 + c1 m (MPYF, ADDF); v/2 (MPYF); each of the
+    RSQRT_ITERATIONS steps y(1.5 - (v/2) y^2) = MPYF, MPYF, SUBRF, MPYF [c3x.md §8 "1/sqrt v":
+    seed ≈ 8, iterations x 4-5]."""
+    it = elementary.RSQRT_ITERATIONS
+    return _RSQRT_IMAGE + _c(MPYF=1, ADDF=1) + _c(MPYF=1) + _c(MPYF=3 * it, SUBF=it)
+
+
+def sqrt() -> Counter:
+    """sqrt(v) = v * rsqrt(v): rsqrt + the final MPYF [c3x.md §8]."""
+    return rsqrt() + _c(MPYF=1)
+
+
+def exp() -> Counter:
+    """e^a: n = FIX(a log2 e) (MPYF, FIX), FLOAT n; r = a - n ln2_hi - n ln2_lo (MPYF,
+    MPYF3||SUBF3, SUBF); Horner of the degree len(EXP_COEFFS) - 1 polynomial (MPYF, ADDF per
+    degree); 2^n as the word n << 24 (LSH, PUSH, POPF) times p (MPYF) [c3x.md §8 "exp"]."""
+    deg = len(elementary.EXP_COEFFS) - 1
+    return (_c(MPYF=1, FIX=1, FLOAT=1) + _c(MPYF=1, MPYF__SUBF=1, SUBF=1)
+            + _c(MPYF=deg, ADDF=deg) + _c(LSH=1, PUSH=1, POPF=1, MPYF=1))
+
+
+def _turns() -> Counter:
+    """a / 2pi to the nearest turn: MPYF 1/2pi, ADDF 0.5, FIX, FLOAT, r = a - k 2pi_hi -
+    k 2pi_lo (MPYF, MPYF3||SUBF3, SUBF), t = r / 2pi (MPYF) [c3x.md §8 "sin/cos": range
+    reduction]."""
+    return _c(MPYF=3, ADDF=1, FIX=1, FLOAT=1, MPYF__SUBF=1, SUBF=1)
+
+
+def _sin_folded() -> Counter:
+    """Fold t to [-1/4, 1/4] (2 x CMPF, SUBF, LDFcond); t^2 (MPYF); Horner in t^2 of the odd
+    polynomial, len(SIN_COEFFS) - 1 steps (MPYF, ADDF); times t (MPYF) [c3x.md §8]."""
+    steps = len(elementary.SIN_COEFFS) - 1
+    return _c(CMPF=2, SUBF=2, LDFcond=2) + _c(MPYF=1) + _c(MPYF=steps, ADDF=steps) + _c(MPYF=1)
+
+
+def sincos() -> Counter:
+    """sin and cos of one angle, sharing the turn reduction; cos adds the quarter turn and its
+    wrap (ADDF, CMPF, SUBF, LDFcond)."""
+    return _turns() + _c(ADDF=1, CMPF=1, SUBF=1, LDFcond=1) + _sin_folded() + _sin_folded()
+
+
+# ---- the kernels ----------------------------------------------------------------------------
+
+def _isr() -> Bound:
+    # TRAP-class entry (5) and RETI (4) [c3x.md §7.5]; the full context as the firmware keeps
+    # it, in the cheapest forms: R0-R7 (40 bits: integer and float halves) by STI||STI and
+    # STF||STF (two registers per word) and restored by LDF||LDF then LDI||LDI; the 16 other
+    # registers (ST, AR0-AR7, IR0, IR1, BK, DP, RS, RE, RC) have no parallel store: PUSH / POP.
+    mix = _c(TRAP=1, RETI=1, STF__STF=4, STI__STI=4, LDF__LDF=4, LDI__LDI=4, PUSH=16, POP=16)
+    return Bound("isr", mix, "TRAP + RETI + 2 x 8 parallel words (R0-R7) + 2 x 16 PUSH/POP")
+
+
+def _adc() -> Bound:
+    # Two LDI from the ADC on IOSTRB: the external bus carries one access per cycle
+    # [c3x.md §7.3]; zero wait states assumed.
+    return Bound("adc", _c(LDI=2), "2 LDI")
+
+
+def _acquire() -> Bound:
+    # y1, y2: FLOAT code, MPYF um_per_code, STF; delta: tick count + period (ADDI) - latch
+    # (SUBI), FLOAT, MPYF tick, STF; STI tick count, STI flag clear; LDI of the pulse flag.
+    mix = words(mpy=3, store=5, alu={"FLOAT": 3, "ADDI": 1, "SUBI": 1}, single={"LDI": 1})
+    return Bound("acquire", mix, "words(mpy 3, store 5, alu FLOAT 3 ADDI SUBI) + LDI")
+
+
+def _keyphasor(cfg: FdiConfig) -> Bound:
+    # period' = since + (T - delta) (2 adds); omega' = 2pi / period' (1 mul, recip);
+    # span = 0.5 (period' + period) (1 add, 1 mul); domega' = (omega' - omega) / span
+    # (1 sub, 1 mul, recip); pulses + 1 (1 add); since + T (1 add); ds = domega since,
+    # phi = since (omega + 0.5 ds), dphi = omega + ds (3 mul, 2 adds); lost: since > 1.5
+    # period (1 mul).  CMPF: pulses > 3, pulses > 2.5 (shared by domega and valid), lost;
+    # LDFcond: pulses, clamp, omega, domega, period, since.  Stores: 5 state words + phi, dphi,
+    # ddphi.  A speed unit other than 1 rescales dphi, ddphi (2 mul).
+    su = int(cfg.speed_unit != 1.0)
+    mix = words(mpy=7 + 2 * su, add=8, store=8, single={"CMPF": 3, "LDFcond": 6})
+    mix += recip() + recip()
+    return Bound("keyphasor", mix, f"words(mpy {7 + 2 * su}, add 8, store 8) + 3 CMPF + "
+                 "6 LDFcond + 2 recip")
+
+
+def _rls(d: int, cfg: FdiConfig) -> tuple[Counter, str]:
+    """One RLS update of dimension d (dsp.rls, eqs. 8-11), T = d(d+1)/2 entries of P."""
+    t = d * (d + 1) // 2
+    lam = int(cfg.lam != 1.0)
+    trace = int(bool(cfg.trace_max))
+    mpy = (d             # eps = y - psi' theta
+           + d * d       # h = P psi (full rows from the upper triangle)
+           + d           # den = lam + psi' h
+           + d           # g = h / den
+           + d           # theta += g eps
+           + t * (1 + lam))   # P_ij -= g_i h_j (then / lam)
+    add = d + d * (d - 1) + d + d + t + trace * (d - 1)   # same terms; trace(P) if bounded
+    store = 1 + d + d + t                                  # eps, h (spill), theta, P
+    single = {"RND": d + t,                                # theta and P rounded before STF
+              "CMPF": 1 + trace,                           # den > 0; trace(P) > bound
+              "LDFcond": 1}                                # den := 1 where bad
+    mix = words(mpy=mpy, add=add, store=store, single=single) + recip()
+    return mix, (f"RLS d={d}: words(mpy {mpy}, add {add}, store {store}) + {d + t} RND + "
+                 f"{1 + trace} CMPF + LDFcond + recip")
+
+
+def _svf(cfg: FdiConfig) -> tuple[Counter, str]:
+    """One SVF of order m: the state update [Ad Bd] [x; u] (m x (m+1)); bilinear and FOH add the
+    output rows [C D] [x; u]."""
+    m = cfg.svf_order
+    mix = matvec(m, m + 1)
+    if cfg.svf_method != "zoh":
+        mix += matvec(m, m + 1)
+    n = 1 if cfg.svf_method == "zoh" else 2
+    return mix, f"SVF m={m}: {n} x matvec({m}, {m + 1})"
+
+
+def _chain(cfg: FdiConfig) -> Bound:
+    if cfg.model == "ct":
+        # u_c = a sin + w^2 cos, u_s = a cos - w^2 sin with w = phi' / ws, a = phi'' / ws^2:
+        # 7 MPYF, 2 ADDF/SUBF and sin/cos of phi; 4 SVFs (y1, y2, u_c, u_s); 2 RLS (d = 4).
+        svf, svf_f = _svf(cfg)
+        rls, rls_f = _rls(rm.CT_DIM, cfg)
+        mix = words(mpy=7, add=2) + sincos() + svf + svf + svf + svf + rls + rls
+        formula = f"words(mpy 7, add 2) + sincos + 4 x [{svf_f}] + 2 x [{rls_f}]"
+    else:
+        # f1, f2 = amp (cos, sin) phi, amp = (phi' / w_ref)^2 (unbalance: 2 MPYF) or
+        # phi'' / w_ref^2 (literal: 1), stored; the lags are a circular buffer (no copies);
+        # 2 RLS (d = 6).
+        mpy = 4 if cfg.forcing == "unbalance" else 3
+        rls, rls_f = _rls(rm.DT_DIM, cfg)
+        mix = words(mpy=mpy, store=2) + sincos() + rls + rls
+        formula = f"words(mpy {mpy}, store 2) + sincos + 2 x [{rls_f}]"
+    return Bound("chain", mix, formula)
+
+
+def _coefficients() -> Bound:
+    # Per probe: A1 = |theta0| (ABSF), r = rsqrt(A1); omega0 = r ws (1 MPYF); xi = theta1 r
+    # (-0.5) (2); B = b1^2 + b2^2 (2 MPYF, 1 ADDF); e = sqrt(B) r^2 (2 MPYF, sqrt); stores
+    # omega0, xi, e.  Then e = 0.5 (e1 + e2) (1 MPYF, 1 ADDF, 1 store).
+    mix = words(mpy=15, add=3, store=7, alu={"ABSF": 2}) + rsqrt() + rsqrt() + sqrt() + sqrt()
+    return Bound("coefficients", mix, "words(mpy 15, add 3, store 7, alu ABSF 2) + 2 rsqrt + "
+                 "2 sqrt")
+
+
+def _window(c: int) -> Bound:
+    # n += 1 (ADDI, STI), 1/n = recip(FLOAT n) once for all C lanes (the same n); per lane
+    # d = x - mean, mean += d/n, S += (d (x - mean) - S)/n: 3 MPYF, 5 ADDF/SUBF, 2 RND, 2 STF.
+    mix = words(mpy=3 * c, add=5 * c, store=2 * c + 1, alu={"ADDI": 1, "FLOAT": 1},
+                single={"RND": 2 * c}) + recip()
+    return Bound("window", mix, f"C={c}: words(mpy 3C, add 5C, store 2C+1, alu ADDI FLOAT) + "
+                 "2C RND + recip")
+
+
+def _window_finish(c: int) -> Bound:
+    # Per lane: var = S N/(N-1) (MPYF), clamped at 0 (CMPF, LDFcond), std = sqrt(var), stores
+    # std and the restart mean = S = 0; one STI resets the count.
+    mix = words(mpy=c, store=3 * c + 1, single={"CMPF": c, "LDFcond": c})
+    mix += Counter({m: n * c for m, n in sqrt().items()})
+    return Bound("window_finish", mix, f"C={c}: words(mpy C, store 3C+1) + C CMPF + C LDFcond "
+                 "+ C sqrt")
+
+
+def _sonfin(net: SonfinNetwork) -> Bound:
+    n, m, r, o = net.n_inputs, len(net.mf_centre), net.n_rules, net.n_outputs
+    t = int(net.term_mask.sum())
+    rep = _c(RPTB=1)
+    # x_s = (x - offset) scale, stored: a loop over the n inputs.
+    mix = rep + words(mpy=n, add=n, store=n)
+    # u = R x_s [c3x.md §8 matrix x vector], when the network has a linear transform.
+    if net.lt is not None:
+        mix += matvec(n, n)
+    # q_k = ((u - c_k) / w_k)^2, stored: a loop over the M membership functions.
+    mix += rep + words(mpy=2 * m, add=m, store=m)
+    # s_i = sum of the rule's n q's (RPTS of ADDF3 per rule), running min (CMPF, LDFcond),
+    # stored: a loop over the R rules.
+    mix += rep + Counter({"RPTS": r if n > 2 else 0}) + words(
+        add=r * (n - 1), store=r, single={"CMPF": r, "LDFcond": r})
+    # F'_i = exp(min(s_min - s_i, cap)) (SUBF, CMPF, LDFcond, exp), sum += F'_i (ADDF), stored.
+    mix += rep + words(add=2 * r, store=r, single={"CMPF": r, "LDFcond": r})
+    mix += Counter({k: v * r for k, v in exp().items()})
+    # 1 / sum F'.
+    mix += recip()
+    # y_o = (sum_i F'_i (a0_oi + sum of its present terms a x_s)) / sum: per output a repeat
+    # loop over the rules (RPTS of MPYF3||ADDF3 when there are no terms, else RPTB), the
+    # product by 1/sum and the store; outputs in one RPTB.
+    mix += rep + Counter({"RPTS" if t == 0 else "RPTB": o})
+    mix += words(mpy=o * r + t + o, add=o * r - o + t, store=o)
+    # argmax: CMPF, LDFcond, LDIcond per output after the first.
+    mix += _c(CMPF=o - 1, LDFcond=o - 1, LDIcond=o - 1)
+    lt = " + matvec(n, n)" if net.lt is not None else ""
+    formula = (f"n={n} M={m} R={r} O={o} T={t}: 5 RPTB + words(mpy n, add n, store n){lt} + "
+               "words(mpy 2M, add M, store M) + [R RPTS] + words(add R(n-1), store R) + "
+               "words(add 2R, store R) + 2R CMPF + 2R LDFcond + R exp + recip + O RPTS + "
+               "words(mpy OR+T+O, add OR-O+T, store O) + 3(O-1) argmax")
+    return Bound("sonfin", mix, formula)
+
+
+def _decision() -> Bound:
+    # run = fault ? run + 1 : 0 (CMPI, ADDI, LDIcond), stored; alarm |= run >= latch (CMPI,
+    # LDIcond), stored.
+    mix = words(store=2, alu={"ADDI": 1}, single={"CMPI": 2, "LDIcond": 2}, pair="STI||STI")
+    return Bound("decision", mix, "2 CMPI + 2 LDIcond + ADDI||STI + STI")
+
+
+def _hostlink(net: SonfinNetwork) -> Bound:
+    # One store per record word (header, O scores, n features) to the FIFO on IOSTRB: the
+    # external bus carries one access per cycle [c3x.md §7.3]; zero wait states assumed.
+    header = record_words(0, 0)
+    return Bound("hostlink", _c(STI=header, STF=net.n_outputs + net.n_inputs),
+                 f"{header} STI + (O + n) STF")
+
+
+def _photo_isr() -> Bound:
+    # Entry (5); save ST (the LDI sets flags) and R0 (integer use: 32 bits); LDI the timer-1
+    # counter; STI latch, STI flag; restore; RETI.  The firmware's own ISR is already this.
+    return Bound("photo_isr", _c(TRAP=1, PUSH=2, LDI=1, STI=2, POP=2, RETI=1),
+                 "TRAP + 2 PUSH + LDI + 2 STI + 2 POP + RETI")
+
+
+def kernel_bounds(cfg: FdiConfig, network: SonfinNetwork | None = None, *,
+                  frontend: str = "hardware") -> dict[str, Bound]:
+    """The lower bound of every kernel the firmware runs for ``cfg`` (and ``network``).
+
+    Parameters
+    ----------
+    cfg : FdiConfig
+        The tables' front-end settings (model case, SVF, RLS, speed unit).
+    network : SonfinNetwork, optional
+        The loaded network; without it there is no sonfin, decision or hostlink kernel.
+    frontend : {'hardware', 'ideal'}
+        The ideal front end has no ADC read.
+    """
+    c = CT_COEF if cfg.model == "ct" else DT_COEF
+    out = [_isr()] + ([_adc()] if frontend == "hardware" else [])
+    out += [_acquire(), _keyphasor(cfg), _chain(cfg)]
+    out += [_coefficients()] if cfg.model == "ct" else []
+    out += [_window(c), _window_finish(c)]
+    if network is not None:
+        out += [_sonfin(network), _decision(), _hostlink(network)]
+    out.append(_photo_isr())
+    return {b.kernel: b for b in out}
+
+
+def table_bounds(tables, *, frontend: str = "hardware") -> dict[str, Bound]:
+    """:func:`kernel_bounds` of loaded tables (firmware_model.loader.NetworkTables)."""
+    return kernel_bounds(tables.config, tables.network, frontend=frontend)
