@@ -34,6 +34,7 @@ from tqdm import tqdm
 
 import numpy as np
 
+from firmware_model.lower_bound import table_bounds
 from firmware_model.memmap import POLICIES
 from firmware_model.target import Target, TargetConfig
 
@@ -87,7 +88,7 @@ def run(args) -> int:
     trace = _replay(target, recs, names, args)
     if isinstance(trace, int):
         return trace
-    out = summary(trace)
+    out = summary(trace, bounds=table_bounds(status.tables, frontend=config.frontend))
     out["input_flags"] = [f for rec, name in zip(recs, names)
                           for f in input_flags(rec, name, status.tables.config, args.settle)]
     if abs(trace.timer.rate_requested - recs[0].fs) > 1e-9 * recs[0].fs:
@@ -218,8 +219,13 @@ def _record(rec) -> dict:
             "cycles": rec.cycles}
 
 
-def summary(trace) -> dict:
-    """The run's summary as a JSON-ready dict (the ``--json`` object)."""
+def summary(trace, bounds=None) -> dict:
+    """The run's summary as a JSON-ready dict (the ``--json`` object).
+
+    ``bounds`` (firmware_model.lower_bound.table_bounds of the tables) adds each kernel's
+    hand-counted ``lower_bound`` (cycles per call) beside its measured cycles.
+    """
+    bounds = bounds or {}
     isr, mem = trace.isr, trace.memory
     decisions = [{"recording": trace.streams[r.stream], "window": r.window, "t": round(r.t, 9),
                   "class": r.label, "scores": list(r.scores), "alarm": r.alarm}
@@ -235,14 +241,21 @@ def summary(trace) -> dict:
         "cycles": {"isr_worst": isr.max, "isr_mean": isr.mean, "isr_min": isr.min,
                    "budget": isr.budget, "load_percent": isr.load_percent,
                    "worst_percent": isr.worst_percent,
-                   "per_kernel": {k: {"calls": s.calls, "min": s.min, "mean": s.mean,
-                                      "max": s.max} for k, s in trace.kernels.items()}},
+                   "per_kernel": {k: _kernel(s, bounds.get(k))
+                                  for k, s in trace.kernels.items()}},
         "overruns": isr.overruns,
         "memory": {"ram0_words": mem.get("RAM0", 0), "ram1_words": mem.get("RAM1", 0),
                    "external_words": mem.get("STRB0", 0),
                    "placements": {p.name: p.region for p in trace.placements}},
         "events": trace.events,
     }
+
+
+def _kernel(stats, bound) -> dict:
+    out = {"calls": stats.calls, "min": stats.min, "mean": stats.mean, "max": stats.max}
+    if bound is not None:
+        out["lower_bound"] = bound.cycles
+    return out
 
 
 def _agreement(trace, ref) -> dict:
@@ -272,9 +285,12 @@ def _print_text(out: dict) -> None:
     print(f"sample period: worst {c['isr_worst']} / budget {c['budget']} cycles "
           f"({c['worst_percent']:.2f} %), mean load {c['load_percent']:.2f} %, "
           f"overruns {out['overruns']}")
-    print("cycles per call (min / mean / max):")
+    print("cycles per call (min / mean / max; hand-counted lower bound, mean / bound):")
     for k, s in c["per_kernel"].items():
-        print(f"  {k:14s} {s['min']:7d} {s['mean']:10.1f} {s['max']:7d}   x{s['calls']}")
+        bound = s.get("lower_bound")
+        beside = (f"   bound {bound:6d} ({s['mean'] / bound:4.2f}x)" if bound else "")
+        print(f"  {k:14s} {s['min']:7d} {s['mean']:10.1f} {s['max']:7d}   x{s['calls']:<8d}"
+              f"{beside}")
     m = out["memory"]
     print(f"memory words: RAM0 {m['ram0_words']}/256, RAM1 {m['ram1_words']}/256, "
           f"external {m['external_words']}")
