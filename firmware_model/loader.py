@@ -35,7 +35,18 @@ from firmware_model.tables import (BITS, DIR_ENTRY_BYTES, FORCINGS, HEADER_BYTES
                                    reciprocal_words, section_items, unpack_bits, unpack_strings,
                                    words_per_value, words_to_values)
 
-__all__ = ["NetworkTables", "load_tables", "load_file", "check_description"]
+__all__ = ["NetworkTables", "load_tables", "load_file", "check_description",
+           "PIPELINE_COEFFICIENTS", "pipeline_features"]
+
+PIPELINE_COEFFICIENTS = MappingProxyType({"ct": 5, "dt": 12})
+"""Coefficients the firmware's pipeline estimates per sample for each model case: omega01,
+omega02, xi1, xi2, e (CT); both probes' theta (DT)."""
+
+
+def pipeline_features(model: str) -> int:
+    """Window features the firmware's pipeline gives for ``model``: mean and std of each
+    coefficient, 2 x PIPELINE_COEFFICIENTS (10 for CT, 24 for DT)."""
+    return 2 * PIPELINE_COEFFICIENTS[model]
 
 _TERMS = [s.name for s in SECTIONS].index("terms")
 _KINDS = MappingProxyType({s.name: s.kind for s in SECTIONS})
@@ -69,8 +80,8 @@ class NetworkTables:
         return words_to_values(self.words[name], self.number_format)
 
 
-def load_tables(data: bytes, *, model: str | None = None,
-                n_features: int | None = None) -> NetworkTables:
+def load_tables(data: bytes, *, model: str | None = None, n_features: int | None = None,
+                pipeline: bool = False) -> NetworkTables:
     """Validate an image and decode it.
 
     Parameters
@@ -81,6 +92,9 @@ def load_tables(data: bytes, *, model: str | None = None,
         The model case the firmware runs; tables for the other one are refused.
     n_features : int, optional
         The features the firmware's pipeline produces; tables for another count are refused.
+    pipeline : bool
+        Refuse tables whose ``n_features`` is not :func:`pipeline_features` of their own model
+        case (what the firmware's boot accepts); ignored when ``n_features`` is given.
 
     Returns
     -------
@@ -99,6 +113,8 @@ def load_tables(data: bytes, *, model: str | None = None,
     config = _config(h)
     words = _sections(data, h)
     tables = _decode(h, fmt, config, words)
+    if pipeline and n_features is None:
+        n_features = pipeline_features(config.model)
     _expect(config, model, n_features)
     return tables
 

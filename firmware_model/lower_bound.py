@@ -52,6 +52,7 @@ from dsp import rotor_models as rm
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.cycles import cycles_of
 from firmware_model.hostlink import record_words
+from firmware_model.loader import PIPELINE_COEFFICIENTS
 from firmware_model.tables import FdiConfig
 
 __all__ = ["Bound", "KERNELS", "words", "matvec", "recip", "rsqrt", "sqrt", "exp", "sincos",
@@ -61,8 +62,6 @@ KERNELS = ("isr", "adc", "acquire", "keyphasor", "chain", "coefficients", "windo
            "window_finish", "sonfin", "decision", "hostlink", "photo_isr")
 """The kernels of the firmware ISR, as firmware_model.program charges them."""
 
-CT_COEF, DT_COEF = 5, 12
-"""Coefficients per sample: omega01, omega02, xi1, xi2, e (CT); both probes' theta (DT)."""
 
 
 @dataclass(frozen=True)
@@ -365,7 +364,7 @@ def kernel_bounds(cfg: FdiConfig, network: SonfinNetwork | None = None, *,
     frontend : {'hardware', 'ideal'}
         The ideal front end has no ADC read.
     """
-    c = CT_COEF if cfg.model == "ct" else DT_COEF
+    c = PIPELINE_COEFFICIENTS[cfg.model]          # the window's lanes
     out = [_isr()] + ([_adc()] if frontend == "hardware" else [])
     out += [_acquire(), _keyphasor(cfg), _chain(cfg)]
     out += [_coefficients()] if cfg.model == "ct" else []

@@ -1,7 +1,8 @@
 """``rotorfdi tables inspect FILE [--json]``: show what a network-tables image holds.
 
-The image is validated by the firmware's own loader first; a bad image is one line on stderr
-naming the file and field, exit 1.  A good one prints its header, front-end configuration,
+The image is validated by the firmware's own loader first, with the boot's check of the feature
+count against the pipeline's for the model case; a bad image is one line on stderr naming the
+file and field, exit 1.  A good one prints its header, front-end configuration,
 feature selection, every section (kind, shape, words, offset, first decoded values) and the
 CRC status; with ``--json`` exactly one JSON object on stdout.
 """
@@ -36,8 +37,12 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    """Inspect ``args.file``; TableError and OSError propagate to the CLI (exit 1)."""
-    tables = load_file(args.file)
+    """Inspect ``args.file``; TableError and OSError propagate to the CLI (exit 1).
+
+    The image must also be one the firmware boots: its feature count must be the pipeline's
+    for its model case (firmware_model.loader.pipeline_features), as boot checks.
+    """
+    tables = load_file(args.file, pipeline=True)
     report = describe(tables, args.file.read_bytes())
     if args.json:
         print(json.dumps(report))

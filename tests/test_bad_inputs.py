@@ -85,3 +85,19 @@ def test_crlf_line_ends_read_as_the_same_recording(tmp_path):
     crlf.write_bytes((CORPUS / "good.csv").read_bytes().replace(b"\n", b"\r\n"))
     a, b = read_recording(CORPUS / "good.csv"), read_recording(crlf)
     assert a.y1.tobytes() == b.y1.tobytes() and a.keyphasor.tobytes() == b.keyphasor.tobytes()
+
+
+def test_tables_inspect_refuses_the_feature_count_boot_refuses(capsys):
+    """One check (loader.pipeline_features) behind both: the same field and the same words."""
+    from firmware_model.loader import load_tables, pipeline_features
+    from firmware_model.program import boot
+
+    path = CORPUS / "tab_n_features.bin"
+    image = path.read_bytes()
+    assert load_tables(image).config.n_features == 24 != pipeline_features("ct") == 10
+    status = boot(image, path=str(path))
+    assert not status.loaded
+    code = cli.main(["tables", "inspect", str(path)])
+    out, err = capsys.readouterr()
+    assert code == 1 and out == ""
+    assert _messages(err) == [f"rotorfdi tables: error: {status.reason}"]

@@ -252,9 +252,8 @@ def manifest(recs, tabs) -> list[dict]:
     for name, (_, what, field) in tabs.items():
         f = f"{{dir}}/{name}.bin"
         exp = {"expect": "error", "where": f"{field}:"}
-        if name != "tab_n_features":    # a valid image; only the firmware knows its count
-            entries.append({"name": name, "file": f"{name}.bin", "what": what, "outputs": [],
-                            "argv": ["tables", "inspect", f], **exp})
+        entries.append({"name": name, "file": f"{name}.bin", "what": what, "outputs": [],
+                        "argv": ["tables", "inspect", f], **exp})
         entries.append({"name": f"{name}/run", "file": f"{name}.bin", "what": what,
                         "argv": ["run", "--tables", f, "{dir}/good.csv", *opts, "--out",
                                  "{tmp}/log.jsonl"], "outputs": ["{tmp}/log.jsonl"], **exp})
