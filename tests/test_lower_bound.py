@@ -1,0 +1,152 @@
+"""Hand-counted lower bounds (firmware_model.lower_bound): by hand, against real runs, in --json."""
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from dsp.sonfin_tables import SonfinNetwork
+from firmware_model.cycles import OP_COSTS, cycles_of
+from firmware_model.lower_bound import KERNELS, kernel_bounds, table_bounds
+from firmware_model.loader import load_tables
+from firmware_model.tables import FeatureSelection, InputScaling
+from firmware_model.target import Target, TargetConfig
+from host import cli
+from host.exporter import export_tables
+from host.features import default_config, feature_names
+from host.recording import write_recording
+from host.sim import simulate
+
+LABELS = ("normal", "imbalance")
+
+
+def _net(n, r, *, terms=0, lt=False, seed=0):
+    """n inputs, one membership function per rule and input (M = n r), r rules, 2 outputs,
+    ``terms`` consequent terms (the first ones of output 0)."""
+    rng = np.random.default_rng(seed)
+    o = len(LABELS)
+    mask = np.zeros((o, r, n), dtype=bool)
+    mask.reshape(-1)[:terms] = True
+    cons = rng.normal(size=(o, r, 1 + n))
+    cons[:, :, 1:][~mask] = 0.0
+    return SonfinNetwork(mf_input=np.repeat(np.arange(n), r), mf_centre=rng.normal(size=n * r),
+                         mf_width=1.0 + rng.random(n * r),
+                         rule_mf=np.array([[j * r + i for j in range(n)] for i in range(r)]),
+                         consequent=cons, term_mask=mask, labels=LABELS,
+                         lt=np.eye(n) + 0.1 if lt else None)
+
+
+def test_small_configuration_by_hand():
+    """CT, SVF order 3 (ZOH), lambda 1, no trace bound; SONFIN n=2, M=4, R=2, O=2, T=1.
+
+    Counted here from the schedule the module documents, not from its code:
+      recip  = ABSF 1 + exponent seed 6 + linear seed 2 + 3 Newton steps x 3 + sign 2  = 20
+      rsqrt  = seed 8 + linear seed 2 + v/2 1 + 4 steps x 4                             = 27
+      sqrt   = rsqrt + MPYF                                                             = 28
+      exp    = MPYF FIX FLOAT 3 + reduction 3 + Horner 9 x 2 + 2^n (LSH PUSH POPF MPYF) 4 = 28
+      sincos = turns 8 + quarter turn 4 + 2 x (fold 6 + t^2 1 + Horner 5 x 2 + x t 1)  = 48
+    """
+    recip, rsqrt, sqrt, exp, sincos = 20, 27, 28, 28, 48
+    cfg = replace(default_config("ct", window=32), svf_order=3, svf_method="zoh", lam=1.0,
+                  trace_max=0.0, speed_unit=1.0)
+    b = kernel_bounds(cfg, _net(2, 2, terms=1))
+    got = {k: v.cycles for k, v in b.items()}
+    # chain: forcing 7 MPYF + 2 ADDF -> 2 pairs + 5 lone = 7; sin/cos 48;
+    #   4 SVFs, each matvec(3, 4) = 3 (4 + 7) + 4 = 37;
+    #   2 RLS d=4, T=10: MPYF 4+16+4+4+4+10 = 42, ADDF 4+12+4+4+10 = 34, stores 1+4+4+10 = 19:
+    #   34 pairs + 8 lone MPYF (8 stores in their slots) + 11 stores two a word (6) = 48,
+    #   + 14 RND + CMPF + LDFcond + recip = 48 + 16 + 20 = 84.
+    assert got["chain"] == 7 + sincos + 4 * 37 + 2 * 84 == 371
+    # keyphasor: 7 MPYF, 8 ADDF -> 7 pairs + 1 lone ADDF (1 store) + 7 stores (4 words) = 12,
+    #   + 3 CMPF + 6 LDFcond + 2 recip.
+    assert got["keyphasor"] == 12 + 9 + 2 * recip == 61
+    # coefficients: 15 MPYF, 3 ADDF -> 3 pairs + 12 lone MPYF (7 stores) + 2 ABSF = 17.
+    assert got["coefficients"] == 17 + 2 * rsqrt + 2 * sqrt == 127
+    # window, C = 5: 15 MPYF, 25 ADDF -> 15 pairs + 10 lone ADDF (10 stores) + ADDI (the
+    #   11th store) + FLOAT = 27, + 10 RND + recip.
+    assert got["window"] == 27 + 10 + recip == 57
+    # window_finish, C = 5: 5 MPYF (5 stores) + 11 stores (6 words) + 5 CMPF + 5 LDFcond.
+    assert got["window_finish"] == 5 + 6 + 10 + 5 * sqrt == 161
+    # sonfin: 5 RPTB (scaling, memberships, rules, firing, outputs) = 20;
+    #   scaling 2 pairs + 2 stores in one word = 3; memberships 8 MPYF 4 ADDF -> 4 pairs +
+    #   4 lone (4 stores) = 8; rules (n = 2: one ADDF each, no RPTS) 2 + 2 CMPF + 2 LDFcond = 6;
+    #   firing 4 ADDF (2 stores) + 2 CMPF + 2 LDFcond + 2 exp = 8 + 56; recip 20;
+    #   outputs: a term, so one RPTB per output (8); MPYF 2*2+1+2 = 7, ADDF 4-2+1 = 3 ->
+    #   3 pairs + 4 lone (2 stores) = 7; argmax CMPF, LDFcond, LDIcond = 3.
+    assert got["sonfin"] == 20 + 3 + 8 + 6 + 8 + 2 * exp + recip + 8 + 7 + 3 == 139
+    assert got["isr"] == 5 + 4 + 16 + 32 == 57
+    assert got["acquire"] == 9 and got["adc"] == 2 and got["photo_isr"] == 16
+    assert got["decision"] == 6 and got["hostlink"] == 4 + 2 + 2
+    # the bound's mixes are priced by the one cycle table
+    assert all(set(v.mix) <= set(OP_COSTS) and v.cycles == cycles_of(v.mix) for v in b.values())
+
+
+def test_configuration_changes_move_the_bound():
+    base = replace(default_config("ct", window=32), lam=1.0, trace_max=0.0, svf_order=4)
+    b = kernel_bounds(base)
+    assert "sonfin" not in b and "coefficients" in b
+    # lambda < 1: one more MPYF per P entry (10 per RLS, 2 RLS), paired with ADDFs already
+    # outnumbered -> +20 words at most, at least 10
+    lam = kernel_bounds(replace(base, lam=0.99))["chain"].cycles - b["chain"].cycles
+    assert 10 <= lam <= 20
+    # a trace bound: d - 1 ADDF and a CMPF per RLS
+    assert kernel_bounds(replace(base, trace_max=1e6))["chain"].cycles > b["chain"].cycles
+    # a first-order-hold SVF adds the output rows: 4 x matvec(4, 5) = 4 x 52
+    foh = kernel_bounds(replace(base, svf_method="foh"))["chain"].cycles - b["chain"].cycles
+    assert foh == 4 * 52
+    dt = kernel_bounds(default_config("dt", window=32))
+    assert "coefficients" not in dt and dt["window"].cycles > b["window"].cycles
+    assert "adc" not in kernel_bounds(base, frontend="ideal")
+    wide = kernel_bounds(base, _net(3, 4, lt=True))["sonfin"].cycles
+    assert wide > kernel_bounds(base, _net(3, 4))["sonfin"].cycles
+    assert set(kernel_bounds(dt_cfg := default_config("dt", window=32), _net(2, 2))) == \
+        set(KERNELS) - {"coefficients"} and dt_cfg.model == "dt"
+
+
+def _image(model, net, fmt="c3x"):
+    cfg = default_config(model, window=64)
+    idx = tuple(range(0, 2 * net.n_inputs, 2))
+    sel = FeatureSelection(idx, tuple(feature_names(model)[i] for i in idx))
+    n = net.n_inputs
+    return export_tables(net, config=cfg, selection=sel,
+                         scaling=InputScaling(np.zeros(n), np.ones(n)), number_format=fmt)
+
+
+@pytest.fixture(scope="module")
+def recs():
+    return [simulate("rotor-kit", c, seconds=2.0, seed=3) for c in ("normal", "looseness")]
+
+
+@pytest.mark.parametrize("model", ["ct", "dt"])
+def test_bound_is_at_most_every_measured_call(recs, model):
+    """The honest test: on a real c3x run every kernel's fewest cycles per call is at least its
+    hand-counted bound (on-chip placement, the bound's assumption; with and without terms)."""
+    net = _net(3, 4, terms=5, lt=model == "dt")
+    image = _image(model, net)
+    target = Target(TargetConfig(fmt="c3x", settle_s=0.5))
+    status = target.boot(image)
+    assert status.loaded, status.reason
+    trace = target.run(recs)
+    bounds = table_bounds(status.tables)
+    assert set(trace.kernels) == set(bounds)
+    for k, stats in trace.kernels.items():
+        assert stats.calls > 0
+        assert 0 < bounds[k].cycles <= stats.min, (k, bounds[k].cycles, stats.min)
+
+
+def test_json_and_text_show_the_bound(recs, tmp_path, capsys):
+    net = _net(2, 3)
+    tables = tmp_path / "t.bin"
+    tables.write_bytes(_image("ct", net))
+    rec = write_recording(recs[0], tmp_path / "r.csv")
+    assert cli.main(["run", "--tables", str(tables), str(rec), "--settle", "0.5",
+                     "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    want = table_bounds(load_tables(tables.read_bytes()))
+    for k, v in s["cycles"]["per_kernel"].items():
+        assert set(v) == {"calls", "min", "mean", "max", "lower_bound"}
+        assert v["lower_bound"] == want[k].cycles <= v["min"]
+    assert cli.main(["run", "--tables", str(tables), str(rec), "--settle", "0.5"]) == 0
+    out = capsys.readouterr().out
+    assert f"bound {want['chain'].cycles:6d}" in out
