@@ -17,7 +17,7 @@ from dsp.sonfin import quantize_network
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model import tables as T
 from firmware_model.errors import TableConfigError, TableFormatError, TableValueError
-from firmware_model.loader import load_file, load_tables
+from firmware_model.loader import load_file, load_tables, pipeline_features
 from host import cmd_tables
 from host.exporter import export_tables, write_image
 
@@ -37,7 +37,7 @@ def typical_description(*, n=5, per_input=3, rules=8, lt=False, seed=0, model="c
     net = SonfinNetwork(np.repeat(np.arange(n), per_input), rng.normal(size=n * per_input),
                         rng.uniform(0.2, 1.0, size=n * per_input), rule_mf, cons, mask, LABELS,
                         lt=rng.normal(size=(n, n)) if lt else None)
-    cfg = T.FdiConfig(model=model, n_features=2 * n, window=128,
+    cfg = T.FdiConfig(model=model, n_features=pipeline_features(model), window=128,
                       forcing="none" if model == "ct" else "unbalance")
     sel = T.FeatureSelection(tuple(range(0, 2 * n, 2)), tuple(f"mean f{j}" for j in range(n)))
     scaling = T.InputScaling(rng.normal(size=n), rng.uniform(0.5, 2.0, size=n))
