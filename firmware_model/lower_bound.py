@@ -91,8 +91,9 @@ def words(*, mpy: int = 0, add: int = 0, store: int = 0, alu: Mapping[str, int] 
     min(mpy, add) MPYF3||ADDF3 words; each remaining multiply, add or alu op takes a word with
     a free store slot (MPYF3||STF, ADDF3||STF, FLOAT||STF, ADDI||STI ...); stores left over go
     two per word (``pair``: STF||STF or STI||STI) [c3x.md §3 "Parallel instructions", §7.2].
-    The count is max(mpy, add, ceil((mpy + add + alu + store) / 2)) + alu + singles, less when
-    the alu ops fill store slots; operand dependencies are ignored (a bound).
+    Without alu ops that is max(mpy, add, ceil((mpy + add + store) / 2)) words; each alu op
+    adds a word (with a store slot), each single op a word.  Operand dependencies are ignored,
+    which is what makes it a bound.
     """
     pairs = min(mpy, add)
     mix = Counter({"MPYF||ADDF": pairs})

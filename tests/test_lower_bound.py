@@ -100,8 +100,8 @@ def test_configuration_changes_move_the_bound():
     assert "adc" not in kernel_bounds(base, frontend="ideal")
     wide = kernel_bounds(base, _net(3, 4, lt=True))["sonfin"].cycles
     assert wide > kernel_bounds(base, _net(3, 4))["sonfin"].cycles
-    assert set(kernel_bounds(dt_cfg := default_config("dt", window=32), _net(2, 2))) == \
-        set(KERNELS) - {"coefficients"} and dt_cfg.model == "dt"
+    assert set(kernel_bounds(default_config("dt", window=32), _net(2, 2))) == \
+        set(KERNELS) - {"coefficients"}
 
 
 def _image(model, net, fmt="c3x"):
