@@ -41,7 +41,7 @@ from dsp.window_stats import welford_update, window_advance, window_finish, wind
 from firmware_model.adc import AdcConfig, scale_codes
 from firmware_model.errors import TableError
 from firmware_model.hostlink import record_words
-from firmware_model.loader import NetworkTables, load_tables
+from firmware_model.loader import PIPELINE_COEFFICIENTS, NetworkTables, load_tables
 from firmware_model.memmap import ArraySpec
 from firmware_model.tables import SECTIONS, VALUE, FdiConfig, words_per_value
 
@@ -59,7 +59,6 @@ HOMES = {"isr": "stack", "acquire": "io", "photo_isr": "io", "keyphasor": "keyph
          "window_finish": "window", "sonfin": "sonfin_tables", "decision": "alarm"}
 """Kernel -> the array its loads and stores are attributed to (adc, hostlink: IOSTRB)."""
 
-_CT_COEF, _DT_COEF = 5, 12
 _TIMING_INT = {"LDI": 3, "ADDI": 1, "SUBI": 1, "STI": 2}   # flag, latch, tick count; clear flag
 _FLOAT_OPS = ("FLOAT", "LDF", "MPYF", "STF")
 
@@ -87,9 +86,7 @@ def boot(image: bytes, *, path: str | None = None) -> BootStatus:
         The file it came from, named in the reason.
     """
     try:
-        tables = load_tables(image)
-        want = 2 * (_CT_COEF if tables.config.model == "ct" else _DT_COEF)
-        return BootStatus(True, None, load_tables(image, n_features=want))
+        return BootStatus(True, None, load_tables(image, pipeline=True))
     except TableError as exc:
         return BootStatus(False, str(exc.with_path(path) if path else exc), None)
 
@@ -157,7 +154,7 @@ class Firmware:
         self.kp = keyphasor_init(ar=ar, batch=shape)
         init = ct_init if fdi.model == "ct" else dt_init
         self.chain = init(self.cfg, ar=ar, batch=shape)
-        self.n_coef = _CT_COEF if fdi.model == "ct" else _DT_COEF
+        self.n_coef = PIPELINE_COEFFICIENTS[fdi.model]
         self.win = window_init(n_window=fdi.window, ar=ar, batch=(self.n_coef, batch))
         self.net = None if tables is None else quantize_network(
             ar, tables.network, offset=tables.scaling.offset, scale=tables.scaling.scale)
