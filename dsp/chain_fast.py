@@ -16,6 +16,7 @@ Kernels are compiled once per (configuration, format) and cached in this process
 
 from __future__ import annotations
 
+from dataclasses import fields
 from functools import lru_cache
 
 import numpy as np
@@ -33,7 +34,7 @@ __all__ = ["ct_kernel", "dt_kernel", "chain_kernel", "chain_words", "chain_state
 
 _SVF_KEYS = ("y1", "y2", "uc", "us")
 _INPUTS = {n: "word" for n in ("y1", "y2", "phi", "dphi", "ddphi")}
-_KP_FIELDS = ("since", "period", "omega", "domega", "pulses")
+_KP_FIELDS = tuple(f.name for f in fields(KeyphasorState))
 KEYPHASOR_WORDS = _KP_FIELDS
 """The keyphasor kernel's state names (the fields of dsp.keyphasor.KeyphasorState)."""
 

@@ -15,11 +15,15 @@ from the free-running timer it latched in the photo-switch interrupt.  From thos
 These are the phi, phi', phi'' of the paper's forcing terms (eqs. 24-26, 45).  The angle is
 measured from the keyphasor mark, so it differs from the unbalance angle by the constant phi0
 the model estimates.  ``valid`` turns on after three pulses (omega needs two, domega three);
-``lost`` flags a dropout: no pulse for more than 1.5 periods.  Control flow is data-independent
+``lost`` flags a dropout: no pulse for more than 1.5 periods.  Once valid, a pulse sooner than
+3/4 of the last period is a glitch (a spurious edge: the rotor cannot gain a third of its speed
+in one revolution -- from rest at constant acceleration the period ratio after the third pulse
+is >= 0.84): it is ignored and counted in ``glitches``.  Control flow is data-independent
 (every branch is a conditional load), so one call serves a batch of streams.
 
-Schedule: state words since, period, omega, domega, pulses (a float counter saturating at 3) are
-loaded, updated in registers and stored each sample.
+Schedule: state words since, period, omega, domega, pulses (a float counter saturating at 3)
+and glitches (a float counter, exact to 2**24) are loaded, updated in registers and stored
+each sample.
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ import numpy as np
 __all__ = ["KeyphasorState", "keyphasor_init", "keyphasor_step", "keyphasor_run"]
 
 _DROPOUT = 1.5
+_GLITCH = 0.75
 
 
 @dataclass
@@ -43,12 +48,13 @@ class KeyphasorState:
     omega: object
     domega: object
     pulses: object
+    glitches: object
 
 
 def keyphasor_init(*, ar, batch: tuple = ()) -> KeyphasorState:
     """Zero state: no pulse seen yet."""
     zero = ar.encode(np.zeros(batch) if batch else 0.0)
-    return KeyphasorState(zero, zero, zero, zero, zero)
+    return KeyphasorState(zero, zero, zero, zero, zero, zero)
 
 
 def keyphasor_step(state: KeyphasorState, pulse, delta, *, fs: float, ar):
@@ -63,6 +69,11 @@ def keyphasor_step(state: KeyphasorState, pulse, delta, *, fs: float, ar):
     span = ar.mul(ar.const(0.5), ar.add(period_new, period_old))   # mid-revolution to mid
     domega_new = ar.mul(ar.sub(omega_new, omega_old), ar.recip(span))
     pulses = ar.load(state.pulses)
+    early = ar.lt(period_new, ar.mul(ar.const(_GLITCH), period_old))
+    glitch = pulse & ar.gt(pulses, ar.const(2.5)) & early
+    glitches = ar.load(state.glitches)
+    glitches = ar.where(glitch, ar.add(glitches, ar.const(1.0)), glitches)
+    pulse = pulse & np.logical_not(glitch)
     seen = ar.where(pulse, ar.add(pulses, ar.const(1.0)), pulses)
     seen = ar.where(ar.gt(seen, ar.const(3.0)), ar.const(3.0), seen)
     omega = ar.where(pulse, omega_new, omega_old)
@@ -70,7 +81,7 @@ def keyphasor_step(state: KeyphasorState, pulse, delta, *, fs: float, ar):
     period = ar.where(pulse, period_new, period_old)
     since = ar.where(pulse, d, ar.add(since, t))
     state = KeyphasorState(ar.store(since), ar.store(period), ar.store(omega),
-                           ar.store(domega), ar.store(seen))
+                           ar.store(domega), ar.store(seen), ar.store(glitches))
     ds = ar.mul(domega, since)
     phi = ar.mul(since, ar.add(omega, ar.mul(ar.const(0.5), ds)))
     valid = ar.gt(seen, ar.const(2.5))

@@ -384,6 +384,7 @@ class _Run:
         ev = self.events
         ev.update(fw.events)
         ev.update({k: int(v) for k, v in fw.ar.events.items()})
+        ev["keyphasor_glitches"] += int(np.sum(fw.ar.decode(fw.kp.glitches)))
         for r in fw.chain["rls"]:
             ev["rls_covariance_resets"] += int(np.sum(r.resets))
             ev["rls_bad_denominators"] += int(np.sum(r.bad_denominators))

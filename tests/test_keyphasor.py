@@ -78,3 +78,40 @@ def test_keyphasor_batch_equals_scalar_streams():
 def test_keyphasor_bad_delta_is_named():
     with pytest.raises(ValueError, match="delta"):
         keyphasor_run(np.array([True]), np.array([0.01]), fs=FS, ar=make_arith("float64"))
+
+
+@pytest.mark.parametrize("fmt", ["float64", "c3x"])
+@pytest.mark.parametrize("at", [0.25, 0.5, 0.7])
+def test_keyphasor_spurious_pulse_is_ignored_and_counted(fmt, at):
+    """An extra edge sooner than 3/4 of a revolution after the last pulse (here 0.25, 0.5, 0.7 of
+    it) changes nothing: every output equals the clean run's bit for bit; the glitch counter
+    says one."""
+    from dsp.keyphasor import keyphasor_init, keyphasor_step
+    ar = make_arith(fmt)
+    pulse, delta, _ = _pulses(25.0, 2.0)
+    k0 = np.flatnonzero(pulse)[10]                     # the 11th pulse, 8 samples per turn
+    bad_p, bad_d = pulse.copy(), delta.copy()
+    k = k0 + int(at * FS / 25.0)                       # a sample `at` of a turn later
+    bad_p[k], bad_d[k] = True, 0.25 / FS
+    runs = []
+    for p_seq, d_seq in ((pulse, delta), (bad_p, bad_d)):
+        st, outs = keyphasor_init(ar=ar), []
+        for p, d in zip(p_seq, d_seq):
+            st, *out = keyphasor_step(st, bool(p), ar.encode(d), fs=FS, ar=ar)
+            outs.append([ar.to_float(v) if i < 3 else bool(v) for i, v in enumerate(out)])
+        runs.append((outs, float(ar.decode(st.glitches))))
+    (clean, g0), (spurious, g1) = runs
+    assert clean == spurious and (g0, g1) == (0.0, 1.0)
+
+
+def test_keyphasor_run_up_from_rest_rejects_no_pulse():
+    """From rest at constant acceleration the period ratio after the third pulse is >= 0.84:
+    above the 3/4 glitch threshold, so a run-up loses no pulse."""
+    from dsp.keyphasor import keyphasor_init, keyphasor_step
+    ar = make_arith("c3x")
+    pulse, delta, _ = _pulses(0.0, 8.0, phase0=1e-9, accel=6.0)     # 0 -> 48 Hz in 8 s
+    assert pulse.sum() > 150
+    st = keyphasor_init(ar=ar)
+    for p, d in zip(pulse, delta):
+        st = keyphasor_step(st, bool(p), ar.encode(d), fs=FS, ar=ar)[0]
+    assert float(ar.decode(st.glitches)) == 0.0

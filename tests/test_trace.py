@@ -89,7 +89,7 @@ def _rls_case(fmt, seed, trace_max):
 def _keyphasor_case(fmt, seed):
     ar, fs = make_arith(fmt), 200.0
     st0 = keyphasor_init(ar=ar)
-    fields = ("since", "period", "omega", "domega", "pulses")
+    fields = chain_fast.KEYPHASOR_WORDS
 
     def step(ar, s, x):
         st, phi, dphi, ddphi, valid, lost = keyphasor_step(

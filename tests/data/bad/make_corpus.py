@@ -90,6 +90,13 @@ def _drop_pulses(rows, lo, hi):
             for i, r in enumerate(rows)]
 
 
+def _extra_pulse(rows, at):
+    """A pulse flagged in row ``at`` (none there), 2 ms before its sample instant."""
+    t = float(rows[at].split(",")[0])
+    return [_set_cell(_set_cell(r, 3, "1"), 4, f"{t - 0.002:.6f}") if i == at else r
+            for i, r in enumerate(rows)]
+
+
 def _pulse_rows(rows):
     return [i for i, r in enumerate(rows) if r.split(",")[3] == "1"]
 
@@ -185,6 +192,9 @@ def recordings(text: str, other_rate: str) -> dict[str, tuple[str, str, dict]]:
                                {"path": "events.keyphasor_lost_samples", "min": 40},
                                {"path": "input_flags", "flag": "keyphasor_lost",
                                 "windows": [1, 3]})),
+        "rec_kp_spurious": (_join(head, _extra_pulse(rows, (pulses[20] + pulses[21]) // 2)),
+                            "a spurious photo-switch edge half-way between two pulses",
+                            deg({"path": "events.keyphasor_glitches", "min": 1})),
         "rec_kp_none": (_join(head, _drop_pulses(rows, 0, n)), "no keyphasor pulse at all",
                         deg({"path": "input_flags", "flag": "keyphasor_never_valid",
                              "pulses": 0})),
