@@ -205,16 +205,17 @@ def _acquire() -> Bound:
 def _keyphasor(cfg: FdiConfig) -> Bound:
     # period' = since + (T - delta) (2 adds); omega' = 2pi / period' (1 mul, recip);
     # span = 0.5 (period' + period) (1 add, 1 mul); domega' = (omega' - omega) / span
-    # (1 sub, 1 mul, recip); pulses + 1 (1 add); since + T (1 add); ds = domega since,
-    # phi = since (omega + 0.5 ds), dphi = omega + ds (3 mul, 2 adds); lost: since > 1.5
-    # period (1 mul).  CMPF: pulses > 3, pulses > 2.5 (shared by domega and valid), lost;
-    # LDFcond: pulses, clamp, omega, domega, period, since.  Stores: 5 state words + phi, dphi,
-    # ddphi.  A speed unit other than 1 rescales dphi, ddphi (2 mul).
+    # (1 sub, 1 mul, recip); glitch: period' < 0.75 period (1 mul), glitches + 1 (1 add);
+    # pulses + 1 (1 add); since + T (1 add); ds = domega since, phi = since (omega + 0.5 ds),
+    # dphi = omega + ds (3 mul, 2 adds); lost: since > 1.5 period (1 mul).  CMPF: glitch
+    # (early, valid before), pulses > 3, pulses > 2.5 (shared by domega and valid), lost;
+    # LDFcond: glitches, pulses, clamp, omega, domega, period, since.  Stores: 6 state words +
+    # phi, dphi, ddphi.  A speed unit other than 1 rescales dphi, ddphi (2 mul).
     su = int(cfg.speed_unit != 1.0)
-    mix = words(mpy=7 + 2 * su, add=8, store=8, single={"CMPF": 3, "LDFcond": 6})
+    mix = words(mpy=8 + 2 * su, add=9, store=9, single={"CMPF": 5, "LDFcond": 7})
     mix += recip() + recip()
-    return Bound("keyphasor", mix, f"words(mpy {7 + 2 * su}, add 8, store 8) + 3 CMPF + "
-                 "6 LDFcond + 2 recip")
+    return Bound("keyphasor", mix, f"words(mpy {8 + 2 * su}, add 9, store 9) + 5 CMPF + "
+                 "7 LDFcond + 2 recip")
 
 
 def _rls(d: int, cfg: FdiConfig) -> tuple[Counter, str]:

@@ -171,7 +171,7 @@ class Firmware:
         v, c, once = words_per_value(self.fmt), self.n_coef, 1.0 / self.fdi.window
         ct = self.fdi.model == "ct"
         out = [ArraySpec("stack", STACK_WORDS, 1.0), ArraySpec("io", 5 + 3 * v, 1.0),
-               ArraySpec("keyphasor", 8 * v, 1.0),
+               ArraySpec("keyphasor", 9 * v, 1.0),
                ArraySpec("chain", _chain_values(self.chain) * v, 1.0),
                ArraySpec("coefficients", (c if ct else 0) * v, 1.0),
                ArraySpec("window", 4 * c * v + 1, 1.0), ArraySpec("alarm", 3, once)]

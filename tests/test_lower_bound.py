@@ -58,9 +58,9 @@ def test_small_configuration_by_hand():
     #   34 pairs + 8 lone MPYF (8 stores in their slots) + 11 stores two a word (6) = 48,
     #   + 14 RND + CMPF + LDFcond + recip = 48 + 16 + 20 = 84.
     assert got["chain"] == 7 + sincos + 4 * 37 + 2 * 84 == 371
-    # keyphasor: 7 MPYF, 8 ADDF -> 7 pairs + 1 lone ADDF (1 store) + 7 stores (4 words) = 12,
-    #   + 3 CMPF + 6 LDFcond + 2 recip.
-    assert got["keyphasor"] == 12 + 9 + 2 * recip == 61
+    # keyphasor: 8 MPYF, 9 ADDF -> 8 pairs + 1 lone ADDF (1 store) + 8 stores (4 words) = 13,
+    #   + 5 CMPF + 7 LDFcond + 2 recip.
+    assert got["keyphasor"] == 13 + 12 + 2 * recip == 65
     # coefficients: 15 MPYF, 3 ADDF -> 3 pairs + 12 lone MPYF (7 stores) + 2 ABSF = 17.
     assert got["coefficients"] == 17 + 2 * rsqrt + 2 * sqrt == 127
     # window, C = 5: 15 MPYF, 25 ADDF -> 15 pairs + 10 lone ADDF (10 stores) + ADDI (the
