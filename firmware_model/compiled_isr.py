@@ -82,7 +82,8 @@ class CompiledIsr:
         if fw.adc is not None:
             self._vector(cycles, "adc", None, {"LDI": 2})
         x = self._vector(cycles, "acquire", fw._acquire_words, y1, y2, timing, inline=True)
-        x.update(self._keyphasor(pulse, x.pop("delta"), cycles))
+        words, lost = self._keyphasor(pulse, x.pop("delta"), cycles)
+        x.update(words)
         theta = self._chain(x, cycles)
         start = min(max(fw.settle - fw.k, 0), n)
         outs = []
@@ -93,7 +94,7 @@ class CompiledIsr:
             else:
                 coef = self._vector(cycles[start:], "coefficients", ct_coefficients, thetas,
                                     omega_s=fw.cfg.cutoff, ar=fw.ar)
-            outs = self._windows(np.stack(coef, 1), start, cycles)
+            outs = self._windows(np.stack(coef, 1), lost[start:], start, cycles)
         fw.k += n
         return cycles, outs
 
@@ -103,11 +104,12 @@ class CompiledIsr:
         res = self.kp.run({"pulse": pulse, "delta": delta},
                           {f: getattr(fw.kp, f) for f in KEYPHASOR_WORDS}, engine=self.engine)
         fw.kp = KeyphasorState(*(res.state[f] for f in KEYPHASOR_WORDS))
-        fw.note_lost(res.outputs["lost"])
+        lost = np.asarray(res.outputs["lost"], dtype=bool).reshape(len(pulse), fw.batch)
+        fw.note_lost(lost)
         ar.reset_counts()
         words = fw.keyphasor_words(res.outputs["phi"], res.outputs["dphi"], res.outputs["ddphi"])
         self._paths(cycles, "keyphasor", self.kp, res, ar.counts)
-        return words
+        return words, lost
 
     def _chain(self, x, cycles) -> list:
         fw = self.fw
@@ -118,28 +120,34 @@ class CompiledIsr:
         return [[res.outputs[f"theta{i}.{j}"] for j in range(len(r.theta))]
                 for i, r in enumerate(fw.chain["rls"])]
 
-    def _windows(self, coef, start, cycles) -> list[tuple[int, WindowOut]]:
-        """Coefficient words (K', C, B) from block index ``start`` on into the windows."""
+    def _windows(self, coef, lost, start, cycles) -> list[tuple[int, WindowOut]]:
+        """Coefficient words (K', C, B) and keyphasor-lost flags (K', B) from block index
+        ``start`` on into the windows."""
         fw, win = self.fw, self.fw.win
         n_w, total = win.n_window, coef.shape[0]
         head = min(n_w - win.n, total)                  # the rest of the open window
         full = (total - head) // n_w
         tail = total - head - full * n_w
-        done, ends = [], []
+        done, ends, flags = [], [], []
         mean, s = self._welford(coef[:head], win.n, (win.mean, win.s))
+        was_lost = fw.win_lost | lost[:head].any(0)
         if win.n + head == n_w:
             done.append((mean, s))
             ends.append(head - 1)
+            flags.append(was_lost)
             win.n, win.mean, win.s = 0, fw.ar.encode(0.0), fw.ar.encode(0.0)
+            fw.win_lost = np.zeros(fw.batch, dtype=bool)
         else:
-            win.n, win.mean, win.s = win.n + head, mean, s
+            win.n, win.mean, win.s, fw.win_lost = win.n + head, mean, s, was_lost
         if full:                                        # every full window a lane of one run
             x = coef[head:head + full * n_w].reshape((full, n_w) + coef.shape[1:])
             m, v = self._welford(np.moveaxis(x, 1, 0), 0, None)      # (full, C, B)
             done += list(zip(m, v))
             ends += [head + (w + 1) * n_w - 1 for w in range(full)]
+            flags += list(lost[head:head + full * n_w].reshape(full, n_w, -1).any(1))
         if tail:                                        # left open for the next block
             win.n, (win.mean, win.s) = tail, self._welford(coef[total - tail:], 0, None)
+            fw.win_lost = lost[total - tail:].any(0)
         price = fw.ledger.price("window", lanes(self.window.path_counts[0], fw.n_coef)
                                 + self.once)
         fw.ledger.kernels.setdefault("window", KernelStats()).add(price, total)
@@ -155,7 +163,7 @@ class CompiledIsr:
         for w, k in enumerate(ends):
             fw._cycles = 0
             out = fw.window_out(feats[w], None if scores is None else scores[w],
-                                None if decision is None else decision[w])
+                                None if decision is None else decision[w], lost=flags[w])
             cycles[start + k] += end + fw._cycles
             outs.append((start + k, out))
         return outs

@@ -22,7 +22,9 @@ class DiagnosisRecord:
 
     ``stream`` is the index of the recording in the batch, ``window`` the window number,
     ``decision`` the class index (None when no network is loaded), ``alarm`` whether the
-    fault alarm is latched after this window, ``cycles`` the window-end ISR's cycles.
+    fault alarm is latched after this window, ``cycles`` the window-end ISR's cycles,
+    ``keyphasor_lost`` whether the photo switch was lost (no pulse for 1.5 periods) in any
+    sample of the window: its speed and angle were extrapolated, the diagnosis is degraded.
     """
 
     stream: int
@@ -34,6 +36,7 @@ class DiagnosisRecord:
     features: tuple[float, ...]
     alarm: bool
     cycles: int
+    keyphasor_lost: bool = False
 
 
 def record_words(n_scores: int, n_features: int) -> int:

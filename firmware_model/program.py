@@ -61,6 +61,7 @@ HOMES = {"isr": "stack", "acquire": "io", "photo_isr": "io", "keyphasor": "keyph
 
 _TIMING_INT = {"LDI": 3, "ADDI": 1, "SUBI": 1, "STI": 2}   # flag, latch, tick count; clear flag
 _FLOAT_OPS = ("FLOAT", "LDF", "MPYF", "STF")
+_LOST_FLAG = ("LDI", "OR", "STI")
 
 
 @dataclass(frozen=True)
@@ -113,13 +114,15 @@ def ct_coefficients(thetas: list, *, omega_s: float, ar) -> list:
 
 @dataclass(frozen=True)
 class WindowOut:
-    """One window end over the batch: features (B, 2C), scores (B, O) and decision (B,)."""
+    """One window end over the batch: features (B, 2C), scores (B, O), decision (B,), the
+    alarm and whether the keyphasor was lost in any of the window's samples (B,)."""
 
     index: int
     features: np.ndarray
     scores: np.ndarray | None
     decision: np.ndarray | None
     alarm: np.ndarray
+    keyphasor_lost: np.ndarray
 
 
 class Firmware:
@@ -162,6 +165,7 @@ class Firmware:
         self.normal = labels.index("normal") if "normal" in labels else 0
         self.run_len, self.alarm = np.zeros(batch, dtype=np.int64), np.zeros(batch, dtype=bool)
         self.lost = np.zeros(batch, dtype=bool)
+        self.win_lost = np.zeros(batch, dtype=bool)      # keyphasor lost in the open window
         self.events: Counter[str] = Counter()
         self.k, self.windows, self.ledger, self._cycles = 0, 0, None, 0
 
@@ -204,6 +208,7 @@ class Firmware:
         self._kernel("chain", step, self.chain, x, ar=self.ar)
         out = None
         if self.k >= self.settle:
+            self.win_lost |= self.lost
             coef = self._coefficients()
             self._window_step(np.stack(coef))
             if self.win.n == self.win.n_window:
@@ -242,8 +247,11 @@ class Firmware:
         return self.keyphasor_words(phi, dphi, ddphi)
 
     def keyphasor_words(self, phi, dphi, ddphi) -> dict:
-        """The keyphasor's registers -> the words the chain reads (speed in speed_unit)."""
+        """The keyphasor's registers -> the words the chain reads (speed in speed_unit); the
+        lost condition ORed into the window's flag word (LDI, OR, STI)."""
         ar, su = self.ar, self.fdi.speed_unit
+        for m in _LOST_FLAG:
+            ar.count(m)
         if su != 1.0:
             dphi, ddphi = ar.mul(dphi, ar.const(1.0 / su)), ar.mul(ddphi, ar.const(1.0 / su ** 2))
         return {"phi": ar.store(phi), "dphi": ar.store(dphi), "ddphi": ar.store(ddphi)}
@@ -300,12 +308,15 @@ class Firmware:
                      inline=True, calls=calls)
         return feats, scores, decision
 
-    def window_out(self, feats, scores, decision) -> WindowOut:
-        """The alarm update of one window end and its output."""
+    def window_out(self, feats, scores, decision, lost=None) -> WindowOut:
+        """The alarm update of one window end and its output; ``lost``: the keyphasor-lost
+        flag of the window (default: the open window's, which restarts clear)."""
         if decision is not None:
             self._decide(decision)
+        if lost is None:
+            lost, self.win_lost = self.win_lost, np.zeros(self.batch, dtype=bool)
         self.windows += 1
-        return WindowOut(self.windows - 1, feats, scores, decision, self.alarm.copy())
+        return WindowOut(self.windows - 1, feats, scores, decision, self.alarm.copy(), lost)
 
     def _decide(self, decision: np.ndarray) -> None:
         """Consecutive fault windows per stream; the alarm latches at ``alarm_latch``."""

@@ -368,7 +368,7 @@ class _Run:
                 label=None if dec is None else self.tables.network.labels[dec],
                 scores=() if out.scores is None else tuple(out.scores[j].tolist()),
                 features=tuple(out.features[j].tolist()), alarm=bool(out.alarm[j]),
-                cycles=int(cycles))
+                cycles=int(cycles), keyphasor_lost=bool(out.keyphasor_lost[j]))
             self.link.push(rec)                # each stream is one card: the PC drains
             for got in self.link.drain():      # its FIFO after every window
                 if self.keep:

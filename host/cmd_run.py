@@ -221,7 +221,7 @@ class _Log:
 def _record(rec) -> dict:
     return {"stream": rec.stream, "window": rec.window, "t": round(rec.t, 9), "class": rec.label,
             "scores": list(rec.scores), "features": list(rec.features), "alarm": rec.alarm,
-            "cycles": rec.cycles}
+            "cycles": rec.cycles, "keyphasor_lost": rec.keyphasor_lost}
 
 
 def summary(trace, bounds=None) -> dict:
@@ -233,7 +233,8 @@ def summary(trace, bounds=None) -> dict:
     bounds = bounds or {}
     isr, mem = trace.isr, trace.memory
     decisions = [{"recording": trace.streams[r.stream], "window": r.window, "t": round(r.t, 9),
-                  "class": r.label, "scores": list(r.scores), "alarm": r.alarm}
+                  "class": r.label, "scores": list(r.scores), "alarm": r.alarm,
+                  "keyphasor_lost": r.keyphasor_lost}
                  for r in trace.windows]
     alarms = {name: False for name in trace.streams}
     for r in trace.windows:

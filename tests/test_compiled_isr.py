@@ -102,3 +102,16 @@ def test_formats_without_a_compiled_executor_are_refused_or_stepped(tables, reco
 def test_engine_is_validated():
     with pytest.raises(ValueError, match="engine"):
         TargetConfig(engine="fast")
+
+
+def test_windows_with_the_keyphasor_lost_are_flagged_by_the_firmware(tables, recording):
+    """The firmware's per-window flag (any sample with no pulse for 1.5 periods) names the
+    windows the host's independent reading of the pulse times names (host.cmd_run.input_flags),
+    on both engines."""
+    from host.cmd_run import input_flags
+    (flag,) = [f for f in input_flags(recording, "rec", tables.config, 0.73)
+               if f["flag"] == "keyphasor_lost"]
+    w0, w1 = flag["windows"]
+    for engine in ("counting", "interp"):
+        trace = _run(tables, recording, "c3x", engine)
+        assert {w.window for w in trace.windows if w.keyphasor_lost} == set(range(w0, w1 + 1))
