@@ -31,7 +31,7 @@ import numpy as np
 from dsp.svf import check_words
 
 __all__ = ["WindowState", "window_init", "window_step", "window_advance", "window_inverse",
-           "welford_update", "window_finish", "window_run", "window_reference"]
+           "welford_update", "mean_update", "window_finish", "window_run", "window_reference"]
 
 
 @dataclass
@@ -94,12 +94,25 @@ def welford_update(mean_w, s_w, x, inv_n, *, ar) -> tuple:
     """One lane's update of :func:`window_step`: (mean, S) words after sample ``x`` given the
     new count's ``inv_n`` (from :func:`window_inverse`, shared by every lane).  Compiled per
     lane by dsp.chain_fast.window_kernel."""
-    xv, mean = ar.load(x), ar.load(mean_w)
-    d = ar.sub(xv, mean)
-    mean = ar.rnd(ar.mac(mean, d, inv_n))           # RND before STF: no one-sided drift
+    xv = ar.load(x)
+    d, mean = _mean_step(xv, ar.load(mean_w), inv_n, ar)
     s = ar.load(s_w)
     s = ar.rnd(ar.mac(s, ar.sub(ar.mul(d, ar.sub(xv, mean)), s), inv_n))
     return ar.store(mean), ar.store(s)
+
+
+def mean_update(mean_w, x, inv_n, *, ar):
+    """A mean-only lane: the mean word after sample ``x`` -- the same bits as
+    :func:`welford_update`'s mean, without S (for quantities whose spread is not a feature:
+    the order products of dsp.orders)."""
+    return ar.store(_mean_step(ar.load(x), ar.load(mean_w), inv_n, ar)[1])
+
+
+def _mean_step(xv, mean, inv_n, ar) -> tuple:
+    """(d, new mean) registers: d = x - mean, mean + d / n rounded (RND before STF: no
+    one-sided drift of the truncating store)."""
+    d = ar.sub(xv, mean)
+    return d, ar.rnd(ar.mac(mean, d, inv_n))
 
 
 def window_finish(state: WindowState, *, ar) -> tuple:

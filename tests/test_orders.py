@@ -1,0 +1,100 @@
+"""Order tracking (dsp.orders): 1X / 2X amplitudes from keyphasor-referenced products.
+
+Reference signal: y1 = 30 cos(phi - 0.4) + 5 cos(2 phi + 1) + 2, y2 = 20 sin(phi - 0.4) +
+3 cos(2 phi - 0.3) on a 25 Hz shaft sampled at 200 Hz; a window of 200 samples is 25 whole
+revolutions, so the other orders and the offset average out exactly and the amplitudes are
+30, 20, 5, 3 up to rounding.
+
+Bounds.  float64: each product and mean update rounds once or twice (u = 2**-53), N = 200
+updates: |error| <= 4 N u max|y| (Chan, Golub & LeVeque 1983 for the running mean).  Single
+precision (c3x u = 2**-23 truncating, ieee32 u = 2**-24 nearest): sin/cos within 3 u (the
+elementary routines' measured bound, tests/test_elementary.py), the double angle and the
+product add 3 u, so each product is within 6 u max|y|; the running mean adds at most N u
+max|y| in the worst case; the amplitude's squares, sqrt and doubling add 4 u of A.  Total:
+(6 + N) u max|y| + 4 u A.
+"""
+
+import math
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from dsp.arith import make_arith
+from dsp.orders import AMPLITUDE_NAMES, PRODUCT_NAMES, order_amplitudes, order_products
+from dsp.window_stats import mean_update, window_inverse, window_run
+
+FS, N = 200.0, 200
+TRUE = np.array([30.0, 20.0, 5.0, 3.0])
+
+
+def _signal():
+    phi = np.mod(2 * math.pi * 25.0 * np.arange(N) / FS, 2 * math.pi)
+    y1 = 30 * np.cos(phi - 0.4) + 5 * np.cos(2 * phi + 1.0) + 2.0
+    y2 = 20 * np.sin(phi - 0.4) + 3 * np.cos(2 * phi - 0.3)
+    return y1, y2, phi
+
+
+def _amplitudes(fmt):
+    ar = make_arith(fmt)
+    y1, y2, phi = _signal()
+    products = order_products(ar.encode(y1), ar.encode(y2), ar.encode(phi), ar=ar)
+    means = [window_run(ar.decode(p), n_window=N, ar=ar)[0] for p in products]
+    return np.array([float(ar.decode(a)[0]) for a in
+                     order_amplitudes([ar.encode(m) for m in means], ar=ar)])
+
+
+@pytest.mark.parametrize("fmt, u", [("float64", 2.0 ** -53), ("c3x", 2.0 ** -23),
+                                    ("ieee32", 2.0 ** -24)])
+def test_amplitudes_of_whole_revolutions(fmt, u):
+    got = _amplitudes(fmt)
+    y1, y2, _ = _signal()
+    ymax = max(np.abs(y1).max(), np.abs(y2).max())
+    bound = (4 * N * u * ymax) if fmt == "float64" else (6 + N) * u * ymax + 4 * u * TRUE
+    assert np.all(np.abs(got - TRUE) <= bound), (got - TRUE, bound)
+
+
+def test_names_follow_the_kernels_order():
+    assert PRODUCT_NAMES == ("y1c1", "y1s1", "y2c1", "y2s1", "y1c2", "y1s2", "y2c2", "y2s2")
+    assert AMPLITUDE_NAMES == ("amp(y1,1X)", "amp(y2,1X)", "amp(y1,2X)", "amp(y2,2X)")
+
+
+def test_instruction_mix_is_the_documented_schedule():
+    ar = make_arith("c3x")
+    w = ar.encode(1.25)
+    ar.reset_counts()
+    phi = ar.load(w)                           # phi's LDF and the two routines
+    ar.sin(phi)
+    ar.cos(phi)
+    routines = Counter(ar.counts)
+    ar.reset_counts()
+    order_products(w, w, w, ar=ar)
+    own = Counter(ar.counts) - routines
+    probe = make_arith("c3x")
+    probe.const(2.0)
+    const = Counter(probe.counts)
+    assert own == Counter({"LDF": 2, "MPYF": 12, "SUBF": 1, "STF": 8}) + const   # y1, y2
+    ar.reset_counts()
+    order_amplitudes([w] * 8, ar=ar)
+    probe.reset_counts()
+    probe.sqrt(probe.load(w))
+    per = Counter({"LDF": 2, "MPYF": 3, "ADDF": 1, "STF": 1}) + const + \
+        (Counter(probe.counts) - Counter({"LDF": 1}))
+    assert Counter(ar.counts) == Counter({m: 4 * n for m, n in per.items()})
+
+
+def test_mean_update_is_the_welford_mean():
+    """The mean-only lane gives the bits of window_step's mean (the products' windows)."""
+    for fmt in ("c3x", "float64"):
+        ar = make_arith(fmt)
+        x = np.random.default_rng(3).normal(size=50) * 7.0 + 3.0
+        mean = ar.encode(0.0)
+        for n, v in enumerate(x, start=1):
+            mean = mean_update(mean, ar.encode(v), window_inverse(n, ar=ar), ar=ar)
+        want = window_run(x, n_window=50, ar=ar)[0][0]
+        assert float(ar.decode(mean)) == float(want)
+
+
+def test_amplitudes_need_eight_means():
+    with pytest.raises(ValueError, match="8 product means"):
+        order_amplitudes([0.0] * 6, ar=make_arith("float64"))
