@@ -33,7 +33,8 @@ _INPUTS = ("y1", "y2", "phi", "dphi", "ddphi")
 
 @dataclass(frozen=True)
 class CtConfig:
-    """Case-1 chain settings: SVF (order, cutoff rad/s, method), sample rate, RLS (lam, p0).
+    """Case-1 chain settings: SVF (order, cutoff rad/s, method), sample rate, RLS (lam, p0,
+    ``rls_form`` one of dsp.rls.FORMS).
 
     ``speed_unit``: rad/s per unit of the dphi input word (ddphi in units of speed_unit**2);
     the record given to :func:`ct_run` is in rad/s and is divided by it before encoding.
@@ -47,6 +48,7 @@ class CtConfig:
     p0: float = 1e6
     trace_max: float | None = None
     speed_unit: float = 1.0
+    rls_form: str = "conventional"
 
 
 @dataclass(frozen=True)
@@ -61,6 +63,7 @@ class DtConfig:
     p0: float = 1e6
     trace_max: float | None = None
     speed_unit: float = 1.0
+    rls_form: str = "conventional"
 
 
 def ct_init(cfg: CtConfig, *, ar, batch: tuple = ()) -> dict:
@@ -70,7 +73,8 @@ def ct_init(cfg: CtConfig, *, ar, batch: tuple = ()) -> dict:
     co = svf_coeffs(svf_design(order=cfg.order, cutoff=cfg.cutoff, fs=cfg.fs,
                                method=cfg.method), ar=ar)
     svf = {k: svf_init(co, ar=ar, batch=batch) for k in ("y1", "y2", "uc", "us")}
-    rls = [rls_init(rm.CT_DIM, p0=cfg.p0, ar=ar, batch=batch) for _ in range(2)]
+    rls = [rls_init(rm.CT_DIM, p0=cfg.p0, ar=ar, batch=batch, form=cfg.rls_form)
+           for _ in range(2)]
     return {"cfg": cfg, "coeffs": co, "svf": svf, "rls": rls}
 
 
@@ -106,7 +110,8 @@ def dt_init(cfg: DtConfig, *, ar, batch: tuple = ()) -> dict:
         raise ValueError(f"forcing must be one of {rm.DT_FORCING}, got {cfg.forcing!r}")
     zero = ar.encode(np.zeros(batch)) if batch else ar.encode(0.0)
     lags = {k: zero for k in ("y1_1", "y1_2", "y2_1", "y2_2", "f1_1", "f2_1")}
-    rls = [rls_init(rm.DT_DIM, p0=cfg.p0, ar=ar, batch=batch) for _ in range(2)]
+    rls = [rls_init(rm.DT_DIM, p0=cfg.p0, ar=ar, batch=batch, form=cfg.rls_form)
+           for _ in range(2)]
     return {"cfg": cfg, "lags": lags, "rls": rls}
 
 

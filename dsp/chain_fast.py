@@ -44,7 +44,7 @@ def _rls_flat(i: int, r: RlsState) -> dict:
 def _rls_from(s: dict, i: int, r: RlsState) -> RlsState:
     return RlsState([s[f"rls{i}.theta{j}"] for j in range(len(r.theta))],
                     [s[f"rls{i}.p{j}"] for j in range(len(r.p))], r.p0, r.batch,
-                    s[f"rls{i}.resets"], s[f"rls{i}.bad"])
+                    s[f"rls{i}.resets"], s[f"rls{i}.bad"], r.form)
 
 
 def _spec(flat: dict) -> dict:

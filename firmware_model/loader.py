@@ -29,7 +29,8 @@ from firmware_model.errors import (TableConfigError, TableConsistencyError, Tabl
                                    TableTruncatedError, TableValueError, TableVersionError)
 from firmware_model.tables import (BITS, DIR_ENTRY_BYTES, FORCINGS, HEADER_BYTES, MAGIC,
                                    MAX_FEATURES, MAX_INPUTS, MAX_MF, MAX_NAME_BYTES, MAX_OUTPUTS,
-                                   MAX_RULES, MODELS, SECTIONS, STRINGS, SVF_METHODS, VALUE,
+                                   MAX_RULES, MODELS, RLS_FORMS, SECTIONS, STRINGS, SVF_METHODS,
+                                   VALUE,
                                    VERSION, FdiConfig, FeatureSelection, Header, InputScaling,
                                    crc_of, fixed_words, format_name, read_directory,
                                    reciprocal_words, section_items, unpack_bits, unpack_strings,
@@ -162,9 +163,8 @@ def _frame(data: bytes) -> Header:
     if crc != h.crc32:
         raise TableCrcError("crc32", f"stored 0x{h.crc32:08X}, computed 0x{crc:08X}: the image "
                             "is damaged")
-    for name in ("reserved0", "reserved1"):
-        if getattr(h, name):
-            raise TableVersionError(name, f"{getattr(h, name)}, must be 0 in version {VERSION}")
+    if h.reserved1:
+        raise TableVersionError("reserved1", f"{h.reserved1}, must be 0 in version {VERSION}")
     return h
 
 
@@ -193,7 +193,8 @@ def _limits(h: Header) -> None:
 
 def _config(h: Header) -> FdiConfig:
     codes = {}
-    for name, names in (("model", MODELS), ("forcing", FORCINGS), ("svf_method", SVF_METHODS)):
+    for name, names in (("model", MODELS), ("forcing", FORCINGS), ("svf_method", SVF_METHODS),
+                        ("rls_form", RLS_FORMS)):
         code = getattr(h, name)
         if code >= len(names):
             raise TableConfigError(name, f"code {code}, expected 0..{len(names) - 1} "

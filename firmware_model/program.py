@@ -100,9 +100,10 @@ def chain_config(fdi: FdiConfig) -> CtConfig | DtConfig:
     if fdi.model == "ct":
         return CtConfig(fs=fdi.fs, cutoff=fdi.svf_cutoff, order=fdi.svf_order,
                         method=fdi.svf_method, lam=fdi.lam, p0=fdi.p0, trace_max=bound,
-                        speed_unit=fdi.speed_unit)
+                        speed_unit=fdi.speed_unit, rls_form=fdi.rls_form)
     return DtConfig(fs=fdi.fs, forcing=fdi.forcing, omega_ref=fdi.omega_ref, lam=fdi.lam,
-                    p0=fdi.p0, trace_max=bound, speed_unit=fdi.speed_unit)
+                    p0=fdi.p0, trace_max=bound, speed_unit=fdi.speed_unit,
+                    rls_form=fdi.rls_form)
 
 
 def ct_coefficients(thetas: list, *, omega_s: float, ar) -> list:
@@ -302,8 +303,10 @@ class Firmware:
 
 
 def _chain_values(chain: dict) -> int:
-    """Value words of the chain's state and tables (SVF tables and states, lags, theta, P, h)."""
-    n = sum(len(r.theta) * 2 + len(r.p) for r in chain["rls"])        # theta, h, P
+    """Value words of the chain's state and tables (SVF tables and states, lags, theta, P or
+    its UD factors, the RLS scratch: h (d words), or f and k (2d - 1) for the UD form)."""
+    n = sum(len(r.theta) * (2 if r.form == "conventional" else 3) - (r.form == "ud") + len(r.p)
+            for r in chain["rls"])
     if "svf" in chain:
         co = chain["coeffs"]
         tabs = [co.a, co.b] + [t for t in (co.c, co.d) if t is not None]

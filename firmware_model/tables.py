@@ -27,6 +27,7 @@ from typing import Mapping
 import numpy as np
 
 from dsp.fixed import QFormat
+from dsp.rls import FORMS as RLS_FORMS
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.errors import (TableConfigError, TableFormatError, TableLimitError,
                                    TableValueError)
@@ -35,6 +36,7 @@ __all__ = [
     "MAGIC", "VERSION", "HEADER_BYTES", "DIR_ENTRY_BYTES", "CRC_OFFSET", "MAX_FEATURES",
     "MAX_INPUTS", "MAX_MF", "MAX_RULES", "MAX_OUTPUTS", "MAX_NAME_BYTES", "MAX_WINDOW",
     "MAX_SVF_ORDER", "MAX_ALARM_LATCH", "LAM_MIN", "FORMAT_KINDS", "MODELS", "FORCINGS", "SVF_METHODS",
+    "RLS_FORMS",
     "VALUE", "INT", "BITS", "STRINGS", "SECTIONS", "Section", "HEADER_FIELDS", "Header",
     "FdiConfig", "FeatureSelection", "InputScaling", "format_fields",
     "format_name", "words_per_value", "values_to_words", "words_to_values", "fixed_words",
@@ -43,7 +45,7 @@ __all__ = [
 ]
 
 MAGIC = b"RFDI"
-VERSION = 1
+VERSION = 2              # 2: the RLS form (rls_form, the former reserved0 byte)
 HEADER_BYTES = 104
 DIR_ENTRY_BYTES = 16
 CRC_OFFSET = 12          # the u32 CRC field; the CRC is computed with these 4 bytes zeroed
@@ -80,14 +82,14 @@ SECTIONS = tuple(Section(i + 1, name, kind) for i, (name, kind) in enumerate((
     ("mf_input", INT), ("mf_centre", VALUE), ("mf_width", VALUE), ("mf_inv_width", VALUE),
     ("rule_mf", INT), ("a0", VALUE), ("term_mask", BITS), ("terms", VALUE), ("lt", VALUE),
     ("feature_names", STRINGS), ("labels", STRINGS))))
-"""Every section, in image order; version 1 always has all of them (``lt`` may be empty)."""
+"""Every section, in image order; version 2 always has all of them (``lt`` may be empty)."""
 
 HEADER_FIELDS = (
     ("magic", "4s"), ("version", "H"), ("header_bytes", "H"), ("total_bytes", "I"),
     ("crc32", "I"), ("fmt_kind", "B"), ("q_word", "B"), ("q_frac", "b"),
     ("words_per_value", "B"), ("model", "B"), ("forcing", "B"), ("svf_method", "B"),
     ("svf_order", "B"), ("n_features", "H"), ("n_inputs", "H"), ("n_mf", "H"),
-    ("n_rules", "H"), ("n_outputs", "H"), ("has_lt", "B"), ("reserved0", "B"),
+    ("n_rules", "H"), ("n_outputs", "H"), ("has_lt", "B"), ("rls_form", "B"),
     ("n_sections", "H"), ("alarm_latch", "H"), ("window", "I"), ("reserved1", "I"),
     ("fs", "d"), ("svf_cutoff", "d"), ("lam", "d"), ("p0", "d"), ("trace_max", "d"),
     ("omega_ref", "d"), ("speed_unit", "d"))
@@ -119,7 +121,8 @@ class FdiConfig:
     ``forcing`` is 'none' for the CT model, 'literal' or 'unbalance' for DT (eq. 45).
     ``svf_cutoff``, ``omega_ref`` in rad/s; ``trace_max`` bounds trace P (0: no bound);
     ``speed_unit`` is rad/s per unit of the speed word; ``n_features`` counts the features
-    the pipeline produces for this model case.
+    the pipeline produces for this model case; ``rls_form`` is the RLS implementation
+    (dsp.rls.FORMS: 'conventional' P, or Bierman's 'ud' factors).
     """
 
     model: str
@@ -136,6 +139,7 @@ class FdiConfig:
     omega_ref: float = 2.0 * np.pi * 50.0
     speed_unit: float = 1.0
     alarm_latch: int = 3
+    rls_form: str = "conventional"
 
     def __post_init__(self) -> None:
         _check_choices(self)
@@ -382,7 +386,8 @@ def _header_for(number_format: str, config: FdiConfig, network: SonfinNetwork) -
         MAGIC, VERSION, HEADER_BYTES, 0, 0, kind, q_word, q_frac, words_per_value(number_format),
         MODELS.index(c.model), FORCINGS.index(c.forcing), SVF_METHODS.index(c.svf_method),
         c.svf_order, c.n_features, network.n_inputs, len(network.mf_centre), network.n_rules,
-        network.n_outputs, int(network.lt is not None), 0, len(SECTIONS), c.alarm_latch,
+        network.n_outputs, int(network.lt is not None), RLS_FORMS.index(c.rls_form),
+        len(SECTIONS), c.alarm_latch,
         c.window, 0, c.fs, c.svf_cutoff, c.lam, c.p0, c.trace_max, c.omega_ref, c.speed_unit)
 
 
@@ -402,7 +407,8 @@ def _valid_text(text: str, field: str) -> str:
 
 
 def _check_choices(c: FdiConfig) -> None:
-    for name, allowed in (("model", MODELS), ("forcing", FORCINGS), ("svf_method", SVF_METHODS)):
+    for name, allowed in (("model", MODELS), ("forcing", FORCINGS), ("svf_method", SVF_METHODS),
+                          ("rls_form", RLS_FORMS)):
         if getattr(c, name) not in allowed:
             raise TableConfigError(name, f"{getattr(c, name)!r}, expected one of {allowed}")
     if (c.forcing == "none") != (c.model == "ct"):

@@ -123,9 +123,9 @@ def _text(path: Path, r: dict) -> str:
         f"{c['alarm_latch']} fault windows",
         f"  SVF            order {c['svf_order']}, cutoff {c['svf_cutoff']:.6g} rad/s, "
         f"{c['svf_method']}",
-        f"  RLS            lambda {c['lam']:.9g}, P(0) {c['p0']:.6g}, trace bound "
-        f"{c['trace_max'] or 'none'}, omega_ref {c['omega_ref']:.6g} rad/s, speed unit "
-        f"{c['speed_unit']:.6g} rad/s",
+        f"  RLS            form {c['rls_form']}, lambda {c['lam']:.9g}, P(0) {c['p0']:.6g}, "
+        f"trace bound {c['trace_max'] or 'none'}, omega_ref {c['omega_ref']:.6g} rad/s, "
+        f"speed unit {c['speed_unit']:.6g} rad/s",
         f"  counts         {n['features']} features, {n['inputs']} inputs, "
         f"{n['membership_functions']} membership functions, {n['rules']} rules, "
         f"{n['outputs']} outputs, linear transform {'yes' if n['linear_transform'] else 'no'}",

@@ -49,7 +49,7 @@ def default_config(model: str = "ct", **settings) -> FdiConfig:
     """
     base = dict(model=model, n_features=len(feature_names(model)), window=200,
                 forcing="none" if model == "ct" else "unbalance",
-                svf_cutoff=2 * math.pi * 30.0, lam=0.995, p0=1e3)
+                svf_cutoff=2 * math.pi * 30.0, lam=0.995, p0=1e3, rls_form="ud")
     return FdiConfig(**{**base, **settings})
 
 

@@ -24,7 +24,11 @@ min sum lam^(K-k) (y - psi^T theta)^2 + lam^K |theta|^2/p0, normal matrix R_K). 
 perturbs psi, y and P by at most c_rls u relative, c_rls = 4 d + 8 (the d MACs of h and of the
 den, the h spill, recip's 5 u, the update's 3 roundings); a relative perturbation eps of the
 normal equations moves theta by <= kappa_2(R_K) eps (Higham, "Accuracy and Stability", sec. 20.1),
-so |dtheta|_inf / |theta|_inf <= kappa_2(R_K) c_rls u.  Plus the stored theta itself: each STF
+so |dtheta|_inf / |theta|_inf <= kappa_2(R_K) c_rls u.  The UD form (Bierman) perturbs each
+factor entry instead: f_j = (U^T psi)_j takes <= d MACs and a spill (2d + 1 u), alpha_j <= d MACs
+(2d u), D_j' = D_j alpha_(j-1) r_j / lam recip's 5 u and 3 roundings, the store 1 u: c_ud = 4 d
++ 10 per sample, the same order as the conventional form (it is backward stable, Bierman 1977,
+and stays positive definite by construction).  Plus the stored theta itself: each STF
 adds <= u_store |theta| (one-sided on c3x), and the recursion e_k = (I - g_k psi_k^T) e_(k-1) +
 delta_k forgets an error only at the gain's rate, 1/k for lam = 1 (then e_K <= (K+1)/2 u_store,
 as for a running mean) or 1 - lam: + min((K+1)/2, 1/(1-lam)) u_store.
@@ -140,16 +144,18 @@ def _unit(fmt):
 
 @pytest.mark.parametrize("fmt", FORMATS)
 @pytest.mark.parametrize("lam", [1.0, 0.99])
-def test_rls_format_vs_float64_within_perturbation_bound(fmt, lam):
+@pytest.mark.parametrize("form", rls.FORMS)
+def test_rls_format_vs_float64_within_perturbation_bound(fmt, lam, form):
     psi, y = _rls_data(np.random.default_rng(8))
     p0, d = 10.0, psi.shape[1]
     _, want = rls.rls_run(psi, y, lam=lam, p0=p0, ar=make_arith("float64"))
     ar = make_arith(fmt)
-    state, got = rls.rls_run(psi, y, lam=lam, p0=p0, ar=ar)
+    state, got = rls.rls_run(psi, y, lam=lam, p0=p0, ar=ar, form=form)
     rel = np.abs(got[-1] - want[-1]) / np.max(np.abs(want[-1]), axis=0)
     u, u_th = _rls_units(fmt, psi, lam, p0, want[-1])
-    bound = _kappa(psi, lam, p0) * (4 * d + 8) * u + _memory(len(y), lam) * u_th
-    mx = _report(f"rls[lam={lam:g}]", fmt, rel, bound)
+    c_rls = 4 * d + (8 if form == "conventional" else 10)
+    bound = _kappa(psi, lam, p0) * c_rls * u + _memory(len(y), lam) * u_th
+    mx = _report(f"rls[{form}, lam={lam:g}]", fmt, rel, bound)
     assert mx <= bound
     assert not np.any(state.diverged)
 

@@ -99,8 +99,8 @@ def test_wrong_magic(data):
     _raises(E.TableMagicError, data, "magic")
 
 
-@pytest.mark.parametrize("field, value", [("version", 2), ("version", 0),
-                                          ("header_bytes", 96), ("reserved0", 1),
+@pytest.mark.parametrize("field, value", [("version", T.VERSION + 1), ("version", 1),
+                                          ("version", 0), ("header_bytes", 96),
                                           ("reserved1", 7)])
 def test_wrong_version_or_header_size_or_reserved(image, field, value):
     _raises(E.TableVersionError, T.patch_header(image, **{field: value}), field)
@@ -159,7 +159,8 @@ def test_tables_for_another_feature_count(image):
 
 @pytest.mark.parametrize("change, field", [
     ({"model": 2}, "model"), ({"forcing": 1}, "forcing"), ({"forcing": 9}, "forcing"),
-    ({"svf_method": 3}, "svf_method"), ({"svf_order": 2}, "svf_order"), ({"lam": 1.01}, "lam"),
+    ({"svf_method": 3}, "svf_method"), ({"rls_form": 2}, "rls_form"),
+    ({"rls_form": 255}, "rls_form"), ({"svf_order": 2}, "svf_order"), ({"lam": 1.01}, "lam"),
     ({"lam": 0.0}, "lam"), ({"lam": 4.9e-150}, "lam"), ({"p0": float("inf")}, "p0"),
     ({"fs": -200.0}, "fs"),
     ({"svf_cutoff": float("nan")}, "svf_cutoff"), ({"window": 1}, "window"),

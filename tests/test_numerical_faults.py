@@ -3,7 +3,7 @@
 Kernel level (dsp, fast): an RLS denominator <= 0 (P not positive definite) resets P to p0 I and
 keeps theta; covariance wind-up past ``trace_max`` (lam < 1, collinear regressors) resets P;
 fixed point saturates and counts every overflow; the C3x saturates on overflow and flushes on
-underflow, counting both.  Firmware level (``rotorfdi run --json``): the same faults, provoked by
+underflow, counting both; the UD form of the RLS cannot lose positive definiteness at all.  Firmware level (``rotorfdi run --json``): the same faults, provoked by
 tables settings and number formats, appear in the run summary's ``events`` while every window
 still yields finite features and a decision.
 """
@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from dsp.arith import make_arith
-from dsp.rls import p_matrix, rls_init, rls_step
+from dsp.rls import p_matrix, rls_init, rls_step, ud_factors
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.tables import FeatureSelection, InputScaling
 from host import cli
@@ -118,9 +118,12 @@ def recording(tmp_path_factory):
 
 @pytest.mark.parametrize("settings, fmt, want", [
     (dict(lam=0.5, trace_max=1e4), "c3x", ("rls_covariance_resets",)),
-    (dict(p0=1e30), "c3x", ("overflow", "underflow", "rls_bad_denominators")),
-    ({}, "q8.24", ("overflow", "rls_bad_denominators")),
-], ids=["windup-c3x", "p0-1e30-c3x", "q8.24"])
+    (dict(p0=1e30, rls_form="conventional"), "c3x", ("overflow", "underflow",
+                                                      "rls_bad_denominators")),
+    (dict(rls_form="conventional"), "q8.24", ("overflow", "rls_bad_denominators")),
+    (dict(p0=1e30), "c3x", ("overflow",)),            # UD: no bad denominator is possible
+    ({}, "q8.24", ("overflow",)),
+], ids=["windup-c3x", "p0-1e30-c3x", "q8.24", "p0-1e30-c3x-ud", "q8.24-ud"])
 def test_faults_are_counted_in_the_run_summary(recording, tmp_path, capsys, settings, fmt, want):
     tables = _image(tmp_path / "tables.bin", **settings)
     code = cli.main(["run", "--tables", str(tables), str(recording), "--format", fmt,
@@ -129,6 +132,8 @@ def test_faults_are_counted_in_the_run_summary(recording, tmp_path, capsys, sett
     assert code == 0 and summary["format"] == fmt
     for event in want:
         assert summary["events"].get(event, 0) > 0, (event, summary["events"])
+    if settings.get("rls_form", default_config("ct").rls_form) == "ud":
+        assert summary["events"].get("rls_bad_denominators", 0) == 0
     log = [json.loads(line) for line in (tmp_path / "log.jsonl").read_text().splitlines()]
     assert summary["windows"] == len(log) == 3
     assert all(np.all(np.isfinite(r["features"] + r["scores"])) and r["class"] for r in log)
@@ -141,3 +146,66 @@ def test_healthy_tables_raise_none_of_these(recording, tmp_path, capsys):
     events = json.loads(capsys.readouterr().out)["events"]
     for event in ("overflow", "rls_covariance_resets", "rls_bad_denominators"):
         assert events.get(event, 0) == 0, events
+
+
+def _windup_ud(fmt, steps):
+    ar = make_arith(fmt)
+    state, psi, traces, d_min = rls_init(2, p0=1.0, ar=ar, form="ud"), _words(ar, [1.0, 1.0]), [], []
+    for _ in range(steps):
+        state, _ = rls_step(state, psi, ar.encode(1.0), lam=0.5, ar=ar)
+        traces.append(float(np.trace(p_matrix(state, ar=ar))))
+        d_min.append(float(ud_factors(state, ar=ar)[1].min()))
+    return state, np.array(traces), np.array(d_min)
+
+
+@pytest.mark.parametrize("fmt, u", [("c3x", 2.0 ** -23), ("ieee32", 2.0 ** -24)])
+def test_ud_form_stays_positive_definite_where_the_conventional_one_does_not(fmt, u):
+    """The collinear wind-up above (c3x conventional: bad denominators) in Bierman's UD form:
+    D >= 0 by construction (every D_j' is a product and quotient of positives), so no bad
+    denominator and no reset; while P is within single precision's range of conditioning
+    (trace < 1/u), trace(P) follows float64's: relative error <= k (4d + 10) u after k steps
+    (each step perturbs each factor by c_ud u relative, and D's errors add as D multiplies)."""
+    if fmt == "c3x":
+        assert int(_windup(fmt, 60)[0].bad_denominators) >= 1   # test_windup_without_a_bound
+    state, traces, d_min = _windup_ud(fmt, 60)
+    assert int(state.bad_denominators) == 0 and int(state.resets) == 0
+    assert d_min.min() > 0
+    _, want, _ = _windup_ud("float64", 60)
+    k = np.arange(1, 61)
+    ok = want < 1 / u
+    rel = np.abs(traces - want) / want
+    assert np.all(rel[ok] <= k[ok] * (4 * 2 + 10) * u)
+    assert np.all(np.diff(traces) > 0)                # winds up, never drops (no reset)
+
+
+def _collinear_sinusoids(k=3000, seed=0):
+    """The DT regressors at constant speed: f(k), f(k-1) of a 1X sinusoid (4 regressors in a
+    2-d span; phase jitter 1e-4 rad per sample as the keyphasor leaves it), lam 0.995."""
+    rng = np.random.default_rng(seed)
+    w = 2 * np.pi * 25 / 200
+    phi = w * np.arange(k) + 1e-4 * np.cumsum(rng.standard_normal(k))
+    psi = np.stack([np.cos(phi), np.cos(phi - w), np.sin(phi), np.sin(phi - w)], 1)
+    return psi, psi @ np.array([0.3, -0.2, 0.1, 0.4]) + 1e-3 * rng.standard_normal(k)
+
+
+@pytest.mark.parametrize("fmt", ["c3x", "ieee32"])
+def test_ud_form_tracks_float64_on_collinear_sinusoids(fmt):
+    """Conventional single precision loses positive definiteness here (bad denominators, P
+    reset); UD does not, and its prediction psi^T theta -- the identified part; theta along the
+    unexcited directions is not identified and differs by format -- stays within 1e-3 of the
+    signal of float64's (measured 1.2e-4 c3x, 1.4e-4 ieee32: empirical, the leakage of rounding
+    from the wound-up directions; the conventional c3x form is at 1.1e-2)."""
+    from dsp.rls import rls_run
+    psi, y = _collinear_sinusoids()
+    _, want = rls_run(psi, y, lam=0.995, p0=1e3, ar=make_arith("float64"))
+    conv, _ = rls_run(psi, y, lam=0.995, p0=1e3, ar=make_arith(fmt))
+    assert int(conv.bad_denominators) >= 1
+    ar = make_arith(fmt)
+    ud, got = rls_run(psi, y, lam=0.995, p0=1e3, ar=ar, form="ud")
+    assert int(ud.bad_denominators) == 0 and int(ud.resets) == 0
+    assert ud_factors(ud, ar=ar)[1].min() > 0
+    last = slice(-200, None)
+    err = np.abs(np.einsum("kd,kd->k", psi[last], got[last] - want[last])).max()
+    assert err <= 1e-3 * np.abs(y[last]).max()
+    eig = np.linalg.eigvalsh(p_matrix(ud, ar=ar))
+    assert eig.min() > 0 and eig.max() > 1e9          # wound up, as float64's, not reset

@@ -144,3 +144,81 @@ def test_rls_kernel_equals_textbook_reference_for_any_setting(d, lam, p0, seed):
     _, hist = rls.rls_run(psi, y, lam=lam, p0=p0, ar=make_arith("float64"))
     ref = rls.rls_reference(psi, y, lam=lam, p0=p0)
     np.testing.assert_allclose(hist, ref, rtol=1e-8, atol=1e-9 * np.max(np.abs(ref)))
+
+
+# ---- the UD (Bierman) form ---------------------------------------------------------------------
+# In exact arithmetic Bierman's UD update is the same recursion as eqs. 8-11 (P = U D U^T), so in
+# float64 the two forms differ only by rounding: per sample a relative perturbation of O(d u) of
+# a problem with kappa_2(R) ~ 10 here, accumulated over K samples forgotten at rate 1 - lam:
+# <= K (4d + 10) u kappa ~ 300 * 34 * 1.1e-16 * 10 ~ 1e-11 worst case; measured ~1e-15.  1e-12.
+
+@pytest.mark.parametrize("d", [1, 2, 4, 6])
+@pytest.mark.parametrize("lam", [1.0, 0.99, 0.95])
+def test_ud_equals_conventional_in_float64_within_1e12(d, lam):
+    rng = np.random.default_rng(d)
+    psi = rng.standard_normal((300, d))
+    y = psi @ rng.standard_normal(d) + 0.01 * rng.standard_normal(300)
+    ar = make_arith("float64")
+    _, ud = rls.rls_run(psi, y, lam=lam, p0=100.0, ar=ar, form="ud")
+    _, conv = rls.rls_run(psi, y, lam=lam, p0=100.0, ar=ar)
+    rel = np.max(np.abs(ud - conv)) / np.max(np.abs(conv))
+    print(f"ud vs conventional d={d} lam={lam}: {rel:.2e}")
+    assert rel < 1e-12
+
+
+@settings(max_examples=20, deadline=None)
+@given(d=st.integers(1, 6), lam=st.floats(0.9, 1.0), p0=st.floats(1.0, 1e4),
+       seed=st.integers(0, 2**32 - 1))
+def test_ud_equals_textbook_reference_for_any_setting(d, lam, p0, seed):
+    """Property: the UD kernel == full-matrix textbook RLS (float64), as the packed form is."""
+    rng = np.random.default_rng(seed)
+    psi = rng.standard_normal((30, d))
+    y = psi @ rng.standard_normal(d) + 0.1 * rng.standard_normal(30)
+    _, hist = rls.rls_run(psi, y, lam=lam, p0=p0, ar=make_arith("float64"), form="ud")
+    ref = rls.rls_reference(psi, y, lam=lam, p0=p0)
+    np.testing.assert_allclose(hist, ref, rtol=1e-8, atol=1e-9 * np.max(np.abs(ref)))
+
+
+def test_ud_p_matrix_is_u_d_ut_and_equals_conventional_p():
+    psi, y = _data(k=200)
+    ar = make_arith("float64")
+    ud, _ = rls.rls_run(psi, y, lam=0.97, p0=1e3, ar=ar, form="ud")
+    conv, _ = rls.rls_run(psi, y, lam=0.97, p0=1e3, ar=ar)
+    u, dd = rls.ud_factors(ud, ar=ar)
+    assert np.array_equal(np.diag(u), np.ones(4)) and np.array_equal(np.tril(u, -1), 0 * u)
+    assert np.all(dd > 0)
+    np.testing.assert_allclose(rls.p_matrix(ud, ar=ar), rls.p_matrix(conv, ar=ar), rtol=1e-12)
+    with pytest.raises(ValueError, match="ud"):
+        rls.ud_factors(conv, ar=ar)
+
+
+@pytest.mark.parametrize("d", [4, 6])
+def test_ud_step_counts_match_documented_schedule(d):
+    """MPYF: eps d, f d(d-1)/2, g and alpha 2d, D_j 1 + (d-1)(2 + [lam<1]), mu d-1, U and k
+    d(d-1), theta 2d; STF: eps, f d-1, D d, k d + d(d-1)/2, U d(d-1)/2, theta d; d RECIP."""
+    tri = d * (d - 1) // 2
+    for lam, extra in [(1.0, 0), (0.99, d - 1)]:
+        ar = make_arith("float64")
+        st = rls.rls_init(d, p0=10.0, ar=ar, form="ud")
+        rls.rls_step(st, [ar.encode(1.0)] * d, ar.encode(1.0), lam=lam, ar=ar)
+        assert ar.counts["MPYF"] == d + tri + 2 * d + 1 + 2 * (d - 1) + extra + (d - 1) \
+            + 2 * tri + 2 * d
+        assert ar.counts["STF"] == d * d + 3 * d
+        assert ar.counts["RECIP"] == d and ar.counts["NEGF"] == d - 1
+        assert "CMPF" not in ar.counts        # alpha >= lam > 0 by construction: no check
+
+
+def test_ud_covariance_windup_resets_are_counted():
+    """As for the conventional form: lam = 0.5, no excitation, trace(P) = 2 * 2^k > 20 resets."""
+    ar = make_arith("float64")
+    st = rls.rls_init(2, p0=1.0, ar=ar, form="ud")
+    zero = ar.encode(0.0)
+    for _ in range(10):
+        st, _ = rls.rls_step(st, [zero, zero], zero, lam=0.5, ar=ar, trace_max=20.0)
+    assert int(st.resets) == 2 and int(st.bad_denominators) == 0
+    assert np.trace(rls.p_matrix(st, ar=ar)) == 8.0
+
+
+def test_unknown_form_raises_valueerror():
+    with pytest.raises(ValueError, match="form"):
+        rls.rls_init(2, p0=1.0, ar=make_arith("float64"), form="qr")

@@ -61,16 +61,16 @@ def _svf_case(fmt, seed, method="zoh"):
     return step, spec, {"u": "word"}, {"u": ar.encode(u)}
 
 
-def _rls_case(fmt, seed, trace_max):
+def _rls_case(fmt, seed, trace_max, form="conventional"):
     ar, d = make_arith(fmt), 4
-    st0 = rls_init(d, p0=10.0, ar=ar)
+    st0 = rls_init(d, p0=10.0, ar=ar, form=form)
     spec = {f"t{j}": ("word", w) for j, w in enumerate(st0.theta)}
     spec.update({f"p{j}": ("word", w) for j, w in enumerate(st0.p)})
     spec.update(resets=("int", 0), bad=("int", 0))
 
     def step(ar, s, x):
         st = type(st0)([s[f"t{j}"] for j in range(d)], [s[f"p{j}"] for j in range(len(st0.p))],
-                       st0.p0, (), s["resets"], s["bad"])
+                       st0.p0, (), s["resets"], s["bad"], st0.form)
         st, eps = rls_step(st, [x[f"psi{j}"] for j in range(d)], x["y"], ar=ar,
                            lam=0.99 if trace_max is None else 0.9, trace_max=trace_max)
         new = {f"t{j}": w for j, w in enumerate(st.theta)}
@@ -134,13 +134,16 @@ def test_svf_bits_counts(fmt, seed):
 @pytest.mark.parametrize("fmt", FORMATS)
 @pytest.mark.parametrize("seed", [0, 1])
 @pytest.mark.parametrize("trace_max", [None, 45.0])
-def test_rls_bits_counts_including_reset_path(fmt, seed, trace_max):
-    ck, _ = _check(fmt, *_rls_case(fmt, seed, trace_max))
-    assert len(ck.paths) == (1 if trace_max is None else 2) * 2   # bad-denominator guard too
+@pytest.mark.parametrize("form", ["conventional", "ud"])
+def test_rls_bits_counts_including_reset_path(fmt, seed, trace_max, form):
+    ck, _ = _check(fmt, *_rls_case(fmt, seed, trace_max, form))
+    guards = 2 if form == "conventional" else 1      # the bad-denominator guard: conventional only
+    assert len(ck.paths) == (1 if trace_max is None else 2) * guards
 
 
-def test_rls_reset_path_really_runs():
-    step, spec, ins_spec, inputs = _rls_case("c3x", 0, 45.0)
+@pytest.mark.parametrize("form", ["conventional", "ud"])
+def test_rls_reset_path_really_runs(form):
+    step, spec, ins_spec, inputs = _rls_case("c3x", 0, 45.0, form)
     res = compile_step(step, "c3x", spec, ins_spec).run(inputs, engine="interp")
     assert 0 < res.state["resets"] < K // 2 and res.leaf_runs[0, 0] > K // 2
 
@@ -160,10 +163,12 @@ def test_elementary_and_events(fmt):
 
 @pytest.mark.parametrize("case, fmt", [
     ("svf", "c3x"), ("svf", "float64"), ("svf", "ieee32"), ("rls", "c3x"), ("rls", "ieee32"),
+    ("rls_ud", "c3x"),
     ("keyphasor", "c3x"), ("zoo", "c3x"), ("zoo", "ieee32")])
 def test_codegen_matches_counting_path(case, fmt):
     """The generated straight-line engine (compiled once per tape, cached on disk)."""
     make = {"svf": lambda: _svf_case(fmt, 0), "rls": lambda: _rls_case(fmt, 0, 45.0),
+            "rls_ud": lambda: _rls_case(fmt, 0, 45.0, "ud"),
             "keyphasor": lambda: _keyphasor_case(fmt, 0), "zoo": lambda: _zoo_case(fmt, 3)}
     _check(fmt, *make[case](), engines=("codegen", "interp"))
 
@@ -198,13 +203,14 @@ def _record(seed, n=K, batch=()):
 @pytest.mark.parametrize("model", ["ct", "dt"])
 @pytest.mark.parametrize("seed", [0, 1])
 def test_chain_bits_counts(fmt, model, seed):
+    form = ("conventional", "ud")[seed]
     if model == "ct":
         cfg = chain.CtConfig(cutoff=2 * np.pi * 30, p0=10.0, lam=0.995,
-                             speed_unit=2 * np.pi * 100)
+                             speed_unit=2 * np.pi * 100, rls_form=form)
         slow, fast = chain.ct_run, chain_fast.ct_run
     else:
         cfg = chain.DtConfig(p0=10.0, lam=0.995, speed_unit=2 * np.pi * 100,
-                             forcing="literal" if seed else "unbalance")
+                             forcing="literal" if seed else "unbalance", rls_form=form)
         slow, fast = chain.dt_run, chain_fast.dt_run
     rec = _record(seed)
     a1, a2 = make_arith(fmt), make_arith(fmt)

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from dsp.sonfin_tables import SonfinNetwork
-from firmware_model.tables import (HEADER_BYTES, FeatureSelection, Header, InputScaling,
+from firmware_model.tables import (HEADER_BYTES, VERSION, FeatureSelection, Header, InputScaling,
                                    patch_header, seal)
 from host.exporter import export_tables
 from host.features import default_config, feature_names
@@ -207,7 +207,8 @@ def tables(good: bytes) -> dict[str, tuple[bytes, str, str]]:
         "tab_body_flipped": (bytes(body), "one bit of a section flipped", "crc32"),
         "tab_magic": (b"RFDX" + good[4:], "wrong magic", "magic"),
         "tab_recording": (b"# rotorfdi-recording: 1\n", "a recording given as tables", "magic"),
-        "tab_version": (patch_header(good, version=2), "ABI version 2", "version"),
+        "tab_version": (patch_header(good, version=VERSION + 1), f"ABI version {VERSION + 1}",
+                        "version"),
         "tab_format": (patch_header(good, fmt_kind=7), "number format code 7", "fmt_kind"),
         "tab_format_relabelled": (patch_header(good, fmt_kind=0),
                                   "c3x words declared float64", "words_per_value"),
