@@ -6,7 +6,8 @@ through four SVFs (y1, y2 and the two forcing regressors u_c, u_s of dsp.rotor_m
 same filter on both sides of the model equation), then one RLS per probe (d = 4).
 
 Case 2 (DT, eqs. 45-47): no SVF; f1(k), f2(k) are computed and stored, the lagged words
-y_i(k-1), y_i(k-2), f(k-1) are a shift register in memory, one RLS per probe (d = 6).
+y_i(k-1), y_i(k-2) (and f(k-1) with ``forcing_lags``, eq. 45 as printed) are a shift register in
+memory, one RLS per probe (d = 4, or 6 with the lags: dsp.rotor_models).
 
 Schedule: each stage is a kernel with its own documented schedule (dsp.svf, dsp.rls,
 dsp.rotor_models); between stages values pass as words in memory (the SVF outputs ARE the SVF
@@ -53,12 +54,14 @@ class CtConfig:
 
 @dataclass(frozen=True)
 class DtConfig:
-    """Case-2 chain settings: forcing form (eq. 45 'literal' or 'unbalance'), w_ref, RLS;
-    ``speed_unit`` as in :class:`CtConfig`."""
+    """Case-2 chain settings: forcing form (eq. 45 'literal' or 'unbalance'), ``forcing_lags``
+    (eq. 45's f(k-1) regressors: d = 6; without them d = 4), w_ref, RLS; ``speed_unit`` as in
+    :class:`CtConfig`."""
 
     fs: float = 200.0
     forcing: str = "unbalance"
     omega_ref: float = 2.0 * np.pi * 50.0
+    forcing_lags: bool = False
     lam: float = 1.0
     p0: float = 1e6
     trace_max: float | None = None
@@ -104,13 +107,15 @@ def ct_run(rec: dict, cfg: CtConfig, *, ar) -> tuple[dict, np.ndarray]:
 
 
 def dt_init(cfg: DtConfig, *, ar, batch: tuple = ()) -> dict:
-    """Zero state of the DT chain ``cfg`` in ``ar`` (lag words, two RLS of dimension 6), streams
+    """Zero state of the DT chain ``cfg`` in ``ar`` (lag words, two RLS of dimension 4 or 6), streams
     ``batch``."""
     if cfg.forcing not in rm.DT_FORCING:
         raise ValueError(f"forcing must be one of {rm.DT_FORCING}, got {cfg.forcing!r}")
     zero = ar.encode(np.zeros(batch)) if batch else ar.encode(0.0)
-    lags = {k: zero for k in ("y1_1", "y1_2", "y2_1", "y2_2", "f1_1", "f2_1")}
-    rls = [rls_init(rm.DT_DIM, p0=cfg.p0, ar=ar, batch=batch, form=cfg.rls_form)
+    names = ("y1_1", "y1_2", "y2_1", "y2_2") + (("f1_1", "f2_1") if cfg.forcing_lags else ())
+    lags = {k: zero for k in names}
+    rls = [rls_init(rm.dt_dim(cfg.forcing_lags), p0=cfg.p0, ar=ar, batch=batch,
+                    form=cfg.rls_form)
            for _ in range(2)]
     return {"cfg": cfg, "lags": lags, "rls": rls}
 
@@ -124,17 +129,20 @@ def dt_step(st: dict, x: dict, *, ar) -> dict:
                            speed_unit=cfg.speed_unit)
     f1, f2 = ar.store(f1), ar.store(f2)
     for i, key in enumerate(("y1", "y2")):
-        psi = [lg[key + "_1"], lg[key + "_2"], f1, lg["f1_1"], f2, lg["f2_1"]]
+        psi = [lg[key + "_1"], lg[key + "_2"], f1, lg["f1_1"], f2, lg["f2_1"]] \
+            if cfg.forcing_lags else [lg[key + "_1"], lg[key + "_2"], f1, f2]
         st["rls"][i], _ = rls_step(st["rls"][i], psi, x[key], lam=cfg.lam, ar=ar,
                                    trace_max=cfg.trace_max)
         lg[key + "_2"], lg[key + "_1"] = lg[key + "_1"], x[key]
-    lg["f1_1"], lg["f2_1"] = f1, f2
+    if cfg.forcing_lags:
+        lg["f1_1"], lg["f2_1"] = f1, f2
     return st
 
 
 def dt_run(rec: dict, cfg: DtConfig, *, ar) -> tuple[dict, np.ndarray]:
-    """Run the DT chain ``cfg`` over a record in ``ar``; returns (state, theta (K, 2, 6, ...))."""
-    return _run(rec, cfg, dt_init, dt_step, rm.DT_DIM, ar)
+    """Run the DT chain ``cfg`` over a record in ``ar``; returns (state, theta (K, 2, d, ...)),
+    d = rotor_models.dt_dim(cfg.forcing_lags)."""
+    return _run(rec, cfg, dt_init, dt_step, rm.dt_dim(cfg.forcing_lags), ar)
 
 
 def _run(rec: dict, cfg, init, step, dim: int, ar) -> tuple[dict, np.ndarray]:
@@ -196,7 +204,7 @@ def ct_reference(rec: dict, cfg: CtConfig) -> np.ndarray:
 
 
 def dt_reference(rec: dict, cfg: DtConfig) -> np.ndarray:
-    """Plain float64 DT chain ``cfg`` over record ``rec`` (numpy, textbook RLS): theta (K, 2, 6)."""
+    """Plain float64 DT chain ``cfg`` over record ``rec`` (numpy, textbook RLS): theta (K, 2, d)."""
     rec = _check_record(rec)
     if cfg.forcing == "literal":
         amp = rec["ddphi"] / cfg.omega_ref ** 2
@@ -206,7 +214,8 @@ def dt_reference(rec: dict, cfg: DtConfig) -> np.ndarray:
     out = []
     for key in ("y1", "y2"):
         y = rec[key]
-        psi = np.stack([_lag(y, 1), _lag(y, 2), f1, _lag(f1, 1), f2, _lag(f2, 1)], axis=1)
+        cols = [f1, _lag(f1, 1), f2, _lag(f2, 1)] if cfg.forcing_lags else [f1, f2]
+        psi = np.stack([_lag(y, 1), _lag(y, 2)] + cols, axis=1)
         out.append(rls_reference(psi, y, lam=cfg.lam, p0=cfg.p0))
     return np.stack(out, axis=1)
 

@@ -150,8 +150,9 @@ def ct_run(rec: dict, cfg: chain.CtConfig, *, ar: Arith,
 
 def dt_run(rec: dict, cfg: chain.DtConfig, *, ar: Arith,
            engine: str = "auto") -> tuple[dict, np.ndarray]:
-    """As dsp.chain.dt_run, compiled: (state, theta (K, 2, 6, *batch))."""
-    return _chain_run(rec, cfg, ar, engine, chain.dt_init, dt_kernel, _dt_flat, _dt_from, rm.DT_DIM)
+    """As dsp.chain.dt_run, compiled: (state, theta (K, 2, d, *batch))."""
+    return _chain_run(rec, cfg, ar, engine, chain.dt_init, dt_kernel, _dt_flat, _dt_from,
+                      rm.dt_dim(cfg.forcing_lags))
 
 
 def keyphasor_run(pulse, delta, *, fs: float, ar: Arith, engine: str = "auto") -> dict:

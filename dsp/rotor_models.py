@@ -16,11 +16,25 @@ regressor is O(1).  Both probes use the same data vector layout
 where A1 = (ws/w0)^2, A2 = 2 xi ws/w0.  Recovery (eqs. 36-38 corrected, docs/errata.md):
 w0 = ws / sqrt(A1), xi = A2 / (2 sqrt(A1)), e = sqrt(b1^2 + b2^2) / A1 (in y's unit).
 
-Case 2 (discrete time, eqs. 45-47).  ``psi_i(k) = [y_i(k-1), y_i(k-2), f1(k), f1(k-1), f2(k),
-f2(k-1)]``, theta_i = [-a_1i, -a_2i, b_1i, b_2i, b_3i, b_4i], with the forcing either the paper's
-literal ``f1 = w' cos(phi)``, ``f2 = w' sin(phi)`` (eq. 45; vanishes at constant speed) or the
-unbalance force ``f1 = w^2 cos(phi)``, ``f2 = w^2 sin(phi)``; both scaled by 1/w_ref^2.  The AR
-part maps to continuous poles by s = ln(z) / T (host side: needs ln and atan2).
+Case 2 (discrete time, eqs. 45-47), two regressor layouts (``forcing_lags``):
+
+    without lags (default):  psi_i(k) = [y_i(k-1), y_i(k-2), f1(k), f2(k)],
+                             theta_i = [-a_1i, -a_2i, b_1i, b_2i]                       (d = 4)
+    eq. (45) as printed:     psi_i(k) = [y_i(k-1), y_i(k-2), f1(k), f1(k-1), f2(k), f2(k-1)],
+                             theta_i = [-a_1i, -a_2i, b_1i, b_2i, b_3i, b_4i]           (d = 6)
+
+with the forcing either the paper's literal ``f1 = w' cos(phi)``, ``f2 = w' sin(phi)`` (eq. 45;
+vanishes at constant speed) or the unbalance force ``f1 = w^2 cos(phi)``, ``f2 = w^2 sin(phi)``;
+both scaled by 1/w_ref^2.  The AR part maps to continuous poles by s = ln(z) / T (host side:
+needs ln and atan2).
+
+Why two layouts (docs/errata.md, eq. 45): at constant speed w, f1(k-1) = cos(wT) f1(k) +
+sin(wT) f2(k) and f2(k-1) = cos(wT) f2(k) - sin(wT) f1(k), so the printed layout's four forcing
+regressors span two dimensions: two parameters are not identified, the RLS covariance winds up
+along them (lam < 1), their estimates random-walk and amplify rounding.  Without the lags the
+model is identifiable at constant speed (b_1i, b_2i represent the lag terms' 1X contribution
+exactly), but the lag terms' coefficients depend on the speed, so over a run-up (lam = 1) only
+the printed layout identifies the poles properly.
 """
 
 from __future__ import annotations
@@ -28,12 +42,16 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
-    "CT_DIM", "DT_DIM", "DT_FORCING", "ct_forcing", "ct_recover", "ct_theta",
+    "CT_DIM", "dt_dim", "DT_FORCING", "ct_forcing", "ct_recover", "ct_theta",
     "dt_forcing", "ar_poles_to_continuous", "dt_theta_ar",
 ]
 
 CT_DIM = 4
-DT_DIM = 6
+
+
+def dt_dim(forcing_lags: bool) -> int:
+    """Parameters per probe of the DT model: 6 with eq. (45)'s forcing lags, else 4."""
+    return 6 if forcing_lags else 4
 DT_FORCING = ("literal", "unbalance")
 
 

@@ -163,8 +163,9 @@ def _frame(data: bytes) -> Header:
     if crc != h.crc32:
         raise TableCrcError("crc32", f"stored 0x{h.crc32:08X}, computed 0x{crc:08X}: the image "
                             "is damaged")
-    if h.reserved1:
-        raise TableVersionError("reserved1", f"{h.reserved1}, must be 0 in version {VERSION}")
+    for name in ("reserved1", "reserved2"):
+        if getattr(h, name):
+            raise TableVersionError(name, f"{getattr(h, name)}, must be 0 in version {VERSION}")
     return h
 
 
@@ -200,7 +201,9 @@ def _config(h: Header) -> FdiConfig:
             raise TableConfigError(name, f"code {code}, expected 0..{len(names) - 1} "
                                    f"({', '.join(names)})")
         codes[name] = names[code]
-    return FdiConfig(**codes, n_features=h.n_features, window=h.window, fs=h.fs,
+    if h.forcing_lags not in (0, 1):
+        raise TableConfigError("forcing_lags", f"code {h.forcing_lags}, expected 0 or 1")
+    return FdiConfig(**codes, forcing_lags=bool(h.forcing_lags), n_features=h.n_features, window=h.window, fs=h.fs,
                      svf_order=h.svf_order, svf_cutoff=h.svf_cutoff, lam=h.lam, p0=h.p0,
                      trace_max=h.trace_max, omega_ref=h.omega_ref, speed_unit=h.speed_unit,
                      alarm_latch=h.alarm_latch)

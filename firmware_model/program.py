@@ -45,7 +45,8 @@ from firmware_model.loader import NetworkTables, load_tables
 from firmware_model.memmap import ArraySpec
 from firmware_model.tables import SECTIONS, VALUE, FdiConfig, words_per_value
 
-__all__ = ["BootStatus", "WindowOut", "Firmware", "boot", "chain_config", "ct_coefficients",
+__all__ = ["BootStatus", "WindowOut", "Firmware", "boot", "chain_config", "n_coefficients",
+           "ct_coefficients",
            "ISR_CONTEXT", "PHOTO_ISR", "STACK_WORDS", "HOMES"]
 
 ISR_CONTEXT = Counter({"TRAP": 1, "PUSH": 24, "PUSHF": 8, "POP": 24, "POPF": 8, "RETI": 1})
@@ -59,7 +60,7 @@ HOMES = {"isr": "stack", "acquire": "io", "photo_isr": "io", "keyphasor": "keyph
          "window_finish": "window", "sonfin": "sonfin_tables", "decision": "alarm"}
 """Kernel -> the array its loads and stores are attributed to (adc, hostlink: IOSTRB)."""
 
-_CT_COEF, _DT_COEF = 5, 12
+_CT_COEF = 5
 _TIMING_INT = {"LDI": 3, "ADDI": 1, "SUBI": 1, "STI": 2}   # flag, latch, tick count; clear flag
 _FLOAT_OPS = ("FLOAT", "LDF", "MPYF", "STF")
 
@@ -77,7 +78,8 @@ def boot(image: bytes, *, path: str | None = None) -> BootStatus:
     """Load and validate a network-tables image (firmware_model.loader checks).
 
     The image's ``n_features`` must be the count this firmware's pipeline gives for the
-    image's model case (10 for CT, 24 for DT), or the selection could index past it.
+    image's model case (10 for CT, 16 for DT, 24 for DT with the forcing lags), or the
+    selection could index past it.
 
     Parameters
     ----------
@@ -88,10 +90,15 @@ def boot(image: bytes, *, path: str | None = None) -> BootStatus:
     """
     try:
         tables = load_tables(image)
-        want = 2 * (_CT_COEF if tables.config.model == "ct" else _DT_COEF)
+        want = 2 * n_coefficients(tables.config)
         return BootStatus(True, None, load_tables(image, n_features=want))
     except TableError as exc:
         return BootStatus(False, str(exc.with_path(path) if path else exc), None)
+
+
+def n_coefficients(fdi: FdiConfig) -> int:
+    """Per-sample coefficients of the tables' model case: 5 (CT), 2 d (DT: both probes' theta)."""
+    return _CT_COEF if fdi.model == "ct" else 2 * rm.dt_dim(fdi.forcing_lags)
 
 
 def chain_config(fdi: FdiConfig) -> CtConfig | DtConfig:
@@ -101,7 +108,8 @@ def chain_config(fdi: FdiConfig) -> CtConfig | DtConfig:
         return CtConfig(fs=fdi.fs, cutoff=fdi.svf_cutoff, order=fdi.svf_order,
                         method=fdi.svf_method, lam=fdi.lam, p0=fdi.p0, trace_max=bound,
                         speed_unit=fdi.speed_unit, rls_form=fdi.rls_form)
-    return DtConfig(fs=fdi.fs, forcing=fdi.forcing, omega_ref=fdi.omega_ref, lam=fdi.lam,
+    return DtConfig(fs=fdi.fs, forcing=fdi.forcing, forcing_lags=fdi.forcing_lags,
+                    omega_ref=fdi.omega_ref, lam=fdi.lam,
                     p0=fdi.p0, trace_max=bound, speed_unit=fdi.speed_unit,
                     rls_form=fdi.rls_form)
 
@@ -158,7 +166,7 @@ class Firmware:
         self.kp = keyphasor_init(ar=ar, batch=shape)
         init = ct_init if fdi.model == "ct" else dt_init
         self.chain = init(self.cfg, ar=ar, batch=shape)
-        self.n_coef = _CT_COEF if fdi.model == "ct" else _DT_COEF
+        self.n_coef = n_coefficients(fdi)
         self.win = window_init(n_window=fdi.window, ar=ar, batch=(self.n_coef, batch))
         self.net = None if tables is None else quantize_network(
             ar, tables.network, offset=tables.scaling.offset, scale=tables.scaling.scale)

@@ -45,7 +45,7 @@ __all__ = [
 ]
 
 MAGIC = b"RFDI"
-VERSION = 2              # 2: the RLS form (rls_form, the former reserved0 byte)
+VERSION = 2              # 2: rls_form (the former reserved0), forcing_lags (in the former reserved1)
 HEADER_BYTES = 104
 DIR_ENTRY_BYTES = 16
 CRC_OFFSET = 12          # the u32 CRC field; the CRC is computed with these 4 bytes zeroed
@@ -90,7 +90,8 @@ HEADER_FIELDS = (
     ("words_per_value", "B"), ("model", "B"), ("forcing", "B"), ("svf_method", "B"),
     ("svf_order", "B"), ("n_features", "H"), ("n_inputs", "H"), ("n_mf", "H"),
     ("n_rules", "H"), ("n_outputs", "H"), ("has_lt", "B"), ("rls_form", "B"),
-    ("n_sections", "H"), ("alarm_latch", "H"), ("window", "I"), ("reserved1", "I"),
+    ("n_sections", "H"), ("alarm_latch", "H"), ("window", "I"), ("forcing_lags", "B"),
+    ("reserved1", "B"), ("reserved2", "H"),
     ("fs", "d"), ("svf_cutoff", "d"), ("lam", "d"), ("p0", "d"), ("trace_max", "d"),
     ("omega_ref", "d"), ("speed_unit", "d"))
 """(name, struct code) of every header field, in byte order, little-endian, no padding."""
@@ -122,7 +123,8 @@ class FdiConfig:
     ``svf_cutoff``, ``omega_ref`` in rad/s; ``trace_max`` bounds trace P (0: no bound);
     ``speed_unit`` is rad/s per unit of the speed word; ``n_features`` counts the features
     the pipeline produces for this model case; ``rls_form`` is the RLS implementation
-    (dsp.rls.FORMS: 'conventional' P, or Bierman's 'ud' factors).
+    (dsp.rls.FORMS: 'conventional' P, or Bierman's 'ud' factors); ``forcing_lags`` (DT only)
+    adds eq. (45)'s f(k-1) regressors (d = 6 per probe instead of 4, dsp.rotor_models).
     """
 
     model: str
@@ -140,6 +142,7 @@ class FdiConfig:
     speed_unit: float = 1.0
     alarm_latch: int = 3
     rls_form: str = "conventional"
+    forcing_lags: bool = False
 
     def __post_init__(self) -> None:
         _check_choices(self)
@@ -387,8 +390,8 @@ def _header_for(number_format: str, config: FdiConfig, network: SonfinNetwork) -
         MODELS.index(c.model), FORCINGS.index(c.forcing), SVF_METHODS.index(c.svf_method),
         c.svf_order, c.n_features, network.n_inputs, len(network.mf_centre), network.n_rules,
         network.n_outputs, int(network.lt is not None), RLS_FORMS.index(c.rls_form),
-        len(SECTIONS), c.alarm_latch,
-        c.window, 0, c.fs, c.svf_cutoff, c.lam, c.p0, c.trace_max, c.omega_ref, c.speed_unit)
+        len(SECTIONS), c.alarm_latch, c.window, int(c.forcing_lags), 0, 0,
+        c.fs, c.svf_cutoff, c.lam, c.p0, c.trace_max, c.omega_ref, c.speed_unit)
 
 
 def _check_name(s) -> bytes:
@@ -414,6 +417,11 @@ def _check_choices(c: FdiConfig) -> None:
     if (c.forcing == "none") != (c.model == "ct"):
         raise TableConfigError("forcing", f"{c.forcing!r} does not go with model {c.model!r} "
                                "(ct: 'none'; dt: 'literal' or 'unbalance')")
+    if not isinstance(c.forcing_lags, (bool, np.bool_)):
+        raise TableConfigError("forcing_lags", f"{c.forcing_lags!r}, expected True or False")
+    if c.forcing_lags and c.model == "ct":
+        raise TableConfigError("forcing_lags", "the forcing lags are a DT (eq. 45) option; "
+                               "model 'ct' has none")
 
 
 def _check_numbers(c: FdiConfig) -> None:

@@ -117,8 +117,9 @@ def _text(path: Path, r: dict) -> str:
         f"  number format  {r['number_format']}",
         f"  crc32          {crc['stored']} (zlib CRC-32, field zeroed): "
         f"{'ok' if crc['ok'] else 'MISMATCH, computed ' + crc['computed']}",
-        f"  model          {c['model']}" + (f", forcing {c['forcing']}" if c["model"] == "dt"
-                                            else ""),
+        f"  model          {c['model']}" + (f", forcing {c['forcing']}"
+                                            + (" with lags f(k-1)" if c["forcing_lags"] else "")
+                                            if c["model"] == "dt" else ""),
         f"  sampling       {c['fs']:g} Hz, window {c['window']} samples, alarm after "
         f"{c['alarm_latch']} fault windows",
         f"  SVF            order {c['svf_order']}, cutoff {c['svf_cutoff']:.6g} rad/s, "

@@ -9,7 +9,9 @@ the chip would compute.  Recordings of equal length run as one batch of streams.
 Per-sample coefficients (paper Table I / section I):
   case 1 (ct): omega01, omega02 (rad/s), xi1, xi2, e (um; the mean of the two probes' estimates,
                eqs. 36-38 corrected, docs/errata.md)
-  case 2 (dt): the twelve ARX parameters theta_1, theta_2 (eqs. 45-47)
+  case 2 (dt): the ARX parameters theta_1, theta_2 (eqs. 45-47): a1, a2, b1, b2 per probe
+               (b1, b2 of f1(k), f2(k)), or with ``forcing_lags`` eq. (45) as printed, a1, a2,
+               b1..b4 (b1, b2 of f1(k), f1(k-1); b3, b4 of f2(k), f2(k-1)); docs/errata.md
 Features are the mean and standard deviation of each coefficient over consecutive windows of N
 samples, after a settling time that lets the keyphasor and the RLS converge.
 """
@@ -33,7 +35,8 @@ __all__ = ["default_config", "SETTLE_S", "FeatureSet", "coefficient_names", "fea
            "keyphasor_inputs", "coefficients", "extract"]
 
 _CT_NAMES = ("omega01", "omega02", "xi1", "xi2", "e")
-_DT_NAMES = tuple(f"{p}_{i}" for i in (1, 2) for p in ("a1", "a2", "b1", "b2", "b3", "b4"))
+_DT_NAMES = tuple(f"{p}_{i}" for i in (1, 2) for p in ("a1", "a2", "b1", "b2"))
+_DT_LAG_NAMES = tuple(f"{p}_{i}" for i in (1, 2) for p in ("a1", "a2", "b1", "b2", "b3", "b4"))
 SETTLE_S = 2.0
 """Seconds discarded at the start of a recording while the keyphasor and the RLS converge."""
 
@@ -45,9 +48,12 @@ def default_config(model: str = "ct", **settings) -> FdiConfig:
     coefficients (DESIGN.md "SVF and sample rate"); 2 pi 30 identifies the rotor.  lam 0.995:
     the RLS memory is ~200 samples, so the estimates keep moving and their spread over a window
     is informative.  window 200 samples: the paper's recall sets (12 s in 10 sets, less the
-    settling time).
+    settling time).  rls_form 'ud': Bierman's factorised RLS, which c3x computes as float64
+    does (docs/results.md).  DT without eq. (45)'s forcing lags (``forcing_lags`` False): the
+    model identifiable at constant speed (docs/errata.md).
     """
-    base = dict(model=model, n_features=len(feature_names(model)), window=200,
+    lags = settings.get("forcing_lags", False)
+    base = dict(model=model, n_features=len(feature_names(model, lags)), window=200,
                 forcing="none" if model == "ct" else "unbalance",
                 svf_cutoff=2 * math.pi * 30.0, lam=0.995, p0=1e3, rls_form="ud")
     return FdiConfig(**{**base, **settings})
@@ -63,14 +69,18 @@ class FeatureSet:
     recording: np.ndarray
 
 
-def coefficient_names(model: str) -> tuple[str, ...]:
-    """Names of the per-sample coefficients of a model case."""
-    return _CT_NAMES if model == "ct" else _DT_NAMES
+def coefficient_names(model: str, forcing_lags: bool = False) -> tuple[str, ...]:
+    """Names of the per-sample coefficients of a model case (DT: with or without eq. 45's
+    forcing lags)."""
+    if model == "ct":
+        return _CT_NAMES
+    return _DT_LAG_NAMES if forcing_lags else _DT_NAMES
 
 
-def feature_names(model: str) -> tuple[str, ...]:
+def feature_names(model: str, forcing_lags: bool = False) -> tuple[str, ...]:
     """Names of the window features: mean and std of each coefficient."""
-    return tuple(f"{s}({c})" for c in coefficient_names(model) for s in ("mean", "std"))
+    return tuple(f"{s}({c})" for c in coefficient_names(model, forcing_lags)
+                 for s in ("mean", "std"))
 
 
 def keyphasor_inputs(rec: Recording) -> tuple[np.ndarray, np.ndarray]:
@@ -94,8 +104,8 @@ def coefficients(recs: list[Recording], cfg: FdiConfig, ar: Arith) -> np.ndarray
     if cfg.model == "ct":
         _, theta = ct_run(rec, chain_config(cfg), ar=ar)      # (K, 2, 4, B)
         return _ct_coefficients(theta, cfg, ar)
-    _, theta = dt_run(rec, chain_config(cfg), ar=ar)          # (K, 2, 6, B)
-    return np.moveaxis(theta.reshape(theta.shape[0], 12, -1), 1, 2)
+    _, theta = dt_run(rec, chain_config(cfg), ar=ar)          # (K, 2, d, B)
+    return np.moveaxis(theta.reshape(theta.shape[0], 2 * rm.dt_dim(cfg.forcing_lags), -1), 1, 2)
 
 
 def _ct_coefficients(theta: np.ndarray, cfg: FdiConfig, ar: Arith) -> np.ndarray:
@@ -151,5 +161,5 @@ def extract(recs: list[Recording], cfg: FdiConfig, *, fmt: str = "float64",
             rows.append(feats[:, j])
             labels += [recs[i].metadata.get("condition", "unknown")] * feats.shape[0]
             owner += [i] * feats.shape[0]
-    return FeatureSet(np.concatenate(rows), feature_names(cfg.model), np.array(labels),
-                      np.array(owner))
+    return FeatureSet(np.concatenate(rows), feature_names(cfg.model, cfg.forcing_lags),
+                      np.array(labels), np.array(owner))

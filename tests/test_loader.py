@@ -101,7 +101,7 @@ def test_wrong_magic(data):
 
 @pytest.mark.parametrize("field, value", [("version", T.VERSION + 1), ("version", 1),
                                           ("version", 0), ("header_bytes", 96),
-                                          ("reserved1", 7)])
+                                          ("reserved1", 7), ("reserved2", 1)])
 def test_wrong_version_or_header_size_or_reserved(image, field, value):
     _raises(E.TableVersionError, T.patch_header(image, **{field: value}), field)
 
@@ -160,7 +160,9 @@ def test_tables_for_another_feature_count(image):
 @pytest.mark.parametrize("change, field", [
     ({"model": 2}, "model"), ({"forcing": 1}, "forcing"), ({"forcing": 9}, "forcing"),
     ({"svf_method": 3}, "svf_method"), ({"rls_form": 2}, "rls_form"),
-    ({"rls_form": 255}, "rls_form"), ({"svf_order": 2}, "svf_order"), ({"lam": 1.01}, "lam"),
+    ({"rls_form": 255}, "rls_form"), ({"forcing_lags": 2}, "forcing_lags"),
+    ({"forcing_lags": 1}, "forcing_lags"),            # the image is CT: no lags there
+    ({"svf_order": 2}, "svf_order"), ({"lam": 1.01}, "lam"),
     ({"lam": 0.0}, "lam"), ({"lam": 4.9e-150}, "lam"), ({"p0": float("inf")}, "p0"),
     ({"fs": -200.0}, "fs"),
     ({"svf_cutoff": float("nan")}, "svf_cutoff"), ({"window": 1}, "window"),

@@ -101,7 +101,8 @@ def test_paper_setting_200hz_svf_at_200hz_is_biased():
 
 @pytest.mark.parametrize("forcing, must_pass", [("unbalance", True), ("literal", False)])
 def test_dt_ar_poles_identify_runup_at_200hz(forcing, must_pass):
-    cfg = chain.DtConfig(fs=200.0, forcing=forcing)
+    """Eq. (45)'s layout with the forcing lags f(k-1) (forcing_lags=True) over a run-up."""
+    cfg = chain.DtConfig(fs=200.0, forcing=forcing, forcing_lags=True)
     theta = chain.dt_reference(jeffcott_runup(fs=200.0), cfg)
     w0, xi = rm.ar_poles_to_continuous(theta[-1, :, :2].T, fs=200.0)
     print(f"DT {forcing}: w0 {w0 / W0 - 1} xi {xi / XI - 1}")
@@ -111,10 +112,38 @@ def test_dt_ar_poles_identify_runup_at_200hz(forcing, must_pass):
         assert np.all(np.abs(w0 / W0 - 1) <= 0.02)
 
 
+def test_dt_without_forcing_lags_biases_xi_over_a_runup():
+    """Without the lags (the default front end's layout, identifiable at constant speed) the
+    forcing coefficients stand for B(e^{jwT}) at the current speed, which a run-up sweeps, and
+    lam = 1 averages over the sweep: w0 stays within 1 %, xi is biased (-21 %, recorded; the
+    lagged layout gives -2.1 %).  docs/errata.md, eq. (45)."""
+    cfg = chain.DtConfig(fs=200.0, forcing="unbalance")
+    theta = chain.dt_reference(jeffcott_runup(fs=200.0), cfg)
+    assert theta.shape[2] == rm.dt_dim(False) == 4
+    w0, xi = rm.ar_poles_to_continuous(theta[-1, :, :2].T, fs=200.0)
+    print(f"DT no lags: w0 {w0 / W0 - 1} xi {xi / XI - 1}")
+    assert np.all(np.abs(w0 / W0 - 1) <= 0.01)
+    assert np.all(np.abs(xi / XI - 1) <= 0.30)
+
+
+def test_dt_forcing_lags_are_redundant_at_constant_speed():
+    """At constant speed w, f1(k-1) = cos(wT) f1(k) + sin(wT) f2(k) and f2(k-1) = cos(wT) f2(k)
+    - sin(wT) f1(k) (exact trigonometry, up to float64 rounding): the lagged layout's forcing
+    columns have rank 2 (four columns), the unlagged layout's f1(k), f2(k) rank 2 (two)."""
+    fs, w = 200.0, 2 * np.pi * 25.0
+    phi = np.mod(w * np.arange(400) / fs + 0.3, 2 * np.pi)
+    f1, f2 = (w / (2 * np.pi * 50)) ** 2 * np.cos(phi), (w / (2 * np.pi * 50)) ** 2 * np.sin(phi)
+    s = np.linalg.svd(np.stack([f1[1:], f1[:-1], f2[1:], f2[:-1]], 1), compute_uv=False)
+    assert s[2] / s[0] < 1e-13 and s[1] / s[0] > 0.1
+    s = np.linalg.svd(np.stack([f1, f2], 1), compute_uv=False)
+    assert s[1] / s[0] > 0.9
+
+
 @pytest.mark.parametrize("forcing", rm.DT_FORCING)
-def test_dt_kernel_chain_equals_reference(forcing):
+@pytest.mark.parametrize("lags", [False, True])
+def test_dt_kernel_chain_equals_reference(forcing, lags):
     rec = {k: v[3000:3300] for k, v in jeffcott_runup(fs=200.0).items()}
-    cfg = chain.DtConfig(fs=200.0, forcing=forcing, p0=1e3)
+    cfg = chain.DtConfig(fs=200.0, forcing=forcing, p0=1e3, forcing_lags=lags)
     _, theta = chain.dt_run(rec, cfg, ar=make_arith("float64"))
     np.testing.assert_allclose(theta, chain.dt_reference(rec, cfg), rtol=1e-8, atol=1e-10)
 

@@ -26,7 +26,7 @@ LABELS = ("normal", "disturbance", "imbalance", "misalignment", "looseness", "fa
 
 
 def typical_description(*, n=5, per_input=3, rules=8, lt=False, seed=0, model="ct",
-                        rls_form="conventional"):
+                        rls_form="conventional", forcing_lags=False):
     """A network of the paper's size class: (network, config, selection, scaling)."""
     rng = np.random.default_rng(seed)
     o = len(LABELS)
@@ -39,7 +39,8 @@ def typical_description(*, n=5, per_input=3, rules=8, lt=False, seed=0, model="c
                         rng.uniform(0.2, 1.0, size=n * per_input), rule_mf, cons, mask, LABELS,
                         lt=rng.normal(size=(n, n)) if lt else None)
     cfg = T.FdiConfig(model=model, n_features=2 * n, window=128,
-                      forcing="none" if model == "ct" else "unbalance", rls_form=rls_form)
+                      forcing="none" if model == "ct" else "unbalance", rls_form=rls_form,
+                      forcing_lags=forcing_lags)
     sel = T.FeatureSelection(tuple(range(0, 2 * n, 2)), tuple(f"mean f{j}" for j in range(n)))
     scaling = T.InputScaling(rng.normal(size=n), rng.uniform(0.5, 2.0, size=n))
     return net, cfg, sel, scaling
@@ -59,7 +60,7 @@ def _quantized(fmt, x):
 
 def test_header_struct_is_104_bytes_and_sections_are_numbered_in_order():
     codes = "".join(code for _, code in T.HEADER_FIELDS)
-    assert codes == "4sHHIIBBbBBBBBHHHHHBBHHII" + "d" * 7
+    assert codes == "4sHHIIBBbBBBBBHHHHHBBHHIBBH" + "d" * 7
     assert struct.calcsize("<" + codes) == T.HEADER_BYTES == 104
     assert [s.id for s in T.SECTIONS] == list(range(1, len(T.SECTIONS) + 1))
 
@@ -135,7 +136,9 @@ def test_crc_is_zlib_crc32_of_the_image_with_the_field_zeroed():
 @pytest.mark.parametrize("fmt", FORMATS)
 @pytest.mark.parametrize("lt", [False, True])
 def test_round_trip_decodes_to_the_quantized_description_exactly(fmt, lt):
-    net, cfg, sel, sc = typical_description(lt=lt, rls_form="ud" if lt else "conventional")
+    """Every configuration field comes back (lt: the UD RLS and a DT model with eq. 45's lags)."""
+    net, cfg, sel, sc = typical_description(lt=lt, rls_form="ud" if lt else "conventional",
+                                            model="dt" if lt else "ct", forcing_lags=lt)
     t = load_tables(export_tables(net, config=cfg, selection=sel, scaling=sc, number_format=fmt))
     assert t.number_format == fmt and t.config == cfg and t.selection == sel
     got = t.network
@@ -223,7 +226,8 @@ def test_export_refuses_a_selection_that_does_not_fit_the_network():
     ({"model": "xx"}, "model"), ({"forcing": "literal"}, "forcing"), ({"lam": 1.5}, "lam"),
     ({"window": 1}, "window"), ({"svf_order": 2}, "svf_order"), ({"p0": float("nan")}, "p0"),
     ({"alarm_latch": 0}, "alarm_latch"), ({"trace_max": -1.0}, "trace_max"),
-    ({"fs": "200"}, "fs"), ({"window": 128.0}, "window"), ({"rls_form": "qr"}, "rls_form")])
+    ({"fs": "200"}, "fs"), ({"window": 128.0}, "window"), ({"rls_form": "qr"}, "rls_form"),
+    ({"forcing_lags": True}, "forcing_lags"), ({"forcing_lags": 1}, "forcing_lags")])
 def test_config_refuses_out_of_range_fields(change, field):
     with pytest.raises(TableConfigError, match=field):
         T.FdiConfig(**{"model": "ct", "n_features": 10, "window": 128, **change})
@@ -250,10 +254,11 @@ def _inspect(argv):
 
 def test_inspect_prints_header_config_sections_and_crc(tmp_path, capsys):
     path = tmp_path / "t.bin"
-    write_image(path, export("q8.24", model="dt", rls_form="ud"))
+    write_image(path, export("q8.24", model="dt", rls_form="ud", forcing_lags=True))
     assert _inspect([str(path)]) == 0
     out = capsys.readouterr().out
-    for text in ("ABI version 2", "q8.24", "forcing unbalance", "form ud", "crc32", ": ok",
+    for text in ("ABI version 2", "q8.24", "forcing unbalance with lags", "form ud", "crc32",
+                 ": ok",
                  "mf_inv_width",
                  "faulty-bearing", "mean f0", "8 rules"):
         assert text in out, text

@@ -210,7 +210,8 @@ def test_chain_bits_counts(fmt, model, seed):
         slow, fast = chain.ct_run, chain_fast.ct_run
     else:
         cfg = chain.DtConfig(p0=10.0, lam=0.995, speed_unit=2 * np.pi * 100,
-                             forcing="literal" if seed else "unbalance", rls_form=form)
+                             forcing="literal" if seed else "unbalance", rls_form=form,
+                             forcing_lags=bool(seed))
         slow, fast = chain.dt_run, chain_fast.dt_run
     rec = _record(seed)
     a1, a2 = make_arith(fmt), make_arith(fmt)
