@@ -163,12 +163,12 @@ def rls_init(d: int, *, p0: float, ar, theta0=None, batch: tuple = (),
 
 def rls_step(state: RlsState, psi: list, y, *, lam: float, ar,
              trace_max: float | None = None):
-    """One RLS update (eqs. 8-11).
+    """One RLS update (eqs. 8-11) in the state's form (conventional P, or UD factors).
 
     Parameters
     ----------
     state : RlsState
-        theta(k-1), P(k-1) as words; updated in place and returned.
+        theta(k-1), P(k-1) (or its factors) as words; updated in place and returned.
     psi : list of words
         The data vector psi(k) (d words in memory).
     y : word
