@@ -107,8 +107,8 @@ def ct_run(rec: dict, cfg: CtConfig, *, ar) -> tuple[dict, np.ndarray]:
 
 
 def dt_init(cfg: DtConfig, *, ar, batch: tuple = ()) -> dict:
-    """Zero state of the DT chain ``cfg`` in ``ar`` (lag words, two RLS of dimension 4 or 6), streams
-    ``batch``."""
+    """Zero state of the DT chain ``cfg`` in ``ar`` (lag words, two RLS of dimension 4 or 6),
+    streams ``batch``."""
     if cfg.forcing not in rm.DT_FORCING:
         raise ValueError(f"forcing must be one of {rm.DT_FORCING}, got {cfg.forcing!r}")
     zero = ar.encode(np.zeros(batch)) if batch else ar.encode(0.0)

@@ -30,9 +30,8 @@ from firmware_model.errors import (TableConfigError, TableConsistencyError, Tabl
 from firmware_model.tables import (BITS, DIR_ENTRY_BYTES, FORCINGS, HEADER_BYTES, MAGIC,
                                    MAX_FEATURES, MAX_INPUTS, MAX_MF, MAX_NAME_BYTES, MAX_OUTPUTS,
                                    MAX_RULES, MODELS, RLS_FORMS, SECTIONS, STRINGS, SVF_METHODS,
-                                   VALUE,
-                                   VERSION, FdiConfig, FeatureSelection, Header, InputScaling,
-                                   crc_of, fixed_words, format_name, read_directory,
+                                   VALUE, VERSION, FdiConfig, FeatureSelection, Header,
+                                   InputScaling, crc_of, fixed_words, format_name, read_directory,
                                    reciprocal_words, section_items, unpack_bits, unpack_strings,
                                    words_per_value, words_to_values)
 
@@ -203,10 +202,10 @@ def _config(h: Header) -> FdiConfig:
         codes[name] = names[code]
     if h.forcing_lags not in (0, 1):
         raise TableConfigError("forcing_lags", f"code {h.forcing_lags}, expected 0 or 1")
-    return FdiConfig(**codes, forcing_lags=bool(h.forcing_lags), n_features=h.n_features, window=h.window, fs=h.fs,
-                     svf_order=h.svf_order, svf_cutoff=h.svf_cutoff, lam=h.lam, p0=h.p0,
-                     trace_max=h.trace_max, omega_ref=h.omega_ref, speed_unit=h.speed_unit,
-                     alarm_latch=h.alarm_latch)
+    return FdiConfig(**codes, forcing_lags=bool(h.forcing_lags), n_features=h.n_features,
+                     window=h.window, fs=h.fs, svf_order=h.svf_order, svf_cutoff=h.svf_cutoff,
+                     lam=h.lam, p0=h.p0, trace_max=h.trace_max, omega_ref=h.omega_ref,
+                     speed_unit=h.speed_unit, alarm_latch=h.alarm_latch)
 
 
 # ---- sections --------------------------------------------------------------------------------

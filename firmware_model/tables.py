@@ -35,8 +35,8 @@ from firmware_model.errors import (TableConfigError, TableFormatError, TableLimi
 __all__ = [
     "MAGIC", "VERSION", "HEADER_BYTES", "DIR_ENTRY_BYTES", "CRC_OFFSET", "MAX_FEATURES",
     "MAX_INPUTS", "MAX_MF", "MAX_RULES", "MAX_OUTPUTS", "MAX_NAME_BYTES", "MAX_WINDOW",
-    "MAX_SVF_ORDER", "MAX_ALARM_LATCH", "LAM_MIN", "FORMAT_KINDS", "MODELS", "FORCINGS", "SVF_METHODS",
-    "RLS_FORMS",
+    "MAX_SVF_ORDER", "MAX_ALARM_LATCH", "LAM_MIN", "FORMAT_KINDS", "MODELS", "FORCINGS",
+    "SVF_METHODS", "RLS_FORMS",
     "VALUE", "INT", "BITS", "STRINGS", "SECTIONS", "Section", "HEADER_FIELDS", "Header",
     "FdiConfig", "FeatureSelection", "InputScaling", "format_fields",
     "format_name", "words_per_value", "values_to_words", "words_to_values", "fixed_words",
@@ -45,7 +45,7 @@ __all__ = [
 ]
 
 MAGIC = b"RFDI"
-VERSION = 2              # 2: rls_form (the former reserved0), forcing_lags (in the former reserved1)
+VERSION = 2              # 2: rls_form (was reserved0), forcing_lags (in the old reserved1)
 HEADER_BYTES = 104
 DIR_ENTRY_BYTES = 16
 CRC_OFFSET = 12          # the u32 CRC field; the CRC is computed with these 4 bytes zeroed

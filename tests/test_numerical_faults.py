@@ -3,9 +3,10 @@
 Kernel level (dsp, fast): an RLS denominator <= 0 (P not positive definite) resets P to p0 I and
 keeps theta; covariance wind-up past ``trace_max`` (lam < 1, collinear regressors) resets P;
 fixed point saturates and counts every overflow; the C3x saturates on overflow and flushes on
-underflow, counting both; the UD form of the RLS cannot lose positive definiteness at all.  Firmware level (``rotorfdi run --json``): the same faults, provoked by
-tables settings and number formats, appear in the run summary's ``events`` while every window
-still yields finite features and a decision.
+underflow, counting both; the UD form of the RLS cannot lose positive definiteness at all.
+Firmware level (``rotorfdi run --json``): the same faults, provoked by tables settings and
+number formats, appear in the run summary's ``events`` while every window still yields finite
+features and a decision.
 """
 
 from __future__ import annotations
@@ -150,7 +151,8 @@ def test_healthy_tables_raise_none_of_these(recording, tmp_path, capsys):
 
 def _windup_ud(fmt, steps):
     ar = make_arith(fmt)
-    state, psi, traces, d_min = rls_init(2, p0=1.0, ar=ar, form="ud"), _words(ar, [1.0, 1.0]), [], []
+    state, psi = rls_init(2, p0=1.0, ar=ar, form="ud"), _words(ar, [1.0, 1.0])
+    traces, d_min = [], []
     for _ in range(steps):
         state, _ = rls_step(state, psi, ar.encode(1.0), lam=0.5, ar=ar)
         traces.append(float(np.trace(p_matrix(state, ar=ar))))
