@@ -50,7 +50,7 @@ def _rls_flat(i: int, r: RlsState) -> dict:
 def _rls_from(s: dict, i: int, r: RlsState) -> RlsState:
     return RlsState([s[f"rls{i}.theta{j}"] for j in range(len(r.theta))],
                     [s[f"rls{i}.p{j}"] for j in range(len(r.p))], r.p0, r.batch,
-                    s[f"rls{i}.resets"], s[f"rls{i}.bad"])
+                    s[f"rls{i}.resets"], s[f"rls{i}.bad"], r.form)
 
 
 def _spec(flat: dict) -> dict:
@@ -187,8 +187,9 @@ def ct_run(rec: dict, cfg: chain.CtConfig, *, ar: Arith,
 
 def dt_run(rec: dict, cfg: chain.DtConfig, *, ar: Arith,
            engine: str = "auto") -> tuple[dict, np.ndarray]:
-    """As dsp.chain.dt_run, compiled: (state, theta (K, 2, 6, *batch))."""
-    return _chain_run(rec, cfg, ar, engine, chain.dt_init, dt_kernel, _dt_flat, rm.DT_DIM)
+    """As dsp.chain.dt_run, compiled: (state, theta (K, 2, d, *batch))."""
+    return _chain_run(rec, cfg, ar, engine, chain.dt_init, dt_kernel, _dt_flat,
+                      rm.dt_dim(cfg.forcing_lags))
 
 
 def keyphasor_run(pulse, delta, *, fs: float, ar: Arith, engine: str = "auto") -> dict:

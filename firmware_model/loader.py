@@ -29,24 +29,20 @@ from firmware_model.errors import (TableConfigError, TableConsistencyError, Tabl
                                    TableTruncatedError, TableValueError, TableVersionError)
 from firmware_model.tables import (BITS, DIR_ENTRY_BYTES, FORCINGS, HEADER_BYTES, MAGIC,
                                    MAX_FEATURES, MAX_INPUTS, MAX_MF, MAX_NAME_BYTES, MAX_OUTPUTS,
-                                   MAX_RULES, MODELS, SECTIONS, STRINGS, SVF_METHODS, VALUE,
-                                   VERSION, FdiConfig, FeatureSelection, Header, InputScaling,
-                                   crc_of, fixed_words, format_name, read_directory,
+                                   MAX_RULES, MODELS, RLS_FORMS, SECTIONS, STRINGS, SVF_METHODS,
+                                   VALUE, VERSION, FdiConfig, FeatureSelection, Header,
+                                   InputScaling, crc_of, fixed_words, format_name, n_coefficients,
+                                   read_directory,
                                    reciprocal_words, section_items, unpack_bits, unpack_strings,
                                    words_per_value, words_to_values)
 
 __all__ = ["NetworkTables", "load_tables", "load_file", "check_description",
-           "PIPELINE_COEFFICIENTS", "pipeline_features"]
+           "pipeline_features"]
 
-PIPELINE_COEFFICIENTS = MappingProxyType({"ct": 5, "dt": 12})
-"""Coefficients the firmware's pipeline estimates per sample for each model case: omega01,
-omega02, xi1, xi2, e (CT); both probes' theta (DT)."""
-
-
-def pipeline_features(model: str) -> int:
-    """Window features the firmware's pipeline gives for ``model``: mean and std of each
-    coefficient, 2 x PIPELINE_COEFFICIENTS (10 for CT, 24 for DT)."""
-    return 2 * PIPELINE_COEFFICIENTS[model]
+def pipeline_features(config: FdiConfig) -> int:
+    """Window features the firmware's pipeline gives for ``config``: mean and std of each
+    coefficient, 2 x tables.n_coefficients (10 for CT, 16 for DT)."""
+    return 2 * n_coefficients(config)
 
 _TERMS = [s.name for s in SECTIONS].index("terms")
 _KINDS = MappingProxyType({s.name: s.kind for s in SECTIONS})
@@ -93,8 +89,8 @@ def load_tables(data: bytes, *, model: str | None = None, n_features: int | None
     n_features : int, optional
         The features the firmware's pipeline produces; tables for another count are refused.
     pipeline : bool
-        Refuse tables whose ``n_features`` is not :func:`pipeline_features` of their own model
-        case (what the firmware's boot accepts); ignored when ``n_features`` is given.
+        Refuse tables whose ``n_features`` is not :func:`pipeline_features` of their own
+        configuration (what the firmware's boot accepts); ignored when ``n_features`` is given.
 
     Returns
     -------
@@ -114,7 +110,7 @@ def load_tables(data: bytes, *, model: str | None = None, n_features: int | None
     words = _sections(data, h)
     tables = _decode(h, fmt, config, words)
     if pipeline and n_features is None:
-        n_features = pipeline_features(config.model)
+        n_features = pipeline_features(config)
     _expect(config, model, n_features)
     return tables
 
@@ -178,7 +174,7 @@ def _frame(data: bytes) -> Header:
     if crc != h.crc32:
         raise TableCrcError("crc32", f"stored 0x{h.crc32:08X}, computed 0x{crc:08X}: the image "
                             "is damaged")
-    for name in ("reserved0", "reserved1"):
+    for name in ("reserved1", "reserved2"):
         if getattr(h, name):
             raise TableVersionError(name, f"{getattr(h, name)}, must be 0 in version {VERSION}")
     return h
@@ -209,16 +205,19 @@ def _limits(h: Header) -> None:
 
 def _config(h: Header) -> FdiConfig:
     codes = {}
-    for name, names in (("model", MODELS), ("forcing", FORCINGS), ("svf_method", SVF_METHODS)):
+    for name, names in (("model", MODELS), ("forcing", FORCINGS), ("svf_method", SVF_METHODS),
+                        ("rls_form", RLS_FORMS)):
         code = getattr(h, name)
         if code >= len(names):
             raise TableConfigError(name, f"code {code}, expected 0..{len(names) - 1} "
                                    f"({', '.join(names)})")
         codes[name] = names[code]
-    return FdiConfig(**codes, n_features=h.n_features, window=h.window, fs=h.fs,
-                     svf_order=h.svf_order, svf_cutoff=h.svf_cutoff, lam=h.lam, p0=h.p0,
-                     trace_max=h.trace_max, omega_ref=h.omega_ref, speed_unit=h.speed_unit,
-                     alarm_latch=h.alarm_latch)
+    if h.forcing_lags not in (0, 1):
+        raise TableConfigError("forcing_lags", f"code {h.forcing_lags}, expected 0 or 1")
+    return FdiConfig(**codes, forcing_lags=bool(h.forcing_lags), n_features=h.n_features,
+                     window=h.window, fs=h.fs, svf_order=h.svf_order, svf_cutoff=h.svf_cutoff,
+                     lam=h.lam, p0=h.p0, trace_max=h.trace_max, omega_ref=h.omega_ref,
+                     speed_unit=h.speed_unit, alarm_latch=h.alarm_latch)
 
 
 # ---- sections --------------------------------------------------------------------------------

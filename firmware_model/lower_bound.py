@@ -52,7 +52,7 @@ from dsp import rotor_models as rm
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.cycles import cycles_of
 from firmware_model.hostlink import record_words
-from firmware_model.loader import PIPELINE_COEFFICIENTS
+from firmware_model.tables import n_coefficients
 from firmware_model.tables import FdiConfig
 
 __all__ = ["Bound", "KERNELS", "words", "matvec", "recip", "rsqrt", "sqrt", "exp", "sincos",
@@ -366,7 +366,7 @@ def kernel_bounds(cfg: FdiConfig, network: SonfinNetwork | None = None, *,
     frontend : {'hardware', 'ideal'}
         The ideal front end has no ADC read.
     """
-    c = PIPELINE_COEFFICIENTS[cfg.model]          # the window's lanes
+    c = n_coefficients(cfg)                       # the window's lanes
     out = [_isr()] + ([_adc()] if frontend == "hardware" else [])
     out += [_acquire(), _keyphasor(cfg), _chain(cfg)]
     out += [_coefficients()] if cfg.model == "ct" else []

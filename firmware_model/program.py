@@ -41,9 +41,9 @@ from dsp.window_stats import welford_update, window_advance, window_finish, wind
 from firmware_model.adc import AdcConfig, scale_codes
 from firmware_model.errors import TableError
 from firmware_model.hostlink import record_words
-from firmware_model.loader import PIPELINE_COEFFICIENTS, NetworkTables, load_tables
+from firmware_model.loader import NetworkTables, load_tables
 from firmware_model.memmap import ArraySpec
-from firmware_model.tables import SECTIONS, VALUE, FdiConfig, words_per_value
+from firmware_model.tables import SECTIONS, VALUE, FdiConfig, n_coefficients, words_per_value
 
 __all__ = ["BootStatus", "WindowOut", "Firmware", "boot", "chain_config", "ct_coefficients",
            "ISR_CONTEXT", "PHOTO_ISR", "STACK_WORDS", "HOMES", "lanes"]
@@ -77,7 +77,8 @@ def boot(image: bytes, *, path: str | None = None) -> BootStatus:
     """Load and validate a network-tables image (firmware_model.loader checks).
 
     The image's ``n_features`` must be the count this firmware's pipeline gives for the
-    image's model case (10 for CT, 24 for DT), or the selection could index past it.
+    image's model case (10 for CT, 16 for DT, 24 for DT with the forcing lags), or the
+    selection could index past it.
 
     Parameters
     ----------
@@ -98,9 +99,11 @@ def chain_config(fdi: FdiConfig) -> CtConfig | DtConfig:
     if fdi.model == "ct":
         return CtConfig(fs=fdi.fs, cutoff=fdi.svf_cutoff, order=fdi.svf_order,
                         method=fdi.svf_method, lam=fdi.lam, p0=fdi.p0, trace_max=bound,
-                        speed_unit=fdi.speed_unit)
-    return DtConfig(fs=fdi.fs, forcing=fdi.forcing, omega_ref=fdi.omega_ref, lam=fdi.lam,
-                    p0=fdi.p0, trace_max=bound, speed_unit=fdi.speed_unit)
+                        speed_unit=fdi.speed_unit, rls_form=fdi.rls_form)
+    return DtConfig(fs=fdi.fs, forcing=fdi.forcing, forcing_lags=fdi.forcing_lags,
+                    omega_ref=fdi.omega_ref, lam=fdi.lam,
+                    p0=fdi.p0, trace_max=bound, speed_unit=fdi.speed_unit,
+                    rls_form=fdi.rls_form)
 
 
 def ct_coefficients(thetas: list, *, omega_s: float, ar) -> list:
@@ -157,7 +160,7 @@ class Firmware:
         self.kp = keyphasor_init(ar=ar, batch=shape)
         init = ct_init if fdi.model == "ct" else dt_init
         self.chain = init(self.cfg, ar=ar, batch=shape)
-        self.n_coef = PIPELINE_COEFFICIENTS[fdi.model]
+        self.n_coef = n_coefficients(fdi)
         self.win = window_init(n_window=fdi.window, ar=ar, batch=(self.n_coef, batch))
         self.net = None if tables is None else quantize_network(
             ar, tables.network, offset=tables.scaling.offset, scale=tables.scaling.scale)
@@ -351,8 +354,10 @@ def lanes(counts, scale: int) -> Counter:
 
 
 def _chain_values(chain: dict) -> int:
-    """Value words of the chain's state and tables (SVF tables and states, lags, theta, P, h)."""
-    n = sum(len(r.theta) * 2 + len(r.p) for r in chain["rls"])        # theta, h, P
+    """Value words of the chain's state and tables (SVF tables and states, lags, theta, P or
+    its UD factors, the RLS scratch: h (d words), or f and k (2d - 1) for the UD form)."""
+    n = sum(len(r.theta) * (2 if r.form == "conventional" else 3) - (r.form == "ud") + len(r.p)
+            for r in chain["rls"])
     if "svf" in chain:
         co = chain["coeffs"]
         tabs = [co.a, co.b] + [t for t in (co.c, co.d) if t is not None]

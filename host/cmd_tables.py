@@ -122,15 +122,16 @@ def _text(path: Path, r: dict) -> str:
         f"  number format  {r['number_format']}",
         f"  crc32          {crc['stored']} (zlib CRC-32, field zeroed): "
         f"{'ok' if crc['ok'] else 'MISMATCH, computed ' + crc['computed']}",
-        f"  model          {c['model']}" + (f", forcing {c['forcing']}" if c["model"] == "dt"
-                                            else ""),
+        f"  model          {c['model']}" + (f", forcing {c['forcing']}"
+                                            + (" with lags f(k-1)" if c["forcing_lags"] else "")
+                                            if c["model"] == "dt" else ""),
         f"  sampling       {c['fs']:g} Hz, window {c['window']} samples, alarm after "
         f"{c['alarm_latch']} fault windows",
         f"  SVF            order {c['svf_order']}, cutoff {c['svf_cutoff']:.6g} rad/s, "
         f"{c['svf_method']}",
-        f"  RLS            lambda {c['lam']:.9g}, P(0) {c['p0']:.6g}, trace bound "
-        f"{c['trace_max'] or 'none'}, omega_ref {c['omega_ref']:.6g} rad/s, speed unit "
-        f"{c['speed_unit']:.6g} rad/s",
+        f"  RLS            form {c['rls_form']}, lambda {c['lam']:.9g}, P(0) {c['p0']:.6g}, "
+        f"trace bound {c['trace_max'] or 'none'}, omega_ref {c['omega_ref']:.6g} rad/s, "
+        f"speed unit {c['speed_unit']:.6g} rad/s",
         f"  counts         {n['features']} features, {n['inputs']} inputs, "
         f"{n['membership_functions']} membership functions, {n['rules']} rules, "
         f"{n['outputs']} outputs, linear transform {'yes' if n['linear_transform'] else 'no'}",

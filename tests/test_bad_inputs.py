@@ -94,7 +94,8 @@ def test_tables_inspect_refuses_the_feature_count_boot_refuses(capsys):
 
     path = CORPUS / "tab_n_features.bin"
     image = path.read_bytes()
-    assert load_tables(image).config.n_features == 24 != pipeline_features("ct") == 10
+    config = load_tables(image).config
+    assert config.n_features == 16 != pipeline_features(config) == 10
     status = boot(image, path=str(path))
     assert not status.loaded
     code = cli.main(["tables", "inspect", str(path)])
