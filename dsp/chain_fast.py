@@ -26,10 +26,10 @@ from dsp.arith import Arith, make_arith
 from dsp.keyphasor import KeyphasorState, keyphasor_init, keyphasor_step
 from dsp.rls import RlsState
 from dsp.trace_exec import CompiledKernel, RunResult, compile_step
-from dsp.window_stats import welford_update
+from dsp.window_stats import mean_update, welford_update
 
 __all__ = ["ct_kernel", "dt_kernel", "chain_kernel", "chain_words", "chain_state",
-           "keyphasor_kernel", "KEYPHASOR_WORDS", "window_kernel", "ct_run", "dt_run",
+           "keyphasor_kernel", "KEYPHASOR_WORDS", "window_kernel", "mean_kernel", "ct_run", "dt_run",
            "keyphasor_run"]
 
 _SVF_KEYS = ("y1", "y2", "uc", "us")
@@ -141,6 +141,17 @@ def window_kernel(fmt: str) -> CompiledKernel:
         return {"mean": mean, "s": ss}, {}
     return compile_step(step, fmt, {"mean": ("word", zero), "s": ("word", zero)},
                         {"x": "word", "inv_n": "reg"})
+
+
+@lru_cache(maxsize=32)
+def mean_kernel(fmt: str) -> CompiledKernel:
+    """One mean-only lane (dsp.window_stats.mean_update) compiled for ``fmt``: state ``mean``,
+    inputs ``x`` (word) and ``inv_n`` (register); no outputs."""
+    zero = make_arith(fmt).encode(0.0)
+
+    def step(ar, s, x):
+        return {"mean": mean_update(s["mean"], x["x"], x["inv_n"], ar=ar)}, {}
+    return compile_step(step, fmt, {"mean": ("word", zero)}, {"x": "word", "inv_n": "reg"})
 
 
 @lru_cache(maxsize=32)

@@ -27,7 +27,8 @@ from collections import Counter
 import numpy as np
 
 from dsp.chain_fast import (KEYPHASOR_WORDS, chain_kernel, chain_state, chain_words,
-                            keyphasor_kernel, window_kernel)
+                            keyphasor_kernel, mean_kernel, window_kernel)
+from dsp.orders import order_products
 from dsp.keyphasor import KeyphasorState
 from dsp.trace_exec import AUTO_CODEGEN_SAMPLES, FORMATS
 from dsp.window_stats import WindowState, window_inverse
@@ -66,6 +67,7 @@ class CompiledIsr:
         self.kp = keyphasor_kernel(float(fw.fdi.fs), fw.fmt)
         self.chain = chain_kernel(fw.cfg, fw.fmt)
         self.window = window_kernel(fw.fmt)
+        self.mean = mean_kernel(fw.fmt)
         fw.ar.reset_counts()
         window_inverse(1, ar=fw.ar)
         self.once = Counter(fw.ar.counts)           # the window's count and 1/n, per sample
@@ -94,7 +96,11 @@ class CompiledIsr:
             else:
                 coef = self._vector(cycles[start:], "coefficients", ct_coefficients, thetas,
                                     omega_s=fw.cfg.cutoff, ar=fw.ar)
-            outs = self._windows(np.stack(coef, 1), lost[start:], start, cycles)
+            prods = self._vector(cycles[start:], "orders", order_products, x["y1"][start:],
+                                 x["y2"][start:], x["phi"][start:], ar=fw.ar) \
+                if fw.n_prod else []
+            outs = self._windows(np.stack(coef, 1), np.stack(prods, 1) if fw.n_prod else None,
+                                 lost[start:], start, cycles)
         fw.k += n
         return cycles, outs
 
@@ -120,44 +126,49 @@ class CompiledIsr:
         return [[res.outputs[f"theta{i}.{j}"] for j in range(len(r.theta))]
                 for i, r in enumerate(fw.chain["rls"])]
 
-    def _windows(self, coef, lost, start, cycles) -> list[tuple[int, WindowOut]]:
-        """Coefficient words (K', C, B) and keyphasor-lost flags (K', B) from block index
-        ``start`` on into the windows."""
+    def _windows(self, coef, prods, lost, start, cycles) -> list[tuple[int, WindowOut]]:
+        """Coefficient words (K', C, B), order-product words (K', P, B) and keyphasor-lost
+        flags (K', B) from block index ``start`` on into the windows."""
         fw, win = self.fw, self.fw.win
         n_w, total = win.n_window, coef.shape[0]
         head = min(n_w - win.n, total)                  # the rest of the open window
         full = (total - head) // n_w
         tail = total - head - full * n_w
-        done, ends, flags = [], [], []
-        mean, s = self._welford(coef[:head], win.n, (win.mean, win.s))
+        groups = [(self.window, coef, {"mean": win.mean, "s": win.s})]
+        if fw.n_prod:
+            groups.append((self.mean, prods, {"mean": fw.prod_mean}))
+        done, ends, flags = [], [], []                  # per window: a state per group
+        heads = [self._lanes(k, x[:head], win.n, st) for k, x, st in groups]
         was_lost = fw.win_lost | lost[:head].any(0)
         if win.n + head == n_w:
-            done.append((mean, s))
+            done.append(heads)
             ends.append(head - 1)
             flags.append(was_lost)
-            win.n, win.mean, win.s = 0, fw.ar.encode(0.0), fw.ar.encode(0.0)
-            fw.win_lost = np.zeros(fw.batch, dtype=bool)
+            opened = (0, None, np.zeros(fw.batch, dtype=bool))
         else:
-            win.n, win.mean, win.s, fw.win_lost = win.n + head, mean, s, was_lost
+            opened = (win.n + head, heads, was_lost)
         if full:                                        # every full window a lane of one run
-            x = coef[head:head + full * n_w].reshape((full, n_w) + coef.shape[1:])
-            m, v = self._welford(np.moveaxis(x, 1, 0), 0, None)      # (full, C, B)
-            done += list(zip(m, v))
+            runs = [self._lanes(k, np.moveaxis(x[head:head + full * n_w].reshape(
+                (full, n_w) + x.shape[1:]), 1, 0), 0, None) for k, x, _ in groups]
+            done += [[{f: v[w] for f, v in r.items()} for r in runs] for w in range(full)]
             ends += [head + (w + 1) * n_w - 1 for w in range(full)]
             flags += list(lost[head:head + full * n_w].reshape(full, n_w, -1).any(1))
         if tail:                                        # left open for the next block
-            win.n, (win.mean, win.s) = tail, self._welford(coef[total - tail:], 0, None)
-            fw.win_lost = lost[total - tail:].any(0)
-        price = fw.ledger.price("window", lanes(self.window.path_counts[0], fw.n_coef)
-                                + self.once)
+            opened = (tail, [self._lanes(k, x[total - tail:], 0, None) for k, x, _ in groups],
+                      lost[total - tail:].any(0))
+        self._reopen(*opened)
+        price = fw.ledger.price("window", self.once
+                                + lanes(self.window.path_counts[0], fw.n_coef)
+                                + lanes(self.mean.path_counts[0], fw.n_prod))
         fw.ledger.kernels.setdefault("window", KernelStats()).add(price, total)
         cycles[start:] += price
         if not done:
             return []
+        stack = lambda g, f: np.stack([d[g][f] for d in done], 1)      # noqa: E731  (L, W, B)
         fw._cycles = 0
         feats, scores, decision = fw.finish_windows(
-            WindowState(n_w, n_w, np.stack([m for m, _ in done], 1),
-                        np.stack([v for _, v in done], 1)), calls=len(done))
+            WindowState(n_w, n_w, stack(0, "mean"), stack(0, "s")),
+            stack(1, "mean") if fw.n_prod else fw.prod_mean, calls=len(done))
         end = fw._cycles
         outs = []
         for w, k in enumerate(ends):
@@ -168,17 +179,28 @@ class CompiledIsr:
             outs.append((start + k, out))
         return outs
 
-    def _welford(self, x, n0: int, state) -> tuple:
-        """A window segment (L, *lanes) from count ``n0`` and ``state`` (mean, S) words, or
-        from the cleared accumulators (None); returns the (mean, S) words after it."""
+    def _reopen(self, n: int, states, lost) -> None:
+        """The window left open after the block: its count, accumulators (None: cleared) and
+        keyphasor-lost flag."""
+        fw, ar = self.fw, self.fw.ar
+        fw.win.n, fw.win_lost = n, lost
+        if states is None:
+            fw.win.mean = fw.win.s = ar.encode(0.0)
+            fw.prod_mean = ar.encode(np.zeros((fw.n_prod, fw.batch)))
+            return
+        fw.win.mean, fw.win.s = states[0]["mean"], states[0]["s"]
+        if fw.n_prod:
+            fw.prod_mean = states[1]["mean"]
+
+    def _lanes(self, kernel, x, n0: int, state) -> dict:
+        """A window segment (L, *lanes) of one lane kernel (Welford or mean) from count ``n0``
+        and ``state`` words, or from the cleared accumulators (None); the state after it."""
         inv_n = window_inverse(np.arange(n0 + 1, n0 + len(x) + 1), ar=self.fw.ar)
         inv_n = np.broadcast_to(np.asarray(inv_n).reshape((len(x),) + (1,) * (x.ndim - 1)),
                                 x.shape)
-        res = self.window.run({"x": x, "inv_n": inv_n},
-                              None if state is None else {"mean": state[0], "s": state[1]},
-                              engine=self.engine)
+        res = kernel.run({"x": x, "inv_n": inv_n}, state, engine=self.engine)
         self.fw.ar.events.update(res.events)
-        return res.state["mean"], res.state["s"]
+        return res.state
 
     # ---- accounting ---------------------------------------------------------------------------
     def _vector(self, cycles, name, fn, *args, inline: bool = False, **kw):

@@ -31,7 +31,7 @@ from firmware_model.tables import (BITS, DIR_ENTRY_BYTES, FORCINGS, HEADER_BYTES
                                    MAX_FEATURES, MAX_INPUTS, MAX_MF, MAX_NAME_BYTES, MAX_OUTPUTS,
                                    MAX_RULES, MODELS, RLS_FORMS, SECTIONS, STRINGS, SVF_METHODS,
                                    VALUE, VERSION, FdiConfig, FeatureSelection, Header,
-                                   InputScaling, crc_of, fixed_words, format_name, n_coefficients,
+                                   InputScaling, crc_of, fixed_words, format_name, n_window_features,
                                    read_directory,
                                    reciprocal_words, section_items, unpack_bits, unpack_strings,
                                    words_per_value, words_to_values)
@@ -40,9 +40,9 @@ __all__ = ["NetworkTables", "load_tables", "load_file", "check_description",
            "pipeline_features"]
 
 def pipeline_features(config: FdiConfig) -> int:
-    """Window features the firmware's pipeline gives for ``config``: mean and std of each
-    coefficient, 2 x tables.n_coefficients (10 for CT, 16 for DT)."""
-    return 2 * n_coefficients(config)
+    """Window features the firmware's pipeline gives for ``config`` (tables.n_window_features:
+    10 for CT, 16 for DT, 4 more with the order amplitudes)."""
+    return n_window_features(config)
 
 _TERMS = [s.name for s in SECTIONS].index("terms")
 _KINDS = MappingProxyType({s.name: s.kind for s in SECTIONS})
@@ -174,7 +174,7 @@ def _frame(data: bytes) -> Header:
     if crc != h.crc32:
         raise TableCrcError("crc32", f"stored 0x{h.crc32:08X}, computed 0x{crc:08X}: the image "
                             "is damaged")
-    for name in ("reserved1", "reserved2"):
+    for name in ("reserved2",):
         if getattr(h, name):
             raise TableVersionError(name, f"{getattr(h, name)}, must be 0 in version {VERSION}")
     return h
@@ -212,9 +212,11 @@ def _config(h: Header) -> FdiConfig:
             raise TableConfigError(name, f"code {code}, expected 0..{len(names) - 1} "
                                    f"({', '.join(names)})")
         codes[name] = names[code]
-    if h.forcing_lags not in (0, 1):
-        raise TableConfigError("forcing_lags", f"code {h.forcing_lags}, expected 0 or 1")
-    return FdiConfig(**codes, forcing_lags=bool(h.forcing_lags), n_features=h.n_features,
+    for flag in ("forcing_lags", "orders"):
+        if getattr(h, flag) not in (0, 1):
+            raise TableConfigError(flag, f"code {getattr(h, flag)}, expected 0 or 1")
+    return FdiConfig(**codes, forcing_lags=bool(h.forcing_lags), orders=bool(h.orders),
+                     n_features=h.n_features,
                      window=h.window, fs=h.fs, svf_order=h.svf_order, svf_cutoff=h.svf_cutoff,
                      lam=h.lam, p0=h.p0, trace_max=h.trace_max, omega_ref=h.omega_ref,
                      speed_unit=h.speed_unit, alarm_latch=h.alarm_latch)

@@ -49,17 +49,17 @@ from dataclasses import dataclass, field
 
 from dsp import elementary
 from dsp import rotor_models as rm
+from dsp.orders import PRODUCT_NAMES
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.cycles import cycles_of
 from firmware_model.hostlink import record_words
-from firmware_model.tables import n_coefficients
-from firmware_model.tables import FdiConfig
+from firmware_model.tables import FdiConfig, n_coefficients
 
 __all__ = ["Bound", "KERNELS", "words", "matvec", "recip", "rsqrt", "sqrt", "exp", "sincos",
            "kernel_bounds", "table_bounds"]
 
-KERNELS = ("isr", "adc", "acquire", "keyphasor", "chain", "coefficients", "window",
-           "window_finish", "sonfin", "decision", "hostlink", "photo_isr")
+KERNELS = ("isr", "adc", "acquire", "keyphasor", "chain", "coefficients", "orders", "window",
+           "window_finish", "amplitudes", "sonfin", "decision", "hostlink", "photo_isr")
 """The kernels of the firmware ISR, as firmware_model.program charges them."""
 
 
@@ -219,7 +219,10 @@ def _keyphasor(cfg: FdiConfig) -> Bound:
 
 
 def _rls(d: int, cfg: FdiConfig) -> tuple[Counter, str]:
-    """One RLS update of dimension d (dsp.rls, eqs. 8-11), T = d(d+1)/2 entries of P."""
+    """One RLS update of dimension d in the tables' form (dsp.rls): conventional (eqs. 8-11),
+    T = d(d+1)/2 entries of P, or Bierman's UD factors."""
+    if cfg.rls_form == "ud":
+        return _rls_ud(d, cfg)
     t = d * (d + 1) // 2
     lam = int(cfg.lam != 1.0)
     trace = int(bool(cfg.trace_max))
@@ -237,6 +240,28 @@ def _rls(d: int, cfg: FdiConfig) -> tuple[Counter, str]:
     mix = words(mpy=mpy, add=add, store=store, single=single) + recip()
     return mix, (f"RLS d={d}: words(mpy {mpy}, add {add}, store {store}) + {d + t} RND + "
                  f"{1 + trace} CMPF + LDFcond + recip")
+
+
+def _rls_ud(d: int, cfg: FdiConfig) -> tuple[Counter, str]:
+    """Bierman's UD update of dimension d (dsp.rls._ud_update): U unit upper triangular
+    (d(d-1)/2 words), D (d words); one reciprocal of alpha_j per column."""
+    lam, pairs, trace = int(cfg.lam != 1.0), d * (d - 1) // 2, int(bool(cfg.trace_max))
+    mpy = (d             # eps = y - psi' theta
+           + pairs       # f = U' psi
+           + d + d       # g_j = D_j f_j; alpha_j+1 = alpha_j + f_j g_j
+           + 1 + 2 * (d - 1) + lam * (d - 1)   # D_j := D_j alpha_j / alpha_j+1 (/ lam)
+           + (d - 1)     # mu = -f_j / alpha_j
+           + 2 * pairs   # U_ij += k_i mu; k_i += U_ij g_j
+           + 2 * d       # theta += (k / alpha_d) eps
+           + trace * (pairs + d))            # trace(U D U') when bounded
+    add = d + pairs + d + 2 * pairs + d + trace * (pairs + d - 1)
+    store = 1 + (d - 1) + 2 * pairs + d + d + d   # eps, f, U and k, D, k_j, theta
+    single = {"RND": pairs + d + d, "CMPF": trace}                # U, D, theta; trace > bound
+    mix = words(mpy=mpy, add=add, store=store, alu={"NEGF": d - 1}, single=+Counter(single))
+    for _ in range(d):
+        mix += recip()
+    return mix, (f"UD RLS d={d}: words(mpy {mpy}, add {add}, store {store}, alu NEGF {d - 1}) "
+                 f"+ {pairs + 2 * d} RND + {d} recip")
 
 
 def _svf(cfg: FdiConfig) -> tuple[Counter, str]:
@@ -261,9 +286,9 @@ def _chain(cfg: FdiConfig) -> Bound:
     else:
         # f1, f2 = amp (cos, sin) phi, amp = (phi' / w_ref)^2 (unbalance: 2 MPYF) or
         # phi'' / w_ref^2 (literal: 1), stored; the lags are a circular buffer (no copies);
-        # 2 RLS (d = 6).
+        # 2 RLS (d = 4, or 6 with eq. 45's forcing lags).
         mpy = 4 if cfg.forcing == "unbalance" else 3
-        rls, rls_f = _rls(rm.DT_DIM, cfg)
+        rls, rls_f = _rls(rm.dt_dim(cfg.forcing_lags), cfg)
         mix = words(mpy=mpy, store=2) + sincos() + rls + rls
         formula = f"words(mpy {mpy}, store 2) + sincos + 2 x [{rls_f}]"
     return Bound("chain", mix, formula)
@@ -278,13 +303,29 @@ def _coefficients() -> Bound:
                  "2 sqrt")
 
 
-def _window(c: int) -> Bound:
-    # n += 1 (ADDI, STI), 1/n = recip(FLOAT n) once for all C lanes (the same n); per lane
-    # d = x - mean, mean += d/n, S += (d (x - mean) - S)/n: 3 MPYF, 5 ADDF/SUBF, 2 RND, 2 STF.
-    mix = words(mpy=3 * c, add=5 * c, store=2 * c + 1, alu={"ADDI": 1, "FLOAT": 1},
-                single={"RND": 2 * c}) + recip()
-    return Bound("window", mix, f"C={c}: words(mpy 3C, add 5C, store 2C+1, alu ADDI FLOAT) + "
-                 "2C RND + recip")
+def _window(c: int, p: int) -> Bound:
+    # n += 1 (ADDI, STI), 1/n = recip(FLOAT n) once for all lanes (the same n); per Welford
+    # lane d = x - mean, mean += d/n, S += (d (x - mean) - S)/n: 3 MPYF, 5 ADDF/SUBF, 2 RND,
+    # 2 STF; per mean-only lane (the P order products) 1 MPYF, 2 ADDF/SUBF, 1 RND, 1 STF.
+    mix = words(mpy=3 * c + p, add=5 * c + 2 * p, store=2 * c + p + 1,
+                alu={"ADDI": 1, "FLOAT": 1}, single={"RND": 2 * c + p}) + recip()
+    return Bound("window", mix, f"C={c}, P={p}: words(mpy 3C+P, add 5C+2P, store 2C+P+1, "
+                 "alu ADDI FLOAT) + (2C+P) RND + recip")
+
+
+def _orders() -> Bound:
+    # sin and cos of phi (one shared reduction); c2 = c^2 - s^2 (2 MPYF, 1 SUBF), s2 = 2 s c
+    # (2 MPYF); 8 products (8 MPYF) and their stores.
+    return Bound("orders", words(mpy=12, add=1, store=8) + sincos(),
+                 "words(mpy 12, add 1, store 8) + sin/cos")
+
+
+def _amplitudes(p: int) -> Bound:
+    # Per amplitude (P / 2): Mc^2 + Ms^2 (2 MPYF, 1 ADDF), sqrt, x 2 (1 MPYF), store; then the
+    # P means cleared (P stores).
+    a = p // 2
+    mix = words(mpy=3 * a, add=a, store=a + p) + Counter({m: n * a for m, n in sqrt().items()})
+    return Bound("amplitudes", mix, f"P={p}: words(mpy 3P/2, add P/2, store 3P/2) + P/2 sqrt")
 
 
 def _window_finish(c: int) -> Bound:
@@ -370,7 +411,9 @@ def kernel_bounds(cfg: FdiConfig, network: SonfinNetwork | None = None, *,
     out = [_isr()] + ([_adc()] if frontend == "hardware" else [])
     out += [_acquire(), _keyphasor(cfg), _chain(cfg)]
     out += [_coefficients()] if cfg.model == "ct" else []
-    out += [_window(c), _window_finish(c)]
+    p = len(PRODUCT_NAMES) if cfg.orders else 0   # mean-only lanes: the order products
+    out += [_orders()] if p else []
+    out += [_window(c, p), _window_finish(c)] + ([_amplitudes(p)] if p else [])
     if network is not None:
         out += [_sonfin(network), _decision(), _hostlink(network)]
     out.append(_photo_isr())

@@ -13,9 +13,12 @@ firmware's number format, for a batch of streams at once:
     chain               SVF + regressors + RLS x 2 (dsp.chain: case 1 CT or case 2 DT)
     -- from the end of the settling time on: --
     coefficients        omega01, omega02, xi1, xi2, e (dsp.rotor_models.ct_recover) -- CT only
-    window              Welford mean/std of every coefficient (dsp.window_stats)
+    orders              y_i cos(k phi), y_i sin(k phi), k = 1, 2 (dsp.orders) -- with ``orders``
+    window              1/n once; Welford mean/std of every coefficient, the mean of every
+                        order product (dsp.window_stats)
     -- at a window end: --
     window_finish       mean, std -> the 2C window features
+    amplitudes          the four 1X / 2X amplitudes from the product means -- with ``orders``
     sonfin              DI-selected features -> scaling -> SONFIN recall (dsp.sonfin)
     decision            alarm: latched after ``alarm_latch`` consecutive fault windows
     hostlink            the record to the FIFO (IOSTRB)                        (inline)
@@ -37,7 +40,9 @@ from dsp.arith import make_arith
 from dsp.chain import CtConfig, DtConfig, ct_init, ct_step, dt_init, dt_step
 from dsp.keyphasor import keyphasor_init, keyphasor_step
 from dsp.sonfin import quantize_network, sonfin_recall
-from dsp.window_stats import welford_update, window_advance, window_finish, window_init
+from dsp.orders import AMPLITUDE_NAMES, PRODUCT_NAMES, order_amplitudes, order_products
+from dsp.window_stats import (mean_update, welford_update, window_advance, window_finish,
+                              window_init)
 from firmware_model.adc import AdcConfig, scale_codes
 from firmware_model.errors import TableError
 from firmware_model.hostlink import record_words
@@ -56,6 +61,7 @@ STACK_WORDS = 35
 """32 context words + interrupt PC + a kernel's return address + the PUSHF/POP scratch word."""
 HOMES = {"isr": "stack", "acquire": "io", "photo_isr": "io", "keyphasor": "keyphasor",
          "chain": "chain", "coefficients": "coefficients", "window": "window",
+         "orders": "orders", "amplitudes": "orders",
          "window_finish": "window", "sonfin": "sonfin_tables", "decision": "alarm"}
 """Kernel -> the array its loads and stores are attributed to (adc, hostlink: IOSTRB)."""
 
@@ -162,6 +168,8 @@ class Firmware:
         self.chain = init(self.cfg, ar=ar, batch=shape)
         self.n_coef = n_coefficients(fdi)
         self.win = window_init(n_window=fdi.window, ar=ar, batch=(self.n_coef, batch))
+        self.n_prod = len(PRODUCT_NAMES) if fdi.orders else 0
+        self.prod_mean = ar.encode(np.zeros((self.n_prod, batch)))   # order products' means
         self.net = None if tables is None else quantize_network(
             ar, tables.network, offset=tables.scaling.offset, scale=tables.scaling.scale)
         labels = () if tables is None else tables.network.labels
@@ -182,6 +190,8 @@ class Firmware:
                ArraySpec("chain", _chain_values(self.chain) * v, 1.0),
                ArraySpec("coefficients", (c if ct else 0) * v, 1.0),
                ArraySpec("window", 4 * c * v + 1, 1.0), ArraySpec("alarm", 3, once)]
+        if self.n_prod:                 # products, their means, the amplitudes
+            out.append(ArraySpec("orders", (2 * self.n_prod + len(AMPLITUDE_NAMES)) * v, 1.0))
         if self.tables is not None:
             tables, scratch = _sonfin_words(self.tables, self.fmt)
             out += [ArraySpec("sonfin_tables", tables, once),
@@ -213,7 +223,9 @@ class Firmware:
         if self.k >= self.settle:
             self.win_lost |= self.lost
             coef = self._coefficients()
-            self._window_step(np.stack(coef))
+            prods = self._kernel("orders", order_products, x["y1"], x["y2"], x["phi"],
+                                 ar=self.ar) if self.n_prod else []
+            self._window_step(np.stack(coef), prods)
             if self.win.n == self.win.n_window:
                 out = self._window_end()
         self.k += 1
@@ -275,30 +287,52 @@ class Firmware:
         return self._kernel("coefficients", ct_coefficients, thetas, omega_s=self.cfg.cutoff,
                             ar=self.ar)
 
-    def _window_step(self, coef) -> None:
-        """Welford step of every coefficient lane: the count and 1/n once, the update per lane."""
+    def _window_step(self, coef, prods) -> None:
+        """The window's step: the count and 1/n once, Welford per coefficient lane, the mean
+        per order-product lane -- one 'window' charge."""
+        ar, win = self.ar, self.win
+        self.win.mean, self.win.s, self.prod_mean = self.window_lanes(
+            lambda: window_advance(win, ar=ar),
+            lambda inv: welford_update(win.mean, win.s, coef, inv, ar=ar),
+            lambda inv: mean_update(self.prod_mean, np.stack(prods), inv, ar=ar)
+            if self.n_prod else self.prod_mean)
+
+    def window_lanes(self, advance, coefficients, products, *, calls: int = 1) -> tuple:
+        """Run a window step's three parts -- ``advance()`` -> 1/n, ``coefficients(inv)`` ->
+        (mean, S), ``products(inv)`` -> means -- and charge them to 'window' as the chip runs
+        them: 1/n once, each part's one-lane mix times its lanes."""
         ar = self.ar
         ar.reset_counts()
-        inv_n = window_advance(self.win, ar=ar)
-        once = Counter(ar.counts)
-        self.win.mean, self.win.s = self._kernel("window", welford_update, self.win.mean,
-                                                 self.win.s, coef, inv_n, ar=ar,
-                                                 scale=self.n_coef, once=once)
+        inv = advance()
+        mix = Counter(ar.counts)
+        ar.reset_counts()
+        mean, s = coefficients(inv)
+        mix += lanes(ar.counts, self.n_coef)
+        ar.reset_counts()
+        prod = products(inv)
+        mix += lanes(ar.counts, self.n_prod)
+        self._charge("window", mix, calls=calls)
+        return mean, s, prod
 
     def _window_end(self) -> WindowOut:
-        return self.window_out(*self.finish_windows(self.win))
+        out = self.window_out(*self.finish_windows(self.win, self.prod_mean))
+        self.prod_mean = self.ar.encode(np.zeros((self.n_prod, self.batch)))
+        return out
 
-    def finish_windows(self, win, *, calls: int = 1) -> tuple:
-        """window_finish, the DI-selected features, SONFIN recall and the host-link record for
-        ``calls`` window ends at once (the words of ``win`` carry a windows axis after the
-        coefficient axis when ``calls`` > 1: one vectorized pass, each window charged).
+    def finish_windows(self, win, prod_means, *, calls: int = 1) -> tuple:
+        """window_finish, the order amplitudes, the DI-selected features, SONFIN recall and
+        the host-link record for ``calls`` window ends at once (the words of ``win`` and
+        ``prod_means`` carry a windows axis after the lane axis when ``calls`` > 1: one
+        vectorized pass, each window charged).
 
-        Returns (features (*windows, B, 2C), scores (*windows, B, O) or None, decisions or None).
+        Returns (features (*windows, B, F), scores (*windows, B, O) or None, decisions or None).
         """
         ar = self.ar
         means, stds = self._kernel("window_finish", window_finish, win, ar=ar,
                                    scale=self.n_coef, calls=calls)
         words = [w for c in range(self.n_coef) for w in (means[c], stds[c])]
+        if self.n_prod:
+            words += self._kernel("amplitudes", self._amplitudes, prod_means, calls=calls)
         feats = np.stack([np.asarray(ar.decode(w), dtype=np.float64) for w in words], axis=-1)
         if self.net is None:
             return feats, None, None
@@ -310,6 +344,15 @@ class Firmware:
         self._charge("hostlink", {"STI": header, "STF": len(res.scores) + len(sel)},
                      inline=True, calls=calls)
         return feats, scores, decision
+
+    def _amplitudes(self, prod_means) -> list:
+        """The four order amplitudes, and the product means cleared for the next window."""
+        ar = self.ar
+        amps = order_amplitudes(list(prod_means), ar=ar)
+        zero = ar.const(0.0)
+        for _ in range(self.n_prod):
+            ar.store(zero)
+        return amps
 
     def window_out(self, feats, scores, decision, lost=None) -> WindowOut:
         """The alarm update of one window end and its output; ``lost``: the keyphasor-lost
@@ -330,15 +373,12 @@ class Firmware:
 
     # ---- accounting ---------------------------------------------------------------------
     def _kernel(self, name, fn, *args, scale: int = 1, inline: bool = False, calls: int = 1,
-                once=None, **kw):
-        """Run ``fn`` and charge its counts delta (times ``scale`` parallel lanes, plus the
-        mix ``once`` shared by the lanes) to ``name``, as ``calls`` calls (a vectorized pass
-        over that many samples or windows)."""
+                **kw):
+        """Run ``fn`` and charge its counts delta (times ``scale`` parallel lanes) to ``name``,
+        as ``calls`` calls (a vectorized pass over that many samples or windows)."""
         self.ar.reset_counts()
         result = fn(*args, **kw)
-        counts = lanes(self.ar.counts, scale)
-        self._charge(name, counts if once is None else counts + once, inline=inline,
-                     calls=calls)
+        self._charge(name, lanes(self.ar.counts, scale), inline=inline, calls=calls)
         return result
 
     def _charge(self, name, counts, *, inline: bool = False, calls: int = 1) -> int:

@@ -28,6 +28,7 @@ import numpy as np
 
 from dsp import rotor_models as rm
 from dsp.fixed import QFormat
+from dsp.orders import AMPLITUDE_NAMES
 from dsp.rls import FORMS as RLS_FORMS
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.errors import (TableConfigError, TableFormatError, TableLimitError,
@@ -46,7 +47,7 @@ __all__ = [
 ]
 
 MAGIC = b"RFDI"
-VERSION = 2              # 2: rls_form (was reserved0), forcing_lags (in the old reserved1)
+VERSION = 3              # 2: rls_form (was reserved0), forcing_lags; 3: orders (was reserved1)
 HEADER_BYTES = 104
 DIR_ENTRY_BYTES = 16
 CRC_OFFSET = 12          # the u32 CRC field; the CRC is computed with these 4 bytes zeroed
@@ -92,7 +93,7 @@ HEADER_FIELDS = (
     ("svf_order", "B"), ("n_features", "H"), ("n_inputs", "H"), ("n_mf", "H"),
     ("n_rules", "H"), ("n_outputs", "H"), ("has_lt", "B"), ("rls_form", "B"),
     ("n_sections", "H"), ("alarm_latch", "H"), ("window", "I"), ("forcing_lags", "B"),
-    ("reserved1", "B"), ("reserved2", "H"),
+    ("orders", "B"), ("reserved2", "H"),
     ("fs", "d"), ("svf_cutoff", "d"), ("lam", "d"), ("p0", "d"), ("trace_max", "d"),
     ("omega_ref", "d"), ("speed_unit", "d"))
 """(name, struct code) of every header field, in byte order, little-endian, no padding."""
@@ -125,7 +126,9 @@ class FdiConfig:
     ``speed_unit`` is rad/s per unit of the speed word; ``n_features`` counts the features
     the pipeline produces for this model case; ``rls_form`` is the RLS implementation
     (dsp.rls.FORMS: 'conventional' P, or Bierman's 'ud' factors); ``forcing_lags`` (DT only)
-    adds eq. (45)'s f(k-1) regressors (d = 6 per probe instead of 4, dsp.rotor_models).
+    adds eq. (45)'s f(k-1) regressors (d = 6 per probe instead of 4, dsp.rotor_models);
+    ``orders`` adds the four order-tracked 1X / 2X amplitudes (dsp.orders) after the
+    coefficients' mean/std features.
     """
 
     model: str
@@ -144,6 +147,7 @@ class FdiConfig:
     alarm_latch: int = 3
     rls_form: str = "conventional"
     forcing_lags: bool = False
+    orders: bool = False
 
     def __post_init__(self) -> None:
         _check_choices(self)
@@ -391,7 +395,7 @@ def _header_for(number_format: str, config: FdiConfig, network: SonfinNetwork) -
         MODELS.index(c.model), FORCINGS.index(c.forcing), SVF_METHODS.index(c.svf_method),
         c.svf_order, c.n_features, network.n_inputs, len(network.mf_centre), network.n_rules,
         network.n_outputs, int(network.lt is not None), RLS_FORMS.index(c.rls_form),
-        len(SECTIONS), c.alarm_latch, c.window, int(c.forcing_lags), 0, 0,
+        len(SECTIONS), c.alarm_latch, c.window, int(c.forcing_lags), int(c.orders), 0,
         c.fs, c.svf_cutoff, c.lam, c.p0, c.trace_max, c.omega_ref, c.speed_unit)
 
 
@@ -418,8 +422,9 @@ def _check_choices(c: FdiConfig) -> None:
     if (c.forcing == "none") != (c.model == "ct"):
         raise TableConfigError("forcing", f"{c.forcing!r} does not go with model {c.model!r} "
                                "(ct: 'none'; dt: 'literal' or 'unbalance')")
-    if not isinstance(c.forcing_lags, (bool, np.bool_)):
-        raise TableConfigError("forcing_lags", f"{c.forcing_lags!r}, expected True or False")
+    for flag in ("forcing_lags", "orders"):
+        if not isinstance(getattr(c, flag), (bool, np.bool_)):
+            raise TableConfigError(flag, f"{getattr(c, flag)!r}, expected True or False")
     if c.forcing_lags and c.model == "ct":
         raise TableConfigError("forcing_lags", "the forcing lags are a DT (eq. 45) option; "
                                "model 'ct' has none")
@@ -458,3 +463,9 @@ def n_coefficients(fdi: FdiConfig) -> int:
     """Per-sample coefficients the firmware's pipeline estimates for the configuration: 5 (CT),
     2 d (DT: both probes' theta, d = dsp.rotor_models.dt_dim)."""
     return CT_COEFFICIENTS if fdi.model == "ct" else 2 * rm.dt_dim(fdi.forcing_lags)
+
+
+def n_window_features(fdi: FdiConfig) -> int:
+    """Window features the firmware's pipeline gives for the configuration: mean and std of
+    each coefficient, then the order amplitudes when ``orders`` (10 / 14 CT, 16 / 20 DT)."""
+    return 2 * n_coefficients(fdi) + (len(AMPLITUDE_NAMES) if fdi.orders else 0)

@@ -26,9 +26,10 @@ import numpy as np
 from dsp import rotor_models as rm
 from dsp.arith import Arith, make_arith
 from dsp.chain_fast import ct_run, dt_run, keyphasor_run
+from dsp.orders import AMPLITUDE_NAMES, order_amplitudes, order_products
 from dsp.window_stats import window_run
 from firmware_model.program import chain_config, ct_coefficients
-from firmware_model.tables import FdiConfig
+from firmware_model.tables import FdiConfig, n_coefficients
 from host.recording import Recording, pulse_rows
 
 __all__ = ["default_config", "SETTLE_S", "FeatureSet", "coefficient_names", "feature_names",
@@ -50,12 +51,14 @@ def default_config(model: str = "ct", **settings) -> FdiConfig:
     is informative.  window 200 samples: the paper's recall sets (12 s in 10 sets, less the
     settling time).  rls_form 'ud': Bierman's factorised RLS, which c3x computes as float64
     does (docs/results.md).  DT without eq. (45)'s forcing lags (``forcing_lags`` False): the
-    model identifiable at constant speed (docs/errata.md).
+    model identifiable at constant speed (docs/errata.md).  ``orders`` True: the four
+    order-tracked 1X / 2X amplitudes join the paper's features (dsp.orders; the paper's
+    coefficients alone cannot tell imbalance at constant speed, docs/results.md).
     """
-    lags = settings.get("forcing_lags", False)
-    base = dict(model=model, n_features=len(feature_names(model, lags)), window=200,
+    lags, orders = settings.get("forcing_lags", False), settings.get("orders", True)
+    base = dict(model=model, n_features=len(feature_names(model, lags, orders)), window=200,
                 forcing="none" if model == "ct" else "unbalance",
-                svf_cutoff=2 * math.pi * 30.0, lam=0.995, p0=1e3, rls_form="ud")
+                svf_cutoff=2 * math.pi * 30.0, lam=0.995, p0=1e3, rls_form="ud", orders=True)
     return FdiConfig(**{**base, **settings})
 
 
@@ -77,10 +80,11 @@ def coefficient_names(model: str, forcing_lags: bool = False) -> tuple[str, ...]
     return _DT_LAG_NAMES if forcing_lags else _DT_NAMES
 
 
-def feature_names(model: str, forcing_lags: bool = False) -> tuple[str, ...]:
-    """Names of the window features: mean and std of each coefficient."""
+def feature_names(model: str, forcing_lags: bool = False, orders: bool = False) -> tuple[str, ...]:
+    """Names of the window features: mean and std of each coefficient, then (``orders``) the
+    order amplitudes."""
     return tuple(f"{s}({c})" for c in coefficient_names(model, forcing_lags)
-                 for s in ("mean", "std"))
+                 for s in ("mean", "std")) + (AMPLITUDE_NAMES if orders else ())
 
 
 def keyphasor_inputs(rec: Recording) -> tuple[np.ndarray, np.ndarray]:
@@ -95,7 +99,8 @@ def keyphasor_inputs(rec: Recording) -> tuple[np.ndarray, np.ndarray]:
 
 
 def coefficients(recs: list[Recording], cfg: FdiConfig, ar: Arith) -> np.ndarray:
-    """Per-sample coefficients (K, B, C) of equal-length recordings, as ``ar`` computes them."""
+    """Per-sample coefficients (K, B, C) of equal-length recordings, as ``ar`` computes them;
+    with ``cfg.orders`` the order products (dsp.orders) follow as P more lanes."""
     kp = [keyphasor_inputs(r) for r in recs]
     pulse, delta = np.stack([p for p, _ in kp], 1), np.stack([d for _, d in kp], 1)
     ang = keyphasor_run(pulse, delta, fs=cfg.fs, ar=ar)
@@ -103,9 +108,15 @@ def coefficients(recs: list[Recording], cfg: FdiConfig, ar: Arith) -> np.ndarray
            "phi": ang["phi"], "dphi": ang["dphi"], "ddphi": ang["ddphi"]}
     if cfg.model == "ct":
         _, theta = ct_run(rec, chain_config(cfg), ar=ar)      # (K, 2, 4, B)
-        return _ct_coefficients(theta, cfg, ar)
-    _, theta = dt_run(rec, chain_config(cfg), ar=ar)          # (K, 2, d, B)
-    return np.moveaxis(theta.reshape(theta.shape[0], 2 * rm.dt_dim(cfg.forcing_lags), -1), 1, 2)
+        coef = _ct_coefficients(theta, cfg, ar)
+    else:
+        _, theta = dt_run(rec, chain_config(cfg), ar=ar)      # (K, 2, d, B)
+        coef = np.moveaxis(theta.reshape(theta.shape[0], 2 * rm.dt_dim(cfg.forcing_lags), -1),
+                           1, 2)
+    if not cfg.orders:
+        return coef
+    words = order_products(*(ar.encode(rec[k]) for k in ("y1", "y2", "phi")), ar=ar)
+    return np.concatenate([coef, np.stack([ar.decode(w) for w in words], -1)], -1)
 
 
 def _ct_coefficients(theta: np.ndarray, cfg: FdiConfig, ar: Arith) -> np.ndarray:
@@ -156,10 +167,22 @@ def extract(recs: list[Recording], cfg: FdiConfig, *, fmt: str = "float64",
         if n - settle < cfg.window:
             raise ValueError(f"recordings of {n} samples are shorter than settling + one window")
         coef = coefficients([recs[i] for i in idx], cfg, make_arith(fmt))[settle:]
-        feats = _windows(coef, cfg, fmt, hop)
+        feats = _amplitudes(_windows(coef, cfg, fmt, hop), cfg, fmt)
         for j, i in enumerate(idx):
             rows.append(feats[:, j])
             labels += [recs[i].metadata.get("condition", "unknown")] * feats.shape[0]
             owner += [i] * feats.shape[0]
-    return FeatureSet(np.concatenate(rows), feature_names(cfg.model, cfg.forcing_lags),
+    return FeatureSet(np.concatenate(rows),
+                      feature_names(cfg.model, cfg.forcing_lags, cfg.orders),
                       np.array(labels), np.array(owner))
+
+
+def _amplitudes(feats: np.ndarray, cfg: FdiConfig, fmt: str) -> np.ndarray:
+    """Window features (W, B, 2(C + P)) -> (W, B, 2C + 4): the coefficients' mean/std, then
+    the order amplitudes from the products' window means, by the firmware's routine."""
+    if not cfg.orders:
+        return feats
+    ar, c2 = make_arith(fmt), 2 * n_coefficients(cfg)
+    amps = order_amplitudes([ar.encode(feats[..., j]) for j in range(c2, feats.shape[-1], 2)],
+                            ar=ar)
+    return np.concatenate([feats[..., :c2], np.stack([ar.decode(w) for w in amps], -1)], -1)

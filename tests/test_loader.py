@@ -101,7 +101,7 @@ def test_wrong_magic(data):
 
 @pytest.mark.parametrize("field, value", [("version", T.VERSION + 1), ("version", 1),
                                           ("version", 0), ("header_bytes", 96),
-                                          ("reserved1", 7), ("reserved2", 1)])
+                                          ("version", 2), ("reserved2", 1)])
 def test_wrong_version_or_header_size_or_reserved(image, field, value):
     _raises(E.TableVersionError, T.patch_header(image, **{field: value}), field)
 

@@ -27,6 +27,7 @@ import numpy as np
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.tables import (HEADER_BYTES, VERSION, FeatureSelection, Header, InputScaling,
                                    patch_header, seal)
+from firmware_model.loader import pipeline_features
 from host.exporter import export_tables
 from host.features import default_config, feature_names
 from host.recording import write_recording
@@ -36,6 +37,7 @@ HERE = Path(__file__).resolve().parent
 SECONDS = 1.5
 SETTLE = "0.25"
 LABELS = ("normal", "imbalance")
+DT_FEATURES = pipeline_features(default_config("dt"))
 
 
 def _network(idx=(0, 8), n_features: int | None = None) -> bytes:
@@ -225,9 +227,9 @@ def tables(good: bytes) -> dict[str, tuple[bytes, str, str]]:
         "tab_model_dt": (patch_header(good, model=1), "CT image relabelled DT (forcing none)",
                          "forcing"),
         "tab_model_code": (patch_header(good, model=5), "model code 5", "model"),
-        "tab_n_features": (_network(idx=(0, 14), n_features=16),
-                           "CT tables for 16 features (DT's count), input 14 selected",
-                           "n_features"),
+        "tab_n_features": (_network(idx=(0, DT_FEATURES - 2), n_features=DT_FEATURES),
+                           f"CT tables for {DT_FEATURES} features (DT's count), input "
+                           f"{DT_FEATURES - 2} selected", "n_features"),
         "tab_rules_absurd": (patch_header(good, n_rules=60000), "n_rules 60000", "n_rules"),
         "tab_rules_inconsistent": (patch_header(good, n_rules=h.n_rules + 1),
                                    "n_rules one more than the sections hold", "rule_mf"),
