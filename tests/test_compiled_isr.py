@@ -59,17 +59,25 @@ def test_compiled_run_equals_counting_run(tables, recording, fmt, engine, monkey
     assert want.events["keyphasor_dropouts"] >= 1      # the dropout is exercised
 
 
-def test_a_guard_path_is_priced_as_its_own(tables, recording, monkeypatch):
+@pytest.fixture(scope="module")
+def conventional_dt():
+    """DT tables on the conventional RLS: its den <= 0 safeguard fires on this recording (the
+    UD form needs none)."""
+    recs = [simulate("rotor-kit", c, seconds=4.0, seed=8) for c in CONDITIONS]
+    cfg = default_config("dt", window=100, rls_form="conventional", forcing_lags=True)
+    return load_tables(export(train(recs, cfg, seed=0, epochs=2), "c3x"))
+
+
+def test_a_guard_path_is_priced_as_its_own(conventional_dt, recording, monkeypatch):
     """An RLS safeguard (den <= 0) is a path of its own on the tape: the chain's max cycles
-    must then exceed its min, and still equal the counting path's."""
-    want = _run(tables, recording, "c3x", "counting")
-    got = _run(tables, recording, "c3x", "interp", block=500, monkeypatch=monkeypatch)
-    bad = want.events.get("rls_bad_denominators", 0) + want.events.get("rls_covariance_resets", 0)
-    if tables.config.model == "dt":
-        assert bad > 0, "the DT fixture no longer takes the RLS safeguard: pick another"
+    then exceed its min, and still equal the counting path's."""
+    want = _run(conventional_dt, recording, "c3x", "counting")
+    got = _run(conventional_dt, recording, "c3x", "interp", block=500, monkeypatch=monkeypatch)
+    assert want.events.get("rls_bad_denominators", 0) > 0, \
+        "the fixture no longer takes the RLS safeguard: pick another"
     chain = got.kernels["chain"]
-    assert (chain.max > chain.min) == (bad > 0)
-    assert chain == want.kernels["chain"]
+    assert chain.max > chain.min and chain == want.kernels["chain"]
+    assert got.windows == want.windows and got.events == want.events
 
 
 def test_a_batch_decides_as_its_streams_alone(tables, recording):
