@@ -219,7 +219,10 @@ def _keyphasor(cfg: FdiConfig) -> Bound:
 
 
 def _rls(d: int, cfg: FdiConfig) -> tuple[Counter, str]:
-    """One RLS update of dimension d (dsp.rls, eqs. 8-11), T = d(d+1)/2 entries of P."""
+    """One RLS update of dimension d in the tables' form (dsp.rls): conventional (eqs. 8-11),
+    T = d(d+1)/2 entries of P, or Bierman's UD factors."""
+    if cfg.rls_form == "ud":
+        return _rls_ud(d, cfg)
     t = d * (d + 1) // 2
     lam = int(cfg.lam != 1.0)
     trace = int(bool(cfg.trace_max))
@@ -237,6 +240,28 @@ def _rls(d: int, cfg: FdiConfig) -> tuple[Counter, str]:
     mix = words(mpy=mpy, add=add, store=store, single=single) + recip()
     return mix, (f"RLS d={d}: words(mpy {mpy}, add {add}, store {store}) + {d + t} RND + "
                  f"{1 + trace} CMPF + LDFcond + recip")
+
+
+def _rls_ud(d: int, cfg: FdiConfig) -> tuple[Counter, str]:
+    """Bierman's UD update of dimension d (dsp.rls._ud_update): U unit upper triangular
+    (d(d-1)/2 words), D (d words); one reciprocal of alpha_j per column."""
+    lam, pairs, trace = int(cfg.lam != 1.0), d * (d - 1) // 2, int(bool(cfg.trace_max))
+    mpy = (d             # eps = y - psi' theta
+           + pairs       # f = U' psi
+           + d + d       # g_j = D_j f_j; alpha_j+1 = alpha_j + f_j g_j
+           + 1 + 2 * (d - 1) + lam * (d - 1)   # D_j := D_j alpha_j / alpha_j+1 (/ lam)
+           + (d - 1)     # mu = -f_j / alpha_j
+           + 2 * pairs   # U_ij += k_i mu; k_i += U_ij g_j
+           + 2 * d       # theta += (k / alpha_d) eps
+           + trace * (pairs + d))            # trace(U D U') when bounded
+    add = d + pairs + d + 2 * pairs + d + trace * (pairs + d - 1)
+    store = 1 + (d - 1) + 2 * pairs + d + d + d   # eps, f, U and k, D, k_j, theta
+    single = {"RND": pairs + d + d, "CMPF": trace}                # U, D, theta; trace > bound
+    mix = words(mpy=mpy, add=add, store=store, alu={"NEGF": d - 1}, single=+Counter(single))
+    for _ in range(d):
+        mix += recip()
+    return mix, (f"UD RLS d={d}: words(mpy {mpy}, add {add}, store {store}, alu NEGF {d - 1}) "
+                 f"+ {pairs + 2 * d} RND + {d} recip")
 
 
 def _svf(cfg: FdiConfig) -> tuple[Counter, str]:
@@ -261,9 +286,9 @@ def _chain(cfg: FdiConfig) -> Bound:
     else:
         # f1, f2 = amp (cos, sin) phi, amp = (phi' / w_ref)^2 (unbalance: 2 MPYF) or
         # phi'' / w_ref^2 (literal: 1), stored; the lags are a circular buffer (no copies);
-        # 2 RLS (d = 6).
+        # 2 RLS (d = 4, or 6 with eq. 45's forcing lags).
         mpy = 4 if cfg.forcing == "unbalance" else 3
-        rls, rls_f = _rls(rm.DT_DIM, cfg)
+        rls, rls_f = _rls(rm.dt_dim(cfg.forcing_lags), cfg)
         mix = words(mpy=mpy, store=2) + sincos() + rls + rls
         formula = f"words(mpy {mpy}, store 2) + sincos + 2 x [{rls_f}]"
     return Bound("chain", mix, formula)

@@ -49,7 +49,7 @@ def test_small_configuration_by_hand():
     """
     recip, rsqrt, sqrt, exp, sincos = 20, 27, 28, 28, 48
     cfg = replace(default_config("ct", window=32), svf_order=3, svf_method="zoh", lam=1.0,
-                  trace_max=0.0, speed_unit=1.0)
+                  trace_max=0.0, speed_unit=1.0, rls_form="conventional")
     b = kernel_bounds(cfg, _net(2, 2, terms=1))
     got = {k: v.cycles for k, v in b.items()}
     # chain: forcing 7 MPYF + 2 ADDF -> 2 pairs + 5 lone = 7; sin/cos 48;
@@ -58,6 +58,11 @@ def test_small_configuration_by_hand():
     #   34 pairs + 8 lone MPYF (8 stores in their slots) + 11 stores two a word (6) = 48,
     #   + 14 RND + CMPF + LDFcond + recip = 48 + 16 + 20 = 84.
     assert got["chain"] == 7 + sincos + 4 * 37 + 2 * 84 == 371
+    # the UD form, d = 4: MPYF eps 4 + f 6 + g 4 + alpha 4 + D 7 + mu 3 + U, k 12 + theta 8
+    #   = 48, ADDF 4 + 6 + 4 + 12 + 4 = 30, stores 1 + 3 + 12 + 4 + 4 + 4 = 28 -> 30 pairs +
+    #   18 MPYF||STF + 3 NEGF||STF + 7 stores (4 words) = 55, + 14 RND + 4 recip = 149.
+    ud = kernel_bounds(replace(cfg, rls_form="ud"))["chain"].cycles
+    assert ud == 7 + sincos + 4 * 37 + 2 * 149 == 501
     # keyphasor: 8 MPYF, 9 ADDF -> 8 pairs + 1 lone ADDF (1 store) + 8 stores (4 words) = 13,
     #   + 5 CMPF + 7 LDFcond + 2 recip.
     assert got["keyphasor"] == 13 + 12 + 2 * recip == 65
@@ -83,7 +88,8 @@ def test_small_configuration_by_hand():
 
 
 def test_configuration_changes_move_the_bound():
-    base = replace(default_config("ct", window=32), lam=1.0, trace_max=0.0, svf_order=4)
+    base = replace(default_config("ct", window=32), lam=1.0, trace_max=0.0, svf_order=4,
+                   rls_form="conventional")
     b = kernel_bounds(base)
     assert "sonfin" not in b and "coefficients" in b
     # lambda < 1: one more MPYF per P entry (10 per RLS, 2 RLS), paired with ADDFs already
