@@ -8,6 +8,7 @@ import argparse
 import json
 import struct
 import zlib
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -17,7 +18,7 @@ from dsp.sonfin import quantize_network
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model import tables as T
 from firmware_model.errors import TableConfigError, TableFormatError, TableValueError
-from firmware_model.loader import load_file, load_tables
+from firmware_model.loader import load_file, load_tables, pipeline_features
 from host import cmd_tables
 from host.exporter import export_tables, write_image
 
@@ -41,6 +42,7 @@ def typical_description(*, n=5, per_input=3, rules=8, lt=False, seed=0, model="c
     cfg = T.FdiConfig(model=model, n_features=2 * n, window=128,
                       forcing="none" if model == "ct" else "unbalance", rls_form=rls_form,
                       forcing_lags=forcing_lags)
+    cfg = replace(cfg, n_features=pipeline_features(cfg))     # what boot and inspect accept
     sel = T.FeatureSelection(tuple(range(0, 2 * n, 2)), tuple(f"mean f{j}" for j in range(n)))
     scaling = T.InputScaling(rng.normal(size=n), rng.uniform(0.5, 2.0, size=n))
     return net, cfg, sel, scaling
