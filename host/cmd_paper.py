@@ -32,14 +32,18 @@ def add_parser(sub) -> None:
     p.add_argument("--seed", type=int, default=1, help="simulation seed (default %(default)s)")
     p.add_argument("--restarts", type=int, default=5,
                    help="recall restarts (the paper: 5; fewer for a quick look)")
+    p.add_argument("--paper-features", action="store_true",
+                   help="the paper's features only (the coefficients' mean and std, without "
+                        "the order-tracked 1X / 2X amplitudes)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(run=run)
 
 
-def run_protocol(rig: str, model: str, seed: int, *, restarts: int = 5,
-                 quiet: bool = False) -> dict:
-    """Run the whole protocol; returns the result object (also used by the demo)."""
-    cfg = paper_config(model)
+def run_protocol(rig: str, model: str, seed: int, *, restarts: int = 5, quiet: bool = False,
+                 orders: bool = True) -> dict:
+    """Run the whole protocol; returns the result object (also used by the demo).  ``orders``
+    False: the paper's features only."""
+    cfg = paper_config(model, orders=orders)
     n_cond = len(PAPER_TABLES[(rig, model)][0])
     with tqdm(total=(1 + restarts) * n_cond, desc="simulate", unit="rec", disable=quiet,
               file=sys.stderr) as bar:
@@ -65,7 +69,8 @@ def run(args) -> int:
     if args.restarts < 1:
         print("rotorfdi paper: error: --restarts must be at least 1", file=sys.stderr)
         return 2
-    res = run_protocol(args.rig, args.model, args.seed, restarts=args.restarts, quiet=args.json)
+    res = run_protocol(args.rig, args.model, args.seed, restarts=args.restarts, quiet=args.json,
+                       orders=not args.paper_features)
     labels, paper, paper_avg = PAPER_TABLES[(args.rig, args.model)]
     ev, evc = res["float64"], res["c3x"]
     ours = percent_table(_reorder(ev, labels))
@@ -74,7 +79,8 @@ def run(args) -> int:
     if args.json:
         out = {"accuracy": ev.accuracy, "confusion": ours.round(1).tolist(), "labels": list(labels),
                "paper_accuracy": round(paper_avg / 100.0, 4), "agreement_with_float64": agreement,
-               "c3x_accuracy": evc.accuracy,
+               "c3x_accuracy": evc.accuracy, "order_features": not args.paper_features,
+               "selected_features": list(res["trained"].selection.names),
                "table1_agreement": None if t1 is None else {"agreeing": t1.agreeing, "cells": t1.cells}}
         json.dump(out, sys.stdout)
         sys.stdout.write("\n")
