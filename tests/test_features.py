@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from dsp.orders import AMPLITUDE_NAMES
 from host.features import default_config, extract, feature_names, keyphasor_inputs
 from host.sim import simulate
 
@@ -18,9 +19,22 @@ def recs():
 def test_features_shapes_names_and_labels(recs):
     fs = extract(recs, CFG, **SETTLE)
     n_win = (400 - 200) // 64
-    assert fs.x.shape == (2 * n_win, 10) and fs.names == feature_names("ct")
+    assert fs.x.shape == (2 * n_win, 14) and fs.names == feature_names("ct", orders=True)
+    assert fs.names[10:] == AMPLITUDE_NAMES
     assert list(fs.labels) == ["normal"] * n_win + ["imbalance"] * n_win
     assert np.all(np.isfinite(fs.x))
+    paper = extract(recs, default_config("ct", window=64, orders=False), **SETTLE)
+    np.testing.assert_array_equal(paper.x, fs.x[:, :10])        # the paper's ten, unchanged
+
+
+def test_order_amplitudes_see_the_imbalance(recs):
+    """The imbalance rig's extra unbalance raises the 1X response of both probes (the order
+    features' reason to be: dsp/orders.py)."""
+    fs = extract(recs, CFG, **SETTLE)
+    one_x = [fs.names.index(n) for n in ("amp(y1,1X)", "amp(y2,1X)")]
+    normal, imbalance = (fs.x[fs.labels == c][:, one_x].mean(axis=0)
+                         for c in ("normal", "imbalance"))
+    assert np.all(imbalance > 1.2 * normal), (normal, imbalance)
 
 
 def test_features_batch_equals_one_recording_at_a_time(recs):

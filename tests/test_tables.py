@@ -27,7 +27,7 @@ LABELS = ("normal", "disturbance", "imbalance", "misalignment", "looseness", "fa
 
 
 def typical_description(*, n=5, per_input=3, rules=8, lt=False, seed=0, model="ct",
-                        rls_form="conventional", forcing_lags=False):
+                        rls_form="conventional", forcing_lags=False, orders=False):
     """A network of the paper's size class: (network, config, selection, scaling)."""
     rng = np.random.default_rng(seed)
     o = len(LABELS)
@@ -41,7 +41,7 @@ def typical_description(*, n=5, per_input=3, rules=8, lt=False, seed=0, model="c
                         lt=rng.normal(size=(n, n)) if lt else None)
     cfg = T.FdiConfig(model=model, n_features=2 * n, window=128,
                       forcing="none" if model == "ct" else "unbalance", rls_form=rls_form,
-                      forcing_lags=forcing_lags)
+                      forcing_lags=forcing_lags, orders=orders)
     cfg = replace(cfg, n_features=pipeline_features(cfg))     # what boot and inspect accept
     sel = T.FeatureSelection(tuple(range(0, 2 * n, 2)), tuple(f"mean f{j}" for j in range(n)))
     scaling = T.InputScaling(rng.normal(size=n), rng.uniform(0.5, 2.0, size=n))
@@ -256,10 +256,12 @@ def _inspect(argv):
 
 def test_inspect_prints_header_config_sections_and_crc(tmp_path, capsys):
     path = tmp_path / "t.bin"
-    write_image(path, export("q8.24", model="dt", rls_form="ud", forcing_lags=True))
+    write_image(path, export("q8.24", model="dt", rls_form="ud", forcing_lags=True,
+                             orders=True))
     assert _inspect([str(path)]) == 0
     out = capsys.readouterr().out
-    for text in ("ABI version 2", "q8.24", "forcing unbalance with lags", "form ud", "crc32",
+    for text in (f"ABI version {T.VERSION}", "q8.24", "forcing unbalance with lags", "form ud",
+                 "order tracking 1X and 2X", "28 features", "crc32",
                  ": ok",
                  "mf_inv_width",
                  "faulty-bearing", "mean f0", "8 rules"):
