@@ -133,15 +133,17 @@ def test_rls_bad_shapes_and_values_raise_valueerror_naming_them():
         rls.rls_run(np.ones((5, 3)), np.ones(4), lam=1.0, p0=1.0, ar=ar)
 
 
+@pytest.mark.parametrize("form", rls.FORMS)
 @settings(max_examples=20, deadline=None)
 @given(d=st.integers(1, 6), lam=st.floats(0.9, 1.0), p0=st.floats(1.0, 1e4),
        seed=st.integers(0, 2**32 - 1))
-def test_rls_kernel_equals_textbook_reference_for_any_setting(d, lam, p0, seed):
-    """Property: packed symmetric update == full-matrix textbook RLS (float64)."""
+def test_rls_kernel_equals_textbook_reference_for_any_setting(form, d, lam, p0, seed):
+    """Property: the packed symmetric update and the UD kernel == full-matrix textbook RLS
+    (float64)."""
     rng = np.random.default_rng(seed)
     psi = rng.standard_normal((30, d))
     y = psi @ rng.standard_normal(d) + 0.1 * rng.standard_normal(30)
-    _, hist = rls.rls_run(psi, y, lam=lam, p0=p0, ar=make_arith("float64"))
+    _, hist = rls.rls_run(psi, y, lam=lam, p0=p0, ar=make_arith("float64"), form=form)
     ref = rls.rls_reference(psi, y, lam=lam, p0=p0)
     np.testing.assert_allclose(hist, ref, rtol=1e-8, atol=1e-9 * np.max(np.abs(ref)))
 
@@ -164,19 +166,6 @@ def test_ud_equals_conventional_in_float64_within_1e12(d, lam):
     rel = np.max(np.abs(ud - conv)) / np.max(np.abs(conv))
     print(f"ud vs conventional d={d} lam={lam}: {rel:.2e}")
     assert rel < 1e-12
-
-
-@settings(max_examples=20, deadline=None)
-@given(d=st.integers(1, 6), lam=st.floats(0.9, 1.0), p0=st.floats(1.0, 1e4),
-       seed=st.integers(0, 2**32 - 1))
-def test_ud_equals_textbook_reference_for_any_setting(d, lam, p0, seed):
-    """Property: the UD kernel == full-matrix textbook RLS (float64), as the packed form is."""
-    rng = np.random.default_rng(seed)
-    psi = rng.standard_normal((30, d))
-    y = psi @ rng.standard_normal(d) + 0.1 * rng.standard_normal(30)
-    _, hist = rls.rls_run(psi, y, lam=lam, p0=p0, ar=make_arith("float64"), form="ud")
-    ref = rls.rls_reference(psi, y, lam=lam, p0=p0)
-    np.testing.assert_allclose(hist, ref, rtol=1e-8, atol=1e-9 * np.max(np.abs(ref)))
 
 
 def test_ud_p_matrix_is_u_d_ut_and_equals_conventional_p():
