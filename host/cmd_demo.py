@@ -59,7 +59,7 @@ def run(args) -> int:
     summary = {}
     for model in ("ct", "dt"):
         summary[model] = _case(model, training, recall, out, args.seed)
-    print(f"\nagreement of c3x firmware decisions with the float64 design: "
+    print("\nagreement of c3x firmware decisions with the float64 design: "
           + ", ".join(f"{m.upper()} {s:.1%}" for m, s in summary.items()))
     print(f"plots and tables in {out}/  ({time.perf_counter() - start:.0f} s)")
     return 0
