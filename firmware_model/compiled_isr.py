@@ -4,15 +4,15 @@ The same kernels as :meth:`Firmware.sample`, the same words, the same charges --
 kernel instead of by sample, which the data flow allows (each kernel only reads what the ones
 before it wrote):
 
-    acquire, coefficients, window_finish, sonfin   elementwise in time: one vectorized pass of
-                                                   the counting arithmetic over the block
-    keyphasor, chain, window                       recursive in time: the kernels' own steps
-                                                   traced once and run compiled
-                                                   (dsp.chain_fast, dsp.trace_exec)
+    acquire, coefficients, orders,      elementwise in time: one vectorized pass of the
+    window_finish, amplitudes, sonfin   counting arithmetic over the block
+    keyphasor, chain, window            recursive in time: the kernels' own steps traced once
+                                        and run compiled (dsp.chain_fast, dsp.trace_exec)
 
-The window kernel runs each window of the block as its own lane from the cleared
-accumulators (windows are tumbling, so they are independent), the one left open at the block's
-end carries over.  Cycles: every compiled step reports the path it took (an RLS reset is a
+The window runs two lane kernels -- Welford for the coefficients, the mean for the order
+products -- with 1/n computed once per sample; each window of the block is its own lane from
+the cleared accumulators (windows are tumbling, so they are independent), the one left open at
+the block's end carries over.  Cycles: every compiled step reports the path it took (an RLS reset is a
 path of its own), each path's mix is priced once by the Ledger, and a sample period costs the
 sum over its kernels -- per stream; over a batch, the stream that spent the most.  For one
 stream the result equals the counting path's record for record and cycle for cycle
@@ -28,8 +28,8 @@ import numpy as np
 
 from dsp.chain_fast import (KEYPHASOR_WORDS, chain_kernel, chain_state, chain_words,
                             keyphasor_kernel, mean_kernel, window_kernel)
-from dsp.orders import order_products
 from dsp.keyphasor import KeyphasorState
+from dsp.orders import order_products
 from dsp.trace_exec import AUTO_CODEGEN_SAMPLES, FORMATS
 from dsp.window_stats import WindowState, window_inverse
 from firmware_model.accounting import KernelStats
