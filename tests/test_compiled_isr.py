@@ -10,6 +10,8 @@ the settling time and a keyphasor dropout straddle block boundaries.
 from dataclasses import replace
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import firmware_model.target as target_module
 from firmware_model.compiled_isr import CompiledIsr, compiled_formats
@@ -123,3 +125,26 @@ def test_windows_with_the_keyphasor_lost_are_flagged_by_the_firmware(tables, rec
     for engine in ("counting", "interp"):
         trace = _run(tables, recording, "c3x", engine)
         assert {w.window for w in trace.windows if w.keyphasor_lost} == set(range(w0, w1 + 1))
+
+
+@pytest.fixture(scope="module")
+def short_case():
+    """Window-of-20 CT tables, a 3.5 s recording with a dropout, and its counting-path run."""
+    recs = [simulate("rotor-kit", c, seconds=3.0, seed=5) for c in CONDITIONS]
+    tables = load_tables(export(train(recs, default_config("ct", window=20), seed=0, epochs=1),
+                                "c3x"))
+    rec = simulate("rotor-kit", "looseness", seconds=3.5, seed=6, restart=1)
+    kp = rec.keyphasor
+    rec = replace(rec, keyphasor=kp[(kp < 1.6) | (kp > 1.9)])
+    return tables, rec, _run(tables, rec, "c3x", "counting")
+
+
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(block=st.integers(1, 700))
+def test_any_block_size_gives_the_counting_run(short_case, block, monkeypatch):
+    """Property: whatever the block length (a window split anywhere, several windows in one
+    block, blocks shorter than a window), the compiled run is the counting run."""
+    tables, rec, want = short_case
+    got = _run(tables, rec, "c3x", "interp", block=block, monkeypatch=monkeypatch)
+    assert got.windows == want.windows and got.kernels == want.kernels
+    assert got.isr == want.isr and got.events == want.events
