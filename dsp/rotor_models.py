@@ -42,7 +42,7 @@ from __future__ import annotations
 import numpy as np
 
 __all__ = [
-    "CT_DIM", "dt_dim", "DT_FORCING", "ct_forcing", "ct_recover", "ct_theta",
+    "CT_DIM", "dt_dim", "DT_FORCING", "ct_forcing", "ct_recover", "ct_phase", "ct_theta",
     "dt_forcing", "ar_poles_to_continuous", "dt_theta_ar",
 ]
 
@@ -96,7 +96,7 @@ def ct_theta(*, probe: int, omega0: float, xi: float, e: float, phi0: float,
 
 
 def ct_recover(theta: list, *, probe: int, omega_s: float, ar, omega_unit: float = 1.0) -> dict:
-    """Process coefficients from theta_i (eqs. 36-38, corrected): w0, xi, e as words, phi0 float.
+    """Process coefficients from theta_i (eqs. 36-38, corrected): w0, xi, e as words.
 
     Parameters
     ----------
@@ -114,8 +114,8 @@ def ct_recover(theta: list, *, probe: int, omega_s: float, ar, omega_unit: float
 
     Returns
     -------
-    dict with 'omega0' (in ``omega_unit``), 'xi', 'e' (words in ``ar``'s format) and 'phi0'
-    (float64, host side: the interface has no atan2).
+    dict with 'omega0' (in ``omega_unit``), 'xi', 'e' (words in ``ar``'s format); phi0 is
+    :func:`ct_phase` (host side).
 
     Notes
     -----
@@ -131,9 +131,15 @@ def ct_recover(theta: list, *, probe: int, omega_s: float, ar, omega_unit: float
     xi = ar.mul(ar.mul(ar.neg(ar.load(theta[1])), r), ar.const(0.5))
     b1, b2 = ar.load(theta[2]), ar.load(theta[3])
     e = ar.mul(ar.sqrt(ar.mac(ar.mul(b1, b1), b2, b2)), ar.mul(r, r))
+    return {"omega0": ar.store(omega0), "xi": ar.store(xi), "e": ar.store(e)}
+
+
+def ct_phase(theta: list, *, probe: int, ar) -> np.ndarray:
+    """The unbalance angle phi0 (rad, float64) from theta_i's forcing words (eqs. 31-34): host
+    side, the firmware has no atan2 and does not need it."""
+    _check_probe(probe)
     t2, t3 = ar.decode(theta[2]), ar.decode(theta[3])
-    phi0 = np.arctan2(t3, t2) if probe == 1 else np.arctan2(t2, -t3)
-    return {"omega0": ar.store(omega0), "xi": ar.store(xi), "e": ar.store(e), "phi0": phi0}
+    return np.arctan2(t3, t2) if probe == 1 else np.arctan2(t2, -t3)
 
 
 def dt_forcing(phi, dphi, ddphi, *, forcing: str, omega_ref: float, ar,

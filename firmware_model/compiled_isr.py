@@ -4,8 +4,9 @@ The same kernels as :meth:`Firmware.sample`, the same words, the same charges --
 kernel instead of by sample, which the data flow allows (each kernel only reads what the ones
 before it wrote):
 
-    acquire, coefficients, orders,      elementwise in time: one vectorized pass of the
-    window_finish, amplitudes, sonfin   counting arithmetic over the block
+    acquire, window_finish,             elementwise in time: one vectorized pass of the
+    amplitudes, sonfin                  counting arithmetic over the block
+    coefficients, orders                elementwise, per sample: stateless tapes
     keyphasor, chain, window            recursive in time: the kernels' own steps traced once
                                         and run compiled (dsp.chain_fast, dsp.trace_exec)
 
@@ -23,14 +24,16 @@ no compiled executor and step the counting path).
 from __future__ import annotations
 
 from collections import Counter
+from functools import lru_cache
 
 import numpy as np
 
+from dsp import rotor_models as rm
 from dsp.chain_fast import (KEYPHASOR_WORDS, chain_kernel, chain_state, chain_words,
                             keyphasor_kernel, mean_kernel, window_kernel)
 from dsp.keyphasor import KeyphasorState
 from dsp.orders import order_products
-from dsp.trace_exec import AUTO_CODEGEN_SAMPLES, FORMATS
+from dsp.trace_exec import AUTO_CODEGEN_SAMPLES, FORMATS, CompiledKernel, compile_step
 from dsp.window_stats import WindowState, window_inverse
 from firmware_model.accounting import KernelStats
 from firmware_model.program import ISR_CONTEXT, Firmware, WindowOut, ct_coefficients, lanes
@@ -68,6 +71,9 @@ class CompiledIsr:
         self.chain = chain_kernel(fw.cfg, fw.fmt)
         self.window = window_kernel(fw.fmt)
         self.mean = mean_kernel(fw.fmt)
+        self.coefficients = _coefficients_kernel(float(fw.cfg.cutoff), fw.fmt) \
+            if fw.fdi.model == "ct" else None
+        self.orders = _orders_kernel(fw.fmt) if fw.n_prod else None
         fw.ar.reset_counts()
         window_inverse(1, ar=fw.ar)
         self.once = Counter(fw.ar.counts)           # the window's count and 1/n, per sample
@@ -94,10 +100,11 @@ class CompiledIsr:
             if fw.fdi.model == "dt":
                 coef = [w for t in thetas for w in t]
             else:
-                coef = self._vector(cycles[start:], "coefficients", ct_coefficients, thetas,
-                                    omega_s=fw.cfg.cutoff, ar=fw.ar)
-            prods = self._vector(cycles[start:], "orders", order_products, x["y1"][start:],
-                                 x["y2"][start:], x["phi"][start:], ar=fw.ar) \
+                coef = self._stateless(cycles[start:], "coefficients", self.coefficients,
+                                       {f"t{i}.{j}": w for i, t in enumerate(thetas)
+                                        for j, w in enumerate(t)})
+            prods = self._stateless(cycles[start:], "orders", self.orders,
+                                    {k: x[k][start:] for k in ("y1", "y2", "phi")}) \
                 if fw.n_prod else []
             outs = self._windows(np.stack(coef, 1), np.stack(prods, 1) if fw.n_prod else None,
                                  lost[start:], start, cycles)
@@ -202,6 +209,13 @@ class CompiledIsr:
         self.fw.ar.events.update(res.events)
         return res.state
 
+    def _stateless(self, cycles, name, kernel, inputs: dict) -> list:
+        """An elementwise kernel's tape over the block: its output words, in order, and each
+        step charged its path's cycles."""
+        res = kernel.run(inputs, {}, engine=self.engine)
+        self._paths(cycles, name, kernel, res, Counter())
+        return [res.outputs[f"w{j}"] for j in range(len(res.outputs))]
+
     # ---- accounting ---------------------------------------------------------------------------
     def _vector(self, cycles, name, fn, *args, inline: bool = False, **kw):
         """One vectorized pass of kernel ``name`` over the block's samples, charged as
@@ -227,3 +241,24 @@ class CompiledIsr:
             stats.add(int(v), int(c))
         cycles += per
         fw.ar.events.update(res.events)
+
+
+@lru_cache(maxsize=32)
+def _coefficients_kernel(omega_s: float, fmt: str) -> CompiledKernel:
+    """program.ct_coefficients traced for ``fmt``: inputs t{probe}.{j} (theta words), outputs
+    w0..w4 (omega01, omega02, xi1, xi2, e)."""
+    def step(ar, s, x):
+        thetas = [[x[f"t{i}.{j}"] for j in range(rm.CT_DIM)] for i in (0, 1)]
+        return {}, {f"w{j}": w for j, w in
+                    enumerate(ct_coefficients(thetas, omega_s=omega_s, ar=ar))}
+    return compile_step(step, fmt, {}, {f"t{i}.{j}": "word" for i in (0, 1)
+                                       for j in range(rm.CT_DIM)})
+
+
+@lru_cache(maxsize=32)
+def _orders_kernel(fmt: str) -> CompiledKernel:
+    """dsp.orders.order_products traced for ``fmt``: inputs y1, y2, phi (words), outputs w0..w7."""
+    def step(ar, s, x):
+        return {}, {f"w{j}": w for j, w in
+                    enumerate(order_products(x["y1"], x["y2"], x["phi"], ar=ar))}
+    return compile_step(step, fmt, {}, {k: "word" for k in ("y1", "y2", "phi")})

@@ -53,8 +53,10 @@ def test_ct_recover_inverts_ct_theta_exactly(probe):
     ws = 2 * np.pi * 200
     theta = rm.ct_theta(probe=probe, omega0=W0, xi=XI, e=E, phi0=PHI0, omega_s=ws)
     ar = make_arith("float64")
-    r = rm.ct_recover([ar.encode(v) for v in theta], probe=probe, omega_s=ws, ar=ar)
-    np.testing.assert_allclose([r["omega0"], r["xi"], r["e"], r["phi0"]], [W0, XI, E, PHI0],
+    words = [ar.encode(v) for v in theta]
+    r = rm.ct_recover(words, probe=probe, omega_s=ws, ar=ar)
+    phi0 = rm.ct_phase(words, probe=probe, ar=ar)
+    np.testing.assert_allclose([r["omega0"], r["xi"], r["e"], phi0], [W0, XI, E, PHI0],
                                rtol=1e-13)
 
 
