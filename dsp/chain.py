@@ -9,6 +9,9 @@ Case 2 (DT, eqs. 45-47): no SVF; f1(k), f2(k) are computed and stored, the lagge
 y_i(k-1), y_i(k-2) (and f(k-1) with ``forcing_lags``, eq. 45 as printed) are a shift register in
 memory, one RLS per probe (d = 4, or 6 with the lags: dsp.rotor_models).
 
+Each step leaves both RLS's a-priori errors eps_i(k) (dsp.rls.rls_step: the word the RLS
+stored for its update) in ``st["eps"]``: the model residual of dsp.signal_stats.
+
 Schedule: each stage is a kernel with its own documented schedule (dsp.svf, dsp.rls,
 dsp.rotor_models); between stages values pass as words in memory (the SVF outputs ARE the SVF
 state words, so they cost no copy).  Everything here is in ``ar``; :func:`ct_reference` and
@@ -78,7 +81,8 @@ def ct_init(cfg: CtConfig, *, ar, batch: tuple = ()) -> dict:
     svf = {k: svf_init(co, ar=ar, batch=batch) for k in ("y1", "y2", "uc", "us")}
     rls = [rls_init(rm.CT_DIM, p0=cfg.p0, ar=ar, batch=batch, form=cfg.rls_form)
            for _ in range(2)]
-    return {"cfg": cfg, "coeffs": co, "svf": svf, "rls": rls}
+    zero = ar.encode(np.zeros(batch)) if batch else ar.encode(0.0)
+    return {"cfg": cfg, "coeffs": co, "svf": svf, "rls": rls, "eps": [zero, zero]}
 
 
 def ct_step(st: dict, x: dict, *, ar) -> dict:
@@ -91,10 +95,13 @@ def ct_step(st: dict, x: dict, *, ar) -> dict:
     out = {}
     for key, u in (("uc", u_c), ("us", u_s), ("y1", ar.load(x["y1"])), ("y2", ar.load(x["y2"]))):
         svf[key], out[key] = svf_step(svf[key], u, co, ar=ar)
+    eps = []
     for i, key in enumerate(("y1", "y2")):
         psi = [out[key][2], out[key][1], out["uc"][0], out["us"][0]]
-        st["rls"][i], _ = rls_step(st["rls"][i], psi, out[key][0], lam=cfg.lam, ar=ar,
+        st["rls"][i], e = rls_step(st["rls"][i], psi, out[key][0], lam=cfg.lam, ar=ar,
                                    trace_max=cfg.trace_max)
+        eps.append(e)
+    st["eps"] = eps
     return st
 
 
@@ -117,13 +124,13 @@ def dt_init(cfg: DtConfig, *, ar, batch: tuple = ()) -> dict:
     rls = [rls_init(rm.dt_dim(cfg.forcing_lags), p0=cfg.p0, ar=ar, batch=batch,
                     form=cfg.rls_form)
            for _ in range(2)]
-    return {"cfg": cfg, "lags": lags, "rls": rls}
+    return {"cfg": cfg, "lags": lags, "rls": rls, "eps": [zero, zero]}
 
 
 def dt_step(st: dict, x: dict, *, ar) -> dict:
     """One DT chain sample (eqs. 45-47) in ``ar``; ``st`` and ``x`` as for :func:`ct_step`."""
     _check_inputs(x)
-    cfg, lg = st["cfg"], st["lags"]
+    cfg, lg, eps = st["cfg"], st["lags"], []
     f1, f2 = rm.dt_forcing(ar.load(x["phi"]), ar.load(x["dphi"]), ar.load(x["ddphi"]),
                            forcing=cfg.forcing, omega_ref=cfg.omega_ref, ar=ar,
                            speed_unit=cfg.speed_unit)
@@ -131,9 +138,11 @@ def dt_step(st: dict, x: dict, *, ar) -> dict:
     for i, key in enumerate(("y1", "y2")):
         psi = [lg[key + "_1"], lg[key + "_2"], f1, lg["f1_1"], f2, lg["f2_1"]] \
             if cfg.forcing_lags else [lg[key + "_1"], lg[key + "_2"], f1, f2]
-        st["rls"][i], _ = rls_step(st["rls"][i], psi, x[key], lam=cfg.lam, ar=ar,
+        st["rls"][i], e = rls_step(st["rls"][i], psi, x[key], lam=cfg.lam, ar=ar,
                                    trace_max=cfg.trace_max)
+        eps.append(e)
         lg[key + "_2"], lg[key + "_1"] = lg[key + "_1"], x[key]
+    st["eps"] = eps
     if cfg.forcing_lags:
         lg["f1_1"], lg["f2_1"] = f1, f2
     return st

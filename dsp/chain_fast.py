@@ -58,7 +58,10 @@ def _spec(flat: dict) -> dict:
 
 
 def _theta(st: dict) -> dict:
-    return {f"theta{i}.{j}": w for i, r in enumerate(st["rls"]) for j, w in enumerate(r.theta)}
+    """The step's outputs: theta{i}.{j} and the a-priori errors eps{i} of both RLS."""
+    out = {f"theta{i}.{j}": w for i, r in enumerate(st["rls"]) for j, w in enumerate(r.theta)}
+    out.update({f"eps{i}": w for i, w in enumerate(st["eps"])})
+    return out
 
 
 def _ct_flat(st: dict) -> dict:
@@ -90,13 +93,13 @@ def _dt_from(s: dict, st0: dict) -> dict:
 # ---- compiled kernels ------------------------------------------------------------------------
 @lru_cache(maxsize=32)
 def ct_kernel(cfg: chain.CtConfig, fmt: str) -> CompiledKernel:
-    """The CT chain step (dsp.chain.ct_step) compiled for ``fmt``; outputs theta{i}.{j}."""
+    """The CT chain step (dsp.chain.ct_step) compiled for ``fmt``; outputs theta{i}.{j}, eps{i}."""
     return _chain_kernel(cfg, fmt, chain.ct_init, chain.ct_step, _ct_flat, _ct_from)
 
 
 @lru_cache(maxsize=32)
 def dt_kernel(cfg: chain.DtConfig, fmt: str) -> CompiledKernel:
-    """The DT chain step (dsp.chain.dt_step) compiled for ``fmt``; outputs theta{i}.{j}."""
+    """The DT chain step (dsp.chain.dt_step) compiled for ``fmt``; outputs theta{i}.{j}, eps{i}."""
     return _chain_kernel(cfg, fmt, chain.dt_init, chain.dt_step, _dt_flat, _dt_from)
 
 
@@ -176,7 +179,7 @@ def _account(ar: Arith, res: RunResult) -> None:
     ar.events.update(res.events)
 
 
-def _chain_run(rec, cfg, ar, engine, init, kernel, flat, dim):
+def _chain_run(rec, cfg, ar, engine, init, kernel, flat, dim, residuals):
     rec = chain._scaled(chain._check_record(rec), cfg.speed_unit)
     batch = rec["y1"].shape[1:]
     ck = kernel(cfg, ar.name)
@@ -186,21 +189,25 @@ def _chain_run(rec, cfg, ar, engine, init, kernel, flat, dim):
     st = chain_state({n: res.state[n] for n in flat(st0)}, st0)
     theta = np.stack([np.stack([ar.decode(res.outputs[f"theta{i}.{j}"]) for j in range(dim)], 1)
                       for i in range(2)], 1)
+    if residuals:
+        return st, theta, np.stack([ar.decode(res.outputs[f"eps{i}"]) for i in range(2)], 1)
     return st, theta
 
 
-def ct_run(rec: dict, cfg: chain.CtConfig, *, ar: Arith,
-           engine: str = "auto") -> tuple[dict, np.ndarray]:
+def ct_run(rec: dict, cfg: chain.CtConfig, *, ar: Arith, engine: str = "auto",
+           residuals: bool = False) -> tuple:
     """As dsp.chain.ct_run, compiled: (state, theta (K, 2, 4, *batch)); engine as
-    :meth:`CompiledKernel.run`."""
-    return _chain_run(rec, cfg, ar, engine, chain.ct_init, ct_kernel, _ct_flat, rm.CT_DIM)
+    :meth:`CompiledKernel.run`; ``residuals``: also the a-priori errors (K, 2, *batch)."""
+    return _chain_run(rec, cfg, ar, engine, chain.ct_init, ct_kernel, _ct_flat, rm.CT_DIM,
+                      residuals)
 
 
-def dt_run(rec: dict, cfg: chain.DtConfig, *, ar: Arith,
-           engine: str = "auto") -> tuple[dict, np.ndarray]:
-    """As dsp.chain.dt_run, compiled: (state, theta (K, 2, d, *batch))."""
+def dt_run(rec: dict, cfg: chain.DtConfig, *, ar: Arith, engine: str = "auto",
+           residuals: bool = False) -> tuple:
+    """As dsp.chain.dt_run, compiled: (state, theta (K, 2, d, *batch)) and, with
+    ``residuals``, the a-priori errors (K, 2, *batch)."""
     return _chain_run(rec, cfg, ar, engine, chain.dt_init, dt_kernel, _dt_flat,
-                      rm.dt_dim(cfg.forcing_lags))
+                      rm.dt_dim(cfg.forcing_lags), residuals)
 
 
 def keyphasor_run(pulse, delta, *, fs: float, ar: Arith, engine: str = "auto") -> dict:

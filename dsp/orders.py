@@ -1,4 +1,4 @@
-"""Order tracking: the probes' 1X and 2X components, synchronous with the shaft (keyphasor).
+"""Order tracking: the probes' 1X, 2X (and 3X) components, synchronous with the shaft (keyphasor).
 
 A probe signal's order-k component is y_k(t) = A_k cos(k phi(t) - alpha_k), phi the keyphasor
 angle (dsp.keyphasor).  Over a window of whole revolutions the means of the products
@@ -15,26 +15,41 @@ whole number of revolutions; the leakage of the other orders into the means is O
 T)) of their amplitude, the same on every window, which the network learns.
 
 Per sample (:func:`order_products`): sin(phi), cos(phi) (dsp.elementary routines), cos 2phi =
-c^2 - s^2, sin 2phi = 2 s c, and the eight products, stored -- the window keeps their running
-means (dsp.window_stats.mean_update).  At a window end (:func:`order_amplitudes`): the four
-amplitudes.  Schedule: registers phi, y1, y2, s, c, c2, s2 and one product; 3 LDF, 12 MPYF, 1 SUBF,
-8 STF, the sin and cos routines; window end per amplitude 2 LDF, 2 MPYF, 1 ADDF (mac), sqrt,
-1 MPYF, 1 STF.
+c^2 - s^2, sin 2phi = 2 s c, with 3X cos 3phi = c2 c - s2 s, sin 3phi = s2 c + c2 s (angle
+addition: no third sin/cos call), and the 4 per order products, stored -- the window keeps their
+running means (dsp.window_stats.mean_update).  At a window end (:func:`order_amplitudes`): one
+amplitude per order and probe.  Schedule: registers phi, y1, y2, s, c, c2, s2 (c3, s3) and one
+product; 3 LDF, 12 MPYF, 1 SUBF, 8 STF, the sin and cos routines (3X: 4 MPYF, 1 SUBF, 1 ADDF,
+4 MPYF, 4 STF more); window end per amplitude 2 LDF, 2 MPYF, 1 ADDF (mac), sqrt, 1 MPYF, 1 STF.
 """
 
 from __future__ import annotations
 
-__all__ = ["ORDERS", "PRODUCT_NAMES", "AMPLITUDE_NAMES", "order_products", "order_amplitudes"]
+__all__ = ["ORDERS", "ORDERS_3X", "PRODUCT_NAMES", "AMPLITUDE_NAMES", "product_names",
+           "amplitude_names", "order_products", "order_amplitudes"]
 
 ORDERS = (1, 2)
-PRODUCT_NAMES = tuple(f"y{i}{f}{k}" for k in ORDERS for i in (1, 2) for f in ("c", "s"))
-"""The per-sample products, in :func:`order_products`' order (y1 cos phi, y1 sin phi, ...)."""
-AMPLITUDE_NAMES = tuple(f"amp(y{i},{k}X)" for k in ORDERS for i in (1, 2))
-"""The window features, in :func:`order_amplitudes`' order."""
+"""The orders tracked by default (tables with ``orders``)."""
+ORDERS_3X = (1, 2, 3)
+"""The orders tracked with the signal features (tables with ``signal``)."""
 
 
-def order_products(y1, y2, phi, *, ar) -> list:
-    """The eight words y_i cos(k phi), y_i sin(k phi) (k = 1, 2; i = 1, 2) of one sample.
+def product_names(orders: tuple = ORDERS) -> tuple[str, ...]:
+    """The per-sample products, in :func:`order_products`' order (y1 cos phi, y1 sin phi, ...)."""
+    return tuple(f"y{i}{f}{k}" for k in orders for i in (1, 2) for f in ("c", "s"))
+
+
+def amplitude_names(orders: tuple = ORDERS) -> tuple[str, ...]:
+    """The window features, in :func:`order_amplitudes`' order."""
+    return tuple(f"amp(y{i},{k}X)" for k in orders for i in (1, 2))
+
+
+PRODUCT_NAMES = product_names(ORDERS)
+AMPLITUDE_NAMES = amplitude_names(ORDERS)
+
+
+def order_products(y1, y2, phi, *, ar, orders: tuple = ORDERS) -> list:
+    """The words y_i cos(k phi), y_i sin(k phi) (k in ``orders``, i = 1, 2) of one sample.
 
     Parameters
     ----------
@@ -44,21 +59,28 @@ def order_products(y1, y2, phi, *, ar) -> list:
         The keyphasor angle, reduced modulo 2 pi (as the keyphasor stored it).
     ar : Arith
         The number format.
+    orders : tuple
+        :data:`ORDERS` (1X, 2X) or :data:`ORDERS_3X` (1X, 2X, 3X).
     """
+    if orders not in (ORDERS, ORDERS_3X):
+        raise ValueError(f"orders must be {ORDERS} or {ORDERS_3X}, got {orders!r}")
     phi = ar.load(phi)
     s, c = ar.sin(phi), ar.cos(phi)
     c2 = ar.sub(ar.mul(c, c), ar.mul(s, s))
     s2 = ar.mul(ar.const(2.0), ar.mul(s, c))
+    basis = [(c, s), (c2, s2)]
+    if orders == ORDERS_3X:
+        basis.append((ar.sub(ar.mul(c2, c), ar.mul(s2, s)), ar.mac(ar.mul(s2, c), c2, s)))
     y = (ar.load(y1), ar.load(y2))
-    return [ar.store(ar.mul(yi, f)) for ck, sk in ((c, s), (c2, s2)) for yi in y
-            for f in (ck, sk)]
+    return [ar.store(ar.mul(yi, f)) for ck, sk in basis for yi in y for f in (ck, sk)]
 
 
 def order_amplitudes(means: list, *, ar) -> list:
-    """The four amplitude words 2 sqrt(Mc^2 + Ms^2) from the eight product means (words, in
-    :data:`PRODUCT_NAMES` order)."""
-    if len(means) != len(PRODUCT_NAMES):
-        raise ValueError(f"expected {len(PRODUCT_NAMES)} product means, got {len(means)}")
+    """The amplitude words 2 sqrt(Mc^2 + Ms^2) from the product means (words, in
+    :func:`product_names` order: 8 for 1X / 2X, 12 with 3X)."""
+    if len(means) not in (len(PRODUCT_NAMES), len(product_names(ORDERS_3X))):
+        raise ValueError(f"expected {len(PRODUCT_NAMES)} or {len(product_names(ORDERS_3X))} "
+                         f"product means, got {len(means)}")
     out = []
     for mc, ms in zip(means[0::2], means[1::2]):
         a, b = ar.load(mc), ar.load(ms)

@@ -32,11 +32,11 @@ from dsp import rotor_models as rm
 from dsp.chain_fast import (KEYPHASOR_WORDS, chain_kernel, chain_state, chain_words,
                             keyphasor_kernel, mean_kernel, window_kernel)
 from dsp.keyphasor import KeyphasorState
-from dsp.orders import order_products
 from dsp.trace_exec import AUTO_CODEGEN_SAMPLES, FORMATS, CompiledKernel, compile_step
 from dsp.window_stats import WindowState, window_inverse
 from firmware_model.accounting import KernelStats
-from firmware_model.program import ISR_CONTEXT, Firmware, WindowOut, ct_coefficients, lanes
+from firmware_model.program import (ISR_CONTEXT, Firmware, WindowOut, ct_coefficients, lanes,
+                                    window_products)
 
 __all__ = ["CompiledIsr", "compiled_formats"]
 
@@ -73,7 +73,8 @@ class CompiledIsr:
         self.mean = mean_kernel(fw.fmt)
         self.coefficients = _coefficients_kernel(float(fw.cfg.cutoff), fw.fmt) \
             if fw.fdi.model == "ct" else None
-        self.orders = _orders_kernel(fw.fmt) if fw.n_prod else None
+        self.orders = _orders_kernel(fw.fmt, fw.orders, bool(fw.fdi.signal)) \
+            if fw.n_prod else None
         fw.ar.reset_counts()
         window_inverse(1, ar=fw.ar)
         self.once = Counter(fw.ar.counts)           # the window's count and 1/n, per sample
@@ -92,7 +93,7 @@ class CompiledIsr:
         x = self._vector(cycles, "acquire", fw._acquire_words, y1, y2, timing, inline=True)
         words, lost = self._keyphasor(pulse, x.pop("delta"), cycles)
         x.update(words)
-        theta = self._chain(x, cycles)
+        theta, eps = self._chain(x, cycles)
         start = min(max(fw.settle - fw.k, 0), n)
         outs = []
         if start < n:
@@ -103,8 +104,12 @@ class CompiledIsr:
                 coef = self._stateless(cycles[start:], "coefficients", self.coefficients,
                                        {f"t{i}.{j}": w for i, t in enumerate(thetas)
                                         for j, w in enumerate(t)})
-            prods = self._stateless(cycles[start:], "orders", self.orders,
-                                    {k: x[k][start:] for k in ("y1", "y2", "phi")}) \
+            if fw.fdi.signal:
+                coef = list(coef) + [x["y1"][start:], x["y2"][start:]]
+            inputs = {k: x[k][start:] for k in ("y1", "y2", "phi")}
+            inputs.update({f"eps{i}": e[start:] for i, e in enumerate(eps)} if fw.fdi.signal
+                          else {})
+            prods = self._stateless(cycles[start:], "orders", self.orders, inputs) \
                 if fw.n_prod else []
             outs = self._windows(np.stack(coef, 1), np.stack(prods, 1) if fw.n_prod else None,
                                  lost[start:], start, cycles)
@@ -130,8 +135,9 @@ class CompiledIsr:
                              chain_words(fw.chain), engine=self.engine)
         fw.chain = chain_state(res.state, fw.chain)
         self._paths(cycles, "chain", self.chain, res, Counter())
-        return [[res.outputs[f"theta{i}.{j}"] for j in range(len(r.theta))]
-                for i, r in enumerate(fw.chain["rls"])]
+        return ([[res.outputs[f"theta{i}.{j}"] for j in range(len(r.theta))]
+                 for i, r in enumerate(fw.chain["rls"])],
+                [res.outputs[f"eps{i}"] for i in range(len(fw.chain["rls"]))])
 
     def _windows(self, coef, prods, lost, start, cycles) -> list[tuple[int, WindowOut]]:
         """Coefficient words (K', C, B), order-product words (K', P, B) and keyphasor-lost
@@ -256,9 +262,13 @@ def _coefficients_kernel(omega_s: float, fmt: str) -> CompiledKernel:
 
 
 @lru_cache(maxsize=32)
-def _orders_kernel(fmt: str) -> CompiledKernel:
-    """dsp.orders.order_products traced for ``fmt``: inputs y1, y2, phi (words), outputs w0..w7."""
+def _orders_kernel(fmt: str, orders: tuple, signal: bool) -> CompiledKernel:
+    """program.window_products traced for ``fmt``: inputs y1, y2, phi (and eps0, eps1 with
+    ``signal``) (words), outputs w0.. (the mean-only lanes' words)."""
+    names = ("y1", "y2", "phi") + (("eps0", "eps1") if signal else ())
+
     def step(ar, s, x):
-        return {}, {f"w{j}": w for j, w in
-                    enumerate(order_products(x["y1"], x["y2"], x["phi"], ar=ar))}
-    return compile_step(step, fmt, {}, {k: "word" for k in ("y1", "y2", "phi")})
+        eps = [x["eps0"], x["eps1"]] if signal else None
+        return {}, {f"w{j}": w for j, w in enumerate(window_products(
+            x["y1"], x["y2"], x["phi"], eps, ar=ar, orders=orders, signal=signal))}
+    return compile_step(step, fmt, {}, {k: "word" for k in names})

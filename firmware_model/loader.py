@@ -212,11 +212,11 @@ def _config(h: Header) -> FdiConfig:
             raise TableConfigError(name, f"code {code}, expected 0..{len(names) - 1} "
                                    f"({', '.join(names)})")
         codes[name] = names[code]
-    for flag in ("forcing_lags", "orders"):
+    for flag in ("forcing_lags", "orders", "signal"):
         if getattr(h, flag) not in (0, 1):
             raise TableConfigError(flag, f"code {getattr(h, flag)}, expected 0 or 1")
     return FdiConfig(**codes, forcing_lags=bool(h.forcing_lags), orders=bool(h.orders),
-                     n_features=h.n_features,
+                     signal=bool(h.signal), n_features=h.n_features,
                      window=h.window, fs=h.fs, svf_order=h.svf_order, svf_cutoff=h.svf_cutoff,
                      lam=h.lam, p0=h.p0, trace_max=h.trace_max, omega_ref=h.omega_ref,
                      speed_unit=h.speed_unit, alarm_latch=h.alarm_latch)

@@ -49,11 +49,12 @@ from dataclasses import dataclass, field
 
 from dsp import elementary
 from dsp import rotor_models as rm
-from dsp.orders import PRODUCT_NAMES
+from dsp.orders import ORDERS_3X
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.cycles import cycles_of
 from firmware_model.hostlink import record_words
-from firmware_model.tables import FdiConfig, n_coefficients
+from firmware_model.program import n_products
+from firmware_model.tables import FdiConfig, n_window_lanes, tracked_orders
 
 __all__ = ["Bound", "KERNELS", "words", "matvec", "recip", "rsqrt", "sqrt", "exp", "sincos",
            "kernel_bounds", "table_bounds"]
@@ -313,19 +314,35 @@ def _window(c: int, p: int) -> Bound:
                  "alu ADDI FLOAT) + (2C+P) RND + recip")
 
 
-def _orders() -> Bound:
+def _orders(orders: tuple, signal: bool) -> Bound:
     # sin and cos of phi (one shared reduction); c2 = c^2 - s^2 (2 MPYF, 1 SUBF), s2 = 2 s c
-    # (2 MPYF); 8 products (8 MPYF) and their stores.
-    return Bound("orders", words(mpy=12, add=1, store=8) + sincos(),
-                 "words(mpy 12, add 1, store 8) + sin/cos")
+    # (2 MPYF); 8 products (8 MPYF) and their stores.  3X: c3 = c2 c - s2 s, s3 = s2 c + c2 s
+    # (4 MPYF, 2 ADDF/SUBF) and 4 products.  Signal: eps^2, eps^4 of both probes (4 MPYF, 4
+    # stores).
+    mpy, add, store = 12, 1, 8
+    if orders == ORDERS_3X:
+        mpy, add, store = mpy + 8, add + 2, store + 4
+    if signal:
+        mpy, store = mpy + 4, store + 4
+    return Bound("orders", words(mpy=mpy, add=add, store=store) + sincos(),
+                 f"words(mpy {mpy}, add {add}, store {store}) + sin/cos")
 
 
-def _amplitudes(p: int) -> Bound:
-    # Per amplitude (P / 2): Mc^2 + Ms^2 (2 MPYF, 1 ADDF), sqrt, x 2 (1 MPYF), store; then the
-    # P means cleared (P stores).
-    a = p // 2
+def _amplitudes(p: int, signal: bool) -> Bound:
+    # Per amplitude (A = the order products / 2): Mc^2 + Ms^2 (2 MPYF, 1 ADDF), sqrt, x 2
+    # (1 MPYF), store; then the P means cleared (P stores).  Signal, per probe: nonsync =
+    # sqrt(max(0, std^2 (N-1)/N - sum A^2/2)) (2 + 2 A/2 MPYF, A/2 ADDF, CMPF, LDFcond, sqrt,
+    # store); rms = sqrt(m2) (sqrt, store); kurt = m4 / m2^2 guarded (2 MPYF, CMPF, 2 LDFcond,
+    # recip, store).
+    a = (p - (4 if signal else 0)) // 2
     mix = words(mpy=3 * a, add=a, store=a + p) + Counter({m: n * a for m, n in sqrt().items()})
-    return Bound("amplitudes", mix, f"P={p}: words(mpy 3P/2, add P/2, store 3P/2) + P/2 sqrt")
+    formula = f"A={a}, P={p}: words(mpy 3A, add A, store A+P) + A sqrt"
+    if signal:
+        mix += words(mpy=2 * (2 + a) + 4, add=a, store=6, single={"CMPF": 4, "LDFcond": 6})
+        mix += Counter({m: 4 * n for m, n in sqrt().items()}) + recip() + recip()
+        formula += (" + words(mpy 2(2+A)+4, add A, store 6) + 4 CMPF + 6 LDFcond + 4 sqrt + "
+                    "2 recip")
+    return Bound("amplitudes", mix, formula)
 
 
 def _window_finish(c: int) -> Bound:
@@ -407,13 +424,14 @@ def kernel_bounds(cfg: FdiConfig, network: SonfinNetwork | None = None, *,
     frontend : {'hardware', 'ideal'}
         The ideal front end has no ADC read.
     """
-    c = n_coefficients(cfg)                       # the window's lanes
+    c = n_window_lanes(cfg)                       # the window's lanes
     out = [_isr()] + ([_adc()] if frontend == "hardware" else [])
     out += [_acquire(), _keyphasor(cfg), _chain(cfg)]
     out += [_coefficients()] if cfg.model == "ct" else []
-    p = len(PRODUCT_NAMES) if cfg.orders else 0   # mean-only lanes: the order products
-    out += [_orders()] if p else []
-    out += [_window(c, p), _window_finish(c)] + ([_amplitudes(p)] if p else [])
+    orders = tracked_orders(cfg)
+    p = n_products(orders, cfg.signal)            # mean-only lanes: the order products ...
+    out += [_orders(orders, cfg.signal)] if p else []
+    out += [_window(c, p), _window_finish(c)] + ([_amplitudes(p, cfg.signal)] if p else [])
     if network is not None:
         out += [_sonfin(network), _decision(), _hostlink(network)]
     out.append(_photo_isr())

@@ -13,12 +13,15 @@ firmware's number format, for a batch of streams at once:
     chain               SVF + regressors + RLS x 2 (dsp.chain: case 1 CT or case 2 DT)
     -- from the end of the settling time on: --
     coefficients        omega01, omega02, xi1, xi2, e (dsp.rotor_models.ct_recover) -- CT only
-    orders              y_i cos(k phi), y_i sin(k phi), k = 1, 2 (dsp.orders) -- with ``orders``
-    window              1/n once; Welford mean/std of every coefficient, the mean of every
-                        order product (dsp.window_stats)
+    orders              y_i cos(k phi), y_i sin(k phi), k = 1, 2 (dsp.orders) -- with ``orders``;
+                        k = 1, 2, 3 and the residual powers eps_i^2, eps_i^4 (dsp.signal_stats)
+                        -- with ``signal``
+    window              1/n once; Welford mean/std of every coefficient (and, with ``signal``,
+                        of y1, y2), the mean of every order product (dsp.window_stats)
     -- at a window end: --
     window_finish       mean, std -> the 2C window features
-    amplitudes          the four 1X / 2X amplitudes from the product means -- with ``orders``
+    amplitudes          the 1X / 2X (3X) amplitudes from the product means -- with ``orders``;
+                        the non-synchronous RMS, residual RMS and kurtosis -- with ``signal``
     sonfin              DI-selected features -> scaling -> SONFIN recall (dsp.sonfin)
     decision            alarm: latched after ``alarm_latch`` consecutive fault windows
     hostlink            the record to the FIFO (IOSTRB)                        (inline)
@@ -40,7 +43,8 @@ from dsp.arith import make_arith
 from dsp.chain import CtConfig, DtConfig, ct_init, ct_step, dt_init, dt_step
 from dsp.keyphasor import keyphasor_init, keyphasor_step
 from dsp.sonfin import quantize_network, sonfin_recall
-from dsp.orders import AMPLITUDE_NAMES, PRODUCT_NAMES, order_amplitudes, order_products
+from dsp.orders import amplitude_names, order_amplitudes, order_products, product_names
+from dsp.signal_stats import RESIDUAL_PRODUCTS, SIGNAL_NAMES, residual_powers, signal_window
 from dsp.window_stats import (mean_update, welford_update, window_advance, window_finish,
                               window_init)
 from firmware_model.adc import AdcConfig, scale_codes
@@ -48,9 +52,11 @@ from firmware_model.errors import TableError
 from firmware_model.hostlink import record_words
 from firmware_model.loader import NetworkTables, load_tables
 from firmware_model.memmap import ArraySpec
-from firmware_model.tables import SECTIONS, VALUE, FdiConfig, n_coefficients, words_per_value
+from firmware_model.tables import (SECTIONS, VALUE, FdiConfig, n_coefficients, n_window_lanes,
+                                   tracked_orders, words_per_value)
 
 __all__ = ["BootStatus", "WindowOut", "Firmware", "boot", "chain_config", "ct_coefficients",
+           "window_products", "n_products", "window_signals",
            "ISR_CONTEXT", "PHOTO_ISR", "STACK_WORDS", "HOMES", "lanes"]
 
 ISR_CONTEXT = Counter({"TRAP": 1, "PUSH": 24, "PUSHF": 8, "POP": 24, "POPF": 8, "RETI": 1})
@@ -121,6 +127,34 @@ def ct_coefficients(thetas: list, *, omega_s: float, ar) -> list:
     return [p1["omega0"], p2["omega0"], p1["xi"], p2["xi"], e]
 
 
+def n_products(orders: tuple, signal: bool) -> int:
+    """Mean-only lanes of the window: the order products of ``orders``, then with ``signal``
+    the residual powers."""
+    return len(product_names(orders)) + (len(RESIDUAL_PRODUCTS) if signal else 0) \
+        if orders else 0
+
+
+def window_products(y1, y2, phi, eps, *, ar, orders: tuple, signal: bool) -> list:
+    """The words of one sample that the window averages (mean-only lanes): the order products
+    of ``orders`` (dsp.orders), then with ``signal`` the residual powers of both probes' RLS
+    a-priori errors ``eps`` (dsp.signal_stats)."""
+    words = order_products(y1, y2, phi, ar=ar, orders=orders)
+    return words + residual_powers(*eps, ar=ar) if signal else words
+
+
+def window_signals(prod_means, y_stds, *, ar, orders: tuple, signal: bool,
+                   n_window: int) -> list:
+    """The window-end features of the product means: the order amplitudes (dsp.orders), then
+    with ``signal`` the non-synchronous RMS, residual RMS and kurtosis (dsp.signal_stats) from
+    the amplitudes, the window's std of y1, y2 (``y_stds``) and the residual powers' means."""
+    n = len(product_names(orders))
+    amps = order_amplitudes(list(prod_means[:n]), ar=ar)
+    if not signal:
+        return amps
+    return amps + signal_window(list(y_stds), amps, list(prod_means[n:]), ar=ar,
+                                n_window=n_window)
+
+
 @dataclass(frozen=True)
 class WindowOut:
     """One window end over the batch: features (B, 2C), scores (B, O), decision (B,), the
@@ -166,9 +200,11 @@ class Firmware:
         self.kp = keyphasor_init(ar=ar, batch=shape)
         init = ct_init if fdi.model == "ct" else dt_init
         self.chain = init(self.cfg, ar=ar, batch=shape)
-        self.n_coef = n_coefficients(fdi)
+        self.n_model = n_coefficients(fdi)                  # the model's coefficients
+        self.n_coef = n_window_lanes(fdi)                    # ... and y1, y2 with ``signal``
         self.win = window_init(n_window=fdi.window, ar=ar, batch=(self.n_coef, batch))
-        self.n_prod = len(PRODUCT_NAMES) if fdi.orders else 0
+        self.orders = tracked_orders(fdi)
+        self.n_prod = n_products(self.orders, fdi.signal)
         self.prod_mean = ar.encode(np.zeros((self.n_prod, batch)))   # order products' means
         self.net = None if tables is None else quantize_network(
             ar, tables.network, offset=tables.scaling.offset, scale=tables.scaling.scale)
@@ -184,14 +220,17 @@ class Firmware:
     def arrays(self) -> list[ArraySpec]:
         """Every array the firmware keeps, sized in target words (one stream's worth)."""
         v, c, once = words_per_value(self.fmt), self.n_coef, 1.0 / self.fdi.window
+        m = self.n_model
         ct = self.fdi.model == "ct"
         out = [ArraySpec("stack", STACK_WORDS, 1.0), ArraySpec("io", 5 + 3 * v, 1.0),
                ArraySpec("keyphasor", 9 * v, 1.0),
                ArraySpec("chain", _chain_values(self.chain) * v, 1.0),
-               ArraySpec("coefficients", (c if ct else 0) * v, 1.0),
+               ArraySpec("coefficients", (m if ct else 0) * v, 1.0),
                ArraySpec("window", 4 * c * v + 1, 1.0), ArraySpec("alarm", 3, once)]
-        if self.n_prod:                 # products, their means, the amplitudes
-            out.append(ArraySpec("orders", (2 * self.n_prod + len(AMPLITUDE_NAMES)) * v, 1.0))
+        if self.n_prod:                 # products, their means, the window-end features
+            ends = len(amplitude_names(self.orders)) + (len(SIGNAL_NAMES) if self.fdi.signal
+                                                        else 0)
+            out.append(ArraySpec("orders", (2 * self.n_prod + ends) * v, 1.0))
         if self.tables is not None:
             tables, scratch = _sonfin_words(self.tables, self.fmt)
             out += [ArraySpec("sonfin_tables", tables, once),
@@ -222,9 +261,10 @@ class Firmware:
         out = None
         if self.k >= self.settle:
             self.win_lost |= self.lost
-            coef = self._coefficients()
-            prods = self._kernel("orders", order_products, x["y1"], x["y2"], x["phi"],
-                                 ar=self.ar) if self.n_prod else []
+            coef = self._coefficients() + ([x["y1"], x["y2"]] if self.fdi.signal else [])
+            prods = self._kernel("orders", window_products, x["y1"], x["y2"], x["phi"],
+                                 self.chain["eps"], ar=self.ar, orders=self.orders,
+                                 signal=self.fdi.signal) if self.n_prod else []
             self._window_step(np.stack(coef), prods)
             if self.win.n == self.win.n_window:
                 out = self._window_end()
@@ -332,7 +372,8 @@ class Firmware:
                                    scale=self.n_coef, calls=calls)
         words = [w for c in range(self.n_coef) for w in (means[c], stds[c])]
         if self.n_prod:
-            words += self._kernel("amplitudes", self._amplitudes, prod_means, calls=calls)
+            words += self._kernel("amplitudes", self._amplitudes, prod_means,
+                                  stds[self.n_model:], calls=calls)
         feats = np.stack([np.asarray(ar.decode(w), dtype=np.float64) for w in words], axis=-1)
         if self.net is None:
             return feats, None, None
@@ -345,10 +386,12 @@ class Firmware:
                      inline=True, calls=calls)
         return feats, scores, decision
 
-    def _amplitudes(self, prod_means) -> list:
-        """The four order amplitudes, and the product means cleared for the next window."""
+    def _amplitudes(self, prod_means, y_stds) -> list:
+        """The window-end features of the product means (:func:`window_signals`), and the
+        means cleared for the next window."""
         ar = self.ar
-        amps = order_amplitudes(list(prod_means), ar=ar)
+        amps = window_signals(prod_means, y_stds, ar=ar, orders=self.orders,
+                              signal=self.fdi.signal, n_window=self.fdi.window)
         zero = ar.const(0.0)
         for _ in range(self.n_prod):
             ar.store(zero)

@@ -28,7 +28,8 @@ import numpy as np
 
 from dsp import rotor_models as rm
 from dsp.fixed import QFormat
-from dsp.orders import AMPLITUDE_NAMES
+from dsp.orders import ORDERS, ORDERS_3X, amplitude_names
+from dsp.signal_stats import SIGNAL_NAMES
 from dsp.rls import FORMS as RLS_FORMS
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.errors import (TableConfigError, TableFormatError, TableLimitError,
@@ -40,14 +41,16 @@ __all__ = [
     "MAX_SVF_ORDER", "MAX_ALARM_LATCH", "LAM_MIN", "FORMAT_KINDS", "MODELS", "FORCINGS",
     "SVF_METHODS", "RLS_FORMS",
     "VALUE", "INT", "BITS", "STRINGS", "SECTIONS", "Section", "HEADER_FIELDS", "Header",
-    "FdiConfig", "FeatureSelection", "InputScaling", "format_fields",
+    "FdiConfig", "FeatureSelection", "InputScaling", "format_fields", "n_coefficients",
+    "n_window_lanes", "tracked_orders", "n_window_features",
     "format_name", "words_per_value", "values_to_words", "words_to_values", "fixed_words",
     "pack_strings", "unpack_strings", "pack_bits", "unpack_bits", "reciprocal_words",
     "section_items", "build_image", "read_directory", "crc_of", "seal", "patch_header",
 ]
 
 MAGIC = b"RFDI"
-VERSION = 3              # 2: rls_form (was reserved0), forcing_lags; 3: orders (was reserved1)
+VERSION = 4              # 2: rls_form (was reserved0), forcing_lags; 3: orders (was reserved1);
+                         # 4: signal (the low byte of reserved2)
 HEADER_BYTES = 104
 DIR_ENTRY_BYTES = 16
 CRC_OFFSET = 12          # the u32 CRC field; the CRC is computed with these 4 bytes zeroed
@@ -93,7 +96,7 @@ HEADER_FIELDS = (
     ("svf_order", "B"), ("n_features", "H"), ("n_inputs", "H"), ("n_mf", "H"),
     ("n_rules", "H"), ("n_outputs", "H"), ("has_lt", "B"), ("rls_form", "B"),
     ("n_sections", "H"), ("alarm_latch", "H"), ("window", "I"), ("forcing_lags", "B"),
-    ("orders", "B"), ("reserved2", "H"),
+    ("orders", "B"), ("signal", "B"), ("reserved2", "B"),
     ("fs", "d"), ("svf_cutoff", "d"), ("lam", "d"), ("p0", "d"), ("trace_max", "d"),
     ("omega_ref", "d"), ("speed_unit", "d"))
 """(name, struct code) of every header field, in byte order, little-endian, no padding."""
@@ -128,7 +131,10 @@ class FdiConfig:
     (dsp.rls.FORMS: 'conventional' P, or Bierman's 'ud' factors); ``forcing_lags`` (DT only)
     adds eq. (45)'s f(k-1) regressors (d = 6 per probe instead of 4, dsp.rotor_models);
     ``orders`` adds the four order-tracked 1X / 2X amplitudes (dsp.orders) after the
-    coefficients' mean/std features.
+    coefficients' mean/std features; ``signal`` (needs ``orders``) adds the signal features:
+    the probes' DC position and spread (mean, std of y1, y2 as two more window lanes), the 3X
+    amplitudes, and per probe the non-synchronous RMS and the model residual's RMS and
+    kurtosis (dsp.signal_stats).
     """
 
     model: str
@@ -148,6 +154,7 @@ class FdiConfig:
     rls_form: str = "conventional"
     forcing_lags: bool = False
     orders: bool = False
+    signal: bool = False
 
     def __post_init__(self) -> None:
         _check_choices(self)
@@ -395,7 +402,8 @@ def _header_for(number_format: str, config: FdiConfig, network: SonfinNetwork) -
         MODELS.index(c.model), FORCINGS.index(c.forcing), SVF_METHODS.index(c.svf_method),
         c.svf_order, c.n_features, network.n_inputs, len(network.mf_centre), network.n_rules,
         network.n_outputs, int(network.lt is not None), RLS_FORMS.index(c.rls_form),
-        len(SECTIONS), c.alarm_latch, c.window, int(c.forcing_lags), int(c.orders), 0,
+        len(SECTIONS), c.alarm_latch, c.window, int(c.forcing_lags), int(c.orders),
+        int(c.signal), 0,
         c.fs, c.svf_cutoff, c.lam, c.p0, c.trace_max, c.omega_ref, c.speed_unit)
 
 
@@ -422,9 +430,12 @@ def _check_choices(c: FdiConfig) -> None:
     if (c.forcing == "none") != (c.model == "ct"):
         raise TableConfigError("forcing", f"{c.forcing!r} does not go with model {c.model!r} "
                                "(ct: 'none'; dt: 'literal' or 'unbalance')")
-    for flag in ("forcing_lags", "orders"):
+    for flag in ("forcing_lags", "orders", "signal"):
         if not isinstance(getattr(c, flag), (bool, np.bool_)):
             raise TableConfigError(flag, f"{getattr(c, flag)!r}, expected True or False")
+    if c.signal and not c.orders:
+        raise TableConfigError("signal", "the signal features need the order amplitudes "
+                               "(orders True): the non-synchronous RMS removes them")
     if c.forcing_lags and c.model == "ct":
         raise TableConfigError("forcing_lags", "the forcing lags are a DT (eq. 45) option; "
                                "model 'ct' has none")
@@ -465,7 +476,21 @@ def n_coefficients(fdi: FdiConfig) -> int:
     return CT_COEFFICIENTS if fdi.model == "ct" else 2 * rm.dt_dim(fdi.forcing_lags)
 
 
+def n_window_lanes(fdi: FdiConfig) -> int:
+    """Mean/std (Welford) lanes of the window: the coefficients, then y1 and y2 with
+    ``signal``."""
+    return n_coefficients(fdi) + (2 if fdi.signal else 0)
+
+
+def tracked_orders(fdi: FdiConfig) -> tuple:
+    """The orders of dsp.orders the configuration tracks: () without ``orders``, 1X / 2X, or
+    1X / 2X / 3X with ``signal``."""
+    return ORDERS_3X if fdi.signal else ORDERS if fdi.orders else ()
+
+
 def n_window_features(fdi: FdiConfig) -> int:
     """Window features the firmware's pipeline gives for the configuration: mean and std of
-    each coefficient, then the order amplitudes when ``orders`` (10 / 14 CT, 16 / 20 DT)."""
-    return 2 * n_coefficients(fdi) + (len(AMPLITUDE_NAMES) if fdi.orders else 0)
+    each window lane, then the order amplitudes when ``orders``, then with ``signal`` the six
+    dsp.signal_stats features (10 / 14 / 26 CT, 16 / 20 / 32 DT)."""
+    return (2 * n_window_lanes(fdi) + len(amplitude_names(tracked_orders(fdi)))
+            + (len(SIGNAL_NAMES) if fdi.signal else 0))

@@ -132,7 +132,8 @@ def _text(path: Path, r: dict) -> str:
         f"  RLS            form {c['rls_form']}, lambda {c['lam']:.9g}, P(0) {c['p0']:.6g}, "
         f"trace bound {c['trace_max'] or 'none'}, omega_ref {c['omega_ref']:.6g} rad/s, "
         f"speed unit {c['speed_unit']:.6g} rad/s",
-        f"  order tracking {'1X and 2X amplitudes of both probes' if c['orders'] else 'off'}",
+        f"  order tracking {('1X, 2X and 3X' if c.get('signal') else '1X and 2X') + ' amplitudes of both probes' if c['orders'] else 'off'}",
+        f"  signal         {'probe DC and spread, non-synchronous RMS, residual RMS and kurtosis' if c.get('signal') else 'off'}",
         f"  counts         {n['features']} features, {n['inputs']} inputs, "
         f"{n['membership_functions']} membership functions, {n['rules']} rules, "
         f"{n['outputs']} outputs, linear transform {'yes' if n['linear_transform'] else 'no'}",

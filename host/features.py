@@ -13,7 +13,10 @@ Per-sample coefficients (paper Table I / section I):
                (b1, b2 of f1(k), f2(k)), or with ``forcing_lags`` eq. (45) as printed, a1, a2,
                b1..b4 (b1, b2 of f1(k), f1(k-1); b3, b4 of f2(k), f2(k-1)); docs/errata.md
 Features are the mean and standard deviation of each coefficient over consecutive windows of N
-samples, after a settling time that lets the keyphasor and the RLS converge.
+samples, after a settling time that lets the keyphasor and the RLS converge; with ``orders``
+the order amplitudes follow, and with ``signal`` (the default) the probes' DC position and
+spread (mean, std of y1, y2), the 3X amplitudes, the non-synchronous RMS and the model
+residual's RMS and kurtosis (dsp.signal_stats) -- all by the firmware's own routines.
 """
 
 from __future__ import annotations
@@ -26,10 +29,11 @@ import numpy as np
 from dsp import rotor_models as rm
 from dsp.arith import Arith, make_arith
 from dsp.chain_fast import ct_run, dt_run, keyphasor_run
-from dsp.orders import AMPLITUDE_NAMES, order_amplitudes, order_products
+from dsp.orders import ORDERS, ORDERS_3X, amplitude_names
+from dsp.signal_stats import SIGNAL_NAMES
 from dsp.window_stats import window_run
-from firmware_model.program import chain_config, ct_coefficients
-from firmware_model.tables import FdiConfig, n_coefficients
+from firmware_model.program import chain_config, ct_coefficients, window_products, window_signals
+from firmware_model.tables import FdiConfig, n_coefficients, n_window_lanes, tracked_orders
 from host.recording import Recording, pulse_rows
 
 __all__ = ["default_config", "SETTLE_S", "FeatureSet", "coefficient_names", "feature_names",
@@ -51,14 +55,18 @@ def default_config(model: str = "ct", **settings) -> FdiConfig:
     is informative.  window 200 samples: the paper's recall sets (12 s in 10 sets, less the
     settling time).  rls_form 'ud': Bierman's factorised RLS, which c3x computes as float64
     does (docs/results.md).  DT without eq. (45)'s forcing lags (``forcing_lags`` False): the
-    model identifiable at constant speed (docs/errata.md).  ``orders`` True: the four
-    order-tracked 1X / 2X amplitudes join the paper's features (dsp.orders; the paper's
-    coefficients alone cannot tell imbalance at constant speed, docs/results.md).
+    model identifiable at constant speed (docs/errata.md).  ``orders`` True: the
+    order-tracked amplitudes join the paper's features (dsp.orders; the paper's coefficients
+    alone cannot tell imbalance at constant speed, docs/results.md).  ``signal`` (default: as
+    ``orders``): the probes' DC and spread, 3X, non-synchronous RMS, residual RMS and kurtosis
+    (dsp.signal_stats: what a broadband fault such as a bearing defect changes).
     """
     lags, orders = settings.get("forcing_lags", False), settings.get("orders", True)
-    base = dict(model=model, n_features=len(feature_names(model, lags, orders)), window=200,
-                forcing="none" if model == "ct" else "unbalance",
-                svf_cutoff=2 * math.pi * 30.0, lam=0.995, p0=1e3, rls_form="ud", orders=True)
+    signal = settings.get("signal", orders)
+    base = dict(model=model, n_features=len(feature_names(model, lags, orders, signal)),
+                window=200, forcing="none" if model == "ct" else "unbalance",
+                svf_cutoff=2 * math.pi * 30.0, lam=0.995, p0=1e3, rls_form="ud", orders=orders,
+                signal=signal)
     return FdiConfig(**{**base, **settings})
 
 
@@ -80,11 +88,15 @@ def coefficient_names(model: str, forcing_lags: bool = False) -> tuple[str, ...]
     return _DT_LAG_NAMES if forcing_lags else _DT_NAMES
 
 
-def feature_names(model: str, forcing_lags: bool = False, orders: bool = False) -> tuple[str, ...]:
-    """Names of the window features: mean and std of each coefficient, then (``orders``) the
-    order amplitudes."""
-    return tuple(f"{s}({c})" for c in coefficient_names(model, forcing_lags)
-                 for s in ("mean", "std")) + (AMPLITUDE_NAMES if orders else ())
+def feature_names(model: str, forcing_lags: bool = False, orders: bool = False,
+                  signal: bool = False) -> tuple[str, ...]:
+    """Names of the window features, in the firmware's order: mean and std of each coefficient
+    (and with ``signal`` of y1, y2), then (``orders``) the order amplitudes (1X, 2X; 3X with
+    ``signal``), then (``signal``) dsp.signal_stats.SIGNAL_NAMES."""
+    lanes = coefficient_names(model, forcing_lags) + (("y1", "y2") if signal else ())
+    amps = amplitude_names(ORDERS_3X if signal else ORDERS) if orders else ()
+    return (tuple(f"{s}({c})" for c in lanes for s in ("mean", "std")) + amps
+            + (SIGNAL_NAMES if signal else ()))
 
 
 def keyphasor_inputs(rec: Recording) -> tuple[np.ndarray, np.ndarray]:
@@ -99,23 +111,29 @@ def keyphasor_inputs(rec: Recording) -> tuple[np.ndarray, np.ndarray]:
 
 
 def coefficients(recs: list[Recording], cfg: FdiConfig, ar: Arith) -> np.ndarray:
-    """Per-sample coefficients (K, B, C) of equal-length recordings, as ``ar`` computes them;
-    with ``cfg.orders`` the order products (dsp.orders) follow as P more lanes."""
+    """Per-sample window lanes (K, B, L) of equal-length recordings, as ``ar`` computes them:
+    the coefficients (C), with ``cfg.signal`` y1 and y2, then with ``cfg.orders`` the
+    mean-only lanes (firmware_model.program.window_products: order products, residual
+    powers)."""
     kp = [keyphasor_inputs(r) for r in recs]
     pulse, delta = np.stack([p for p, _ in kp], 1), np.stack([d for _, d in kp], 1)
     ang = keyphasor_run(pulse, delta, fs=cfg.fs, ar=ar)
     rec = {"y1": np.stack([r.y1 for r in recs], 1), "y2": np.stack([r.y2 for r in recs], 1),
            "phi": ang["phi"], "dphi": ang["dphi"], "ddphi": ang["ddphi"]}
     if cfg.model == "ct":
-        _, theta = ct_run(rec, chain_config(cfg), ar=ar)      # (K, 2, 4, B)
+        _, theta, eps = ct_run(rec, chain_config(cfg), ar=ar, residuals=True)  # (K, 2, 4, B)
         coef = _ct_coefficients(theta, cfg, ar)
     else:
-        _, theta = dt_run(rec, chain_config(cfg), ar=ar)      # (K, 2, d, B)
+        _, theta, eps = dt_run(rec, chain_config(cfg), ar=ar, residuals=True)  # (K, 2, d, B)
         coef = np.moveaxis(theta.reshape(theta.shape[0], 2 * rm.dt_dim(cfg.forcing_lags), -1),
                            1, 2)
+    if cfg.signal:
+        coef = np.concatenate([coef, np.stack([rec["y1"], rec["y2"]], -1)], -1)
     if not cfg.orders:
         return coef
-    words = order_products(*(ar.encode(rec[k]) for k in ("y1", "y2", "phi")), ar=ar)
+    words = window_products(*(ar.encode(rec[k]) for k in ("y1", "y2", "phi")),
+                            [ar.encode(eps[:, i]) for i in (0, 1)], ar=ar,
+                            orders=tracked_orders(cfg), signal=cfg.signal)
     return np.concatenate([coef, np.stack([ar.decode(w) for w in words], -1)], -1)
 
 
@@ -173,16 +191,19 @@ def extract(recs: list[Recording], cfg: FdiConfig, *, fmt: str = "float64",
             labels += [recs[i].metadata.get("condition", "unknown")] * feats.shape[0]
             owner += [i] * feats.shape[0]
     return FeatureSet(np.concatenate(rows),
-                      feature_names(cfg.model, cfg.forcing_lags, cfg.orders),
+                      feature_names(cfg.model, cfg.forcing_lags, cfg.orders, cfg.signal),
                       np.array(labels), np.array(owner))
 
 
 def _amplitudes(feats: np.ndarray, cfg: FdiConfig, fmt: str) -> np.ndarray:
-    """Window features (W, B, 2(C + P)) -> (W, B, 2C + 4): the coefficients' mean/std, then
-    the order amplitudes from the products' window means, by the firmware's routine."""
+    """Window features (W, B, 2(L + P)) -> (W, B, F): the lanes' mean/std, then the window-end
+    features of the products' window means (amplitudes, signal features), by the firmware's
+    routine (firmware_model.program.window_signals)."""
     if not cfg.orders:
         return feats
-    ar, c2 = make_arith(fmt), 2 * n_coefficients(cfg)
-    amps = order_amplitudes([ar.encode(feats[..., j]) for j in range(c2, feats.shape[-1], 2)],
-                            ar=ar)
-    return np.concatenate([feats[..., :c2], np.stack([ar.decode(w) for w in amps], -1)], -1)
+    ar, l2, c = make_arith(fmt), 2 * n_window_lanes(cfg), n_coefficients(cfg)
+    y_stds = [ar.encode(feats[..., 2 * j + 1]) for j in range(c, n_window_lanes(cfg))]
+    ends = window_signals([ar.encode(feats[..., j]) for j in range(l2, feats.shape[-1], 2)],
+                          y_stds, ar=ar, orders=tracked_orders(cfg), signal=cfg.signal,
+                          n_window=cfg.window)
+    return np.concatenate([feats[..., :l2], np.stack([ar.decode(w) for w in ends], -1)], -1)

@@ -21,7 +21,8 @@ import numpy as np
 import pytest
 
 from dsp.arith import make_arith
-from dsp.orders import AMPLITUDE_NAMES, PRODUCT_NAMES, order_amplitudes, order_products
+from dsp.orders import (AMPLITUDE_NAMES, ORDERS_3X, PRODUCT_NAMES, amplitude_names,
+                        order_amplitudes, order_products, product_names)
 from dsp.window_stats import mean_update, window_inverse, window_run
 
 FS, N = 200.0, 200
@@ -95,6 +96,33 @@ def test_mean_update_is_the_welford_mean():
         assert float(ar.decode(mean)) == float(want)
 
 
-def test_amplitudes_need_eight_means():
-    with pytest.raises(ValueError, match="8 product means"):
+def test_amplitudes_need_eight_or_twelve_means():
+    with pytest.raises(ValueError, match="8 or 12 product means"):
         order_amplitudes([0.0] * 6, ar=make_arith("float64"))
+
+
+@pytest.mark.parametrize("fmt, u", [("float64", 2.0 ** -53), ("c3x", 2.0 ** -23)])
+def test_third_order_by_angle_addition(fmt, u):
+    """3X from cos 3phi = c2 c - s2 s, sin 3phi = s2 c + c2 s: the 3X amplitudes of a signal
+    with a known 3X part (the oracle: the amplitudes written into it), the 1X / 2X ones as
+    before.  Bound as test_amplitudes_of_whole_revolutions, with 3 u more for the angle
+    addition's two products and sum."""
+    ar = make_arith(fmt)
+    y1, y2, phi = _signal()
+    y1, y2 = y1 + 4.0 * np.cos(3 * phi + 0.7), y2 + 1.5 * np.sin(3 * phi)
+    products = order_products(ar.encode(y1), ar.encode(y2), ar.encode(phi), ar=ar,
+                              orders=ORDERS_3X)
+    assert len(products) == len(product_names(ORDERS_3X)) == 12
+    means = [window_run(ar.decode(p), n_window=N, ar=ar)[0] for p in products]
+    got = np.array([float(ar.decode(a)[0]) for a in
+                    order_amplitudes([ar.encode(m) for m in means], ar=ar)])
+    true = np.concatenate([TRUE, [4.0, 1.5]])
+    ymax = max(np.abs(y1).max(), np.abs(y2).max())
+    bound = (4 * N * u * ymax) if fmt == "float64" else (9 + N) * u * ymax + 4 * u * true
+    assert np.all(np.abs(got - true) <= bound), (got - true, bound)
+    assert amplitude_names(ORDERS_3X)[4:] == ("amp(y1,3X)", "amp(y2,3X)")
+
+
+def test_other_order_sets_refused():
+    with pytest.raises(ValueError, match="orders must be"):
+        order_products(0.0, 0.0, 0.0, ar=make_arith("float64"), orders=(1,))

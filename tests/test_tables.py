@@ -62,7 +62,7 @@ def _quantized(fmt, x):
 
 def test_header_struct_is_104_bytes_and_sections_are_numbered_in_order():
     codes = "".join(code for _, code in T.HEADER_FIELDS)
-    assert codes == "4sHHIIBBbBBBBBHHHHHBBHHIBBH" + "d" * 7
+    assert codes == "4sHHIIBBbBBBBBHHHHHBBHHIBBBB" + "d" * 7
     assert struct.calcsize("<" + codes) == T.HEADER_BYTES == 104
     assert [s.id for s in T.SECTIONS] == list(range(1, len(T.SECTIONS) + 1))
 
