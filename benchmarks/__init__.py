@@ -1,1 +1,2 @@
-"""Benchmarks: python -m benchmarks formats|kernels|firmware."""
+"""Benchmarks: python -m benchmarks formats|kernels|sim|firmware|fast|baseline (the suites of
+host.cmd_bench); python -m benchmarks.longrun on its own."""

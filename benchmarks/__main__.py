@@ -1,4 +1,4 @@
-"""python -m benchmarks formats|kernels|sim [--json]"""
+"""python -m benchmarks formats|kernels|sim|firmware|fast|baseline [--json] (host.cmd_bench)"""
 
 import sys
 

@@ -1,9 +1,17 @@
-"""`rotorfdi bench formats|kernels|sim [--json]`: the benchmarks, ratios measured in one run."""
+"""`rotorfdi bench SUITE [--json]`: the benchmarks, ratios measured in one run.
+
+Suites: formats (primitive ops/s per number format), kernels (the dsp kernels per format), sim
+(simulator speed), firmware (firmware model against real time), fast (the compiled CT chain),
+baseline (the practitioner's spectral baseline on the paper protocol's records: accuracy per
+seed; ``--rig``, ``--seeds`` and ``--restarts`` apply to it only).  The long-run memory
+measurement runs on its own: ``python -m benchmarks.longrun``.
+"""
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import inspect
 import json
 import platform
 import sys
@@ -11,19 +19,45 @@ import sys
 __all__ = ["add_parser", "run", "main"]
 
 SUITES = {"formats": "benchmarks.formats", "kernels": "benchmarks.kernels", "sim": "benchmarks.sim",
-          "firmware": "benchmarks.firmware", "fast": "benchmarks.fast"}
+          "firmware": "benchmarks.firmware", "fast": "benchmarks.fast",
+          "baseline": "benchmarks.baseline"}
+_OPTIONS = ("rig", "seeds", "restarts")      # suite settings, passed to suites that take them
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("bench", help="run a benchmark suite", description=__doc__)
+    p = sub.add_parser("bench", help="run a benchmark suite (" + ", ".join(sorted(SUITES)) + ")",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("suite", choices=sorted(SUITES))
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
+    p.add_argument("--rig", choices=("rotor-kit", "fan"), default=None,
+                   help="baseline: the rig (default rotor-kit)")
+    p.add_argument("--seeds", metavar="A:B|LIST", default=None,
+                   help="baseline: seeds A:B (inclusive) or 1,2,5 (default 1:5, the design seeds)")
+    p.add_argument("--restarts", type=int, default=None,
+                   help="baseline: recall restarts (default 5, the paper's)")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
     module = importlib.import_module(SUITES[args.suite])
-    result = module.main(json=args.json)
+    given = {k: getattr(args, k, None) for k in _OPTIONS if getattr(args, k, None) is not None}
+    takes = inspect.signature(module.main).parameters
+    wrong = [k for k in given if k not in takes]
+    if wrong:
+        print(f"rotorfdi bench: error: {', '.join('--' + k for k in wrong)}: not a setting of "
+              f"the {args.suite} suite (only of: baseline)", file=sys.stderr)
+        return 2
+    if "seeds" in given:
+        from host.paper import parse_seeds
+        try:
+            given["seeds"] = parse_seeds(given["seeds"])
+        except ValueError as exc:
+            print(f"rotorfdi bench: error: {exc}", file=sys.stderr)
+            return 2
+    if given.get("restarts", 1) < 1:
+        print("rotorfdi bench: error: --restarts must be at least 1", file=sys.stderr)
+        return 2
+    result = module.main(json=args.json, **given)
     if args.json:
         json.dump({"suite": args.suite, "machine": _machine(), "results": result}, sys.stdout)
         sys.stdout.write("\n")

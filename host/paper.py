@@ -6,6 +6,11 @@ experiments for the rotor kit, 5 x 5 x 10 = 250 for the fan.  Every record here 
 the estimator's settling time (host.features.SETTLE_S) precedes the 12 s that are diagnosed, so
 a set is exactly 1.2 s (240 samples at 200 Hz).
 
+Seeds: a simulation seed fixes every random draw of the rigs, faults and sensors.  Design seeds
+(DESIGN_SEEDS, 1-5) may be looked at while choosing features and settings; evaluation seeds
+(EVALUATION_SEED and up, 101+) are only ever reported, never tuned on.  parse_seeds reads a
+``--seeds`` spec, seed_summary the mean, spread and worst seed of per-seed accuracies.
+
 PAPER_TABLES holds Tables II-V as printed (rows: inferred result, columns: true condition, in %);
 TABLE_I the sign pattern of Table I (+ increase, - decrease, * insignificant) of each fault's
 effect on the mean and standard deviation of the CT coefficients, rotor kit.
@@ -13,6 +18,7 @@ effect on the mean and standard deviation of the CT coefficients, rotor kit.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,10 +29,13 @@ from host.sim import simulate
 from host.sim.rigs import get_rig
 
 __all__ = ["PAPER_TABLES", "TABLE_I", "TABLE_I_COLUMNS", "protocol_recordings", "paper_config",
-           "table1_signs", "Table1"]
+           "table1_signs", "Table1", "DESIGN_SEEDS", "EVALUATION_SEED", "parse_seeds",
+           "seed_summary"]
 
 RECORD_S, SETS, RESTARTS = 12.0, 10, 5
 SIGNIFICANT = 0.2      # Table I: a change of 20 % of the normal value counts (the DI threshold)
+DESIGN_SEEDS = (1, 2, 3, 4, 5)   # may be looked at while choosing features / settings
+EVALUATION_SEED = 101            # 101 and up: only ever reported
 
 _KIT = ("normal", "disturbance", "imbalance", "misalignment", "looseness", "faulty-bearing")
 _FAN = ("normal", "imbalance", "misalignment", "looseness", "faulty-bearing")
@@ -106,3 +115,45 @@ def table1_signs(feats: FeatureSet) -> Table1:
         ours[fault] = "".join("+" if d >= SIGNIFICANT else "-" if d <= -SIGNIFICANT else "*"
                               for d in change)
     return Table1(TABLE_I_COLUMNS, ours, TABLE_I)
+
+
+def parse_seeds(spec: str) -> tuple[int, ...]:
+    """Seeds of a ``--seeds`` spec: ``A:B`` (A..B inclusive) or a comma list ``1,2,5`` (one
+    integer is a list of one).  Seeds are integers >= 0, a list holds no repeats.  A bad spec
+    raises ValueError with a one-line message."""
+    text = spec.strip()
+    hint = "give A:B (inclusive range) or a comma list such as 1,2,5"
+    if ":" in text:
+        parts = text.split(":")
+        if len(parts) != 2 or not all(_is_int(p) for p in parts):
+            raise ValueError(f"--seeds {spec!r}: not a range of two integers; {hint}")
+        a, b = (int(p) for p in parts)
+        if b < a:
+            raise ValueError(f"--seeds {spec!r}: the range ends ({b}) before it starts ({a}); "
+                             f"{hint}")
+        seeds = tuple(range(a, b + 1))
+    else:
+        parts = text.split(",")
+        if not all(_is_int(p) for p in parts):
+            raise ValueError(f"--seeds {spec!r}: not a list of integers; {hint}")
+        seeds = tuple(int(p) for p in parts)
+        if len(set(seeds)) != len(seeds):
+            raise ValueError(f"--seeds {spec!r}: a seed is repeated; {hint}")
+    if min(seeds) < 0:
+        raise ValueError(f"--seeds {spec!r}: seeds are integers >= 0")
+    return seeds
+
+
+def _is_int(text: str) -> bool:
+    return re.fullmatch(r"\s*-?[0-9]+\s*", text) is not None
+
+
+def seed_summary(seeds, accuracies) -> dict:
+    """mean, sample sd (ddof=1; None for one seed), min and the worst seed of per-seed
+    accuracies."""
+    acc = np.asarray(accuracies, dtype=float)
+    if acc.size == 0 or acc.size != len(seeds):
+        raise ValueError("one accuracy per seed is needed")
+    worst = int(np.argmin(acc))
+    return {"mean": float(acc.mean()), "sd": float(acc.std(ddof=1)) if acc.size >= 2 else None,
+            "min": float(acc[worst]), "worst_seed": int(seeds[worst])}

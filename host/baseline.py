@@ -1,0 +1,224 @@
+"""The practitioner's spectral baseline: order amplitudes and band levels, nearest centroid.
+
+What a condition-monitoring engineer would pick instead of the model-based chain, measured on
+the very same recordings and decision sets as the protocol (host.paper).  It is written with
+plain numpy / scipy on purpose and uses none of the project's dsp kernels, so it is an
+independent, simple method -- not a second implementation of ours.
+
+Features, per decision set and per probe (y1, y2), 7 each, 14 in all (FEATURE_NAMES):
+
+* the order amplitudes at 0.5X, 1X, 2X and 3X: one joint least-squares fit of a constant and
+  cos / sin at k * 2 pi f t (k = 0.5, 1, 2, 3) over the set, f the set's mean shaft speed from
+  the keyphasor pulses inside it (revolutions / time between the first and last pulse).  A
+  joint fit rather than FFT bins, because a 1.2 s set does not hold a whole number of
+  revolutions (or of 0.5X periods): the fit has no leakage between the four orders;
+* the non-synchronous RMS: sqrt(max(0, variance of the set about its mean - power of the fitted
+  order waveform over the set)); by the least-squares projection this is the RMS of the fit's
+  residual, i.e. everything not at the four orders;
+* the RMS in the 55-100 Hz band, from a Hann-windowed periodogram (scipy.signal.periodogram,
+  mean removed), integrated over the band;
+* the overall RMS: the standard deviation of the set (the AC level; the probe's DC gap is left
+  out, as in an overall-vibration reading).
+
+Decision sets (recall): after the settling time host.features.SETTLE_S, consecutive windows of
+``window`` samples -- exactly the boundaries host.features.extract gives the protocol's recall
+(host.evaluate), so window i of a record here is window i there.
+
+Training windows: those the protocol's training takes (host.train.train): from each training
+record, windows starting every ``hop`` samples inside each block of ``window`` samples after
+the settling time (the offset grid host.features.extract(hop=...) produces), the first
+``share`` of them in time order, where a condition with R records gives each a share of
+ceil(SAMPLES_PER_CONDITION / R) windows and hop = host.train.training_hop(n, share) spreads
+them through the record.  The protocol has one record per condition: its 128 windows.
+
+Classifier: z-score each feature with the mean and standard deviation of the training windows
+only (a constant feature gets scale 1), one centroid per condition (the mean of its training
+windows in z units), each set diagnosed as the nearest centroid (Euclidean).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import periodogram
+
+from host.features import SETTLE_S
+from host.recording import Recording
+from host.train import SAMPLES_PER_CONDITION, training_hop
+
+__all__ = ["ORDERS", "BAND_HZ", "FEATURE_NAMES", "BaselineModel", "BaselineResult",
+           "recall_starts", "window_grid", "order_fit", "window_features", "features",
+           "fit", "run_baseline"]
+
+ORDERS = (0.5, 1.0, 2.0, 3.0)
+BAND_HZ = (55.0, 100.0)
+_PER_PROBE = ("a0.5x", "a1x", "a2x", "a3x", "nonsync_rms", "band_rms", "overall_rms")
+FEATURE_NAMES = tuple(f"{name}({probe})" for probe in ("y1", "y2") for name in _PER_PROBE)
+
+
+def recall_starts(n: int, fs: float, window: int, settle_s: float = SETTLE_S) -> np.ndarray:
+    """First sample of each decision set of an n-sample record: consecutive windows after
+    the settling time (host.features.extract with hop=None)."""
+    settle = int(round(settle_s * fs))
+    count = (n - settle) // window
+    if count < 1:
+        raise ValueError(f"recordings of {n} samples are shorter than settling + one window")
+    return settle + window * np.arange(count)
+
+
+def window_grid(n: int, fs: float, window: int, hop: int,
+                settle_s: float = SETTLE_S) -> np.ndarray:
+    """First sample of each window of an n-sample record on the training grid, in time order:
+    the offsets 0, hop, 2 hop, ... (< window) inside each consecutive window after the settling
+    time, kept while the window fits the record (the grid of host.features.extract(hop=hop))."""
+    settle = int(round(settle_s * fs))
+    k = n - settle
+    offsets = np.arange(0, min(window, k - window + 1), hop)
+    starts = (window * np.arange(k // window)[:, None] + offsets[None, :]).ravel()
+    starts = np.sort(starts[starts + window <= k])
+    return settle + starts
+
+
+def _shaft_hz(rec: Recording, t_start: float, t_end: float) -> float:
+    """Mean shaft speed (Hz) over [t_start, t_end] from the keyphasor pulses inside it."""
+    kp = rec.keyphasor[(rec.keyphasor >= t_start) & (rec.keyphasor <= t_end)]
+    if kp.size < 2:
+        name = rec.metadata.get("path") or rec.metadata.get("condition", "?")
+        raise ValueError(f"recording {name}: fewer than two keyphasor pulses between "
+                         f"{t_start:.3f} s and {t_end:.3f} s; the baseline needs the shaft speed "
+                         "of every set")
+    return (kp.size - 1) / (kp[-1] - kp[0])
+
+
+def order_fit(y: np.ndarray, t: np.ndarray, shaft_hz: float,
+              orders=ORDERS) -> tuple[np.ndarray, np.ndarray]:
+    """(amplitudes (K,), fitted order waveform (N,), mean removed) of a least-squares fit of
+    c + sum_k a_k cos(2 pi k f t) + b_k sin(2 pi k f t); amplitude_k = hypot(a_k, b_k)."""
+    phase = 2.0 * np.pi * shaft_hz * (t - t[0])
+    cols = [np.ones_like(t)]
+    for k in orders:
+        cols += [np.cos(k * phase), np.sin(k * phase)]
+    basis = np.stack(cols, axis=1)
+    coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
+    amps = np.hypot(coef[1::2], coef[2::2])
+    synchronous = basis[:, 1:] @ coef[1:]
+    return amps, synchronous - synchronous.mean()
+
+
+def _probe_features(y: np.ndarray, t: np.ndarray, shaft_hz: float, fs: float) -> list[float]:
+    amps, synchronous = order_fit(y, t, shaft_hz)
+    var = float(np.var(y))
+    # The order power is the fitted waveform's mean square over this set, not sum(A^2) / 2: a
+    # set holds no whole number of periods, and A^2 / 2 misses by up to ~1 % of a 10 um 1X's
+    # power, which the square root turns into ~0.8 um of false non-synchronous level.
+    nonsync = np.sqrt(max(0.0, var - float(np.mean(synchronous ** 2))))
+    f, pxx = periodogram(y, fs=fs, window="hann", detrend="constant", scaling="density")
+    band = (f >= BAND_HZ[0]) & (f <= BAND_HZ[1])
+    band_rms = np.sqrt(float(np.sum(pxx[band])) * (f[1] - f[0]))
+    return [*amps.tolist(), float(nonsync), float(band_rms), float(np.sqrt(var))]
+
+
+def window_features(rec: Recording, starts, window: int) -> np.ndarray:
+    """(len(starts), 14) features (FEATURE_NAMES) of the windows rec[s : s + window]."""
+    t = rec.t
+    rows = []
+    for s in np.asarray(starts, dtype=np.int64):
+        sl = slice(int(s), int(s) + window)
+        if sl.stop > rec.n:
+            raise ValueError(f"window at sample {s} runs past the record's {rec.n} samples")
+        # the speed of the set: pulses inside it, widened by half a sample period each side
+        f = _shaft_hz(rec, t[sl.start] - 0.5 / rec.fs, t[sl.stop - 1] + 0.5 / rec.fs)
+        rows.append(_probe_features(rec.y1[sl], t[sl], f, rec.fs)
+                    + _probe_features(rec.y2[sl], t[sl], f, rec.fs))
+    return np.array(rows, dtype=float).reshape(-1, len(FEATURE_NAMES))
+
+
+def features(recs: list[Recording], window: int, *, training: bool = False,
+             settle_s: float = SETTLE_S) -> tuple[np.ndarray, np.ndarray]:
+    """(x (N, 14), labels (N,)) of labelled recordings: the protocol's decision sets, or with
+    ``training`` the protocol's training windows (module docstring)."""
+    if not recs:
+        raise ValueError("no recordings given")
+    xs, labels = [], []
+    conds = [r.metadata.get("condition", "unknown") for r in recs]
+    records_of = Counter(conds)
+    for r, cond in zip(recs, conds):
+        if training:
+            share = math.ceil(SAMPLES_PER_CONDITION / records_of[cond])
+            hop = training_hop(r.n, _Geometry(r.fs, window), per_condition=share,
+                               settle_s=settle_s)
+            starts = window_grid(r.n, r.fs, window, hop, settle_s)[:share]
+        else:
+            starts = recall_starts(r.n, r.fs, window, settle_s)
+        xs.append(window_features(r, starts, window))
+        labels += [cond] * len(starts)
+    return np.concatenate(xs), np.array(labels)
+
+
+@dataclass(frozen=True)
+class _Geometry:
+    """The two settings host.train.training_hop reads from an FdiConfig."""
+
+    fs: float
+    window: int
+
+
+@dataclass(frozen=True)
+class BaselineModel:
+    """Z-score (fitted on training windows only) and one centroid per condition."""
+
+    labels: tuple[str, ...]
+    mean: np.ndarray
+    scale: np.ndarray
+    centroids: np.ndarray          # (classes, 14), z units
+
+    def predict(self, x: np.ndarray) -> np.ndarray:
+        z = (np.asarray(x, dtype=float) - self.mean) / self.scale
+        d = ((z[:, None, :] - self.centroids[None, :, :]) ** 2).sum(axis=-1)
+        return np.array(self.labels)[np.argmin(d, axis=1)]
+
+
+def fit(x: np.ndarray, labels: np.ndarray) -> BaselineModel:
+    """The nearest-centroid model of training features x with their condition labels."""
+    x = np.asarray(x, dtype=float)
+    labels = np.asarray(labels)
+    classes = tuple(dict.fromkeys(labels.tolist()))
+    mean = x.mean(axis=0)
+    scale = x.std(axis=0)
+    scale = np.where(scale > 0, scale, 1.0)
+    z = (x - mean) / scale
+    centroids = np.stack([z[labels == c].mean(axis=0) for c in classes])
+    return BaselineModel(classes, mean, scale, centroids)
+
+
+@dataclass(frozen=True)
+class BaselineResult:
+    """Per decision set: true and predicted condition; the confusion [true, predicted]."""
+
+    labels: tuple[str, ...]
+    true: np.ndarray
+    predicted: np.ndarray
+    confusion: np.ndarray
+
+    @property
+    def accuracy(self) -> float:
+        return float(np.trace(self.confusion) / max(1, self.confusion.sum()))
+
+
+def run_baseline(training: list[Recording], recall: list[Recording], *,
+                 window: int) -> BaselineResult:
+    """Train the baseline on the training records, diagnose every decision set of the recall
+    records."""
+    model = fit(*features(training, window, training=True))
+    x, true = features(recall, window)
+    predicted = model.predict(x)
+    index = {c: i for i, c in enumerate(model.labels)}
+    confusion = np.zeros((len(model.labels),) * 2, dtype=np.int64)
+    for tr, pr in zip(true, predicted):
+        if tr not in index:
+            raise ValueError(f"condition {tr!r} was not in the baseline's training records")
+        confusion[index[tr], index[pr]] += 1
+    return BaselineResult(model.labels, true, predicted, confusion)

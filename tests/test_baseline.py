@@ -1,0 +1,175 @@
+"""The practitioner's spectral baseline (host.baseline) against closed forms.
+
+Synthetic records with a known shaft speed (keyphasor pulses exactly once per revolution) and
+known order amplitudes; the speed is chosen so a 1.2 s set holds no whole number of
+revolutions (24.7 Hz: 29.64 revolutions), i.e. the order frequencies fall between FFT bins and
+only a least-squares fit at the keyphasor speed recovers them.
+"""
+
+import ast
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from host import baseline as bl
+from host.recording import Recording
+
+FS, WINDOW, SHAFT_HZ = 200.0, 240, 24.7
+AMPS = {0.5: 2.0, 1.0: 10.0, 2.0: 4.0, 3.0: 1.5}          # um, per order
+PHASES = {0.5: 0.3, 1.0: 1.1, 2.0: -2.0, 3.0: 0.7}
+
+
+def _record(seconds=14.0, noise=0.0, extra=None, seed=0, amps=AMPS):
+    rng = np.random.default_rng(seed)
+    n = int(round(seconds * FS))
+    t = np.arange(n) / FS
+    theta0 = 0.4                                        # shaft angle at t = 0 (rad)
+    y = np.full(n, 50.0)                                # DC gap: not a vibration
+    for k, a in amps.items():
+        y = y + a * np.cos(k * (2 * np.pi * SHAFT_HZ * t + theta0) + PHASES[k])
+    if extra is not None:
+        y = y + extra(t)
+    y1 = y + noise * rng.standard_normal(n)
+    y2 = 0.5 * y + noise * rng.standard_normal(n)       # y2: every order at half amplitude
+    first = (2 * np.pi - theta0) / (2 * np.pi * SHAFT_HZ)
+    kp = np.arange(first, t[-1], 1.0 / SHAFT_HZ)
+    return Recording(0.0, FS, y1, y2, kp, metadata={"condition": "normal"})
+
+
+def _feats(rec):
+    return bl.window_features(rec, bl.recall_starts(rec.n, rec.fs, WINDOW), WINDOW)
+
+
+def _col(name, probe="y1"):
+    return bl.FEATURE_NAMES.index(f"{name}({probe})")
+
+
+ORDER_COLS = ("a0.5x", "a1x", "a2x", "a3x")
+
+
+def test_baseline_order_amplitudes_noise_free_are_exact():
+    x = _feats(_record())
+    assert x.shape == (10, 14)
+    for name, k in zip(ORDER_COLS, bl.ORDERS):
+        np.testing.assert_allclose(x[:, _col(name)], AMPS[k], rtol=1e-9)
+        np.testing.assert_allclose(x[:, _col(name, "y2")], AMPS[k] / 2, rtol=1e-9)
+
+
+def test_baseline_order_amplitudes_with_noise_match_the_closed_form():
+    # Tolerance: with white noise of sd s on N samples, the least-squares cos / sin coefficient
+    # of one order has sd s * sqrt(2 / N) (the basis is nearly orthogonal over 1.2 s: the
+    # closest orders, 0.5X and 1X, are 14.8 cycles apart), and so has the amplitude's error to
+    # first order.  s = 0.3, N = 240: 0.027 um.  0.15 um is 5.5 sd, for 80 estimates (10 sets x
+    # 4 orders x 2 probes) -- a chance failure below 1e-5 with the fixed seed irrelevant.
+    noise = 0.3
+    x = _feats(_record(noise=noise, seed=1))
+    sd = noise * np.sqrt(2 / WINDOW)
+    for probe, gain in (("y1", 1.0), ("y2", 0.5)):
+        for name, k in zip(ORDER_COLS, bl.ORDERS):
+            err = x[:, _col(name, probe)] - gain * AMPS[k]
+            assert np.max(np.abs(err)) < 0.15, (probe, name, err)
+            assert abs(np.mean(err)) < 4 * sd / np.sqrt(len(err)) + 0.01, (probe, name)
+
+
+def test_baseline_nonsync_rms_zero_for_pure_orders_and_sd_for_white_noise():
+    pure = _feats(_record())
+    assert np.max(pure[:, [_col("nonsync_rms"), _col("nonsync_rms", "y2")]]) < 1e-5
+    # White noise of sd s: the fit's residual holds N - 9 of the N degrees of freedom (mean and
+    # 4 x cos/sin fitted), so E[nonsync^2] = s^2 (N - 9) / N.  Over 20 sets x 2 probes (40
+    # variance estimates with N - 9 = 231 dof each) the pooled RMS has a relative sd of
+    # sqrt(2 / (40 * 231)) / 2 = 0.74 %: a 3 % tolerance is 4 sd.
+    noise = 0.5
+    x = _feats(_record(seconds=26.0, noise=noise, seed=2))
+    ns = x[:, [_col("nonsync_rms"), _col("nonsync_rms", "y2")]]
+    pooled = np.sqrt(np.mean(ns ** 2))
+    assert pooled == pytest.approx(noise * np.sqrt((WINDOW - 9) / WINDOW), rel=0.03)
+
+
+def test_baseline_band_and_overall_rms():
+    # a 90 Hz tone of amplitude 2 inside the 55-100 Hz band: band RMS 2 / sqrt(2).  The orders
+    # (12.35 / 24.7 / 49.4 / 74.1 Hz) put 3X (1.5 um) inside the band too: the band holds
+    # both tones, RMS sqrt((2^2 + 1.5^2) / 2) (19 bins apart: no cross term through the Hann
+    # window); 2X at 49.4 Hz is 6.7 bins (of 0.83 Hz) below 55 Hz, where the Hann window's
+    # leakage is below -50 dB.  The Hann periodogram sums a tone's power to well within 1 %
+    # over 90 cycles: 1 % tolerance.
+    rec = _record(extra=lambda t: 2.0 * np.sin(2 * np.pi * 90.0 * t))
+    x = _feats(rec)
+    np.testing.assert_allclose(x[:, _col("band_rms")], np.sqrt((2.0 ** 2 + 1.5 ** 2) / 2),
+                               rtol=0.01)
+    only_low = _feats(_record(amps={0.5: 2.0, 1.0: 10.0}))
+    assert np.max(only_low[:, _col("band_rms")]) < 1e-3          # nothing above 55 Hz
+    starts = bl.recall_starts(rec.n, rec.fs, WINDOW)
+    want = [np.std(rec.y1[s:s + WINDOW]) for s in starts]        # AC level, DC gap left out
+    np.testing.assert_allclose(x[:, _col("overall_rms")], want, rtol=1e-12)
+
+
+def test_baseline_windows_are_the_protocols():
+    # recall: consecutive 240-sample sets after the 2 s settling, 10 per 14 s record
+    np.testing.assert_array_equal(bl.recall_starts(2800, 200.0, 240), 400 + 240 * np.arange(10))
+    # training: the offset grid (hop 17) inside each set, while the window fits
+    starts = bl.window_grid(2800, 200.0, 240, 17)
+    assert starts[0] == 400 and np.all(np.diff(starts) > 0) and starts[-1] + 240 <= 2800
+    assert len(starts) == 136 and set(range(400, 2800 - 239, 240)) <= set(starts.tolist())
+
+
+def test_baseline_training_windows_count_as_the_protocols_training():
+    from host.features import extract
+    from host.paper import paper_config, protocol_recordings
+    from host.train import SAMPLES_PER_CONDITION, training_hop
+    training, _ = protocol_recordings("rotor-kit", seed=1, restarts=0)
+    cfg = paper_config("ct")
+    theirs = extract(training, cfg, hop=training_hop(training[0].n, cfg))
+    hop = training_hop(training[0].n, cfg)
+    assert len(bl.window_grid(training[0].n, cfg.fs, cfg.window, hop)) * len(training) \
+        == theirs.x.shape[0]
+    x, labels = bl.features(training, cfg.window, training=True)
+    assert x.shape == (SAMPLES_PER_CONDITION * len(training), 14)
+    assert {c: int(np.sum(labels == c)) for c in set(labels)} == \
+        {r.metadata["condition"]: SAMPLES_PER_CONDITION for r in training}
+
+
+def test_baseline_training_share_per_record_of_a_condition():
+    # a condition with R records: ceil(128 / R) windows from each, spread through each record
+    recs = [_record(), _record(seconds=20.0), _record()]
+    recs[2].metadata = {"condition": "imbalance"}
+    x, labels = bl.features(recs, WINDOW, training=True)
+    assert np.sum(labels == "normal") == 128 and np.sum(labels == "imbalance") == 128
+    assert x.shape == (256, 14)
+
+
+def test_baseline_nearest_centroid_z_scored_on_training_only():
+    rng = np.random.default_rng(3)
+    # feature 0: huge spread, no information; feature 1: small, separates the classes.  Without
+    # the z-score feature 0 would decide.
+    a = np.column_stack([1e6 * rng.standard_normal(50), 0.0 + 0.01 * rng.standard_normal(50)])
+    b = np.column_stack([1e6 * rng.standard_normal(50), 1.0 + 0.01 * rng.standard_normal(50)])
+    x = np.vstack([a, b])
+    labels = np.array(["normal"] * 50 + ["imbalance"] * 50)
+    model = bl.fit(x, labels)
+    np.testing.assert_allclose(model.mean, x.mean(axis=0))
+    np.testing.assert_allclose(model.scale, x.std(axis=0))
+    assert model.labels == ("normal", "imbalance")
+    test = np.column_stack([1e6 * rng.standard_normal(40), np.repeat([0.0, 1.0], 20)])
+    np.testing.assert_array_equal(model.predict(test), ["normal"] * 20 + ["imbalance"] * 20)
+    # a constant feature gets scale 1, not a division by zero
+    assert bl.fit(np.column_stack([x, np.ones(100)]), labels).scale[-1] == 1.0
+
+
+def test_baseline_run_on_synthetic_conditions():
+    def rec(amp1, seed, restart):
+        r = _record(noise=0.3, seed=seed, amps={**AMPS, 1.0: amp1})
+        r.metadata = {"condition": {10.0: "normal", 20.0: "imbalance"}[amp1], "restart": restart}
+        return r
+    training = [rec(10.0, 1, 0), rec(20.0, 2, 0)]
+    recall = [rec(10.0, 3, 1), rec(20.0, 4, 1)]
+    res = bl.run_baseline(training, recall, window=WINDOW)
+    assert res.labels == ("normal", "imbalance") and res.accuracy == 1.0
+    np.testing.assert_array_equal(res.confusion, [[10, 0], [0, 10]])
+
+
+def test_baseline_is_independent_of_the_projects_kernels():
+    tree = ast.parse(Path(bl.__file__).read_text(encoding="utf-8"))
+    mods = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom)}
+    mods |= {a.name for n in ast.walk(tree) if isinstance(n, ast.Import) for a in n.names}
+    assert not {m for m in mods if m.split(".")[0] in ("dsp", "firmware_model")}, mods
