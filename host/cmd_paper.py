@@ -1,9 +1,31 @@
-"""`rotorfdi paper --rig rotor-kit|fan --model ct|dt [--json]`: the paper's protocol, Tables I-V.
+"""`rotorfdi paper --rig rotor-kit|fan --model ct|dt [--seed N | --seeds A:B|1,2,5] [--baseline]
+[--json]`: the paper's protocol, Tables I-V.
 
 Simulates the training records (one per condition) and the five recall restarts, trains SONFIN
 on the training stage, diagnoses the 10 sets of every recall record with the host float64
 recall and with the c3x arithmetic (the firmware's), and prints the confusion matrix in the
 layout of the paper's Tables II-V beside the paper's own, and Table I's sign pattern.
+
+Seeds: ``--seed N`` runs one simulation seed (default 1); ``--seeds A:B`` runs seeds A..B
+inclusive, ``--seeds 1,2,5`` a list.  Design seeds 1-5 may be looked at while choosing features
+and settings; evaluation seeds 101 and up are only ever reported (an accuracy quoted as a
+result is a mean over evaluation seeds no design choice looked at).  With several seeds each
+seed gets one line (float64 accuracy, c3x accuracy, c3x = float64 agreement), then the mean,
+the sample standard deviation (ddof=1), the worst seed beside the paper's number, and the mean
+confusion table over the seeds.
+
+``--baseline``: the practitioner's spectral baseline (host.baseline: order amplitudes and band
+levels, nearest centroid), trained and recalled on the very same simulated records in the same
+run, reported beside ours.
+
+``--json``: one object on stdout.  ``accuracy`` is the seed's (one seed) or the mean over the
+seeds; ``seeds``, ``accuracy_per_seed``, ``accuracy_mean``, ``accuracy_sd`` (null for one
+seed), ``accuracy_min``, ``worst_seed``, ``c3x_accuracy_per_seed``, ``agreement_per_seed``,
+``selected_features_per_seed`` always; ``confusion`` is the mean over the seeds (% per true
+condition), ``c3x_accuracy`` and ``agreement_with_float64`` the means.  One seed also keeps
+``selected_features`` and ``table1_agreement``.  ``--baseline`` adds
+``baseline_accuracy_per_seed``, ``baseline_accuracy_mean``, ``baseline_accuracy_sd``,
+``baseline_accuracy_min`` and ``baseline_confusion`` (mean, %).
 """
 
 from __future__ import annotations
@@ -15,9 +37,11 @@ import numpy as np
 from tqdm import tqdm
 
 from firmware_model.loader import load_tables
+from host.baseline import run_baseline
 from host.evaluate import evaluate
 from host.features import extract
-from host.paper import PAPER_TABLES, paper_config, protocol_recordings, table1_signs
+from host.paper import (PAPER_TABLES, paper_config, parse_seeds, protocol_recordings,
+                        seed_summary, table1_signs)
 from host.report import confusion_text, percent_table, table1_text
 from host.train import export, train
 
@@ -29,7 +53,12 @@ def add_parser(sub) -> None:
                        description=__doc__)
     p.add_argument("--rig", choices=("rotor-kit", "fan"), default="rotor-kit")
     p.add_argument("--model", choices=("ct", "dt"), default="ct")
-    p.add_argument("--seed", type=int, default=1, help="simulation seed (default %(default)s)")
+    p.add_argument("--seed", type=int, default=None, help="one simulation seed (default 1)")
+    p.add_argument("--seeds", metavar="A:B|LIST", default=None,
+                   help="several seeds: A:B (inclusive) or a comma list 1,2,5; design seeds "
+                        "1-5, evaluation seeds 101 and up")
+    p.add_argument("--baseline", action="store_true",
+                   help="also run the practitioner's spectral baseline on the same records")
     p.add_argument("--restarts", type=int, default=5,
                    help="recall restarts (the paper: 5; fewer for a quick look)")
     p.add_argument("--paper-features", action="store_true",
@@ -69,35 +98,136 @@ def run(args) -> int:
     if args.restarts < 1:
         print("rotorfdi paper: error: --restarts must be at least 1", file=sys.stderr)
         return 2
-    res = run_protocol(args.rig, args.model, args.seed, restarts=args.restarts, quiet=args.json,
-                       orders=not args.paper_features)
+    if args.seed is not None and args.seeds is not None:
+        print("rotorfdi paper: error: give --seed N or --seeds A:B|LIST, not both", file=sys.stderr)
+        return 2
+    try:
+        seeds = parse_seeds(args.seeds) if args.seeds is not None else (
+            (1 if args.seed is None else args.seed),)
+    except ValueError as exc:
+        print(f"rotorfdi paper: error: {exc}", file=sys.stderr)
+        return 2
     labels, paper, paper_avg = PAPER_TABLES[(args.rig, args.model)]
-    ev, evc = res["float64"], res["c3x"]
-    ours = percent_table(_reorder(ev, labels))
-    agreement = float(np.mean(ev.predicted == evc.predicted))
-    t1 = res.get("table1")
+    runs = []
+    for seed in seeds:
+        res = run_protocol(args.rig, args.model, seed, restarts=args.restarts, quiet=args.json,
+                           orders=not args.paper_features)
+        one = _seed_result(res, labels, seed)
+        if args.baseline:
+            one["baseline"] = run_baseline(res["training"], res["recall"],
+                                           window=res["trained"].config.window)
+        runs.append(one)
+        if not args.json:
+            if len(seeds) == 1:
+                _print_one(args, one, labels, paper)
+            else:
+                print(_seed_line(one))
+    out = _combined(args, seeds, runs, labels, paper_avg)
     if args.json:
-        out = {"accuracy": ev.accuracy, "confusion": ours.round(1).tolist(), "labels": list(labels),
-               "paper_accuracy": round(paper_avg / 100.0, 4), "agreement_with_float64": agreement,
-               "c3x_accuracy": evc.accuracy, "order_features": not args.paper_features,
-               "selected_features": list(res["trained"].selection.names),
-               "table1_agreement": None if t1 is None else {"agreeing": t1.agreeing, "cells": t1.cells}}
         json.dump(out, sys.stdout)
         sys.stdout.write("\n")
-        return 0
+    elif len(seeds) > 1:
+        _print_summary(args, out, labels, paper, paper_avg)
+    return 0
+
+
+def _seed_result(res: dict, labels, seed: int) -> dict:
+    """What one seed's run leaves for the report (the records and network are dropped)."""
+    ev, evc = res["float64"], res["c3x"]
+    return {"seed": seed, "accuracy": ev.accuracy, "c3x_accuracy": evc.accuracy,
+            "agreement": float(np.mean(ev.predicted == evc.predicted)), "n_sets": len(ev.true),
+            "percent": percent_table(_reorder(ev, labels)),
+            "selected": list(res["trained"].selection.names), "table1": res.get("table1")}
+
+
+def _seed_line(one: dict) -> str:
+    line = (f"seed {one['seed']:>4}: float64 accuracy {one['accuracy']:6.1%}   c3x accuracy "
+            f"{one['c3x_accuracy']:6.1%}   c3x = float64 in {one['agreement']:6.1%} of "
+            f"{one['n_sets']} sets")
+    if "baseline" in one:
+        line += f"   baseline {one['baseline'].accuracy:6.1%}"
+    return line
+
+
+def _print_one(args, one: dict, labels, paper) -> None:
+    """One seed: the table as in the paper, the c3x line, the features, Table I."""
     table = {("rotor-kit", "ct"): "II", ("rotor-kit", "dt"): "III", ("fan", "ct"): "IV",
              ("fan", "dt"): "V"}[(args.rig, args.model)]
-    n_exp = len(ev.true)
-    print(confusion_text(labels, ours, paper, title=f"Table {table}: {args.rig}, {args.model.upper()} "
-                         f"model, {n_exp} experiments (ours/paper)"))
-    print(f"c3x firmware arithmetic: accuracy {evc.accuracy:.1%}, decisions equal to float64 in "
-          f"{agreement:.1%} of {n_exp} sets")
-    print(f"selected features ({len(res['trained'].selection.names)}): "
-          + ", ".join(res["trained"].selection.names))
-    if t1 is not None:
+    print(confusion_text(labels, one["percent"], paper,
+                         title=f"Table {table}: {args.rig}, {args.model.upper()} model, "
+                               f"{one['n_sets']} experiments (ours/paper), seed {one['seed']}"))
+    print(f"c3x firmware arithmetic: accuracy {one['c3x_accuracy']:.1%}, decisions equal to "
+          f"float64 in {one['agreement']:.1%} of {one['n_sets']} sets")
+    if "baseline" in one:
+        print(f"spectral baseline (orders 0.5X-3X, non-synchronous, 55-100 Hz and overall RMS; "
+              f"nearest centroid), same records: accuracy {one['baseline'].accuracy:.1%}")
+    print(f"selected features ({len(one['selected'])}): " + ", ".join(one["selected"]))
+    if one["table1"] is not None:
         print()
-        print(table1_text(t1))
-    return 0
+        print(table1_text(one["table1"]))
+
+
+def _combined(args, seeds, runs: list[dict], labels, paper_avg) -> dict:
+    """The JSON object (module docstring); also what the several-seed summary prints."""
+    acc = [r["accuracy"] for r in runs]
+    summary = seed_summary(seeds, acc)
+    out = {"rig": args.rig, "model": args.model, "restarts": args.restarts,
+           "accuracy": summary["mean"],
+           "confusion": np.mean([r["percent"] for r in runs], axis=0).round(1).tolist(),
+           "labels": list(labels), "paper_accuracy": round(paper_avg / 100.0, 4),
+           "agreement_with_float64": float(np.mean([r["agreement"] for r in runs])),
+           "c3x_accuracy": float(np.mean([r["c3x_accuracy"] for r in runs])),
+           "order_features": not args.paper_features,
+           "seeds": list(seeds), "accuracy_per_seed": acc, "accuracy_mean": summary["mean"],
+           "accuracy_sd": summary["sd"], "accuracy_min": summary["min"],
+           "worst_seed": summary["worst_seed"],
+           "c3x_accuracy_per_seed": [r["c3x_accuracy"] for r in runs],
+           "agreement_per_seed": [r["agreement"] for r in runs],
+           "selected_features_per_seed": [r["selected"] for r in runs]}
+    if len(runs) == 1:
+        t1 = runs[0]["table1"]
+        out["selected_features"] = runs[0]["selected"]
+        out["table1_agreement"] = None if t1 is None else {"agreeing": t1.agreeing,
+                                                           "cells": t1.cells}
+    if args.baseline:
+        base = [r["baseline"] for r in runs]
+        bsum = seed_summary(seeds, [b.accuracy for b in base])
+        out.update({"baseline_accuracy_per_seed": [b.accuracy for b in base],
+                    "baseline_accuracy_mean": bsum["mean"], "baseline_accuracy_sd": bsum["sd"],
+                    "baseline_accuracy_min": bsum["min"],
+                    "baseline_worst_seed": bsum["worst_seed"],
+                    "baseline_confusion": np.mean([percent_table(_reorder(b, labels))
+                                                   for b in base], axis=0).round(1).tolist()})
+    return out
+
+
+def _print_summary(args, out: dict, labels, paper, paper_avg) -> None:
+    n = len(out["seeds"])
+    print(f"\n{args.rig}, {args.model.upper()} model, {n} seeds ({_seed_text(out['seeds'])}):")
+    print(f"  ours     accuracy {_mean_sd(out['accuracy_mean'], out['accuracy_sd'])}, worst seed "
+          f"{out['worst_seed']}: {out['accuracy_min']:.1%}   (paper: {paper_avg:.1f}%)")
+    print(f"  c3x      accuracy {out['c3x_accuracy']:.1%} mean, decisions equal to float64 in "
+          f"{out['agreement_with_float64']:.1%} of the sets (mean), lowest seed "
+          f"{min(out['agreement_per_seed']):.1%}")
+    if "baseline_accuracy_mean" in out:
+        spread = _mean_sd(out["baseline_accuracy_mean"], out["baseline_accuracy_sd"])
+        print(f"  baseline accuracy {spread}, worst seed {out['baseline_worst_seed']}: "
+              f"{out['baseline_accuracy_min']:.1%}   (spectral orders + band RMS, nearest "
+              "centroid, same records)")
+    print()
+    print(confusion_text(labels, np.asarray(out["confusion"]), paper,
+                         title=f"mean confusion over {n} seeds (ours/paper)"))
+
+
+def _mean_sd(mean: float, sd) -> str:
+    return f"{mean:.1%}" + ("" if sd is None else f" +/- {sd:.1%} (sample sd)")
+
+
+def _seed_text(seeds) -> str:
+    s = list(seeds)
+    if s == list(range(s[0], s[-1] + 1)) and len(s) > 1:
+        return f"{s[0]}:{s[-1]}"
+    return ",".join(map(str, s))
 
 
 def _reorder(ev, labels) -> np.ndarray:
