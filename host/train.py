@@ -2,29 +2,56 @@
 
 The paper's protocol: 12 s of each condition, 128 samples of each feature per condition for the
 DI method and for SONFIN.  Here a "sample" of a feature is one window's mean or std, taken from
-windows starting every ``hop`` samples through the training recording (the same window kernel
-the firmware runs at its decision windows), so 128 windows per condition.
+windows starting every ``hop`` samples through a training recording (the same window kernel
+the firmware runs at its decision windows).
+
+Every training recording contributes: a condition with R recordings takes an equal share of
+ceil(128 / R) windows from each of them, spread through each recording by a hop computed for
+that recording's length (``training_hop``), so at least 128 windows per condition.  With one
+recording per condition (the paper's protocol) that is the 128 windows of it, as before.
+
+``heldout`` measures what the training windows cannot: the accuracy on windows the training
+stage never saw (features, DI, scaling and SONFIN all fitted without them) -- leave one
+recording out where a condition has several recordings, the last third of the recording held
+out where it has one (``heldout_split``).
 """
 
 from __future__ import annotations
 
+import math
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
 
 from dsp.sonfin_tables import SonfinNetwork
+from firmware_model.loader import load_tables
 from firmware_model.tables import FdiConfig, FeatureSelection, InputScaling
 from host.di import DiReport, di_select
+from host.evaluate import confusion_matrix, recall_features
 from host.exporter import export_tables
 from host.features import SETTLE_S, FeatureSet, extract
-from host.recording import Recording
+from host.recording import Recording, pulse_rows
 from host.scaling import fit_scaling
 from host.sim.rigs import CONDITIONS
 from host.sonfin.train import TrainingReport, train_sonfin
 
-__all__ = ["Trained", "training_hop", "train", "export"]
+__all__ = ["SAMPLES_PER_CONDITION", "RecordingWindows", "Trained", "training_hop",
+           "condition_labels", "recording_name", "training_starts", "decision_starts",
+           "training_windows", "train", "export", "Fold", "HeldOutSplit", "heldout_split",
+           "fold_training", "HeldOut", "heldout"]
 
 SAMPLES_PER_CONDITION = 128
+
+
+@dataclass(frozen=True)
+class RecordingWindows:
+    """How many training windows one recording gave (``recording``: its metadata 'path', or
+    '#i', its index among the training recordings)."""
+
+    recording: str
+    condition: str
+    windows: int
 
 
 @dataclass(frozen=True)
@@ -39,6 +66,7 @@ class Trained:
     scaling: InputScaling
     network: SonfinNetwork
     report: TrainingReport
+    windows: tuple[RecordingWindows, ...] = ()
 
 
 def training_hop(n_samples: int, cfg: FdiConfig, *, per_condition: int = SAMPLES_PER_CONDITION,
@@ -51,18 +79,113 @@ def training_hop(n_samples: int, cfg: FdiConfig, *, per_condition: int = SAMPLES
     return max(1, usable // max(1, per_condition - 1))
 
 
-def train(recs: list[Recording], cfg: FdiConfig, *, seed: int = 0,
-          per_condition: int = SAMPLES_PER_CONDITION, epochs: int = 10,
-          di_shift: float = 0.2, di_sigma: float = 2.0) -> Trained:
-    """Run the training stage on labelled recordings (one or more per condition)."""
-    found = dict.fromkeys(r.metadata.get("condition", "unknown") for r in recs)
-    labels = tuple([c for c in CONDITIONS if c in found] + [c for c in found if c not in CONDITIONS])
+def _condition(rec: Recording) -> str:
+    return rec.metadata.get("condition", "unknown")
+
+
+def recording_name(rec: Recording, index: int) -> str:
+    """A recording's name in reports: its metadata 'path', or '#index'."""
+    return str(rec.metadata.get("path", f"#{index}"))
+
+
+def condition_labels(recs: list[Recording]) -> tuple[str, ...]:
+    """The classes of labelled recordings, in the rig's condition order; needs 'normal' and a
+    fault."""
+    found = dict.fromkeys(_condition(r) for r in recs)
+    labels = tuple([c for c in CONDITIONS if c in found]
+                   + [c for c in found if c not in CONDITIONS])
     if "normal" not in labels or len(labels) < 2:
         raise ValueError(f"training needs 'normal' and at least one fault; got {list(labels)}")
-    hop = training_hop(min(r.n for r in recs), cfg, per_condition=per_condition)
-    feats = extract(recs, cfg, hop=hop)
-    keep = _first_per_condition(feats, per_condition)
-    feats = FeatureSet(feats.x[keep], feats.names, feats.labels[keep], feats.recording[keep])
+    return labels
+
+
+def _plan(recs: list[Recording], cfg: FdiConfig, per_condition: int,
+          settle_s: float) -> list[tuple[int, int]]:
+    """(share, hop) of each recording: ceil(per_condition / R) windows of a condition with R
+    recordings, the hop that spreads that many through the recording's length."""
+    count = Counter(_condition(r) for r in recs)
+    plan = []
+    for r in recs:
+        share = math.ceil(per_condition / count[_condition(r)])
+        plan.append((share, training_hop(r.n, cfg, per_condition=share, settle_s=settle_s)))
+    return plan
+
+
+def _grid_starts(n: int, cfg: FdiConfig, hop: int | None, settle_s: float) -> np.ndarray:
+    """Start samples (in the recording) of the windows host.features.extract gives, in its
+    row order: consecutive windows after settling (hop None), or with every offset o < N of
+    step hop added (the same grid as host.features._windows; training_windows checks the row
+    count against it)."""
+    settle = int(round(settle_s * cfg.fs))
+    k = n - settle
+    offsets = [0] if hop is None else list(range(0, min(cfg.window, k - cfg.window + 1), hop))
+    start = (np.arange(k // cfg.window)[:, None] * cfg.window + np.array(offsets)[None, :]).ravel()
+    start = np.sort(start, kind="stable")
+    return settle + start[start + cfg.window <= k]
+
+
+def decision_starts(n: int, cfg: FdiConfig, *, settle_s: float = SETTLE_S) -> np.ndarray:
+    """Start samples of a recording's consecutive decision windows (extract with hop=None)."""
+    return _grid_starts(n, cfg, None, settle_s)
+
+
+def training_starts(recs: list[Recording], cfg: FdiConfig, *,
+                    per_condition: int = SAMPLES_PER_CONDITION,
+                    settle_s: float = SETTLE_S) -> list[np.ndarray]:
+    """Start samples (in its recording) of every window the training stage takes from each
+    recording; window j spans samples [s_j, s_j + cfg.window)."""
+    return [_grid_starts(r.n, cfg, hop, settle_s)[:share]
+            for r, (share, hop) in zip(recs, _plan(recs, cfg, per_condition, settle_s))]
+
+
+def _window_rows(recs: list[Recording], cfg: FdiConfig, hops: list[int],
+                 cache: dict | None) -> tuple[list[np.ndarray], tuple[str, ...]]:
+    """Feature rows of each recording's windows every hops[i] and the feature names;
+    recordings of one hop run as one extract call.  ``cache`` (held-out folds) keeps the rows
+    per (recording object, hop)."""
+    cache = {} if cache is None else cache
+    by_hop: dict[int, list[int]] = {}
+    for i, (r, h) in enumerate(zip(recs, hops)):
+        if (id(r), h) not in cache:
+            by_hop.setdefault(h, []).append(i)
+    for h, idx in by_hop.items():
+        feats = extract([recs[i] for i in idx], cfg, hop=h)
+        for j, i in enumerate(idx):      # the entry holds the recording: its id stays unique
+            cache[id(recs[i]), h] = (recs[i], feats.x[feats.recording == j], feats.names)
+    got = [cache[id(r), h] for r, h in zip(recs, hops)]
+    return [rows for _, rows, _ in got], got[0][2]
+
+
+def training_windows(recs: list[Recording], cfg: FdiConfig, *,
+                     per_condition: int = SAMPLES_PER_CONDITION, cache: dict | None = None
+                     ) -> tuple[FeatureSet, tuple[RecordingWindows, ...]]:
+    """The training set: each recording's share of windows (``training_starts``), rows in
+    recording order, and how many windows each recording gave."""
+    plan = _plan(recs, cfg, per_condition, SETTLE_S)
+    rows, names = _window_rows(recs, cfg, [hop for _, hop in plan], cache)
+    x, labels, owner, counts = [], [], [], []
+    for i, (r, (share, hop), got) in enumerate(zip(recs, plan, rows)):
+        if len(got) != len(_grid_starts(r.n, cfg, hop, SETTLE_S)):
+            raise RuntimeError("host.features windowing no longer matches host.train's window "
+                               "starts (_grid_starts)")
+        take = got[:share]
+        x.append(take)
+        labels += [_condition(r)] * len(take)
+        owner += [i] * len(take)
+        counts.append(RecordingWindows(recording_name(r, i), _condition(r), len(take)))
+    return (FeatureSet(np.concatenate(x), names, np.array(labels), np.array(owner)),
+            tuple(counts))
+
+
+def train(recs: list[Recording], cfg: FdiConfig, *, seed: int = 0,
+          per_condition: int = SAMPLES_PER_CONDITION, epochs: int = 10,
+          di_shift: float = 0.2, di_sigma: float = 2.0, cache: dict | None = None) -> Trained:
+    """Run the training stage on labelled recordings (one or more per condition).
+
+    ``cache``: a dict shared by calls on the same Recording objects (the held-out folds), so a
+    recording's windows are computed once per hop."""
+    labels = condition_labels(recs)
+    feats, counts = training_windows(recs, cfg, per_condition=per_condition, cache=cache)
     samples = {c: feats.x[feats.labels == c] for c in labels}
     di = di_select(samples, feats.names, shift=di_shift, n_sigma=di_sigma)
     if not di.selected:
@@ -75,7 +198,7 @@ def train(recs: list[Recording], cfg: FdiConfig, *, seed: int = 0,
     net, report = train_sonfin(x, y, labels=labels, rng=np.random.default_rng(seed),
                                epochs=epochs)
     return Trained(cfg, labels, feats, di, FeatureSelection(idx, di.selected), fitted, net,
-                   report)
+                   report, counts)
 
 
 def export(trained: Trained, number_format: str) -> bytes:
@@ -84,10 +207,131 @@ def export(trained: Trained, number_format: str) -> bytes:
                          scaling=trained.scaling, number_format=number_format)
 
 
-def _first_per_condition(feats: FeatureSet, n: int) -> np.ndarray:
-    """Row indices of the first n windows of each condition (in recording, then time order)."""
-    keep = []
-    for c in dict.fromkeys(feats.labels):
-        rows = np.flatnonzero(feats.labels == c)
-        keep.extend(rows[:n])
-    return np.array(sorted(keep))
+# -- held-out accuracy ------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Fold:
+    """One training run of the held-out estimate: ``train`` = (recording index, samples used
+    from its start), ``test`` = (recording index, first held-out sample): the recording's
+    decision windows starting there or later are recalled."""
+
+    train: tuple[tuple[int, int], ...]
+    test: tuple[tuple[int, int], ...]
+
+
+@dataclass(frozen=True)
+class HeldOutSplit:
+    """The folds and a sentence saying how they were made."""
+
+    method: str
+    folds: tuple[Fold, ...]
+
+
+def heldout_split(recs: list[Recording]) -> HeldOutSplit:
+    """How ``heldout`` splits labelled recordings into training and held-out data.
+
+    A condition with several recordings: leave one recording out -- one fold per recording,
+    trained on every other recording (all conditions), recalling all of that recording's
+    decision windows.  Conditions with one recording: one fold that trains on the first two
+    thirds (samples [0, n - n // 3)) of each of their recordings, with every recording of the
+    other conditions whole, and recalls the decision windows starting in the last third.
+    """
+    conds = [_condition(r) for r in recs]
+    count = Counter(conds)
+    multi = [i for i, c in enumerate(conds) if count[c] > 1]
+    single = [i for i, c in enumerate(conds) if count[c] == 1]
+    folds = [Fold(tuple((j, r.n) for j, r in enumerate(recs) if j != i), ((i, 0),))
+             for i in multi]
+    order = [c for c in CONDITIONS if c in count] + [c for c in count if c not in CONDITIONS]
+    parts = []
+    if multi:
+        many = [c for c in order if count[c] > 1]
+        parts.append(f"leave-one-recording-out for {', '.join(many)} ({len(multi)} recordings): "
+                     "for each recording, trained on all other recordings of every condition, "
+                     "recalled on all of its consecutive decision windows")
+    if single:
+        cut = {i: recs[i].n - recs[i].n // 3 for i in single}
+        folds.append(Fold(tuple((j, cut.get(j, r.n)) for j, r in enumerate(recs)),
+                          tuple((i, cut[i]) for i in single)))
+        few = [c for c in order if count[c] == 1]
+        parts.append(f"last third held out for {', '.join(few)} (one recording each): trained "
+                     "on the first two thirds (samples [0, n - n // 3)) of each such recording"
+                     + (" and every recording of the other conditions" if multi else "")
+                     + ", recalled on the consecutive decision windows starting in its last "
+                     "third (no training window reaches into it)")
+    return HeldOutSplit("; ".join(parts), tuple(folds))
+
+
+@dataclass(frozen=True)
+class HeldOut:
+    """Held-out decision windows: true and predicted labels, owning recording, confusion."""
+
+    method: str
+    labels: tuple[str, ...]
+    true: np.ndarray
+    predicted: np.ndarray
+    recording: np.ndarray
+    confusion: np.ndarray          # [true, predicted] counts, in ``labels`` order
+    folds: int
+
+    @property
+    def accuracy(self) -> float:
+        """Fraction of held-out windows diagnosed as their true condition."""
+        return float(np.trace(self.confusion) / max(1, self.confusion.sum()))
+
+
+def _head(rec: Recording, n: int) -> Recording:
+    """The first n samples of a recording (its keyphasor pulses inside them)."""
+    keep = pulse_rows(rec.keyphasor, rec.t0, rec.fs) < n
+    return Recording(rec.t0, rec.fs, rec.y1[:n], rec.y2[:n], rec.keyphasor[keep],
+                     dict(rec.metadata))
+
+
+def fold_training(recs: list[Recording], fold: Fold,
+                  pieces: dict | None = None) -> list[Recording]:
+    """A fold's training recordings: each its first n samples (``pieces`` keeps the cut
+    recordings across folds, so they are cut, and their windows computed, once)."""
+    pieces = {} if pieces is None else pieces
+    return [recs[i] if n >= recs[i].n else pieces.setdefault((i, n), _head(recs[i], n))
+            for i, n in fold.train]
+
+
+def heldout(recs: list[Recording], cfg: FdiConfig, *, number_format: str = "c3x",
+            seed: int = 0, per_condition: int = SAMPLES_PER_CONDITION, epochs: int = 10,
+            di_shift: float = 0.2, di_sigma: float = 2.0, progress=None) -> HeldOut:
+    """Held-out accuracy (``heldout_split``): each fold runs the whole training stage on its
+    training data only, exports the tables in ``number_format`` and recalls its held-out
+    decision windows through them.  ``progress()`` is called once per fold."""
+    labels = condition_labels(recs)
+    split = heldout_split(recs)
+    tested = sorted({i for f in split.folds for i, _ in f.test})
+    decision = extract([recs[i] for i in tested], cfg, hop=None)
+    rows = {i: decision.x[decision.recording == j] for j, i in enumerate(tested)}
+    if any(len(rows[i]) != len(decision_starts(recs[i].n, cfg)) for i in tested):
+        raise RuntimeError("host.features decision windows no longer match host.train's "
+                           "window starts (_grid_starts)")
+    pieces: dict[tuple[int, int], Recording] = {}
+    cache: dict = {}
+    true, predicted, owner = [], [], []
+    for fold in split.folds:
+        trained = train(fold_training(recs, fold, pieces), cfg, seed=seed,
+                        per_condition=per_condition, epochs=epochs, di_shift=di_shift,
+                        di_sigma=di_sigma, cache=cache)
+        tables = load_tables(export(trained, number_format))
+        for i, first in fold.test:
+            x = rows[i][decision_starts(recs[i].n, cfg) >= first]
+            if not len(x):
+                raise ValueError(f"recording {recording_name(recs[i], i)}: no decision window "
+                                 "in its held-out part")
+            cond = _condition(recs[i])
+            _, p = recall_features(tables, FeatureSet(x, decision.names,
+                                                      np.array([cond] * len(x)),
+                                                      np.full(len(x), i)))
+            true += [cond] * len(x)
+            predicted += list(p)
+            owner += [i] * len(x)
+        if progress is not None:
+            progress()
+    true, predicted = np.array(true), np.array(predicted)
+    return HeldOut(split.method, labels, true, predicted, np.array(owner),
+                   confusion_matrix(true, predicted, labels), len(split.folds))
