@@ -24,12 +24,9 @@ Decision sets (recall): after the settling time host.features.SETTLE_S, consecut
 ``window`` samples -- exactly the boundaries host.features.extract gives the protocol's recall
 (host.evaluate), so window i of a record here is window i there.
 
-Training windows: those the protocol's training takes (host.train.train): from each training
-record, windows starting every ``hop`` samples inside each block of ``window`` samples after
-the settling time (the offset grid host.features.extract(hop=...) produces), the first
-``share`` of them in time order, where a condition with R records gives each a share of
-ceil(SAMPLES_PER_CONDITION / R) windows and hop = host.train.training_hop(n, share) spreads
-them through the record.  The protocol has one record per condition: its 128 windows.
+Training windows: exactly those the protocol's training takes, host.train.training_starts (a
+condition with R records takes ceil(128 / R) windows from each, spread through it; the protocol
+has one record per condition: its 128 windows, overlapping).
 
 Classifier: z-score each feature with the mean and standard deviation of the training windows
 only (a constant feature gets scale 1), one centroid per condition (the mean of its training
@@ -38,8 +35,6 @@ windows in z units), each set diagnosed as the nearest centroid (Euclidean).
 
 from __future__ import annotations
 
-import math
-from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
@@ -47,10 +42,10 @@ from scipy.signal import periodogram
 
 from host.features import SETTLE_S
 from host.recording import Recording
-from host.train import SAMPLES_PER_CONDITION, training_hop
+from host.train import training_starts
 
 __all__ = ["ORDERS", "BAND_HZ", "FEATURE_NAMES", "BaselineModel", "BaselineResult",
-           "recall_starts", "window_grid", "order_fit", "window_features", "features",
+           "recall_starts", "order_fit", "window_features", "features",
            "fit", "run_baseline"]
 
 ORDERS = (0.5, 1.0, 2.0, 3.0)
@@ -67,19 +62,6 @@ def recall_starts(n: int, fs: float, window: int, settle_s: float = SETTLE_S) ->
     if count < 1:
         raise ValueError(f"recordings of {n} samples are shorter than settling + one window")
     return settle + window * np.arange(count)
-
-
-def window_grid(n: int, fs: float, window: int, hop: int,
-                settle_s: float = SETTLE_S) -> np.ndarray:
-    """First sample of each window of an n-sample record on the training grid, in time order:
-    the offsets 0, hop, 2 hop, ... (< window) inside each consecutive window after the settling
-    time, kept while the window fits the record (the grid of host.features.extract(hop=hop))."""
-    settle = int(round(settle_s * fs))
-    k = n - settle
-    offsets = np.arange(0, min(window, k - window + 1), hop)
-    starts = (window * np.arange(k // window)[:, None] + offsets[None, :]).ravel()
-    starts = np.sort(starts[starts + window <= k])
-    return settle + starts
 
 
 def _shaft_hz(rec: Recording, t_start: float, t_end: float) -> float:
@@ -142,17 +124,15 @@ def features(recs: list[Recording], window: int, *, training: bool = False,
     ``training`` the protocol's training windows (module docstring)."""
     if not recs:
         raise ValueError("no recordings given")
+    if len({r.fs for r in recs}) > 1:
+        raise ValueError("the baseline's recordings must share one sample rate")
     xs, labels = [], []
-    conds = [r.metadata.get("condition", "unknown") for r in recs]
-    records_of = Counter(conds)
-    for r, cond in zip(recs, conds):
-        if training:
-            share = math.ceil(SAMPLES_PER_CONDITION / records_of[cond])
-            hop = training_hop(r.n, _Geometry(r.fs, window), per_condition=share,
-                               settle_s=settle_s)
-            starts = window_grid(r.n, r.fs, window, hop, settle_s)[:share]
-        else:
-            starts = recall_starts(r.n, r.fs, window, settle_s)
+    if training:
+        per_record = training_starts(recs, _Geometry(recs[0].fs, window), settle_s=settle_s)
+    else:
+        per_record = [recall_starts(r.n, r.fs, window, settle_s) for r in recs]
+    for r, starts in zip(recs, per_record):
+        cond = r.metadata.get("condition", "unknown")
         xs.append(window_features(r, starts, window))
         labels += [cond] * len(starts)
     return np.concatenate(xs), np.array(labels)
@@ -160,7 +140,7 @@ def features(recs: list[Recording], window: int, *, training: bool = False,
 
 @dataclass(frozen=True)
 class _Geometry:
-    """The two settings host.train.training_hop reads from an FdiConfig."""
+    """The two settings of an FdiConfig that host.train.training_starts reads."""
 
     fs: float
     window: int

@@ -105,28 +105,24 @@ def test_baseline_band_and_overall_rms():
 
 
 def test_baseline_windows_are_the_protocols():
-    # recall: consecutive 240-sample sets after the 2 s settling, 10 per 14 s record
-    np.testing.assert_array_equal(bl.recall_starts(2800, 200.0, 240), 400 + 240 * np.arange(10))
-    # training: the offset grid (hop 17) inside each set, while the window fits
-    starts = bl.window_grid(2800, 200.0, 240, 17)
-    assert starts[0] == 400 and np.all(np.diff(starts) > 0) and starts[-1] + 240 <= 2800
-    assert len(starts) == 136 and set(range(400, 2800 - 239, 240)) <= set(starts.tolist())
-
-
-def test_baseline_training_windows_count_as_the_protocols_training():
     from host.features import extract
     from host.paper import paper_config, protocol_recordings
-    from host.train import SAMPLES_PER_CONDITION, training_hop
-    training, _ = protocol_recordings("rotor-kit", seed=1, restarts=0)
+    from host.train import SAMPLES_PER_CONDITION, decision_starts, training_starts
     cfg = paper_config("ct")
-    theirs = extract(training, cfg, hop=training_hop(training[0].n, cfg))
-    hop = training_hop(training[0].n, cfg)
-    assert len(bl.window_grid(training[0].n, cfg.fs, cfg.window, hop)) * len(training) \
-        == theirs.x.shape[0]
+    # recall: consecutive 240-sample sets after the 2 s settling, 10 per 14 s record, as the
+    # protocol's recall (host.features.extract with hop=None) cuts them
+    np.testing.assert_array_equal(bl.recall_starts(2800, 200.0, 240), 400 + 240 * np.arange(10))
+    np.testing.assert_array_equal(bl.recall_starts(2800, 200.0, 240), decision_starts(2800, cfg))
+    training, _ = protocol_recordings("rotor-kit", seed=1, restarts=0)
+    assert extract(training[:1], cfg).x.shape[0] == 10
+    # training: the protocol's 128 windows per condition, at host.train's window starts
     x, labels = bl.features(training, cfg.window, training=True)
     assert x.shape == (SAMPLES_PER_CONDITION * len(training), 14)
     assert {c: int(np.sum(labels == c)) for c in set(labels)} == \
         {r.metadata["condition"]: SAMPLES_PER_CONDITION for r in training}
+    first = training_starts(training, cfg)[0]
+    np.testing.assert_array_equal(x[:len(first)], bl.window_features(training[0], first,
+                                                                     cfg.window))
 
 
 def test_baseline_training_share_per_record_of_a_condition():
