@@ -26,11 +26,11 @@ from dsp.arith import Arith, make_arith
 from dsp.keyphasor import KeyphasorState, keyphasor_init, keyphasor_step
 from dsp.rls import RlsState
 from dsp.trace_exec import CompiledKernel, RunResult, compile_step
-from dsp.window_stats import mean_update, welford_update
+from dsp.window_stats import mean_update, range_update, welford_update
 
 __all__ = ["ct_kernel", "dt_kernel", "chain_kernel", "chain_words", "chain_state",
-           "keyphasor_kernel", "KEYPHASOR_WORDS", "window_kernel", "mean_kernel", "ct_run", "dt_run",
-           "keyphasor_run"]
+           "keyphasor_kernel", "KEYPHASOR_WORDS", "window_kernel", "mean_kernel", "range_kernel",
+           "ct_run", "dt_run", "keyphasor_run"]
 
 _SVF_KEYS = ("y1", "y2", "uc", "us")
 _INPUTS = {n: "word" for n in ("y1", "y2", "phi", "dphi", "ddphi")}
@@ -155,6 +155,20 @@ def mean_kernel(fmt: str) -> CompiledKernel:
     def step(ar, s, x):
         return {"mean": mean_update(s["mean"], x["x"], x["inv_n"], ar=ar)}, {}
     return compile_step(step, fmt, {"mean": ("word", zero)}, {"x": "word", "inv_n": "reg"})
+
+
+@lru_cache(maxsize=32)
+def range_kernel(fmt: str) -> CompiledKernel:
+    """One range lane (dsp.window_stats.range_update) compiled for ``fmt``: state ``hi``,
+    ``lo`` (words), inputs ``x`` (word) and ``first`` (bool: the window's first sample); no
+    outputs."""
+    zero = make_arith(fmt).encode(0.0)
+
+    def step(ar, s, x):
+        hi, lo = range_update(s["hi"], s["lo"], x["x"], x["first"], ar=ar)
+        return {"hi": hi, "lo": lo}, {}
+    return compile_step(step, fmt, {"hi": ("word", zero), "lo": ("word", zero)},
+                        {"x": "word", "first": "bool"})
 
 
 @lru_cache(maxsize=32)

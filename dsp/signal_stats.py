@@ -5,52 +5,45 @@ at constant speed: broadband ones (a bearing defect rings the structure with imp
 ball-pass frequency) and those that move energy off the shaft orders (a rub at another speed).
 A condition-monitoring engineer reads them as the *non-synchronous* remainder of the probe
 signal; model-based diagnosis reads them as the *residual* of the identified model -- the other
-half of model-based FDI besides the parameters (residual generation: Isermann, Fault-Diagnosis Systems, 2006).
+half of model-based FDI besides the parameters (residual generation: Isermann, Fault-Diagnosis
+Systems, 2006).
 
-Per probe i and window of N samples:
+The window keeps, per probe i, Welford lanes of y_i and of the residual eps_i(k) = y(k) -
+psi(k)^T theta(k-1) (the RLS a-priori prediction error, dsp.rls.rls_step; for the CT model in
+the SVF-filtered signal's units) -- their mean and std are window features of their own: the
+probe's DC position (shaft centreline) and spread, the residual's bias and RMS about its mean
+-- and a range lane of eps_i (dsp.window_stats.range_update: its maximum and minimum).  At a
+window end, per probe:
 
-  nonsync_i = sqrt(max(0, var_i - 1/2 sum_k A_ik^2))
+  nonsync_i   = sqrt(max(0, var_i - 1/2 sum_k A_ik^2))
       var_i the window's variance of y_i about its mean (population: std^2 (N-1)/N), A_ik the
       order amplitudes (dsp.orders): by Parseval, what is left of the probe's AC power after
-      its tracked orders (1X, 2X, 3X) are removed;
-  rms(eps_i)  = sqrt(m2_i),          m2_i = mean of eps_i(k)^2
-  kurt(eps_i) = m4_i / m2_i^2,       m4_i = mean of eps_i(k)^4
-      eps_i(k) = y(k) - psi(k)^T theta(k-1), the RLS a-priori prediction error of probe i
-      (dsp.rls.rls_step; for the CT model in the SVF-filtered signal's units).  Its RMS rises
-      with anything the model does not explain; its kurtosis (3 for Gaussian noise, higher for
-      an impulse train) with impulsiveness.  The moments are about zero, not about the window's
-      mean: the a-priori error of a converged RLS has mean ~0, and it saves a lane.
+      its tracked orders (1X, 2X, 3X) are removed.  The window is not a whole number of
+      revolutions, so the orders' leakage leaves a small floor, the same on every window;
+  crest(eps_i) = max(max_i - mu_i, mu_i - min_i) / sigma_i
+      the crest factor of the residual about its mean (mu_i, sigma_i its window mean and std):
+      ~2.5-3.5 for Gaussian noise over a few hundred samples, higher for an impulse train (the
+      impulsiveness of a bearing defect).  About the mean, not about zero: the model has no
+      DC term, so a shifted centreline (misalignment, looseness, a softer bearing) puts a bias
+      into the residual that moments about zero would read as a low crest.
 
-Per sample (:func:`residual_powers`): eps^2 and eps^4 of both probes, stored; the window keeps
-their running means (dsp.window_stats.mean_update).  Schedule: 2 LDF, 4 MPYF, 4 STF.
-At a window end (:func:`signal_window`), per probe: nonsync 1 LDF + 2 MPYF (std^2 (N-1)/N), per
-order 1 LDF, 1 MPYF, 1 SUBF (mac of -A^2/2 via A * (-A/2): 2 MPYF), CMPF + LDFcond, sqrt, STF;
-rms sqrt, STF; kurt 1 MPYF (m2^2), CMPF, LDFcond, recip, MPYF, LDFcond, STF.
+Schedule of :func:`signal_window`, per probe: nonsync 2 LDF + 2 MPYF (std^2 (N-1)/N), per order
+1 LDF and 2 MPYF + 1 ADDF (A (-A/2) accumulated), CMPF + LDFcond (clamp at 0), sqrt, STF; crest
+3 LDF, 2 SUBF, CMPF + LDFcond (the larger excursion), CMPF + LDFcond (sigma > 0), recip, MPYF,
+LDFcond, STF.
 """
 
 from __future__ import annotations
 
-__all__ = ["RESIDUAL_PRODUCTS", "SIGNAL_NAMES", "residual_powers", "signal_window"]
+__all__ = ["SIGNAL_NAMES", "signal_window"]
 
-RESIDUAL_PRODUCTS = ("eps1^2", "eps1^4", "eps2^2", "eps2^4")
-"""The per-sample residual powers, in :func:`residual_powers`' order."""
-SIGNAL_NAMES = ("nonsync(y1)", "nonsync(y2)", "rms(eps1)", "rms(eps2)", "kurt(eps1)",
-                "kurt(eps2)")
-"""The window features of :func:`signal_window`, in its order."""
+SIGNAL_NAMES = ("nonsync(y1)", "nonsync(y2)", "crest(eps1)", "crest(eps2)")
+"""The window-end features of :func:`signal_window`, in its order."""
 
 
-def residual_powers(eps1, eps2, *, ar) -> list:
-    """The words eps_i^2, eps_i^4 (i = 1, 2) of one sample, from the a-priori error words."""
-    out = []
-    for e in (eps1, eps2):
-        v = ar.load(e)
-        sq = ar.mul(v, v)
-        out += [ar.store(sq), ar.store(ar.mul(sq, sq))]
-    return out
-
-
-def signal_window(y_stds: list, amps: list, res_means: list, *, ar, n_window: int) -> list:
-    """The six words of :data:`SIGNAL_NAMES` at a window end.
+def signal_window(y_stds: list, amps: list, eps_means: list, eps_stds: list, eps_hi: list,
+                  eps_lo: list, *, ar, n_window: int) -> list:
+    """The four words of :data:`SIGNAL_NAMES` at a window end.
 
     Parameters
     ----------
@@ -58,15 +51,18 @@ def signal_window(y_stds: list, amps: list, res_means: list, *, ar, n_window: in
         The window's sample standard deviation of y1, y2 (dsp.window_stats.window_finish).
     amps : list of words
         The order amplitudes, dsp.orders.amplitude_names order (order-major, then probe).
-    res_means : list of 4 words
-        The window means of :func:`residual_powers`' products.
+    eps_means, eps_stds : lists of 2 words
+        The window's mean and sample std of the residuals eps1, eps2.
+    eps_hi, eps_lo : lists of 2 words
+        The window's maximum and minimum of eps1, eps2 (range lanes).
     ar : Arith
         The number format.
     n_window : int
         N, the window's samples.
     """
-    if len(y_stds) != 2 or len(amps) % 2 or len(res_means) != len(RESIDUAL_PRODUCTS):
-        raise ValueError("signal_window needs 2 stds, amplitudes of both probes and 4 means")
+    if not (len(y_stds) == len(eps_means) == len(eps_stds) == len(eps_hi) == len(eps_lo) == 2) \
+            or len(amps) % 2:
+        raise ValueError("signal_window needs two words per probe and amplitudes of both probes")
     zero, pop = ar.const(0.0), ar.const((n_window - 1) / n_window)
     nonsync = []
     for i, sw in enumerate(y_stds):
@@ -77,12 +73,12 @@ def signal_window(y_stds: list, amps: list, res_means: list, *, ar, n_window: in
             power = ar.mac(power, a, ar.mul(ar.const(-0.5), a))
         power = ar.where(ar.lt(power, zero), zero, power)
         nonsync.append(ar.store(ar.sqrt(power)))
-    rms, kurt = [], []
-    for m2w, m4w in zip(res_means[0::2], res_means[1::2]):
-        m2 = ar.load(m2w)
-        rms.append(ar.store(ar.sqrt(m2)))
-        den = ar.mul(m2, m2)
-        some = ar.gt(den, zero)
-        den = ar.where(some, den, ar.const(1.0))
-        kurt.append(ar.store(ar.where(some, ar.mul(ar.load(m4w), ar.recip(den)), zero)))
-    return nonsync + rms + kurt
+    crest = []
+    for mw, sw, hw, lw in zip(eps_means, eps_stds, eps_hi, eps_lo):
+        mu, sigma = ar.load(mw), ar.load(sw)
+        up, down = ar.sub(ar.load(hw), mu), ar.sub(mu, ar.load(lw))
+        peak = ar.where(ar.gt(down, up), down, up)
+        some = ar.gt(sigma, zero)
+        sigma = ar.where(some, sigma, ar.const(1.0))
+        crest.append(ar.store(ar.where(some, ar.mul(peak, ar.recip(sigma)), zero)))
+    return nonsync + crest

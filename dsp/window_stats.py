@@ -31,7 +31,8 @@ import numpy as np
 from dsp.svf import check_words
 
 __all__ = ["WindowState", "window_init", "window_step", "window_advance", "window_inverse",
-           "welford_update", "mean_update", "window_finish", "window_run", "window_reference"]
+           "welford_update", "mean_update", "window_first", "range_update", "window_finish",
+           "window_run", "range_run", "window_reference"]
 
 
 @dataclass
@@ -108,6 +109,24 @@ def mean_update(mean_w, x, inv_n, *, ar):
     return ar.store(_mean_step(ar.load(x), ar.load(mean_w), inv_n, ar)[1])
 
 
+def window_first(n, *, ar):
+    """Whether the new count ``n`` (int or int array) is the window's first sample: one CMPI
+    per sample for every range lane."""
+    ar.count("CMPI")
+    return np.asarray(n) == 1
+
+
+def range_update(hi_w, lo_w, x, first, *, ar) -> tuple:
+    """A range lane: the window's running maximum and minimum words after sample ``x``; at the
+    window's ``first`` sample both take x (so a restart needs no clearing).  Per bound: CMPF,
+    two LDFcond, STF."""
+    xv = ar.load(x)
+    hi, lo = ar.load(hi_w), ar.load(lo_w)
+    hi = ar.where(first, xv, ar.where(ar.gt(xv, hi), xv, hi))
+    lo = ar.where(first, xv, ar.where(ar.lt(xv, lo), xv, lo))
+    return ar.store(hi), ar.store(lo)
+
+
 def _mean_step(xv, mean, inv_n, ar) -> tuple:
     """(d, new mean) registers: d = x - mean, mean + d / n rounded (RND before STF: no
     one-sided drift of the truncating store)."""
@@ -143,6 +162,22 @@ def window_run(x, *, n_window: int, ar) -> tuple[np.ndarray, np.ndarray]:
             means.append(ar.decode(m))
             stds.append(ar.decode(s))
     return np.array(means), np.array(stds)
+
+
+def range_run(x, *, n_window: int, ar) -> tuple[np.ndarray, np.ndarray]:
+    """Maxima and minima (float64 decodes) of consecutive ``n_window`` windows of x (K, *batch)
+    by :func:`range_update` in ``ar``."""
+    x = np.asarray(x, dtype=np.float64)
+    n_window = _check_window(n_window)
+    hi = lo = ar.encode(np.zeros(x.shape[1:]))
+    his, los = [], []
+    for k in range(x.shape[0] - x.shape[0] % n_window):
+        n = k % n_window + 1
+        hi, lo = range_update(hi, lo, ar.encode(x[k]), window_first(n, ar=ar), ar=ar)
+        if n == n_window:
+            his.append(ar.decode(hi))
+            los.append(ar.decode(lo))
+    return np.array(his), np.array(los)
 
 
 def window_reference(x, *, n_window: int) -> tuple[np.ndarray, np.ndarray]:

@@ -10,8 +10,9 @@ before it wrote):
     keyphasor, chain, window            recursive in time: the kernels' own steps traced once
                                         and run compiled (dsp.chain_fast, dsp.trace_exec)
 
-The window runs two lane kernels -- Welford for the coefficients, the mean for the order
-products -- with 1/n computed once per sample; each window of the block is its own lane from
+The window runs three lane kernels -- Welford for the coefficients (and the signal lanes), the
+mean for the order products, max/min for the residuals' range lanes -- with 1/n (and the
+first-sample flag) computed once per sample; each window of the block is its own lane from
 the cleared accumulators (windows are tumbling, so they are independent), the one left open at
 the block's end carries over.  Cycles: every compiled step reports the path it took (an RLS reset is a
 path of its own), each path's mix is priced once by the Ledger, and a sample period costs the
@@ -30,13 +31,13 @@ import numpy as np
 
 from dsp import rotor_models as rm
 from dsp.chain_fast import (KEYPHASOR_WORDS, chain_kernel, chain_state, chain_words,
-                            keyphasor_kernel, mean_kernel, window_kernel)
+                            keyphasor_kernel, mean_kernel, range_kernel, window_kernel)
+from dsp.orders import order_products
 from dsp.keyphasor import KeyphasorState
 from dsp.trace_exec import AUTO_CODEGEN_SAMPLES, FORMATS, CompiledKernel, compile_step
-from dsp.window_stats import WindowState, window_inverse
+from dsp.window_stats import WindowState, window_first, window_inverse
 from firmware_model.accounting import KernelStats
-from firmware_model.program import (ISR_CONTEXT, Firmware, WindowOut, ct_coefficients, lanes,
-                                    window_products)
+from firmware_model.program import ISR_CONTEXT, Firmware, WindowOut, ct_coefficients, lanes
 
 __all__ = ["CompiledIsr", "compiled_formats"]
 
@@ -73,11 +74,13 @@ class CompiledIsr:
         self.mean = mean_kernel(fw.fmt)
         self.coefficients = _coefficients_kernel(float(fw.cfg.cutoff), fw.fmt) \
             if fw.fdi.model == "ct" else None
-        self.orders = _orders_kernel(fw.fmt, fw.orders, bool(fw.fdi.signal)) \
-            if fw.n_prod else None
+        self.orders = _orders_kernel(fw.fmt, fw.orders) if fw.n_prod else None
+        self.range = range_kernel(fw.fmt) if fw.n_range else None
         fw.ar.reset_counts()
         window_inverse(1, ar=fw.ar)
-        self.once = Counter(fw.ar.counts)           # the window's count and 1/n, per sample
+        if fw.n_range:
+            window_first(1, ar=fw.ar)
+        self.once = Counter(fw.ar.counts)   # the window's count, 1/n (first flag), per sample
 
     def block(self, y1, y2, pulse, timing) -> tuple[np.ndarray, list[tuple[int, WindowOut]]]:
         """Samples (K, B) through the ISR; returns each period's sample-ISR cycles (K,) and the
@@ -104,15 +107,15 @@ class CompiledIsr:
                 coef = self._stateless(cycles[start:], "coefficients", self.coefficients,
                                        {f"t{i}.{j}": w for i, t in enumerate(thetas)
                                         for j, w in enumerate(t)})
+            eps = [e[start:] for e in eps]
             if fw.fdi.signal:
-                coef = list(coef) + [x["y1"][start:], x["y2"][start:]]
-            inputs = {k: x[k][start:] for k in ("y1", "y2", "phi")}
-            inputs.update({f"eps{i}": e[start:] for i, e in enumerate(eps)} if fw.fdi.signal
-                          else {})
-            prods = self._stateless(cycles[start:], "orders", self.orders, inputs) \
+                coef = list(coef) + [x["y1"][start:], x["y2"][start:], *eps]
+            prods = self._stateless(cycles[start:], "orders", self.orders,
+                                    {k: x[k][start:] for k in ("y1", "y2", "phi")}) \
                 if fw.n_prod else []
             outs = self._windows(np.stack(coef, 1), np.stack(prods, 1) if fw.n_prod else None,
-                                 lost[start:], start, cycles)
+                                 np.stack(eps, 1) if fw.n_range else None, lost[start:], start,
+                                 cycles)
         fw.k += n
         return cycles, outs
 
@@ -139,9 +142,10 @@ class CompiledIsr:
                  for i, r in enumerate(fw.chain["rls"])],
                 [res.outputs[f"eps{i}"] for i in range(len(fw.chain["rls"]))])
 
-    def _windows(self, coef, prods, lost, start, cycles) -> list[tuple[int, WindowOut]]:
-        """Coefficient words (K', C, B), order-product words (K', P, B) and keyphasor-lost
-        flags (K', B) from block index ``start`` on into the windows."""
+    def _windows(self, coef, prods, eps, lost, start, cycles) -> list[tuple[int, WindowOut]]:
+        """Coefficient words (K', C, B), order-product words (K', P, B), residual words for
+        the range lanes (K', 2, B) and keyphasor-lost flags (K', B) from block index ``start``
+        on into the windows."""
         fw, win = self.fw, self.fw.win
         n_w, total = win.n_window, coef.shape[0]
         head = min(n_w - win.n, total)                  # the rest of the open window
@@ -150,6 +154,8 @@ class CompiledIsr:
         groups = [(self.window, coef, {"mean": win.mean, "s": win.s})]
         if fw.n_prod:
             groups.append((self.mean, prods, {"mean": fw.prod_mean}))
+        if fw.n_range:
+            groups.append((self.range, eps, {"hi": fw.eps_hi, "lo": fw.eps_lo}))
         done, ends, flags = [], [], []                  # per window: a state per group
         heads = [self._lanes(k, x[:head], win.n, st) for k, x, st in groups]
         was_lost = fw.win_lost | lost[:head].any(0)
@@ -172,16 +178,21 @@ class CompiledIsr:
         self._reopen(*opened)
         price = fw.ledger.price("window", self.once
                                 + lanes(self.window.path_counts[0], fw.n_coef)
-                                + lanes(self.mean.path_counts[0], fw.n_prod))
+                                + lanes(self.mean.path_counts[0], fw.n_prod)
+                                + (lanes(self.range.path_counts[0], fw.n_range)
+                                   if fw.n_range else Counter()))
         fw.ledger.kernels.setdefault("window", KernelStats()).add(price, total)
         cycles[start:] += price
         if not done:
             return []
         stack = lambda g, f: np.stack([d[g][f] for d in done], 1)      # noqa: E731  (L, W, B)
         fw._cycles = 0
+        r = 1 + bool(fw.n_prod)                                         # the range group
         feats, scores, decision = fw.finish_windows(
             WindowState(n_w, n_w, stack(0, "mean"), stack(0, "s")),
-            stack(1, "mean") if fw.n_prod else fw.prod_mean, calls=len(done))
+            stack(1, "mean") if fw.n_prod else fw.prod_mean,
+            stack(r, "hi") if fw.n_range else None, stack(r, "lo") if fw.n_range else None,
+            calls=len(done))
         end = fw._cycles
         outs = []
         for w, k in enumerate(ends):
@@ -200,18 +211,25 @@ class CompiledIsr:
         if states is None:
             fw.win.mean = fw.win.s = ar.encode(0.0)
             fw.prod_mean = ar.encode(np.zeros((fw.n_prod, fw.batch)))
-            return
+            return                      # the range lanes restart at their first sample
         fw.win.mean, fw.win.s = states[0]["mean"], states[0]["s"]
         if fw.n_prod:
             fw.prod_mean = states[1]["mean"]
+        if fw.n_range:
+            fw.eps_hi, fw.eps_lo = states[-1]["hi"], states[-1]["lo"]
 
     def _lanes(self, kernel, x, n0: int, state) -> dict:
-        """A window segment (L, *lanes) of one lane kernel (Welford or mean) from count ``n0``
-        and ``state`` words, or from the cleared accumulators (None); the state after it."""
-        inv_n = window_inverse(np.arange(n0 + 1, n0 + len(x) + 1), ar=self.fw.ar)
-        inv_n = np.broadcast_to(np.asarray(inv_n).reshape((len(x),) + (1,) * (x.ndim - 1)),
-                                x.shape)
-        res = kernel.run({"x": x, "inv_n": inv_n}, state, engine=self.engine)
+        """A window segment (L, *lanes) of one lane kernel (Welford, mean or range) from count
+        ``n0`` and ``state`` words, or from the cleared accumulators (None); the state after
+        it."""
+        count = np.arange(n0 + 1, n0 + len(x) + 1)
+        per_sample = {"inv_n": lambda: window_inverse(count, ar=self.fw.ar),
+                      "first": lambda: window_first(count, ar=self.fw.ar)}
+        inputs = {"x": x}
+        for name in kernel.input_spec.keys() - {"x"}:
+            v = np.asarray(per_sample[name]())
+            inputs[name] = np.broadcast_to(v.reshape((len(x),) + (1,) * (x.ndim - 1)), x.shape)
+        res = kernel.run(inputs, state, engine=self.engine)
         self.fw.ar.events.update(res.events)
         return res.state
 
@@ -262,13 +280,10 @@ def _coefficients_kernel(omega_s: float, fmt: str) -> CompiledKernel:
 
 
 @lru_cache(maxsize=32)
-def _orders_kernel(fmt: str, orders: tuple, signal: bool) -> CompiledKernel:
-    """program.window_products traced for ``fmt``: inputs y1, y2, phi (and eps0, eps1 with
-    ``signal``) (words), outputs w0.. (the mean-only lanes' words)."""
-    names = ("y1", "y2", "phi") + (("eps0", "eps1") if signal else ())
-
+def _orders_kernel(fmt: str, orders: tuple) -> CompiledKernel:
+    """dsp.orders.order_products of ``orders`` traced for ``fmt``: inputs y1, y2, phi (words),
+    outputs w0.. (the products' words)."""
     def step(ar, s, x):
-        eps = [x["eps0"], x["eps1"]] if signal else None
-        return {}, {f"w{j}": w for j, w in enumerate(window_products(
-            x["y1"], x["y2"], x["phi"], eps, ar=ar, orders=orders, signal=signal))}
-    return compile_step(step, fmt, {}, {k: "word" for k in names})
+        return {}, {f"w{j}": w for j, w in enumerate(order_products(
+            x["y1"], x["y2"], x["phi"], ar=ar, orders=orders))}
+    return compile_step(step, fmt, {}, {k: "word" for k in ("y1", "y2", "phi")})

@@ -49,18 +49,18 @@ from dataclasses import dataclass, field
 
 from dsp import elementary
 from dsp import rotor_models as rm
-from dsp.orders import ORDERS_3X
+from dsp.orders import ORDERS_3X, product_names
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.cycles import cycles_of
 from firmware_model.hostlink import record_words
-from firmware_model.program import n_products
+from firmware_model.program import RANGE_LANES
 from firmware_model.tables import FdiConfig, n_window_lanes, tracked_orders
 
 __all__ = ["Bound", "KERNELS", "words", "matvec", "recip", "rsqrt", "sqrt", "exp", "sincos",
            "kernel_bounds", "table_bounds"]
 
-KERNELS = ("isr", "adc", "acquire", "keyphasor", "chain", "coefficients", "orders", "window",
-           "window_finish", "amplitudes", "sonfin", "decision", "hostlink", "photo_isr")
+KERNELS = ("isr", "adc", "acquire", "keyphasor", "chain", "coefficients", "orders", "rails",
+           "window", "window_finish", "amplitudes", "sonfin", "decision", "hostlink", "photo_isr")
 """The kernels of the firmware ISR, as firmware_model.program charges them."""
 
 
@@ -83,11 +83,16 @@ def _c(**kw) -> Counter:
     return Counter({k.replace("__", "||"): v for k, v in kw.items() if v})
 
 
+_LOGIC = ("AND", "OR")
+"""Integer logic ops (their parallel forms store with STI: AND3||STI, OR3||STI)."""
+
+
 def words(*, mpy: int = 0, add: int = 0, store: int = 0, alu: Mapping[str, int] | None = None,
           single: Mapping[str, int] | None = None, pair: str = "STF||STF") -> Counter:
     """The fewest instruction words issuing ``mpy`` MPYF, ``add`` ADDF/SUBF, ``store`` stores,
     the ``alu`` ops (one with a ||STF form: LDF, FLOAT, FIX, ABSF, NEGF, ADDI, SUBI) and the
     ``single`` ops (no parallel form), every operand load folded into a memory operand.
+    (Integer ops -- LDI, ADDI, SUBI, NEGI, AND, OR -- take the STI slot: LDI||STI, AND3||STI.)
 
     min(mpy, add) MPYF3||ADDF3 words; each remaining multiply, add or alu op takes a word with
     a free store slot (MPYF3||STF, ADDF3||STF, FLOAT||STF, ADDI||STI ...); stores left over go
@@ -103,7 +108,7 @@ def words(*, mpy: int = 0, add: int = 0, store: int = 0, alu: Mapping[str, int] 
     for op, n in lone:
         slot = min(n, left)
         left -= slot
-        mix[f"{op}||{'STI' if op.endswith('I') else 'STF'}"] += slot
+        mix[f"{op}||{'STI' if op.endswith('I') or op in _LOGIC else 'STF'}"] += slot
         mix[op] += n - slot
     mix[pair] += -(-left // 2)
     mix.update(dict(single or {}))
@@ -194,6 +199,15 @@ def _adc() -> Bound:
     # Two LDI from the ADC on IOSTRB: the external bus carries one access per cycle
     # [c3x.md §7.3]; zero wait states assumed.
     return Bound("adc", _c(LDI=2), "2 LDI")
+
+
+def _rails() -> Bound:
+    # Per channel (firmware_model.undecided.RAILS_MIX): the hit preset (LDI 0), two compares
+    # with the rail codes and two conditional loads of 1 (no parallel forms), the count +=
+    # hit (ADDI3, the count a memory operand) with its store in the same word (ADDI||STI);
+    # the two channels' presets in one LDI||LDI word.
+    mix = _c(LDI__LDI=1, CMPI=4, LDIcond=4, ADDI__STI=2)
+    return Bound("rails", mix, "LDI||LDI + 4 CMPI + 4 LDIcond + 2 ADDI||STI")
 
 
 def _acquire() -> Bound:
@@ -304,44 +318,42 @@ def _coefficients() -> Bound:
                  "2 sqrt")
 
 
-def _window(c: int, p: int) -> Bound:
+def _window(c: int, p: int, r: int) -> Bound:
     # n += 1 (ADDI, STI), 1/n = recip(FLOAT n) once for all lanes (the same n); per Welford
     # lane d = x - mean, mean += d/n, S += (d (x - mean) - S)/n: 3 MPYF, 5 ADDF/SUBF, 2 RND,
-    # 2 STF; per mean-only lane (the P order products) 1 MPYF, 2 ADDF/SUBF, 1 RND, 1 STF.
-    mix = words(mpy=3 * c + p, add=5 * c + 2 * p, store=2 * c + p + 1,
-                alu={"ADDI": 1, "FLOAT": 1}, single={"RND": 2 * c + p}) + recip()
-    return Bound("window", mix, f"C={c}, P={p}: words(mpy 3C+P, add 5C+2P, store 2C+P+1, "
-                 "alu ADDI FLOAT) + (2C+P) RND + recip")
+    # 2 STF; per mean-only lane (the P order products) 1 MPYF, 2 ADDF/SUBF, 1 RND, 1 STF; per
+    # range lane (R: the residuals) max and min, each CMPF and two LDFcond (the first sample
+    # takes x), 2 STF, with the first-sample test (CMPI) once.
+    mix = words(mpy=3 * c + p, add=5 * c + 2 * p, store=2 * c + p + 2 * r + 1,
+                alu={"ADDI": 1, "FLOAT": 1},
+                single={"RND": 2 * c + p, "CMPF": 2 * r, "LDFcond": 4 * r,
+                        "CMPI": 1 if r else 0}) + recip()
+    return Bound("window", mix, f"C={c}, P={p}, R={r}: words(mpy 3C+P, add 5C+2P, store "
+                 "2C+P+2R+1, alu ADDI FLOAT) + (2C+P) RND + 2R CMPF + 4R LDFcond + [CMPI] + "
+                 "recip")
 
 
-def _orders(orders: tuple, signal: bool) -> Bound:
+def _orders(orders: tuple) -> Bound:
     # sin and cos of phi (one shared reduction); c2 = c^2 - s^2 (2 MPYF, 1 SUBF), s2 = 2 s c
     # (2 MPYF); 8 products (8 MPYF) and their stores.  3X: c3 = c2 c - s2 s, s3 = s2 c + c2 s
-    # (4 MPYF, 2 ADDF/SUBF) and 4 products.  Signal: eps^2, eps^4 of both probes (4 MPYF, 4
-    # stores).
-    mpy, add, store = 12, 1, 8
-    if orders == ORDERS_3X:
-        mpy, add, store = mpy + 8, add + 2, store + 4
-    if signal:
-        mpy, store = mpy + 4, store + 4
+    # (4 MPYF, 2 ADDF/SUBF) and 4 products.
+    mpy, add, store = (20, 3, 12) if orders == ORDERS_3X else (12, 1, 8)
     return Bound("orders", words(mpy=mpy, add=add, store=store) + sincos(),
                  f"words(mpy {mpy}, add {add}, store {store}) + sin/cos")
 
 
 def _amplitudes(p: int, signal: bool) -> Bound:
-    # Per amplitude (A = the order products / 2): Mc^2 + Ms^2 (2 MPYF, 1 ADDF), sqrt, x 2
-    # (1 MPYF), store; then the P means cleared (P stores).  Signal, per probe: nonsync =
-    # sqrt(max(0, std^2 (N-1)/N - sum A^2/2)) (2 + 2 A/2 MPYF, A/2 ADDF, CMPF, LDFcond, sqrt,
-    # store); rms = sqrt(m2) (sqrt, store); kurt = m4 / m2^2 guarded (2 MPYF, CMPF, 2 LDFcond,
-    # recip, store).
-    a = (p - (4 if signal else 0)) // 2
+    # Per amplitude (A = P / 2): Mc^2 + Ms^2 (2 MPYF, 1 ADDF), sqrt, x 2 (1 MPYF), store; then
+    # the P means cleared (P stores).  Signal, per probe: nonsync = sqrt(max(0, std^2 (N-1)/N
+    # - sum A^2/2)) (2 + A MPYF, A/2 ADDF, CMPF, LDFcond, sqrt, store); crest = max(hi - mu,
+    # mu - lo) / sigma guarded (2 SUBF, 2 CMPF, 3 LDFcond, recip, 1 MPYF, store).
+    a = p // 2
     mix = words(mpy=3 * a, add=a, store=a + p) + Counter({m: n * a for m, n in sqrt().items()})
     formula = f"A={a}, P={p}: words(mpy 3A, add A, store A+P) + A sqrt"
     if signal:
-        mix += words(mpy=2 * (2 + a) + 4, add=a, store=6, single={"CMPF": 4, "LDFcond": 6})
-        mix += Counter({m: 4 * n for m, n in sqrt().items()}) + recip() + recip()
-        formula += (" + words(mpy 2(2+A)+4, add A, store 6) + 4 CMPF + 6 LDFcond + 4 sqrt + "
-                    "2 recip")
+        mix += words(mpy=2 * a + 6, add=a + 4, store=4, single={"CMPF": 6, "LDFcond": 8})
+        mix += sqrt() + sqrt() + recip() + recip()
+        formula += " + words(mpy 2A+6, add A+4, store 4) + 6 CMPF + 8 LDFcond + 2 sqrt + 2 recip"
     return Bound("amplitudes", mix, formula)
 
 
@@ -389,11 +401,22 @@ def _sonfin(net: SonfinNetwork) -> Bound:
     return Bound("sonfin", mix, formula)
 
 
-def _decision() -> Bound:
+def _decision(*, rails: bool, flat: bool) -> Bound:
     # run = fault ? run + 1 : 0 (CMPI, ADDI, LDIcond), stored; alarm |= run >= latch (CMPI,
-    # LDIcond), stored.
-    mix = words(store=2, alu={"ADDI": 1}, single={"CMPI": 2, "LDIcond": 2}, pair="STI||STI")
-    return Bound("decision", mix, "2 CMPI + 2 LDIcond + ADDI||STI + STI")
+    # LDIcond), stored.  The undecided rule (firmware_model.undecided.decision_mix): reason =
+    # flag AND needs-angle (AND3, both memory operands), reason != 0 (CMPI), the class word
+    # -reason when undecided (NEGI, LDIcond), the run held when undecided (LDIcond), the flag
+    # cleared (a store).  With ``rails``, per probe: the bit preset (LDI 0), count > N/2
+    # (CMPI, the count a memory operand), LDIcond the bit, OR it in, the count cleared (a
+    # store).  With ``flat``, per probe: the preset, std < step (CMPF, memory operand),
+    # LDIcond, OR.
+    r, f = int(rails), int(flat)
+    alu = {"ADDI": 1, "AND": 1, "NEGI": 1, "OR": 2 * (r + f), "LDI": 2 * (r + f)}
+    single = {"CMPI": 3 + 2 * r, "LDIcond": 4 + 2 * (r + f), "CMPF": 2 * f}
+    mix = words(store=3 + 2 * r, alu=+Counter(alu), single=+Counter(single), pair="STI||STI")
+    return Bound("decision", mix, f"words(store {3 + 2 * r}, alu ADDI AND NEGI, "
+                 f"{2 * (r + f)} OR, {2 * (r + f)} LDI) + {3 + 2 * r} CMPI + "
+                 f"{4 + 2 * (r + f)} LDIcond + {2 * f} CMPF")
 
 
 def _hostlink(net: SonfinNetwork) -> Bound:
@@ -427,13 +450,16 @@ def kernel_bounds(cfg: FdiConfig, network: SonfinNetwork | None = None, *,
     c = n_window_lanes(cfg)                       # the window's lanes
     out = [_isr()] + ([_adc()] if frontend == "hardware" else [])
     out += [_acquire(), _keyphasor(cfg), _chain(cfg)]
+    out += [_rails()] if frontend == "hardware" else []
     out += [_coefficients()] if cfg.model == "ct" else []
     orders = tracked_orders(cfg)
-    p = n_products(orders, cfg.signal)            # mean-only lanes: the order products ...
-    out += [_orders(orders, cfg.signal)] if p else []
-    out += [_window(c, p), _window_finish(c)] + ([_amplitudes(p, cfg.signal)] if p else [])
+    p = len(product_names(orders)) if orders else 0   # mean-only lanes: the order products
+    r = RANGE_LANES if cfg.signal else 0              # range lanes: the residuals
+    out += [_orders(orders)] if p else []
+    out += [_window(c, p, r), _window_finish(c)] + ([_amplitudes(p, cfg.signal)] if p else [])
     if network is not None:
-        out += [_sonfin(network), _decision(), _hostlink(network)]
+        out += [_sonfin(network), _decision(rails=frontend == "hardware", flat=cfg.signal),
+                _hostlink(network)]
     out.append(_photo_isr())
     return {b.kernel: b for b in out}
 

@@ -14,14 +14,15 @@ firmware's number format, for a batch of streams at once:
     -- from the end of the settling time on: --
     coefficients        omega01, omega02, xi1, xi2, e (dsp.rotor_models.ct_recover) -- CT only
     orders              y_i cos(k phi), y_i sin(k phi), k = 1, 2 (dsp.orders) -- with ``orders``;
-                        k = 1, 2, 3 and the residual powers eps_i^2, eps_i^4 (dsp.signal_stats)
-                        -- with ``signal``
+                        k = 1, 2, 3 with ``signal``
     window              1/n once; Welford mean/std of every coefficient (and, with ``signal``,
-                        of y1, y2), the mean of every order product (dsp.window_stats)
+                        of y1, y2 and the RLS residuals eps1, eps2), the mean of every order
+                        product, the range (max, min) of eps1, eps2 (dsp.window_stats)
     -- at a window end: --
     window_finish       mean, std -> the 2C window features
     amplitudes          the 1X / 2X (3X) amplitudes from the product means -- with ``orders``;
-                        the non-synchronous RMS, residual RMS and kurtosis -- with ``signal``
+                        the non-synchronous RMS and the residual's crest factor -- with
+                        ``signal`` (dsp.signal_stats)
     sonfin              DI-selected features -> scaling -> SONFIN recall (dsp.sonfin)
     decision            alarm: latched after ``alarm_latch`` consecutive fault windows
     hostlink            the record to the FIFO (IOSTRB)                        (inline)
@@ -44,9 +45,9 @@ from dsp.chain import CtConfig, DtConfig, ct_init, ct_step, dt_init, dt_step
 from dsp.keyphasor import keyphasor_init, keyphasor_step
 from dsp.sonfin import quantize_network, sonfin_recall
 from dsp.orders import amplitude_names, order_amplitudes, order_products, product_names
-from dsp.signal_stats import RESIDUAL_PRODUCTS, SIGNAL_NAMES, residual_powers, signal_window
-from dsp.window_stats import (mean_update, welford_update, window_advance, window_finish,
-                              window_init)
+from dsp.signal_stats import SIGNAL_NAMES, signal_window
+from dsp.window_stats import (mean_update, range_update, welford_update, window_advance,
+                              window_finish, window_first, window_init)
 from firmware_model.adc import AdcConfig, scale_codes
 from firmware_model.errors import TableError
 from firmware_model.hostlink import record_words
@@ -56,7 +57,7 @@ from firmware_model.tables import (SECTIONS, VALUE, FdiConfig, n_coefficients, n
                                    tracked_orders, words_per_value)
 
 __all__ = ["BootStatus", "WindowOut", "Firmware", "boot", "chain_config", "ct_coefficients",
-           "window_products", "n_products", "window_signals",
+           "window_signals", "RANGE_LANES",
            "ISR_CONTEXT", "PHOTO_ISR", "STACK_WORDS", "HOMES", "lanes"]
 
 ISR_CONTEXT = Counter({"TRAP": 1, "PUSH": 24, "PUSHF": 8, "POP": 24, "POPF": 8, "RETI": 1})
@@ -127,31 +128,21 @@ def ct_coefficients(thetas: list, *, omega_s: float, ar) -> list:
     return [p1["omega0"], p2["omega0"], p1["xi"], p2["xi"], e]
 
 
-def n_products(orders: tuple, signal: bool) -> int:
-    """Mean-only lanes of the window: the order products of ``orders``, then with ``signal``
-    the residual powers."""
-    return len(product_names(orders)) + (len(RESIDUAL_PRODUCTS) if signal else 0) \
-        if orders else 0
+RANGE_LANES = 2
+"""Range (max, min) lanes of the window with ``signal``: the residuals eps1, eps2."""
 
 
-def window_products(y1, y2, phi, eps, *, ar, orders: tuple, signal: bool) -> list:
-    """The words of one sample that the window averages (mean-only lanes): the order products
-    of ``orders`` (dsp.orders), then with ``signal`` the residual powers of both probes' RLS
-    a-priori errors ``eps`` (dsp.signal_stats)."""
-    words = order_products(y1, y2, phi, ar=ar, orders=orders)
-    return words + residual_powers(*eps, ar=ar) if signal else words
-
-
-def window_signals(prod_means, y_stds, *, ar, orders: tuple, signal: bool,
+def window_signals(prod_means, means, stds, hi, lo, *, ar, signal: bool,
                    n_window: int) -> list:
-    """The window-end features of the product means: the order amplitudes (dsp.orders), then
-    with ``signal`` the non-synchronous RMS, residual RMS and kurtosis (dsp.signal_stats) from
-    the amplitudes, the window's std of y1, y2 (``y_stds``) and the residual powers' means."""
-    n = len(product_names(orders))
-    amps = order_amplitudes(list(prod_means[:n]), ar=ar)
+    """The window-end features: the order amplitudes of the product means (dsp.orders), then
+    with ``signal`` the non-synchronous RMS and the residual's crest factor (dsp.signal_stats)
+    from the amplitudes and the signal lanes' words -- ``means``, ``stds``: y1, y2, eps1, eps2;
+    ``hi``, ``lo``: the range of eps1, eps2."""
+    amps = order_amplitudes(list(prod_means), ar=ar)
     if not signal:
         return amps
-    return amps + signal_window(list(y_stds), amps, list(prod_means[n:]), ar=ar,
+    return amps + signal_window([stds[0], stds[1]], amps, [means[2], means[3]],
+                                [stds[2], stds[3]], [hi[0], hi[1]], [lo[0], lo[1]], ar=ar,
                                 n_window=n_window)
 
 
@@ -201,10 +192,12 @@ class Firmware:
         init = ct_init if fdi.model == "ct" else dt_init
         self.chain = init(self.cfg, ar=ar, batch=shape)
         self.n_model = n_coefficients(fdi)                  # the model's coefficients
-        self.n_coef = n_window_lanes(fdi)                    # ... and y1, y2 with ``signal``
+        self.n_coef = n_window_lanes(fdi)          # ... and y1, y2, eps1, eps2 with ``signal``
         self.win = window_init(n_window=fdi.window, ar=ar, batch=(self.n_coef, batch))
         self.orders = tracked_orders(fdi)
-        self.n_prod = n_products(self.orders, fdi.signal)
+        self.n_prod = len(product_names(self.orders)) if fdi.orders else 0
+        self.n_range = RANGE_LANES if fdi.signal else 0
+        self.eps_hi = self.eps_lo = ar.encode(np.zeros((self.n_range, batch)))
         self.prod_mean = ar.encode(np.zeros((self.n_prod, batch)))   # order products' means
         self.net = None if tables is None else quantize_network(
             ar, tables.network, offset=tables.scaling.offset, scale=tables.scaling.scale)
@@ -227,10 +220,11 @@ class Firmware:
                ArraySpec("chain", _chain_values(self.chain) * v, 1.0),
                ArraySpec("coefficients", (m if ct else 0) * v, 1.0),
                ArraySpec("window", 4 * c * v + 1, 1.0), ArraySpec("alarm", 3, once)]
-        if self.n_prod:                 # products, their means, the window-end features
+        if self.n_prod:                 # products, their means, the range lanes, the features
             ends = len(amplitude_names(self.orders)) + (len(SIGNAL_NAMES) if self.fdi.signal
                                                         else 0)
-            out.append(ArraySpec("orders", (2 * self.n_prod + ends) * v, 1.0))
+            out.append(ArraySpec("orders", (2 * self.n_prod + 2 * self.n_range + ends) * v,
+                                 1.0))
         if self.tables is not None:
             tables, scratch = _sonfin_words(self.tables, self.fmt)
             out += [ArraySpec("sonfin_tables", tables, once),
@@ -261,11 +255,11 @@ class Firmware:
         out = None
         if self.k >= self.settle:
             self.win_lost |= self.lost
-            coef = self._coefficients() + ([x["y1"], x["y2"]] if self.fdi.signal else [])
-            prods = self._kernel("orders", window_products, x["y1"], x["y2"], x["phi"],
-                                 self.chain["eps"], ar=self.ar, orders=self.orders,
-                                 signal=self.fdi.signal) if self.n_prod else []
-            self._window_step(np.stack(coef), prods)
+            signal = [x["y1"], x["y2"], *self.chain["eps"]] if self.fdi.signal else []
+            coef = self._coefficients() + signal
+            prods = self._kernel("orders", order_products, x["y1"], x["y2"], x["phi"],
+                                 ar=self.ar, orders=self.orders) if self.n_prod else []
+            self._window_step(np.stack(coef), prods, signal[2:])
             if self.win.n == self.win.n_window:
                 out = self._window_end()
         self.k += 1
@@ -327,43 +321,39 @@ class Firmware:
         return self._kernel("coefficients", ct_coefficients, thetas, omega_s=self.cfg.cutoff,
                             ar=self.ar)
 
-    def _window_step(self, coef, prods) -> None:
+    def _window_step(self, coef, prods, eps) -> None:
         """The window's step: the count and 1/n once, Welford per coefficient lane, the mean
-        per order-product lane -- one 'window' charge."""
+        per order-product lane, max/min per range lane -- one 'window' charge."""
         ar, win = self.ar, self.win
-        self.win.mean, self.win.s, self.prod_mean = self.window_lanes(
-            lambda: window_advance(win, ar=ar),
-            lambda inv: welford_update(win.mean, win.s, coef, inv, ar=ar),
-            lambda inv: mean_update(self.prod_mean, np.stack(prods), inv, ar=ar)
-            if self.n_prod else self.prod_mean)
-
-    def window_lanes(self, advance, coefficients, products, *, calls: int = 1) -> tuple:
-        """Run a window step's three parts -- ``advance()`` -> 1/n, ``coefficients(inv)`` ->
-        (mean, S), ``products(inv)`` -> means -- and charge them to 'window' as the chip runs
-        them: 1/n once, each part's one-lane mix times its lanes."""
-        ar = self.ar
         ar.reset_counts()
-        inv = advance()
+        inv = window_advance(win, ar=ar)
+        first = window_first(win.n, ar=ar) if self.n_range else None
         mix = Counter(ar.counts)
         ar.reset_counts()
-        mean, s = coefficients(inv)
+        win.mean, win.s = welford_update(win.mean, win.s, coef, inv, ar=ar)
         mix += lanes(ar.counts, self.n_coef)
-        ar.reset_counts()
-        prod = products(inv)
-        mix += lanes(ar.counts, self.n_prod)
-        self._charge("window", mix, calls=calls)
-        return mean, s, prod
+        if self.n_prod:
+            ar.reset_counts()
+            self.prod_mean = mean_update(self.prod_mean, np.stack(prods), inv, ar=ar)
+            mix += lanes(ar.counts, self.n_prod)
+        if self.n_range:
+            ar.reset_counts()
+            self.eps_hi, self.eps_lo = range_update(self.eps_hi, self.eps_lo, np.stack(eps),
+                                                    first, ar=ar)
+            mix += lanes(ar.counts, self.n_range)
+        self._charge("window", mix)
 
     def _window_end(self) -> WindowOut:
-        out = self.window_out(*self.finish_windows(self.win, self.prod_mean))
+        out = self.window_out(*self.finish_windows(self.win, self.prod_mean, self.eps_hi,
+                                                   self.eps_lo))
         self.prod_mean = self.ar.encode(np.zeros((self.n_prod, self.batch)))
         return out
 
-    def finish_windows(self, win, prod_means, *, calls: int = 1) -> tuple:
-        """window_finish, the order amplitudes, the DI-selected features, SONFIN recall and
-        the host-link record for ``calls`` window ends at once (the words of ``win`` and
-        ``prod_means`` carry a windows axis after the lane axis when ``calls`` > 1: one
-        vectorized pass, each window charged).
+    def finish_windows(self, win, prod_means, hi=None, lo=None, *, calls: int = 1) -> tuple:
+        """window_finish, the window-end features, the DI-selected features, SONFIN recall and
+        the host-link record for ``calls`` window ends at once (the words of ``win``,
+        ``prod_means`` and the range lanes ``hi``, ``lo`` carry a windows axis after the lane
+        axis when ``calls`` > 1: one vectorized pass, each window charged).
 
         Returns (features (*windows, B, F), scores (*windows, B, O) or None, decisions or None).
         """
@@ -373,7 +363,8 @@ class Firmware:
         words = [w for c in range(self.n_coef) for w in (means[c], stds[c])]
         if self.n_prod:
             words += self._kernel("amplitudes", self._amplitudes, prod_means,
-                                  stds[self.n_model:], calls=calls)
+                                  means[self.n_model:], stds[self.n_model:], hi, lo,
+                                  calls=calls)
         feats = np.stack([np.asarray(ar.decode(w), dtype=np.float64) for w in words], axis=-1)
         if self.net is None:
             return feats, None, None
@@ -386,12 +377,12 @@ class Firmware:
                      inline=True, calls=calls)
         return feats, scores, decision
 
-    def _amplitudes(self, prod_means, y_stds) -> list:
-        """The window-end features of the product means (:func:`window_signals`), and the
-        means cleared for the next window."""
+    def _amplitudes(self, prod_means, means, stds, hi, lo) -> list:
+        """The window-end features (:func:`window_signals`), and the product means cleared
+        for the next window (the range lanes restart at their first sample)."""
         ar = self.ar
-        amps = window_signals(prod_means, y_stds, ar=ar, orders=self.orders,
-                              signal=self.fdi.signal, n_window=self.fdi.window)
+        amps = window_signals(prod_means, means, stds, hi, lo, ar=ar, signal=self.fdi.signal,
+                              n_window=self.fdi.window)
         zero = ar.const(0.0)
         for _ in range(self.n_prod):
             ar.store(zero)

@@ -132,9 +132,9 @@ class FdiConfig:
     adds eq. (45)'s f(k-1) regressors (d = 6 per probe instead of 4, dsp.rotor_models);
     ``orders`` adds the four order-tracked 1X / 2X amplitudes (dsp.orders) after the
     coefficients' mean/std features; ``signal`` (needs ``orders``) adds the signal features:
-    the probes' DC position and spread (mean, std of y1, y2 as two more window lanes), the 3X
-    amplitudes, and per probe the non-synchronous RMS and the model residual's RMS and
-    kurtosis (dsp.signal_stats).
+    mean and std of y1, y2 (the probes' DC position and spread) and of the model residuals
+    eps1, eps2 (four more window lanes), the 3X amplitudes, and per probe the
+    non-synchronous RMS and the residual's crest factor (dsp.signal_stats).
     """
 
     model: str
@@ -477,9 +477,9 @@ def n_coefficients(fdi: FdiConfig) -> int:
 
 
 def n_window_lanes(fdi: FdiConfig) -> int:
-    """Mean/std (Welford) lanes of the window: the coefficients, then y1 and y2 with
-    ``signal``."""
-    return n_coefficients(fdi) + (2 if fdi.signal else 0)
+    """Mean/std (Welford) lanes of the window: the coefficients, then with ``signal`` y1, y2
+    and the residuals eps1, eps2."""
+    return n_coefficients(fdi) + (4 if fdi.signal else 0)
 
 
 def tracked_orders(fdi: FdiConfig) -> tuple:
@@ -490,7 +490,7 @@ def tracked_orders(fdi: FdiConfig) -> tuple:
 
 def n_window_features(fdi: FdiConfig) -> int:
     """Window features the firmware's pipeline gives for the configuration: mean and std of
-    each window lane, then the order amplitudes when ``orders``, then with ``signal`` the six
-    dsp.signal_stats features (10 / 14 / 26 CT, 16 / 20 / 32 DT)."""
+    each window lane, then the order amplitudes when ``orders``, then with ``signal`` the four
+    dsp.signal_stats features (10 / 14 / 28 CT, 16 / 20 / 34 DT)."""
     return (2 * n_window_lanes(fdi) + len(amplitude_names(tracked_orders(fdi)))
             + (len(SIGNAL_NAMES) if fdi.signal else 0))

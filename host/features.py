@@ -15,8 +15,9 @@ Per-sample coefficients (paper Table I / section I):
 Features are the mean and standard deviation of each coefficient over consecutive windows of N
 samples, after a settling time that lets the keyphasor and the RLS converge; with ``orders``
 the order amplitudes follow, and with ``signal`` (the default) the probes' DC position and
-spread (mean, std of y1, y2), the 3X amplitudes, the non-synchronous RMS and the model
-residual's RMS and kurtosis (dsp.signal_stats) -- all by the firmware's own routines.
+spread (mean, std of y1, y2), the model residual's bias and RMS (mean, std of eps1, eps2), the
+3X amplitudes, the non-synchronous RMS and the residual's crest factor (dsp.signal_stats) --
+all by the firmware's own routines.
 """
 
 from __future__ import annotations
@@ -29,10 +30,10 @@ import numpy as np
 from dsp import rotor_models as rm
 from dsp.arith import Arith, make_arith
 from dsp.chain_fast import ct_run, dt_run, keyphasor_run
-from dsp.orders import ORDERS, ORDERS_3X, amplitude_names
+from dsp.orders import ORDERS, ORDERS_3X, amplitude_names, order_products
 from dsp.signal_stats import SIGNAL_NAMES
-from dsp.window_stats import window_run
-from firmware_model.program import chain_config, ct_coefficients, window_products, window_signals
+from dsp.window_stats import range_run, window_run
+from firmware_model.program import chain_config, ct_coefficients, window_signals
 from firmware_model.tables import FdiConfig, n_coefficients, n_window_lanes, tracked_orders
 from host.recording import Recording, pulse_rows
 
@@ -41,6 +42,8 @@ __all__ = ["default_config", "SETTLE_S", "FeatureSet", "coefficient_names", "fea
 
 _CT_NAMES = ("omega01", "omega02", "xi1", "xi2", "e")
 _DT_NAMES = tuple(f"{p}_{i}" for i in (1, 2) for p in ("a1", "a2", "b1", "b2"))
+SIGNAL_LANES = ("y1", "y2", "eps1", "eps2")
+"""The window lanes ``signal`` adds after the coefficients."""
 _DT_LAG_NAMES = tuple(f"{p}_{i}" for i in (1, 2) for p in ("a1", "a2", "b1", "b2", "b3", "b4"))
 SETTLE_S = 2.0
 """Seconds discarded at the start of a recording while the keyphasor and the RLS converge."""
@@ -58,8 +61,9 @@ def default_config(model: str = "ct", **settings) -> FdiConfig:
     model identifiable at constant speed (docs/errata.md).  ``orders`` True: the
     order-tracked amplitudes join the paper's features (dsp.orders; the paper's coefficients
     alone cannot tell imbalance at constant speed, docs/results.md).  ``signal`` (default: as
-    ``orders``): the probes' DC and spread, 3X, non-synchronous RMS, residual RMS and kurtosis
-    (dsp.signal_stats: what a broadband fault such as a bearing defect changes).
+    ``orders``): mean and std of the probes (DC position, spread) and of the model residuals,
+    3X, the non-synchronous RMS and the residual's crest factor (dsp.signal_stats: what a
+    broadband fault such as a bearing defect changes).
     """
     lags, orders = settings.get("forcing_lags", False), settings.get("orders", True)
     signal = settings.get("signal", orders)
@@ -91,9 +95,9 @@ def coefficient_names(model: str, forcing_lags: bool = False) -> tuple[str, ...]
 def feature_names(model: str, forcing_lags: bool = False, orders: bool = False,
                   signal: bool = False) -> tuple[str, ...]:
     """Names of the window features, in the firmware's order: mean and std of each coefficient
-    (and with ``signal`` of y1, y2), then (``orders``) the order amplitudes (1X, 2X; 3X with
-    ``signal``), then (``signal``) dsp.signal_stats.SIGNAL_NAMES."""
-    lanes = coefficient_names(model, forcing_lags) + (("y1", "y2") if signal else ())
+    (and with ``signal`` of y1, y2, eps1, eps2), then (``orders``) the order amplitudes (1X,
+    2X; 3X with ``signal``), then (``signal``) dsp.signal_stats.SIGNAL_NAMES."""
+    lanes = coefficient_names(model, forcing_lags) + (SIGNAL_LANES if signal else ())
     amps = amplitude_names(ORDERS_3X if signal else ORDERS) if orders else ()
     return (tuple(f"{s}({c})" for c in lanes for s in ("mean", "std")) + amps
             + (SIGNAL_NAMES if signal else ()))
@@ -112,9 +116,8 @@ def keyphasor_inputs(rec: Recording) -> tuple[np.ndarray, np.ndarray]:
 
 def coefficients(recs: list[Recording], cfg: FdiConfig, ar: Arith) -> np.ndarray:
     """Per-sample window lanes (K, B, L) of equal-length recordings, as ``ar`` computes them:
-    the coefficients (C), with ``cfg.signal`` y1 and y2, then with ``cfg.orders`` the
-    mean-only lanes (firmware_model.program.window_products: order products, residual
-    powers)."""
+    the coefficients (C), with ``cfg.signal`` y1, y2, eps1, eps2, then with ``cfg.orders``
+    the order products (dsp.orders)."""
     kp = [keyphasor_inputs(r) for r in recs]
     pulse, delta = np.stack([p for p, _ in kp], 1), np.stack([d for _, d in kp], 1)
     ang = keyphasor_run(pulse, delta, fs=cfg.fs, ar=ar)
@@ -128,12 +131,12 @@ def coefficients(recs: list[Recording], cfg: FdiConfig, ar: Arith) -> np.ndarray
         coef = np.moveaxis(theta.reshape(theta.shape[0], 2 * rm.dt_dim(cfg.forcing_lags), -1),
                            1, 2)
     if cfg.signal:
-        coef = np.concatenate([coef, np.stack([rec["y1"], rec["y2"]], -1)], -1)
+        coef = np.concatenate([coef, np.stack([rec["y1"], rec["y2"], eps[:, 0], eps[:, 1]],
+                                              -1)], -1)
     if not cfg.orders:
         return coef
-    words = window_products(*(ar.encode(rec[k]) for k in ("y1", "y2", "phi")),
-                            [ar.encode(eps[:, i]) for i in (0, 1)], ar=ar,
-                            orders=tracked_orders(cfg), signal=cfg.signal)
+    words = order_products(*(ar.encode(rec[k]) for k in ("y1", "y2", "phi")), ar=ar,
+                           orders=tracked_orders(cfg))
     return np.concatenate([coef, np.stack([ar.decode(w) for w in words], -1)], -1)
 
 
@@ -144,10 +147,12 @@ def _ct_coefficients(theta: np.ndarray, cfg: FdiConfig, ar: Arith) -> np.ndarray
     return np.stack([np.asarray(ar.decode(w), dtype=np.float64) for w in words], axis=-1)
 
 
-def _windows(coef: np.ndarray, cfg: FdiConfig, fmt: str, hop: int | None) -> np.ndarray:
-    """Mean/std features (n_win, B, 2C) of consecutive windows, or of windows every ``hop``.
+def _windows(coef: np.ndarray, cfg: FdiConfig, fmt: str, hop: int | None,
+             ranged: tuple = ()) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Mean/std features (n_win, B, 2C) of consecutive windows, or of windows every ``hop``,
+    and the maxima and minima (n_win, B, R) of the lanes ``ranged`` (the range lanes).
 
-    Sliding windows run through the same window kernel: each start offset o < N (step hop) is
+    Sliding windows run through the same window kernels: each start offset o < N (step hop) is
     one more stream of the batch, coefficient record coef[o:], so one pass gives them all.
     """
     k, b, c = coef.shape
@@ -155,13 +160,20 @@ def _windows(coef: np.ndarray, cfg: FdiConfig, fmt: str, hop: int | None) -> np.
     span = k // cfg.window * cfg.window        # offset streams run short: edge-padded, dropped
     x = np.stack([np.concatenate([coef[o:o + span], np.repeat(coef[-1:], o, axis=0)])[:span]
                   for o in offsets], axis=1)                          # (span, O, B, C)
-    means, stds = window_run(x.reshape(span, -1), n_window=cfg.window, ar=make_arith(fmt))
-    feats = np.stack([means.reshape(-1, len(offsets), b, c), stds.reshape(-1, len(offsets), b, c)],
+    ar, o, r = make_arith(fmt), len(offsets), len(ranged)
+    means, stds = window_run(x.reshape(span, -1), n_window=cfg.window, ar=ar)
+    feats = np.stack([means.reshape(-1, o, b, c), stds.reshape(-1, o, b, c)],
                      axis=-1)                                           # (W, O, B, C, 2)
+    hi = lo = np.zeros(feats.shape[:3] + (0,))
+    if r:
+        hi, lo = (v.reshape(-1, o, b, r) for v in
+                  range_run(x[..., list(ranged)].reshape(span, -1), n_window=cfg.window, ar=ar))
     start = (np.arange(feats.shape[0])[:, None] * cfg.window + np.array(offsets)[None, :]).ravel()
     order = np.argsort(start, kind="stable")
     order = order[start[order] + cfg.window <= k]
-    return feats.reshape(-1, b, c, 2)[order].reshape(-1, b, 2 * c)
+    flat = feats.shape[0] * o
+    return (feats.reshape(flat, b, c, 2)[order].reshape(-1, b, 2 * c),
+            hi.reshape(flat, b, r)[order], lo.reshape(flat, b, r)[order])
 
 
 def extract(recs: list[Recording], cfg: FdiConfig, *, fmt: str = "float64",
@@ -185,7 +197,9 @@ def extract(recs: list[Recording], cfg: FdiConfig, *, fmt: str = "float64",
         if n - settle < cfg.window:
             raise ValueError(f"recordings of {n} samples are shorter than settling + one window")
         coef = coefficients([recs[i] for i in idx], cfg, make_arith(fmt))[settle:]
-        feats = _amplitudes(_windows(coef, cfg, fmt, hop), cfg, fmt)
+        c = n_coefficients(cfg)
+        ranged = (c + 2, c + 3) if cfg.signal else ()            # eps1, eps2
+        feats = _amplitudes(*_windows(coef, cfg, fmt, hop, ranged), cfg, fmt)
         for j, i in enumerate(idx):
             rows.append(feats[:, j])
             labels += [recs[i].metadata.get("condition", "unknown")] * feats.shape[0]
@@ -195,15 +209,16 @@ def extract(recs: list[Recording], cfg: FdiConfig, *, fmt: str = "float64",
                       np.array(labels), np.array(owner))
 
 
-def _amplitudes(feats: np.ndarray, cfg: FdiConfig, fmt: str) -> np.ndarray:
-    """Window features (W, B, 2(L + P)) -> (W, B, F): the lanes' mean/std, then the window-end
-    features of the products' window means (amplitudes, signal features), by the firmware's
-    routine (firmware_model.program.window_signals)."""
+def _amplitudes(feats: np.ndarray, hi: np.ndarray, lo: np.ndarray, cfg: FdiConfig,
+                fmt: str) -> np.ndarray:
+    """Window features (W, B, 2(L + P)) and the range lanes' maxima / minima (W, B, R) -> (W,
+    B, F): the lanes' mean/std, then the window-end features (amplitudes, signal features), by
+    the firmware's routine (firmware_model.program.window_signals)."""
     if not cfg.orders:
         return feats
     ar, l2, c = make_arith(fmt), 2 * n_window_lanes(cfg), n_coefficients(cfg)
-    y_stds = [ar.encode(feats[..., 2 * j + 1]) for j in range(c, n_window_lanes(cfg))]
-    ends = window_signals([ar.encode(feats[..., j]) for j in range(l2, feats.shape[-1], 2)],
-                          y_stds, ar=ar, orders=tracked_orders(cfg), signal=cfg.signal,
-                          n_window=cfg.window)
+    enc = lambda a: [ar.encode(a[..., j]) for j in range(a.shape[-1])]     # noqa: E731
+    lanes = feats[..., 2 * c:l2]                          # the signal lanes' mean, std pairs
+    ends = window_signals(enc(feats[..., l2::2]), enc(lanes[..., 0::2]), enc(lanes[..., 1::2]),
+                          enc(hi), enc(lo), ar=ar, signal=cfg.signal, n_window=cfg.window)
     return np.concatenate([feats[..., :l2], np.stack([ar.decode(w) for w in ends], -1)], -1)

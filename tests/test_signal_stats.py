@@ -1,29 +1,29 @@
-"""Signal features (dsp.signal_stats) against independent numpy / scipy references.
+"""Signal features (dsp.signal_stats, dsp.window_stats.range_update) against numpy / scipy.
 
 Oracles: the non-synchronous RMS of a signal built from known orders plus white noise of known
-spread is the noise's RMS (Parseval; the noise is what the orders leave); the residual RMS and
-kurtosis are numpy's root mean square and scipy.stats.kurtosis (Pearson, about zero) of the
-same sequence; the chain's a-priori error is y(k) - psi(k)^T theta(k-1) recomputed with numpy
-from the chain's own regressors and the previous sample's theta.
+spread is the noise's RMS (Parseval; the noise is what the orders leave); the residual's crest
+factor is numpy's max |e - mean| / std (ddof 1) of the same sequence; the range lanes are
+numpy's max and min (exact: comparisons and copies do not round); the chain's a-priori error is
+y(k) - psi(k)^T theta(k-1) recomputed with numpy from the chain's own regressors and the
+previous sample's theta.
 
-Bounds.  float64: a window of N = 200 running means rounds each update once or twice (u =
-2**-53); the relative error of a mean of positive terms is <= 2 N u, of the ratio m4 / m2^2
-<= 6 N u + 4 u (three means, a square, a reciprocal), i.e. < 1e-12 -- 1e-11 leaves a factor 4.
-c3x (u = 2**-23, truncating stores): the same chain of operations, 1e-3 relative (N u = 2.4e-5
-per mean; the sqrt and recip routines add a few u), a factor ~10 above the first-order bound.
+Bounds.  float64: a window of N = 200 Welford updates gives the mean and std to a relative
+2 N u (u = 2**-53; Chan, Golub & LeVeque 1983), the crest's subtraction, recip and product add
+4 u: < 1e-12 -- 1e-11 leaves a factor ~10.  c3x (u = 2**-23, truncating stores): the same
+chain, 1e-3 relative (N u = 2.4e-5 per running statistic; sqrt and recip add a few u), a factor
+~10 above the first-order bound.
 """
 
 import math
 
 import numpy as np
 import pytest
-from scipy import stats
 
 from dsp.arith import make_arith
 from dsp.chain import CtConfig, ct_init, ct_step
 from dsp.orders import ORDERS_3X, order_amplitudes, order_products
-from dsp.signal_stats import SIGNAL_NAMES, residual_powers, signal_window
-from dsp.window_stats import window_run
+from dsp.signal_stats import SIGNAL_NAMES, signal_window
+from dsp.window_stats import range_run, window_run
 
 FS, N = 200.0, 200
 
@@ -36,9 +36,13 @@ def _features(fmt, y1, y2, eps1, eps2, phi):
     ar = make_arith(fmt)
     prods = order_products(ar.encode(y1), ar.encode(y2), ar.encode(phi), ar=ar, orders=ORDERS_3X)
     amps = order_amplitudes(_window_means(ar, prods), ar=ar)
-    stds = [ar.encode(window_run(y, n_window=N, ar=ar)[1]) for y in (y1, y2)]
-    res = _window_means(ar, residual_powers(ar.encode(eps1), ar.encode(eps2), ar=ar))
-    words = signal_window(stds, amps, res, ar=ar, n_window=N)
+    stats = [window_run(v, n_window=N, ar=ar) for v in (y1, y2, eps1, eps2)]
+    ranges = [range_run(e, n_window=N, ar=ar) for e in (eps1, eps2)]
+    enc = lambda v: ar.encode(v[0])                                     # noqa: E731
+    words = signal_window([enc(stats[0][1]), enc(stats[1][1])], amps,
+                          [enc(stats[2][0]), enc(stats[3][0])], [enc(stats[2][1]), enc(stats[3][1])],
+                          [enc(r[0]) for r in ranges], [enc(r[1]) for r in ranges], ar=ar,
+                          n_window=N)
     return dict(zip(SIGNAL_NAMES, (float(np.asarray(ar.decode(w)).ravel()[0]) for w in words)))
 
 
@@ -58,24 +62,35 @@ def _case(seed=7):
 
 
 @pytest.mark.parametrize("fmt, rel", [("float64", 1e-11), ("c3x", 1e-3)])
-def test_signal_window_matches_numpy_and_scipy(fmt, rel):
+def test_signal_window_matches_numpy(fmt, rel):
     y1, y2, eps1, eps2, phi, noise = _case()
-    got = _features(fmt, y1, y2, eps1, eps2, phi)
-    want = {"nonsync(y1)": np.sqrt(np.mean(noise[0] ** 2)),
-            "nonsync(y2)": np.sqrt(np.mean(noise[1] ** 2)),
-            "rms(eps1)": np.sqrt(np.mean(eps1 ** 2)), "rms(eps2)": np.sqrt(np.mean(eps2 ** 2)),
-            "kurt(eps1)": stats.moment(eps1, 4, center=0) / stats.moment(eps1, 2, center=0) ** 2,
-            "kurt(eps2)": stats.moment(eps2, 4, center=0) / stats.moment(eps2, 2, center=0) ** 2}
-    for name in ("rms(eps1)", "rms(eps2)", "kurt(eps1)", "kurt(eps2)"):
-        assert got[name] == pytest.approx(want[name], rel=rel), name
+    got = _features(fmt, y1, y2, eps1 + 5.0, eps2 - 3.0, phi)       # a residual bias too
+    crest = lambda e: np.max(np.abs(e - e.mean())) / e.std(ddof=1)    # noqa: E731
+    assert got["crest(eps1)"] == pytest.approx(crest(eps1), rel=rel)
+    assert got["crest(eps2)"] == pytest.approx(crest(eps2), rel=rel)
     # the non-synchronous RMS is a difference of powers: its error is relative to the probe's
     # whole RMS (~25 um), not to the small remainder
-    for name, y in (("nonsync(y1)", y1), ("nonsync(y2)", y2)):
-        power_err = abs(got[name] ** 2 - want[name] ** 2)
-        assert power_err <= max(rel, 1e-9) * 10 * np.var(y), (name, got[name], want[name])
-    # Gaussian residual ~3, impulsive residual far above (the bearing-defect signature)
-    assert 2.0 < got["kurt(eps1)"] < 4.0 and got["kurt(eps2)"] > 10.0
-    assert want["kurt(eps1)"] == pytest.approx(stats.kurtosis(eps1, fisher=False), rel=0.05)
+    for name, y, nz in (("nonsync(y1)", y1, noise[0]), ("nonsync(y2)", y2, noise[1])):
+        want = np.sqrt(np.mean(nz ** 2))
+        assert abs(got[name] ** 2 - want ** 2) <= max(rel, 1e-9) * 10 * np.var(y), (name, got)
+    # Gaussian residual ~3, impulsive residual far above (the bearing-defect signature), and
+    # the crest is about the mean: the bias changes nothing
+    assert 2.0 < got["crest(eps1)"] < 4.0 and got["crest(eps2)"] > 5.0
+    assert got["crest(eps1)"] == pytest.approx(_features(fmt, y1, y2, eps1, eps2, phi)
+                                               ["crest(eps1)"], rel=10 * rel)
+
+
+@pytest.mark.parametrize("fmt", ["float64", "c3x", "ieee32"])
+def test_range_lanes_are_numpys_max_and_min(fmt):
+    """Max and min do not round: the range lanes equal numpy's on the encoded words, window by
+    window, the first sample of each window restarting them."""
+    ar = make_arith(fmt)
+    x = np.random.default_rng(5).normal(size=(3 * N, 4)) * 3.0 + np.arange(4)
+    words = np.asarray(ar.decode(ar.encode(x)), dtype=np.float64)
+    hi, lo = range_run(x, n_window=N, ar=ar)
+    blocks = words.reshape(3, N, 4)
+    np.testing.assert_array_equal(hi, blocks.max(axis=1))
+    np.testing.assert_array_equal(lo, blocks.min(axis=1))
 
 
 def test_pure_orders_leave_no_non_synchronous_power():
@@ -91,12 +106,12 @@ def _orders_only(y, phi):
     return basis @ np.linalg.lstsq(basis, yc, rcond=None)[0]
 
 
-def test_silent_residual_gives_zero_kurtosis_not_a_division_by_zero():
+def test_silent_residual_gives_zero_crest_not_a_division_by_zero():
     y1, y2, _, _, phi, _ = _case()
     zero = np.zeros(N)
     for fmt in ("float64", "c3x"):
         got = _features(fmt, y1, y2, zero, zero, phi)
-        assert got["rms(eps1)"] == 0.0 and got["kurt(eps1)"] == 0.0
+        assert got["crest(eps1)"] == 0.0 and got["crest(eps2)"] == 0.0
 
 
 @pytest.mark.parametrize("fmt", ["float64", "c3x"])
