@@ -6,6 +6,8 @@ before it wrote):
 
     acquire, window_finish,             elementwise in time: one vectorized pass of the
     amplitudes, sonfin                  counting arithmetic over the block
+    rails, decision                     a fixed mix per sample / per window end (the window
+                                        marks -- no valid angle, rail hits -- summed per window)
     coefficients, orders                elementwise, per sample: stateless tapes
     keyphasor, chain, window            recursive in time: the kernels' own steps traced once
                                         and run compiled (dsp.chain_fast, dsp.trace_exec)
@@ -38,6 +40,7 @@ from dsp.trace_exec import AUTO_CODEGEN_SAMPLES, FORMATS, CompiledKernel, compil
 from dsp.window_stats import WindowState, window_first, window_inverse
 from firmware_model.accounting import KernelStats
 from firmware_model.program import ISR_CONTEXT, Firmware, WindowOut, ct_coefficients, lanes
+from firmware_model.undecided import RAILS_MIX
 
 __all__ = ["CompiledIsr", "compiled_formats"]
 
@@ -94,7 +97,7 @@ class CompiledIsr:
         if fw.adc is not None:
             self._vector(cycles, "adc", None, {"LDI": 2})
         x = self._vector(cycles, "acquire", fw._acquire_words, y1, y2, timing, inline=True)
-        words, lost = self._keyphasor(pulse, x.pop("delta"), cycles)
+        words, no_angle = self._keyphasor(pulse, x.pop("delta"), cycles)
         x.update(words)
         theta, eps = self._chain(x, cycles)
         start = min(max(fw.settle - fw.k, 0), n)
@@ -113,8 +116,13 @@ class CompiledIsr:
             prods = self._stateless(cycles[start:], "orders", self.orders,
                                     {k: x[k][start:] for k in ("y1", "y2", "phi")}) \
                 if fw.n_prod else []
+            marks = fw.window_marks(no_angle[start:], y1[start:], y2[start:])
+            if fw.adc is not None:              # the rail counts, every sample in a window
+                price = fw.ledger.price("rails", RAILS_MIX, inline=True)
+                fw.ledger.kernels.setdefault("rails", KernelStats()).add(price, n - start)
+                cycles[start:] += price
             outs = self._windows(np.stack(coef, 1), np.stack(prods, 1) if fw.n_prod else None,
-                                 np.stack(eps, 1) if fw.n_range else None, lost[start:], start,
+                                 np.stack(eps, 1) if fw.n_range else None, marks, start,
                                  cycles)
         fw.k += n
         return cycles, outs
@@ -125,12 +133,13 @@ class CompiledIsr:
         res = self.kp.run({"pulse": pulse, "delta": delta},
                           {f: getattr(fw.kp, f) for f in KEYPHASOR_WORDS}, engine=self.engine)
         fw.kp = KeyphasorState(*(res.state[f] for f in KEYPHASOR_WORDS))
-        lost = np.asarray(res.outputs["lost"], dtype=bool).reshape(len(pulse), fw.batch)
-        fw.note_lost(lost)
+        flags = [np.asarray(res.outputs[f], dtype=bool).reshape(len(pulse), fw.batch)
+                 for f in ("lost", "valid")]
+        no_angle = fw.note_lost(*flags)
         ar.reset_counts()
         words = fw.keyphasor_words(res.outputs["phi"], res.outputs["dphi"], res.outputs["ddphi"])
         self._paths(cycles, "keyphasor", self.kp, res, ar.counts)
-        return words, lost
+        return words, no_angle
 
     def _chain(self, x, cycles) -> list:
         fw = self.fw
@@ -142,10 +151,10 @@ class CompiledIsr:
                  for i, r in enumerate(fw.chain["rls"])],
                 [res.outputs[f"eps{i}"] for i in range(len(fw.chain["rls"]))])
 
-    def _windows(self, coef, prods, eps, lost, start, cycles) -> list[tuple[int, WindowOut]]:
+    def _windows(self, coef, prods, eps, marks, start, cycles) -> list[tuple[int, WindowOut]]:
         """Coefficient words (K', C, B), order-product words (K', P, B), residual words for
-        the range lanes (K', 2, B) and keyphasor-lost flags (K', B) from block index ``start``
-        on into the windows."""
+        the range lanes (K', 2, B) and the window marks (K', M, B: no valid angle, rail hits;
+        Firmware.window_marks) from block index ``start`` on into the windows."""
         fw, win = self.fw, self.fw.win
         n_w, total = win.n_window, coef.shape[0]
         head = min(n_w - win.n, total)                  # the rest of the open window
@@ -158,23 +167,24 @@ class CompiledIsr:
             groups.append((self.range, eps, {"hi": fw.eps_hi, "lo": fw.eps_lo}))
         done, ends, flags = [], [], []                  # per window: a state per group
         heads = [self._lanes(k, x[:head], win.n, st) for k, x, st in groups]
-        was_lost = fw.win_lost | lost[:head].any(0)
+        was = fw.win_marks + marks[:head].sum(0)
         if win.n + head == n_w:
             done.append(heads)
             ends.append(head - 1)
-            flags.append(was_lost)
-            opened = (0, None, np.zeros(fw.batch, dtype=bool))
+            flags.append(was)
+            opened = (0, None, np.zeros_like(fw.win_marks))
         else:
-            opened = (win.n + head, heads, was_lost)
+            opened = (win.n + head, heads, was)
         if full:                                        # every full window a lane of one run
             runs = [self._lanes(k, np.moveaxis(x[head:head + full * n_w].reshape(
                 (full, n_w) + x.shape[1:]), 1, 0), 0, None) for k, x, _ in groups]
             done += [[{f: v[w] for f, v in r.items()} for r in runs] for w in range(full)]
             ends += [head + (w + 1) * n_w - 1 for w in range(full)]
-            flags += list(lost[head:head + full * n_w].reshape(full, n_w, -1).any(1))
+            flags += list(marks[head:head + full * n_w].reshape(
+                (full, n_w) + marks.shape[1:]).sum(1))
         if tail:                                        # left open for the next block
             opened = (tail, [self._lanes(k, x[total - tail:], 0, None) for k, x, _ in groups],
-                      lost[total - tail:].any(0))
+                      marks[total - tail:].sum(0))
         self._reopen(*opened)
         price = fw.ledger.price("window", self.once
                                 + lanes(self.window.path_counts[0], fw.n_coef)
@@ -198,16 +208,16 @@ class CompiledIsr:
         for w, k in enumerate(ends):
             fw._cycles = 0
             out = fw.window_out(feats[w], None if scores is None else scores[w],
-                                None if decision is None else decision[w], lost=flags[w])
+                                None if decision is None else decision[w], marks=flags[w])
             cycles[start + k] += end + fw._cycles
             outs.append((start + k, out))
         return outs
 
-    def _reopen(self, n: int, states, lost) -> None:
+    def _reopen(self, n: int, states, marks) -> None:
         """The window left open after the block: its count, accumulators (None: cleared) and
-        keyphasor-lost flag."""
+        marks (no-angle samples, rail hits)."""
         fw, ar = self.fw, self.fw.ar
-        fw.win.n, fw.win_lost = n, lost
+        fw.win.n, fw.win_marks = n, marks
         if states is None:
             fw.win.mean = fw.win.s = ar.encode(0.0)
             fw.prod_mean = ar.encode(np.zeros((fw.n_prod, fw.batch)))

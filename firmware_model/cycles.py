@@ -36,7 +36,7 @@ OP_COSTS: dict[str, OpCost] = {
     **{m: OpCost(1, "TI SPRU031 ch. 13, parallel instruction (c3x.md §3, §7.2)") for m in (
         "MPYF||SUBF", "MPYF||STF", "ADDF||STF", "SUBF||STF", "FLOAT||STF", "FIX||STF",
         "ABSF||STF", "NEGF||STF", "LDF||STF", "ADDI||STI", "SUBI||STI", "STF||STF",
-        "STI||STI", "LDF||LDF", "LDI||LDI")},
+        "STI||STI", "LDF||LDF", "LDI||LDI", "LDI||STI", "AND||STI", "OR||STI", "NEGI||STI")},
     "B": OpCost(4, "TI SPRU031 §7.2, standard branch (pipeline flush)"),
     "Bcond": OpCost(4, "TI SPRU031 §7.2 / 13-79"),
     "BD": OpCost(1, "TI SPRU031 §7.2, delayed branch (+3 slot instructions counted separately)"),

@@ -21,10 +21,14 @@ class DiagnosisRecord:
     """What the firmware emits per window: time (s), class, scores, features, cycles.
 
     ``stream`` is the index of the recording in the batch, ``window`` the window number,
-    ``decision`` the class index (None when no network is loaded), ``alarm`` whether the
-    fault alarm is latched after this window, ``cycles`` the window-end ISR's cycles,
-    ``keyphasor_lost`` whether the photo switch was lost (no pulse for 1.5 periods) in any
-    sample of the window: its speed and angle were extrapolated, the diagnosis is degraded.
+    ``decision`` the class index (None when no network is loaded; -1,
+    firmware_model.undecided.UNDECIDED, with ``label`` 'undecided' when the window's inputs
+    cannot carry a diagnosis), ``alarm`` whether the fault alarm is latched after this window,
+    ``cycles`` the window-end ISR's cycles, ``keyphasor_lost`` whether some sample of the
+    window had no valid shaft angle: the keyphasor not yet valid (fewer than three pulses) or
+    lost (no pulse for 1.5 periods); ``reason`` why an undecided window is undecided (e.g.
+    'keyphasor lost', 'probe y1 clipped'), None when decided.  On the card the class word
+    carries the reason: the class index, or minus the reason word (firmware_model.undecided).
     """
 
     stream: int
@@ -37,6 +41,7 @@ class DiagnosisRecord:
     alarm: bool
     cycles: int
     keyphasor_lost: bool = False
+    reason: str | None = None
 
 
 def record_words(n_scores: int, n_features: int) -> int:

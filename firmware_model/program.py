@@ -9,7 +9,8 @@ firmware's number format, for a batch of streams at once:
     context save        ST, R0-R7 (PUSH + PUSHF), AR0-AR7, IR0, IR1, BK, DP, RS, RE, RC
     adc                 LDI of both channels from IOSTRB                       (inline)
     acquire             codes -> micrometres (FLOAT, MPYF); the photo-switch latch -> delta
-    keyphasor           phi, phi', phi'' (dsp.keyphasor)
+    keyphasor           phi, phi', phi'' (dsp.keyphasor); "no valid angle" (not valid, or
+                        lost) ORed into the window's keyphasor flag
     chain               SVF + regressors + RLS x 2 (dsp.chain: case 1 CT or case 2 DT)
     -- from the end of the settling time on: --
     coefficients        omega01, omega02, xi1, xi2, e (dsp.rotor_models.ct_recover) -- CT only
@@ -18,13 +19,18 @@ firmware's number format, for a batch of streams at once:
     window              1/n once; Welford mean/std of every coefficient (and, with ``signal``,
                         of y1, y2 and the RLS residuals eps1, eps2), the mean of every order
                         product, the range (max, min) of eps1, eps2 (dsp.window_stats)
+    rails               per probe, samples whose code is at either ADC rail -- hardware
+                        front end (inline)
     -- at a window end: --
     window_finish       mean, std -> the 2C window features
     amplitudes          the 1X / 2X (3X) amplitudes from the product means -- with ``orders``;
                         the non-synchronous RMS and the residual's crest factor -- with
                         ``signal`` (dsp.signal_stats)
     sonfin              DI-selected features -> scaling -> SONFIN recall (dsp.sonfin)
-    decision            alarm: latched after ``alarm_latch`` consecutive fault windows
+    decision            the undecided rule (firmware_model.undecided: no valid angle for
+                        features that need it, a clipped or flat probe -> decision
+                        UNDECIDED and a reason), then the alarm: latched after
+                        ``alarm_latch`` consecutive fault windows, undecided ones skipped
     hostlink            the record to the FIFO (IOSTRB)                        (inline)
     context restore, RETI
 
@@ -55,6 +61,9 @@ from firmware_model.loader import NetworkTables, load_tables
 from firmware_model.memmap import ArraySpec
 from firmware_model.tables import (SECTIONS, VALUE, FdiConfig, n_coefficients, n_window_lanes,
                                    tracked_orders, words_per_value)
+from firmware_model.undecided import (RAILS_MIX, UNDECIDED, at_rails, decision_mix,
+                                      flat_features, flat_threshold_um, needs_keyphasor,
+                                      window_reasons)
 
 __all__ = ["BootStatus", "WindowOut", "Firmware", "boot", "chain_config", "ct_coefficients",
            "window_signals", "RANGE_LANES",
@@ -69,12 +78,14 @@ STACK_WORDS = 35
 HOMES = {"isr": "stack", "acquire": "io", "photo_isr": "io", "keyphasor": "keyphasor",
          "chain": "chain", "coefficients": "coefficients", "window": "window",
          "orders": "orders", "amplitudes": "orders",
-         "window_finish": "window", "sonfin": "sonfin_tables", "decision": "alarm"}
+         "window_finish": "window", "sonfin": "sonfin_tables", "decision": "alarm",
+         "rails": "window"}
 """Kernel -> the array its loads and stores are attributed to (adc, hostlink: IOSTRB)."""
 
 _TIMING_INT = {"LDI": 3, "ADDI": 1, "SUBI": 1, "STI": 2}   # flag, latch, tick count; clear flag
 _FLOAT_OPS = ("FLOAT", "LDF", "MPYF", "STF")
-_LOST_FLAG = ("LDI", "OR", "STI")
+_LOST_FLAG = ("LDI", "XOR", "OR", "OR", "STI")      # flag |= (valid XOR 1) | lost
+_DECIDE = Counter({"LDI": 3, "CMPI": 2, "ADDI": 1, "LDIcond": 2, "STI": 2})
 
 
 @dataclass(frozen=True)
@@ -148,8 +159,10 @@ def window_signals(prod_means, means, stds, hi, lo, *, ar, signal: bool,
 
 @dataclass(frozen=True)
 class WindowOut:
-    """One window end over the batch: features (B, 2C), scores (B, O), decision (B,), the
-    alarm and whether the keyphasor was lost in any of the window's samples (B,)."""
+    """One window end over the batch: features (B, 2C), scores (B, O), decision (B,;
+    UNDECIDED where the window's inputs cannot carry a diagnosis), the alarm, whether some
+    sample of the window had no valid shaft angle (B,) and the reason words (B,; 0: decided,
+    firmware_model.undecided)."""
 
     index: int
     features: np.ndarray
@@ -157,6 +170,7 @@ class WindowOut:
     decision: np.ndarray | None
     alarm: np.ndarray
     keyphasor_lost: np.ndarray
+    reason: np.ndarray | None = None
 
 
 class Firmware:
@@ -204,8 +218,13 @@ class Firmware:
         labels = () if tables is None else tables.network.labels
         self.normal = labels.index("normal") if "normal" in labels else 0
         self.run_len, self.alarm = np.zeros(batch, dtype=np.int64), np.zeros(batch, dtype=bool)
-        self.lost = np.zeros(batch, dtype=bool)
-        self.win_lost = np.zeros(batch, dtype=bool)      # keyphasor lost in the open window
+        self.lost = np.zeros(batch, dtype=bool)          # the last sample's dropout state
+        self.no_angle = np.zeros(batch, dtype=bool)      # ... no valid angle (~valid | lost)
+        # the open window's marks: samples without a valid angle, then (hardware front end)
+        # samples of y1, y2 at an ADC rail
+        self.win_marks = np.zeros((1 + 2 * (adc is not None), batch), dtype=np.int64)
+        self.needs_angle = tables is not None and needs_keyphasor(fdi, tables.selection.indices)
+        self.flat = float(ar.decode(ar.encode(flat_threshold_um(adc))))   # the table constant
         self.events: Counter[str] = Counter()
         self.k, self.windows, self.ledger, self._cycles = 0, 0, None, 0
 
@@ -219,7 +238,8 @@ class Firmware:
                ArraySpec("keyphasor", 9 * v, 1.0),
                ArraySpec("chain", _chain_values(self.chain) * v, 1.0),
                ArraySpec("coefficients", (m if ct else 0) * v, 1.0),
-               ArraySpec("window", 4 * c * v + 1, 1.0), ArraySpec("alarm", 3, once)]
+               ArraySpec("window", 4 * c * v + 2 + 2 * (self.adc is not None), 1.0),
+               ArraySpec("alarm", 3, once)]       # window: + count, flag, the rail counts
         if self.n_prod:                 # products, their means, the range lanes, the features
             ends = len(amplitude_names(self.orders)) + (len(SIGNAL_NAMES) if self.fdi.signal
                                                         else 0)
@@ -254,7 +274,9 @@ class Firmware:
         self._kernel("chain", step, self.chain, x, ar=self.ar)
         out = None
         if self.k >= self.settle:
-            self.win_lost |= self.lost
+            self.win_marks += self.window_marks(self.no_angle, y1, y2)
+            if self.adc is not None:
+                self._charge("rails", RAILS_MIX, inline=True)
             signal = [x["y1"], x["y2"], *self.chain["eps"]] if self.fdi.signal else []
             coef = self._coefficients() + signal
             prods = self._kernel("orders", order_products, x["y1"], x["y2"], x["phi"],
@@ -290,14 +312,15 @@ class Firmware:
         return words
 
     def _keyphasor(self, pulse, delta) -> dict:
-        self.kp, phi, dphi, ddphi, _, lost = keyphasor_step(self.kp, pulse, delta,
-                                                            fs=self.fdi.fs, ar=self.ar)
-        self.note_lost(lost)
+        self.kp, phi, dphi, ddphi, valid, lost = keyphasor_step(self.kp, pulse, delta,
+                                                                fs=self.fdi.fs, ar=self.ar)
+        self.note_lost(lost, valid)
         return self.keyphasor_words(phi, dphi, ddphi)
 
     def keyphasor_words(self, phi, dphi, ddphi) -> dict:
         """The keyphasor's registers -> the words the chain reads (speed in speed_unit); the
-        lost condition ORed into the window's flag word (LDI, OR, STI)."""
+        no-valid-angle condition (not valid, or lost) ORed into the window's flag word (LDI,
+        XOR, OR, OR, STI)."""
         ar, su = self.ar, self.fdi.speed_unit
         for m in _LOST_FLAG:
             ar.count(m)
@@ -305,14 +328,30 @@ class Firmware:
             dphi, ddphi = ar.mul(dphi, ar.const(1.0 / su)), ar.mul(ddphi, ar.const(1.0 / su ** 2))
         return {"phi": ar.store(phi), "dphi": ar.store(dphi), "ddphi": ar.store(ddphi)}
 
-    def note_lost(self, lost) -> None:
-        """Count keyphasor-lost samples and dropouts (lost after valid) of one sample (B,) or
-        of consecutive samples (K, B)."""
+    def note_lost(self, lost, valid) -> np.ndarray:
+        """The keyphasor's flags of one sample (B,) or of consecutive samples (K, B): count the
+        samples in the lost state (a dropout: no pulse for 1.5 periods after it was valid),
+        the dropouts (entries into it) and the samples before it was ever valid (fewer than
+        three pulses); returns each sample's "no valid shaft angle" flag, ~valid | lost (the
+        window's keyphasor flag ORs it)."""
         lost = np.asarray(lost, dtype=bool).reshape(-1, self.batch)
+        valid = np.asarray(valid, dtype=bool).reshape(-1, self.batch)
         before = np.concatenate([self.lost[None], lost[:-1]])
         self.events["keyphasor_lost_samples"] += int(np.count_nonzero(lost))
         self.events["keyphasor_dropouts"] += int(np.count_nonzero(lost & ~before))
+        self.events["keyphasor_invalid_samples"] += int(np.count_nonzero(~valid))
         self.lost = lost[-1].copy()
+        no_angle = ~valid | lost
+        self.no_angle = no_angle[-1].copy()
+        return no_angle
+
+    def window_marks(self, no_angle, y1, y2) -> np.ndarray:
+        """What a sample (B,) or samples (K, B) add to the window's marks: (M, B) or (K, M, B),
+        the no-angle flag, then with the ADC the rail hits of the codes y1, y2."""
+        marks = [np.asarray(no_angle, dtype=np.int64)]
+        if self.adc is not None:
+            marks += [at_rails(y, self.adc).astype(np.int64) for y in (y1, y2)]
+        return np.stack(marks, axis=-2)
 
     def _coefficients(self) -> list:
         thetas = [r.theta for r in self.chain["rls"]]
@@ -388,22 +427,37 @@ class Firmware:
             ar.store(zero)
         return amps
 
-    def window_out(self, feats, scores, decision, lost=None) -> WindowOut:
-        """The alarm update of one window end and its output; ``lost``: the keyphasor-lost
-        flag of the window (default: the open window's, which restarts clear)."""
+    def window_out(self, feats, scores, decision, marks=None) -> WindowOut:
+        """The undecided rule and the alarm update of one window end, and its output;
+        ``marks``: the window's marks (:meth:`window_marks` summed; default: the open
+        window's, which restart clear)."""
+        if marks is None:
+            marks, self.win_marks = self.win_marks, np.zeros_like(self.win_marks)
+        lost = marks[0] > 0
+        reason = None
         if decision is not None:
+            flat = flat_features(self.fdi)
+            reason = window_reasons(
+                no_angle=lost, needs_angle=self.needs_angle,
+                rails=marks[1:] if self.adc is not None else None, window=self.fdi.window,
+                y_std=None if flat is None else np.moveaxis(feats[..., list(flat)], -1, 0),
+                flat=self.flat)
+            decision = np.where(reason != 0, UNDECIDED, decision)
             self._decide(decision)
-        if lost is None:
-            lost, self.win_lost = self.win_lost, np.zeros(self.batch, dtype=bool)
         self.windows += 1
-        return WindowOut(self.windows - 1, feats, scores, decision, self.alarm.copy(), lost)
+        return WindowOut(self.windows - 1, feats, scores, decision, self.alarm.copy(), lost,
+                         reason)
 
     def _decide(self, decision: np.ndarray) -> None:
-        """Consecutive fault windows per stream; the alarm latches at ``alarm_latch``."""
+        """Consecutive fault windows per stream; the alarm latches at ``alarm_latch``.  An
+        undecided window is skipped: the run neither grows nor restarts.  Charged with the
+        undecided rule's instructions (undecided.decision_mix)."""
         fault = decision != self.normal
-        self.run_len = np.where(fault, self.run_len + 1, 0)
+        held = decision == UNDECIDED
+        self.run_len = np.where(held, self.run_len, np.where(fault, self.run_len + 1, 0))
         self.alarm |= self.run_len >= self.fdi.alarm_latch
-        self._charge("decision", {"LDI": 3, "CMPI": 2, "ADDI": 1, "LDIcond": 2, "STI": 2})
+        self._charge("decision", _DECIDE + decision_mix(rails=self.adc is not None,
+                                                        flat=self.fdi.signal))
 
     # ---- accounting ---------------------------------------------------------------------
     def _kernel(self, name, fn, *args, scale: int = 1, inline: bool = False, calls: int = 1,

@@ -29,6 +29,7 @@ from firmware_model.program import HOMES, BootStatus, Firmware, boot
 from firmware_model.loader import NetworkTables
 from firmware_model.tables import FdiConfig
 from firmware_model.timer import TimerSetup, capture_pulses, timer0_setup
+from firmware_model.undecided import UNDECIDED, UNDECIDED_LABEL, reason_text
 
 __all__ = ["TargetConfig", "IsrStats", "RunTrace", "Target", "FirmwareNotLoaded", "run",
            "ENGINES", "BLOCK_SAMPLES"]
@@ -363,12 +364,14 @@ class _Run:
     def _emit(self, out, idx, k, cycles, recs) -> None:
         for j, i in enumerate(idx):
             dec = None if out.decision is None else int(out.decision[j])
+            label = None if dec is None else UNDECIDED_LABEL if dec == UNDECIDED \
+                else self.tables.network.labels[dec]
             rec = DiagnosisRecord(
                 stream=i, window=out.index, t=float(recs[j].t0 + k / recs[j].fs), decision=dec,
-                label=None if dec is None else self.tables.network.labels[dec],
-                scores=() if out.scores is None else tuple(out.scores[j].tolist()),
+                label=label, scores=() if out.scores is None else tuple(out.scores[j].tolist()),
                 features=tuple(out.features[j].tolist()), alarm=bool(out.alarm[j]),
-                cycles=int(cycles), keyphasor_lost=bool(out.keyphasor_lost[j]))
+                cycles=int(cycles), keyphasor_lost=bool(out.keyphasor_lost[j]),
+                reason=reason_text(out.reason[j]) if dec == UNDECIDED else None)
             self.link.push(rec)                # each stream is one card: the PC drains
             for got in self.link.drain():      # its FIFO after every window
                 if self.keep:

@@ -21,7 +21,7 @@ from dsp.arith import make_arith
 from firmware_model.loader import load_tables
 from firmware_model.target import Target, TargetConfig
 from host import plots
-from host.evaluate import confusion_matrix, evaluate
+from host.evaluate import decision_counts, evaluate
 from host.exporter import write_image
 from host.features import SETTLE_S, coefficient_names, coefficients
 from host.paper import paper_config, protocol_recordings
@@ -82,12 +82,14 @@ def _case(model: str, training, recall, out: Path, seed: int) -> float:
     stage.update(); stage.close()
     labels = tables.network.labels
     fw_pred = _firmware_predictions(trace, len(recall), ev64)
-    fw_conf = confusion_matrix(ev64.true, fw_pred, labels)
+    fw_conf, fw_und = decision_counts(ev64.true, fw_pred, labels)    # undecided: not a class
     agreement = float(np.mean(fw_pred == ev64.predicted))
     case = "case 1, continuous-time" if model == "ct" else "case 2, discrete-time"
-    print(confusion_text(labels, percent_table(fw_conf),
+    pct = percent_table(fw_conf, fw_und)
+    print(confusion_text(labels, pct if fw_und.sum() else pct[:-1],
                          title=f"{model.upper()} model ({case}): c3x firmware diagnosis, "
-                               f"{len(fw_pred)} sets; rows = result, columns = condition"))
+                               f"{len(fw_pred)} sets, {int(fw_und.sum())} undecided; "
+                               "rows = result, columns = condition"))
     print(f"  float64 host recall accuracy {ev64.accuracy:.1%}; c3x firmware decisions equal to "
           f"float64 in {agreement:.1%}; {trained.network.n_rules} rules on "
           f"{len(trained.selection.names)} DI-selected features; tables {len(image)} bytes")
@@ -95,7 +97,7 @@ def _case(model: str, training, recall, out: Path, seed: int) -> float:
     print(f"  C32-60 sample ISR: mean {isr.mean:,.0f}, worst {isr.max:,} of {isr.budget:,} cycles "
           f"({isr.worst_percent:.1f}% worst load), overruns {isr.overruns}; memory "
           + ", ".join(f"{r} {w} words" for r, w in trace.memory.items() if w))
-    _plots(model, trained, tables, trace, fw_conf, training, out)
+    _plots(model, trained, tables, trace, pct[:len(labels)], training, out)
     return agreement
 
 
@@ -118,9 +120,10 @@ def _firmware_predictions(trace, n_streams: int, ev) -> np.ndarray:
     return np.array(pred)
 
 
-def _plots(model, trained, tables, trace, fw_conf, training, out: Path) -> None:
+def _plots(model, trained, tables, trace, fw_pct, training, out: Path) -> None:
+    """``fw_pct``: the firmware's percent table over all windows (undecided row dropped)."""
     labels = tables.network.labels
-    plots.confusion_heatmap(percent_table(fw_conf), labels, out / f"confusion_{model}.png",
+    plots.confusion_heatmap(fw_pct, labels, out / f"confusion_{model}.png",
                             title=f"{model.upper()} model: c3x firmware diagnosis (%)")
     samples = {c: trained.features.x[trained.features.labels == c] for c in labels}
     plots.di_densities(samples, trained.features.names, trained.selection.names,

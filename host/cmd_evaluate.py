@@ -2,7 +2,11 @@
 
 Diagnoses every decision window of labelled recordings with the tables' network (float64 on the
 host, or ``--format`` to recall in a target format) and prints the confusion matrix in the
-paper's layout (rows = inferred result, columns = true condition).
+paper's layout (rows = inferred result, columns = true condition).  Windows the firmware's rule
+leaves undecided (no valid shaft angle for features that need it, a clipped or flat probe;
+firmware_model.undecided) are an extra 'undecided' row and count as not correct; ``--json``
+gives their count (``undecided``, ``undecided_per_condition``) beside the confusion matrix of
+the decided windows.
 """
 
 from __future__ import annotations
@@ -34,13 +38,18 @@ def run(args) -> int:
     tables = load_file(args.tables)
     recs = read_recordings(args.inputs, restart=args.restart, quiet=args.json)
     ev = evaluate(tables, recs, fmt=args.fmt)
-    pct = percent_table(ev.confusion)
+    n_und = int(ev.undecided.sum())
+    pct = percent_table(ev.confusion, ev.undecided)
     if args.json:
         json.dump({"accuracy": ev.accuracy, "labels": list(ev.labels),
-                   "confusion": ev.confusion.tolist(), "percent": pct.round(2).tolist(),
+                   "confusion": ev.confusion.tolist(), "percent": pct[:-1].round(2).tolist(),
+                   "undecided": n_und,
+                   "undecided_per_condition": dict(zip(ev.labels, ev.undecided.tolist())),
+                   "undecided_percent": pct[-1].round(2).tolist(),
                    "windows": int(len(ev.true)), "format": args.fmt}, sys.stdout)
         sys.stdout.write("\n")
         return 0
-    print(confusion_text(ev.labels, pct, title=f"{len(ev.true)} windows from {len(recs)} "
-                         f"recordings, {args.fmt} recall"))
+    print(confusion_text(ev.labels, pct if n_und else pct[:-1],
+                         title=f"{len(ev.true)} windows from {len(recs)} recordings, "
+                               f"{args.fmt} recall, {n_und} undecided (not correct)"))
     return 0

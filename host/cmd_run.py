@@ -6,7 +6,10 @@
 Boots the firmware with the tables (a bad image: one line naming the field, exit 1), replays
 the recordings (equal lengths as one batch of streams) and prints per-window diagnoses and a
 summary: decisions, cycles per kernel, worst sample period against the budget, overruns,
-memory per region, events.  ``--out`` streams the diagnosis log as JSON lines, flushed per
+memory per region, events, undecided windows per recording.  A window whose inputs cannot
+carry a diagnosis (firmware_model.undecided: no valid shaft angle for features that need it, a
+probe clipped for most of the window or flat) is ``undecided (REASON)``: class "undecided" and
+a "reason" in the JSON records and the log, never a class computed from zeros.  ``--out`` streams the diagnosis log as JSON lines, flushed per
 window, into ``LOG.jsonl.part``, renamed to LOG.jsonl when the run is whole (an interrupted
 run keeps the part file; SIGINT or SIGTERM stops the run, reports how many samples and
 windows it got through, exits 130 / 143).  ``--check`` also runs the float64 firmware and
@@ -16,8 +19,8 @@ float64 score margin.
 
 Degraded inputs are flagged in ``input_flags`` (docs/reliability.md): a recording whose header
 declares ADC samples clipped at acquisition, a keyphasor with fewer than three pulses (speed and
-angle never valid: every window is diagnosed without them), and each keyphasor gap longer than
-1.5 revolutions (the firmware's dropout rule) with the decision windows it overlaps.
+angle never valid: every window whose features need them is undecided), and each keyphasor gap
+longer than 1.5 revolutions (the firmware's dropout rule) with the decision windows it overlaps.
 """
 
 from __future__ import annotations
@@ -37,6 +40,7 @@ import numpy as np
 from firmware_model.lower_bound import table_bounds
 from firmware_model.memmap import POLICIES
 from firmware_model.target import ENGINES, Target, TargetConfig
+from firmware_model.undecided import UNDECIDED
 
 from .errors import RecordingError
 from .recording import read_recording
@@ -181,8 +185,8 @@ def input_flags(rec, name: str, fdi, settle_s: float) -> list[dict]:
     kp = np.asarray(rec.keyphasor, dtype=float)
     if kp.size < 3:
         flags.append({"recording": name, "flag": "keyphasor_never_valid", "pulses": int(kp.size),
-                      "detail": "speed and shaft angle never valid: every window diagnosed "
-                                "without the forcing terms"})
+                      "detail": "speed and shaft angle never valid: every window whose "
+                                "features need them is undecided (keyphasor lost)"})
         return flags
     t_end = rec.t0 + (rec.n - 1) / rec.fs
     period = np.diff(kp)
@@ -220,8 +224,8 @@ class _Log:
 
 def _record(rec) -> dict:
     return {"stream": rec.stream, "window": rec.window, "t": round(rec.t, 9), "class": rec.label,
-            "scores": list(rec.scores), "features": list(rec.features), "alarm": rec.alarm,
-            "cycles": rec.cycles, "keyphasor_lost": rec.keyphasor_lost}
+            "reason": rec.reason, "scores": list(rec.scores), "features": list(rec.features),
+            "alarm": rec.alarm, "cycles": rec.cycles, "keyphasor_lost": rec.keyphasor_lost}
 
 
 def summary(trace, bounds=None) -> dict:
@@ -233,17 +237,23 @@ def summary(trace, bounds=None) -> dict:
     bounds = bounds or {}
     isr, mem = trace.isr, trace.memory
     decisions = [{"recording": trace.streams[r.stream], "window": r.window, "t": round(r.t, 9),
-                  "class": r.label, "scores": list(r.scores), "alarm": r.alarm,
-                  "keyphasor_lost": r.keyphasor_lost}
+                  "class": r.label, "reason": r.reason, "scores": list(r.scores),
+                  "alarm": r.alarm, "keyphasor_lost": r.keyphasor_lost}
                  for r in trace.windows]
     alarms = {name: False for name in trace.streams}
+    undecided = {name: 0 for name in trace.streams}
+    windows = {name: 0 for name in trace.streams}
     for r in trace.windows:
         alarms[trace.streams[r.stream]] |= r.alarm
+        undecided[trace.streams[r.stream]] += r.decision == UNDECIDED
+        windows[trace.streams[r.stream]] += 1
     return {
         "format": trace.fmt, "model": trace.model, "clock": trace.timer.clock,
         "rate_hz": trace.timer.rate_requested, "rate_achieved_hz": trace.timer.rate_achieved,
         "timer_period": trace.timer.period, "windows": len(trace.windows),
         "decisions": decisions, "alarms": alarms,
+        "undecided": {"windows": sum(undecided.values()), "per_recording": undecided,
+                      "windows_per_recording": windows},
         "cycles": {"isr_worst": isr.max, "isr_mean": isr.mean, "isr_min": isr.min,
                    "budget": isr.budget, "load_percent": isr.load_percent,
                    "worst_percent": isr.worst_percent,
@@ -271,7 +281,8 @@ def _agreement(trace, ref) -> dict:
     for r in trace.windows:
         f = want[key(r)]
         if r.decision != f.decision:
-            margin = float(max(f.scores) - f.scores[r.decision])
+            decided = UNDECIDED not in (r.decision, f.decision)
+            margin = float(max(f.scores) - f.scores[r.decision]) if decided else None
             diffs.append({"recording": trace.streams[r.stream], "window": r.window,
                           "t": round(r.t, 9), "class": r.label, "float64_class": f.label,
                           "float64_margin": margin})
@@ -283,7 +294,9 @@ def _agreement(trace, ref) -> dict:
 def _print_text(out: dict) -> None:
     for d in out["decisions"]:
         flag = "  ALARM" if d["alarm"] else ""
-        print(f"{d['recording']}  window {d['window']:4d}  t={d['t']:9.3f} s  {d['class']}{flag}")
+        why = f" ({d['reason']})" if d.get("reason") else ""
+        print(f"{d['recording']}  window {d['window']:4d}  t={d['t']:9.3f} s  "
+              f"{d['class']}{why}{flag}")
     c = out["cycles"]
     print(f"\n{out['windows']} windows, format {out['format']}, model {out['model']}, "
           f"C32-{out['clock']}, {out['rate_hz']:g} Hz (achieved {out['rate_achieved_hz']:.6g} Hz,"
@@ -309,7 +322,13 @@ def _print_text(out: dict) -> None:
         print(f"agreement with float64: {out['agreement_with_float64']:.4f} "
               f"({len(out['disagreements'])} disagreements)")
         for d in out["disagreements"]:
+            margin = "" if d["float64_margin"] is None else \
+                f" (float64 margin {d['float64_margin']:.3g})"
             print(f"  {d['recording']} window {d['window']}: {d['class']} vs float64 "
-                  f"{d['float64_class']} (float64 margin {d['float64_margin']:.3g})")
+                  f"{d['float64_class']}{margin}")
+    und = out["undecided"]
+    print("undecided windows: " + (", ".join(
+        f"{k} {v} of {und['windows_per_recording'][k]}"
+        for k, v in und["per_recording"].items() if v) or "none"))
     alarms = [k for k, v in out["alarms"].items() if v]
     print("alarm latched: " + (", ".join(alarms) if alarms else "none"))

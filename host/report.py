@@ -7,28 +7,36 @@ import numpy as np
 __all__ = ["percent_table", "confusion_text", "table1_text"]
 
 
-def percent_table(confusion: np.ndarray) -> np.ndarray:
-    """The paper's layout: rows = inferred result, columns = true condition, % per column."""
+def percent_table(confusion: np.ndarray, undecided=None) -> np.ndarray:
+    """The paper's layout: rows = inferred result, columns = true condition, % per column.
+
+    ``undecided`` (windows per true condition, host.evaluate.Evaluation.undecided) adds a last
+    row, 'undecided': each column's percentages are then of all its windows, decided or not.
+    """
     counts = np.asarray(confusion, dtype=float).T          # [predicted, true]
+    if undecided is not None:
+        counts = np.vstack([counts, np.asarray(undecided, dtype=float)[None, :]])
     totals = counts.sum(axis=0, keepdims=True)
     return 100.0 * counts / np.where(totals > 0, totals, 1.0)
 
 
 def confusion_text(labels, ours: np.ndarray, paper=None, title: str = "") -> str:
     """Our percentages (and the paper's, as 'ours/paper') with the average rate of correct
-    inference, rows = result, columns = condition."""
+    inference, rows = result, columns = condition; a last row of ``ours`` beyond the labels is
+    the undecided windows (percent_table with ``undecided``), never counted as correct."""
     width = max(9, max(len(c) for c in labels) + 1)
     head = "result \\ condition".ljust(19) + "".join(c.rjust(width) for c in labels)
     lines = [title, head] if title else [head]
-    for i, row in enumerate(labels):
+    rows = list(labels) + ["undecided"] * (len(ours) - len(labels))
+    for i, row in enumerate(rows):
         cells = []
         for j in range(len(labels)):
             cell = f"{ours[i, j]:.0f}%"
-            if paper is not None:
+            if paper is not None and i < len(labels):
                 cell += f"/{paper[i][j]:.0f}%"
             cells.append(cell.rjust(width))
         lines.append(row.ljust(19) + "".join(cells))
-    avg = float(np.mean(np.diag(ours)))
+    avg = float(np.mean(np.diag(ours[:len(labels)])))
     tail = f"average rate of correct inference: {avg:.1f}%"
     if paper is not None:
         tail += f"   (paper: {float(np.mean(np.diag(np.asarray(paper, dtype=float)))):.1f}%)"

@@ -82,7 +82,13 @@ def test_small_configuration_by_hand():
     assert got["sonfin"] == 20 + 3 + 8 + 6 + 8 + 2 * exp + recip + 8 + 7 + 3 == 139
     assert got["isr"] == 5 + 4 + 16 + 32 == 57
     assert got["acquire"] == 9 and got["adc"] == 2 and got["photo_isr"] == 16
-    assert got["decision"] == 6 and got["hostlink"] == 4 + 2 + 2
+    # decision (hardware front end: the rail rule; no signal lanes: no flat rule): stores run,
+    #   alarm, flag, 2 rail counts = 5 in the slots of ADDI, AND, NEGI and the 2 ORs
+    #   (ADDI||STI, AND||STI, NEGI||STI, 2 OR||STI), 2 LDI presets alone, 3 + 2 CMPI,
+    #   4 + 2 LDIcond: 5 + 2 + 5 + 6.
+    assert got["decision"] == 5 + 2 + 5 + 6 == 18 and got["hostlink"] == 4 + 2 + 2
+    # rails: LDI||LDI presets, 4 CMPI, 4 LDIcond, 2 ADDI||STI.
+    assert got["rails"] == 1 + 4 + 4 + 2 == 11
     # the bound's mixes are priced by the one cycle table
     assert all(set(v.mix) <= set(OP_COSTS) and v.cycles == cycles_of(v.mix) for v in b.values())
     # with the order products (P = 8 mean-only lanes) and amplitudes:
