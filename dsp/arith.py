@@ -113,6 +113,14 @@ class Arith:
         """e**a by 2**n * p(f) (dsp.elementary.exp)."""
         return elementary.exp(self, a)
 
+    def log(self, a):
+        """ln(a) from the exponent and a polynomial in the mantissa (dsp.elementary.log)."""
+        return elementary.log(self, a)
+
+    def asinh(self, a):
+        """asinh(a) = sign(a) ln(|a| + sqrt(a^2 + 1)) (dsp.elementary.asinh)."""
+        return elementary.asinh(self, a)
+
     def sin(self, a):
         """sin(a) by turn reduction and an odd polynomial (dsp.elementary.sin)."""
         return elementary.sin(self, a)

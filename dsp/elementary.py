@@ -14,6 +14,10 @@ rsqrt   a = m 2**e with e made even (m in [1, 4)), linear minimax seed for m**-1
         ``RSQRT_ITERATIONS`` steps y <- y (1.5 - (a/2) y**2).   sqrt(a) = a * rsqrt(a), sqrt(0) = 0.
 exp     n = floor(a log2 e), r = a - n ln2 (two-part ln2, Cody-Waite), e**r by a degree-9
         polynomial on [0, ln2]; result = 2**n * p(r) (exponent built by integer ops).
+log     a = m 2**e, m in [1, 2): ln a = e ln2 + t g(t), t = m - 1, g(t) = ln(1 + t) / t by a
+        degree-11 polynomial on [0, 1] (Chebyshev nodes); log(0) = -huge.
+asinh   sign(a) ln(|a| + sqrt(a**2 + 1)); asinh(0) = 0 (the input layer of SONFIN's baseline
+        scaling, docs/sonfin.md).
 sin/cos k = nearest whole turn, r = a - k 2pi (two-part 2pi), t = r / 2pi in [-1/2, 1/2), folded
         to [-1/4, 1/4] by symmetry, then sin(2 pi t) by an odd degree-11 polynomial; cos uses
         t + 1/4.
@@ -29,8 +33,9 @@ import math
 import numpy as np
 
 __all__ = [
-    "recip", "rsqrt", "sqrt", "exp", "sin", "cos",
-    "RECIP_ITERATIONS", "RSQRT_ITERATIONS", "EXP_COEFFS", "SIN_COEFFS", "RSQRT_SEED",
+    "recip", "rsqrt", "sqrt", "exp", "log", "asinh", "sin", "cos",
+    "RECIP_ITERATIONS", "RSQRT_ITERATIONS", "EXP_COEFFS", "LOG_COEFFS", "SIN_COEFFS",
+    "RSQRT_SEED",
 ]
 
 RECIP_ITERATIONS = 3
@@ -68,6 +73,9 @@ def _rsqrt_seed() -> tuple[float, float]:
 
 # e**r on [0, ln 2], widened by 1/64 each side for the rounding of n = floor(a log2 e).
 EXP_COEFFS = _chebyshev_fit(np.exp, -1.0 / 64.0, math.log(2.0) + 1.0 / 64.0, 9)
+# ln(1 + t) = t g(t), g(t) = ln(1 + t) / t on [0, 1] (exact at t = 0: relative accuracy there).
+LOG_COEFFS = _chebyshev_fit(lambda t: np.where(t > 0, np.log1p(t) / np.where(t > 0, t, 1.0), 1.0),
+                            0.0, 1.0, 11)
 SIN_COEFFS = _odd_sin_coeffs(11)
 RSQRT_SEED = _rsqrt_seed()
 _LOG2E = 1.0 / math.log(2.0)
@@ -128,6 +136,24 @@ def exp(ar, a):
     fn = ar.float_(n)
     r = ar.sub(ar.sub(a, ar.mul(fn, ar.const(_LN2_HI))), ar.mul(fn, ar.const(_LN2_LO)))
     return ar.scale2(_horner(ar, EXP_COEFFS, r), n)
+
+
+def log(ar, a):
+    """ln(a) for a > 0: e ln2 + ln(1 + t), a = (1 + t) 2**e; log(0) = -huge (a < 0 is outside
+    the domain)."""
+    m, e = ar.split_exp(a)
+    fe = ar.float_(e)
+    t = ar.sub(m, ar.const(1.0))
+    p = ar.mul(t, _horner(ar, LOG_COEFFS, t))
+    y = ar.add(ar.add(ar.mul(fe, ar.const(_LN2_HI)), p), ar.mul(fe, ar.const(_LN2_LO)))
+    return ar.where(ar.is_zero(a), ar.neg(ar.const(ar.huge)), y)
+
+
+def asinh(ar, a):
+    """asinh(a) = sign(a) ln(|a| + sqrt(a**2 + 1)), odd by construction (|a| in, sign after)."""
+    x = ar.abs(a)
+    y = log(ar, ar.add(x, sqrt(ar, ar.mac(ar.const(1.0), x, x))))
+    return ar.where(ar.lt(a, ar.const(0.0)), ar.neg(y), y)
 
 
 def _turns(ar, a):

@@ -5,7 +5,8 @@ Juang & Lin, IEEE TFS 6(1), 1998; Bai et al. 2000, eq. (44).
 The six layers of reference/sonfin.md §1.1 as the firmware evaluates them, for the network of
 ``dsp.sonfin_tables.SonfinNetwork`` quantized to target words by :func:`quantize_network`:
 
-    x_s   = (x - offset) * scale                 optional input scaling (scale precomputed)
+    x_s   = (x - offset) * scale                 optional input scaling (scale precomputed),
+            or asinh((x - offset) * scale)       with ``asinh`` (dsp.elementary.asinh)
     u     = R x_s                                layer 1 (optional linear transformation)
     q_k   = ((u_j(k) - c_k) * iw_k)**2           layer 2, iw_k = 1/w_k precomputed on the host
     s_i   = sum_j q_{k(i, j)}                    layer 3: F_i = exp(-s_i)
@@ -70,6 +71,7 @@ class SonfinWords:
     lt: list | None = None               # lt[j][l] words, or None
     offset: list | None = None           # n words, or None (inputs already scaled)
     scale: list | None = None            # n words
+    asinh: bool = False                  # x_s = asinh((x - offset) * scale)
 
     @property
     def n_inputs(self) -> int:
@@ -95,7 +97,8 @@ class SonfinOutput:
     decision: object      # int (or int array over the batch): index of the largest score
 
 
-def quantize_network(ar, net: SonfinNetwork, *, offset=None, scale=None) -> SonfinWords:
+def quantize_network(ar, net: SonfinNetwork, *, offset=None, scale=None,
+                     asinh: bool = False) -> SonfinWords:
     """The words the firmware holds for ``net`` in format ``ar``.
 
     Parameters
@@ -106,6 +109,8 @@ def quantize_network(ar, net: SonfinNetwork, *, offset=None, scale=None) -> Sonf
         The trained network (float64).
     offset, scale : array_like (n,), optional
         Input scaling applied on target as (x - offset) * scale; both or neither.
+    asinh : bool
+        The scaled input is asinh((x - offset) * scale) (needs offset and scale).
 
     Returns
     -------
@@ -114,6 +119,8 @@ def quantize_network(ar, net: SonfinNetwork, *, offset=None, scale=None) -> Sonf
     """
     if (offset is None) != (scale is None):
         raise ValueError("offset and scale go together: give both or neither")
+    if asinh and offset is None:
+        raise ValueError("asinh scaling needs an offset and a scale")
     n = net.n_inputs
 
     def words(values):
@@ -133,7 +140,7 @@ def quantize_network(ar, net: SonfinNetwork, *, offset=None, scale=None) -> Sonf
         rule_mf=np.array(net.rule_mf), a0=[words(net.consequent[o, :, 0])
                                            for o in range(net.n_outputs)],
         terms=terms, lt=None if net.lt is None else [words(row) for row in net.lt],
-        offset=offset, scale=scale)
+        offset=offset, scale=scale, asinh=bool(asinh))
 
 
 def sonfin_recall(ar, tables: SonfinWords, x: list) -> SonfinOutput:
@@ -185,14 +192,15 @@ def recall_batch(ar, tables: SonfinWords, X) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _scaled(ar, tables, x):
-    """x_s = (x - offset) * scale, stored (n words).
+    """x_s = (x - offset) * scale, or asinh of it with ``tables.asinh``, stored (n words).
 
     The identity when the tables carry no scaling.
     """
     if tables.offset is None:
         return list(x)
-    return [ar.store(ar.mul(ar.sub(ar.load(xj), ar.load(o)), ar.load(sc)))
-            for xj, o, sc in zip(x, tables.offset, tables.scale)]
+    z = [ar.mul(ar.sub(ar.load(xj), ar.load(o)), ar.load(sc))
+         for xj, o, sc in zip(x, tables.offset, tables.scale)]
+    return [ar.store(ar.asinh(v) if tables.asinh else v) for v in z]
 
 
 def _transform(ar, lt, xs):

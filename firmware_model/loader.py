@@ -174,9 +174,8 @@ def _frame(data: bytes) -> Header:
     if crc != h.crc32:
         raise TableCrcError("crc32", f"stored 0x{h.crc32:08X}, computed 0x{crc:08X}: the image "
                             "is damaged")
-    for name in ("reserved2",):
-        if getattr(h, name):
-            raise TableVersionError(name, f"{getattr(h, name)}, must be 0 in version {VERSION}")
+    if h.input_asinh not in (0, 1):
+        raise TableConfigError("input_asinh", f"code {h.input_asinh}, expected 0 or 1")
     return h
 
 
@@ -277,7 +276,7 @@ def _decode(h: Header, fmt: str, config: FdiConfig, words: dict) -> NetworkTable
                                     f"reciprocal of mf_width[{bad[0]}]")
     selection = FeatureSelection(tuple(int(i) for i in _ints(words["sel_index"])),
                                  unpack_strings(words["feature_names"], n, "feature_names"))
-    scaling = InputScaling(vals["input_offset"], vals["input_scale"])
+    scaling = InputScaling(vals["input_offset"], vals["input_scale"], bool(h.input_asinh))
     check_description(config, selection, scaling, network)
     return NetworkTables(fmt, config, selection, scaling, network, MappingProxyType(words),
                          h.crc32, h.total_bytes)

@@ -164,6 +164,21 @@ def exp() -> Counter:
             + _c(MPYF=deg, ADDF=deg) + _c(LSH=1, PUSH=1, POPF=1, MPYF=1))
 
 
+def log() -> Counter:
+    """ln v: exponent e and mantissa m from the float image (PUSHF, POP, ASH, PUSH, POPF),
+    FLOAT e; t = m - 1 (SUBF); Horner of g(t) (MPYF, ADDF per degree), t g (MPYF); e ln2_hi +
+    t g + e ln2_lo (MPYF, MPYF3||ADDF3, ADDF) [c3x.md §8 structure, as exp]."""
+    deg = len(elementary.LOG_COEFFS) - 1
+    return (_c(PUSHF=1, POP=1, ASH=1, PUSH=1, POPF=1, FLOAT=1, SUBF=1)
+            + _c(MPYF=deg, ADDF=deg) + _c(MPYF=2, MPYF__ADDF=1, ADDF=1))
+
+
+def asinh() -> Counter:
+    """asinh v = sign(v) ln(|v| + sqrt(v^2 + 1)): ABSF, v^2 + 1 (MPYF3||ADDF3), sqrt, ADDF,
+    log, the sign (CMPF, NEGF, LDFcond)."""
+    return _c(ABSF=1, MPYF__ADDF=1, ADDF=1, CMPF=1, NEGF=1, LDFcond=1) + sqrt() + log()
+
+
 def _turns() -> Counter:
     """a / 2pi to the nearest turn: MPYF 1/2pi, ADDF 0.5, FIX, FLOAT, r = a - k 2pi_hi -
     k 2pi_lo (MPYF, MPYF3||SUBF3, SUBF), t = r / 2pi (MPYF) [c3x.md §8 "sin/cos": range
@@ -366,12 +381,15 @@ def _window_finish(c: int) -> Bound:
                  "+ C sqrt")
 
 
-def _sonfin(net: SonfinNetwork) -> Bound:
+def _sonfin(net: SonfinNetwork, input_asinh: bool = False) -> Bound:
     n, m, r, o = net.n_inputs, len(net.mf_centre), net.n_rules, net.n_outputs
     t = int(net.term_mask.sum())
     rep = _c(RPTB=1)
-    # x_s = (x - offset) scale, stored: a loop over the n inputs.
+    # x_s = (x - offset) scale (asinh of it with the baseline scaling), stored: a loop over
+    # the n inputs.
     mix = rep + words(mpy=n, add=n, store=n)
+    if input_asinh:
+        mix += Counter({k: v * n for k, v in asinh().items()})
     # u = R x_s [c3x.md §8 matrix x vector], when the network has a linear transform.
     if net.lt is not None:
         mix += matvec(n, n)
@@ -394,6 +412,7 @@ def _sonfin(net: SonfinNetwork) -> Bound:
     # argmax: CMPF, LDFcond, LDIcond per output after the first.
     mix += _c(CMPF=o - 1, LDFcond=o - 1, LDIcond=o - 1)
     lt = " + matvec(n, n)" if net.lt is not None else ""
+    lt += " + n asinh" if input_asinh else ""
     formula = (f"n={n} M={m} R={r} O={o} T={t}: 5 RPTB + words(mpy n, add n, store n){lt} + "
                "words(mpy 2M, add M, store M) + [R RPTS] + words(add R(n-1), store R) + "
                "words(add 2R, store R) + 2R CMPF + 2R LDFcond + R exp + recip + O RPTS + "
@@ -435,7 +454,7 @@ def _photo_isr() -> Bound:
 
 
 def kernel_bounds(cfg: FdiConfig, network: SonfinNetwork | None = None, *,
-                  frontend: str = "hardware") -> dict[str, Bound]:
+                  frontend: str = "hardware", input_asinh: bool = False) -> dict[str, Bound]:
     """The lower bound of every kernel the firmware runs for ``cfg`` (and ``network``).
 
     Parameters
@@ -446,6 +465,8 @@ def kernel_bounds(cfg: FdiConfig, network: SonfinNetwork | None = None, *,
         The loaded network; without it there is no sonfin, decision or hostlink kernel.
     frontend : {'hardware', 'ideal'}
         The ideal front end has no ADC read.
+    input_asinh : bool
+        The network's inputs are asinh-scaled (host.scaling 'baseline'): n asinh in sonfin.
     """
     c = n_window_lanes(cfg)                       # the window's lanes
     out = [_isr()] + ([_adc()] if frontend == "hardware" else [])
@@ -458,7 +479,7 @@ def kernel_bounds(cfg: FdiConfig, network: SonfinNetwork | None = None, *,
     out += [_orders(orders)] if p else []
     out += [_window(c, p, r), _window_finish(c)] + ([_amplitudes(p, cfg.signal)] if p else [])
     if network is not None:
-        out += [_sonfin(network), _decision(rails=frontend == "hardware", flat=cfg.signal),
+        out += [_sonfin(network, input_asinh), _decision(rails=frontend == "hardware", flat=cfg.signal),
                 _hostlink(network)]
     out.append(_photo_isr())
     return {b.kernel: b for b in out}
@@ -466,4 +487,5 @@ def kernel_bounds(cfg: FdiConfig, network: SonfinNetwork | None = None, *,
 
 def table_bounds(tables, *, frontend: str = "hardware") -> dict[str, Bound]:
     """:func:`kernel_bounds` of loaded tables (firmware_model.loader.NetworkTables)."""
-    return kernel_bounds(tables.config, tables.network, frontend=frontend)
+    return kernel_bounds(tables.config, tables.network, frontend=frontend,
+                         input_asinh=tables.scaling.asinh)

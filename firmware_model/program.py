@@ -214,7 +214,8 @@ class Firmware:
         self.eps_hi = self.eps_lo = ar.encode(np.zeros((self.n_range, batch)))
         self.prod_mean = ar.encode(np.zeros((self.n_prod, batch)))   # order products' means
         self.net = None if tables is None else quantize_network(
-            ar, tables.network, offset=tables.scaling.offset, scale=tables.scaling.scale)
+            ar, tables.network, offset=tables.scaling.offset, scale=tables.scaling.scale,
+            asinh=tables.scaling.asinh)
         labels = () if tables is None else tables.network.labels
         self.normal = labels.index("normal") if "normal" in labels else 0
         self.run_len, self.alarm = np.zeros(batch, dtype=np.int64), np.zeros(batch, dtype=bool)

@@ -50,7 +50,7 @@ __all__ = [
 
 MAGIC = b"RFDI"
 VERSION = 4              # 2: rls_form (was reserved0), forcing_lags; 3: orders (was reserved1);
-                         # 4: signal (the low byte of reserved2)
+                         # 4: signal, input_asinh (were reserved2)
 HEADER_BYTES = 104
 DIR_ENTRY_BYTES = 16
 CRC_OFFSET = 12          # the u32 CRC field; the CRC is computed with these 4 bytes zeroed
@@ -96,7 +96,7 @@ HEADER_FIELDS = (
     ("svf_order", "B"), ("n_features", "H"), ("n_inputs", "H"), ("n_mf", "H"),
     ("n_rules", "H"), ("n_outputs", "H"), ("has_lt", "B"), ("rls_form", "B"),
     ("n_sections", "H"), ("alarm_latch", "H"), ("window", "I"), ("forcing_lags", "B"),
-    ("orders", "B"), ("signal", "B"), ("reserved2", "B"),
+    ("orders", "B"), ("signal", "B"), ("input_asinh", "B"),
     ("fs", "d"), ("svf_cutoff", "d"), ("lam", "d"), ("p0", "d"), ("trace_max", "d"),
     ("omega_ref", "d"), ("speed_unit", "d"))
 """(name, struct code) of every header field, in byte order, little-endian, no padding."""
@@ -174,20 +174,24 @@ class FeatureSelection:
 
 @dataclass(frozen=True)
 class InputScaling:
-    """Per-input scaling, on target ``(x - offset) * scale``.
+    """Per-input scaling, on target ``(x - offset) * scale``, then with ``asinh``
+    ``asinh((x - offset) * scale)`` (host.scaling 'baseline': a log scale of the distance from
+    normal running, in noise units).
 
     ``offset`` and ``scale`` are float64 arrays of shape (n,).
     """
 
     offset: np.ndarray
     scale: np.ndarray
+    asinh: bool = False
 
     def apply(self, x) -> np.ndarray:
         """Scale features x (N, n) or (n,) in float64, in the target's operation order."""
         x = np.asarray(x, dtype=np.float64)
         if x.shape[-1] != len(self.offset):
             raise ValueError(f"x has {x.shape[-1]} features, the scaling {len(self.offset)}")
-        return (x - self.offset) * self.scale
+        z = (x - self.offset) * self.scale
+        return np.arcsinh(z) if self.asinh else z
 
 
 # ---- number formats --------------------------------------------------------------------------
@@ -338,7 +342,8 @@ def section_items(h: Header, n_terms: int) -> dict[str, int]:
 
 
 def build_image(*, number_format: str, config: FdiConfig, selection: FeatureSelection,
-                network: SonfinNetwork, values: Mapping[str, np.ndarray]) -> bytes:
+                network: SonfinNetwork, values: Mapping[str, np.ndarray],
+                input_asinh: bool = False) -> bytes:
     """Lay out and seal an image.
 
     ``values`` maps each value section to its memory words (uint32, already quantized);
@@ -351,7 +356,7 @@ def build_image(*, number_format: str, config: FdiConfig, selection: FeatureSele
                 "term_mask": pack_bits(network.term_mask),
                 "feature_names": pack_strings(selection.names),
                 "labels": pack_strings(network.labels)}
-    header = _header_for(number_format, config, network)
+    header = _header_for(number_format, config, network)._replace(input_asinh=int(input_asinh))
     sections.setdefault("lt", np.zeros(0, dtype="<u4"))
     items = section_items(header, int(network.term_mask.sum()))
     offset = HEADER_BYTES + DIR_ENTRY_BYTES * len(SECTIONS)

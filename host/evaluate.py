@@ -85,7 +85,7 @@ def recall_features(tables: NetworkTables, feats: FeatureSet, fmt: str = "float6
     """(scores (N, O), predicted labels (N,)) of window features through the network."""
     ar = make_arith(fmt)
     words = quantize_network(ar, tables.network, offset=tables.scaling.offset,
-                             scale=tables.scaling.scale)
+                             scale=tables.scaling.scale, asinh=tables.scaling.asinh)
     scores, _ = recall_batch(ar, words, feats.x[:, list(tables.selection.indices)])
     labels = np.array(tables.network.labels)
     return scores, labels[np.argmax(scores, axis=1)]

@@ -67,7 +67,7 @@ def export_tables(network: SonfinNetwork, *, config: FdiConfig, selection: Featu
     values = {name: _quantize(name, x, fmt, ar) for name, x in arrays.items()}
     values["mf_inv_width"] = _inverse_widths(values["mf_width"], fmt, ar)
     image = build_image(number_format=fmt, config=config, selection=selection,
-                        network=network, values=values)
+                        network=network, values=values, input_asinh=scaling.asinh)
     load_tables(image)
     return image
 

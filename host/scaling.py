@@ -10,8 +10,18 @@ only if every feature has the same spread; reference/sonfin.md [P] measured z-sc
 training range to [-1, 1] (offset = mid-range, scale = 2 / range) and is offered for bounded
 fixed-point inputs.
 
+``baseline`` (the training stage's default): offset = the mean of the *normal* windows, scale =
+1 / the pooled within-condition std (the root mean of each condition's variance), then x_s =
+asinh((x - offset) * scale) -- the distance from normal running in noise units, on a log scale
+beyond a few units (asinh z ~ sign(z) ln 2|z|).  A vibration analyst reads levels the same way:
+in dB above the machine's baseline.  Why: z-scoring over all conditions lets one extreme
+condition set the unit (a loose pedestal moves the probe's DC by 20-90 um where every other
+condition stays within 2 um), which squeezes the others together; and a linear scale makes a
+fault seen at a higher severity in recall than in training land far from every rule, while on
+a log scale it stays next to its own (design seeds, docs/results.md "Scaling").
+
 Either way the target computes x_s = (x - offset) * scale with ``scale`` precomputed here, so no
-division runs on the DSP; (offset, scale) are data that go into the network tables
+division runs on the DSP (and asinh by dsp.elementary for ``baseline``); (offset, scale) are data that go into the network tables
 (``firmware_model.tables.InputScaling``, the one definition the exporter, loader and
 firmware share).
 """
@@ -24,11 +34,12 @@ from firmware_model.tables import InputScaling
 
 __all__ = ["fit_scaling", "METHODS"]
 
-METHODS = ("zscore", "minmax")
+METHODS = ("zscore", "minmax", "baseline")
 
 
-def fit_scaling(X, feature_names, *, method: str = "zscore") -> InputScaling:
-    """Fit the scaling on training features X (N, n).
+def fit_scaling(X, feature_names, *, method: str = "zscore", labels=None) -> InputScaling:
+    """Fit the scaling on training features X (N, n); ``labels`` (N,): each row's condition,
+    needed by 'baseline' (its offset is the 'normal' rows' mean).
 
     Raises ValueError naming the feature when a column is non-finite or constant (a constant
     feature carries no information and would need an infinite scale).
@@ -42,7 +53,14 @@ def fit_scaling(X, feature_names, *, method: str = "zscore") -> InputScaling:
     for j, name in enumerate(names):
         if not np.all(np.isfinite(X[:, j])):
             raise ValueError(f"feature {name!r}: non-finite values")
-    if method == "zscore":
+    if method == "baseline":
+        labels = np.asarray(labels if labels is not None else [])
+        if labels.shape != (X.shape[0],) or not np.any(labels == "normal"):
+            raise ValueError("baseline scaling needs a condition per row, 'normal' among them")
+        classes = [X[labels == c] for c in dict.fromkeys(labels.tolist())]
+        offset, span = X[labels == "normal"].mean(axis=0), 1.0
+        spread = np.sqrt(np.mean([c.var(axis=0) for c in classes], axis=0))
+    elif method == "zscore":
         offset, spread, span = X.mean(axis=0), X.std(axis=0), 1.0
     else:
         lo, hi = X.min(axis=0), X.max(axis=0)
@@ -51,4 +69,4 @@ def fit_scaling(X, feature_names, *, method: str = "zscore") -> InputScaling:
     if np.any(flat):
         raise ValueError(f"feature {names[int(np.flatnonzero(flat)[0])]!r}: constant over the "
                          "training set, cannot be scaled")
-    return InputScaling(offset, span / spread)
+    return InputScaling(offset, span / spread, asinh=method == "baseline")

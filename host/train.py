@@ -42,6 +42,10 @@ __all__ = ["SAMPLES_PER_CONDITION", "RecordingWindows", "Trained", "training_hop
            "fold_training", "HeldOut", "heldout"]
 
 SAMPLES_PER_CONDITION = 128
+SIGMA_INIT = 1.5
+"""SONFIN's first-rule width on the baseline-scaled inputs (host.scaling 'baseline': asinh of
+the distance from normal in noise units): 1.5 there, where z-scored inputs used 0.6 -- chosen
+on the design seeds 1-5 (docs/results.md "Scaling")."""
 
 
 @dataclass(frozen=True)
@@ -192,11 +196,11 @@ def train(recs: list[Recording], cfg: FdiConfig, *, seed: int = 0,
         raise ValueError("the DI method selected no feature: no fault differs from normal by "
                          f"{di_shift:.0%} with separated {di_sigma:g}-sigma regions")
     idx = tuple(feats.names.index(f) for f in di.selected)
-    fitted = fit_scaling(feats.x[:, idx], di.selected)
+    fitted = fit_scaling(feats.x[:, idx], di.selected, method="baseline", labels=feats.labels)
     x = fitted.apply(feats.x[:, idx])
     y = np.array([labels.index(c) for c in feats.labels])
     net, report = train_sonfin(x, y, labels=labels, rng=np.random.default_rng(seed),
-                               epochs=epochs)
+                               epochs=epochs, sigma_init=SIGMA_INIT)
     return Trained(cfg, labels, feats, di, FeatureSelection(idx, di.selected), fitted, net,
                    report, counts)
 

@@ -1,4 +1,4 @@
-"""Elementary routines (recip, rsqrt, sqrt, exp, sin, cos) per format against float64.
+"""Elementary routines (recip, rsqrt, sqrt, exp, log, asinh, sin, cos) per format against float64.
 
 Unit u per format: ieee32 rounds to nearest, so one op costs <= 2**-24 relative (half an ulp of a
 24-bit significand); c3x truncates, and MPYF first truncates both operands to 24-bit mantissas, so
@@ -16,6 +16,13 @@ exp    the Cody-Waite reduction is exact but for the last subtraction (<= 1u abs
        <= 1u relative in e**r) and the ulp of a itself (|a| u absolute); Horner over 10 positive
        coefficients on r >= 0 is within gamma_18 ~ 18u (Higham, Accuracy and Stability, eq. 5.3);
        the final 2**n multiply 2u -> (21 + |a|) u relative.
+log    a = (1 + t) 2**e: t = m - 1 exact (Sterbenz); Horner of g(t) = ln(1 + t)/t over 12
+       alternating coefficients: |error| <= gamma_22 max_t t sum |c_k| t**k = 22 * 2.79 u ~ 61u
+       absolute (Higham eq. 5.3; 2.79 computed from LOG_COEFFS on [0, 1]), the product t*g 2u;
+       e*HI exact, the two additions of e*ln2 2u relative to |ln a| -> (63 + 2|ln a|) u
+       absolute.  (The interpolant's own error, 7e-11, is below both units.)
+asinh  w = |a| + sqrt(a**2 + 1) to (2 + 1 + 8 + 1) u relative, which is 12u absolute in ln w;
+       + log's bound at w -> (75 + 2|asinh a|) u absolute.
 sin    reduction: k*HI exact, a - k*HI exact (Sterbenz), - k*LO and /2pi <= 3u in t -> 2pi*3u; the
 cos    fold 0.5 - t is exact; t * P(t**2) with alternating coefficients of condition <= sinh(pi/2)
        / sin(pi/2) = 2.3, Horner 6 terms -> 2.3 * gamma_12 ~ 28u -> 47u absolute.
@@ -49,6 +56,10 @@ CASES = [
     ("rsqrt", lambda rng: np.exp(rng.uniform(-40, 40, N)), lambda x: 1 / np.sqrt(x), "rel", lambda x: 6.0),
     ("sqrt", lambda rng: np.exp(rng.uniform(-40, 40, N)), np.sqrt, "rel", lambda x: 8.0),
     ("exp", lambda rng: rng.uniform(-60, 60, N), np.exp, "rel", lambda x: 21.0 + np.abs(x)),
+    ("log", lambda rng: np.exp(rng.uniform(-40, 40, N)), np.log, "abs",
+     lambda x: 63.0 + 2.0 * np.abs(np.log(x))),
+    ("asinh", lambda rng: rng.choice([-1, 1], N) * np.exp(rng.uniform(-20, 20, N)), np.arcsinh,
+     "abs", lambda x: 75.0 + 2.0 * np.abs(np.arcsinh(x))),
     ("sin", lambda rng: rng.uniform(-200, 200, N), np.sin, "abs", lambda x: 47.0),
     ("cos", lambda rng: rng.uniform(-200, 200, N), np.cos, "abs", lambda x: 47.0),
 ]

@@ -101,9 +101,14 @@ def test_wrong_magic(data):
 
 @pytest.mark.parametrize("field, value", [("version", T.VERSION + 1), ("version", 1),
                                           ("version", 0), ("header_bytes", 96),
-                                          ("version", 2), ("reserved2", 1)])
-def test_wrong_version_or_header_size_or_reserved(image, field, value):
+                                          ("version", 2), ("version", 3)])
+def test_wrong_version_or_header_size(image, field, value):
     _raises(E.TableVersionError, T.patch_header(image, **{field: value}), field)
+
+
+@pytest.mark.parametrize("field", ["signal", "input_asinh"])
+def test_flag_bytes_other_than_0_or_1_are_refused(image, field):
+    _raises(E.TableConfigError, T.patch_header(image, **{field: 2}), field)
 
 
 def test_a_flipped_crc_field_bit_is_a_crc_error(image):

@@ -42,3 +42,26 @@ def test_scaling_unknown_method_and_wrong_width_rejected():
         fit_scaling(_data(), ["a", "b", "c"], method="robust")
     with pytest.raises(ValueError, match="features"):
         fit_scaling(_data(), ["a", "b", "c"]).apply(np.zeros((2, 2)))
+
+
+def test_scaling_baseline_is_asinh_of_the_distance_from_normal_in_noise_units():
+    """Oracle: numpy by hand -- offset the normal rows' mean, unit the root mean of the
+    conditions' variances (ddof 0), then arcsinh."""
+    rng = np.random.default_rng(1)
+    normal = rng.normal([1.0, 10.0], [0.1, 2.0], (100, 2))
+    fault = rng.normal([4.0, 10.5], [0.3, 1.0], (50, 2))
+    X, labels = np.vstack([normal, fault]), np.array(["normal"] * 100 + ["imbalance"] * 50)
+    s = fit_scaling(X, ["a", "b"], method="baseline", labels=labels)
+    unit = np.sqrt((normal.var(axis=0) + fault.var(axis=0)) / 2)
+    np.testing.assert_allclose(s.offset, normal.mean(axis=0), rtol=1e-14)
+    np.testing.assert_allclose(s.scale, 1.0 / unit, rtol=1e-14)
+    assert s.asinh
+    np.testing.assert_allclose(s.apply(X), np.arcsinh((X - normal.mean(axis=0)) / unit),
+                               rtol=1e-13)
+    # a fault three times as far from normal as the training one stays close on this scale
+    far = s.apply(np.array([[1.0 + 9.0, 10.0]]))[0, 0] - s.apply(np.array([[4.0, 10.0]]))[0, 0]
+    assert far < 1.2                       # ln 3 = 1.1: a log scale beyond a few noise units
+    with pytest.raises(ValueError, match="'normal'"):
+        fit_scaling(X, ["a", "b"], method="baseline", labels=np.array(["x"] * 150))
+    with pytest.raises(ValueError, match="'normal'"):
+        fit_scaling(X, ["a", "b"], method="baseline")

@@ -163,6 +163,32 @@ def test_sonfin_recall_scaling_in_tables_equals_host_scaling():
         quantize_network(ar, net, offset=offset)
 
 
+@pytest.mark.parametrize("fmt", ["float64", "c3x"])
+def test_sonfin_recall_asinh_scaling_is_asinh_then_the_network(fmt):
+    """Tables with asinh scaling (host.scaling 'baseline') recall exactly as the network does on
+    the inputs the format's own asinh gives (the wiring, to the bit), and those inputs are
+    numpy's arcsinh within the routine's bound (75 + 2|asinh|) u (tests/test_elementary.py)."""
+    rng = np.random.default_rng(14)
+    net = _network(rng)
+    xs = _inputs(rng, net)
+    offset, scale = rng.normal(50.0, 10.0, N_IN), rng.uniform(0.5, 2.0, N_IN)
+    raw = np.sinh(xs) / scale + offset
+    ar = make_arith(fmt)
+    got, _ = recall_batch(ar, quantize_network(ar, net, offset=offset, scale=scale, asinh=True),
+                          raw)
+    z = [ar.mul(ar.sub(ar.load(ar.encode(raw[:, j])), ar.load(ar.encode(offset[j]))),
+                ar.load(ar.encode(scale[j]))) for j in range(N_IN)]
+    inputs = np.stack([np.asarray(ar.decode(ar.store(ar.asinh(v))), dtype=float) for v in z], 1)
+    want, _ = recall_batch(ar, quantize_network(ar, net), inputs)
+    np.testing.assert_array_equal(got, want)
+    exact = np.arcsinh(np.stack([np.asarray(ar.to_float(v), dtype=float) for v in z], 1))
+    u = 2.0 ** -53 if fmt == "float64" else 2.0 ** -23
+    bound = (75 + 2 * np.abs(exact)) * u + (1e-10 if fmt == "float64" else 0.0)  # + interpolant
+    assert np.all(np.abs(inputs - exact) <= bound)
+    with pytest.raises(ValueError, match="asinh scaling needs"):
+        quantize_network(ar, net, asinh=True)
+
+
 def test_sonfin_recall_far_pattern_caps_without_events_c3x():
     """A pattern far from every rule: the nearest rule fires 1, the others are capped, no UF/V."""
     rng = np.random.default_rng(14)
