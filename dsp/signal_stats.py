@@ -28,7 +28,8 @@ window end, per probe:
       into the residual that moments about zero would read as a low crest.
 
 Schedule of :func:`signal_window`, per probe: nonsync 2 LDF + 2 MPYF (std^2 (N-1)/N), per order
-1 LDF and 2 MPYF + 1 ADDF (A (-A/2) accumulated), CMPF + LDFcond (clamp at 0), sqrt, STF; crest
+1 LDF and 2 MPYF + 1 ADDF (A (-A/2) accumulated), CMPF + LDFcond (clamp at 2**-100), sqrt,
+STF; crest
 3 LDF, 2 SUBF, CMPF + LDFcond (the larger excursion), CMPF + LDFcond (sigma > 0), recip, MPYF,
 LDFcond, STF.
 """
@@ -37,6 +38,10 @@ from __future__ import annotations
 
 __all__ = ["SIGNAL_NAMES", "signal_window"]
 
+_POWER_FLOOR = 2.0 ** -100
+"""The non-synchronous power is clamped here, not at 0: sqrt(0) is 0 but its rsqrt's Newton
+steps run on the saturated seed and count overflows (dsp.elementary), which must stay a health
+record.  sqrt(2**-100) = 2**-50 um: zero for any purpose."""
 SIGNAL_NAMES = ("nonsync(y1)", "nonsync(y2)", "crest(eps1)", "crest(eps2)")
 """The window-end features of :func:`signal_window`, in its order."""
 
@@ -71,7 +76,8 @@ def signal_window(y_stds: list, amps: list, eps_means: list, eps_stds: list, eps
         for aw in amps[i::2]:
             a = ar.load(aw)
             power = ar.mac(power, a, ar.mul(ar.const(-0.5), a))
-        power = ar.where(ar.lt(power, zero), zero, power)
+        floor = ar.const(_POWER_FLOOR)
+        power = ar.where(ar.lt(power, floor), floor, power)
         nonsync.append(ar.store(ar.sqrt(power)))
     crest = []
     for mw, sw, hw, lw in zip(eps_means, eps_stds, eps_hi, eps_lo):

@@ -42,10 +42,12 @@ __all__ = ["SAMPLES_PER_CONDITION", "RecordingWindows", "Trained", "training_hop
            "fold_training", "HeldOut", "heldout"]
 
 SAMPLES_PER_CONDITION = 128
-SIGMA_INIT = 1.5
-"""SONFIN's first-rule width on the baseline-scaled inputs (host.scaling 'baseline': asinh of
-the distance from normal in noise units): 1.5 there, where z-scored inputs used 0.6 -- chosen
-on the design seeds 1-5 (docs/results.md "Scaling")."""
+SONFIN_SETTINGS = dict(sigma_init=3.0, f_in=0.01, f_in_min=1e-4)
+"""SONFIN's first-rule width and rule-generation threshold (start, floor) on the baseline-scaled
+inputs (host.scaling 'baseline': asinh of the distance from normal in noise units), where
+z-scored inputs used 0.6 and 0.2 / 0.01.  Chosen on the design seeds 1-5 (docs/results.md
+"Scaling and rules"): the same accuracy as width 1.5 and the default threshold with 4-11 rules
+instead of 35-200 -- the recall's cost and table size scale with the rules."""
 
 
 @dataclass(frozen=True)
@@ -200,7 +202,7 @@ def train(recs: list[Recording], cfg: FdiConfig, *, seed: int = 0,
     x = fitted.apply(feats.x[:, idx])
     y = np.array([labels.index(c) for c in feats.labels])
     net, report = train_sonfin(x, y, labels=labels, rng=np.random.default_rng(seed),
-                               epochs=epochs, sigma_init=SIGMA_INIT)
+                               epochs=epochs, **SONFIN_SETTINGS)
     return Trained(cfg, labels, feats, di, FeatureSelection(idx, di.selected), fitted, net,
                    report, counts)
 

@@ -45,16 +45,22 @@ def test_e2e_paper_json_structure(rig, model):
     assert (out["table1_agreement"] is not None) == (rig == "rotor-kit" and model == "ct")
 
 
-def test_e2e_paper_accuracy_is_a_measurement_seed_changes_it_a_little():
-    acc = []
-    for seed in (1, 2):
+def test_e2e_paper_accuracy_is_a_measurement_the_features_change_it():
+    """The accuracy is counted from the decisions: whole sets (a multiple of 1/60 for six
+    conditions x ten sets), the mean of the confusion's diagonal, and it moves with the
+    features (the paper's alone lose the imbalance at constant speed: docs/results.md)."""
+    out = {}
+    for extra in ((), ("--paper-features",)):
         r = rotorfdi("paper", "--rig", "rotor-kit", "--model", "ct", "--restarts", "1",
-                     "--seed", seed, "--json")
+                     "--seed", "1", "--json", *extra)
         assert r.returncode == 0, r.stderr[-2000:]
-        acc.append(json.loads(r.stdout)["accuracy"])
+        out[extra] = json.loads(r.stdout)
     per_set = 1 / 60                     # one decision of 6 conditions x 10 sets
-    assert acc[0] != acc[1] and abs(acc[0] - acc[1]) < 0.35, acc
-    assert all(round(a / per_set) * per_set == pytest.approx(a) for a in acc)
+    for o in out.values():
+        assert round(o["accuracy"] / per_set) * per_set == pytest.approx(o["accuracy"])
+        diag = [o["confusion"][i][i] for i in range(len(o["labels"]))]
+        assert sum(diag) / len(diag) / 100 == pytest.approx(o["accuracy"])
+    assert out[()]["accuracy"] > out[("--paper-features",)]["accuracy"] + 0.05
 
 
 @pytest.mark.parametrize("args, code", [
