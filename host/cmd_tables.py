@@ -51,6 +51,16 @@ def run(args) -> int:
     return 0
 
 
+_SIGNAL_TEXT = ("mean and std of y1, y2 (DC position, spread) and of the residuals eps1, eps2; "
+                "non-synchronous RMS and residual crest factor per probe")
+
+
+def _orders_text(c: dict) -> str:
+    if not c["orders"]:
+        return "off"
+    return ("1X, 2X and 3X" if c["signal"] else "1X and 2X") + " amplitudes of both probes"
+
+
 def describe(tables: NetworkTables, image: bytes) -> dict:
     """Plain-data description of a loaded image (the JSON form)."""
     h = Header.unpack(image)
@@ -67,6 +77,7 @@ def describe(tables: NetworkTables, image: bytes) -> dict:
         "selection": [{"index": i, "name": n, "offset": float(o), "scale": float(s)}
                       for i, n, o, s in zip(tables.selection.indices, tables.selection.names,
                                             tables.scaling.offset, tables.scaling.scale)],
+        "input_asinh": bool(tables.scaling.asinh),
         "labels": list(net.labels),
         "sections": _sections(tables, image, h),
         "words_total": sum(tables.words_used().values()),
@@ -132,12 +143,13 @@ def _text(path: Path, r: dict) -> str:
         f"  RLS            form {c['rls_form']}, lambda {c['lam']:.9g}, P(0) {c['p0']:.6g}, "
         f"trace bound {c['trace_max'] or 'none'}, omega_ref {c['omega_ref']:.6g} rad/s, "
         f"speed unit {c['speed_unit']:.6g} rad/s",
-        f"  order tracking {('1X, 2X and 3X' if c.get('signal') else '1X and 2X') + ' amplitudes of both probes' if c['orders'] else 'off'}",
-        f"  signal         {'probe DC and spread, non-synchronous RMS, residual RMS and kurtosis' if c.get('signal') else 'off'}",
+        f"  order tracking {_orders_text(c)}",
+        f"  signal         {_SIGNAL_TEXT if c['signal'] else 'off'}",
         f"  counts         {n['features']} features, {n['inputs']} inputs, "
         f"{n['membership_functions']} membership functions, {n['rules']} rules, "
         f"{n['outputs']} outputs, linear transform {'yes' if n['linear_transform'] else 'no'}",
-        "  selected inputs (x - offset) * scale:",
+        "  selected inputs " + ("asinh((x - offset) * scale):" if r["input_asinh"]
+                                else "(x - offset) * scale:"),
         *(f"    [{s['index']:3d}] {s['name']:<24} offset {s['offset']:<12.6g} scale "
           f"{s['scale']:.6g}" for s in r["selection"]),
         f"  labels         {', '.join(r['labels'])}",
