@@ -23,7 +23,7 @@ import numpy as np
 
 from dsp import chain, rotor_models as rm
 from dsp.arith import Arith, make_arith
-from dsp.keyphasor import KeyphasorState, keyphasor_init, keyphasor_step
+from dsp.keyphasor import KeyphasorState, half_angle, keyphasor_init, keyphasor_step
 from dsp.rls import RlsState
 from dsp.trace_exec import CompiledKernel, RunResult, compile_step
 from dsp.window_stats import mean_update, range_update, welford_update
@@ -172,18 +172,25 @@ def range_kernel(fmt: str) -> CompiledKernel:
 
 
 @lru_cache(maxsize=32)
-def keyphasor_kernel(fs: float, fmt: str) -> CompiledKernel:
+def keyphasor_kernel(fs: float, fmt: str, half: bool = False) -> CompiledKernel:
     """keyphasor_step compiled for ``fmt``: inputs pulse (bool), delta (word); outputs phi,
-    dphi, ddphi (registers), valid, lost (bool)."""
+    dphi, ddphi (registers), valid, lost (bool); with ``half`` also the ½X angle ``half``
+    (register) of dsp.keyphasor.half_angle, its parity a state word ``parity``."""
     st0 = keyphasor_init(ar=make_arith(fmt))
 
     def step(ar, s, x):
         st, phi, dphi, ddphi, valid, lost = keyphasor_step(
             KeyphasorState(*(s[f] for f in _KP_FIELDS)), x["pulse"], x["delta"], fs=fs, ar=ar)
-        return ({f: getattr(st, f) for f in _KP_FIELDS},
-                {"phi": phi, "dphi": dphi, "ddphi": ddphi, "valid": valid, "lost": lost})
-    return compile_step(step, fmt, {f: ("word", getattr(st0, f)) for f in _KP_FIELDS},
-                        {"pulse": "bool", "delta": "word"})
+        state = {f: getattr(st, f) for f in _KP_FIELDS}
+        out = {"phi": phi, "dphi": dphi, "ddphi": ddphi, "valid": valid, "lost": lost}
+        if half:
+            state["parity"], out["half"] = half_angle(s["parity"], s["since"], st.since, phi,
+                                                      ar=ar)
+        return state, out
+    spec = {f: ("word", getattr(st0, f)) for f in _KP_FIELDS}
+    if half:
+        spec["parity"] = ("word", st0.since)                 # a zero word
+    return compile_step(step, fmt, spec, {"pulse": "bool", "delta": "word"})
 
 
 # ---- drop-in runners ----------------------------------------------------------------------------
@@ -224,16 +231,18 @@ def dt_run(rec: dict, cfg: chain.DtConfig, *, ar: Arith, engine: str = "auto",
                       rm.dt_dim(cfg.forcing_lags), residuals)
 
 
-def keyphasor_run(pulse, delta, *, fs: float, ar: Arith, engine: str = "auto") -> dict:
-    """As dsp.keyphasor.keyphasor_run, compiled: float64 phi, dphi, ddphi; bool valid, lost."""
+def keyphasor_run(pulse, delta, *, fs: float, ar: Arith, engine: str = "auto",
+                  half: bool = False) -> dict:
+    """As dsp.keyphasor.keyphasor_run, compiled: float64 phi, dphi, ddphi; bool valid, lost;
+    with ``half`` the ½X angle ``half`` (dsp.keyphasor.half_angle)."""
     pulse, delta = np.asarray(pulse, dtype=bool), np.asarray(delta, dtype=np.float64)
     if pulse.shape != delta.shape:
         raise ValueError(f"pulse and delta shapes differ: {pulse.shape} vs {delta.shape}")
     if not np.all(np.isfinite(delta)) or np.any((delta < 0) | (delta >= 1.0 / fs)):
         raise ValueError("delta must be finite and in [0, 1/fs)")
-    res = keyphasor_kernel(float(fs), ar.name).run(
+    res = keyphasor_kernel(float(fs), ar.name, half).run(
         {"pulse": pulse, "delta": ar.encode(delta)}, engine=engine)
     _account(ar, res)
     out = {k: np.asarray(ar.to_float(res.outputs[k]), dtype=np.float64)
-           for k in ("phi", "dphi", "ddphi")}
+           for k in ("phi", "dphi", "ddphi") + (("half",) if half else ())}
     return {**out, "valid": res.outputs["valid"], "lost": res.outputs["lost"]}

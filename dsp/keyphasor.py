@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["KeyphasorState", "keyphasor_init", "keyphasor_step", "keyphasor_run"]
+__all__ = ["KeyphasorState", "keyphasor_init", "keyphasor_step", "keyphasor_run", "half_angle"]
 
 _DROPOUT = 1.5
 _GLITCH = 0.75
@@ -87,6 +87,19 @@ def keyphasor_step(state: KeyphasorState, pulse, delta, *, fs: float, ar):
     valid = ar.gt(seen, ar.const(2.5))
     lost = valid & ar.gt(since, ar.mul(ar.const(_DROPOUT), period))
     return state, phi, ar.add(omega, ds), domega, valid, lost
+
+
+def half_angle(parity, since_old, since_new, phi, *, ar) -> tuple:
+    """The angle of the ½X order, phi/2 + pi p: the revolution parity p (a word, 0 or 1)
+    toggles at every accepted pulse -- a new revolution, where ``since`` restarts below its
+    value of the sample before (a glitch leaves it running).  ``since_old``, ``since_new``: the
+    keyphasor's ``since`` words before and after the step; ``phi`` its angle register.
+    Returns (parity word, half-angle register).  Schedule: 3 LDF, CMPF, SUBF, LDFcond, MPYF,
+    MPYF + ADDF (mac), STF."""
+    p = ar.load(parity)
+    new_turn = ar.lt(ar.load(since_new), ar.load(since_old))
+    p = ar.where(new_turn, ar.sub(ar.const(1.0), p), p)
+    return ar.store(p), ar.mac(ar.mul(ar.const(0.5), phi), p, ar.const(math.pi))
 
 
 def keyphasor_run(pulse, delta, *, fs: float, ar) -> dict:

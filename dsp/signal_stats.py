@@ -18,7 +18,7 @@ window end, per probe:
   nonsync_i   = sqrt(max(0, var_i - 1/2 sum_k A_ik^2))
       var_i the window's variance of y_i about its mean (population: std^2 (N-1)/N), A_ik the
       order amplitudes (dsp.orders): by Parseval, what is left of the probe's AC power after
-      its tracked orders (1X, 2X, 3X) are removed.  The window is not a whole number of
+      its tracked orders (½X, 1X, 2X, 3X) are removed.  The window is not a whole number of
       revolutions, so the orders' leakage leaves a small floor, the same on every window;
   crest(eps_i) = max(max_i - mu_i, mu_i - min_i) / sigma_i
       the crest factor of the residual about its mean (mu_i, sigma_i its window mean and std):

@@ -71,7 +71,7 @@ class CompiledIsr:
         if engine not in ("auto", "codegen", "interp"):
             raise ValueError(f"engine {engine!r}; expected 'auto', 'codegen' or 'interp'")
         self.fw, self.streamed, self.choice = fw, expected, engine
-        self.kp = keyphasor_kernel(float(fw.fdi.fs), fw.fmt)
+        self.kp = keyphasor_kernel(float(fw.fdi.fs), fw.fmt, bool(fw.fdi.signal))
         self.chain = chain_kernel(fw.cfg, fw.fmt)
         self.window = window_kernel(fw.fmt)
         self.mean = mean_kernel(fw.fmt)
@@ -114,8 +114,8 @@ class CompiledIsr:
             if fw.fdi.signal:
                 coef = list(coef) + [x["y1"][start:], x["y2"][start:], *eps]
             prods = self._stateless(cycles[start:], "orders", self.orders,
-                                    {k: x[k][start:] for k in ("y1", "y2", "phi")}) \
-                if fw.n_prod else []
+                                    {k: x[k][start:] for k in ("y1", "y2", "phi", "half")
+                                     if k in x}) if fw.n_prod else []
             marks = fw.window_marks(no_angle[start:], y1[start:], y2[start:])
             if fw.adc is not None:              # the rail counts, every sample in a window
                 price = fw.ledger.price("rails", RAILS_MIX, inline=True)
@@ -130,14 +130,19 @@ class CompiledIsr:
     # ---- recursive kernels ----------------------------------------------------------------
     def _keyphasor(self, pulse, delta, cycles) -> dict:
         fw, ar = self.fw, self.fw.ar
-        res = self.kp.run({"pulse": pulse, "delta": delta},
-                          {f: getattr(fw.kp, f) for f in KEYPHASOR_WORDS}, engine=self.engine)
+        state = {f: getattr(fw.kp, f) for f in KEYPHASOR_WORDS}
+        if fw.fdi.signal:
+            state["parity"] = fw.kp_parity
+        res = self.kp.run({"pulse": pulse, "delta": delta}, state, engine=self.engine)
         fw.kp = KeyphasorState(*(res.state[f] for f in KEYPHASOR_WORDS))
+        if fw.fdi.signal:
+            fw.kp_parity = res.state["parity"]
         flags = [np.asarray(res.outputs[f], dtype=bool).reshape(len(pulse), fw.batch)
                  for f in ("lost", "valid")]
         no_angle = fw.note_lost(*flags)
         ar.reset_counts()
-        words = fw.keyphasor_words(res.outputs["phi"], res.outputs["dphi"], res.outputs["ddphi"])
+        words = fw.keyphasor_words(res.outputs["phi"], res.outputs["dphi"], res.outputs["ddphi"],
+                                   res.outputs.get("half"))
         self._paths(cycles, "keyphasor", self.kp, res, ar.counts)
         return words, no_angle
 
@@ -291,9 +296,11 @@ def _coefficients_kernel(omega_s: float, fmt: str) -> CompiledKernel:
 
 @lru_cache(maxsize=32)
 def _orders_kernel(fmt: str, orders: tuple) -> CompiledKernel:
-    """dsp.orders.order_products of ``orders`` traced for ``fmt``: inputs y1, y2, phi (words),
-    outputs w0.. (the products' words)."""
+    """dsp.orders.order_products of ``orders`` traced for ``fmt``: inputs y1, y2, phi (and the
+    ½X angle ``half`` with ½X) (words), outputs w0.. (the products' words)."""
+    names = ("y1", "y2", "phi") + (("half",) if 0.5 in orders else ())
+
     def step(ar, s, x):
         return {}, {f"w{j}": w for j, w in enumerate(order_products(
-            x["y1"], x["y2"], x["phi"], ar=ar, orders=orders))}
-    return compile_step(step, fmt, {}, {k: "word" for k in ("y1", "y2", "phi")})
+            x["y1"], x["y2"], x["phi"], ar=ar, orders=orders, half=x.get("half")))}
+    return compile_step(step, fmt, {}, {k: "word" for k in names})

@@ -49,7 +49,7 @@ from dataclasses import dataclass, field
 
 from dsp import elementary
 from dsp import rotor_models as rm
-from dsp.orders import ORDERS_3X, product_names
+from dsp.orders import ORDERS, product_names
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.cycles import cycles_of
 from firmware_model.hostlink import record_words
@@ -241,11 +241,14 @@ def _keyphasor(cfg: FdiConfig) -> Bound:
     # (early, valid before), pulses > 3, pulses > 2.5 (shared by domega and valid), lost;
     # LDFcond: glitches, pulses, clamp, omega, domega, period, since.  Stores: 6 state words +
     # phi, dphi, ddphi.  A speed unit other than 1 rescales dphi, ddphi (2 mul).
-    su = int(cfg.speed_unit != 1.0)
-    mix = words(mpy=8 + 2 * su, add=9, store=9, single={"CMPF": 5, "LDFcond": 7})
+    # With ``signal``, the ½X angle (dsp.keyphasor.half_angle): new turn (CMPF), parity
+    # toggled (SUBF, LDFcond), phi/2 + pi p (MPYF, MPYF3||ADDF3), parity and angle stored.
+    su, h = int(cfg.speed_unit != 1.0), int(cfg.signal)
+    mpy, add, store = 8 + 2 * su + 2 * h, 9 + 2 * h, 9 + 2 * h
+    mix = words(mpy=mpy, add=add, store=store, single={"CMPF": 5 + h, "LDFcond": 7 + h})
     mix += recip() + recip()
-    return Bound("keyphasor", mix, f"words(mpy {8 + 2 * su}, add 9, store 9) + 5 CMPF + "
-                 "7 LDFcond + 2 recip")
+    return Bound("keyphasor", mix, f"words(mpy {mpy}, add {add}, store {store}) + {5 + h} "
+                 f"CMPF + {7 + h} LDFcond + 2 recip")
 
 
 def _rls(d: int, cfg: FdiConfig) -> tuple[Counter, str]:
@@ -351,10 +354,14 @@ def _window(c: int, p: int, r: int) -> Bound:
 def _orders(orders: tuple) -> Bound:
     # sin and cos of phi (one shared reduction); c2 = c^2 - s^2 (2 MPYF, 1 SUBF), s2 = 2 s c
     # (2 MPYF); 8 products (8 MPYF) and their stores.  3X: c3 = c2 c - s2 s, s3 = s2 c + c2 s
-    # (4 MPYF, 2 ADDF/SUBF) and 4 products.
-    mpy, add, store = (20, 3, 12) if orders == ORDERS_3X else (12, 1, 8)
-    return Bound("orders", words(mpy=mpy, add=add, store=store) + sincos(),
-                 f"words(mpy {mpy}, add {add}, store {store}) + sin/cos")
+    # (4 MPYF, 2 ADDF/SUBF) and 4 products.  ½X: sin and cos of the half angle, 4 products.
+    mpy, add, store = (12, 1, 8) if orders == ORDERS else (20, 3, 12)
+    mix, formula = sincos(), "sin/cos"
+    if 0.5 in orders:
+        mpy, store = mpy + 4, store + 4
+        mix, formula = mix + sincos(), "2 sin/cos"
+    return Bound("orders", words(mpy=mpy, add=add, store=store) + mix,
+                 f"words(mpy {mpy}, add {add}, store {store}) + {formula}")
 
 
 def _amplitudes(p: int, signal: bool) -> Bound:

@@ -48,7 +48,7 @@ import numpy as np
 from dsp import rotor_models as rm
 from dsp.arith import make_arith
 from dsp.chain import CtConfig, DtConfig, ct_init, ct_step, dt_init, dt_step
-from dsp.keyphasor import keyphasor_init, keyphasor_step
+from dsp.keyphasor import half_angle, keyphasor_init, keyphasor_step
 from dsp.sonfin import quantize_network, sonfin_recall
 from dsp.orders import amplitude_names, order_amplitudes, order_products, product_names
 from dsp.signal_stats import SIGNAL_NAMES, signal_window
@@ -203,6 +203,7 @@ class Firmware:
         self.cfg = chain_config(fdi)
         shape = (batch,)
         self.kp = keyphasor_init(ar=ar, batch=shape)
+        self.kp_parity = ar.encode(np.zeros(shape))          # the ½X angle's revolution parity
         init = ct_init if fdi.model == "ct" else dt_init
         self.chain = init(self.cfg, ar=ar, batch=shape)
         self.n_model = n_coefficients(fdi)                  # the model's coefficients
@@ -236,7 +237,7 @@ class Firmware:
         m = self.n_model
         ct = self.fdi.model == "ct"
         out = [ArraySpec("stack", STACK_WORDS, 1.0), ArraySpec("io", 5 + 3 * v, 1.0),
-               ArraySpec("keyphasor", 9 * v, 1.0),
+               ArraySpec("keyphasor", (11 if self.fdi.signal else 9) * v, 1.0),
                ArraySpec("chain", _chain_values(self.chain) * v, 1.0),
                ArraySpec("coefficients", (m if ct else 0) * v, 1.0),
                ArraySpec("window", 4 * c * v + 2 + 2 * (self.adc is not None), 1.0),
@@ -281,7 +282,8 @@ class Firmware:
             signal = [x["y1"], x["y2"], *self.chain["eps"]] if self.fdi.signal else []
             coef = self._coefficients() + signal
             prods = self._kernel("orders", order_products, x["y1"], x["y2"], x["phi"],
-                                 ar=self.ar, orders=self.orders) if self.n_prod else []
+                                 ar=self.ar, orders=self.orders,
+                                 half=x.get("half")) if self.n_prod else []
             self._window_step(np.stack(coef), prods, signal[2:])
             if self.win.n == self.win.n_window:
                 out = self._window_end()
@@ -313,21 +315,29 @@ class Firmware:
         return words
 
     def _keyphasor(self, pulse, delta) -> dict:
+        since = self.kp.since
         self.kp, phi, dphi, ddphi, valid, lost = keyphasor_step(self.kp, pulse, delta,
                                                                 fs=self.fdi.fs, ar=self.ar)
+        half = None
+        if self.fdi.signal:
+            self.kp_parity, half = half_angle(self.kp_parity, since, self.kp.since, phi,
+                                              ar=self.ar)
         self.note_lost(lost, valid)
-        return self.keyphasor_words(phi, dphi, ddphi)
+        return self.keyphasor_words(phi, dphi, ddphi, half)
 
-    def keyphasor_words(self, phi, dphi, ddphi) -> dict:
-        """The keyphasor's registers -> the words the chain reads (speed in speed_unit); the
-        no-valid-angle condition (not valid, or lost) ORed into the window's flag word (LDI,
-        XOR, OR, OR, STI)."""
+    def keyphasor_words(self, phi, dphi, ddphi, half=None) -> dict:
+        """The keyphasor's registers -> the words the chain reads (speed in speed_unit) and,
+        with ``signal``, the ½X angle the orders read; the no-valid-angle condition (not
+        valid, or lost) ORed into the window's flag word (LDI, XOR, OR, OR, STI)."""
         ar, su = self.ar, self.fdi.speed_unit
         for m in _LOST_FLAG:
             ar.count(m)
         if su != 1.0:
             dphi, ddphi = ar.mul(dphi, ar.const(1.0 / su)), ar.mul(ddphi, ar.const(1.0 / su ** 2))
-        return {"phi": ar.store(phi), "dphi": ar.store(dphi), "ddphi": ar.store(ddphi)}
+        words = {"phi": ar.store(phi), "dphi": ar.store(dphi), "ddphi": ar.store(ddphi)}
+        if half is not None:
+            words["half"] = ar.store(half)
+        return words
 
     def note_lost(self, lost, valid) -> np.ndarray:
         """The keyphasor's flags of one sample (B,) or of consecutive samples (K, B): count the

@@ -28,7 +28,7 @@ import numpy as np
 
 from dsp import rotor_models as rm
 from dsp.fixed import QFormat
-from dsp.orders import ORDERS, ORDERS_3X, amplitude_names
+from dsp.orders import ORDERS, ORDERS_SIGNAL, amplitude_names
 from dsp.signal_stats import SIGNAL_NAMES
 from dsp.rls import FORMS as RLS_FORMS
 from dsp.sonfin_tables import SonfinNetwork
@@ -133,7 +133,7 @@ class FdiConfig:
     ``orders`` adds the four order-tracked 1X / 2X amplitudes (dsp.orders) after the
     coefficients' mean/std features; ``signal`` (needs ``orders``) adds the signal features:
     mean and std of y1, y2 (the probes' DC position and spread) and of the model residuals
-    eps1, eps2 (four more window lanes), the 3X amplitudes, and per probe the
+    eps1, eps2 (four more window lanes), the ½X and 3X amplitudes, and per probe the
     non-synchronous RMS and the residual's crest factor (dsp.signal_stats).
     """
 
@@ -489,13 +489,13 @@ def n_window_lanes(fdi: FdiConfig) -> int:
 
 def tracked_orders(fdi: FdiConfig) -> tuple:
     """The orders of dsp.orders the configuration tracks: () without ``orders``, 1X / 2X, or
-    1X / 2X / 3X with ``signal``."""
-    return ORDERS_3X if fdi.signal else ORDERS if fdi.orders else ()
+    ½X / 1X / 2X / 3X with ``signal``."""
+    return ORDERS_SIGNAL if fdi.signal else ORDERS if fdi.orders else ()
 
 
 def n_window_features(fdi: FdiConfig) -> int:
     """Window features the firmware's pipeline gives for the configuration: mean and std of
     each window lane, then the order amplitudes when ``orders``, then with ``signal`` the four
-    dsp.signal_stats features (10 / 14 / 28 CT, 16 / 20 / 34 DT)."""
+    dsp.signal_stats features (10 / 14 / 30 CT, 16 / 20 / 36 DT)."""
     return (2 * n_window_lanes(fdi) + len(amplitude_names(tracked_orders(fdi)))
             + (len(SIGNAL_NAMES) if fdi.signal else 0))

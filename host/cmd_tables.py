@@ -58,7 +58,7 @@ _SIGNAL_TEXT = ("mean and std of y1, y2 (DC position, spread) and of the residua
 def _orders_text(c: dict) -> str:
     if not c["orders"]:
         return "off"
-    return ("1X, 2X and 3X" if c["signal"] else "1X and 2X") + " amplitudes of both probes"
+    return ("½X, 1X, 2X and 3X" if c["signal"] else "1X and 2X") + " amplitudes of both probes"
 
 
 def describe(tables: NetworkTables, image: bytes) -> dict:

@@ -30,7 +30,7 @@ import numpy as np
 from dsp import rotor_models as rm
 from dsp.arith import Arith, make_arith
 from dsp.chain_fast import ct_run, dt_run, keyphasor_run
-from dsp.orders import ORDERS, ORDERS_3X, amplitude_names, order_products
+from dsp.orders import ORDERS, ORDERS_SIGNAL, amplitude_names, order_products
 from dsp.signal_stats import SIGNAL_NAMES
 from dsp.window_stats import range_run, window_run
 from firmware_model.program import chain_config, ct_coefficients, window_signals
@@ -96,9 +96,9 @@ def feature_names(model: str, forcing_lags: bool = False, orders: bool = False,
                   signal: bool = False) -> tuple[str, ...]:
     """Names of the window features, in the firmware's order: mean and std of each coefficient
     (and with ``signal`` of y1, y2, eps1, eps2), then (``orders``) the order amplitudes (1X,
-    2X; 3X with ``signal``), then (``signal``) dsp.signal_stats.SIGNAL_NAMES."""
+    2X; ½X first and 3X last with ``signal``), then (``signal``) dsp.signal_stats.SIGNAL_NAMES."""
     lanes = coefficient_names(model, forcing_lags) + (SIGNAL_LANES if signal else ())
-    amps = amplitude_names(ORDERS_3X if signal else ORDERS) if orders else ()
+    amps = amplitude_names(ORDERS_SIGNAL if signal else ORDERS) if orders else ()
     return (tuple(f"{s}({c})" for c in lanes for s in ("mean", "std")) + amps
             + (SIGNAL_NAMES if signal else ()))
 
@@ -120,7 +120,7 @@ def coefficients(recs: list[Recording], cfg: FdiConfig, ar: Arith) -> np.ndarray
     the order products (dsp.orders)."""
     kp = [keyphasor_inputs(r) for r in recs]
     pulse, delta = np.stack([p for p, _ in kp], 1), np.stack([d for _, d in kp], 1)
-    ang = keyphasor_run(pulse, delta, fs=cfg.fs, ar=ar)
+    ang = keyphasor_run(pulse, delta, fs=cfg.fs, ar=ar, half=cfg.signal)
     rec = {"y1": np.stack([r.y1 for r in recs], 1), "y2": np.stack([r.y2 for r in recs], 1),
            "phi": ang["phi"], "dphi": ang["dphi"], "ddphi": ang["ddphi"]}
     if cfg.model == "ct":
@@ -136,7 +136,8 @@ def coefficients(recs: list[Recording], cfg: FdiConfig, ar: Arith) -> np.ndarray
     if not cfg.orders:
         return coef
     words = order_products(*(ar.encode(rec[k]) for k in ("y1", "y2", "phi")), ar=ar,
-                           orders=tracked_orders(cfg))
+                           orders=tracked_orders(cfg),
+                           half=ar.encode(ang["half"]) if cfg.signal else None)
     return np.concatenate([coef, np.stack([ar.decode(w) for w in words], -1)], -1)
 
 

@@ -20,18 +20,19 @@ def recs():
 def test_features_shapes_names_and_labels(recs):
     fs = extract(recs, CFG, **SETTLE)
     n_win = (400 - 200) // 64
-    assert fs.x.shape == (2 * n_win, 28)
+    assert fs.x.shape == (2 * n_win, 30)
     assert fs.names == feature_names("ct", orders=True, signal=True)
     assert fs.names[10:18] == ("mean(y1)", "std(y1)", "mean(y2)", "std(y2)", "mean(eps1)",
                                "std(eps1)", "mean(eps2)", "std(eps2)")
-    assert fs.names[18:22] == AMPLITUDE_NAMES and fs.names[24:] == SIGNAL_NAMES
+    assert fs.names[18:20] == ("amp(y1,0.5X)", "amp(y2,0.5X)")
+    assert fs.names[20:24] == AMPLITUDE_NAMES and fs.names[26:] == SIGNAL_NAMES
     assert list(fs.labels) == ["normal"] * n_win + ["imbalance"] * n_win
     assert np.all(np.isfinite(fs.x))
     paper = extract(recs, default_config("ct", window=64, orders=False), **SETTLE)
     np.testing.assert_array_equal(paper.x, fs.x[:, :10])        # the paper's ten, unchanged
     orders = extract(recs, default_config("ct", window=64, signal=False), **SETTLE)
     assert orders.names == feature_names("ct", orders=True)
-    np.testing.assert_array_equal(orders.x[:, 10:], fs.x[:, 18:22])   # 1X / 2X unchanged
+    np.testing.assert_array_equal(orders.x[:, 10:], fs.x[:, 20:24])   # 1X / 2X unchanged
 
 
 def test_order_amplitudes_see_the_imbalance(recs):

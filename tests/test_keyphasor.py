@@ -115,3 +115,29 @@ def test_keyphasor_run_up_from_rest_rejects_no_pulse():
     for p, d in zip(pulse, delta):
         st = keyphasor_step(st, bool(p), ar.encode(d), fs=FS, ar=ar)[0]
     assert float(ar.decode(st.glitches)) == 0.0
+
+
+@pytest.mark.parametrize("fmt", ["float64", "c3x"])
+def test_half_angle_toggles_once_per_accepted_pulse(fmt):
+    """The ½X angle (dsp.keyphasor.half_angle) is phi/2 + pi (accepted pulses mod 2): the
+    oracle counts the pulses with numpy; a spurious edge (a glitch the keyphasor ignores) does
+    not toggle it; compiled (chain_fast.keyphasor_run) and stepped give the same bits."""
+    from dsp.chain_fast import keyphasor_run as compiled_run
+    from dsp.keyphasor import half_angle, keyphasor_init, keyphasor_step
+    ar = make_arith(fmt)
+    pulse, delta, _ = _pulses(25.0, 2.0)
+    bad = pulse.copy()
+    k = np.flatnonzero(pulse)[10] + 3                    # a glitch 3/8 of a turn later
+    bad[k] = True
+    st, parity, halves, phis = keyphasor_init(ar=ar), ar.encode(0.0), [], []
+    for p, d in zip(bad, delta):
+        since = st.since
+        st, phi, *_ = keyphasor_step(st, bool(p), ar.encode(d), fs=FS, ar=ar)
+        parity, h = half_angle(parity, since, st.since, phi, ar=ar)
+        halves.append(float(ar.to_float(h)))
+        phis.append(float(ar.to_float(phi)))
+    turns = np.cumsum(pulse) % 2                       # the clean pulses: the glitch is not one
+    want = np.asarray(phis) / 2 + math.pi * turns
+    np.testing.assert_allclose(halves, want, rtol=0, atol=4 * np.pi * 2.0 ** -22)
+    np.testing.assert_array_equal(compiled_run(bad, delta, fs=FS, ar=ar, half=True)["half"],
+                                  halves)

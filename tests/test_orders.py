@@ -21,8 +21,8 @@ import numpy as np
 import pytest
 
 from dsp.arith import make_arith
-from dsp.orders import (AMPLITUDE_NAMES, ORDERS_3X, PRODUCT_NAMES, amplitude_names,
-                        order_amplitudes, order_products, product_names)
+from dsp.orders import (AMPLITUDE_NAMES, ORDERS_3X, ORDERS_SIGNAL, PRODUCT_NAMES,
+                        amplitude_names, order_amplitudes, order_products, product_names)
 from dsp.window_stats import mean_update, window_inverse, window_run
 
 FS, N = 200.0, 200
@@ -96,8 +96,8 @@ def test_mean_update_is_the_welford_mean():
         assert float(ar.decode(mean)) == float(want)
 
 
-def test_amplitudes_need_eight_or_twelve_means():
-    with pytest.raises(ValueError, match="8 or 12 product means"):
+def test_amplitudes_need_eight_twelve_or_sixteen_means():
+    with pytest.raises(ValueError, match="8, 12 or 16 product means"):
         order_amplitudes([0.0] * 6, ar=make_arith("float64"))
 
 
@@ -126,3 +126,33 @@ def test_third_order_by_angle_addition(fmt, u):
 def test_other_order_sets_refused():
     with pytest.raises(ValueError, match="orders must be"):
         order_products(0.0, 0.0, 0.0, ar=make_arith("float64"), orders=(1,))
+
+
+@pytest.mark.parametrize("fmt, u", [("float64", 2.0 ** -53), ("c3x", 2.0 ** -23)])
+def test_half_order_from_the_revolution_parity(fmt, u):
+    """½X: the keyphasor's half angle phi/2 + pi p (p the revolution parity,
+    dsp.keyphasor.half_angle) gives a subharmonic's amplitude over whole revolution pairs.
+    Oracle: the amplitudes written into the signal.  The half angle adds its own sin/cos (3 u)
+    and the product (1 u) to the bound of test_amplitudes_of_whole_revolutions.  The window is
+    20 whole pairs of turns (320 samples of 8 per turn), so every other order averages out
+    exactly and the absent 2X, 3X come out at rounding level."""
+    ar = make_arith(fmt)
+    n = 320                                              # 40 turns = 20 whole pairs
+    turn, step = np.divmod(np.arange(n), 8)              # 8 samples per turn (25 Hz at 200 Hz)
+    phi = 2 * math.pi * step / 8                         # as the keyphasor: 0 at each pulse
+    half = phi / 2 + math.pi * (turn % 2)
+    y1 = 30 * np.cos(phi - 0.4) + 6 * np.cos(half + 0.3)
+    y2 = 20 * np.sin(phi - 0.4) + 2.5 * np.sin(half)
+    products = order_products(ar.encode(y1), ar.encode(y2), ar.encode(phi), ar=ar,
+                              orders=ORDERS_SIGNAL, half=ar.encode(half))
+    assert len(products) == len(product_names(ORDERS_SIGNAL)) == 16
+    means = [window_run(ar.decode(p), n_window=n, ar=ar)[0] for p in products]
+    got = np.array([float(ar.decode(a)[0]) for a in
+                    order_amplitudes([ar.encode(m) for m in means], ar=ar)])
+    true = np.array([6.0, 2.5, 30.0, 20.0, 0.0, 0.0, 0.0, 0.0])
+    ymax = max(np.abs(y1).max(), np.abs(y2).max())
+    bound = (4 * n * u * ymax) if fmt == "float64" else (10 + n) * u * ymax + 4 * u * true
+    assert np.all(np.abs(got - true) <= bound + 1e-9), (got - true, bound)
+    assert amplitude_names(ORDERS_SIGNAL)[:2] == ("amp(y1,0.5X)", "amp(y2,0.5X)")
+    with pytest.raises(ValueError, match="half angle"):
+        order_products(0.0, 0.0, 0.0, ar=ar, orders=ORDERS_SIGNAL)
