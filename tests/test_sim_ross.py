@@ -6,7 +6,6 @@ pinned numbers; the pinned comparison always runs.
 """
 
 import dataclasses as dc
-import importlib.util
 import json
 from pathlib import Path
 
@@ -50,13 +49,16 @@ def test_simulator_matches_pinned_ross_within_2_percent(name):
     assert np.all(np.abs(resp - want) / np.abs(want) < 0.02), (resp, want)
 
 
-def test_live_ross_reproduces_pinned_table_when_installed():
+def test_pinned_ross_table_is_well_formed():
     entry = PINNED["rigs"]["rotor-kit"]
     assert PINNED["provenance"]["tool"] == "ross-rotordynamics"
     assert entry["wn_rad_s"][0] < entry["wn_rad_s"][1]
-    if importlib.util.find_spec("ross") is None:
-        return
-    import ross as rs
+
+
+def test_live_ross_reproduces_pinned_table_when_installed():
+    """Skipped, visibly, where ROSS is not installed (`pip install ross-rotordynamics`)."""
+    entry = PINNED["rigs"]["rotor-kit"]
+    rs = pytest.importorskip("ross", reason="ROSS (ross-rotordynamics) is not installed")
     import sys
     sys.path.insert(0, str(DATA))
     from ross_jeffcott import build_rotor
