@@ -3,7 +3,7 @@
 A kernel never touches numbers directly: it calls ``ar.add(a, b)``, ``ar.mul(a, b)``,
 ``ar.store(v)`` ... on an :class:`Arith` object, so the same source runs as the float64 reference
 (``Float64Arith``), as IEEE single (``Ieee32Arith``), bit-exact TMS320C3x (``C3xArith``) or fixed
-point (``FixedArith``).  DESIGN.md, "Number formats: one contract".
+point (``FixedArith``).  docs/design.md, "Number formats: one contract".
 
 Values
     A *register value* is what an arithmetic op takes and returns: a float (float64 / ieee32),

@@ -1,7 +1,7 @@
 """Bit-exact TMS320C3x floating point: 32-bit memory words and 40-bit register images.
 
 The chip's formats and operations as TI SPRU031 §5.3-§5.9 describe them, with the project's
-decisions where TI is silent (``shared/reference/c3x.md`` §5: T1-T6, X1, U1-U3).  The format and
+decisions where TI is silent (docs/arithmetic-c3x.md: T1-T6, X1, U1-U3).  The format and
 every rounding rule are documented in ``docs/arithmetic-c3x.md``.
 
 Representation
@@ -128,7 +128,7 @@ def _bitlen_compiled(t):
 
 @njit(**_JIT)
 def _normalize(s, e):
-    """norm(S, E) of reference §3: S * 2**(E-31), S != 0 -> (reg, st).
+    """norm(S, E) (docs/arithmetic-c3x.md): S * 2**(E-31), S != 0 -> (reg, st).
 
     Shifts S to 32 significant bits (sign excluded), right shifts by floor, then saturates on
     exponent overflow and flushes to zero on underflow [TI Fig. 5-16/5-17].

@@ -2,7 +2,7 @@
 
 Juang & Lin, IEEE TFS 6(1), 1998; Bai et al. 2000, eq. (44).
 
-The six layers of reference/sonfin.md §1.1 as the firmware evaluates them, for the network of
+The six layers of docs/sonfin.md §1 as the firmware evaluates them, for the network of
 ``dsp.sonfin_tables.SonfinNetwork`` quantized to target words by :func:`quantize_network`:
 
     x_s   = (x - offset) * scale                 optional input scaling (scale precomputed),

@@ -4,7 +4,7 @@ This is the one description of a trained network that the trainer (host) produce
 kernel (dsp.sonfin) runs and the table ABI (firmware_model.tables) serializes.  Arrays are float64
 here; the table image quantizes them to the target format.
 
-Layers (Juang & Lin 1998; reference/sonfin.md §1.1):
+Layers (Juang & Lin 1998; docs/sonfin.md §1):
   u = R x (optional linear transformation, ``lt``), mu_k = exp(-(u_j(k) - c_k)**2 / w_k**2) for
   membership function k on input j(k) = ``mf_input[k]``, rule i fires F_i = prod_j mu_{rule_mf[i, j]},
   phi_i = F_i / sum F, output o: y_o = sum_i phi_i (a[o, i, 0] + sum_j a[o, i, 1 + j] x_j) where

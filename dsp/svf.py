@@ -4,7 +4,7 @@ The SVF is an n-th order low-pass ``F(s) = 1 / (f0 + f1 s + ... + fn s^n)`` real
 form so that its states are the filtered signal and its first n-1 time derivatives (Young 1981,
 paper ref. 23).  The prototype is Butterworth with cutoff ``cutoff`` rad/s (the paper: 4th order,
 2*pi*200 rad/s); it is discretized at the sample rate ``fs`` *exactly* for a zero-order-hold
-input (matrix exponential; DESIGN.md "The paper, read as an engineer") or, optionally, by the
+input (matrix exponential; docs/errata.md) or, optionally, by the
 bilinear (Tustin) rule or exactly for a piecewise-linear input (first-order hold, 'foh').  FOH
 removes most of the hold's error on the derivative states (docs/kernels.md: at 2 kHz with the
 200 Hz SVF the identified xi bias drops from +6.4% to +0.2%) for n more output rows per sample.

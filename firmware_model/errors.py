@@ -1,4 +1,4 @@
-"""Error types of the firmware model, one place (builtin subclasses, as style.md habit 9).
+"""Error types of the firmware model, one place (builtin subclasses).
 
 A bad network-tables image raises a :class:`TableError` subclass whose message is one line,
 ``[file: ]field: what is wrong``; the CLI prints it and exits 1.  The class says what kind of

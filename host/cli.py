@@ -1,6 +1,6 @@
 """`rotorfdi` command line: one parser, one subcommand module each (host/cmd_*.py).
 
-Exit codes (DESIGN.md "The command line"): 0 success, 1 bad input (one line naming the file and
+Exit codes (docs/design.md "The command line"): 0 success, 1 bad input (one line naming the file and
 field or line, no traceback), 2 usage error.  ``--debug`` shows the traceback instead.
 """
 

@@ -1,6 +1,6 @@
 """`rotorfdi import mafaulda|cwru|csv FILE --out REC.csv [--condition NAME] ...`.
 
-Converts a recording from a public layout (reference/rotor.md) or a generic CSV into the
+Converts a recording from a public layout (docs/recording-format.md "Importers") or a generic CSV into the
 rotorfdi recording format (docs/recording-format.md): anti-alias filtered and resampled to the
 acquisition rate, keyphasor pulses found on the tachometer waveform, condition label added.
 

@@ -10,7 +10,7 @@ samples of each condition (128 per condition in the paper; s with ``ddof``, defa
                      [mu - 2s, mu + 2s] are disjoint; touching closed intervals overlap)
     keep(k, c) = A and B
 
-Choices marked [C] in reference/sonfin.md §4: when |mu_n| <= ``zero_tol`` the 20% is taken of
+Choices marked [C] (docs/di.md): when |mu_n| <= ``zero_tol`` the 20% is taken of
 the normal samples' range (max - min) instead (a relative shift of a zero mean is undefined);
 a feature is selected when it discriminates at least one fault (union rule: imbalance and
 looseness move different coefficients, so "all faults" would select nothing).  The symmetric

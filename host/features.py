@@ -53,7 +53,7 @@ def default_config(model: str = "ct", **settings) -> FdiConfig:
     """The project's default front end for a model case (any FdiConfig field can be given).
 
     svf_cutoff 2 pi 30 rad/s: the paper's literal 2 pi 200 at 200 Hz sampling gives biased
-    coefficients (DESIGN.md "SVF and sample rate"); 2 pi 30 identifies the rotor.  lam 0.995:
+    coefficients (docs/design.md "SVF and sample rate"); 2 pi 30 identifies the rotor.  lam 0.995:
     the RLS memory is ~200 samples, so the estimates keep moving and their spread over a window
     is informative.  window 200 samples: the paper's recall sets (12 s in 10 sets, less the
     settling time).  rls_form 'ud': Bierman's factorised RLS, which c3x computes as float64

@@ -1,4 +1,4 @@
-"""Importers for public rotor-fault data layouts (reference/rotor.md section 3).
+"""Importers for public rotor-fault data layouts (docs/recording-format.md "Importers").
 
 * MaFaulDa CSV: no header, 8 columns at 50 kHz, column 1 the tachometer;
 * CWRU .mat (``scipy.io.loadmat``): ``X###_DE_time`` accelerometer in g, ``X###RPM`` scalar;

@@ -5,7 +5,7 @@ Bai et al. 2000 ask for "proper scaling".
 Default ``zscore``: offset = training mean, scale = 1 / training std (ddof 0), so the scaled
 features have mean 0 and unit variance on the training set.  Chosen because the SONFIN widths
 (sigma_init = 0.6, the cap sigma_max) are absolute numbers that mean the same on every feature
-only if every feature has the same spread; reference/sonfin.md [P] measured z-scored inputs at
+only if every feature has the same spread; a synthetic prototype (docs/sonfin.md §5) measured z-scored inputs at
 0.97-0.99 accuracy where [0, 1] min-max inputs collapsed to 2-3 rules.  ``minmax`` maps the
 training range to [-1, 1] (offset = mid-range, scale = 2 / range) and is offered for bounded
 fixed-point inputs.

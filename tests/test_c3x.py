@@ -1,4 +1,4 @@
-"""Tests of dsp.c3x against shared/reference/c3x.md §2-§5 (TI SPRU031 §5.3-§5.9).
+"""Tests of dsp.c3x against docs/arithmetic-c3x.md (TI SPRU031 §5.3-§5.9).
 
 The oracle in this file is independent of the module: it reads register images and words with
 the §2 value formula ``(1 + f) * 2**e`` / ``(-2 + f) * 2**e`` into exact ``Fraction`` values,

@@ -1,4 +1,4 @@
-"""Imports go one way: host -> firmware_model -> dsp (DESIGN.md, "Layout").
+"""Imports go one way: host -> firmware_model -> dsp (docs/design.md, "Layout and imports").
 
 Every module's imports are parsed with ast (not grepped), so `import x as y`, `from x import y`
 and imports inside functions are all seen.

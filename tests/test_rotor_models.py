@@ -6,7 +6,7 @@ piecewise-linear input (first-order hold, scipy.signal.cont2discrete 'foh') at 4
 filtered with scipy.signal.lfilter, then sampled at fs.  At 40 kHz the hold's interpolation
 error on the 1X force is < (w T)^2 / 8 = 1e-5 relative.  Units: mm (e = 0.125 mm).
 
-Identification targets are the issue's; DESIGN.md "SVF and sample rate" holds the batch
+Identification targets are the issue's; docs/design.md "SVF and sample rate" holds the batch
 least-squares prototype's numbers they were set from.
 """
 
@@ -93,7 +93,7 @@ def test_ct_kernel_chain_float64_identifies_runup_at_200hz():
 
 
 def test_paper_setting_200hz_svf_at_200hz_is_biased():
-    """DESIGN.md: the paper's literal 200 Hz SVF at 200 Hz sampling gives biased w0 (~ -53%)."""
+    """docs/design.md: the paper's literal 200 Hz SVF at 200 Hz sampling gives biased w0 (~ -53%)."""
     cfg = chain.CtConfig(fs=200.0, cutoff=2 * np.pi * 200)
     theta = chain.ct_reference(jeffcott_runup(fs=200.0), cfg)
     err = _errors(theta[-1, 0], 1, cfg.cutoff)

@@ -47,7 +47,7 @@ def _network(rng, *, term_prob=0.4, lt=False):
 
 
 def _textbook(net, X, offset=None, scale=None):
-    """The six layers of reference/sonfin.md §1.1: products of memberships, phi = F / sum F."""
+    """The six layers of docs/sonfin.md §1: products of memberships, phi = F / sum F."""
     xs = X if offset is None else (X - offset) * scale
     u = xs if net.lt is None else xs @ net.lt.T
     mu = np.exp(-((u[:, net.mf_input] - net.mf_centre) / net.mf_width) ** 2)

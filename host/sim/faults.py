@@ -1,4 +1,4 @@
-"""Fault models: each condition as the physics it is (reference/rotor.md section 2).
+"""Fault models: each condition as the physics it is (docs/simulator.md "Fault models").
 
 ``build_params`` turns a rig, a condition, a severity and a restart's random draws into the
 parameter vector of :mod:`host.sim.rotor`, plus the bearing-defect impulse list:

@@ -2,8 +2,8 @@
 
 Every number the simulator uses for a rig lives here, in SI units, with the closed-form
 Jeffcott quantities (paper eqs. 19-20, 28-29) computed from them. The values are plausible for
-the rigs of Bai et al. (2000), section III, and follow ``reference/rotor.md`` section 1
-(shaft sizing, ROSS reference) and section 2 (fault magnitudes).
+the rigs of Bai et al. (2000), section III, sized as docs/simulator.md "Rigs" states (shaft
+sizing, checked against ROSS) with the fault magnitudes of its "Fault models".
 """
 
 from __future__ import annotations
@@ -85,7 +85,7 @@ class AdcParams:
 
 @dataclass(frozen=True)
 class FaultParams:
-    """Fault model parameters at severity 1 (reference/rotor.md section 2)."""
+    """Fault model parameters at severity 1 (docs/simulator.md "Fault models")."""
 
     e_added_m: float
     beta_added_rad: float
@@ -151,7 +151,7 @@ def natural_frequency(rotor: RotorParams, axis: int) -> float:
 
 
 def damping_ratio(rotor: RotorParams, axis: int) -> float:
-    """xi = d / (2 sqrt(K' M)), eq. (29) with the errata correction (DESIGN.md)."""
+    """xi = d / (2 sqrt(K' M)), eq. (29) with the errata correction (docs/errata.md)."""
     k_eff = effective_stiffness(rotor.k_shaft, rotor.k_bearing[axis])
     return rotor.damping[axis] / (2.0 * math.sqrt(k_eff * rotor.mass_kg))
 

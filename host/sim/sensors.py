@@ -1,6 +1,6 @@
 """Sensors of the rigs: anti-alias filter and sampling, eddy-current probes, ADC, keyphasor.
 
-Signal chain per probe (DESIGN.md "Files users hold", reference/rotor.md section 3.1):
+Signal chain per probe (docs/design.md "Files users hold", docs/simulator.md "Sensors"):
 shaft displacement relative to the probe mount (internal rate) -> anti-alias FIR, sampled at
 the acquisition rate -> + mechanical/electrical runout (a function of shaft angle) + electrical
 noise -> probe volts V = V_gap + S y -> gap removal and ADC (bits, range, clipping counted) ->

@@ -2,7 +2,7 @@
 
 RLS for the consequents, back-propagation for the premises.
 
-Consequents (reference/sonfin.md §1.3; Juang & Lin 1998): with psi the layer-5 regressor
+Consequents (docs/sonfin.md §3; Juang & Lin 1998): with psi the layer-5 regressor
 (``host.sonfin.model.regressors``) and theta (D, O) one column per output,
 
     h = S psi,   k = h / (lam + psi^T h),   e = d - theta^T psi

@@ -2,7 +2,7 @@
 
 Aligned clustering, fuzzy-set reuse, consequent term growth.
 
-Juang & Lin 1998 as reconstructed in reference/sonfin.md §1.2 (tags there):
+Juang & Lin 1998 as reconstructed in docs/sonfin.md §3 (tags there):
 
 (a) rule generation: for pattern u with F_J = max_i F_i(u) <= F_in(t), a new rule is centred at u
     with width sigma_new = min(-beta ln F_J, sigma_max) in every dimension (the cap is the [P]

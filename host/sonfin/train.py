@@ -2,7 +2,7 @@
 
 Simultaneous, as in Juang & Lin 1998.
 
-Per pattern, in a shuffled order drawn from an explicit Generator (reference/sonfin.md §1.4):
+Per pattern, in a shuffled order drawn from an explicit Generator (docs/sonfin.md §3.1):
 
 1. layers 1-3 forward; structure step (host.sonfin.structure.grow_rule) while structure
    learning is on: maybe one new rule with new or shared fuzzy sets and a singleton consequent;
