@@ -2,7 +2,7 @@
 
 The TMS320C3x has no divide, square-root or transcendental instruction; firmware builds them from
 MPYF/ADDF/SUBF, FIX/FLOAT and integer operations on the float image (TI SPRU031 §11 style; cost
-anchors in docs/c3x.md §8).  Every routine here runs in whatever format ``ar`` is, so the
+anchors in docs/reference/c3x.md §8).  Every routine here runs in whatever format ``ar`` is, so the
 c3x result is the chip's, the ieee32 result an IEEE single core's, and so on.
 
 Algorithms and their error budgets (documented in docs/arithmetic.md, tested per format):

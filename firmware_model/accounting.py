@@ -10,7 +10,7 @@ Memory accesses are attributed by an approximation (docs/firmware.md): every LDF
 and STF/STI (write) of a kernel goes to the region its *home array* (its state block) was
 placed in, every PUSH/PUSHF (write) and POP/POPF (read) to the region of the stack.  An access
 to an external region with w wait states and a b-bit bus costs t = 32/b transfers of 1 + w
-cycles (read) or 2 + w (write) instead of 1 (docs/c3x.md §7.4): the extra cycles are charged as
+cycles (read) or 2 + w (write) instead of 1 (docs/reference/c3x.md §7.4): the extra cycles are charged as
 ``WAIT`` = t w per access, ``XWRITE`` = t per write, ``XBUS`` = t - 1 per access.  On-chip RAM
 and the peripheral bus cost nothing extra.  Counts are per stream: a batch of streams runs the
 same instructions (data-independent control flow), so one ledger serves the batch.

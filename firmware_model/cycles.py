@@ -2,7 +2,7 @@
 
 No other file in rotorfdi writes a cycle number (docs/design.md "Cycle counting").  dsp counts the
 primitives a kernel executes by mnemonic; this module prices them.  Costs are for operands in
-on-chip RAM or cache with no pipeline conflicts (docs/c3x.md §7.2); external-memory wait
+on-chip RAM or cache with no pipeline conflicts (docs/reference/c3x.md §7.2); external-memory wait
 states and register-group stalls are separate, named charges.
 """
 
@@ -22,7 +22,7 @@ class OpCost:
     source: str
 
 
-_ONE = "TI SPRU031 ch. 13, single-cycle class (docs/c3x.md §7.2)"
+_ONE = "TI SPRU031 ch. 13, single-cycle class (docs/reference/c3x.md §7.2)"
 OP_COSTS: dict[str, OpCost] = {
     **{m: OpCost(1, _ONE) for m in (
         "LDF", "LDI", "STF", "STI", "ADDF", "SUBF", "MPYF", "CMPF", "NEGF", "ABSF", "FIX",
@@ -30,9 +30,9 @@ OP_COSTS: dict[str, OpCost] = {
         "ADDI", "SUBI", "MPYI", "CMPI", "ASH", "LSH", "AND", "OR", "XOR", "NEGI", "ABSI",
         "ADDC", "SUBB", "NEGB", "TSTB")},
     "MPYF||ADDF": OpCost(1, "TI SPRU031 ch. 13, parallel MPYF3||ADDF3"),
-    # More parallel instruction words (one word, 1 cycle; docs/c3x.md §7.2).  Only firmware_model.lower_bound schedules them: the emulated kernels issue every
+    # More parallel instruction words (one word, 1 cycle; docs/reference/c3x.md §7.2).  Only firmware_model.lower_bound schedules them: the emulated kernels issue every
     # primitive alone.
-    **{m: OpCost(1, "TI SPRU031 ch. 13, parallel instruction (docs/c3x.md §7.2)") for m in (
+    **{m: OpCost(1, "TI SPRU031 ch. 13, parallel instruction (docs/reference/c3x.md §7.2)") for m in (
         "MPYF||SUBF", "MPYF||STF", "ADDF||STF", "SUBF||STF", "FLOAT||STF", "FIX||STF",
         "ABSF||STF", "NEGF||STF", "LDF||STF", "ADDI||STI", "SUBI||STI", "STF||STF",
         "STI||STI", "LDF||LDF", "LDI||LDI", "LDI||STI", "AND||STI", "OR||STI", "NEGI||STI")},
@@ -47,14 +47,14 @@ OP_COSTS: dict[str, OpCost] = {
     "RPTS": OpCost(4, "TI SPRU031 §7.1, setup; 0 per iteration"),
     "RPTB": OpCost(4, "TI SPRU031 §7.1, setup; 0 per iteration"),
     "TRAP": OpCost(5, "TI SPRU031 §7.3 / 13-243"),
-    # Named external-bus charges (docs/c3x.md §7.4, [unverified] there): read = 1 + w per transfer,
+    # Named external-bus charges (docs/reference/c3x.md §7.4, [unverified] there): read = 1 + w per transfer,
     # write = 2 + w per transfer; a 32-bit word from 8/16-bit memory takes 4/2 transfers.
     "WAIT": OpCost(1, "TI SPRU031 §5.3 (STRBx/IOSTRB WTCNT): one wait state of one transfer"),
-    "XWRITE": OpCost(1, "docs/c3x.md §7.4: an external write takes 2 cycles, 1 more than on chip"),
+    "XWRITE": OpCost(1, "docs/reference/c3x.md §7.4: an external write takes 2 cycles, 1 more than on chip"),
     "XBUS": OpCost(1, "TI SPRU031 §5.3 (physical width < 32): one more bus transfer"),
 }
 
-# Instruction clock per part: H1 = CLKIN / 2 (docs/c3x.md §7.1).
+# Instruction clock per part: H1 = CLKIN / 2 (docs/reference/c3x.md §7.1).
 CLOCKS = {40: 20_000_000, 50: 25_000_000, 60: 30_000_000}
 
 

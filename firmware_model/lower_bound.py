@@ -11,27 +11,27 @@ trace bound, speed unit; the SONFIN's inputs n, membership functions M, rules R,
 consequent terms T, linear transform), and prices it with :func:`firmware_model.cycles.cycles_of`
 -- no cycle number is written here (docs/design.md "Cycle counting").
 
-What every bound assumes (docs/c3x.md):
+What every bound assumes (docs/reference/c3x.md):
 
 * the SAME algorithm as the firmware's kernels (dsp/: the symmetric RLS update, Welford, one
   exp per SONFIN rule, data-independent control flow with conditional loads, RND before the
   stores of theta/P/window state, the elementary routines' iteration counts and polynomial
   degrees) -- the bound measures the schedule, not a different algorithm;
-* every operand in on-chip RAM (no wait states, docs/c3x.md §7.4), no pipeline conflicts
-  (register-group stalls, bank conflicts, docs/c3x.md §7.3), program fetch from the cache;
+* every operand in on-chip RAM (no wait states, docs/reference/c3x.md §7.4), no pipeline conflicts
+  (register-group stalls, bank conflicts, docs/reference/c3x.md §7.3), program fetch from the cache;
 * operand loads free: the C3x's 3-operand and parallel forms read memory operands in the same
-  cycle (docs/c3x.md §7.2); addressing (AR updates, index tables) free,
+  cycle (docs/reference/c3x.md §7.2); addressing (AR updates, index tables) free,
   as in the emulation;
 * :func:`words`: a parallel word holds one MPYF3 and one ADDF3/SUBF3, or one operation and
-  one STF/STI, or two stores (docs/c3x.md §7.2: one word, 1 cycle) -- dependencies between the
+  one STF/STI, or two stores (docs/reference/c3x.md §7.2: one word, 1 cycle) -- dependencies between the
   operations are ignored, which is what makes it a bound;
-* RND, CMPF, CMPI, LDFcond, LDIcond have no parallel form (docs/c3x.md §7.2: single-cycle class);
+* RND, CMPF, CMPI, LDFcond, LDIcond have no parallel form (docs/reference/c3x.md §7.2: single-cycle class);
 * loops whose trip count comes from the tables (SVF order m, the SONFIN's n, M, R, O) are
   repeat loops: RPTS (one-word body) or RPTB, 4 cycles of setup per entry, 0 per iteration
-  (docs/c3x.md §7.1, §7.2); loops fixed by the model case (RLS d, the two probes, the C coefficient
+  (docs/reference/c3x.md §7.1, §7.2); loops fixed by the model case (RLS d, the two probes, the C coefficient
   lanes) are straight-line code;
 * the elementary routines (recip, rsqrt, sqrt, exp, sin/cos) are serial chains (each
-  Newton-Raphson or Horner step needs the last), counted as docs/c3x.md §8 structures them, with the
+  Newton-Raphson or Horner step needs the last), counted as docs/reference/c3x.md §8 structures them, with the
   firmware's own iteration counts and degrees (dsp.elementary) and without its range checks;
 * no CALL/RETS: the kernels are inlined into the ISR (the emulation charges CALL + RETS, 8
   cycles, to every kernel that is not inline).
@@ -96,7 +96,7 @@ def words(*, mpy: int = 0, add: int = 0, store: int = 0, alu: Mapping[str, int] 
 
     min(mpy, add) MPYF3||ADDF3 words; each remaining multiply, add or alu op takes a word with
     a free store slot (MPYF3||STF, ADDF3||STF, FLOAT||STF, ADDI||STI ...); stores left over go
-    two per word (``pair``: STF||STF or STI||STI) [docs/c3x.md §7.2].
+    two per word (``pair``: STF||STF or STI||STI) [docs/reference/c3x.md §7.2].
     Without alu ops that is max(mpy, add, ceil((mpy + add + store) / 2)) words; each alu op
     adds a word (with a store slot), each single op a word.  Operand dependencies are ignored,
     which is what makes it a bound.
@@ -118,25 +118,25 @@ def words(*, mpy: int = 0, add: int = 0, store: int = 0, alu: Mapping[str, int] 
 def matvec(rows: int, cols: int) -> Counter:
     """y = A x, ``rows`` x ``cols``, A and x in memory, rows inside one RPTB, each row a
     dot product by RPTS: per row MPYF3, LDF 0, RPTS cols-2, (cols-1) x MPYF3||ADDF3, ADDF, STF;
-    rows (cols + 7) + 4 cycles [docs/c3x.md §8 "matrix x vector"]."""
+    rows (cols + 7) + 4 cycles [docs/reference/c3x.md §8 "matrix x vector"]."""
     row = _c(MPYF=1, LDF=1, RPTS=1, MPYF__ADDF=cols - 1, ADDF=1, STF=1)
     return _c(RPTB=1) + Counter({m: n * rows for m, n in row.items()})
 
 
-# ---- elementary routines: serial chains, docs/c3x.md §8 structure, dsp.elementary's counts -------
+# ---- elementary routines: serial chains, docs/reference/c3x.md §8 structure, dsp.elementary's counts -------
 
 _EXP_IMAGE = _c(PUSHF=1, POP=1, ASH=1, NEGI=1, PUSH=1, POPF=1)
 """Reciprocal seed from the exponent: the float image to an integer (PUSHF, POP), the exponent
-negated in place (ASH, NEGI), back (PUSH, POPF): 6 [docs/c3x.md §8 "seed ... ≈ 6-8"]."""
+negated in place (ASH, NEGI), back (PUSH, POPF): 6 [docs/reference/c3x.md §8 "seed ... ≈ 6-8"]."""
 _RSQRT_IMAGE = _c(PUSHF=1, POP=1, AND=1, SUBI=1, ASH=1, NEGI=1, PUSH=1, POPF=1)
 """rsqrt seed: as _EXP_IMAGE plus the exponent's parity (AND) made even (SUBI), halved (ASH):
-8 [docs/c3x.md §8 "seed ≈ 8"]."""
+8 [docs/reference/c3x.md §8 "seed ≈ 8"]."""
 
 
 def recip() -> Counter:
     """1/v: ABSF; exponent seed (6); linear mantissa seed 24/17 - 8/17 m (MPYF, SUBF); each of
     the RECIP_ITERATIONS Newton steps y(2 - v y) = MPYF, SUBRF, MPYF; sign restored (NEGF,
-    LDFcond) [docs/c3x.md §8 "reciprocal": seed + iterations x 3 + sign fix]."""
+    LDFcond) [docs/reference/c3x.md §8 "reciprocal": seed + iterations x 3 + sign fix]."""
     it = elementary.RECIP_ITERATIONS
     return (_c(ABSF=1) + _EXP_IMAGE + _c(MPYF=1, SUBF=1) + _c(MPYF=2 * it, SUBF=it)
             + _c(NEGF=1, LDFcond=1))
@@ -144,21 +144,21 @@ def recip() -> Counter:
 
 def rsqrt() -> Counter:
     """1/sqrt(v): seed (8); linear seed c0 + c1 m (MPYF, ADDF); v/2 (MPYF); each of the
-    RSQRT_ITERATIONS steps y(1.5 - (v/2) y^2) = MPYF, MPYF, SUBRF, MPYF [docs/c3x.md §8 "1/sqrt v":
+    RSQRT_ITERATIONS steps y(1.5 - (v/2) y^2) = MPYF, MPYF, SUBRF, MPYF [docs/reference/c3x.md §8 "1/sqrt v":
     seed ≈ 8, iterations x 4-5]."""
     it = elementary.RSQRT_ITERATIONS
     return _RSQRT_IMAGE + _c(MPYF=1, ADDF=1) + _c(MPYF=1) + _c(MPYF=3 * it, SUBF=it)
 
 
 def sqrt() -> Counter:
-    """sqrt(v) = v * rsqrt(v): rsqrt + the final MPYF [docs/c3x.md §8]."""
+    """sqrt(v) = v * rsqrt(v): rsqrt + the final MPYF [docs/reference/c3x.md §8]."""
     return rsqrt() + _c(MPYF=1)
 
 
 def exp() -> Counter:
     """e^a: n = FIX(a log2 e) (MPYF, FIX), FLOAT n; r = a - n ln2_hi - n ln2_lo (MPYF,
     MPYF3||SUBF3, SUBF); Horner of the degree len(EXP_COEFFS) - 1 polynomial (MPYF, ADDF per
-    degree); 2^n as the word n << 24 (LSH, PUSH, POPF) times p (MPYF) [docs/c3x.md §8 "exp"]."""
+    degree); 2^n as the word n << 24 (LSH, PUSH, POPF) times p (MPYF) [docs/reference/c3x.md §8 "exp"]."""
     deg = len(elementary.EXP_COEFFS) - 1
     return (_c(MPYF=1, FIX=1, FLOAT=1) + _c(MPYF=1, MPYF__SUBF=1, SUBF=1)
             + _c(MPYF=deg, ADDF=deg) + _c(LSH=1, PUSH=1, POPF=1, MPYF=1))
@@ -167,7 +167,7 @@ def exp() -> Counter:
 def log() -> Counter:
     """ln v: exponent e and mantissa m from the float image (PUSHF, POP, ASH, PUSH, POPF),
     FLOAT e; t = m - 1 (SUBF); Horner of g(t) (MPYF, ADDF per degree), t g (MPYF); e ln2_hi +
-    t g + e ln2_lo (MPYF, MPYF3||ADDF3, ADDF) [docs/c3x.md §8 structure, as exp]."""
+    t g + e ln2_lo (MPYF, MPYF3||ADDF3, ADDF) [docs/reference/c3x.md §8 structure, as exp]."""
     deg = len(elementary.LOG_COEFFS) - 1
     return (_c(PUSHF=1, POP=1, ASH=1, PUSH=1, POPF=1, FLOAT=1, SUBF=1)
             + _c(MPYF=deg, ADDF=deg) + _c(MPYF=2, MPYF__ADDF=1, ADDF=1))
@@ -181,14 +181,14 @@ def asinh() -> Counter:
 
 def _turns() -> Counter:
     """a / 2pi to the nearest turn: MPYF 1/2pi, ADDF 0.5, FIX, FLOAT, r = a - k 2pi_hi -
-    k 2pi_lo (MPYF, MPYF3||SUBF3, SUBF), t = r / 2pi (MPYF) [docs/c3x.md §8 "sin/cos": range
+    k 2pi_lo (MPYF, MPYF3||SUBF3, SUBF), t = r / 2pi (MPYF) [docs/reference/c3x.md §8 "sin/cos": range
     reduction]."""
     return _c(MPYF=3, ADDF=1, FIX=1, FLOAT=1, MPYF__SUBF=1, SUBF=1)
 
 
 def _sin_folded() -> Counter:
     """Fold t to [-1/4, 1/4] (2 x CMPF, SUBF, LDFcond); t^2 (MPYF); Horner in t^2 of the odd
-    polynomial, len(SIN_COEFFS) - 1 steps (MPYF, ADDF); times t (MPYF) [docs/c3x.md §8]."""
+    polynomial, len(SIN_COEFFS) - 1 steps (MPYF, ADDF); times t (MPYF) [docs/reference/c3x.md §8]."""
     steps = len(elementary.SIN_COEFFS) - 1
     return _c(CMPF=2, SUBF=2, LDFcond=2) + _c(MPYF=1) + _c(MPYF=steps, ADDF=steps) + _c(MPYF=1)
 
@@ -202,7 +202,7 @@ def sincos() -> Counter:
 # ---- the kernels ----------------------------------------------------------------------------
 
 def _isr() -> Bound:
-    # TRAP-class entry (5) and RETI (4) [docs/c3x.md §7.5]; the full context as the firmware keeps
+    # TRAP-class entry (5) and RETI (4) [docs/reference/c3x.md §7.5]; the full context as the firmware keeps
     # it, in the cheapest forms: R0-R7 (40 bits: integer and float halves) by STI||STI and
     # STF||STF (two registers per word) and restored by LDF||LDF then LDI||LDI; the 16 other
     # registers (ST, AR0-AR7, IR0, IR1, BK, DP, RS, RE, RC) have no parallel store: PUSH / POP.
@@ -212,7 +212,7 @@ def _isr() -> Bound:
 
 def _adc() -> Bound:
     # Two LDI from the ADC on IOSTRB: the external bus carries one access per cycle
-    # [docs/c3x.md §7.3]; zero wait states assumed.
+    # [docs/reference/c3x.md §7.3]; zero wait states assumed.
     return Bound("adc", _c(LDI=2), "2 LDI")
 
 
@@ -397,7 +397,7 @@ def _sonfin(net: SonfinNetwork, input_asinh: bool = False) -> Bound:
     mix = rep + words(mpy=n, add=n, store=n)
     if input_asinh:
         mix += Counter({k: v * n for k, v in asinh().items()})
-    # u = R x_s [docs/c3x.md §8 matrix x vector], when the network has a linear transform.
+    # u = R x_s [docs/reference/c3x.md §8 matrix x vector], when the network has a linear transform.
     if net.lt is not None:
         mix += matvec(n, n)
     # q_k = ((u - c_k) / w_k)^2, stored: a loop over the M membership functions.
@@ -447,7 +447,7 @@ def _decision(*, rails: bool, flat: bool) -> Bound:
 
 def _hostlink(net: SonfinNetwork) -> Bound:
     # One store per record word (header, O scores, n features) to the FIFO on IOSTRB: the
-    # external bus carries one access per cycle [docs/c3x.md §7.3]; zero wait states assumed.
+    # external bus carries one access per cycle [docs/reference/c3x.md §7.3]; zero wait states assumed.
     header = record_words(0, 0)
     return Bound("hostlink", _c(STI=header, STF=net.n_outputs + net.n_inputs),
                  f"{header} STI + (O + n) STF")

@@ -70,7 +70,7 @@ __all__ = ["BootStatus", "WindowOut", "Firmware", "boot", "chain_config", "ct_co
            "ISR_CONTEXT", "PHOTO_ISR", "STACK_WORDS", "HOMES", "lanes"]
 
 ISR_CONTEXT = Counter({"TRAP": 1, "PUSH": 24, "PUSHF": 8, "POP": 24, "POPF": 8, "RETI": 1})
-"""Interrupt entry (TRAP class, 5), full context save/restore (docs/c3x.md §7.5), RETI."""
+"""Interrupt entry (TRAP class, 5), full context save/restore (docs/reference/c3x.md §7.5), RETI."""
 PHOTO_ISR = Counter({"TRAP": 1, "PUSH": 2, "LDI": 1, "STI": 2, "POP": 2, "RETI": 1})
 """Photo-switch ISR: save ST, R0; LDI timer-1 counter; STI latch, flag; restore; RETI."""
 STACK_WORDS = 35

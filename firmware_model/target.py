@@ -7,7 +7,7 @@ a :class:`RunTrace`.  Recordings of equal length replay at once as a batch of st
 are per stream (every stream runs the same instructions).  Records stream out through the
 ``on_record`` callback as each window ends, so an interrupted run keeps what it produced.
 
-Timing per sample period (budget = 2 * timer-0 period cycles, docs/c3x.md §7.6): the sample ISR
+Timing per sample period (budget = 2 * timer-0 period cycles, docs/reference/c3x.md §7.6): the sample ISR
 plus the photo-switch ISR when a pulse fell in the period (on any stream: pessimistic).  A
 period whose ISRs exceed the budget is an overrun (the next TINT0 arrives before RETI).
 """

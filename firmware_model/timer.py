@@ -1,6 +1,6 @@
 """Timer 0 paces the sampling; free-running timer 1 times the photo-switch pulses.
 
-Timers [TI SPRU031 §12.1; docs/c3x.md §7.6]: internal clock f_timer = f(H1) / 2; the
+Timers [TI SPRU031 §12.1; docs/reference/c3x.md §7.6]: internal clock f_timer = f(H1) / 2; the
 32-bit counter counts up and resets when it equals the period register; in pulse mode TINT0
 fires at f_timer / period.  The firmware programs ``period = round(f_timer / rate)`` -- an
 integer -- so the achieved rate is f_timer / period, reported beside the requested one.
@@ -61,7 +61,7 @@ def timer0_setup(rate: float, clock: int) -> TimerSetup:
     rate : float
         Requested sample rate (Hz).
     clock : {40, 50, 60}
-        Clock grade (MHz CLKIN); f(H1) = CLKIN / 2 (docs/c3x.md §7.1).
+        Clock grade (MHz CLKIN); f(H1) = CLKIN / 2 (docs/reference/c3x.md §7.1).
 
     Raises
     ------

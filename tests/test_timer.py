@@ -12,7 +12,7 @@ from host.sim import simulate
 
 @pytest.mark.parametrize("clock, period", [(40, 50_000), (50, 62_500), (60, 75_000)])
 def test_period_for_200_hz_per_grade(clock, period):
-    # docs/c3x.md §7.6: f_timer = f(H1)/2 = CLKIN/4; period = f_timer / 200
+    # docs/reference/c3x.md §7.6: f_timer = f(H1)/2 = CLKIN/4; period = f_timer / 200
     s = timer0_setup(200.0, clock)
     assert (s.period, s.rate_achieved, s.budget_cycles) == (period, 200.0, 2 * period)
 
