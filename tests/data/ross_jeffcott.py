@@ -1,7 +1,7 @@
 """Build the simulator's rigs in ROSS and pin its numbers (tests/data/ross_jeffcott.json).
 
 Run:  python tests/data/ross_jeffcott.py [--out tests/data/ross_jeffcott.json]
-Needs ``ross-rotordynamics`` (2.3.0 was used; pin plotly<7, pandas<3). The rotor is the
+Needs ``ross-rotordynamics`` (2.3.0 was used; pin plotly<6, pandas<3: the `ross` extra). The rotor is the
 Jeffcott rotor of Bai et al. (2000) Fig. 3 with the parameters of ``host/sim/rigs.py``:
 a massless steel shaft (density 1e-3 kg/m^3, 8 Timoshenko elements), the disc mass M at
 midspan, two identical bearings (kxx = K1, kyy = K2, no damping) and the disc damping d as a
