@@ -9,8 +9,6 @@ refuse is never written.  Layout: ``docs/tables.md``.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +20,7 @@ from firmware_model.loader import check_description, load_tables
 from firmware_model.tables import (FdiConfig, FeatureSelection, InputScaling, build_image,
                                    fixed_words, format_fields, format_name, reciprocal_words,
                                    values_to_words, words_to_values)
+from host.atomic_write import write_atomic
 
 __all__ = ["export_tables", "write_image"]
 
@@ -73,18 +72,8 @@ def export_tables(network: SonfinNetwork, *, config: FdiConfig, selection: Featu
 
 
 def write_image(path: str | Path, image_bytes: bytes) -> None:
-    """Write an image to ``path`` whole: a temporary file in the same folder, then a rename."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(image_bytes)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
+    """Write an image to ``path`` whole (host.atomic_write: mode as the umask gives)."""
+    write_atomic(path, image_bytes)
 
 
 def _quantize(name: str, x, fmt: str, ar) -> np.ndarray:

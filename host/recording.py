@@ -9,13 +9,12 @@ In the file each pulse is stored on the row of the sample interval (t_{k-1}, t_k
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from .atomic_write import write_atomic
 from .errors import RecordingError
 
 __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "COLUMNS", "Recording", "read_recording",
@@ -69,7 +68,7 @@ def pulse_rows(times: np.ndarray, t0: float, fs: float) -> np.ndarray:
 
 
 def write_recording(rec: Recording, path: str | Path) -> Path:
-    """Write ``rec`` to ``path`` (temp file in the same folder, then rename)."""
+    """Write ``rec`` to ``path`` whole (host.atomic_write: mode as the umask gives)."""
     path = Path(path)
     rows = pulse_rows(rec.keyphasor, rec.t0, rec.fs)
     if rows.size and (rows[0] < 0 or rows[-1] >= rec.n):
@@ -78,15 +77,7 @@ def write_recording(rec: Recording, path: str | Path) -> Path:
         raise RecordingError(path, "two keyphasor pulses in one sample interval "
                                    "(speed above the sample rate)")
     text = _header(rec, path) + _body(rec, rows)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent or ".")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="\n") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
-    return path
+    return write_atomic(path, text.encode("utf-8"))
 
 
 def _header(rec: Recording, path: Path) -> str:
