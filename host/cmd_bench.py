@@ -20,7 +20,7 @@ __all__ = ["add_parser", "run", "main"]
 
 SUITES = {"formats": "benchmarks.formats", "kernels": "benchmarks.kernels", "sim": "benchmarks.sim",
           "firmware": "benchmarks.firmware", "fast": "benchmarks.fast",
-          "baseline": "benchmarks.baseline"}
+          "baseline": "benchmarks.baseline", "train": "benchmarks.train"}
 _OPTIONS = ("rig", "seeds", "restarts")      # suite settings, passed to suites that take them
 
 
