@@ -4,9 +4,22 @@
                  [--rate HZ] [--out LOG.jsonl] [--json] [--check]
 
 Boots the firmware with the tables (a bad image: one line naming the field, exit 1), replays
-the recordings (equal lengths as one batch of streams) and prints per-window diagnoses and a
-summary: decisions, cycles per kernel, worst sample period against the budget, overruns,
-memory per region, events, undecided windows per recording.  A window whose inputs cannot
+the recordings (equal lengths as one batch of streams) and prints, recording after recording,
+each window's diagnosis -- class, margin (best score minus the second), the scores named by
+class -- and the recording's verdict line (host.report.verdict_text: the majority class and its
+share of the decided windows, the other classes' counts, undecided windows, alarms and the first
+alarm's time); then the summary: cycles per kernel, worst sample period against the budget,
+overruns, memory per region, events (each explained, :data:`EVENTS`), undecided windows.
+``--plot DIR`` writes one timeline PNG per recording (host.timeline: class, scores, alarm,
+keyphasor speed against time; ``rotorfdi report LOG.jsonl --plot DIR`` draws the same from a
+log).
+
+JSON (``--json`` ``decisions`` and each ``--out`` log line): ``scores`` is the list in the
+order of ``classes`` (top level of the summary, and in each log line), ``margin`` best minus
+second score (null when undecided), ``rpm`` the mean keyphasor speed over the window from the
+recording's pulse times (null with fewer than two pulses in it); the summary adds
+``verdicts`` {recording: host.report.Verdict.as_dict}.  ``decisions`` are grouped by
+recording, in the order given.  A window whose inputs cannot
 carry a diagnosis (firmware_model.undecided: no valid shaft angle for features that need it, a
 probe clipped for most of the window or flat) is ``undecided (REASON)``: class "undecided" and
 a "reason" in the JSON records and the log, never a class computed from zeros.  ``--out`` streams the diagnosis log as JSON lines, flushed per
@@ -45,7 +58,26 @@ from firmware_model.undecided import UNDECIDED
 from .errors import RecordingError
 from .recording import read_recording
 
-__all__ = ["add_parser", "run", "summary"]
+__all__ = ["add_parser", "run", "summary", "EVENTS"]
+
+EVENTS = {
+    "overflow": "results beyond the format's range, saturated (c3x beyond ±2^128, fixed point "
+                "beyond its Q range): a value the format cannot hold",
+    "underflow": "c3x results below 2^-127 ≈ 5.9e-39 in magnitude flushed to zero as the chip "
+                 "does (UF flag; counted per result): harmless at these magnitudes",
+    "keyphasor_invalid_samples": "samples before the keyphasor's third pulse (start-up: no shaft "
+                                 "angle yet)",
+    "keyphasor_lost_samples": "samples with no pulse for 1.5 revolutions",
+    "keyphasor_dropouts": "times the keyphasor was lost",
+    "keyphasor_glitches": "spurious photo-switch edges ignored",
+    "keyphasor_pulses_dropped": "pulses latched after the last sample",
+    "keyphasor_pulses_overwritten": "pulses replaced by a later one in the same sample interval",
+    "adc_clipped": "ADC samples at a rail",
+    "rls_covariance_resets": "RLS covariance reset to p0 I (lost definiteness or wind-up)",
+    "rls_bad_denominators": "RLS updates with a denominator <= 0 (theta kept)",
+    "hostlink_dropped": "records lost to a full host-link FIFO",
+}
+"""What each counted event means (the text after ``events:``), docs/user-guide.md section 4."""
 
 
 def add_parser(sub) -> None:
@@ -72,6 +104,8 @@ def add_parser(sub) -> None:
     p.add_argument("--out", type=Path, metavar="LOG.jsonl", help="diagnosis log (JSON lines)")
     p.add_argument("--json", action="store_true", help="one JSON summary object on stdout")
     p.add_argument("--check", action="store_true", help="compare with the float64 firmware")
+    p.add_argument("--plot", type=Path, metavar="DIR",
+                   help="write one timeline PNG per recording here")
     p.set_defaults(run=run)
 
 
@@ -94,10 +128,11 @@ def run(args) -> int:
     names = [str(p) for p in args.recordings]
     for rec, name in zip(recs, names):
         rec.metadata.setdefault("path", name)       # errors from the target name the file
-    trace = _replay(target, recs, names, args)
+    windows = _Windows(recs, names, status.tables.network.labels, status.tables.config.window)
+    trace = _replay(target, recs, names, args, windows)
     if isinstance(trace, int):
         return trace
-    out = summary(trace, bounds=table_bounds(status.tables, frontend=config.frontend))
+    out = summary(trace, windows, bounds=table_bounds(status.tables, frontend=config.frontend))
     out["input_flags"] = [f for rec, name in zip(recs, names)
                           for f in input_flags(rec, name, status.tables.config, args.settle)]
     if abs(trace.timer.rate_requested - recs[0].fs) > 1e-9 * recs[0].fs:
@@ -110,6 +145,9 @@ def run(args) -> int:
         ref = Target(replace(config, fmt="float64"))
         ref.boot(status.tables)
         out.update(_agreement(trace, ref.run(recs, names=names)))
+    if args.plot:
+        from host.timeline import timelines
+        out["plots"] = [str(p) for p in timelines(args.plot, out["decisions"], out["classes"])]
     if args.json:
         print(json.dumps(out))
     else:
@@ -125,10 +163,10 @@ def _on_sigterm(signum, frame):
     raise _Stopped()
 
 
-def _replay(target: Target, recs, names, args):
+def _replay(target: Target, recs, names, args, windows):
     """The trace, or the exit code (130 SIGINT, 143 SIGTERM) of an interrupted run."""
     steps = sum({len(r.y1) for r in recs})
-    log = _Log(args.out, names) if args.out else None
+    log = _Log(args.out, windows) if args.out else None
     main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if main else None
     try:
@@ -205,15 +243,50 @@ def input_flags(rec, name: str, fdi, settle_s: float) -> list[dict]:
     return flags
 
 
+class _Windows:
+    """Window records as JSON-ready dicts: class names, margin, keyphasor speed."""
+
+    def __init__(self, recs, names, classes, window: int) -> None:
+        self.names, self.classes = names, list(classes)
+        self.pulses = [np.asarray(r.keyphasor, dtype=float) for r in recs]
+        self.spans = [window / r.fs for r in recs]
+
+    def record(self, r) -> dict:
+        """The summary's decision dict of one DiagnosisRecord."""
+        return {"recording": self.names[r.stream], "window": r.window, "t": round(r.t, 9),
+                "class": r.label, "reason": r.reason, "margin": _margin(r),
+                "scores": list(r.scores), "alarm": r.alarm,
+                "keyphasor_lost": r.keyphasor_lost, "rpm": self.rpm(r.stream, r.t)}
+
+    def log_line(self, r) -> dict:
+        """The log's line: the decision dict, the class names, features, cycles, stream."""
+        return {**self.record(r), "stream": r.stream, "classes": self.classes,
+                "features": list(r.features), "cycles": r.cycles}
+
+    def rpm(self, stream: int, t: float) -> float | None:
+        """Mean speed (rpm) over the pulses in the window ending at ``t``; None with < 2."""
+        p = self.pulses[stream]
+        p = p[(p > t - self.spans[stream]) & (p <= t)]
+        return round(60.0 * (p.size - 1) / (p[-1] - p[0]), 6) if p.size > 1 else None
+
+
+def _margin(r) -> float | None:
+    """Best score minus the second (None for an undecided window)."""
+    if r.decision is None or r.decision == UNDECIDED or len(r.scores) < 2:
+        return None
+    best, second = sorted(r.scores)[-1:-3:-1]
+    return float(best - second)
+
+
 class _Log:
     """JSON-lines diagnosis log: written to ``<path>.part``, renamed when the run is whole."""
 
-    def __init__(self, path: Path, names: list[str]) -> None:
-        self.path, self.part, self.names = path, path.with_name(path.name + ".part"), names
+    def __init__(self, path: Path, windows: _Windows) -> None:
+        self.path, self.part, self.windows = path, path.with_name(path.name + ".part"), windows
         self.fh = open(self.part, "w", encoding="utf-8")
 
     def write(self, rec) -> None:
-        self.fh.write(json.dumps({"recording": self.names[rec.stream], **_record(rec)}) + "\n")
+        self.fh.write(json.dumps(self.windows.log_line(rec)) + "\n")
         self.fh.flush()
 
     def close(self, *, whole: bool) -> None:
@@ -222,38 +295,34 @@ class _Log:
             os.replace(self.part, self.path)
 
 
-def _record(rec) -> dict:
-    return {"stream": rec.stream, "window": rec.window, "t": round(rec.t, 9), "class": rec.label,
-            "reason": rec.reason, "scores": list(rec.scores), "features": list(rec.features),
-            "alarm": rec.alarm, "cycles": rec.cycles, "keyphasor_lost": rec.keyphasor_lost}
-
-
-def summary(trace, bounds=None) -> dict:
+def summary(trace, windows: _Windows, bounds=None) -> dict:
     """The run's summary as a JSON-ready dict (the ``--json`` object).
 
     ``bounds`` (firmware_model.lower_bound.table_bounds of the tables) adds each kernel's
     hand-counted ``lower_bound`` (cycles per call) beside its measured cycles.
     """
+    from host.report import verdicts
+
     bounds = bounds or {}
     isr, mem = trace.isr, trace.memory
-    decisions = [{"recording": trace.streams[r.stream], "window": r.window, "t": round(r.t, 9),
-                  "class": r.label, "reason": r.reason, "scores": list(r.scores),
-                  "alarm": r.alarm, "keyphasor_lost": r.keyphasor_lost}
-                 for r in trace.windows]
+    decisions = [windows.record(r)
+                 for r in sorted(trace.windows, key=lambda r: (r.stream, r.window))]
     alarms = {name: False for name in trace.streams}
     undecided = {name: 0 for name in trace.streams}
-    windows = {name: 0 for name in trace.streams}
+    counted = {name: 0 for name in trace.streams}
     for r in trace.windows:
         alarms[trace.streams[r.stream]] |= r.alarm
         undecided[trace.streams[r.stream]] += r.decision == UNDECIDED
-        windows[trace.streams[r.stream]] += 1
+        counted[trace.streams[r.stream]] += 1
     return {
         "format": trace.fmt, "model": trace.model, "clock": trace.timer.clock,
         "rate_hz": trace.timer.rate_requested, "rate_achieved_hz": trace.timer.rate_achieved,
         "timer_period": trace.timer.period, "windows": len(trace.windows),
-        "decisions": decisions, "alarms": alarms,
+        "classes": windows.classes, "decisions": decisions,
+        "verdicts": {k: v.as_dict() for k, v in verdicts(decisions, windows.classes).items()},
+        "alarms": alarms,
         "undecided": {"windows": sum(undecided.values()), "per_recording": undecided,
-                      "windows_per_recording": windows},
+                      "windows_per_recording": counted},
         "cycles": {"isr_worst": isr.max, "isr_mean": isr.mean, "isr_min": isr.min,
                    "budget": isr.budget, "load_percent": isr.load_percent,
                    "worst_percent": isr.worst_percent,
@@ -291,12 +360,28 @@ def _agreement(trace, ref) -> dict:
             "disagreements": diffs}
 
 
-def _print_text(out: dict) -> None:
-    for d in out["decisions"]:
-        flag = "  ALARM" if d["alarm"] else ""
+def _window_text(d: dict, classes) -> str:
+    """One window: time, class (or undecided and why), margin, the scores by class, alarm."""
+    flag = "  ALARM" if d["alarm"] else ""
+    head = f"  window {d['window']:4d}  t={d['t']:9.3f} s  "
+    if d["margin"] is None:
         why = f" ({d['reason']})" if d.get("reason") else ""
-        print(f"{d['recording']}  window {d['window']:4d}  t={d['t']:9.3f} s  "
-              f"{d['class']}{why}{flag}")
+        return f"{head}{d['class']}{why}{flag}"
+    scores = " ".join(f"{c} {v:.3f}" for c, v in zip(classes, d["scores"]))
+    return f"{head}{d['class']:<15s} margin {d['margin']:.3f}   scores: {scores}{flag}"
+
+
+def _print_text(out: dict) -> None:
+    from host.report import verdict_text, verdicts
+
+    by = {}
+    for d in out["decisions"]:
+        by.setdefault(d["recording"], []).append(d)
+    for name, v in verdicts(out["decisions"], out["classes"]).items():
+        print(f"{name}: {v.windows} windows")
+        for d in by[name]:
+            print(_window_text(d, out["classes"]))
+        print(verdict_text(v) + "\n")
     c = out["cycles"]
     print(f"\n{out['windows']} windows, format {out['format']}, model {out['model']}, "
           f"C32-{out['clock']}, {out['rate_hz']:g} Hz (achieved {out['rate_achieved_hz']:.6g} Hz,"
@@ -316,8 +401,10 @@ def _print_text(out: dict) -> None:
     for f in out.get("input_flags", []):
         detail = ", ".join(f"{k} {v}" for k, v in f.items() if k not in ("recording", "flag"))
         print(f"DEGRADED {f['recording']}: {f['flag']} ({detail})")
-    events = {k: v for k, v in out["events"].items() if v}
-    print("events: " + (", ".join(f"{k} {v}" for k, v in sorted(events.items())) or "none"))
+    events = {k: v for k, v in sorted(out["events"].items()) if v}
+    print("events: " + ("" if events else "none"))
+    for k, v in events.items():
+        print(f"  {k} {v}: {EVENTS.get(k, 'counted by the firmware model')}")
     if "agreement_with_float64" in out:
         print(f"agreement with float64: {out['agreement_with_float64']:.4f} "
               f"({len(out['disagreements'])} disagreements)")
@@ -332,3 +419,5 @@ def _print_text(out: dict) -> None:
         for k, v in und["per_recording"].items() if v) or "none"))
     alarms = [k for k, v in out["alarms"].items() if v]
     print("alarm latched: " + (", ".join(alarms) if alarms else "none"))
+    if out.get("plots"):
+        print(f"timelines: {', '.join(out['plots'])}")

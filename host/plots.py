@@ -16,17 +16,19 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["coefficient_traces", "di_densities", "confusion_heatmap", "cycle_budget", "orbits"]
+__all__ = ["coefficient_traces", "di_densities", "confusion_heatmap", "cycle_budget", "orbits",
+           "save_figure"]
 
 _UNITS = {"omega01": "rad/s", "omega02": "rad/s", "xi1": "1", "xi2": "1", "e": "µm"}
 _COLOURS = plt.get_cmap("tab10").colors
 
 
-def _save(fig, path) -> Path:
+def save_figure(fig, path, *, dpi: int = 110) -> Path:
+    """Write ``fig`` to ``path`` whole or not at all (a temporary file renamed), close it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
+    fig.savefig(tmp, dpi=dpi)
     plt.close(fig)
     os.replace(tmp, path)
     return path
@@ -56,7 +58,7 @@ def coefficient_traces(t, coef, names, conditions, path, *, settle_s: float = 0.
     axes[0].legend(ncol=min(6, len(conditions)), fontsize=8, loc="upper right")
     axes[0].set_title(title or "Estimated process coefficients per condition")
     axes[-1].set_xlabel("time [s]" + ("  (grey: estimator settling)" if settle_s > 0 else ""))
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def di_densities(samples: dict, names, selected, path, *, max_features: int = 6) -> Path:
@@ -84,7 +86,7 @@ def di_densities(samples: dict, names, selected, path, *, max_features: int = 6)
     handles, names_ = axes[0, 0].get_legend_handles_labels()
     fig.legend(handles, names_, loc="outside lower center", ncol=min(6, len(samples)), fontsize=8)
     fig.suptitle("DI method: feature densities per condition, 2σ regions shaded")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def confusion_heatmap(percent: np.ndarray, labels, path, *, title="") -> Path:
@@ -102,7 +104,7 @@ def confusion_heatmap(percent: np.ndarray, labels, path, *, title="") -> Path:
     a.set_ylabel("inferred result")
     a.set_title(title or "Diagnosis")
     fig.colorbar(im, ax=a, label="% of the condition's experiments")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def cycle_budget(kernels: dict, budget: int, path, *, title="") -> Path:
@@ -121,7 +123,7 @@ def cycle_budget(kernels: dict, budget: int, path, *, title="") -> Path:
     a.set_xlabel("cycles per call (log scale)")
     a.set_title(title or "Firmware cycles per kernel")
     a.legend(fontsize=8, loc="lower right")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def orbits(recs, path, *, seconds: float = 0.4) -> Path:
@@ -141,4 +143,4 @@ def orbits(recs, path, *, seconds: float = 0.4) -> Path:
     for a in axes.ravel()[len(recs):]:
         a.axis("off")
     fig.suptitle(f"Probe orbits ({seconds:g} s at {recs[0].fs:g} Hz)")
-    return _save(fig, path)
+    return save_figure(fig, path)

@@ -1,10 +1,15 @@
-"""Text renderings of results for the CLI: confusion matrices in the paper's layout, Table I."""
+"""Text renderings of results for the CLI: confusion matrices in the paper's layout, Table I,
+the per-recording verdict of a run (``run`` and ``report``)."""
 
 from __future__ import annotations
 
+from collections import Counter
+from dataclasses import dataclass
+
 import numpy as np
 
-__all__ = ["percent_table", "confusion_text", "table1_text"]
+__all__ = ["percent_table", "confusion_text", "table1_text", "Verdict", "verdict", "verdicts",
+           "verdict_text"]
 
 
 def percent_table(confusion: np.ndarray, undecided=None) -> np.ndarray:
@@ -53,3 +58,80 @@ def table1_text(table1) -> str:
         lines.append(fault.ljust(16) + "".join(f"{a}/{b}".rjust(12) for a, b in zip(ours, paper)))
     lines.append(f"agreeing cells: {table1.agreeing} of {table1.cells}")
     return "\n".join(lines)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """One recording's windows summed up: classes counted over the decided windows."""
+
+    recording: str
+    windows: int
+    counts: dict            # class -> decided windows, most first (ties in class order)
+    undecided: int
+    alarms: int             # times the alarm went from off to on
+    first_alarm_s: float | None
+
+    @property
+    def decided(self) -> int:
+        """Windows with a class."""
+        return sum(self.counts.values())
+
+    @property
+    def majority(self) -> str | None:
+        """The class of most decided windows (None when none was decided)."""
+        return next(iter(self.counts), None)
+
+    @property
+    def share(self) -> float | None:
+        """The majority's fraction of the decided windows."""
+        return self.counts[self.majority] / self.decided if self.decided else None
+
+    def as_dict(self) -> dict:
+        """JSON-ready."""
+        return {"recording": self.recording, "majority": self.majority, "share": self.share,
+                "decided": self.decided, "undecided": self.undecided, "windows": self.windows,
+                "counts": dict(self.counts), "alarms": self.alarms,
+                "first_alarm_s": self.first_alarm_s}
+
+
+def verdict(recording: str, windows, classes) -> Verdict:
+    """The verdict of one recording's window records (dicts with 'class', 'alarm', 't', in
+    window order); ``classes`` orders ties."""
+    from firmware_model.undecided import UNDECIDED_LABEL
+    got = Counter(w["class"] for w in windows if w["class"] != UNDECIDED_LABEL)
+    rank = {c: i for i, c in enumerate(classes)}
+    counts = dict(sorted(got.items(), key=lambda kv: (-kv[1], rank.get(kv[0], len(rank)))))
+    alarms, first, before = 0, None, False
+    for w in windows:
+        if w["alarm"] and not before:
+            alarms += 1
+            first = w["t"] if first is None else first
+        before = w["alarm"]
+    return Verdict(recording, len(windows), counts, len(windows) - sum(counts.values()),
+                   alarms, first)
+
+
+def verdicts(decisions, classes) -> dict:
+    """{recording: Verdict} of window records (dicts with 'recording' too), recordings in the
+    order they first appear, each one's windows in window order."""
+    mine: dict = {}
+    for w in decisions:
+        mine.setdefault(w["recording"], []).append(w)
+    return {name: verdict(name, sorted(ws, key=lambda w: w["window"]), classes)
+            for name, ws in mine.items()}
+
+
+def verdict_text(v: Verdict, *, named: bool = True) -> str:
+    """One line: majority class and its share of the decided windows, the other classes,
+    undecided windows, alarms and the first alarm's time (``named``: after the recording's
+    name)."""
+    if v.majority is None:
+        head = f"no decided window of {v.windows}"
+    else:
+        others = ", ".join(f"{c} {n}" for c, n in list(v.counts.items())[1:])
+        head = (f"{v.majority} in {v.counts[v.majority]} of {v.decided} decided windows "
+                f"({100 * v.share:.1f} %{'; ' + others if others else ''})")
+    alarm = (f"{v.alarms} alarm{'s' if v.alarms != 1 else ''}, first at {v.first_alarm_s:.3f} s"
+             if v.alarms else "no alarm")
+    name = f" {v.recording}" if named else ""
+    return f"verdict{name}: {head}, {v.undecided} undecided, {alarm}"
