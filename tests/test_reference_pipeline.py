@@ -1,0 +1,185 @@
+"""The float64 feature pipeline end to end against an independent numpy/scipy reference.
+
+host.features.extract (float64) and the firmware model (Target, fmt float64, ideal front end:
+exact micrometres and pulse times) are held, window by window and feature by feature, against
+tests/reference_pipeline.py -- written from the docs' definitions without dsp/, firmware_model/
+or host/ code: transfer-function SVF (scipy lfilter), covariance-form RLS instead of the
+product's UD form, its own regressors, coefficient recovery, keyphasor from the pulse times,
+numpy window statistics and order demodulation by exp(-j k phi).  A shared bug in regressor
+layout, window alignment, order amplitudes or feature order makes an O(1) difference.
+
+Bounds (first order, u = 2^-53; each group's error is measured relative to the scale its
+rounding is relative to, so that a feature near zero is not judged by its own size):
+
+* coefficients.  The two RLS forms run the same recursion with different roundings, (4d + 10)
+  u per sample each (docs/bit_accuracy.md's count for the UD form, the larger); an error
+  injected at a sample moves theta by kappa(P) times its size and is forgotten at the rate
+  1 - lam, so ||d theta|| / ||theta|| <= eps_theta = kappa u (2 (4d + 10) M + 2 c_svf), M =
+  1 / (1 - lam) the memory, kappa the largest 2-norm condition number of P over the record (the
+  reference's).  The SVF term: the product's state-space filter and the reference's transfer
+  functions each round (2n + 1) times per sample, amplified by the recursion's l1 gain G =
+  sum |h_k| of 1 / a(z): c_svf = 2 (2n + 1) G per regressor, a perturbation of the problem
+  (kappa times, no memory factor).  A coefficient c(theta) then moves by |dc| <= cond_c |c|
+  eps_theta, cond_c = ||grad c|| ||theta|| / |c| (w0: ||theta|| / (2 |t0|); xi: ||theta||
+  sqrt(1 / (4 t0^2) + 1 / t1^2); e: ||theta|| sqrt(1 / t0^2 + 1 / (t2^2 + t3^2)); DT theta_j:
+  ||theta|| / |t_j|; e, the probes' mean: the mean of their |e_i| cond_i).  A window mean and std move by at most the lane's largest error
+  (|std(a) - std(b)| <= std(a - b) <= sqrt(N / (N - 1)) max |a - b|), so the metric is
+  |d feature| / max_window(|c| cond_c) <= sqrt(N / (N - 1)) eps_theta + 10 N u.
+* probe lanes (mean, std of y1, y2): the same samples; Welford's mean (N + 1) / 2 * 3u max|y|
+  and std 4 N u (sigma + |mean|) (Chan, Golub & LeVeque 1983), numpy's <= N u: metric
+  |d| / max|y| <= 10 N u.
+* residual lanes (mean, std of eps) and crest: eps = y - psi^T theta(k-1) moves by
+  ||psi|| ||d theta|| + (d + 1) u (|y| + ||psi|| ||theta||): metric |d| / max(|y| + ||psi||
+  ||theta||) <= sqrt(N / (N - 1)) (eps_theta + (d + 1) u) + 10 N u = eps_res; the crest
+  max|eps - mu| / sigma moves by (2 + crest) max|d eps| / sigma: metric |d crest| sigma /
+  ((2 + crest) max scale) <= eps_res.
+* order amplitudes A_k = 2 |mean(y exp(-j k phi))|: the product's phase accumulates the
+  sample period for up to m samples since the pulse ((m + 8) u relative with the speed's
+  reciprocal and the extrapolation), k <= 3 multiplies it, 3X by angle addition adds 6 k u,
+  the running mean 4 N u (tests/test_orders.py): metric |dA| / max|y| <= 2 sqrt(2) (k (m + 8)
+  phi_max + 6 k + 4 N) u = eps_ord.
+* nonsync = sqrt(var - sum A^2 / 2): the power moves by 2 sigma d sigma + sum A dA, so metric
+  2 nonsync |d nonsync| / ((2 sigma + sum A) max|y|) <= max(10 N u, eps_ord) + 4 u.
+
+Measured (rotor kit, all six conditions, fan normal and looseness; printed with -s): see the
+REFPIPE lines and docs/bit_accuracy.md "End-to-end reference".
+"""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.signal
+
+import reference_pipeline as ref
+from firmware_model.target import Target, TargetConfig
+from host.features import SETTLE_S, default_config, extract
+from host.sim import CONDITIONS, simulate
+
+U = 2.0 ** -53
+WINDOWS = 3
+CASES = [("rotor-kit", c) for c in CONDITIONS] + [("fan", "normal"), ("fan", "looseness")]
+SEED = 1
+
+
+@pytest.fixture(scope="module", params=["ct", "dt"])
+def run(request):
+    """One model: the recordings, host and firmware features, the references."""
+    model = request.param
+    cfg = default_config(model)
+    settle = int(round(SETTLE_S * cfg.fs))
+    seconds = (settle + WINDOWS * cfg.window) / cfg.fs
+    recs = [simulate(rig, cond, seconds=seconds, seed=SEED) for rig, cond in CASES]
+    host = extract(recs, cfg)
+    trace = Target(TargetConfig(fmt="float64", frontend="ideal", settle_s=SETTLE_S)).run(
+        recs, fdi=cfg)
+    firmware = [np.array([w.features for w in trace.windows if w.stream == i])
+                for i in range(len(recs))]
+    refs = [ref.features(r, model, window=cfg.window, settle=settle, n_windows=WINDOWS,
+                         cutoff=cfg.svf_cutoff, omega_ref=cfg.omega_ref, lam=cfg.lam,
+                         p0=cfg.p0) for r in recs]
+    return dict(model=model, cfg=cfg, settle=settle, recs=recs, host=host, firmware=firmware,
+                refs=refs)
+
+
+def _svf_gain(cfg) -> float:
+    """l1 norm of the impulse response of 1 / a(z), a(z) the ZOH SVF's denominator."""
+    _, den = scipy.signal.butter(cfg.svf_order, 1.0, analog=True)
+    _, ad, _ = scipy.signal.cont2discrete(([1.0], den), cfg.svf_cutoff / cfg.fs, method="zoh")
+    impulse = np.zeros(2000)
+    impulse[0] = 1.0
+    return float(np.sum(np.abs(scipy.signal.lfilter([1.0], ad, impulse))))
+
+
+def _coefficient_scale(model: str, theta: np.ndarray, coef: np.ndarray) -> np.ndarray:
+    """(K, C) |c| cond_c: what a normwise relative error of theta moves each coefficient by
+    (CT e, the probes' mean: the mean of their |e_i| cond_i)."""
+    norm = np.linalg.norm(theta, axis=2)                          # (K, 2)
+    t = theta
+    if model == "dt":
+        return np.abs(coef) * (norm[:, :, None] / np.abs(t)).reshape(len(t), -1)
+    w0 = norm / (2.0 * np.abs(t[..., 0]))
+    xi = norm * np.sqrt(1.0 / (4.0 * t[..., 0] ** 2) + 1.0 / t[..., 1] ** 2)
+    b2 = t[..., 2] ** 2 + t[..., 3] ** 2
+    e_probe = np.sqrt(b2) / np.abs(t[..., 0])                      # each probe's e
+    e = 0.5 * np.sum(e_probe * norm * np.sqrt(1.0 / t[..., 0] ** 2 + 1.0 / b2), axis=1)
+    scale = np.abs(coef[:, :4]) * np.column_stack([w0[:, 0], w0[:, 1], xi[:, 0], xi[:, 1]])
+    return np.column_stack([scale, e])          # e: the mean of the probes' |e_i| cond_i
+
+
+def _metrics(got: np.ndarray, r: dict, rec, run_: dict) -> tuple[dict, dict]:
+    """Per group: the measured errors (W, features of the group) and their bounds."""
+    cfg, settle, model = run_["cfg"], run_["settle"], run_["model"]
+    n, x = cfg.window, r["x"]
+    c = r["coef"].shape[1]
+    d = r["theta"].shape[2]
+    diff = np.abs(got - x)
+    kappa = float(np.max(r["cond"]))
+    memory = 1.0 / (1.0 - cfg.lam)
+    c_svf = 2 * (2 * cfg.svf_order + 1) * _svf_gain(cfg) if model == "ct" else 0.0
+    eps_theta = kappa * U * (2 * (4 * d + 10) * memory + 2 * c_svf)
+    stretch = math.sqrt(n / (n - 1))
+    eps_res = stretch * (eps_theta + (d + 1) * U) + 10 * n * U
+    y = np.column_stack([rec.y1, rec.y2])
+    rows = [slice(settle + w * n, settle + (w + 1) * n) for w in range(WINDOWS)]
+    ymax = np.array([np.abs(y[s]).max(axis=0) for s in rows])              # (W, 2)
+    coef_scale = np.array([_coefficient_scale(model, r["theta"][s], r["coef"][s]).max(axis=0)
+                           for s in rows])                                 # (W, C)
+    res_scale = np.array([r["scale"][s].max(axis=0) for s in rows])         # (W, 2)
+    kp = r["kp"]
+    gaps = np.diff(np.flatnonzero(np.diff(kp["phi"]) < 0))                # samples per turn
+    m_max = int(gaps.max()) + 1
+    phi_max = float(np.abs(kp["phi"][settle:]).max())
+    eps_ord = 2 * math.sqrt(2) * (3 * (m_max + 8) * phi_max + 18 + 4 * n) * U
+    two = 2 * c                                   # first index after the coefficients' pairs
+    amps = x[:, two + 8:two + 16]
+    sigma = x[:, [two + 1, two + 3]]
+    amp_sum = np.column_stack([amps[:, i::2].sum(axis=1) for i in (0, 1)])
+    ns, crest = x[:, two + 16:two + 18], x[:, two + 18:two + 20]
+    eps_sd = x[:, [two + 5, two + 7]]
+    err = {
+        "coefficients": diff[:, :two] / np.repeat(coef_scale, 2, axis=1),
+        "probe mean/std": diff[:, two:two + 4] / np.repeat(ymax, 2, axis=1),
+        "residual mean/std": diff[:, two + 4:two + 8] / np.repeat(res_scale, 2, axis=1),
+        "order amplitudes": diff[:, two + 8:two + 16] / np.tile(ymax, 4),
+        "nonsync": diff[:, two + 16:two + 18] * 2 * ns / ((2 * sigma + amp_sum) * ymax),
+        "crest": diff[:, two + 18:two + 20] * eps_sd / ((2 + crest) * res_scale),
+    }
+    bound = {"coefficients": stretch * eps_theta + 10 * n * U, "probe mean/std": 10 * n * U,
+             "residual mean/std": eps_res, "order amplitudes": eps_ord,
+             "nonsync": max(10 * n * U, eps_ord) + 4 * U, "crest": eps_res}
+    return err, bound
+
+
+def test_feature_names_follow_the_documented_order(run):
+    """docs/tables.md: mean/std per lane (coefficients, y1, y2, eps1, eps2), ½X..3X per probe,
+    nonsync, crest."""
+    assert run["host"].x.shape[1] == len(ref.feature_names(run["model"]))
+    assert run["host"].names == ref.feature_names(run["model"])
+
+
+def test_host_and_firmware_match_the_reference(run):
+    """Every feature of every window of every case within its derived bound, for the host
+    pipeline and the float64 firmware model alike."""
+    worst: dict = {}
+    bounds: dict = {}
+    failures = []
+    for i, (case, rec, r) in enumerate(zip(CASES, run["recs"], run["refs"])):
+        assert r["kp"]["valid"][run["settle"]:].all(), f"{case}: keyphasor not valid"
+        sources = {"host": run["host"].x[run["host"].recording == i], "firmware":
+                   run["firmware"][i]}
+        for src, got in sources.items():
+            assert got.shape == r["x"].shape, (case, src, got.shape)
+            err, bound = _metrics(got, r, rec, run)
+            for g, e in err.items():
+                worst[src, g] = max(worst.get((src, g), 0.0), float(np.max(e)))
+                bounds[g] = max(bounds.get(g, 0.0), bound[g])
+                if not np.all(e <= bound[g]):
+                    j = np.unravel_index(np.argmax(e), e.shape)
+                    failures.append(f"{src} {case} {g}: window {j[0]} feature {j[1]} "
+                                    f"error {e[j]:.3g} > bound {bound[g]:.3g}")
+    for (src, g), v in sorted(worst.items()):
+        print(f"REFPIPE {run['model']} {src:8s} {g:18s} max {v:.3g}  (largest bound "
+              f"{bounds[g]:.3g})")
+    assert not failures, "\n".join(failures[:10])
+    assert bounds["coefficients"] < 1e-3, bounds      # the bound can still see a real fault
