@@ -2,7 +2,9 @@
 
 Same inputs (quantized to the target's words by ``ar.encode``, as the firmware would see them),
 batches of independent streams (one interface call per op for the whole batch).  Each test
-prints ``BITACC <kernel> <format> max=... rms=... bound=...``; docs/bit_accuracy.md records them.
+prints ``BITACC <kernel> <format> max=... rms=... bound=... regression=...`` and asserts both
+bounds (the derived one, and 10x the error measured on the same case: MEASURED below);
+docs/bit_accuracy.md records them.
 
 Units of one operation (``U``):
   ieee32  round to nearest: memory/coefficient/op u = 2**-24 relative.
@@ -61,11 +63,63 @@ def _fixed_formats():
 FORMATS = sorted(FLOAT_UNITS) + _fixed_formats()
 
 
-def _report(kernel, fmt, err, bound):
+# Regression bounds, beside the derived ones.  The derived bounds hold by numerical analysis but
+# sit 7-17000x above what these cases measure, so a small regression passes them; each case is
+# also held to REGRESSION x its measured max error (the max over the streams, states and steps of
+# that exact case; `pytest -s`, BITACC lines).  All measured 2026-12-17.  Where 10x the
+# measurement exceeds the derived bound (ct_recover xi, ieee32) the derived bound is the binding
+# one.  When a kernel's arithmetic changes on purpose: re-measure, update this table and
+# docs/bit_accuracy.md.
+REGRESSION = 10
+MEASURED = {
+    ("svf[2000Hz,200Hz]", "c3x"): 3.787e-07,
+    ("svf[2000Hz,200Hz]", "ieee32"): 3.047e-07,
+    ("svf[2000Hz,200Hz]", "q8.24"): 6.389e-07,
+    ("svf[200Hz,30Hz]", "c3x"): 2.791e-07,
+    ("svf[200Hz,30Hz]", "ieee32"): 2.259e-07,
+    ("svf[200Hz,30Hz]", "q8.24"): 5.092e-07,
+    ("rls[conventional, lam=1]", "c3x"): 4.656e-07,
+    ("rls[conventional, lam=1]", "ieee32"): 4.656e-07,
+    ("rls[conventional, lam=1]", "q8.24"): 3.149e-07,
+    ("rls[conventional, lam=0.99]", "c3x"): 3.749e-07,
+    ("rls[conventional, lam=0.99]", "ieee32"): 3.141e-07,
+    ("rls[conventional, lam=0.99]", "q8.24"): 1.914e-07,
+    ("rls[ud, lam=1]", "c3x"): 4.540e-07,
+    ("rls[ud, lam=1]", "ieee32"): 4.656e-07,
+    ("rls[ud, lam=1]", "q8.24"): 3.130e-07,
+    ("rls[ud, lam=0.99]", "c3x"): 3.141e-07,
+    ("rls[ud, lam=0.99]", "ieee32"): 3.939e-07,
+    ("rls[ud, lam=0.99]", "q8.24"): 1.895e-07,
+    ("window_mean", "c3x"): 1.071e-06,
+    ("window_mean", "ieee32"): 1.071e-06,
+    ("window_mean", "q8.24"): 3.109e-07,
+    ("window_std(rel)", "c3x"): 4.246e-07,
+    ("window_std(rel)", "ieee32"): 3.112e-07,
+    ("window_std(rel)", "q8.24"): 2.196e-07,
+    ("ct_chain_theta[probe1]", "c3x"): 8.659e-07,
+    ("ct_chain_theta[probe1]", "ieee32"): 2.073e-07,
+    ("ct_chain_theta[probe1]", "q8.24"): 4.535e-06,
+    ("ct_chain_theta[probe2]", "c3x"): 7.986e-07,
+    ("ct_chain_theta[probe2]", "ieee32"): 4.924e-07,
+    ("ct_chain_theta[probe2]", "q8.24"): 6.589e-06,
+    **{(f"ct_recover[probe{p}].{name}", fmt): v for p in (1, 2) for (name, fmt), v in {
+        ("omega0", "c3x"): 1.703e-08, ("xi", "c3x"): 1.155e-07, ("e", "c3x"): 2.980e-07,
+        ("omega0", "ieee32"): 1.703e-08, ("xi", "ieee32"): 1.155e-07, ("e", "ieee32"): 5.960e-08,
+        ("omega0", "q8.24"): 6.812e-08, ("xi", "q8.24"): 2.027e-06, ("e", "q8.24"): 3.338e-06,
+    }.items()},                                         # the two probes measure the same
+}
+
+
+def _check(kernel, fmt, err, bound):
+    """Print the BITACC line, assert the derived bound and the regression bound."""
     err = np.asarray(err, dtype=np.float64)
     mx, rms = float(np.max(np.abs(err))), float(np.sqrt(np.mean(err ** 2)))
-    print(f"\nBITACC {kernel} {fmt} max={mx:.3e} rms={rms:.3e} bound={bound:.3e}")
-    return mx
+    regression = REGRESSION * MEASURED[(kernel, fmt)]
+    print(f"\nBITACC {kernel} {fmt} max={mx:.3e} rms={rms:.3e} bound={bound:.3e} "
+          f"regression={regression:.3e}")
+    assert mx <= bound, f"{kernel} {fmt}: error {mx:.3e} above the derived bound {bound:.3e}"
+    assert mx <= regression, (f"{kernel} {fmt}: error {mx:.3e} above the regression bound "
+                              f"{regression:.3e} ({REGRESSION}x the measured)")
 
 
 def _frac_bits(fmt):
@@ -100,8 +154,7 @@ def test_svf_format_vs_float64_within_running_error_bound(fmt, fs, cutoff_hz):
     want = svf.svf_run(x, svf.svf_coeffs(design, ar=ref_ar), ar=ref_ar)
     got = svf.svf_run(x, svf.svf_coeffs(design, ar=ar), ar=ar)
     bound = _svf_bound(fmt, design, x, want)
-    mx = _report(f"svf[{fs:g}Hz,{cutoff_hz:g}Hz]", fmt, got - want, bound)
-    assert mx <= bound
+    _check(f"svf[{fs:g}Hz,{cutoff_hz:g}Hz]", fmt, got - want, bound)
     assert not ar.events
 
 
@@ -155,8 +208,7 @@ def test_rls_format_vs_float64_within_perturbation_bound(fmt, lam, form):
     u, u_th = _rls_units(fmt, psi, lam, p0, want[-1])
     c_rls = 4 * d + (8 if form == "conventional" else 10)
     bound = _kappa(psi, lam, p0) * c_rls * u + _memory(len(y), lam) * u_th
-    mx = _report(f"rls[{form}, lam={lam:g}]", fmt, rel, bound)
-    assert mx <= bound
+    _check(f"rls[{form}, lam={lam:g}]", fmt, rel, bound)
     assert not np.any(state.diverged)
 
 
@@ -173,9 +225,8 @@ def test_window_stats_format_vs_float64_within_welford_bound(fmt):
     u = _unit(fmt)
     bound_m = (n + 1) / 2 * 3 * u * np.max(np.abs(x))
     bound_s = 4 * n * u * (1 + np.max(np.abs(mr) / sr))
-    mx_m = _report("window_mean", fmt, m - mr, bound_m)
-    mx_s = _report("window_std(rel)", fmt, s / sr - 1, bound_s)
-    assert mx_m <= bound_m and mx_s <= bound_s
+    _check("window_mean", fmt, m - mr, bound_m)
+    _check("window_std(rel)", fmt, s / sr - 1, bound_s)
 
 
 def _runup_snippet():
@@ -197,8 +248,7 @@ def test_ct_chain_format_vs_float64_theta_within_bound(fmt):
         u, u_th = _rls_units(fmt, psi[..., None], cfg.lam, cfg.p0, want[-1, probe][:, None])
         bound = (_kappa(psi[..., None], cfg.lam, cfg.p0) * ((4 * 4 + 8) * u + eps_svf)
                  + _memory(len(rec["y1"]), cfg.lam) * u_th)
-        mx = _report(f"ct_chain_theta[probe{probe + 1}]", fmt, rel, bound)
-        assert mx <= bound
+        _check(f"ct_chain_theta[probe{probe + 1}]", fmt, rel, bound)
     print(f"ops per sample ({fmt}): {sum(ar.counts.values()) / len(rec['y1']):.0f}")
 
 
@@ -277,5 +327,4 @@ def test_ct_recover_format_vs_float64_within_elementary_bounds(fmt, probe):
     u = _unit(fmt) if fmt in FLOAT_UNITS else _unit(fmt) / min(abs(theta[1]), 1 / 4.1)
     for name, want, units in (("omega0", W0 / unit, 9), ("xi", XI, 13), ("e", E, 30)):
         rel = ar.decode(got[name]) / want - 1
-        _report(f"ct_recover[probe{probe}].{name}", fmt, rel, units * u)
-        assert abs(rel) <= units * u
+        _check(f"ct_recover[probe{probe}].{name}", fmt, rel, units * u)
