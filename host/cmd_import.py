@@ -7,13 +7,20 @@ acquisition rate, keyphasor pulses found on the tachometer waveform, condition l
   mafaulda  MaFaulDa CSV, 50 kHz, tachometer in column 1 (accelerometers integrated twice)
   cwru      CWRU .mat, drive-end accelerometer, keyphasor synthesised from the RPM (--rpm)
   csv       generic probe CSV: --fs-in HZ --map y1=COL,y2=COL[,tach=COL] [--scale-to-um X]
+            (columns counted from 1, as the metadata and error messages name them)
+
+The label is checked (host.conditions): a known condition as written, or a class of your own
+given with --new-condition NAME; a near-miss such as 'imbalanse' or 'Normal' is a usage error
+naming the known condition meant.
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
+from host.conditions import check_condition
 from host.errors import RecordingError
 from host.importers import import_cwru, import_generic_csv, import_mafaulda
 from host.recording import write_recording
@@ -27,11 +34,14 @@ def add_parser(sub) -> None:
     p.add_argument("layout", choices=("mafaulda", "cwru", "csv"))
     p.add_argument("file", type=Path)
     p.add_argument("--out", required=True, type=Path, metavar="REC.csv")
-    p.add_argument("--condition", help="condition label written into the metadata")
+    label = p.add_mutually_exclusive_group()
+    label.add_argument("--condition", help="known condition written into the metadata")
+    label.add_argument("--new-condition", metavar="NAME",
+                       help="a condition of your own (not a known one) written instead")
     p.add_argument("--rate", type=float, default=200.0, help="output sample rate, Hz (200)")
     p.add_argument("--fs-in", type=float, help="source sample rate, Hz (csv; mafaulda 50000)")
     p.add_argument("--rpm", type=float, help="shaft speed for cwru when the file has none")
-    p.add_argument("--map", help="csv columns, 0-based: y1=0,y2=1[,tach=2]")
+    p.add_argument("--map", help="csv columns, counted from 1: y1=1,y2=2[,tach=3]")
     p.add_argument("--scale-to-um", type=float, default=1.0, help="csv unit -> micrometres")
     p.add_argument("--delimiter", default=",", help="csv delimiter (,)")
     p.add_argument("--skip-rows", type=int, default=0, help="csv header rows to skip")
@@ -39,6 +49,14 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
+    """Import and write; 2 on a bad --condition, 1 on a bad file."""
+    label = args.new_condition or args.condition
+    if label is not None:
+        try:
+            check_condition(label, new=[args.new_condition] if args.new_condition else [])
+        except ValueError as exc:
+            print(f"rotorfdi import: error: {exc}", file=sys.stderr)
+            return 2
     if args.layout == "mafaulda":
         extra = {"fs_in": args.fs_in} if args.fs_in else {}
         rec = import_mafaulda(args.file, fs=args.rate, **extra)
@@ -50,20 +68,22 @@ def run(args) -> int:
         rec = import_generic_csv(args.file, fs_in=args.fs_in,
                                  mapping=_mapping(args.file, args.map), fs=args.rate, scale_to_um=args.scale_to_um,
                                  delimiter=args.delimiter, skip_rows=args.skip_rows)
-    if args.condition:
-        rec.metadata["condition"] = args.condition
+    if label is not None:
+        rec.metadata["condition"] = label
     write_recording(rec, args.out)
     print(f"{args.out}: {rec.n} samples at {rec.fs:g} Hz, {len(rec.keyphasor)} keyphasor pulses")
     return 0
 
 
 def _mapping(path: Path, text: str) -> dict:
+    """--map text -> {name: column}, columns counted from 1."""
     out = {}
     for item in text.split(","):
         key, _, col = item.partition("=")
-        if key.strip() not in ("y1", "y2", "tach") or not col.strip().isdigit():
-            raise RecordingError(path, f"bad --map item {item!r}: expected y1=COL, y2=COL, "
-                                       "tach=COL", field="--map")
+        if key.strip() not in ("y1", "y2", "tach") or not col.strip().isdigit() \
+                or int(col) < 1:
+            raise RecordingError(path, f"bad --map item '{item}': expected y1=COL, y2=COL, "
+                                       "tach=COL with columns counted from 1", field="--map")
         out[key.strip()] = int(col)
     return out
 

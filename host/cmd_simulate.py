@@ -15,6 +15,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from .conditions import not_one_of
 from .recording import write_recording
 from .sim import CONDITIONS, RIGS, SpeedProfile, get_rig, simulate, simulate_protocol
 from .sim.protocol import PROFILES
@@ -27,7 +28,8 @@ def add_parser(sub) -> None:
     p = sub.add_parser("simulate", help="simulate rig recordings (CSV)", description=__doc__)
     p.add_argument("--rig", required=True, choices=sorted(RIGS))
     what = p.add_mutually_exclusive_group(required=True)
-    what.add_argument("--condition", choices=CONDITIONS, help="one condition, one file")
+    what.add_argument("--condition", metavar="NAME",
+                      help=f"one condition, one file ({', '.join(CONDITIONS)})")
     what.add_argument("--all-conditions", action="store_true",
                       help="every condition of the rig and restarts 0..N, into DIR")
     p.add_argument("--restarts", type=int, default=5, metavar="N",
@@ -60,8 +62,8 @@ def run(args) -> int:
                                   progress=bar)
     else:
         if args.condition not in rig.conditions:
-            return _usage(f"rig {rig.name} has no condition {args.condition!r} "
-                          f"(choose from {', '.join(rig.conditions)})")
+            return _usage("--condition " + not_one_of(args.condition, rig.conditions,
+                                                      f"a condition of rig {rig.name}"))
         rec = simulate(rig, args.condition, seconds=args.seconds, seed=args.seed,
                        restart=args.restart, severity=args.severity, fs=args.rate,
                        profile=SpeedProfile(kind=args.profile))

@@ -4,6 +4,7 @@
 * CWRU .mat (``scipy.io.loadmat``): ``X###_DE_time`` accelerometer in g, ``X###RPM`` scalar;
 * a generic CSV with a column mapping (probe displacements, optional tachometer).
 
+Columns are counted from 1 everywhere (arguments, metadata, messages), as a spreadsheet does.
 Each importer anti-alias filters and resamples to the acquisition rate (polyphase FIR,
 :func:`decimate`), finds keyphasor pulse times on the tachometer waveform at the source rate
 (:func:`detect_pulses`, the pulse train itself is never resampled), and returns a
@@ -25,24 +26,37 @@ from scipy import io, signal
 from .errors import RecordingError
 from .recording import Recording
 
-__all__ = ["decimate", "detect_pulses", "accel_to_displacement", "read_numeric_csv",
-           "import_mafaulda", "import_cwru", "import_generic_csv"]
+__all__ = ["decimate", "resample_recording", "detect_pulses", "accel_to_displacement",
+           "read_numeric_csv", "import_mafaulda", "import_cwru", "import_generic_csv"]
 
 G_M_S2 = 9.80665
 
 
 def decimate(x: np.ndarray, fs_in: float, fs_out: float) -> np.ndarray:
-    """Resample axis 0 from fs_in to fs_out with a zero-phase Kaiser FIR anti-alias filter.
+    """Resample axis 0 from fs_in to fs_out (down or up) with a zero-phase Kaiser FIR filter.
 
-    Pass band 0.4 fs_out, >= 60 dB attenuation from 0.5 fs_out; rational ratio up/down.
+    With f = min(fs_in, fs_out): pass band 0.4 f, >= 60 dB attenuation from 0.5 f (anti-alias
+    going down, anti-image going up); rational ratio up/down; output sample k at k / fs_out.
     """
     ratio = Fraction(fs_out / fs_in).limit_denominator(100_000)
     up, down = ratio.numerator, ratio.denominator
-    fs_up = fs_in * up
-    numtaps, beta = signal.kaiserord(60.0, 0.1 * fs_out / (0.5 * fs_up))
+    fs_up, f = fs_in * up, min(fs_in, fs_out)
+    numtaps, beta = signal.kaiserord(60.0, 0.1 * f / (0.5 * fs_up))
     numtaps += 1 - numtaps % 2
-    taps = signal.firwin(numtaps, 0.45 * fs_out, window=("kaiser", beta), fs=fs_up)
+    taps = signal.firwin(numtaps, 0.45 * f, window=("kaiser", beta), fs=fs_up)
     return signal.resample_poly(x, up, down, axis=0, window=taps)
+
+
+def resample_recording(rec: Recording, fs: float) -> Recording:
+    """``rec`` at ``fs`` Hz: probes through :func:`decimate`, keyphasor pulse times kept as
+    they are (those outside the new samples' intervals dropped), metadata ``resampled_from_hz``
+    added."""
+    y = decimate(np.c_[rec.y1, rec.y2], rec.fs, fs)
+    kp = rec.keyphasor
+    inside = (kp > rec.t0 - 1.0 / fs) & (kp <= rec.t0 + (y.shape[0] - 1) / fs)
+    meta = {**rec.metadata, "resampled_from_hz": f"{rec.fs:g}"}
+    return Recording(t0=rec.t0, fs=fs, y1=y[:, 0], y2=y[:, 1], keyphasor=kp[inside],
+                     metadata=meta)
 
 
 def detect_pulses(tach: np.ndarray, fs: float, *, hysteresis: float = 0.1,
@@ -144,26 +158,29 @@ def _recording(disp_m: np.ndarray, fs: float, pulses: np.ndarray, meta: dict) ->
 
 
 def import_mafaulda(path: str | Path, *, fs: float = 200.0, fs_in: float = 50_000.0,
-                    channels: tuple[int, int] = (2, 3), volts_per_g: float = 0.1,
+                    channels: tuple[int, int] = (3, 4), volts_per_g: float = 0.1,
                     f_hp: float = 5.0) -> Recording:
     """MaFaulDa CSV: tach in column 1, accelerometers (V, ``volts_per_g``) as y1, y2.
 
-    Default channels are the underhang radial and tangential accelerometers (0-based 2, 3).
+    Default channels are the underhang radial and tangential accelerometers (columns 3, 4).
+    The condition comes from a known folder name; none is written for another folder.
     """
     path = Path(path)
     data = read_numeric_csv(path, columns=8)
     pulses = detect_pulses(data[:, 0], fs_in)
-    acc = data[:, list(channels)] / volts_per_g * G_M_S2
+    acc = data[:, [c - 1 for c in channels]] / volts_per_g * G_M_S2
     acc_ds = decimate(acc, fs_in, fs)
     disp = accel_to_displacement(acc_ds, fs, f_hp)
     meta = {"source": f"MaFaulDa {path.name}", "condition": _mafaulda_label(path),
-            "channels": f"y1, y2 = columns {channels[0] + 1}, {channels[1] + 1}: casing "
+            "channels": f"y1, y2 = columns {channels[0]}, {channels[1]}: casing "
                         "acceleration integrated to displacement (not shaft motion)",
             "nominal_speed_hz": path.stem, "highpass_hz": f"{f_hp:g}"}
+    if meta["condition"] is None:
+        del meta["condition"]
     return _recording(disp, fs, pulses, meta)
 
 
-def _mafaulda_label(path: Path) -> str:
+def _mafaulda_label(path: Path) -> str | None:
     names = [p.name for p in path.parents]
     for folder, label in (("normal", "normal"), ("imbalance", "imbalance"),
                           ("horizontal-misalignment", "misalignment"),
@@ -171,7 +188,7 @@ def _mafaulda_label(path: Path) -> str:
                           ("underhang", "faulty-bearing"), ("overhang", "faulty-bearing")):
         if folder in names:
             return label
-    return "unknown"
+    return None
 
 
 def import_cwru(path: str | Path, *, fs: float = 200.0, fs_in: float = 12_000.0,
@@ -213,19 +230,21 @@ def _mat_key(mat: dict, pattern: str, path: Path) -> str:
 def import_generic_csv(path: str | Path, *, fs_in: float, mapping: dict, fs: float = 200.0,
                        scale_to_um: float = 1.0, delimiter: str = ",",
                        skip_rows: int = 0) -> Recording:
-    """Generic probe CSV: ``mapping`` gives 0-based columns for ``y1``, ``y2`` and optional
-    ``tach``; ``scale_to_um`` converts the file's units to micrometres."""
+    """Generic probe CSV: ``mapping`` gives the columns (counted from 1) of ``y1``, ``y2`` and
+    optional ``tach``; ``scale_to_um`` converts the file's units to micrometres."""
     path = Path(path)
     for key in ("y1", "y2"):
         if key not in mapping:
             raise RecordingError(path, "column mapping needs y1 and y2", field=key)
+    if min(mapping.values()) < 1:
+        raise RecordingError(path, "columns are counted from 1", field="mapping")
     data = read_numeric_csv(path, delimiter=delimiter, skip_rows=skip_rows,
-                            columns=max(mapping.values()) + 1)
-    pulses = detect_pulses(data[:, mapping["tach"]], fs_in) if "tach" in mapping \
-        else np.zeros(0)
-    disp = data[:, [mapping["y1"], mapping["y2"]]] * scale_to_um * 1e-6
+                            columns=max(mapping.values()))
+    col = {k: data[:, v - 1] for k, v in mapping.items()}
+    pulses = detect_pulses(col["tach"], fs_in) if "tach" in col else np.zeros(0)
+    disp = np.c_[col["y1"], col["y2"]] * scale_to_um * 1e-6
     meta = {"source": f"generic CSV {path.name}",
-            "channels": ", ".join(f"{k}=column {v + 1}" for k, v in mapping.items()),
+            "channels": ", ".join(f"{k}=column {v}" for k, v in mapping.items()),
             "source_rate_hz": f"{fs_in:g}"}
     if not math.isclose(fs_in, fs):
         disp = decimate(disp, fs_in, fs)

@@ -88,7 +88,7 @@ def test_generic_csv_with_mapping_and_bad_line(tmp_path):
     table = np.column_stack([t, x_mm, -x_mm, tach_wave(t, 0.002, 0.04, rise=1e-3)])
     path = tmp_path / "probe.csv"
     np.savetxt(path, table, delimiter=",", header="time,x,y,tach", comments="", fmt="%.9g")
-    rec = import_generic_csv(path, fs_in=fs, mapping={"y1": 1, "y2": 2, "tach": 3},
+    rec = import_generic_csv(path, fs_in=fs, mapping={"y1": 2, "y2": 3, "tach": 4},
                              scale_to_um=1000.0, skip_rows=1)
     assert abs(tone_amplitude(rec.y1[40:360], 200.0, 25) / 50.0 - 1) < 0.01
     np.testing.assert_allclose(np.diff(rec.keyphasor), 0.04, atol=1e-6)
@@ -96,5 +96,5 @@ def test_generic_csv_with_mapping_and_bad_line(tmp_path):
     lines[7] = "0.006,abc,1,0"
     path.write_text("\n".join(lines))
     with pytest.raises(RecordingError, match="not a number") as err:
-        import_generic_csv(path, fs_in=fs, mapping={"y1": 1, "y2": 2}, skip_rows=1)
+        import_generic_csv(path, fs_in=fs, mapping={"y1": 2, "y2": 3}, skip_rows=1)
     assert err.value.line == 8
