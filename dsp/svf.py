@@ -31,8 +31,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
-import scipy.signal
 
 __all__ = [
     "SvfDesign", "SvfCoeffs", "svf_design", "svf_coeffs", "svf_init", "svf_step", "svf_run",
@@ -127,6 +125,7 @@ def svf_design(*, order: int = 4, cutoff: float = DEFAULT_CUTOFF, fs: float = 20
         raise ValueError(f"fs must be finite and > 0 Hz, got {fs!r}")
     if method not in _METHODS:
         raise ValueError(f"method must be one of {_METHODS}, got {method!r}")
+    import scipy.signal        # here, not at import: loading scipy slows every command's start
     n = int(order)
     _, den = scipy.signal.butter(n, 1.0, analog=True)     # highest power first, monic
     f = np.asarray(den[::-1], dtype=np.float64)            # f0 .. fn
@@ -149,6 +148,7 @@ def svf_design(*, order: int = 4, cutoff: float = DEFAULT_CUTOFF, fs: float = 20
 
 def _zoh(a_c: np.ndarray, b_c: np.ndarray, h: float):
     """Exact ZOH: expm([[A, B], [0, 0]] h) = [[Ad, Bd], [0, I]]."""
+    import scipy.linalg
     n = a_c.shape[0]
     m = np.zeros((n + 1, n + 1))
     m[:n, :n], m[:n, n] = a_c * h, b_c * h
@@ -233,6 +233,7 @@ def svf_reference(x, design: SvfDesign) -> np.ndarray:
 
     Returns the outputs (K, order) in the kernel's normalised units.
     """
+    import scipy.signal
     x = np.asarray(x, dtype=np.float64)
     n = design.order
     c = np.eye(n) if design.c_d is None else design.c_d

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from firmware_model import ENGINES
 from firmware_model.accounting import KernelStats, Ledger
 from firmware_model.compiled_isr import CompiledIsr, compiled_formats
 from firmware_model.adc import AdcConfig, adc_codes
@@ -35,7 +36,6 @@ __all__ = ["TargetConfig", "IsrStats", "RunTrace", "Target", "FirmwareNotLoaded"
            "ENGINES", "BLOCK_SAMPLES"]
 
 FRONTENDS = ("hardware", "ideal")
-ENGINES = ("auto", "codegen", "interp", "counting")
 BLOCK_SAMPLES = 60_000
 """Periods per compiled block (5 min at 200 Hz; ~60 word arrays of that length per stream)."""
 

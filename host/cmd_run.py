@@ -46,16 +46,15 @@ import threading
 from dataclasses import replace
 from pathlib import Path
 
-from tqdm import tqdm
-
 import numpy as np
 
+from firmware_model import ENGINES
 from firmware_model.lower_bound import table_bounds
 from firmware_model.memmap import POLICIES
-from firmware_model.target import ENGINES, Target, TargetConfig
 from firmware_model.undecided import UNDECIDED
 
 from .errors import RecordingError
+from .progress import progress
 from .recording import read_recording
 
 __all__ = ["add_parser", "run", "summary", "EVENTS"]
@@ -116,6 +115,7 @@ def run(args) -> int:
         print("rotorfdi run: error: --wait-states must be 0..7, --rate > 0, --settle >= 0",
               file=sys.stderr)
         return 2
+    from firmware_model.target import Target, TargetConfig    # numba: only when a run runs
     config = TargetConfig(clock=args.clock, wait_states=args.wait_states, rate=args.rate,
                           fmt=args.fmt, placement=args.placement, settle_s=args.settle,
                           engine=args.engine)
@@ -163,15 +163,15 @@ def _on_sigterm(signum, frame):
     raise _Stopped()
 
 
-def _replay(target: Target, recs, names, args, windows):
+def _replay(target, recs, names, args, windows):
     """The trace, or the exit code (130 SIGINT, 143 SIGTERM) of an interrupted run."""
     steps = sum({len(r.y1) for r in recs})
     log = _Log(args.out, windows) if args.out else None
     main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if main else None
     try:
-        with tqdm(total=steps, desc=f"run {target.config.fmt or 'tables format'}",
-                  unit="sample", file=sys.stderr, disable=None) as bar:
+        with progress(total=steps, desc=f"run {target.config.fmt or 'tables format'}",
+                      unit="sample") as bar:
             got = _Progress(bar, log)
             try:
                 trace = target.run(recs, names=names, progress=got.step, on_record=got.record)
