@@ -3,9 +3,11 @@
 import numpy as np
 import pytest
 
+from dsp.arith import make_arith
 from dsp.orders import AMPLITUDE_NAMES
 from dsp.signal_stats import SIGNAL_NAMES
-from host.features import default_config, extract, feature_names, keyphasor_inputs
+from firmware_model.tables import n_window_lanes
+from host.features import coefficients, default_config, extract, feature_names, keyphasor_inputs
 from host.sim import simulate
 
 CFG = default_config("ct", window=64)
@@ -57,22 +59,42 @@ def test_features_keyphasor_inputs_one_pulse_per_revolution(recs):
     assert np.all((delta >= 0) & (delta < 1 / 200.0))
 
 
-def test_features_c3x_pipeline_tracks_float64(recs):
-    """The whole chain in C3x arithmetic against float64, per window feature.
+# c3x - float64 per window-mean column, max over the windows of both recordings, relative to the
+# column's float64 scale: measured 2026-12-17 (the line test_features_c3x_pipeline_tracks_float64
+# prints with -s); the regression bound is 10x each.
+C3X_MEASURED = {
+    "mean(omega01)": 2.466e-07, "mean(omega02)": 3.029e-07, "mean(xi1)": 3.200e-06,
+    "mean(xi2)": 9.095e-07, "mean(e)": 1.792e-06, "mean(y1)": 2.994e-05, "mean(y2)": 1.491e-05,
+    "mean(eps1)": 2.084e-04, "mean(eps2)": 1.084e-04, "amp(y1,0.5X)": 2.630e-05,
+    "amp(y1,1X)": 1.913e-07, "amp(y1,2X)": 1.570e-05, "amp(y1,3X)": 2.159e-05,
+    "nonsync(y1)": 1.235e-04, "crest(eps1)": 1.652e-05,
+}
 
-    The RLS with lam = 0.995 has a memory of ~200 samples; each sample's update truncates to
+
+def test_features_c3x_pipeline_tracks_float64(recs):
+    """The whole chain in C3x arithmetic against float64, per window feature (every second
+    column: the means, and every second window-end feature).
+
+    The RLS with lam = 0.995 has a memory of ~200 samples; each sample's update rounds to
     24-bit mantissas (2**-23 = 1.2e-7 relative), and those errors random-walk through the
-    covariance: measured here up to 2e-3 relative (xi2, the least excited coefficient).  The bound 1e-2 relative on
-    the window means (of a feature scale) is a sanity bound, not a precision claim: it fails if
-    any stage is wired differently in the two formats (a wrong schedule gives O(1) errors).
+    covariance.  Two bounds: 1e-2 relative to the column's scale is a sanity bound, not a
+    precision claim (a stage wired differently in the two formats gives O(1) errors); the
+    regression bound is 10x the error measured per column (C3X_MEASURED, up to 2.1e-4 on
+    mean(eps1): the residual, a small difference of large terms, against its own small scale).
     """
     f64 = extract(recs, CFG, **SETTLE)
     c3x = extract(recs, CFG, fmt="c3x", **SETTLE)
     means = slice(0, None, 2)
     scale = np.abs(f64.x[:, means]).max(axis=0)
-    rel = np.abs(c3x.x[:, means] - f64.x[:, means]) / scale
-    print("c3x vs float64 window means, max rel per coefficient:", rel.max(axis=0))
+    rel = (np.abs(c3x.x[:, means] - f64.x[:, means]) / scale).max(axis=0)
+    names = f64.names[means]
+    print("c3x vs float64 window means, max rel per column:",
+          ", ".join(f"{n} {r:.3e}" for n, r in zip(names, rel)))
     assert rel.max() < 1e-2
+    assert list(names) == list(C3X_MEASURED)
+    over = {n: f"{r:.3e} > {10 * C3X_MEASURED[n]:.3e}" for n, r in zip(names, rel)
+            if r > 10 * C3X_MEASURED[n]}
+    assert not over, f"above the regression bound (10x measured): {over}"
 
 
 def test_features_wrong_rate_is_named(recs):
@@ -81,11 +103,35 @@ def test_features_wrong_rate_is_named(recs):
 
 
 def test_features_sliding_windows_include_the_consecutive_ones(recs):
-    """hop = N/4 gives every window start k*hop; those at multiples of N are the tumbling ones,
-    and each sliding window equals numpy's mean/std over its samples (float64 Welford, 1e-12)."""
+    """hop = N/4 gives every window start k*hop; those at multiples of N are the tumbling ones
+    (the same stream through the same operations: bit-identical), and each sliding window's
+    mean/std equal numpy's over its samples of the per-sample lanes the pipeline windows
+    (host.features.coefficients, float64).
+
+    Tolerance: float64 Welford (u = 2**-53), the forms of tests/test_kernel_accuracy.py's window
+    bound: mean within (N + 1)/2 * 3u max|x|, std within 4 N u (1 + |mean|/std) relative; plus
+    numpy's pairwise sums, (log2 N + 1) u max|x| for the mean and (log2 N + 3) u relative for
+    the std.  Measured 2026-12-17: at most 0.062 of that bound (mean) and 0.018 (std).
+    """
     tumbling = extract(recs, CFG, **SETTLE)
     sliding = extract(recs, CFG, hop=16, **SETTLE)
     rows0 = sliding.x[sliding.recording == 0]
-    np.testing.assert_allclose(rows0[::4][:len(tumbling.x) // 2], tumbling.x[tumbling.recording == 0],
-                               rtol=1e-12, atol=1e-12)
-    assert len(rows0) == (200 - 64) // 16 + 1
+    np.testing.assert_array_equal(rows0[::4][:len(tumbling.x) // 2],
+                                  tumbling.x[tumbling.recording == 0])
+    n, hop, lanes = CFG.window, 16, n_window_lanes(CFG)
+    settle = int(round(SETTLE["settle_s"] * CFG.fs))
+    x = coefficients(recs, CFG, make_arith("float64"))[settle:, :, :lanes]      # (K, B, L)
+    starts = np.arange(0, len(x) - n + 1, hop)
+    assert len(rows0) == len(starts) == (200 - 64) // 16 + 1
+    win = np.stack([x[s:s + n] for s in starts])                             # (W, N, B, L)
+    mean, std = win.mean(axis=1), win.std(axis=1, ddof=1)                    # (W, B, L)
+    assert np.all(std > 0)
+    u = 2.0 ** -53
+    tol_m = ((n + 1) / 2 * 3 + np.log2(n) + 1) * u * np.abs(win).max(axis=1)
+    tol_s = (4 * n * (1 + np.abs(mean) / std) + np.log2(n) + 3) * u * std
+    for b in (0, 1):
+        got = sliding.x[sliding.recording == b][:, :2 * lanes]
+        err_m, err_s = np.abs(got[:, 0::2] - mean[:, b]), np.abs(got[:, 1::2] - std[:, b])
+        ratio_m, ratio_s = np.max(err_m / tol_m[:, b]), np.max(err_s / tol_s[:, b])
+        print(f"recording {b}: error / Welford bound: mean {ratio_m:.3f}, std {ratio_s:.3f}")
+        assert ratio_m <= 1 and ratio_s <= 1, f"recording {b}: {ratio_m:.3g}, {ratio_s:.3g}"
