@@ -13,12 +13,10 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from tqdm import tqdm
-
 from .conditions import not_one_of
+from .progress import progress
 from .recording import write_recording
-from .sim import CONDITIONS, RIGS, SpeedProfile, get_rig, simulate, simulate_protocol
-from .sim.protocol import PROFILES
+from .sim import CONDITIONS, PROFILES, RIGS, get_rig
 
 __all__ = ["add_parser", "run"]
 
@@ -51,12 +49,12 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     """Simulate and write; 2 on an unusable combination of options, else 0."""
+    from .sim import SpeedProfile, simulate, simulate_protocol    # numba, scipy: here
     rig = get_rig(args.rig)
     if args.seconds <= 0 or args.rate <= 0 or args.restarts < 0:
         return _usage("--seconds, --rate must be positive and --restarts >= 0")
     if args.all_conditions:
-        bar = lambda runs: tqdm(runs, desc=f"simulate {rig.name}", unit="file",
-                                file=sys.stderr)
+        bar = lambda runs: progress(runs, desc=f"simulate {rig.name}", unit="file")
         paths = simulate_protocol(rig, args.out, restarts=args.restarts,
                                   seconds=args.seconds, seed=args.seed, fs=args.rate,
                                   progress=bar)

@@ -17,11 +17,9 @@ import numpy as np
 
 from ..recording import Recording, write_recording
 from . import faults, rotor, sensors
-from .rigs import RIGS, RigSpec, get_rig
+from .rigs import PROFILES, RIGS, RigSpec, get_rig
 
 __all__ = ["SpeedProfile", "simulate", "simulate_protocol", "protocol_runs", "speed_command"]
-
-PROFILES = ("constant", "ramp", "coast")
 
 
 @dataclass(frozen=True)

@@ -13,12 +13,14 @@ from dataclasses import dataclass, field
 
 __all__ = [
     "RotorParams", "MotorParams", "ProbeParams", "AdcParams", "FaultParams", "RigSpec",
-    "RIGS", "CONDITIONS", "get_rig", "effective_stiffness", "natural_frequency",
+    "RIGS", "CONDITIONS", "PROFILES", "get_rig", "effective_stiffness", "natural_frequency",
     "damping_ratio", "unbalance_response",
 ]
 
 CONDITIONS = ("normal", "disturbance", "imbalance", "misalignment", "looseness",
               "faulty-bearing")
+PROFILES = ("constant", "ramp", "coast")
+"""Speed profiles the motor can follow (host.sim.protocol.SpeedProfile)."""
 
 
 def _shaft_stiffness(e_pa: float, d_m: float, span_m: float) -> float:
