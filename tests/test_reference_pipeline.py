@@ -1,7 +1,7 @@
 """The float64 feature pipeline end to end against an independent numpy/scipy reference.
 
 host.features.extract (float64) and the firmware model (Target, fmt float64, ideal front end:
-exact micrometres and pulse times) are held, window by window and feature by feature, against
+exact micrometres and pulse times; its compiled tapes and its counting path) are held, window by window and feature by feature, against
 tests/reference_pipeline.py -- written from the docs' definitions without dsp/, firmware_model/
 or host/ code: transfer-function SVF (scipy lfilter), covariance-form RLS instead of the
 product's UD form, its own regressors, coefficient recovery, keyphasor from the pulse times,
@@ -60,6 +60,8 @@ U = 2.0 ** -53
 WINDOWS = 3
 CASES = [("rotor-kit", c) for c in CONDITIONS] + [("fan", "normal"), ("fan", "looseness")]
 SEED = 1
+ENGINES = ("auto", "counting")
+"""The firmware's compiled tapes (what 'auto' picks for float64) and its sample-by-sample path."""
 
 
 @pytest.fixture(scope="module", params=["ct", "dt"])
@@ -71,10 +73,12 @@ def run(request):
     seconds = (settle + WINDOWS * cfg.window) / cfg.fs
     recs = [simulate(rig, cond, seconds=seconds, seed=SEED) for rig, cond in CASES]
     host = extract(recs, cfg)
-    trace = Target(TargetConfig(fmt="float64", frontend="ideal", settle_s=SETTLE_S)).run(
-        recs, fdi=cfg)
-    firmware = [np.array([w.features for w in trace.windows if w.stream == i])
-                for i in range(len(recs))]
+    firmware = {}
+    for engine in ENGINES:
+        trace = Target(TargetConfig(fmt="float64", frontend="ideal", settle_s=SETTLE_S,
+                                    engine=engine)).run(recs, fdi=cfg)
+        firmware[engine] = [np.array([w.features for w in trace.windows if w.stream == i])
+                            for i in range(len(recs))]
     refs = [ref.features(r, model, window=cfg.window, settle=settle, n_windows=WINDOWS,
                          cutoff=cfg.svf_cutoff, omega_ref=cfg.omega_ref, lam=cfg.lam,
                          p0=cfg.p0) for r in recs]
@@ -160,26 +164,28 @@ def test_feature_names_follow_the_documented_order(run):
 
 def test_host_and_firmware_match_the_reference(run):
     """Every feature of every window of every case within its derived bound, for the host
-    pipeline and the float64 firmware model alike."""
+    pipeline and the float64 firmware model (both engines) alike."""
     worst: dict = {}
     bounds: dict = {}
     failures = []
     for i, (case, rec, r) in enumerate(zip(CASES, run["recs"], run["refs"])):
         assert r["kp"]["valid"][run["settle"]:].all(), f"{case}: keyphasor not valid"
-        sources = {"host": run["host"].x[run["host"].recording == i], "firmware":
-                   run["firmware"][i]}
+        sources = {"host": run["host"].x[run["host"].recording == i],
+                   **{f"fw-{e}": run["firmware"][e][i] for e in ENGINES}}
         for src, got in sources.items():
             assert got.shape == r["x"].shape, (case, src, got.shape)
             err, bound = _metrics(got, r, rec, run)
             for g, e in err.items():
-                worst[src, g] = max(worst.get((src, g), 0.0), float(np.max(e)))
+                was = worst.get((src, g), (0.0, 0.0))
+                worst[src, g] = (max(was[0], float(np.max(e))),
+                                 max(was[1], float(np.max(e)) / bound[g]))
                 bounds[g] = max(bounds.get(g, 0.0), bound[g])
                 if not np.all(e <= bound[g]):
                     j = np.unravel_index(np.argmax(e), e.shape)
                     failures.append(f"{src} {case} {g}: window {j[0]} feature {j[1]} "
                                     f"error {e[j]:.3g} > bound {bound[g]:.3g}")
-    for (src, g), v in sorted(worst.items()):
-        print(f"REFPIPE {run['model']} {src:8s} {g:18s} max {v:.3g}  (largest bound "
-              f"{bounds[g]:.3g})")
+    for (src, g), (v, ratio) in sorted(worst.items()):
+        print(f"REFPIPE {run['model']} {src:11s} {g:18s} max {v:.3g}, largest bound "
+              f"{bounds[g]:.3g}, worst error / bound {ratio:.2g}")
     assert not failures, "\n".join(failures[:10])
     assert bounds["coefficients"] < 1e-3, bounds      # the bound can still see a real fault
