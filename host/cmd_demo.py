@@ -10,23 +10,12 @@
 
 from __future__ import annotations
 
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
-from dsp.arith import make_arith
-from firmware_model.loader import load_tables
-from firmware_model.target import Target, TargetConfig
-from host import plots
-from host.evaluate import decision_counts, evaluate
-from host.exporter import write_image
-from host.features import SETTLE_S, coefficient_names, coefficients
-from host.paper import paper_config, protocol_recordings
-from host.report import confusion_text, percent_table
-from host.train import export, train
+from host.progress import progress
 
 __all__ = ["add_parser", "run"]
 
@@ -48,8 +37,9 @@ def run(args) -> int:
     start = time.perf_counter()
     restarts = 1 if args.quick else 2
     n_cond = 6
-    with tqdm(total=n_cond * (1 + restarts), desc="simulate rotor kit", unit="rec",
-              file=sys.stderr) as bar:
+    from host import plots
+    from host.paper import protocol_recordings
+    with progress(total=n_cond * (1 + restarts), desc="simulate rotor kit", unit="rec") as bar:
         training, recall = protocol_recordings(RIG, seed=args.seed, restarts=restarts,
                                                progress=bar.update)
     print(f"rotor kit: {len(training)} training records, {len(recall)} recall records of "
@@ -67,8 +57,16 @@ def run(args) -> int:
 
 def _case(model: str, training, recall, out: Path, seed: int) -> float:
     """Train, export, run the c3x firmware and report one model case; returns the agreement."""
+    from firmware_model.loader import load_tables
+    from firmware_model.target import Target, TargetConfig
+    from host.evaluate import decision_counts, evaluate
+    from host.exporter import write_image
+    from host.features import SETTLE_S
+    from host.paper import paper_config
+    from host.report import confusion_text, percent_table
+    from host.train import export, train
     cfg = paper_config(model)
-    stage = tqdm(total=3, desc=f"{model.upper()}: train", file=sys.stderr)
+    stage = progress(total=3, desc=f"{model.upper()}: train")
     trained = train(training, cfg, seed=seed)
     image = export(trained, "c3x")
     write_image(out / f"tables_{model}_c3x.rfdi", image)
@@ -122,6 +120,9 @@ def _firmware_predictions(trace, n_streams: int, ev) -> np.ndarray:
 
 def _plots(model, trained, tables, trace, fw_pct, training, out: Path) -> None:
     """``fw_pct``: the firmware's percent table over all windows (undecided row dropped)."""
+    from dsp.arith import make_arith
+    from host import plots
+    from host.features import SETTLE_S, coefficient_names, coefficients
     labels = tables.network.labels
     plots.confusion_heatmap(fw_pct, labels, out / f"confusion_{model}.png",
                             title=f"{model.upper()} model: c3x firmware diagnosis (%)")

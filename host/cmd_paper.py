@@ -34,16 +34,9 @@ import json
 import sys
 
 import numpy as np
-from tqdm import tqdm
 
-from firmware_model.loader import load_tables
-from host.baseline import run_baseline
-from host.evaluate import evaluate
-from host.features import extract
-from host.paper import (PAPER_TABLES, paper_config, parse_seeds, protocol_recordings,
-                        seed_summary, table1_signs)
+from host.progress import progress
 from host.report import confusion_text, percent_table, table1_text
-from host.train import export, train
 
 __all__ = ["add_parser", "run", "run_protocol"]
 
@@ -72,13 +65,18 @@ def run_protocol(rig: str, model: str, seed: int, *, restarts: int = 5, quiet: b
                  orders: bool = True) -> dict:
     """Run the whole protocol; returns the result object (also used by the demo).  ``orders``
     False: the paper's features only."""
+    from firmware_model.loader import load_tables
+    from host.evaluate import evaluate
+    from host.features import extract
+    from host.paper import PAPER_TABLES, paper_config, protocol_recordings, table1_signs
+    from host.train import export, train
     cfg = paper_config(model, orders=orders)
     n_cond = len(PAPER_TABLES[(rig, model)][0])
-    with tqdm(total=(1 + restarts) * n_cond, desc="simulate", unit="rec", disable=quiet,
-              file=sys.stderr) as bar:
+    with progress(total=(1 + restarts) * n_cond, desc="simulate", unit="rec",
+                  quiet=quiet) as bar:
         training, recall = protocol_recordings(rig, seed=seed, restarts=restarts,
                                                progress=bar.update)
-    stages = tqdm(total=4, desc="train", disable=quiet, file=sys.stderr)
+    stages = progress(total=4, desc="train", quiet=quiet)
     trained = train(training, cfg, seed=seed)
     stages.update(); stages.set_description("export")
     tables = load_tables(export(trained, "c3x"))
@@ -95,6 +93,8 @@ def run_protocol(rig: str, model: str, seed: int, *, restarts: int = 5, quiet: b
 
 
 def run(args) -> int:
+    from host.baseline import run_baseline
+    from host.paper import PAPER_TABLES, parse_seeds
     if args.restarts < 1:
         print("rotorfdi paper: error: --restarts must be at least 1", file=sys.stderr)
         return 2
@@ -169,6 +169,7 @@ def _print_one(args, one: dict, labels, paper) -> None:
 
 def _combined(args, seeds, runs: list[dict], labels, paper_avg) -> dict:
     """The JSON object (module docstring); also what the several-seed summary prints."""
+    from host.paper import seed_summary
     acc = [r["accuracy"] for r in runs]
     summary = seed_summary(seeds, acc)
     out = {"rig": args.rig, "model": args.model, "restarts": args.restarts,
