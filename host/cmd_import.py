@@ -22,7 +22,6 @@ from pathlib import Path
 
 from host.conditions import check_condition
 from host.errors import RecordingError
-from host.importers import import_cwru, import_generic_csv, import_mafaulda
 from host.recording import write_recording
 
 __all__ = ["add_parser", "run"]
@@ -57,14 +56,17 @@ def run(args) -> int:
         except ValueError as exc:
             print(f"rotorfdi import: error: {exc}", file=sys.stderr)
             return 2
+    from host.importers import import_cwru, import_generic_csv, import_mafaulda   # scipy
     if args.layout == "mafaulda":
         extra = {"fs_in": args.fs_in} if args.fs_in else {}
         rec = import_mafaulda(args.file, fs=args.rate, **extra)
     elif args.layout == "cwru":
         rec = import_cwru(args.file, fs=args.rate, rpm=args.rpm)
     else:
-        if args.fs_in is None or args.map is None:
-            raise RecordingError(args.file, "the csv layout needs --fs-in and --map")
+        missing = [opt for opt, value in (("--fs-in", args.fs_in), ("--map", args.map))
+                   if value is None]
+        if missing:
+            raise RecordingError(args.file, f"the csv layout needs {' and '.join(missing)}")
         rec = import_generic_csv(args.file, fs_in=args.fs_in,
                                  mapping=_mapping(args.file, args.map), fs=args.rate, scale_to_um=args.scale_to_um,
                                  delimiter=args.delimiter, skip_rows=args.skip_rows)
