@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
-from tqdm import tqdm
-
 from host.errors import RecordingError
+from host.progress import progress
 from host.recording import Recording, read_recording
 
 __all__ = ["recording_paths", "read_recordings"]
@@ -32,8 +30,7 @@ def recording_paths(items) -> list[Path]:
 def read_recordings(items, *, restart: int | None = None, quiet: bool = False) -> list[Recording]:
     """Read every recording; ``restart`` keeps only those whose metadata restart matches."""
     recs = []
-    for path in tqdm(recording_paths(items), desc="read", unit="file", disable=quiet,
-                     file=sys.stderr):
+    for path in progress(recording_paths(items), desc="read", unit="file", quiet=quiet):
         rec = read_recording(path)
         rec.metadata.setdefault("path", str(path))
         if restart is None or str(rec.metadata.get("restart")) == str(restart):
