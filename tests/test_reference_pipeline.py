@@ -1,10 +1,10 @@
 """The float64 feature pipeline end to end against an independent numpy/scipy reference.
 
 host.features.extract (float64) and the firmware model (Target, fmt float64, ideal front end:
-exact micrometres and pulse times; its compiled tapes and its counting path) are held, window by window and feature by feature, against
-tests/reference_pipeline.py -- written from the docs' definitions without dsp/, firmware_model/
-or host/ code: transfer-function SVF (scipy lfilter), covariance-form RLS instead of the
-product's UD form, its own regressors, coefficient recovery, keyphasor from the pulse times,
+exact micrometres and pulse times; its compiled tapes and its counting path) are held, window
+by window and feature by feature, against tests/reference_pipeline.py -- written from the
+docs' definitions without dsp/, firmware_model/ or host/ code: transfer-function SVF (scipy
+lfilter), covariance-form RLS instead of the product's UD form, its own regressors, coefficient recovery, keyphasor from the pulse times,
 numpy window statistics and order demodulation by exp(-j k phi).  A shared bug in regressor
 layout, window alignment, order amplitudes or feature order makes an O(1) difference.
 
@@ -22,9 +22,10 @@ rounding is relative to, so that a feature near zero is not judged by its own si
   (kappa times, no memory factor).  A coefficient c(theta) then moves by |dc| <= cond_c |c|
   eps_theta, cond_c = ||grad c|| ||theta|| / |c| (w0: ||theta|| / (2 |t0|); xi: ||theta||
   sqrt(1 / (4 t0^2) + 1 / t1^2); e: ||theta|| sqrt(1 / t0^2 + 1 / (t2^2 + t3^2)); DT theta_j:
-  ||theta|| / |t_j|; e, the probes' mean: the mean of their |e_i| cond_i).  A window mean and std move by at most the lane's largest error
-  (|std(a) - std(b)| <= std(a - b) <= sqrt(N / (N - 1)) max |a - b|), so the metric is
-  |d feature| / max_window(|c| cond_c) <= sqrt(N / (N - 1)) eps_theta + 10 N u.
+  ||theta|| / |t_j|; e, the probes' mean: the mean of their |e_i| cond_i).  A window mean
+  and std move by at most the lane's largest error (|std(a) - std(b)| <= std(a - b) <=
+  sqrt(N / (N - 1)) max |a - b|), so the metric is |d feature| / max_window(|c| cond_c) <=
+  sqrt(N / (N - 1)) eps_theta + 10 N u.
 * probe lanes (mean, std of y1, y2): the same samples; Welford's mean (N + 1) / 2 * 3u max|y|
   and std 4 N u (sigma + |mean|) (Chan, Golub & LeVeque 1983), numpy's <= N u: metric
   |d| / max|y| <= 10 N u.
