@@ -4,8 +4,9 @@ host.features.extract (float64) and the firmware model (Target, fmt float64, ide
 exact micrometres and pulse times; its compiled tapes and its counting path) are held, window
 by window and feature by feature, against tests/reference_pipeline.py -- written from the
 docs' definitions without dsp/, firmware_model/ or host/ code: transfer-function SVF (scipy
-lfilter), covariance-form RLS instead of the product's UD form, its own regressors, coefficient recovery, keyphasor from the pulse times,
-numpy window statistics and order demodulation by exp(-j k phi).  A shared bug in regressor
+lfilter), covariance-form RLS instead of the product's UD form, its own regressors,
+coefficient recovery, keyphasor from the pulse times, numpy window statistics and order
+demodulation by exp(-j k phi).  A shared bug in regressor
 layout, window alignment, order amplitudes or feature order makes an O(1) difference.
 
 Bounds (first order, u = 2^-53; each group's error is measured relative to the scale its
