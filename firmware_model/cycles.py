@@ -3,7 +3,9 @@
 No other file in rotorfdi writes a cycle number (docs/design.md "Cycle counting").  dsp counts the
 primitives a kernel executes by mnemonic; this module prices them.  Costs are for operands in
 on-chip RAM or cache with no pipeline conflicts (docs/reference/c3x.md §7.2); external-memory wait
-states and register-group stalls are separate, named charges.
+states and register-group stalls are separate, named charges.  Each entry's number and the
+SPRU031 section it comes from (or "model choice") are tabled in docs/reference/c3x.md §7.2;
+tests/test_cycles.py holds the two equal.
 """
 
 from __future__ import annotations
@@ -30,8 +32,9 @@ OP_COSTS: dict[str, OpCost] = {
         "ADDI", "SUBI", "MPYI", "CMPI", "ASH", "LSH", "AND", "OR", "XOR", "NEGI", "ABSI",
         "ADDC", "SUBB", "NEGB", "TSTB")},
     "MPYF||ADDF": OpCost(1, "TI SPRU031 ch. 13, parallel MPYF3||ADDF3"),
-    # More parallel instruction words (one word, 1 cycle; docs/reference/c3x.md §7.2).  Only firmware_model.lower_bound schedules them: the emulated kernels issue every
-    # primitive alone.
+    # More parallel instruction words (one word, 1 cycle; docs/reference/c3x.md §7.2).  Only
+    # firmware_model.lower_bound schedules them: the emulated kernels issue every primitive
+    # alone.  "FIX||STF" is TI's FIX || STI (the integer result is stored with STI).
     **{m: OpCost(1, "TI SPRU031 ch. 13, parallel instruction (docs/reference/c3x.md §7.2)") for m in (
         "MPYF||SUBF", "MPYF||STF", "ADDF||STF", "SUBF||STF", "FLOAT||STF", "FIX||STF",
         "ABSF||STF", "NEGF||STF", "LDF||STF", "ADDI||STI", "SUBI||STI", "STF||STF",
@@ -47,11 +50,14 @@ OP_COSTS: dict[str, OpCost] = {
     "RPTS": OpCost(4, "TI SPRU031 §7.1, setup; 0 per iteration"),
     "RPTB": OpCost(4, "TI SPRU031 §7.1, setup; 0 per iteration"),
     "TRAP": OpCost(5, "TI SPRU031 §7.3 / 13-243"),
-    # Named external-bus charges (docs/reference/c3x.md §7.4, [unverified] there): read = 1 + w per transfer,
-    # write = 2 + w per transfer; a 32-bit word from 8/16-bit memory takes 4/2 transfers.
-    "WAIT": OpCost(1, "TI SPRU031 §5.3 (STRBx/IOSTRB WTCNT): one wait state of one transfer"),
-    "XWRITE": OpCost(1, "docs/reference/c3x.md §7.4: an external write takes 2 cycles, 1 more than on chip"),
-    "XBUS": OpCost(1, "TI SPRU031 §5.3 (physical width < 32): one more bus transfer"),
+    # Named external-bus charges, model choices (docs/reference/c3x.md §7.4: TI's figures for
+    # the C32 were not available): read = 1 + w per transfer, write = 2 + w per transfer; a
+    # 32-bit word from 8/16-bit memory takes 4/2 transfers.
+    "WAIT": OpCost(1, "model choice (docs/reference/c3x.md §7.4): one wait state of one transfer"),
+    "XWRITE": OpCost(1, "model choice (docs/reference/c3x.md §7.4): an external write takes 2 "
+                        "cycles, 1 more than on chip"),
+    "XBUS": OpCost(1, "model choice (docs/reference/c3x.md §7.4): one more bus transfer "
+                      "(physical width < 32)"),
 }
 
 # Instruction clock per part: H1 = CLKIN / 2 (docs/reference/c3x.md §7.1).
