@@ -19,13 +19,12 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
-from host import plots
 from host.di import render_di_table
 from host.exporter import write_image
 from host.features import default_config
 from host.inputs import read_recordings
+from host.progress import progress
 from host.report import confusion_text, percent_table
 from host.sonfin.train import TrainingError, render_training_report
 from host.train import export, heldout, heldout_split, recording_name, train
@@ -52,7 +51,7 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     recs = read_recordings(args.inputs, restart=args.restart)
     cfg = default_config(args.model, window=args.window, fs=recs[0].fs)
-    with tqdm(total=2, desc="train", file=sys.stderr) as bar:
+    with progress(total=2, desc="train") as bar:
         trained = train(recs, cfg, seed=args.seed, epochs=args.epochs)
         bar.update(); bar.set_description("export")
         image = export(trained, args.fmt)
@@ -74,6 +73,7 @@ def run(args) -> int:
 
 
 def _report(folder: Path, trained, recs, args) -> None:
+    from host import plots       # matplotlib: only when plots are drawn
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "di.txt").write_text(render_di_table(trained.di) + "\n", encoding="utf-8")
     (folder / "training.txt").write_text(render_training_report(trained.report) + "\n",
@@ -85,7 +85,7 @@ def _report(folder: Path, trained, recs, args) -> None:
     (folder / "confusion_training.png").unlink(missing_ok=True)   # the old, training-set plot
     folds = len(heldout_split(recs).folds)
     try:
-        with tqdm(total=folds, desc="held-out folds", unit="fold", file=sys.stderr) as bar:
+        with progress(total=folds, desc="held-out folds", unit="fold") as bar:
             held = heldout(recs, trained.config, number_format=args.fmt, seed=args.seed,
                            epochs=args.epochs, progress=bar.update)
     except (ValueError, TrainingError) as exc:
