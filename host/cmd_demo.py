@@ -127,8 +127,7 @@ def _plots(model, trained, tables, trace, fw_pct, training, out: Path) -> None:
     plots.confusion_heatmap(fw_pct, labels, out / f"confusion_{model}.png",
                             title=f"{model.upper()} model: c3x firmware diagnosis (%)")
     samples = {c: trained.features.x[trained.features.labels == c] for c in labels}
-    plots.di_densities(samples, trained.features.names, trained.selection.names,
-                       out / f"di_{model}.png")
+    plots.di_densities(samples, trained.di, out / f"di_{model}.png")
     kernels = {k: (s.mean, s.max) for k, s in trace.kernels.items() if s.calls}
     plots.cycle_budget(kernels, trace.isr.budget, out / f"cycles_{model}.png",
                        title=f"{model.upper()} firmware on a C32-60: cycles per kernel call")

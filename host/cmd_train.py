@@ -8,6 +8,13 @@ share of the 128 training windows per condition (ceil(128 / R) each of R recordi
 command prints how many windows it took from each.  ``--restart 0`` keeps only restart 0 of a
 `rotorfdi simulate --all-conditions` folder (the paper's training stage).
 
+Labels are checked (host.conditions): each recording's ``condition`` must be a known condition,
+or a class of your own named with ``--new-condition NAME`` (repeatable); a near-miss such as
+'imbalanse' is refused naming the file and the condition meant.  All recordings share one sample
+rate (``rotorfdi resample`` converts one).  The decision window is given in seconds
+(``--window-s``, default 1.2 s) so it means the same at any rate; ``--window N`` gives it in
+samples.
+
 ``--report DIR`` adds a held-out accuracy (host.train.heldout): leave one recording out where a
 condition has several recordings, the last third of the recording held out where it has one;
 each fold retrains everything (features, DI, scaling, SONFIN) without its held-out windows.
@@ -20,7 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
+from host.conditions import check_condition, check_new
 from host.di import render_di_table
+from host.errors import RecordingError
 from host.exporter import write_image
 from host.features import default_config
 from host.inputs import read_recordings
@@ -42,15 +51,28 @@ def add_parser(sub) -> None:
     p.add_argument("--out", required=True, type=Path, metavar="TABLES")
     p.add_argument("--report", type=Path, metavar="DIR", help="write reports and plots here")
     p.add_argument("--restart", type=int, default=None, help="only recordings of this restart")
-    p.add_argument("--window", type=int, default=240, help="decision window, samples (240)")
+    win = p.add_mutually_exclusive_group()
+    win.add_argument("--window-s", type=float, default=1.2, metavar="S",
+                     help="decision window, seconds (1.2; a whole number of samples)")
+    win.add_argument("--window", type=int, metavar="N", help="decision window, samples")
+    p.add_argument("--new-condition", action="append", default=[], metavar="NAME",
+                   help="accept NAME, not a known condition, as a class (repeatable)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--epochs", type=int, default=10)
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
+    """Train and export; 2 on a bad --window-s / --new-condition, 1 on bad recordings."""
     recs = read_recordings(args.inputs, restart=args.restart)
-    cfg = default_config(args.model, window=args.window, fs=recs[0].fs)
+    try:
+        window = _window_samples(args, recs[0].fs)
+        check_new(args.new_condition)
+    except ValueError as exc:
+        print(f"rotorfdi train: error: {exc}", file=sys.stderr)
+        return 2
+    _check_recordings(recs, args.new_condition)
+    cfg = default_config(args.model, window=window, fs=recs[0].fs)
     with progress(total=2, desc="train") as bar:
         trained = train(recs, cfg, seed=args.seed, epochs=args.epochs)
         bar.update(); bar.set_description("export")
@@ -72,6 +94,38 @@ def run(args) -> int:
     return 0
 
 
+def _window_samples(args, fs: float) -> int:
+    """The decision window in samples: --window, or --window-s x fs (a whole number)."""
+    if args.window is not None:
+        n = args.window
+    else:
+        n = round(args.window_s * fs)
+        if abs(args.window_s * fs - n) > 1e-6 * max(1, n):
+            raise ValueError(f"--window-s {args.window_s:g} is {args.window_s * fs:g} samples at "
+                             f"{fs:g} Hz: not a whole number")
+    if n < 2:
+        raise ValueError(f"decision window of {n} samples: need at least 2")
+    return n
+
+
+def _check_recordings(recs, new) -> None:
+    """Every recording labelled with a known or --new-condition class, all at one rate."""
+    fs = recs[0].fs
+    for i, rec in enumerate(recs):
+        name = recording_name(rec, i)
+        if "condition" not in rec.metadata:
+            raise RecordingError(name, "no condition label: a training recording names its "
+                                       "condition", field="condition")
+        try:
+            check_condition(rec.metadata["condition"], new=new)
+        except ValueError as exc:
+            raise RecordingError(name, str(exc), field="condition") from None
+        if rec.fs != fs:
+            raise RecordingError(name, f"sample rate {rec.fs:g} Hz, the first recording's is "
+                                       f"{fs:g} Hz: convert it with rotorfdi resample REC "
+                                       f"--fs {fs:g} --out NEW.csv", field="sample_rate_hz")
+
+
 def _report(folder: Path, trained, recs, args) -> None:
     from host import plots       # matplotlib: only when plots are drawn
     folder.mkdir(parents=True, exist_ok=True)
@@ -80,7 +134,7 @@ def _report(folder: Path, trained, recs, args) -> None:
                                          encoding="utf-8")
     feats = trained.features
     samples = {c: feats.x[feats.labels == c] for c in trained.labels}
-    plots.di_densities(samples, feats.names, trained.selection.names, folder / "di.png")
+    plots.di_densities(samples, trained.di, folder / "di.png")
     written = ["di.txt", "training.txt", "di.png", "heldout.txt"]
     (folder / "confusion_training.png").unlink(missing_ok=True)   # the old, training-set plot
     folds = len(heldout_split(recs).folds)

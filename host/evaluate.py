@@ -60,7 +60,8 @@ def confusion_matrix(true, predicted, labels) -> np.ndarray:
     m = np.zeros((len(labels), len(labels)), dtype=np.int64)
     for t, p in zip(true, predicted):
         if t not in index:
-            raise ValueError(f"condition {t!r} is not one of the network's classes {list(labels)}")
+            raise ValueError(f"condition '{t}' is not one of the network's classes "
+                             f"({', '.join(map(str, labels))})")
         if p == UNDECIDED_LABEL:
             raise ValueError("an undecided window is not a class: count it with decision_counts")
         m[index[t], index[p]] += 1
@@ -76,7 +77,8 @@ def decision_counts(true, predicted, labels) -> tuple[np.ndarray, np.ndarray]:
     counts = np.zeros(len(labels), dtype=np.int64)
     for t in true[undecided]:
         if t not in index:
-            raise ValueError(f"condition {t!r} is not one of the network's classes {list(labels)}")
+            raise ValueError(f"condition '{t}' is not one of the network's classes "
+                             f"({', '.join(map(str, labels))})")
         counts[index[t]] += 1
     return m, counts
 

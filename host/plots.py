@@ -1,13 +1,14 @@
 """PNG plots of the results (matplotlib, Agg backend): one function per figure, each writes a file.
 
 Figures follow the paper where it has one: coefficient traces per condition (Figs. 9, 11), DI
-feature densities (Fig. 7); plus the confusion matrix, the cycle budget of the firmware's
+feature densities (Fig. 7: every feature, the rejected ones in grey with why); plus the confusion matrix, the cycle budget of the firmware's
 kernels and the probe orbits.  Every axis carries its unit.
 """
 
 from __future__ import annotations
 
 import os
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -17,9 +18,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 __all__ = ["coefficient_traces", "di_densities", "confusion_heatmap", "cycle_budget", "orbits",
-           "save_figure"]
+           "save_figure", "feature_unit"]
 
-_UNITS = {"omega01": "rad/s", "omega02": "rad/s", "xi1": "1", "xi2": "1", "e": "µm"}
+_UNITS = {"omega01": "rad/s", "omega02": "rad/s", "xi1": "1", "xi2": "1", "e": "µm",
+          "y1": "µm", "y2": "µm", "eps1": "µm", "eps2": "µm",
+          "a1": "1", "a2": "1", "b1": "µm", "b2": "µm", "b3": "µm", "b4": "µm"}
+"""Units of the coefficients and window lanes (DT: a of y(k-1), y(k-2); b of the forcing
+normalised by omega_ref^2, dsp.rotor_models.dt_forcing)."""
 _COLOURS = plt.get_cmap("tab10").colors
 
 
@@ -61,32 +66,72 @@ def coefficient_traces(t, coef, names, conditions, path, *, settle_s: float = 0.
     return save_figure(fig, path)
 
 
-def di_densities(samples: dict, names, selected, path, *, max_features: int = 6) -> Path:
-    """Gaussian densities of features per condition with their 2-sigma regions (paper Fig. 7)."""
-    show = list(selected[:max_features]) or list(names[:max_features])
-    cols = min(3, len(show))
-    rows = -(-len(show) // cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.4 * cols, 3.2 * rows), squeeze=False,
+def di_densities(samples: dict, di, path) -> Path:
+    """Gaussian densities of every feature per condition with their 2-sigma regions (paper
+    Fig. 7); ``di`` (host.di.DiReport) names the selected features and why each other one was
+    rejected (drawn in grey)."""
+    names = list(di.features)
+    cols = min(6, len(names))
+    rows = -(-len(names) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(2.9 * cols, 2.35 * rows), squeeze=False,
                              layout="constrained")
-    for a, feat in zip(axes.ravel(), show):
-        j = list(names).index(feat)
+    for a, feat in zip(axes.ravel(), names):
+        j = names.index(feat)
+        chosen = feat in di.selected
         lo = min(v[:, j].min() for v in samples.values())
         hi = max(v[:, j].max() for v in samples.values())
         grid = np.linspace(lo - 0.1 * (hi - lo), hi + 0.1 * (hi - lo), 400)
         for b, (cond, v) in enumerate(samples.items()):
             m, s = v[:, j].mean(), max(v[:, j].std(ddof=1), 1e-12 * max(1.0, abs(hi)))
+            colour = _COLOURS[b % 10] if chosen else "0.55"
             a.plot(grid, np.exp(-0.5 * ((grid - m) / s) ** 2) / (s * np.sqrt(2 * np.pi)),
-                   color=_COLOURS[b % 10], label=cond)
-            a.axvspan(m - 2 * s, m + 2 * s, color=_COLOURS[b % 10], alpha=0.08)
-        a.set_title(f"{feat}{'  (selected)' if feat in selected else ''}", fontsize=9)
-        a.set_xlabel("feature value")
-        a.set_ylabel("density [1/unit]")
-    for a in axes.ravel()[len(show):]:
+                   color=colour, lw=1.2 if chosen else 0.8, label=cond)
+            if chosen:
+                a.axvspan(m - 2 * s, m + 2 * s, color=colour, alpha=0.08)
+        unit = feature_unit(feat)
+        a.set_title("\n".join([feat, *textwrap.wrap(_di_why(di, feat), 36)]), fontsize=9,
+                    color="black" if chosen else "0.4")
+        a.set_xlabel(f"[{unit}]", fontsize=9, color="black" if chosen else "0.4")
+        a.tick_params(labelsize=8, colors="black" if chosen else "0.5")
+        a.set_yticks([])
+        if j % cols == 0:
+            a.set_ylabel("density", fontsize=9)
+        if not chosen:
+            a.set_facecolor("0.95")
+    for a in axes.ravel()[len(names):]:
         a.axis("off")
-    handles, names_ = axes[0, 0].get_legend_handles_labels()
-    fig.legend(handles, names_, loc="outside lower center", ncol=min(6, len(samples)), fontsize=8)
-    fig.suptitle("DI method: feature densities per condition, 2σ regions shaded")
-    return save_figure(fig, path)
+    first = next(a for a, f in zip(axes.ravel(), names) if f in di.selected)
+    handles, labels = first.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(6, len(samples)),
+               fontsize=10)
+    fig.suptitle(f"DI method: feature densities per condition (2σ regions shaded); selected "
+                 f"{len(di.selected)} of {len(names)}, rejected in grey with why "
+                 f"(shift ≥ {di.shift:.0%} of normal and {di.n_sigma:g}σ regions apart, "
+                 "for some fault)", fontsize=11)
+    return save_figure(fig, path, dpi=80)
+
+
+def _di_why(di, feat: str) -> str:
+    """Selected: the faults it tells apart (Table I sign); rejected: the test it failed."""
+    vs = [di.verdicts[feat, c] for c in di.faults]
+    if feat in di.selected:
+        return "selected: " + ", ".join(f"{v.direction}{v.fault}" for v in vs if v.keep)
+    best = max(v.rel_shift for v in vs)
+    if not any(v.shift_ok for v in vs):
+        return f"rejected: largest shift {100 * best:.3g} % < {di.shift:.0%}"
+    if not any(v.separated for v in vs):
+        return f"rejected: {di.n_sigma:g}σ regions overlap for all faults"
+    return "rejected: no fault both shifted and apart"
+
+
+def feature_unit(name: str) -> str:
+    """The unit of a window feature (host.features.feature_names): its lane's unit."""
+    lane = name[name.index("(") + 1:name.rindex(")")] if "(" in name else name
+    if name.startswith(("amp(", "nonsync(")):
+        return "µm"
+    if name.startswith("crest("):
+        return "1"
+    return _UNITS.get(lane.split("_")[0], "")
 
 
 def confusion_heatmap(percent: np.ndarray, labels, path, *, title="") -> Path:

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["percent_table", "confusion_text", "table1_text", "Verdict", "verdict", "verdicts",
+__all__ = ["percent_table", "confusion_json", "confusion_text", "table1_text", "Verdict", "verdict", "verdicts",
            "verdict_text"]
 
 
@@ -23,6 +23,22 @@ def percent_table(confusion: np.ndarray, undecided=None) -> np.ndarray:
         counts = np.vstack([counts, np.asarray(undecided, dtype=float)[None, :]])
     totals = counts.sum(axis=0, keepdims=True)
     return 100.0 * counts / np.where(totals > 0, totals, 1.0)
+
+
+def confusion_json(labels, confusion: np.ndarray, undecided=None) -> dict:
+    """A confusion for ``--json``, oriented as its keys say: ``confusion`` (window counts) and
+    ``percent`` both with rows = true condition, columns = result; ``percent`` is of each true
+    condition's windows, decided or not, and ``undecided_percent`` the undecided share of
+    each true condition's windows (``undecided``: their counts; None: none)."""
+    counts = np.asarray(confusion, dtype=np.int64)
+    und = np.zeros(len(counts), dtype=np.int64) if undecided is None \
+        else np.asarray(undecided, dtype=np.int64)
+    totals = (counts.sum(axis=1) + und).astype(float)
+    totals[totals == 0] = 1.0
+    return {"labels": [str(c) for c in labels], "rows": "true condition", "columns": "result",
+            "confusion": counts.tolist(),
+            "percent": (100.0 * counts / totals[:, None]).round(2).tolist(),
+            "undecided_percent": (100.0 * und / totals).round(2).tolist()}
 
 
 def confusion_text(labels, ours: np.ndarray, paper=None, title: str = "") -> str:

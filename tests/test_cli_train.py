@@ -9,6 +9,7 @@ import pytest
 from firmware_model.loader import load_file
 from host.cli import main
 from host.paper import PAPER_TABLES
+from host.report import confusion_json
 from host.sim.rigs import CONDITIONS
 
 
@@ -90,3 +91,119 @@ def test_paper_tables_are_consistent_percentages(key):
     assert t.shape == (len(labels), len(labels))
     np.testing.assert_allclose(t.sum(axis=0), 100.0)
     assert abs(np.mean(np.diag(t)) - average) < 0.05
+
+
+@pytest.fixture(scope="module")
+def r0_tables(kit):
+    """CT c3x tables trained on restart 0 of the kit folder."""
+    tables = kit / "r0.rfdi"
+    assert main(["train", str(kit / "rec"), "--restart", "0", "--epochs", "2",
+                 "--out", str(tables)]) == 0
+    return tables
+
+
+def test_cli_evaluate_lists_what_it_scores_and_warns_on_restart_0(kit, r0_tables, capsys):
+    capsys.readouterr()
+    assert main(["evaluate", "--tables", str(r0_tables), str(kit / "rec")]) == 0
+    got = capsys.readouterr()
+    assert "scoring 12 recordings:" in got.out
+    lines = re.findall(r"^  (\S+) \((\S+), restart (\d)\): (\d+) of (\d+) windows correct, "
+                       r"(\d+) undecided$", got.out, re.M)
+    assert {(p.rsplit("/", 1)[-1], c, k) for p, c, k, *_ in lines} == \
+        {(f"rotor-kit_{c}_r{k}.csv", c, str(k)) for c in CONDITIONS for k in (0, 1)}
+    assert sum(int(w) for *_, w, _ in lines) == 24                   # 2 sets of 1.2 s each
+    warning = [ln for ln in got.err.splitlines() if "warning" in ln]
+    assert len(warning) == 1 and "6 of the 12 recordings are restart 0" in warning[0]
+    assert all(f"rotor-kit_{c}_r0.csv" in warning[0] for c in CONDITIONS)
+    assert "_r1.csv" not in warning[0]
+
+    assert main(["evaluate", "--tables", str(r0_tables), str(kit / "rec"),
+                 "--exclude-restart", "0"]) == 0
+    got = capsys.readouterr()
+    assert "scoring 6 recordings (6 of restart 0 left out):" in got.out
+    names = re.findall(r"^  (\S+) \(", got.out, re.M)
+    assert len(names) == 6 and all(n.endswith("_r1.csv") for n in names)
+    assert "warning" not in got.err
+
+
+def test_cli_evaluate_json_says_its_orientation_and_recordings(kit, r0_tables, capsys):
+    """rows = true condition for both confusion (counts) and percent; percent recomputed from
+    the counts and the undecided windows per condition; the recordings add up."""
+    capsys.readouterr()
+    assert main(["evaluate", "--tables", str(r0_tables), str(kit / "rec"),
+                 "--exclude-restart", "0", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert (out["rows"], out["columns"]) == ("true condition", "result")
+    conf = np.array(out["confusion"])
+    und = np.array([out["undecided_per_condition"][c] for c in out["labels"]])
+    total = conf.sum(axis=1) + und
+    # the JSON rounds percentages to 0.01: half a unit of that
+    np.testing.assert_allclose(out["percent"], 100 * conf / total[:, None], atol=0.005)
+    np.testing.assert_allclose(out["undecided_percent"], 100 * und / total, atol=0.005)
+    recs = out["recordings"]
+    assert len(recs) == 6 and len(out["excluded"]) == 6 and out["warnings"] == []
+    assert sum(r["windows"] for r in recs) == out["windows"] == total.sum()
+    assert sum(r["correct"] for r in recs) == np.trace(conf)
+    assert out["accuracy"] == pytest.approx(np.trace(conf) / out["windows"])
+
+
+def test_confusion_json_rows_are_the_true_condition():
+    """An asymmetric hand-made confusion: two 'a' windows, one read as 'b'; three 'b' windows,
+    one undecided.  Percent of each true condition's windows, by hand."""
+    got = confusion_json(["a", "b"], np.array([[1, 1], [0, 2]]), np.array([0, 1]))
+    assert got["confusion"] == [[1, 1], [0, 2]]
+    np.testing.assert_allclose(got["percent"], [[50.0, 50.0], [0.0, 66.67]])
+    np.testing.assert_allclose(got["undecided_percent"], [0.0, 33.33])
+    assert (got["rows"], got["columns"]) == ("true condition", "result")
+
+
+def test_cli_evaluate_names_a_label_the_tables_lack_in_plain_words(kit, r0_tables, tmp_path,
+                                                                    capsys):
+    rec = tmp_path / "crack.csv"
+    text = (kit / "rec" / "rotor-kit_imbalance_r1.csv").read_text(encoding="utf-8")
+    rec.write_text(text.replace("# condition: imbalance", "# condition: imbalanse"),
+                   encoding="utf-8")
+    assert main(["evaluate", "--tables", str(r0_tables), str(rec)]) == 1
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip() and "%|" not in ln]
+    assert len(err) == 1 and "crack.csv" in err[0] and "field 'condition'" in err[0]
+    assert "'imbalanse' is not one of the tables' classes: did you mean 'imbalance'?" in err[0]
+    assert "np.str_" not in err[0]
+
+
+def _relabelled(kit, folder, old, new):
+    """The restart-0 recordings copied into ``folder``, ``old``'s label written as ``new``."""
+    folder.mkdir()
+    for src in sorted((kit / "rec").glob("*_r0.csv")):
+        text = src.read_text(encoding="utf-8")
+        (folder / src.name).write_text(text.replace(f"# condition: {old}\n",
+                                                    f"# condition: {new}\n"), encoding="utf-8")
+    return folder
+
+
+def test_cli_train_refuses_a_near_miss_label_unless_named_new(kit, tmp_path, capsys):
+    folder = _relabelled(kit, tmp_path / "rec", "imbalance", "imbalanse")
+    out = tmp_path / "t.rfdi"
+    assert main(["train", str(folder), "--epochs", "2", "--out", str(out)]) == 1
+    err = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip() and "%|" not in ln]
+    assert len(err) == 1 and "rotor-kit_imbalance_r0.csv: field 'condition'" in err[0]
+    assert "did you mean 'imbalance'?" in err[0] and not out.exists()
+    assert main(["train", str(folder), "--epochs", "2", "--out", str(out),
+                 "--new-condition", "imbalanse"]) == 0
+    assert "imbalanse" in load_file(out).network.labels
+
+
+def test_cli_train_window_in_seconds_is_the_window_in_samples(kit, tmp_path):
+    """--window-s 1.28 at 200 Hz is 256 samples (1.28 x 200): the same tables as --window 256."""
+    a, b = tmp_path / "s.rfdi", tmp_path / "n.rfdi"
+    common = [str(kit / "rec"), "--restart", "0", "--epochs", "2"]
+    assert main(["train", *common, "--window-s", "1.28", "--out", str(a)]) == 0
+    assert main(["train", *common, "--window", "256", "--out", str(b)]) == 0
+    assert load_file(a).config.window == 256
+    assert a.read_bytes() == b.read_bytes()
+
+
+def test_cli_train_window_s_must_be_whole_samples(kit, tmp_path, capsys):
+    assert main(["train", str(kit / "rec"), "--restart", "0", "--window-s", "1.234",
+                 "--out", str(tmp_path / "t.rfdi")]) == 2
+    err = capsys.readouterr().err
+    assert "--window-s 1.234 is 246.8 samples at 200 Hz: not a whole number" in err
