@@ -1,7 +1,7 @@
 """``rotorfdi run``: the firmware model (TMS320C32) on recordings.
 
     rotorfdi run --tables TABLES RECORDING... [--format F] [--clock 40|50|60] [--wait-states N]
-                 [--rate HZ] [--out LOG.jsonl] [--json] [--check]
+                 [--rate HZ] [--out LOG.jsonl] [--json] [--check] [--plot DIR]
 
 Boots the firmware with the tables (a bad image: one line naming the field, exit 1), replays
 the recordings (equal lengths as one batch of streams) and prints, recording after recording,
@@ -18,7 +18,8 @@ JSON (``--json`` ``decisions`` and each ``--out`` log line): ``scores`` is the l
 order of ``classes`` (top level of the summary, and in each log line), ``margin`` best minus
 second score (null when undecided), ``rpm`` the mean keyphasor speed over the window from the
 recording's pulse times (null with fewer than two pulses in it); the summary adds
-``verdicts`` {recording: host.report.Verdict.as_dict}.  ``decisions`` are grouped by
+``verdicts`` {recording: host.report.Verdict.as_dict} and with ``--plot`` ``plots``, the
+files written.  ``decisions`` are grouped by
 recording, in the order given.  A window whose inputs cannot
 carry a diagnosis (firmware_model.undecided: no valid shaft angle for features that need it, a
 probe clipped for most of the window or flat) is ``undecided (REASON)``: class "undecided" and
