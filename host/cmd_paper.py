@@ -3,8 +3,10 @@
 
 Simulates the training records (one per condition) and the five recall restarts, trains SONFIN
 on the training stage, diagnoses the 10 sets of every recall record with the host float64
-recall and with the c3x arithmetic (the firmware's), and prints the confusion matrix in the
-layout of the paper's Tables II-V beside the paper's own, and Table I's sign pattern.
+recall on float64-exported tables and with the c3x arithmetic (the firmware's) on c3x-exported
+tables, and prints the confusion matrix in the layout of the paper's Tables II-V beside the
+paper's own, and Table I's sign pattern.  Apart, the float64 recall on the c3x-rounded tables:
+how many of its decisions equal the float64-table run (what table rounding alone changes).
 
 Seeds: ``--seed N`` runs one simulation seed (default 1); ``--seeds A:B`` runs seeds A..B
 inclusive, ``--seeds 1,2,5`` a list.  Design seeds 1-5 may be looked at while choosing features
@@ -22,7 +24,10 @@ run, reported beside ours.
 seeds; ``seeds``, ``accuracy_per_seed``, ``accuracy_mean``, ``accuracy_sd`` (null for one
 seed), ``accuracy_min``, ``worst_seed``, ``c3x_accuracy_per_seed``, ``agreement_per_seed``,
 ``selected_features_per_seed`` always; ``confusion`` is the mean over the seeds (% per true
-condition), ``c3x_accuracy`` and ``agreement_with_float64`` the means.  One seed also keeps
+condition), ``c3x_accuracy`` and ``agreement_with_float64`` the means.
+``agreement_c3x_tables_in_float64`` is the mean over the seeds of the fraction of sets where the
+float64 recall on the c3x-rounded tables decides as on the float64 tables
+(``agreement_c3x_tables_in_float64_per_seed`` per seed).  One seed also keeps
 ``selected_features`` and ``table1_agreement``.  ``--baseline`` adds
 ``baseline_accuracy_per_seed``, ``baseline_accuracy_mean``, ``baseline_accuracy_sd``,
 ``baseline_accuracy_min`` and ``baseline_confusion`` (mean, %).
@@ -63,8 +68,9 @@ def add_parser(sub) -> None:
 
 def run_protocol(rig: str, model: str, seed: int, *, restarts: int = 5, quiet: bool = False,
                  orders: bool = True) -> dict:
-    """Run the whole protocol; returns the result object (also used by the demo).  ``orders``
-    False: the paper's features only."""
+    """Run the whole protocol; returns the result object: the float64 evaluation on float64
+    tables, the c3x one on c3x tables, and the float64 one on the c3x tables
+    (``float64_c3x_tables``).  ``orders`` False: the paper's features only."""
     from firmware_model.loader import load_tables
     from host.evaluate import evaluate
     from host.features import extract
@@ -76,17 +82,22 @@ def run_protocol(rig: str, model: str, seed: int, *, restarts: int = 5, quiet: b
                   quiet=quiet) as bar:
         training, recall = protocol_recordings(rig, seed=seed, restarts=restarts,
                                                progress=bar.update)
-    stages = progress(total=4, desc="train", quiet=quiet)
+    stages = progress(total=5, desc="train", quiet=quiet)
     trained = train(training, cfg, seed=seed)
     stages.update(); stages.set_description("export")
+    tables64 = load_tables(export(trained, "float64"))
     tables = load_tables(export(trained, "c3x"))
     stages.update(); stages.set_description("recall float64")
-    ev64 = evaluate(tables, recall)
+    feats = extract(recall, tables64.config)
+    ev64 = evaluate(tables64, recall, feats=feats)
+    stages.update(); stages.set_description("recall float64, c3x tables")
+    ev64_c3x_tables = evaluate(tables, recall, feats=feats)
     stages.update(); stages.set_description("recall c3x")
     evc3x = evaluate(tables, recall, fmt="c3x")
     stages.update(); stages.close()
     result = {"rig": rig, "model": model, "trained": trained, "tables": tables,
-              "float64": ev64, "c3x": evc3x, "training": training, "recall": recall}
+              "tables_float64": tables64, "float64": ev64, "c3x": evc3x,
+              "float64_c3x_tables": ev64_c3x_tables, "training": training, "recall": recall}
     if model == "ct" and rig == "rotor-kit":          # the paper's Table I is the kit's
         result["table1"] = table1_signs(extract(training + recall, cfg))
     return result
@@ -133,9 +144,11 @@ def run(args) -> int:
 
 def _seed_result(res: dict, labels, seed: int) -> dict:
     """What one seed's run leaves for the report (the records and network are dropped)."""
-    ev, evc = res["float64"], res["c3x"]
+    ev, evc, evt = res["float64"], res["c3x"], res["float64_c3x_tables"]
     return {"seed": seed, "accuracy": ev.accuracy, "c3x_accuracy": evc.accuracy,
-            "agreement": float(np.mean(ev.predicted == evc.predicted)), "n_sets": len(ev.true),
+            "agreement": float(np.mean(ev.predicted == evc.predicted)),
+            "agreement_c3x_tables": float(np.mean(ev.predicted == evt.predicted)),
+            "n_sets": len(ev.true),
             "percent": percent_table(_reorder(ev, labels)),
             "selected": list(res["trained"].selection.names), "table1": res.get("table1")}
 
@@ -158,6 +171,8 @@ def _print_one(args, one: dict, labels, paper) -> None:
                                f"{one['n_sets']} experiments (ours/paper), seed {one['seed']}"))
     print(f"c3x firmware arithmetic: accuracy {one['c3x_accuracy']:.1%}, decisions equal to "
           f"float64 in {one['agreement']:.1%} of {one['n_sets']} sets")
+    print(f"float64 recall on the c3x-rounded tables: decisions equal to the float64 tables in "
+          f"{one['agreement_c3x_tables']:.1%} of {one['n_sets']} sets")
     if "baseline" in one:
         print(f"spectral baseline (orders 0.5X-3X, non-synchronous, 55-100 Hz and overall RMS; "
               f"nearest centroid), same records: accuracy {one['baseline'].accuracy:.1%}")
@@ -184,6 +199,9 @@ def _combined(args, seeds, runs: list[dict], labels, paper_avg) -> dict:
            "worst_seed": summary["worst_seed"],
            "c3x_accuracy_per_seed": [r["c3x_accuracy"] for r in runs],
            "agreement_per_seed": [r["agreement"] for r in runs],
+           "agreement_c3x_tables_in_float64": float(np.mean([r["agreement_c3x_tables"]
+                                                             for r in runs])),
+           "agreement_c3x_tables_in_float64_per_seed": [r["agreement_c3x_tables"] for r in runs],
            "selected_features_per_seed": [r["selected"] for r in runs]}
     if len(runs) == 1:
         t1 = runs[0]["table1"]
@@ -210,6 +228,9 @@ def _print_summary(args, out: dict, labels, paper, paper_avg) -> None:
     print(f"  c3x      accuracy {out['c3x_accuracy']:.1%} mean, decisions equal to float64 in "
           f"{out['agreement_with_float64']:.1%} of the sets (mean), lowest seed "
           f"{min(out['agreement_per_seed']):.1%}")
+    print(f"  float64 on c3x-rounded tables: decisions equal to the float64 tables in "
+          f"{out['agreement_c3x_tables_in_float64']:.1%} of the sets (mean), lowest seed "
+          f"{min(out['agreement_c3x_tables_in_float64_per_seed']):.1%}")
     if "baseline_accuracy_mean" in out:
         spread = _mean_sd(out["baseline_accuracy_mean"], out["baseline_accuracy_sd"])
         print(f"  baseline accuracy {spread}, worst seed {out['baseline_worst_seed']}: "

@@ -99,4 +99,9 @@ def test_paper_one_seed_keeps_the_single_seed_keys(capsys):
     assert out["selected_features"] == out["selected_features_per_seed"][0]
     assert out["table1_agreement"]["cells"] == 50
     assert out["agreement_with_float64"] == out["agreement_per_seed"][0]
+    # float64 recall on the c3x-rounded tables against the float64 tables: a share of 60 sets
+    table_agreement = out["agreement_c3x_tables_in_float64_per_seed"]
+    assert out["agreement_c3x_tables_in_float64"] == table_agreement[0]
+    assert 0 <= table_agreement[0] <= 1
+    assert round(60 * table_agreement[0]) == pytest.approx(60 * table_agreement[0])
     assert "baseline_accuracy_mean" not in out
