@@ -404,4 +404,6 @@ def _check_rates(recs, fdi: FdiConfig) -> None:
         if abs(r.fs - fdi.fs) > 1e-9 * fdi.fs:
             where = getattr(r, "metadata", {}).get("path", f"recording {i}")
             raise ValueError(f"{where}: sample rate {r.fs:.9g} Hz, the firmware is designed "
-                             f"for {fdi.fs:.9g} Hz")
+                             f"for {fdi.fs:.9g} Hz (the tables' rate; a timer --rate does not "
+                             f"change it): rotorfdi resample {where} --fs {fdi.fs:.9g} "
+                             "--out NEW.csv")

@@ -71,7 +71,7 @@ def test_e2e_paper_accuracy_is_a_measurement_the_features_change_it():
     (["train", "nope/", "--out", "t.rfdi"], 1),
     (["train", ".", "--format", "q99.99", "--out", "t.rfdi"], 1),
     (["tables", "inspect", "README.md"], 1),
-    (["import", "csv", "nope.csv", "--out", "r.csv", "--fs-in", "100", "--map", "y1=0,y2=1"], 1),
+    (["import", "csv", "nope.csv", "--out", "r.csv", "--fs-in", "100", "--map", "y1=1,y2=2"], 1),
     (["bench", "everything"], 2),
 ])
 def test_e2e_bad_input_is_one_line_without_traceback(tmp_path, args, code):
