@@ -362,9 +362,10 @@ def _agreement(trace, ref) -> dict:
 
 
 def _window_text(d: dict, classes) -> str:
-    """One window: time, class (or undecided and why), margin, the scores by class, alarm."""
+    """One window: recording, time, class (or undecided and why), margin, the scores by class,
+    alarm."""
     flag = "  ALARM" if d["alarm"] else ""
-    head = f"  window {d['window']:4d}  t={d['t']:9.3f} s  "
+    head = f"{d['recording']}  window {d['window']:4d}  t={d['t']:9.3f} s  "
     if d["margin"] is None:
         why = f" ({d['reason']})" if d.get("reason") else ""
         return f"{head}{d['class']}{why}{flag}"
@@ -379,7 +380,6 @@ def _print_text(out: dict) -> None:
     for d in out["decisions"]:
         by.setdefault(d["recording"], []).append(d)
     for name, v in verdicts(out["decisions"], out["classes"]).items():
-        print(f"{name}: {v.windows} windows")
         for d in by[name]:
             print(_window_text(d, out["classes"]))
         print(verdict_text(v) + "\n")

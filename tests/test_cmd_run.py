@@ -183,20 +183,22 @@ def ran(kit, tmp_path_factory):
             "figures": figs.seen}
 
 
-WINDOW_RE = re.compile(r"^  window +(\d+)  t= *([\d.]+) s  (\S+)(.*?)(  ALARM)?$")
+WINDOW_RE = re.compile(r"^(\S+)  window +(\d+)  t= *([\d.]+) s  (\S+)(.*?)(  ALARM)?$")
 VERDICT_RE = re.compile(
     r"^verdict (\S+): (\S+) in (\d+) of (\d+) decided windows \(([\d.]+) %(?:; (.*))?\), "
     r"(\d+) undecided, (?:no alarm|(\d+) alarms?, first at ([\d.]+) s)$")
 
 
 def blocks(text: str) -> dict:
-    """{recording: (window lines parsed, verdict line parsed)} in the order printed."""
+    """{recording: (window lines parsed, verdict line parsed)} in the order printed; each
+    recording's lines are one block closed by its verdict."""
     out, name = {}, None
     for line in text.splitlines():
-        if (m := re.match(r"^(\S+): (\d+) windows$", line)):
-            name = m[1]
-            out[name] = ([], None)
-        elif (m := WINDOW_RE.match(line)):
+        if (m := WINDOW_RE.match(line)):
+            if m[1] != name:
+                assert m[1] not in out, "a recording's windows must be one block"
+                name = m[1]
+                out[name] = ([], None)
             out[name][0].append(m)
         elif (m := VERDICT_RE.match(line)):
             assert m[1] == name, "a verdict line must close its recording's block"
@@ -208,26 +210,26 @@ def test_recordings_one_after_the_other_with_their_verdicts(kit, ran):
     got = blocks(ran["text"])
     assert list(got) == [str(r) for r in kit["recs"]]
     for name, (wins, v) in got.items():
-        assert [int(m[1]) for m in wins] == list(range(len(wins))) and len(wins) == 11
-        classes = Counter(m[3] for m in wins if m[3] != "undecided")
-        alarm = [bool(m[5]) for m in wins]
+        assert [int(m[2]) for m in wins] == list(range(len(wins))) and len(wins) == 11
+        classes = Counter(m[4] for m in wins if m[4] != "undecided")
+        alarm = [bool(m[6]) for m in wins]
         rises = sum(a and not b for a, b in zip(alarm, [False] + alarm[:-1]))
         best, n = classes.most_common(1)[0]
         assert v is not None, name
         assert (v[2], int(v[3]), int(v[4])) == (best, n, sum(classes.values()))
         assert float(v[5]) == pytest.approx(100 * n / sum(classes.values()), abs=0.05)  # %.1f
-        assert int(v[7]) == sum(m[3] == "undecided" for m in wins)
+        assert int(v[7]) == sum(m[4] == "undecided" for m in wins)
         others = dict(x.rsplit(" ", 1) for x in v[6].split(", ")) if v[6] else {}
         assert {c: int(k) for c, k in others.items()} == {c: k for c, k in classes.items()
                                                            if c != best}
         if rises:
-            first = next(float(m[2]) for m in wins if m[5])
+            first = next(float(m[3]) for m in wins if m[6])
             assert (int(v[8]), float(v[9])) == (rises, first)
         else:
             assert v[8] is None
     mixed, gap = got.values()
     # the crafted recordings make these verdicts non-trivial (else the checks above are weak)
-    assert mixed[0][0][3] == "normal" and mixed[1][2] == "looseness"
+    assert mixed[0][0][4] == "normal" and mixed[1][2] == "looseness"
     assert mixed[1][9] is not None and float(mixed[1][9]) > 6.0
     assert int(gap[1][7]) >= 1
 
@@ -236,10 +238,10 @@ def test_window_lines_name_scores_and_margin(kit, ran):
     """Text: the scores named in class order, the margin best - second of those printed."""
     for wins, _ in blocks(ran["text"]).values():
         for m in wins:
-            if m[3] == "undecided":
-                assert m[4].startswith(" (keyphasor lost)") and "margin" not in m[4]
+            if m[4] == "undecided":
+                assert m[5].startswith(" (keyphasor lost)") and "margin" not in m[5]
                 continue
-            mm = re.fullmatch(r" +margin ([\d.]+)   scores: (.*)", m[4])
+            mm = re.fullmatch(r" +margin ([\d.]+)   scores: (.*)", m[5])
             assert mm, m[0]
             pairs = re.findall(r"(\S+) (-?[\d.]+)", mm[2])
             assert [c for c, _ in pairs] == kit["classes"]
@@ -247,7 +249,7 @@ def test_window_lines_name_scores_and_margin(kit, ran):
             top2 = np.sort(v)[::-1][:2]
             # three numbers each rounded to 0.0005 (%.3f): the difference within 0.0015
             assert float(mm[1]) == pytest.approx(top2[0] - top2[1], abs=1.5e-3)
-            assert m[3] == kit["classes"][int(np.argmax(v))]
+            assert m[4] == kit["classes"][int(np.argmax(v))]
 
 
 def test_json_margin_classes_speed_and_verdicts(kit, ran):
