@@ -1,4 +1,4 @@
-"""python -m benchmarks formats|kernels|sim|firmware|fast|baseline [--json] (host.cmd_bench)"""
+"""python -m benchmarks SUITE [--json]: the suites of host.cmd_bench.SUITES (``rotorfdi bench --help``)."""
 
 import sys
 

@@ -20,10 +20,11 @@ __all__ = ["measure", "main"]
 
 FORMATS = ("float64", "ieee32", "c3x", "q8.24")
 BATCH = 64
+RATE_HZ = 200.0       # the record's sample rate (the paper's acquisition rate)
 
 
 def _record(n: int, batch: tuple = ()) -> dict:
-    t = np.arange(n) / 200.0
+    t = np.arange(n) / RATE_HZ
     w = 2 * np.pi * (30.0 + 0.5 * t)
     phi = np.mod(2 * np.pi * (30.0 * t + 0.25 * t ** 2), 2 * np.pi)
     ones = np.ones(batch)
@@ -53,7 +54,7 @@ def measure(min_seconds: float = 1.0, rounds: int = 3) -> dict:
     Formats are measured round-robin, ``rounds`` times each, and the best round is kept, so a
     burst of load from other processes does not bias one format's ratio.
     """
-    cfg = chain.CtConfig(fs=200.0, cutoff=2 * np.pi * 30, p0=10.0, speed_unit=2 * np.pi * 100)
+    cfg = chain.CtConfig(fs=RATE_HZ, cutoff=2 * np.pi * 30, p0=10.0, speed_unit=2 * np.pi * 100)
     one, many = _record(200), _record(50, (BATCH,))
     fmts = []
     for fmt in FORMATS:
@@ -82,10 +83,15 @@ def main(json: bool = False) -> dict:
     """Run and print the table (or return the object for --json)."""
     results = measure()
     if not json:
-        print(f"{'format':<8} {'samples/s':>10} {'vs float64':>11} {'prims/sample':>13} "
-              f"{'batch x' + str(BATCH) + ' samples/s':>24}")
+        print("SVF + RLS chain (CT model, both probes) on the counting path, one Python call per "
+              "primitive: the host emulator's speed, not the chip's (its cycles: rotorfdi bench "
+              "firmware; the compiled chain: rotorfdi bench fast)")
+        print(f"{'format':<8} {'samples/s':>10} {'x real time':>12} {'vs float64':>11} "
+              f"{'prims/sample':>13} {'batch x' + str(BATCH) + ' samples/s':>24}")
         for fmt, e in results.items():
             ratio = e.get("ratio_to_float64", 1.0)
-            print(f"{fmt:<8} {e['samples_per_s']:>10,.0f} {ratio:>10.3f}x "
-                  f"{e['primitives_per_sample']:>13.0f} {e['batch_samples_per_s']:>24,.0f}")
+            print(f"{fmt:<8} {e['samples_per_s']:>10,.0f} {e['samples_per_s'] / RATE_HZ:>12.2f} "
+                  f"{ratio:>10.3f}x {e['primitives_per_sample']:>13.0f} "
+                  f"{e['batch_samples_per_s']:>24,.0f}")
+        print(f"(x real time: samples/s over the {RATE_HZ:g} Hz acquisition rate)")
     return results

@@ -17,12 +17,11 @@ per stream exactly where the counting path counts them.
 from __future__ import annotations
 
 import math
+import threading
 from collections import Counter
 
 import numpy as np
-from numba import njit
 
-from dsp import c3x
 from dsp.arith import Arith, make_arith
 from dsp.trace import OPS, SIGNATURES, TraceError, trace_paths
 
@@ -135,6 +134,7 @@ class CompiledKernel:
         machine code is cached or the run has ``AUTO_CODEGEN_SAMPLES`` samples or more (its
         first compile costs tens of seconds), else interp.  Returns outputs (K, *batch), the
         final state and the counts."""
+        _jit()
         first = np.asarray(inputs[next(iter(self.input_spec))])
         k_len, batch = first.shape[0], first.shape[1:]
         b = int(np.prod(batch, dtype=np.int64))
@@ -223,8 +223,35 @@ def compile_step(step, fmt, state_spec: dict, input_spec: dict) -> CompiledKerne
 assert list(OPS)[_RND] == "RND" and list(OPS)[_END] == "END" and len(OPS) == 31
 
 
+_LAZY: list[tuple[str, dict]] = []     # (function name, njit options) not compiled yet
+_JIT_LOCK = threading.Lock()
+
+
+def _njit(**options):
+    """``numba.njit(**options)``, applied by :func:`_jit` when a tape first runs: importing this
+    module loads neither numba nor dsp.c3x, so a command that runs no tape starts quickly."""
+    def mark(fn):
+        _LAZY.append((fn.__name__, options))
+        return fn
+    return mark
+
+
+def _jit() -> None:
+    """Bind the interpreter and its op helpers to their compiled versions, once per process
+    (numba's disk cache: a load after the first run); the generated engine imports them."""
+    global c3x
+    with _JIT_LOCK:
+        if not _LAZY:
+            return
+        from numba import njit
+        from dsp import c3x
+        for name, options in _LAZY:
+            globals()[name] = njit(**options)(globals()[name])
+        _LAZY.clear()
+
+
 # ---- the primitives' semantics, shared by the interpreter and the generated code ------------
-@njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True)
 def _flagged(r_st, ev):
     """The result of a ``dsp.c3x.*_st`` kernel; its V and UF status bits counted into ev."""
     r, st = r_st
@@ -233,20 +260,20 @@ def _flagged(r_st, ev):
     return r
 
 
-@njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True)
 def _fin(r, ev):
     """An IEEE result; a non-finite one counted as overflow (as _IeeeArith._finite)."""
     ev[0] += 1 - int(math.isfinite(r))
     return r
 
 
-@njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True)
 def _sel(c, a, b):
     """a where c else b (LDFcond)."""
     return a if c != 0 else b
 
 
-@njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True)
 def _ffix(x, ev):
     """FIX of the IEEE formats: floor saturated to int32 (counted), NaN -> 0."""
     f = np.floor(x)
@@ -256,21 +283,21 @@ def _ffix(x, ev):
     return int(min(max(f, _I32_MIN), _I32_MAX))
 
 
-@njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True)
 def _split_c3x(a):
     """C3xArith.split_exp: (m, e) from the stored single (PUSHF; POP; ASH; AND; PUSH; POPF)."""
     w = c3x.stf_k(a)
     return c3x.ldf_st(w & 0xFFFFFF)[0], (((w >> 24) & 0xFF) ^ 0x80) - 0x80
 
 
-@njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True)
 def _split_ieee(x):
     """_IeeeArith.split_exp: (m, e), m = 2 frexp mantissa (exact in either precision)."""
     m, e = math.frexp(float(x))
     return m * 2.0, int(e) - 1
 
 
-@njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True)
 def _scale2_c3x(a, n, ev):
     """C3xArith.scale2: MPYF by the word n << 24, saturating n > 127, flushing n < -127."""
     word = 0x80000000 if n < -127 else (min(max(n, -127), 127) & 0xFF) << 24
@@ -284,13 +311,13 @@ def _scale2_c3x(a, n, ev):
     return r
 
 
-@njit(cache=True, nogil=True)
+@_njit(cache=True, nogil=True)
 def _pow2(n):
     """2**n as _IeeeArith.scale2 builds it (n clipped to the float64 range)."""
     return math.ldexp(1.0, min(max(n, -1074), 1023))
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@_njit(cache=True, nogil=True, error_model="numpy")
 def _run(fmt, tape, v0, i0, sv, si, st_v, st_i, inv, ini, in_v, in_i, lsv, lsi, lov, loi,
          out_v, out_i, runs, leaf, events):
     """Streams x samples x tape.  fmt: 0 c3x, 1 float64, 2 ieee32 (values as float64 bits)."""

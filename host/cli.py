@@ -11,7 +11,7 @@ import importlib
 import os
 import sys
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "command_names"]
 
 # Subcommand modules, each with add_parser(subparsers) and run(args) -> int.
 SUBCOMMANDS = ("host.cmd_demo", "host.cmd_simulate", "host.cmd_import", "host.cmd_train",
@@ -26,6 +26,9 @@ EXAMPLES = """examples:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The whole parser.  It imports each subcommand module, so those keep their heavy imports
+    (numba, scipy, matplotlib, the firmware) inside their run functions: start-up stays quick
+    (tests/test_layering.py holds it, ``rotorfdi bench startup`` measures it)."""
     parser = argparse.ArgumentParser(
         prog="rotorfdi", description="On-line rotor fault diagnosis on an emulated TMS320C32.",
         epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -40,7 +43,33 @@ def build_parser() -> argparse.ArgumentParser:
                 raise
             continue                  # subcommand not built yet
         module.add_parser(sub)
+    for command in _subparsers(parser):     # --debug after the subcommand too
+        command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                             help="show tracebacks on errors")
     return parser
+
+
+def _subparsers(parser: argparse.ArgumentParser):
+    """Every parser below ``parser`` (subcommands and their own subcommands)."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in dict.fromkeys(action.choices.values()):
+                yield child
+                yield from _subparsers(child)
+
+
+def command_names() -> list[str]:
+    """The subcommands, in the order ``rotorfdi --help`` lists them."""
+    parser = build_parser()
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return list(action.choices)
+
+
+def _message(exc: BaseException) -> str:
+    """One line: an OS error names its file first (``FILE: No such file or directory``)."""
+    if isinstance(exc, OSError) and exc.filename is not None and exc.strerror:
+        return f"{exc.filename}: {exc.strerror}"
+    return str(exc)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -57,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
     except (OSError, ValueError) as exc:
         if args.debug:
             raise
-        print(f"rotorfdi {args.command}: error: {exc}", file=sys.stderr)
+        print(f"rotorfdi {args.command}: error: {_message(exc)}", file=sys.stderr)
         return 1
 
 

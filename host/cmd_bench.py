@@ -1,9 +1,6 @@
 """`rotorfdi bench SUITE [--json]`: the benchmarks, ratios measured in one run.
 
-Suites: formats (primitive ops/s per number format), kernels (the dsp kernels per format), sim
-(simulator speed), firmware (firmware model against real time), fast (the compiled CT chain),
-baseline (the practitioner's spectral baseline on the paper protocol's records: accuracy per
-seed; ``--rig``, ``--seeds`` and ``--restarts`` apply to it only).  The long-run memory
+``--rig``, ``--seeds`` and ``--restarts`` apply to the baseline suite only.  The long-run memory
 measurement runs on its own: ``python -m benchmarks.longrun``.
 """
 
@@ -18,16 +15,28 @@ import sys
 
 __all__ = ["add_parser", "run", "main"]
 
-SUITES = {"formats": "benchmarks.formats", "kernels": "benchmarks.kernels", "sim": "benchmarks.sim",
-          "firmware": "benchmarks.firmware", "fast": "benchmarks.fast",
-          "baseline": "benchmarks.baseline", "train": "benchmarks.train"}
+SUITES = {
+    "formats": ("benchmarks.formats", "primitive ops/s per number format"),
+    "kernels": ("benchmarks.kernels", "the SVF + RLS chain per format on the counting path"),
+    "sim": ("benchmarks.sim", "simulator speed"),
+    "firmware": ("benchmarks.firmware", "firmware model against real time"),
+    "fast": ("benchmarks.fast", "the compiled CT chain"),
+    "baseline": ("benchmarks.baseline", "the practitioner's spectral baseline on the paper "
+                                        "protocol's records: accuracy per seed"),
+    "train": ("benchmarks.train", "the training stage's wall time"),
+    "startup": ("benchmarks.startup", "command-line start-up: --help and an argument error "
+                                      "in fresh processes"),
+}
+"""Every suite: name -> (module with main(json=...), what it measures)."""
 _OPTIONS = ("rig", "seeds", "restarts")      # suite settings, passed to suites that take them
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("bench", help="run a benchmark suite (" + ", ".join(sorted(SUITES)) + ")",
-                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("suite", choices=sorted(SUITES))
+    suites = "\n".join(f"  {name:<9} {what}" for name, (_, what) in SUITES.items())
+    p = sub.add_parser("bench", help="run a benchmark suite (" + ", ".join(SUITES) + ")",
+                       description=__doc__ + "\nsuites:\n" + suites,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("suite", choices=SUITES, metavar="SUITE")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.add_argument("--rig", choices=("rotor-kit", "fan"), default=None,
                    help="baseline: the rig (default rotor-kit)")
@@ -39,7 +48,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    module = importlib.import_module(SUITES[args.suite])
+    module = importlib.import_module(SUITES[args.suite][0])
     given = {k: getattr(args, k, None) for k in _OPTIONS if getattr(args, k, None) is not None}
     takes = inspect.signature(module.main).parameters
     wrong = [k for k in given if k not in takes]

@@ -5,6 +5,8 @@ and imports inside functions are all seen.
 """
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -43,3 +45,25 @@ def test_layering_parser_sees_every_import_form(tmp_path):
     probe = tmp_path / "probe.py"
     probe.write_text("import host.cli as c\nfrom firmware_model import x\ndef f():\n    import dsp\n")
     assert _imported_packages(probe) == {"host", "firmware_model", "dsp"}
+
+
+# Start-up: building the whole parser (every `rotorfdi CMD --help` and argument error) must not
+# load what only running a command needs (docs/performance.md "Start-up").
+HEAVY = ("numba", "scipy", "matplotlib", "firmware_model.compiled_isr", "dsp.c3x")
+
+
+def test_building_the_parser_loads_no_heavy_module():
+    probe = ("import sys\nimport host.cli\nhost.cli.build_parser()\n"
+             f"print(','.join(m for m in {HEAVY!r} if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip() == "", f"loaded while building the parser: {r.stdout.strip()}"
+
+
+def test_the_heavy_modules_are_seen_when_they_are_loaded():
+    """The guard's probe sees a heavy import: a command's run path does load them."""
+    probe = ("import sys\nimport host.cmd_run, firmware_model.target\n"
+             f"print(','.join(m for m in {HEAVY!r} if m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert "firmware_model.compiled_isr" in r.stdout.strip().split(",")
