@@ -199,6 +199,6 @@ def run_baseline(training: list[Recording], recall: list[Recording], *,
     confusion = np.zeros((len(model.labels),) * 2, dtype=np.int64)
     for tr, pr in zip(true, predicted):
         if tr not in index:
-            raise ValueError(f"condition {tr!r} was not in the baseline's training records")
+            raise ValueError(f"condition '{tr}' was not in the baseline's training records")
         confusion[index[tr], index[pr]] += 1
     return BaselineResult(model.labels, true, predicted, confusion)

@@ -138,19 +138,19 @@ def _divergence(mn, sn, mc, sc) -> float:
 
 def _check_samples(samples, names, normal, ddof):
     if normal not in samples:
-        raise ValueError(f"no samples for the normal condition {normal!r}")
+        raise ValueError(f"no samples for the normal condition {str(normal)!r}")
     if len(samples) < 2:
         raise ValueError("need the normal condition and at least one fault")
     data = {}
     for c, x in samples.items():
         x = np.asarray(x, dtype=np.float64)
         if x.ndim != 2 or x.shape[1] != len(names):
-            raise ValueError(f"condition {c!r}: samples must be (n, {len(names)}), got {x.shape}")
+            raise ValueError(f"condition {str(c)!r}: samples must be (n, {len(names)}), got {x.shape}")
         if x.shape[0] < ddof + 2:
-            raise ValueError(f"condition {c!r}: {x.shape[0]} samples, need at least {ddof + 2}")
+            raise ValueError(f"condition {str(c)!r}: {x.shape[0]} samples, need at least {ddof + 2}")
         bad = ~np.all(np.isfinite(x), axis=0)
         if np.any(bad):
-            raise ValueError(f"condition {c!r}, feature {names[int(np.flatnonzero(bad)[0])]!r}: "
+            raise ValueError(f"condition {str(c)!r}, feature {names[int(np.flatnonzero(bad)[0])]!r}: "
                              "non-finite samples")
         data[str(c)] = x
     return data
