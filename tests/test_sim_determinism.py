@@ -71,4 +71,5 @@ def test_cli_writes_a_valid_recording_and_rejects_a_condition_the_rig_lacks(tmp_
     assert capsys.readouterr().out.strip() == str(out)
     assert run_cli(["simulate", "--rig", "fan", "--condition", "disturbance",
                     "--out", str(out)]) == 2
-    assert "no condition" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "'disturbance' is not a condition of rig fan" in err and "faulty-bearing" in err
