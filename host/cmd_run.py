@@ -58,7 +58,8 @@ from .errors import RecordingError
 from .progress import progress
 from .recording import read_recording
 
-__all__ = ["add_parser", "run", "summary", "EVENTS"]
+__all__ = ["add_parser", "add_target_options", "option_error", "target_config", "run", "summary",
+           "input_flags", "Windows", "Log", "EVENTS"]
 
 EVENTS = {
     "overflow": "results beyond the format's range, saturated (c3x beyond ±2^128, fixed point "
@@ -85,6 +86,17 @@ def add_parser(sub) -> None:
     p = sub.add_parser("run", help="run the firmware model on recordings", description=__doc__)
     p.add_argument("recordings", nargs="+", type=Path, metavar="RECORDING")
     p.add_argument("--tables", required=True, type=Path, metavar="TABLES")
+    add_target_options(p)
+    p.add_argument("--out", type=Path, metavar="LOG.jsonl", help="diagnosis log (JSON lines)")
+    p.add_argument("--json", action="store_true", help="one JSON summary object on stdout")
+    p.add_argument("--check", action="store_true", help="compare with the float64 firmware")
+    p.add_argument("--plot", type=Path, metavar="DIR",
+                   help="write one timeline PNG per recording here")
+    p.set_defaults(run=run)
+
+
+def add_target_options(p) -> None:
+    """The card's options (format, clock, wait states, rate, settle, placement, engine)."""
     p.add_argument("--format", dest="fmt", default=None, metavar="F",
                    help="number format: c3x, ieee32, float64, qM.N (default: the tables')")
     p.add_argument("--clock", type=int, choices=(40, 50, 60), default=60,
@@ -101,25 +113,32 @@ def add_parser(sub) -> None:
                    help="how the firmware model executes: compiled tapes as machine code "
                         "(codegen) or interpreted (interp), or the sample-by-sample counting "
                         "path; auto picks (default; all give the same words and cycles)")
-    p.add_argument("--out", type=Path, metavar="LOG.jsonl", help="diagnosis log (JSON lines)")
-    p.add_argument("--json", action="store_true", help="one JSON summary object on stdout")
-    p.add_argument("--check", action="store_true", help="compare with the float64 firmware")
-    p.add_argument("--plot", type=Path, metavar="DIR",
-                   help="write one timeline PNG per recording here")
-    p.set_defaults(run=run)
+
+
+def option_error(args) -> str | None:
+    """What is wrong with the card's options, or None."""
+    if not 0 <= args.wait_states <= 7 or (args.rate is not None and not args.rate > 0) \
+            or not args.settle >= 0:
+        return "--wait-states must be 0..7, --rate > 0, --settle >= 0"
+    return None
+
+
+def target_config(args):
+    """The firmware_model TargetConfig of the card's options."""
+    from firmware_model.target import TargetConfig    # numba: only when a run runs
+    return TargetConfig(clock=args.clock, wait_states=args.wait_states, rate=args.rate,
+                        fmt=args.fmt, placement=args.placement, settle_s=args.settle,
+                        engine=args.engine)
 
 
 def run(args) -> int:
     """Boot, replay, report; 1 on a refused image, 2 on unusable options."""
-    if not 0 <= args.wait_states <= 7 or (args.rate is not None and not args.rate > 0) \
-            or not args.settle >= 0:
-        print("rotorfdi run: error: --wait-states must be 0..7, --rate > 0, --settle >= 0",
-              file=sys.stderr)
+    wrong = option_error(args)
+    if wrong:
+        print(f"rotorfdi run: error: {wrong}", file=sys.stderr)
         return 2
-    from firmware_model.target import Target, TargetConfig    # numba: only when a run runs
-    config = TargetConfig(clock=args.clock, wait_states=args.wait_states, rate=args.rate,
-                          fmt=args.fmt, placement=args.placement, settle_s=args.settle,
-                          engine=args.engine)
+    from firmware_model.target import Target
+    config = target_config(args)
     target = Target(config)
     status = target.boot(args.tables.read_bytes(), path=str(args.tables))
     if not status.loaded:
@@ -129,7 +148,7 @@ def run(args) -> int:
     names = [str(p) for p in args.recordings]
     for rec, name in zip(recs, names):
         rec.metadata.setdefault("path", name)       # errors from the target name the file
-    windows = _Windows(recs, names, status.tables.network.labels, status.tables.config.window)
+    windows = Windows(recs, names, status.tables.network.labels, status.tables.config.window)
     trace = _replay(target, recs, names, args, windows)
     if isinstance(trace, int):
         return trace
@@ -167,7 +186,7 @@ def _on_sigterm(signum, frame):
 def _replay(target, recs, names, args, windows):
     """The trace, or the exit code (130 SIGINT, 143 SIGTERM) of an interrupted run."""
     steps = sum({len(r.y1) for r in recs})
-    log = _Log(args.out, windows) if args.out else None
+    log = Log(args.out, windows) if args.out else None
     main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if main else None
     try:
@@ -244,7 +263,7 @@ def input_flags(rec, name: str, fdi, settle_s: float) -> list[dict]:
     return flags
 
 
-class _Windows:
+class Windows:
     """Window records as JSON-ready dicts: class names, margin, keyphasor speed."""
 
     def __init__(self, recs, names, classes, window: int) -> None:
@@ -279,10 +298,10 @@ def _margin(r) -> float | None:
     return float(best - second)
 
 
-class _Log:
+class Log:
     """JSON-lines diagnosis log: written to ``<path>.part``, renamed when the run is whole."""
 
-    def __init__(self, path: Path, windows: _Windows) -> None:
+    def __init__(self, path: Path, windows: Windows) -> None:
         self.path, self.part, self.windows = path, path.with_name(path.name + ".part"), windows
         self.fh = open(self.part, "w", encoding="utf-8")
 
@@ -296,7 +315,7 @@ class _Log:
             os.replace(self.part, self.path)
 
 
-def summary(trace, windows: _Windows, bounds=None) -> dict:
+def summary(trace, windows: Windows, bounds=None) -> dict:
     """The run's summary as a JSON-ready dict (the ``--json`` object).
 
     ``bounds`` (firmware_model.lower_bound.table_bounds of the tables) adds each kernel's

@@ -9,6 +9,7 @@ In the file each pulse is stored on the row of the sample interval (t_{k-1}, t_k
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -18,7 +19,7 @@ from .atomic_write import write_atomic
 from .errors import RecordingError
 
 __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "COLUMNS", "Recording", "read_recording",
-           "write_recording", "pulse_rows"]
+           "read_chunks", "write_recording", "pulse_rows"]
 
 FORMAT_NAME = "rotorfdi-recording"
 FORMAT_VERSION = 1
@@ -118,12 +119,7 @@ def read_recording(path: str | Path, *, allow_clipped: bool = True) -> Recording
         raw = path.read_bytes()
     except OSError as exc:
         raise RecordingError(path, f"cannot read: {exc}") from None
-    try:
-        text = raw.decode("utf-8")
-    except UnicodeDecodeError as exc:
-        raise RecordingError(path, f"not UTF-8 text (byte 0x{raw[exc.start]:02x})",
-                             line=raw.count(b"\n", 0, exc.start) + 1) from None
-    lines = text.replace("\r\n", "\n").replace("\r", "\n").split("\n")  # as text mode
+    lines = _lines(raw, path)
     meta, start = _parse_header(lines, path)
     fs, t0, scale = _header_numbers(meta, path)
     cols = _columns(lines, start, path)
@@ -139,6 +135,51 @@ def read_recording(path: str | Path, *, allow_clipped: bool = True) -> Recording
             if int(count) > 0:
                 raise RecordingError(path, "recording has clipped ADC samples", field=key)
     return rec
+
+
+def read_chunks(path: str | Path, samples: int) -> Iterator[Recording]:
+    """The recording as consecutive Recordings of ``samples`` rows (the last may be shorter),
+    each on the file's time base, checked as read_recording checks (errors name the file's
+    line); only one chunk's lines are held at a time."""
+    path = Path(path)
+    try:
+        fh = open(path, "rb")
+    except OSError as exc:
+        raise RecordingError(path, f"cannot read: {exc}") from None
+    with fh:
+        head = []
+        while not head or head[-1].startswith(b"#"):
+            line = fh.readline()
+            head.append(line)
+            if not line:
+                break
+        lines = _lines(b"".join(head), path)
+        meta, start = _parse_header(lines, path)
+        fs, t0, scale = _header_numbers(meta, path)
+        cols = _columns(lines, start, path)
+        metadata = {k: v for k, v in meta.items() if k not in _RESERVED}
+        k0, before = 0, None
+        while True:
+            raw = b"".join(fh.readline() for _ in range(samples))
+            if not raw and k0:
+                return
+            data = _parse_rows(_lines(raw, path, skip=start + 1 + k0), 0, cols, fs, t0, path,
+                               k0=k0, skip=start + 1 + k0, before=before)
+            n = data[0].size
+            before = data[2][-1] if data[2].size else before
+            yield Recording(t0=t0 + k0 / fs, fs=fs, y1=data[0] * scale, y2=data[1] * scale,
+                            keyphasor=data[2], metadata=dict(metadata))
+            k0 += n
+
+
+def _lines(raw: bytes, path: Path, *, skip: int = 0) -> list[str]:
+    """``raw`` decoded and split as text mode does (``skip``: file lines before it)."""
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise RecordingError(path, f"not UTF-8 text (byte 0x{raw[exc.start]:02x})",
+                             line=skip + raw.count(b"\n", 0, exc.start) + 1) from None
+    return text.replace("\r\n", "\n").replace("\r", "\n").split("\n")
 
 
 def _parse_header(lines: list[str], path: Path) -> tuple[dict, int]:
@@ -186,37 +227,39 @@ def _columns(lines: list[str], i: int, path: Path) -> list[int]:
     return [names.index(col) for col in COLUMNS]
 
 
-def _parse_rows(lines, first, cols, fs, t0, path):
-    """Parse and validate the data rows; returns (y1, y2, pulse times)."""
+def _parse_rows(lines, first, cols, fs, t0, path, *, k0=0, skip=0, before=None):
+    """Parse and validate the data rows; returns (y1, y2, pulse times).  A chunk: its rows
+    are samples ``k0``... of the file, ``skip`` file lines come before ``lines``, ``before``
+    is the last pulse time before it."""
     ended = bool(lines) and lines[-1] == ""
     if ended:
         lines = lines[:-1]
     n = len(lines) - first
     if n <= 0:
-        raise RecordingError(path, "no data rows", line=first + 1)
+        raise RecordingError(path, "no data rows", line=skip + first + 1)
     if not ended:       # a cut inside the last field can still parse: refuse it
         raise RecordingError(path, "last row has no line end (truncated file)",
-                             line=len(lines))
+                             line=skip + len(lines))
     y = np.empty((2, n))
-    pulses = []
+    pulses = [] if before is None else [before]
     width = max(cols) + 1
     tol = min(1e-6, 0.01 / fs)
     for k in range(n):
-        lineno = first + k + 1
+        lineno = skip + first + k + 1
         cells = lines[first + k].split(",")
         if len(cells) < width:
             raise RecordingError(path, f"truncated row: {len(cells)} of {width} fields",
                                  line=lineno)
         t, y[0, k], y[1, k] = (_number(cells[c], COLUMNS[j], path, lineno)
                                for j, c in enumerate(cols[:3]))
-        _check_time(t, k, t0, fs, tol, path, lineno)
+        _check_time(t, k0 + k, t0, fs, tol, path, lineno)
         flag, kp_t = cells[cols[3]].strip(), cells[cols[4]].strip()
         if flag not in ("0", "1") or (flag == "1") != bool(kp_t):
             raise RecordingError(path, "kp must be 1 with a kp_t_s time, or 0 with none",
                                  line=lineno, field="kp")
         if kp_t:
             pulses.append(_pulse(kp_t, t, fs, tol, pulses, path, lineno))
-    return y[0], y[1], np.array(pulses)
+    return y[0], y[1], np.array(pulses[0 if before is None else 1:])
 
 
 def _number(text: str, name: str, path: Path, lineno: int) -> float:
