@@ -229,6 +229,7 @@ class Firmware:
         self.flat = float(ar.decode(ar.encode(flat_threshold_um(adc))))   # the table constant
         self.events: Counter[str] = Counter()
         self.k, self.windows, self.ledger, self._cycles = 0, 0, None, 0
+        self.probe = None    # host range analysis: called (kernel, result) after each kernel
 
     # ---- memory -------------------------------------------------------------------------
     def arrays(self) -> list[ArraySpec]:
@@ -391,6 +392,8 @@ class Firmware:
             self.eps_hi, self.eps_lo = range_update(self.eps_hi, self.eps_lo, np.stack(eps),
                                                     first, ar=ar)
             mix += lanes(ar.counts, self.n_range)
+        if self.probe is not None:
+            self.probe("window", None)
         self._charge("window", mix)
 
     def _window_end(self) -> WindowOut:
@@ -477,6 +480,8 @@ class Firmware:
         as ``calls`` calls (a vectorized pass over that many samples or windows)."""
         self.ar.reset_counts()
         result = fn(*args, **kw)
+        if self.probe is not None:
+            self.probe(name, result)
         self._charge(name, lanes(self.ar.counts, scale), inline=inline, calls=calls)
         return result
 

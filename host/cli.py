@@ -16,7 +16,8 @@ __all__ = ["main", "build_parser", "command_names"]
 # Subcommand modules, each with add_parser(subparsers) and run(args) -> int.
 SUBCOMMANDS = ("host.cmd_demo", "host.cmd_simulate", "host.cmd_import", "host.cmd_train",
                "host.cmd_evaluate", "host.cmd_report", "host.cmd_resample", "host.cmd_fleet",
-               "host.cmd_run", "host.cmd_paper", "host.cmd_bench", "host.cmd_tables")
+               "host.cmd_run", "host.cmd_paper", "host.cmd_bench", "host.cmd_tables",
+               "host.cmd_ranges")
 
 EXAMPLES = """examples:
   rotorfdi demo                       the main job on the built-in simulated rotor kit
