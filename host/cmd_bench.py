@@ -26,6 +26,7 @@ SUITES = {
     "train": ("benchmarks.train", "the training stage's wall time"),
     "startup": ("benchmarks.startup", "command-line start-up: --help and an argument error "
                                       "in fresh processes"),
+    "fleet": ("benchmarks.fleet", "rotorfdi fleet: throughput with 1 and 2 workers, worker RSS"),
 }
 """Every suite: name -> (module with main(json=...), what it measures)."""
 _OPTIONS = ("rig", "seeds", "restarts")      # suite settings, passed to suites that take them

@@ -49,7 +49,8 @@ def log_names(paths) -> list[str]:
 
 
 def rss_mb() -> float:
-    """This process's resident set size, MB (/proc/self/statm; 0 where there is none)."""
+    """This process's resident set size, MB (/proc/self/statm; 0 where there is none), taken
+    after each chunk (``rss_peak_mb``)."""
     try:
         with open("/proc/self/statm") as fh:
             return int(fh.read().split()[1]) * _PAGE / 1e6
@@ -123,4 +124,11 @@ def _replay(job: Job) -> dict:
             "worst_cycles": trace.isr.max, "budget_cycles": trace.isr.budget,
             "overruns": trace.isr.overruns, "events": dict(trace.events),
             "samples": trace.samples, "seconds": trace.samples / first.fs,
-            "rss_start_mb": round(rss[0], 1), "rss_peak_mb": round(max(rss), 1)}
+            "rss_start_mb": round(rss[0], 1), "rss_peak_mb": round(max(rss), 1),
+            "worker_maxrss_mb": round(_maxrss_mb(), 1)}
+
+
+def _maxrss_mb() -> float:
+    """The worker process's peak RSS over its life so far, MB (ru_maxrss: KiB on Linux)."""
+    import resource
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 / 1e6
