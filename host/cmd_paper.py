@@ -23,14 +23,15 @@ run, reported beside ours.
 ``--json``: one object on stdout.  ``accuracy`` is the seed's (one seed) or the mean over the
 seeds; ``seeds``, ``accuracy_per_seed``, ``accuracy_mean``, ``accuracy_sd`` (null for one
 seed), ``accuracy_min``, ``worst_seed``, ``c3x_accuracy_per_seed``, ``agreement_per_seed``,
-``selected_features_per_seed`` always; ``confusion`` is the mean over the seeds (% per true
-condition), ``c3x_accuracy`` and ``agreement_with_float64`` the means.
+``selected_features_per_seed`` always; ``confusion`` is the mean over the seeds, % of each true
+condition's sets with rows = true condition, columns = result (the keys ``rows`` and
+``columns`` say so; the same orientation as ``evaluate --json``), ``c3x_accuracy`` and ``agreement_with_float64`` the means.
 ``agreement_c3x_tables_in_float64`` is the mean over the seeds of the fraction of sets where the
 float64 recall on the c3x-rounded tables decides as on the float64 tables
 (``agreement_c3x_tables_in_float64_per_seed`` per seed).  One seed also keeps
 ``selected_features`` and ``table1_agreement``.  ``--baseline`` adds
 ``baseline_accuracy_per_seed``, ``baseline_accuracy_mean``, ``baseline_accuracy_sd``,
-``baseline_accuracy_min`` and ``baseline_confusion`` (mean, %).
+``baseline_accuracy_min`` and ``baseline_confusion`` (mean, %, oriented as ``confusion``).
 """
 
 from __future__ import annotations
@@ -189,7 +190,8 @@ def _combined(args, seeds, runs: list[dict], labels, paper_avg) -> dict:
     summary = seed_summary(seeds, acc)
     out = {"rig": args.rig, "model": args.model, "restarts": args.restarts,
            "accuracy": summary["mean"],
-           "confusion": np.mean([r["percent"] for r in runs], axis=0).round(1).tolist(),
+           "confusion": np.mean([r["percent"] for r in runs], axis=0).T.round(1).tolist(),
+           "rows": "true condition", "columns": "result",
            "labels": list(labels), "paper_accuracy": round(paper_avg / 100.0, 4),
            "agreement_with_float64": float(np.mean([r["agreement"] for r in runs])),
            "c3x_accuracy": float(np.mean([r["c3x_accuracy"] for r in runs])),
@@ -216,7 +218,7 @@ def _combined(args, seeds, runs: list[dict], labels, paper_avg) -> dict:
                     "baseline_accuracy_min": bsum["min"],
                     "baseline_worst_seed": bsum["worst_seed"],
                     "baseline_confusion": np.mean([percent_table(_reorder(b, labels))
-                                                   for b in base], axis=0).round(1).tolist()})
+                                                   for b in base], axis=0).T.round(1).tolist()})
     return out
 
 
@@ -237,7 +239,7 @@ def _print_summary(args, out: dict, labels, paper, paper_avg) -> None:
               f"{out['baseline_accuracy_min']:.1%}   (spectral orders + band RMS, nearest "
               "centroid, same records)")
     print()
-    print(confusion_text(labels, np.asarray(out["confusion"]), paper,
+    print(confusion_text(labels, np.asarray(out["confusion"]).T, paper,
                          title=f"mean confusion over {n} seeds (ours/paper)"))
 
 

@@ -38,8 +38,9 @@ def test_e2e_paper_json_structure(rig, model):
     out = json.loads(r.stdout)           # exactly one JSON object on stdout
     n = 6 if rig == "rotor-kit" else 5
     assert len(out["labels"]) == n and len(out["confusion"]) == n
-    for column in zip(*out["confusion"]):                      # % of each true condition
-        assert abs(sum(column) - 100.0) < 0.5
+    assert (out["rows"], out["columns"]) == ("true condition", "result")
+    for row in out["confusion"]:                               # % of each true condition
+        assert abs(sum(row) - 100.0) < 0.5
     assert 0 <= out["accuracy"] <= 1 and 0 <= out["agreement_with_float64"] <= 1
     assert out["paper_accuracy"] in (0.97, 0.99, 0.984, 1.0)
     assert (out["table1_agreement"] is not None) == (rig == "rotor-kit" and model == "ct")

@@ -74,8 +74,11 @@ def test_paper_seeds_end_to_end_json_with_the_baseline_in_the_same_run(capsys):
     assert len(out["selected_features_per_seed"]) == 2
     # the mean confusion over the seeds: % of each true condition, diagonal mean = accuracy
     conf = np.array(out["confusion"])
-    assert conf.shape == (6, 6) and np.allclose(conf.sum(axis=0), 100.0, atol=0.5)
+    assert conf.shape == (6, 6) and np.allclose(conf.sum(axis=1), 100.0, atol=0.5)
+    assert (out["rows"], out["columns"]) == ("true condition", "result")
     assert np.mean(np.diag(conf)) == pytest.approx(100 * out["accuracy"], abs=0.1)
+    bconf = np.array(out["baseline_confusion"])              # oriented as "confusion"
+    assert bconf.shape == (6, 6) and np.allclose(bconf.sum(axis=1), 100.0, atol=0.5)
     base = np.array(out["baseline_accuracy_per_seed"])
     assert base.shape == (2,) and np.all((0 <= base) & (base <= 1))
     assert out["baseline_accuracy_mean"] == pytest.approx(base.mean())
