@@ -7,7 +7,7 @@ kernels and the probe orbits.  Every axis carries its unit.
 
 from __future__ import annotations
 
-import os
+import io
 import textwrap
 from pathlib import Path
 
@@ -16,6 +16,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+from host.atomic_write import write_atomic  # noqa: E402
 
 __all__ = ["coefficient_traces", "di_densities", "confusion_heatmap", "cycle_budget", "orbits",
            "save_figure", "feature_unit"]
@@ -29,14 +31,15 @@ _COLOURS = plt.get_cmap("tab10").colors
 
 
 def save_figure(fig, path, *, dpi: int = 110) -> Path:
-    """Write ``fig`` to ``path`` whole or not at all (a temporary file renamed), close it."""
+    """Write ``fig`` to ``path`` as PNG whole or not at all (host.atomic_write), close it."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp.png")
-    fig.savefig(tmp, dpi=dpi)
-    plt.close(fig)
-    os.replace(tmp, path)
-    return path
+    png = io.BytesIO()
+    try:
+        fig.savefig(png, format="png", dpi=dpi)
+    finally:
+        plt.close(fig)
+    return write_atomic(path, png.getvalue())
 
 
 def coefficient_traces(t, coef, names, conditions, path, *, settle_s: float = 0.0,
