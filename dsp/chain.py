@@ -10,7 +10,9 @@ y_i(k-1), y_i(k-2) (and f(k-1) with ``forcing_lags``, eq. 45 as printed) are a s
 memory, one RLS per probe (d = 4, or 6 with the lags: dsp.rotor_models).
 
 Each step leaves both RLS's a-priori errors eps_i(k) (dsp.rls.rls_step: the word the RLS
-stored for its update) in ``st["eps"]``: the model residual of dsp.signal_stats.
+stored for its update) in ``st["eps"]``: the model residual of dsp.signal_stats; and the
+registers (sin phi, cos phi) of the forcing in ``st["sc"]``, which the order products reuse
+(dsp.orders.order_products ``sc``: one sin/cos per sample period).
 
 Schedule: each stage is a kernel with its own documented schedule (dsp.svf, dsp.rls,
 dsp.rotor_models); between stages values pass as words in memory (the SVF outputs ARE the SVF
@@ -90,8 +92,10 @@ def ct_step(st: dict, x: dict, *, ar) -> dict:
     'ddphi' to words."""
     _check_inputs(x)
     cfg, co, svf = st["cfg"], st["coeffs"], st["svf"]
-    u_c, u_s = rm.ct_forcing(ar.load(x["phi"]), ar.load(x["dphi"]), ar.load(x["ddphi"]),
-                             omega_s=cfg.cutoff, ar=ar, speed_unit=cfg.speed_unit)
+    phi = ar.load(x["phi"])
+    st["sc"] = (ar.sin(phi), ar.cos(phi))
+    u_c, u_s = rm.ct_forcing(phi, ar.load(x["dphi"]), ar.load(x["ddphi"]), omega_s=cfg.cutoff,
+                             ar=ar, speed_unit=cfg.speed_unit, sc=st["sc"])
     out = {}
     for key, u in (("uc", u_c), ("us", u_s), ("y1", ar.load(x["y1"])), ("y2", ar.load(x["y2"]))):
         svf[key], out[key] = svf_step(svf[key], u, co, ar=ar)
@@ -131,9 +135,11 @@ def dt_step(st: dict, x: dict, *, ar) -> dict:
     """One DT chain sample (eqs. 45-47) in ``ar``; ``st`` and ``x`` as for :func:`ct_step`."""
     _check_inputs(x)
     cfg, lg, eps = st["cfg"], st["lags"], []
-    f1, f2 = rm.dt_forcing(ar.load(x["phi"]), ar.load(x["dphi"]), ar.load(x["ddphi"]),
-                           forcing=cfg.forcing, omega_ref=cfg.omega_ref, ar=ar,
-                           speed_unit=cfg.speed_unit)
+    phi = ar.load(x["phi"])
+    st["sc"] = (ar.sin(phi), ar.cos(phi))
+    f1, f2 = rm.dt_forcing(phi, ar.load(x["dphi"]), ar.load(x["ddphi"]), forcing=cfg.forcing,
+                           omega_ref=cfg.omega_ref, ar=ar, speed_unit=cfg.speed_unit,
+                           sc=st["sc"])
     f1, f2 = ar.store(f1), ar.store(f2)
     for i, key in enumerate(("y1", "y2")):
         psi = [lg[key + "_1"], lg[key + "_2"], f1, lg["f1_1"], f2, lg["f2_1"]] \

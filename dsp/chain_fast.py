@@ -26,11 +26,10 @@ from dsp.arith import Arith, make_arith
 from dsp.keyphasor import KeyphasorState, half_angle, keyphasor_init, keyphasor_step
 from dsp.rls import RlsState
 from dsp.trace_exec import CompiledKernel, RunResult, compile_step
-from dsp.window_stats import mean_update, range_update, welford_update
 
-__all__ = ["ct_kernel", "dt_kernel", "chain_kernel", "chain_words", "chain_state",
-           "keyphasor_kernel", "KEYPHASOR_WORDS", "window_kernel", "mean_kernel", "range_kernel",
-           "ct_run", "dt_run", "keyphasor_run"]
+__all__ = ["ct_kernel", "dt_kernel", "chain_words", "chain_spec", "chain_rebuild",
+           "chain_state", "keyphasor_kernel", "keyphasor_traced", "keyphasor_spec",
+           "KEYPHASOR_WORDS", "ct_run", "dt_run", "keyphasor_run"]
 
 _SVF_KEYS = ("y1", "y2", "uc", "us")
 _INPUTS = {n: "word" for n in ("y1", "y2", "phi", "dphi", "ddphi")}
@@ -113,62 +112,51 @@ def _chain_kernel(cfg, fmt: str, init, chain_step, flat, rebuild) -> CompiledKer
     return compile_step(step, fmt, _spec(flat(st0)), _INPUTS)
 
 
-def chain_kernel(cfg: chain.CtConfig | chain.DtConfig, fmt: str) -> CompiledKernel:
-    """The compiled chain step of ``cfg``'s model case (CT or DT)."""
-    return (ct_kernel if isinstance(cfg, chain.CtConfig) else dt_kernel)(cfg, fmt)
-
-
 def chain_words(st: dict) -> dict:
     """A chain state (dsp.chain ct_init / dt_init) as the compiled kernel's named state."""
     return (_ct_flat if "svf" in st else _dt_flat)(st)
 
 
+def chain_spec(st: dict) -> dict:
+    """The state spec (dsp.trace_exec.compile_step) of a chain state's named words."""
+    return _spec(chain_words(st))
+
+
+def chain_rebuild(words: dict, st0: dict) -> dict:
+    """The chain state of ``st0``'s shape (its configuration and tables) holding ``words``
+    (names as :func:`chain_words`; symbols inside a traced step)."""
+    return (_ct_from if "svf" in st0 else _dt_from)(words, st0)
+
+
 def chain_state(words: dict, st0: dict) -> dict:
     """The chain state of ``st0``'s shape holding the kernel's final ``words`` (RLS reset and
     bad-denominator counters as arrays)."""
-    st = (_ct_from if "svf" in st0 else _dt_from)(words, st0)
+    st = chain_rebuild(words, st0)
     for r in st["rls"]:
         r.resets, r.bad_denominators = (np.asarray(x) for x in (r.resets, r.bad_denominators))
     return st
 
 
-@lru_cache(maxsize=32)
-def window_kernel(fmt: str) -> CompiledKernel:
-    """One lane of dsp.window_stats.welford_update compiled for ``fmt``: state ``mean``, ``s``
-    (words), inputs ``x`` (word) and ``inv_n`` (register: 1/n of the count after this sample);
-    no outputs (the final state is the window's accumulators)."""
-    zero = make_arith(fmt).encode(0.0)
-
-    def step(ar, s, x):
-        mean, ss = welford_update(s["mean"], s["s"], x["x"], x["inv_n"], ar=ar)
-        return {"mean": mean, "s": ss}, {}
-    return compile_step(step, fmt, {"mean": ("word", zero), "s": ("word", zero)},
-                        {"x": "word", "inv_n": "reg"})
-
-
-@lru_cache(maxsize=32)
-def mean_kernel(fmt: str) -> CompiledKernel:
-    """One mean-only lane (dsp.window_stats.mean_update) compiled for ``fmt``: state ``mean``,
-    inputs ``x`` (word) and ``inv_n`` (register); no outputs."""
-    zero = make_arith(fmt).encode(0.0)
-
-    def step(ar, s, x):
-        return {"mean": mean_update(s["mean"], x["x"], x["inv_n"], ar=ar)}, {}
-    return compile_step(step, fmt, {"mean": ("word", zero)}, {"x": "word", "inv_n": "reg"})
+def keyphasor_traced(ar, s: dict, x: dict, *, fs: float, half: bool) -> tuple[dict, dict]:
+    """keyphasor_step (and with ``half`` dsp.keyphasor.half_angle) on named words: state
+    :data:`KEYPHASOR_WORDS` (and ``parity``), inputs ``pulse``, ``delta``; returns (state,
+    outputs phi, dphi, ddphi, valid, lost and ``half``)."""
+    st, phi, dphi, ddphi, valid, lost = keyphasor_step(
+        KeyphasorState(*(s[f] for f in _KP_FIELDS)), x["pulse"], x["delta"], fs=fs, ar=ar)
+    state = {f: getattr(st, f) for f in _KP_FIELDS}
+    out = {"phi": phi, "dphi": dphi, "ddphi": ddphi, "valid": valid, "lost": lost}
+    if half:
+        state["parity"], out["half"] = half_angle(s["parity"], s["since"], st.since, phi, ar=ar)
+    return state, out
 
 
-@lru_cache(maxsize=32)
-def range_kernel(fmt: str) -> CompiledKernel:
-    """One range lane (dsp.window_stats.range_update) compiled for ``fmt``: state ``hi``,
-    ``lo`` (words), inputs ``x`` (word) and ``first`` (bool: the window's first sample); no
-    outputs."""
-    zero = make_arith(fmt).encode(0.0)
-
-    def step(ar, s, x):
-        hi, lo = range_update(s["hi"], s["lo"], x["x"], x["first"], ar=ar)
-        return {"hi": hi, "lo": lo}, {}
-    return compile_step(step, fmt, {"hi": ("word", zero), "lo": ("word", zero)},
-                        {"x": "word", "first": "bool"})
+def keyphasor_spec(fmt: str, half: bool) -> dict:
+    """The state spec of :func:`keyphasor_traced` from the keyphasor's initial words."""
+    st0 = keyphasor_init(ar=make_arith(fmt))
+    spec = {f: ("word", getattr(st0, f)) for f in _KP_FIELDS}
+    if half:
+        spec["parity"] = ("word", st0.since)                 # a zero word
+    return spec
 
 
 @lru_cache(maxsize=32)
@@ -176,21 +164,8 @@ def keyphasor_kernel(fs: float, fmt: str, half: bool = False) -> CompiledKernel:
     """keyphasor_step compiled for ``fmt``: inputs pulse (bool), delta (word); outputs phi,
     dphi, ddphi (registers), valid, lost (bool); with ``half`` also the ½X angle ``half``
     (register) of dsp.keyphasor.half_angle, its parity a state word ``parity``."""
-    st0 = keyphasor_init(ar=make_arith(fmt))
-
-    def step(ar, s, x):
-        st, phi, dphi, ddphi, valid, lost = keyphasor_step(
-            KeyphasorState(*(s[f] for f in _KP_FIELDS)), x["pulse"], x["delta"], fs=fs, ar=ar)
-        state = {f: getattr(st, f) for f in _KP_FIELDS}
-        out = {"phi": phi, "dphi": dphi, "ddphi": ddphi, "valid": valid, "lost": lost}
-        if half:
-            state["parity"], out["half"] = half_angle(s["parity"], s["since"], st.since, phi,
-                                                      ar=ar)
-        return state, out
-    spec = {f: ("word", getattr(st0, f)) for f in _KP_FIELDS}
-    if half:
-        spec["parity"] = ("word", st0.since)                 # a zero word
-    return compile_step(step, fmt, spec, {"pulse": "bool", "delta": "word"})
+    return compile_step(lambda ar, s, x: keyphasor_traced(ar, s, x, fs=fs, half=half), fmt,
+                        keyphasor_spec(fmt, half), {"pulse": "bool", "delta": "word"})
 
 
 # ---- drop-in runners ----------------------------------------------------------------------------

@@ -51,7 +51,7 @@ PRODUCT_NAMES = product_names(ORDERS)
 AMPLITUDE_NAMES = amplitude_names(ORDERS)
 
 
-def order_products(y1, y2, phi, *, ar, orders: tuple = ORDERS, half=None) -> list:
+def order_products(y1, y2, phi, *, ar, orders: tuple = ORDERS, half=None, sc=None) -> list:
     """The words y_i cos(k phi), y_i sin(k phi) (k in ``orders``, i = 1, 2) of one sample.
 
     Parameters
@@ -68,14 +68,16 @@ def order_products(y1, y2, phi, *, ar, orders: tuple = ORDERS, half=None) -> lis
     half : word, optional
         The ½X angle phi/2 + pi p (dsp.keyphasor.half_angle), needed by ``ORDERS_SIGNAL``: its
         own sin and cos.
+    sc : tuple, optional
+        (sin phi, cos phi) registers already computed (the chain's, dsp.chain): then ``phi`` is
+        neither loaded nor passed through sin and cos.
     """
     if orders not in (ORDERS, ORDERS_3X, ORDERS_SIGNAL):
         raise ValueError(f"orders must be {ORDERS}, {ORDERS_3X} or {ORDERS_SIGNAL}, got "
                          f"{orders!r}")
     if (orders == ORDERS_SIGNAL) != (half is not None):
         raise ValueError("the half angle goes with the ½X order, and only with it")
-    phi = ar.load(phi)
-    s, c = ar.sin(phi), ar.cos(phi)
+    s, c = sc if sc is not None else (ar.sin(p := ar.load(phi)), ar.cos(p))
     c2 = ar.sub(ar.mul(c, c), ar.mul(s, s))
     s2 = ar.mul(ar.const(2.0), ar.mul(s, c))
     basis = [(c, s), (c2, s2)]

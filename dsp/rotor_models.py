@@ -55,7 +55,7 @@ def dt_dim(forcing_lags: bool) -> int:
 DT_FORCING = ("literal", "unbalance")
 
 
-def ct_forcing(phi, dphi, ddphi, *, omega_s: float, ar, speed_unit: float = 1.0):
+def ct_forcing(phi, dphi, ddphi, *, omega_s: float, ar, speed_unit: float = 1.0, sc=None):
     """Normalised forcing regressors (u~_c, u~_s) of eqs. (26)-(27) in registers.
 
     Parameters
@@ -69,6 +69,8 @@ def ct_forcing(phi, dphi, ddphi, *, omega_s: float, ar, speed_unit: float = 1.0)
         The number format.
     speed_unit : float
         rad/s per input unit (1 for float formats; e.g. 2 pi 100 so a Q8.24 word holds it).
+    sc : tuple, optional
+        (sin phi, cos phi) registers already computed (dsp.chain shares them with the orders).
 
     Notes
     -----
@@ -78,7 +80,7 @@ def ct_forcing(phi, dphi, ddphi, *, omega_s: float, ar, speed_unit: float = 1.0)
     w = ar.mul(dphi, ar.const(speed_unit / omega_s))
     a = ar.mul(ddphi, ar.const((speed_unit / omega_s) ** 2))
     w2 = ar.mul(w, w)
-    s, c = ar.sin(phi), ar.cos(phi)
+    s, c = sc if sc is not None else (ar.sin(phi), ar.cos(phi))
     u_c = ar.add(ar.mul(a, s), ar.mul(w2, c))
     u_s = ar.sub(ar.mul(a, c), ar.mul(w2, s))
     return u_c, u_s
@@ -143,12 +145,12 @@ def ct_phase(theta: list, *, probe: int, ar) -> np.ndarray:
 
 
 def dt_forcing(phi, dphi, ddphi, *, forcing: str, omega_ref: float, ar,
-               speed_unit: float = 1.0):
+               speed_unit: float = 1.0, sc=None):
     """(f1(k), f2(k)) of eq. (45) in registers, scaled by 1/omega_ref^2.
 
     ``forcing='literal'``: (w' cos phi, w' sin phi) as the paper prints it;
     ``forcing='unbalance'``: (w^2 cos phi, w^2 sin phi), the unbalance force of eqs. (21)-(22).
-    phi, dphi, ddphi, ar, speed_unit as for :func:`ct_forcing`.
+    phi, dphi, ddphi, ar, speed_unit, sc as for :func:`ct_forcing`.
     """
     if forcing not in DT_FORCING:
         raise ValueError(f"forcing must be one of {DT_FORCING}, got {forcing!r}")
@@ -157,7 +159,8 @@ def dt_forcing(phi, dphi, ddphi, *, forcing: str, omega_ref: float, ar,
     else:
         w = ar.mul(dphi, ar.const(speed_unit / omega_ref))
         amp = ar.mul(w, w)
-    return ar.mul(amp, ar.cos(phi)), ar.mul(amp, ar.sin(phi))
+    s, c = sc if sc is not None else (ar.sin(phi), ar.cos(phi))
+    return ar.mul(amp, c), ar.mul(amp, s)
 
 
 def dt_theta_ar(*, omega0: float, xi: float, fs: float) -> np.ndarray:

@@ -17,6 +17,11 @@ Counts: each opcode charges the mnemonics the target's own method charges, measu
 calling that method (so the mix is the target's by construction); a path's counts are the sum
 over its primitives, including folded constants and direct ``ar.count`` calls.
 
+Sections: ``ar.section(name)`` starts kernel ``name``'s part of a fused program (several
+kernels in one step): each path keeps its counts per section too, so every kernel is priced
+apart.  ``ar.restart(first, word, fresh)`` is a select charged nothing (an accumulator's restart
+that the firmware charges elsewhere).
+
 Rare-path guards: ``if np.any(cond):`` around a routine that only some streams need (the RLS
 resets) is the one data-dependent branch the kernels take; under tracing ``np.any`` records a
 GUARD and the step is re-traced for each outcome, so the program is a small tree of paths, each
@@ -156,6 +161,7 @@ class Path:
         self.n = {"v": 0, "i": 0}
         self.state_out: dict = {}
         self.outputs: dict = {}
+        self.marks: list = []         # (section name, counts when it began)
 
     # ---- slots ----------------------------------------------------------------------------
     def new(self, kind: str) -> Sym:
@@ -208,6 +214,18 @@ class Path:
         self._decided[cond.slot] = outcome
         return outcome
 
+    def mark(self, name: str) -> None:
+        """Counts from here on belong to section ``name`` (until the next mark)."""
+        self.marks.append((name, Counter(self.counts)))
+
+    def sections(self) -> dict:
+        """{section: its counts} (one section '' before the first mark)."""
+        marks = [("", Counter())] + self.marks + [(None, self.counts)]
+        out: dict = {}
+        for (name, at), (_, until) in zip(marks, marks[1:]):
+            out[name] = out.get(name, Counter()) + (until - at)
+        return {n: c for n, c in out.items() if n or c}
+
     def bind(self, values: dict, kinds: dict) -> dict:
         """Slots of the step's returned state/outputs: {name: (file, slot, kind)}."""
         out = {}
@@ -258,6 +276,17 @@ class TracingArith(Arith):
     # ---- bookkeeping and host side --------------------------------------------------------
     def count(self, mnemonic: str, n: int = 1) -> None:
         self._path.counts[mnemonic] += n
+
+    def section(self, name: str) -> None:
+        """The following primitives are kernel ``name``'s: each path's counts are also kept per
+        section (CompiledKernel.section_counts), so a fused program is priced per kernel."""
+        self._path.mark(name)
+
+    def restart(self, first, word, fresh):
+        """``fresh`` where ``first`` else ``word``, charged nothing: a traced program's restart
+        of an accumulator whose clearing the firmware charges elsewhere (the window's, at its
+        end)."""
+        return self._path.emit("WHERE", (first, fresh, word))
 
     def encode(self, x):
         return self._target.encode(x)

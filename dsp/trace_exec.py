@@ -114,6 +114,8 @@ class CompiledKernel:
                                                     for p in self.paths], np.int64)
                                    .reshape(len(self.paths), -1)))
         self.path_counts = [p.counts for p in self.paths]
+        self.section_counts = [p.sections() for p in self.paths]
+        """Per path: {section (dsp.trace ``ar.section``; '' before the first): counts}."""
         self.tree, self.pool = paths, pool
         self.state_names, self.input_names = self._state[2], self._inputs[2]
         self.output_slots = self._leaf_out

@@ -93,8 +93,8 @@ def window_inverse(n, *, ar):
 
 def welford_update(mean_w, s_w, x, inv_n, *, ar) -> tuple:
     """One lane's update of :func:`window_step`: (mean, S) words after sample ``x`` given the
-    new count's ``inv_n`` (from :func:`window_inverse`, shared by every lane).  Compiled per
-    lane by dsp.chain_fast.window_kernel."""
+    new count's ``inv_n`` (from :func:`window_inverse`, shared by every lane).  Traced per
+    lane into the compiled ISR's tape (firmware_model.compiled_isr)."""
     xv = ar.load(x)
     d, mean = _mean_step(xv, ar.load(mean_w), inv_n, ar)
     s = ar.load(s_w)

@@ -1,45 +1,47 @@
-"""The sample ISR of :class:`firmware_model.program.Firmware` on compiled tapes, a block at a time.
+"""The sample ISR of :class:`firmware_model.program.Firmware` as one compiled tape per sample
+period, a block of periods at a time.
 
-The same kernels as :meth:`Firmware.sample`, the same words, the same charges -- reordered by
-kernel instead of by sample, which the data flow allows (each kernel only reads what the ones
-before it wrote):
+The tape is traced once from the same kernels and program helpers :meth:`Firmware.sample`
+calls -- keyphasor (and the ½X angle), the keyphasor's words, the chain (its sin/cos of phi
+kept for the orders), the coefficients, the order products and every window lane (Welford for
+the coefficients and the signal lanes, the mean for the order products, max/min for the
+residuals) -- so one compiled pass over the block runs the whole recursive part of the ISR, the
+words flowing from kernel to kernel in registers of the generated code.  What is left outside
+is elementwise in time: the acquisition before the tape (one vectorized pass of the counting
+arithmetic), 1/n and the first-sample flag of the window count (a table of the window's
+length), the rail counts, and the window ends after it (window_finish, amplitudes, SONFIN,
+decision, host link: one vectorized pass over the block's window ends).
 
-    acquire, window_finish,             elementwise in time: one vectorized pass of the
-    amplitudes, sonfin                  counting arithmetic over the block
-    rails, decision                     a fixed mix per sample / per window end (the window
-                                        marks -- no valid angle, rail hits -- summed per window)
-    coefficients, orders                elementwise, per sample: stateless tapes
-    keyphasor, chain, window            recursive in time: the kernels' own steps traced once
-                                        and run compiled (dsp.chain_fast, dsp.trace_exec)
+Window ends inside the tape: each sample outputs the lanes' accumulators, the host reads them
+at the samples that end a window; the window's first sample restarts them from the cleared
+words (``ar.restart``: charged nothing -- the firmware's clearing is charged at the window end,
+as on the counting path).  The samples before the end of the settling time (once per run) run
+a second tape of the same step without the window part, always in the interpreter.
 
-The window runs three lane kernels -- Welford for the coefficients (and the signal lanes), the
-mean for the order products, max/min for the residuals' range lanes -- with 1/n (and the
-first-sample flag) computed once per sample; each window of the block is its own lane from
-the cleared accumulators (windows are tumbling, so they are independent), the one left open at
-the block's end carries over.  Cycles: every compiled step reports the path it took (an RLS reset is a
-path of its own), each path's mix is priced once by the Ledger, and a sample period costs the
-sum over its kernels -- per stream; over a batch, the stream that spent the most.  For one
-stream the result equals the counting path's record for record and cycle for cycle
-(tests/test_compiled_isr.py); formats c3x, float64 and ieee32 (the fixed-point formats have
-no compiled executor and step the counting path).
+Cycles: ``ar.section`` marks each kernel's part of the tape, every path (an RLS reset is a path
+of its own) keeps its counts per kernel, each priced once by the Ledger; a period costs the sum
+over its kernels -- per stream; over a batch, the stream that spent the most.  For one stream
+the result equals the counting path's record for record and cycle for cycle
+(tests/test_compiled_isr.py); formats c3x, float64 and ieee32 (the fixed-point formats have no
+compiled executor and step the counting path).
 """
 
 from __future__ import annotations
 
 from collections import Counter
-from functools import lru_cache
 
 import numpy as np
 
-from dsp import rotor_models as rm
-from dsp.chain_fast import (KEYPHASOR_WORDS, chain_kernel, chain_state, chain_words,
-                            keyphasor_kernel, mean_kernel, range_kernel, window_kernel)
-from dsp.orders import order_products
+from dsp.arith import make_arith
+from dsp.chain import ct_init, dt_init
+from dsp.chain_fast import (KEYPHASOR_WORDS, chain_rebuild, chain_spec, chain_state, chain_words,
+                            keyphasor_spec, keyphasor_traced)
 from dsp.keyphasor import KeyphasorState
 from dsp.trace_exec import AUTO_CODEGEN_SAMPLES, FORMATS, CompiledKernel, compile_step
-from dsp.window_stats import WindowState, window_first, window_inverse
+from dsp.window_stats import (WindowState, mean_update, range_update, welford_update,
+                              window_first, window_inverse)
 from firmware_model.accounting import KernelStats
-from firmware_model.program import ISR_CONTEXT, Firmware, WindowOut, ct_coefficients, lanes
+from firmware_model.program import ISR_CONTEXT, Firmware, WindowOut, ct_coefficients
 from firmware_model.undecided import RAILS_MIX
 
 __all__ = ["CompiledIsr", "compiled_formats"]
@@ -50,6 +52,10 @@ def compiled_formats() -> tuple[str, ...]:
     return tuple(FORMATS)
 
 
+
+_TAPES: dict = {}           # (tables' settings, format, settled) -> the traced ISR tape
+
+
 class CompiledIsr:
     """Runs blocks of samples through a :class:`Firmware` (its state, ledger and events).
 
@@ -58,7 +64,7 @@ class CompiledIsr:
     fw : Firmware
         Attached to its ledger; its format must be one of :func:`compiled_formats`.
     engine : str
-        How the tapes run (dsp.trace_exec): 'codegen', 'interp', or 'auto': machine code when
+        How the tape runs (dsp.trace_exec): 'codegen', 'interp', or 'auto': machine code when
         cached or once ``expected`` plus the samples x streams run so far reach
         AUTO_CODEGEN_SAMPLES.
     expected : int
@@ -71,14 +77,9 @@ class CompiledIsr:
         if engine not in ("auto", "codegen", "interp"):
             raise ValueError(f"engine {engine!r}; expected 'auto', 'codegen' or 'interp'")
         self.fw, self.streamed, self.choice = fw, expected, engine
-        self.kp = keyphasor_kernel(float(fw.fdi.fs), fw.fmt, bool(fw.fdi.signal))
-        self.chain = chain_kernel(fw.cfg, fw.fmt)
-        self.window = window_kernel(fw.fmt)
-        self.mean = mean_kernel(fw.fmt)
-        self.coefficients = _coefficients_kernel(float(fw.cfg.cutoff), fw.fmt) \
-            if fw.fdi.model == "ct" else None
-        self.orders = _orders_kernel(fw.fmt, fw.orders) if fw.n_prod else None
-        self.range = range_kernel(fw.fmt) if fw.n_range else None
+        self.head, self.tape = (isr_tape(fw, settled) for settled in (False, True))
+        fw.ar.reset_counts()
+        self.inv = window_inverse(np.arange(1, fw.win.n_window + 1), ar=fw.ar)  # 1/n by count
         fw.ar.reset_counts()
         window_inverse(1, ar=fw.ar)
         if fw.n_range:
@@ -89,7 +90,7 @@ class CompiledIsr:
         """Samples (K, B) through the ISR; returns each period's sample-ISR cycles (K,) and the
         window outputs, each with the block index of the sample that ended it."""
         fw, n = self.fw, len(y1)
-        self.engine = self.choice if self.choice != "auto" else \
+        engine = self.choice if self.choice != "auto" else \
             "codegen" if self.streamed >= AUTO_CODEGEN_SAMPLES else "auto"
         self.streamed += n * fw.batch
         cycles = np.zeros(n, np.int64)
@@ -97,117 +98,98 @@ class CompiledIsr:
         if fw.adc is not None:
             self._vector(cycles, "adc", None, {"LDI": 2})
         x = self._vector(cycles, "acquire", fw._acquire_words, y1, y2, timing, inline=True)
-        words, no_angle = self._keyphasor(pulse, x.pop("delta"), cycles)
-        x.update(words)
-        theta, eps = self._chain(x, cycles)
+        inputs = {"pulse": pulse, "delta": x["delta"], "y1": x["y1"], "y2": x["y2"]}
         start = min(max(fw.settle - fw.k, 0), n)
+        if start:                                      # the settling time: no window yet
+            self._run(self.head, {k: v[:start] for k, v in inputs.items()}, cycles[:start],
+                      "interp")
         outs = []
         if start < n:
-            thetas = [[w[start:] for w in t] for t in theta]
-            if fw.fdi.model == "dt":
-                coef = [w for t in thetas for w in t]
-            else:
-                coef = self._stateless(cycles[start:], "coefficients", self.coefficients,
-                                       {f"t{i}.{j}": w for i, t in enumerate(thetas)
-                                        for j, w in enumerate(t)})
-            eps = [e[start:] for e in eps]
-            if fw.fdi.signal:
-                coef = list(coef) + [x["y1"][start:], x["y2"][start:], *eps]
-            prods = self._stateless(cycles[start:], "orders", self.orders,
-                                    {k: x[k][start:] for k in ("y1", "y2", "phi", "half")
-                                     if k in x}) if fw.n_prod else []
-            marks = fw.window_marks(no_angle[start:], y1[start:], y2[start:])
+            count = (fw.win.n + np.arange(n - start)) % fw.win.n_window + 1
+            shape = (n - start, fw.batch)
+            inputs = {k: v[start:] for k, v in inputs.items()}
+            inputs["inv_n"] = np.broadcast_to(self.inv[count - 1][:, None], shape)
+            inputs["first"] = np.broadcast_to((count == 1)[:, None], shape)
+            no_angle, res = self._run(self.tape, inputs, cycles[start:], engine)
             if fw.adc is not None:              # the rail counts, every sample in a window
                 price = fw.ledger.price("rails", RAILS_MIX, inline=True)
                 fw.ledger.kernels.setdefault("rails", KernelStats()).add(price, n - start)
                 cycles[start:] += price
-            outs = self._windows(np.stack(coef, 1), np.stack(prods, 1) if fw.n_prod else None,
-                                 np.stack(eps, 1) if fw.n_range else None, marks, start,
-                                 cycles)
+            marks = fw.window_marks(no_angle, y1[start:], y2[start:])
+            outs = self._windows(res, count, marks, start, cycles)
         fw.k += n
         return cycles, outs
 
-    # ---- recursive kernels ----------------------------------------------------------------
-    def _keyphasor(self, pulse, delta, cycles) -> dict:
-        fw, ar = self.fw, self.fw.ar
+    def _run(self, tape: CompiledKernel, inputs: dict, cycles, engine: str):
+        """The ISR tape over ``inputs`` from the firmware's state, which it leaves updated:
+        each period charged its kernels' cycles; returns (no-valid-angle flags (K, B), the
+        run)."""
+        fw, ledger = self.fw, self.fw.ledger
         state = {f: getattr(fw.kp, f) for f in KEYPHASOR_WORDS}
         if fw.fdi.signal:
             state["parity"] = fw.kp_parity
-        res = self.kp.run({"pulse": pulse, "delta": delta}, state, engine=self.engine)
+        state.update(chain_words(fw.chain))
+        for name, words in _lanes(fw).items():
+            state.update({f"{name}{j}": w for j, w in
+                          enumerate(np.broadcast_to(words, (len(words), fw.batch)))
+                          } if len(words) else {})
+        res = tape.run(inputs, {k: v for k, v in state.items() if k in tape.state_spec},
+                       engine=engine)
         fw.kp = KeyphasorState(*(res.state[f] for f in KEYPHASOR_WORDS))
         if fw.fdi.signal:
             fw.kp_parity = res.state["parity"]
-        flags = [np.asarray(res.outputs[f], dtype=bool).reshape(len(pulse), fw.batch)
-                 for f in ("lost", "valid")]
-        no_angle = fw.note_lost(*flags)
-        ar.reset_counts()
-        words = fw.keyphasor_words(res.outputs["phi"], res.outputs["dphi"], res.outputs["ddphi"],
-                                   res.outputs.get("half"))
-        self._paths(cycles, "keyphasor", self.kp, res, ar.counts)
-        return words, no_angle
-
-    def _chain(self, x, cycles) -> list:
-        fw = self.fw
-        res = self.chain.run({k: x[k] for k in ("y1", "y2", "phi", "dphi", "ddphi")},
-                             chain_words(fw.chain), engine=self.engine)
         fw.chain = chain_state(res.state, fw.chain)
-        self._paths(cycles, "chain", self.chain, res, Counter())
-        return ([[res.outputs[f"theta{i}.{j}"] for j in range(len(r.theta))]
-                 for i, r in enumerate(fw.chain["rls"])],
-                [res.outputs[f"eps{i}"] for i in range(len(fw.chain["rls"]))])
+        leaf = res.leaf.reshape(len(cycles), -1)
+        for name in tape.section_counts[0]:
+            extra = self.once if name == "window" else Counter()
+            price = np.array([ledger.price(name, Counter(sec[name]) + extra)
+                              for sec in tape.section_counts])
+            per = price[leaf].max(axis=1)
+            stats = ledger.kernels.setdefault(name, KernelStats())
+            for v, c in zip(*np.unique(per, return_counts=True)):
+                stats.add(int(v), int(c))
+            cycles += per
+        fw.ar.events.update(res.events)
+        flags = [np.asarray(res.outputs[f], dtype=bool).reshape(len(cycles), fw.batch)
+                 for f in ("lost", "valid")]
+        return fw.note_lost(*flags), res
 
-    def _windows(self, coef, prods, eps, marks, start, cycles) -> list[tuple[int, WindowOut]]:
-        """Coefficient words (K', C, B), order-product words (K', P, B), residual words for
-        the range lanes (K', 2, B) and the window marks (K', M, B: no valid angle, rail hits;
-        Firmware.window_marks) from block index ``start`` on into the windows."""
+    def _windows(self, res, count, marks, start, cycles) -> list[tuple[int, WindowOut]]:
+        """The window ends of a tape run from block index ``start`` on: the samples whose
+        ``count`` fills the window, each window's marks (no valid angle, rail hits;
+        Firmware.window_marks (K', M, B)); the window left open is the firmware's again."""
         fw, win = self.fw, self.fw.win
-        n_w, total = win.n_window, coef.shape[0]
-        head = min(n_w - win.n, total)                  # the rest of the open window
-        full = (total - head) // n_w
-        tail = total - head - full * n_w
-        groups = [(self.window, coef, {"mean": win.mean, "s": win.s})]
-        if fw.n_prod:
-            groups.append((self.mean, prods, {"mean": fw.prod_mean}))
-        if fw.n_range:
-            groups.append((self.range, eps, {"hi": fw.eps_hi, "lo": fw.eps_lo}))
-        done, ends, flags = [], [], []                  # per window: a state per group
-        heads = [self._lanes(k, x[:head], win.n, st) for k, x, st in groups]
-        was = fw.win_marks + marks[:head].sum(0)
-        if win.n + head == n_w:
-            done.append(heads)
-            ends.append(head - 1)
-            flags.append(was)
-            opened = (0, None, np.zeros_like(fw.win_marks))
+        n_w = win.n_window
+        ends = np.flatnonzero(count == n_w)
+        total = np.concatenate([np.zeros_like(marks[:1]), np.cumsum(marks, 0)])
+        cuts = np.concatenate([[0], ends + 1])
+        flags = [total[b] - total[a] for a, b in zip(cuts[:-1], cuts[1:])]
+        if len(ends):
+            flags[0] = flags[0] + fw.win_marks
+            fw.win_marks = total[-1] - total[cuts[-1]]
         else:
-            opened = (win.n + head, heads, was)
-        if full:                                        # every full window a lane of one run
-            runs = [self._lanes(k, np.moveaxis(x[head:head + full * n_w].reshape(
-                (full, n_w) + x.shape[1:]), 1, 0), 0, None) for k, x, _ in groups]
-            done += [[{f: v[w] for f, v in r.items()} for r in runs] for w in range(full)]
-            ends += [head + (w + 1) * n_w - 1 for w in range(full)]
-            flags += list(marks[head:head + full * n_w].reshape(
-                (full, n_w) + marks.shape[1:]).sum(1))
-        if tail:                                        # left open for the next block
-            opened = (tail, [self._lanes(k, x[total - tail:], 0, None) for k, x, _ in groups],
-                      marks[total - tail:].sum(0))
-        self._reopen(*opened)
-        price = fw.ledger.price("window", self.once
-                                + lanes(self.window.path_counts[0], fw.n_coef)
-                                + lanes(self.mean.path_counts[0], fw.n_prod)
-                                + (lanes(self.range.path_counts[0], fw.n_range)
-                                   if fw.n_range else Counter()))
-        fw.ledger.kernels.setdefault("window", KernelStats()).add(price, total)
-        cycles[start:] += price
-        if not done:
+            fw.win_marks = fw.win_marks + total[-1]
+        win.n = int(count[-1]) % n_w
+        rows = {name: [res.state[f"{name}{j}"] for j in range(len(w))]
+                for name, w in _lanes(fw).items()}
+        if win.n:                                       # the open window's accumulators
+            win.mean, win.s = np.stack(rows["win.m"]), np.stack(rows["win.s"])
+            if fw.n_prod:
+                fw.prod_mean = np.stack(rows["win.p"])
+        else:
+            win.mean = win.s = fw.ar.encode(0.0)
+            fw.prod_mean = fw.ar.encode(np.zeros((fw.n_prod, fw.batch)))
+        if fw.n_range:
+            fw.eps_hi, fw.eps_lo = np.stack(rows["win.hi"]), np.stack(rows["win.lo"])
+        if not len(ends):
             return []
-        stack = lambda g, f: np.stack([d[g][f] for d in done], 1)      # noqa: E731  (L, W, B)
+        at = {name: np.stack([res.outputs[f"{name}{j}"][ends] for j in range(len(w))])
+              for name, w in _lanes(fw).items() if len(w)}          # (L, W, B)
         fw._cycles = 0
-        r = 1 + bool(fw.n_prod)                                         # the range group
         feats, scores, decision = fw.finish_windows(
-            WindowState(n_w, n_w, stack(0, "mean"), stack(0, "s")),
-            stack(1, "mean") if fw.n_prod else fw.prod_mean,
-            stack(r, "hi") if fw.n_range else None, stack(r, "lo") if fw.n_range else None,
-            calls=len(done))
+            WindowState(n_w, n_w, at["win.m"], at["win.s"]),
+            at["win.p"] if fw.n_prod else fw.prod_mean,
+            at.get("win.hi"), at.get("win.lo"), calls=len(ends))
         end = fw._cycles
         outs = []
         for w, k in enumerate(ends):
@@ -215,45 +197,8 @@ class CompiledIsr:
             out = fw.window_out(feats[w], None if scores is None else scores[w],
                                 None if decision is None else decision[w], marks=flags[w])
             cycles[start + k] += end + fw._cycles
-            outs.append((start + k, out))
+            outs.append((start + int(k), out))
         return outs
-
-    def _reopen(self, n: int, states, marks) -> None:
-        """The window left open after the block: its count, accumulators (None: cleared) and
-        marks (no-angle samples, rail hits)."""
-        fw, ar = self.fw, self.fw.ar
-        fw.win.n, fw.win_marks = n, marks
-        if states is None:
-            fw.win.mean = fw.win.s = ar.encode(0.0)
-            fw.prod_mean = ar.encode(np.zeros((fw.n_prod, fw.batch)))
-            return                      # the range lanes restart at their first sample
-        fw.win.mean, fw.win.s = states[0]["mean"], states[0]["s"]
-        if fw.n_prod:
-            fw.prod_mean = states[1]["mean"]
-        if fw.n_range:
-            fw.eps_hi, fw.eps_lo = states[-1]["hi"], states[-1]["lo"]
-
-    def _lanes(self, kernel, x, n0: int, state) -> dict:
-        """A window segment (L, *lanes) of one lane kernel (Welford, mean or range) from count
-        ``n0`` and ``state`` words, or from the cleared accumulators (None); the state after
-        it."""
-        count = np.arange(n0 + 1, n0 + len(x) + 1)
-        per_sample = {"inv_n": lambda: window_inverse(count, ar=self.fw.ar),
-                      "first": lambda: window_first(count, ar=self.fw.ar)}
-        inputs = {"x": x}
-        for name in kernel.input_spec.keys() - {"x"}:
-            v = np.asarray(per_sample[name]())
-            inputs[name] = np.broadcast_to(v.reshape((len(x),) + (1,) * (x.ndim - 1)), x.shape)
-        res = kernel.run(inputs, state, engine=self.engine)
-        self.fw.ar.events.update(res.events)
-        return res.state
-
-    def _stateless(self, cycles, name, kernel, inputs: dict) -> list:
-        """An elementwise kernel's tape over the block: its output words, in order, and each
-        step charged its path's cycles."""
-        res = kernel.run(inputs, {}, engine=self.engine)
-        self._paths(cycles, name, kernel, res, Counter())
-        return [res.outputs[f"w{j}"] for j in range(len(res.outputs))]
 
     # ---- accounting ---------------------------------------------------------------------------
     def _vector(self, cycles, name, fn, *args, inline: bool = False, **kw):
@@ -269,38 +214,74 @@ class CompiledIsr:
         cycles += fw._cycles
         return result
 
-    def _paths(self, cycles, name, kernel, res, extra) -> None:
-        """Charge each step the price of the path it took (over a batch: the costliest
-        stream's) plus the fixed mix ``extra``; events of the run into the firmware's."""
-        ledger, fw = self.fw.ledger, self.fw
-        price = np.array([ledger.price(name, Counter(mix) + extra) for mix in kernel.path_counts])
-        per = price[res.leaf.reshape(len(res.leaf), -1)].max(axis=1)
-        stats = ledger.kernels.setdefault(name, KernelStats())
-        for v, c in zip(*np.unique(per, return_counts=True)):
-            stats.add(int(v), int(c))
-        cycles += per
-        fw.ar.events.update(res.events)
+
+def _lanes(fw: Firmware) -> dict:
+    """The window's lane accumulators by tape name: Welford mean and S (``win.m``, ``win.s``:
+    C lanes), the order products' means (``win.p``), the range (``win.hi``, ``win.lo``)."""
+    c = fw.n_coef
+    return {"win.m": np.broadcast_to(fw.win.mean, (c, fw.batch)),
+            "win.s": np.broadcast_to(fw.win.s, (c, fw.batch)),
+            "win.p": fw.prod_mean, "win.hi": fw.eps_hi, "win.lo": fw.eps_lo}
 
 
-@lru_cache(maxsize=32)
-def _coefficients_kernel(omega_s: float, fmt: str) -> CompiledKernel:
-    """program.ct_coefficients traced for ``fmt``: inputs t{probe}.{j} (theta words), outputs
-    w0..w4 (omega01, omega02, xi1, xi2, e)."""
-    def step(ar, s, x):
-        thetas = [[x[f"t{i}.{j}"] for j in range(rm.CT_DIM)] for i in (0, 1)]
-        return {}, {f"w{j}": w for j, w in
-                    enumerate(ct_coefficients(thetas, omega_s=omega_s, ar=ar))}
-    return compile_step(step, fmt, {}, {f"t{i}.{j}": "word" for i in (0, 1)
-                                       for j in range(rm.CT_DIM)})
+def isr_tape(fw: Firmware, settled: bool) -> CompiledKernel:
+    """The ISR of ``fw``'s tables as one traced tape (traced once per settings and format):
+    inputs pulse, delta, y1, y2 and, once ``settled``, the window count's ``inv_n`` and
+    ``first``; state the keyphasor's, the chain's and (settled) the window lanes' words;
+    outputs valid, lost and (settled) every lane's accumulators after the sample."""
+    key = (fw.fdi, fw.fmt, settled)
+    if key not in _TAPES:
+        _TAPES[key] = _trace_isr(fw, settled)
+    return _TAPES[key]
 
 
-@lru_cache(maxsize=32)
-def _orders_kernel(fmt: str, orders: tuple) -> CompiledKernel:
-    """dsp.orders.order_products of ``orders`` traced for ``fmt``: inputs y1, y2, phi (and the
-    ½X angle ``half`` with ½X) (words), outputs w0.. (the products' words)."""
-    names = ("y1", "y2", "phi") + (("half",) if 0.5 in orders else ())
+def _trace_isr(fw: Firmware, settled: bool) -> CompiledKernel:
+    fs, half, ct = float(fw.fdi.fs), bool(fw.fdi.signal), fw.fdi.model == "ct"
+    st0 = (ct_init if ct else dt_init)(fw.cfg, ar=make_arith(fw.fmt))
+    zero = fw.ar.encode(0.0)
+    lanes = {"win.m": fw.n_coef, "win.s": fw.n_coef, "win.p": fw.n_prod,
+             "win.hi": fw.n_range, "win.lo": fw.n_range} if settled else {}
 
     def step(ar, s, x):
-        return {}, {f"w{j}": w for j, w in enumerate(order_products(
-            x["y1"], x["y2"], x["phi"], ar=ar, orders=orders, half=x.get("half")))}
-    return compile_step(step, fmt, {}, {k: "word" for k in names})
+        ar.section("keyphasor")
+        state, kp = keyphasor_traced(ar, s, x, fs=fs, half=half)
+        words = fw.keyphasor_words(kp["phi"], kp["dphi"], kp["ddphi"], kp.get("half"), ar=ar)
+        words.update(y1=x["y1"], y2=x["y2"])
+        ar.section("chain")
+        st = fw.chain_step(chain_rebuild(s, st0), words, ar=ar)
+        state.update(chain_words(st))
+        out = {"valid": kp["valid"], "lost": kp["lost"]}
+        if not settled:
+            return state, out
+        coef = [w for r in st["rls"] for w in r.theta]
+        if ct:
+            ar.section("coefficients")
+            coef = ct_coefficients([r.theta for r in st["rls"]], omega_s=fw.cfg.cutoff, ar=ar)
+        if fw.fdi.signal:
+            coef = coef + [x["y1"], x["y2"], *st["eps"]]
+        prods = []
+        if fw.n_prod:
+            ar.section("orders")
+            prods = fw.order_words(words, st["sc"], ar=ar)
+        ar.section("window")
+        first, inv = x["first"], x["inv_n"]
+        new = {}
+        for j, w in enumerate(coef):
+            new[f"win.m{j}"], new[f"win.s{j}"] = welford_update(
+                ar.restart(first, s[f"win.m{j}"], zero), ar.restart(first, s[f"win.s{j}"], zero),
+                w, inv, ar=ar)
+        for j, w in enumerate(prods):
+            new[f"win.p{j}"] = mean_update(ar.restart(first, s[f"win.p{j}"], zero), w, inv,
+                                           ar=ar)
+        for j, w in enumerate(st["eps"][:fw.n_range]):
+            new[f"win.hi{j}"], new[f"win.lo{j}"] = range_update(s[f"win.hi{j}"], s[f"win.lo{j}"],
+                                                                w, first, ar=ar)
+        state.update(new)
+        return state, {**out, **new}
+
+    spec = {**keyphasor_spec(fw.fmt, half), **chain_spec(st0)}
+    spec.update({f"{name}{j}": ("word", zero) for name, n in lanes.items() for j in range(n)})
+    inputs = {"pulse": "bool", "delta": "word", "y1": "word", "y2": "word"}
+    if settled:
+        inputs.update(inv_n="reg", first="bool")
+    return compile_step(step, fw.fmt, spec, inputs)

@@ -308,22 +308,30 @@ def _svf(cfg: FdiConfig) -> tuple[Counter, str]:
     return mix, f"SVF m={m}: {n} x matvec({m}, {m + 1})"
 
 
+_SC_KEEP = _c(STF__STF=1, STI__STI=1)
+"""sin phi, cos phi kept for the order products as 40-bit values: STF||STF, STI||STI."""
+_SC_BACK = _c(LDF__LDF=1, LDI__LDI=1)
+"""... and restored by the orders: LDF||LDF, then LDI||LDI into the same two registers."""
+
+
 def _chain(cfg: FdiConfig) -> Bound:
+    # with the order products the chain's sin/cos of phi is theirs too (kept: _SC_KEEP)
+    keep, kept = (_SC_KEEP, " + keep sin/cos") if tracked_orders(cfg) else (Counter(), "")
     if cfg.model == "ct":
         # u_c = a sin + w^2 cos, u_s = a cos - w^2 sin with w = phi' / ws, a = phi'' / ws^2:
         # 7 MPYF, 2 ADDF/SUBF and sin/cos of phi; 4 SVFs (y1, y2, u_c, u_s); 2 RLS (d = 4).
         svf, svf_f = _svf(cfg)
         rls, rls_f = _rls(rm.CT_DIM, cfg)
-        mix = words(mpy=7, add=2) + sincos() + svf + svf + svf + svf + rls + rls
-        formula = f"words(mpy 7, add 2) + sincos + 4 x [{svf_f}] + 2 x [{rls_f}]"
+        mix = words(mpy=7, add=2) + sincos() + svf + svf + svf + svf + rls + rls + keep
+        formula = f"words(mpy 7, add 2) + sincos + 4 x [{svf_f}] + 2 x [{rls_f}]{kept}"
     else:
         # f1, f2 = amp (cos, sin) phi, amp = (phi' / w_ref)^2 (unbalance: 2 MPYF) or
         # phi'' / w_ref^2 (literal: 1), stored; the lags are a circular buffer (no copies);
         # 2 RLS (d = 4, or 6 with eq. 45's forcing lags).
         mpy = 4 if cfg.forcing == "unbalance" else 3
         rls, rls_f = _rls(rm.dt_dim(cfg.forcing_lags), cfg)
-        mix = words(mpy=mpy, store=2) + sincos() + rls + rls
-        formula = f"words(mpy {mpy}, store 2) + sincos + 2 x [{rls_f}]"
+        mix = words(mpy=mpy, store=2) + sincos() + rls + rls + keep
+        formula = f"words(mpy {mpy}, store 2) + sincos + 2 x [{rls_f}]{kept}"
     return Bound("chain", mix, formula)
 
 
@@ -352,14 +360,15 @@ def _window(c: int, p: int, r: int) -> Bound:
 
 
 def _orders(orders: tuple) -> Bound:
-    # sin and cos of phi (one shared reduction); c2 = c^2 - s^2 (2 MPYF, 1 SUBF), s2 = 2 s c
-    # (2 MPYF); 8 products (8 MPYF) and their stores.  3X: c3 = c2 c - s2 s, s3 = s2 c + c2 s
-    # (4 MPYF, 2 ADDF/SUBF) and 4 products.  ½X: sin and cos of the half angle, 4 products.
+    # sin and cos of phi restored from the chain (_SC_BACK); c2 = c^2 - s^2 (2 MPYF, 1 SUBF),
+    # s2 = 2 s c (2 MPYF); 8 products (8 MPYF) and their stores.  3X: c3 = c2 c - s2 s,
+    # s3 = s2 c + c2 s (4 MPYF, 2 ADDF/SUBF) and 4 products.  ½X: sin and cos of the half
+    # angle, 4 products.
     mpy, add, store = (12, 1, 8) if orders == ORDERS else (20, 3, 12)
-    mix, formula = sincos(), "sin/cos"
+    mix, formula = _SC_BACK, "restore sin/cos"
     if 0.5 in orders:
         mpy, store = mpy + 4, store + 4
-        mix, formula = mix + sincos(), "2 sin/cos"
+        mix, formula = mix + sincos(), "restore sin/cos + sin/cos(half)"
     return Bound("orders", words(mpy=mpy, add=add, store=store) + mix,
                  f"words(mpy {mpy}, add {add}, store {store}) + {formula}")
 

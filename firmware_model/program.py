@@ -11,11 +11,12 @@ firmware's number format, for a batch of streams at once:
     acquire             codes -> micrometres (FLOAT, MPYF); the photo-switch latch -> delta
     keyphasor           phi, phi', phi'' (dsp.keyphasor); "no valid angle" (not valid, or
                         lost) ORed into the window's keyphasor flag
-    chain               SVF + regressors + RLS x 2 (dsp.chain: case 1 CT or case 2 DT)
+    chain               SVF + regressors + RLS x 2 (dsp.chain: case 1 CT or case 2 DT); with
+                        ``orders`` its sin phi, cos phi kept for them (SC_SAVE)
     -- from the end of the settling time on: --
     coefficients        omega01, omega02, xi1, xi2, e (dsp.rotor_models.ct_recover) -- CT only
     orders              y_i cos(k phi), y_i sin(k phi), k = 1, 2 (dsp.orders) -- with ``orders``;
-                        k = 1, 2, 3 with ``signal``
+                        k = 1, 2, 3 with ``signal``; from the chain's sin/cos (SC_RESTORE)
     window              1/n once; Welford mean/std of every coefficient (and, with ``signal``,
                         of y1, y2 and the RLS residuals eps1, eps2), the mean of every order
                         product, the range (max, min) of eps1, eps2 (dsp.window_stats)
@@ -67,7 +68,7 @@ from firmware_model.undecided import (RAILS_MIX, UNDECIDED, at_rails, decision_m
 
 __all__ = ["BootStatus", "WindowOut", "Firmware", "boot", "chain_config", "ct_coefficients",
            "window_signals", "RANGE_LANES",
-           "ISR_CONTEXT", "PHOTO_ISR", "STACK_WORDS", "HOMES", "lanes"]
+           "ISR_CONTEXT", "PHOTO_ISR", "SC_SAVE", "SC_RESTORE", "STACK_WORDS", "HOMES", "lanes"]
 
 ISR_CONTEXT = Counter({"TRAP": 1, "PUSH": 24, "PUSHF": 8, "POP": 24, "POPF": 8, "RETI": 1})
 """Interrupt entry (TRAP class, 5), full context save/restore (docs/reference/c3x.md §7.5), RETI."""
@@ -82,6 +83,12 @@ HOMES = {"isr": "stack", "acquire": "io", "photo_isr": "io", "keyphasor": "keyph
          "rails": "window"}
 """Kernel -> the array its loads and stores are attributed to (adc, hostlink: IOSTRB)."""
 
+SC_SAVE = Counter({"STF": 2, "STI": 2})
+"""The chain keeps sin phi, cos phi for the order products as 40-bit values: STF (exponent and
+high fraction) and STI (the 32-bit fraction) each -- PUSHF/PUSH's split, docs/reference/c3x.md
+§7.5 -- so the products see the registers' bits."""
+SC_RESTORE = Counter({"LDF": 2, "LDI": 2})
+"""The orders restore them: LDF, then LDI into the same register (bits 31-0; 39-32 kept)."""
 _TIMING_INT = {"LDI": 3, "ADDI": 1, "SUBI": 1, "STI": 2}   # flag, latch, tick count; clear flag
 _FLOAT_OPS = ("FLOAT", "LDF", "MPYF", "STF")
 _LOST_FLAG = ("LDI", "XOR", "OR", "OR", "STI")      # flag |= (valid XOR 1) | lost
@@ -273,8 +280,7 @@ class Firmware:
         self._charge("isr", ISR_CONTEXT, inline=True)
         x = self._acquire(y1, y2, timing)
         x.update(self._kernel("keyphasor", self._keyphasor, pulse, x.pop("delta")))
-        step = ct_step if self.fdi.model == "ct" else dt_step
-        self._kernel("chain", step, self.chain, x, ar=self.ar)
+        self._kernel("chain", self.chain_step, self.chain, x, ar=self.ar)
         out = None
         if self.k >= self.settle:
             self.win_marks += self.window_marks(self.no_angle, y1, y2)
@@ -282,9 +288,8 @@ class Firmware:
                 self._charge("rails", RAILS_MIX, inline=True)
             signal = [x["y1"], x["y2"], *self.chain["eps"]] if self.fdi.signal else []
             coef = self._coefficients() + signal
-            prods = self._kernel("orders", order_products, x["y1"], x["y2"], x["phi"],
-                                 ar=self.ar, orders=self.orders,
-                                 half=x.get("half")) if self.n_prod else []
+            prods = self._kernel("orders", self.order_words, x, self.chain["sc"],
+                                 ar=self.ar) if self.n_prod else []
             self._window_step(np.stack(coef), prods, signal[2:])
             if self.win.n == self.win.n_window:
                 out = self._window_end()
@@ -326,11 +331,12 @@ class Firmware:
         self.note_lost(lost, valid)
         return self.keyphasor_words(phi, dphi, ddphi, half)
 
-    def keyphasor_words(self, phi, dphi, ddphi, half=None) -> dict:
+    def keyphasor_words(self, phi, dphi, ddphi, half=None, *, ar=None) -> dict:
         """The keyphasor's registers -> the words the chain reads (speed in speed_unit) and,
         with ``signal``, the ½X angle the orders read; the no-valid-angle condition (not
-        valid, or lost) ORed into the window's flag word (LDI, XOR, OR, OR, STI)."""
-        ar, su = self.ar, self.fdi.speed_unit
+        valid, or lost) ORed into the window's flag word (LDI, XOR, OR, OR, STI).  ``ar``: the
+        arithmetic (default the firmware's; a traced one in the compiled ISR)."""
+        ar, su = self.ar if ar is None else ar, self.fdi.speed_unit
         for m in _LOST_FLAG:
             ar.count(m)
         if su != 1.0:
@@ -339,6 +345,23 @@ class Firmware:
         if half is not None:
             words["half"] = ar.store(half)
         return words
+
+    def chain_step(self, st: dict, x: dict, *, ar) -> dict:
+        """The chain's step (dsp.chain, the tables' model case) on state ``st``; with the order
+        products it keeps sin phi, cos phi for them (:data:`SC_SAVE`)."""
+        st = (ct_step if self.fdi.model == "ct" else dt_step)(st, x, ar=ar)
+        if self.n_prod:
+            for m, n in SC_SAVE.items():
+                ar.count(m, n)
+        return st
+
+    def order_words(self, x: dict, sc, *, ar) -> list:
+        """The order products (dsp.orders) of the sample's words ``x`` from the chain's sin phi,
+        cos phi ``sc``, restored as 40-bit registers (:data:`SC_RESTORE`)."""
+        for m, n in SC_RESTORE.items():
+            ar.count(m, n)
+        return order_products(x["y1"], x["y2"], x["phi"], ar=ar, orders=self.orders,
+                              half=x.get("half"), sc=sc)
 
     def note_lost(self, lost, valid) -> np.ndarray:
         """The keyphasor's flags of one sample (B,) or of consecutive samples (K, B): count the

@@ -96,8 +96,11 @@ def test_small_configuration_by_hand():
     # window: MPYF 15 + 8, ADDF 25 + 16, stores 10 + 8 + 1 -> 23 pairs + 18 ADDF||STF +
     #   ADDI||STI + FLOAT = 43, + 18 RND + recip.
     assert o["window"] == 43 + 18 + recip == 81
-    # orders: 12 MPYF, 1 SUBF, 8 stores -> 1 pair + 8 MPYF||STF + 3 MPYF = 12, + sin/cos.
-    assert o["orders"] == 12 + sincos == 60
+    # orders: 12 MPYF, 1 SUBF, 8 stores -> 1 pair + 8 MPYF||STF + 3 MPYF = 12; sin/cos of phi
+    #   are the chain's, restored as 40-bit registers: LDF||LDF, LDI||LDI = 2 (no sin/cos).
+    assert o["orders"] == 12 + 2 == 14
+    # the chain keeps them for the orders: STF||STF, STI||STI = 2 more words.
+    assert o["chain"] == got["chain"] + 2
     # amplitudes: 12 MPYF, 4 ADDF, 12 stores -> 4 pairs + 8 MPYF||STF + 4 stores (2 words)
     #   = 14, + 4 sqrt.
     assert o["amplitudes"] == 14 + 4 * sqrt == 126

@@ -144,7 +144,8 @@ def _chain_accesses(cfg):
     ar.reset_counts()
     ct_step(st, {n: np.ones(1) for n in ("y1", "y2", "phi", "dphi", "ddphi")}, ar=ar)
     c = expand(ar.counts)
-    return c["LDF"] + c["LDI"], c["STF"] + c["STI"]
+    kept = 4 if cfg.orders else 0       # sin phi, cos phi kept for the orders: STF + STI each
+    return c["LDF"] + c["LDI"], c["STF"] + c["STI"] + kept
 
 
 def test_external_state_costs_exactly_its_accesses_times_the_wait_states(short_recs):

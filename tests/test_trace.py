@@ -3,6 +3,8 @@ the counting path: bit-identical words, identical per-stream counts and events."
 
 from __future__ import annotations
 
+from collections import Counter
+
 import numpy as np
 import pytest
 
@@ -171,6 +173,44 @@ def test_codegen_matches_counting_path(case, fmt):
             "rls_ud": lambda: _rls_case(fmt, 0, 45.0, "ud"),
             "keyphasor": lambda: _keyphasor_case(fmt, 0), "zoo": lambda: _zoo_case(fmt, 3)}
     _check(fmt, *make[case](), engines=("codegen", "interp"))
+
+
+@pytest.mark.parametrize("engine", ["interp", "codegen"])
+def test_sections_price_each_kernel_and_restart_is_free(engine):
+    """A fused step of two kernels (an SVF, then an RLS that takes its reset path on some
+    samples) and an accumulator restarted at marked samples: each path's per-section counts,
+    summed over the samples by the path each took, equal the counting path's counts of that
+    kernel alone; ``restart`` adds no count and restarts exactly where marked (oracle: the
+    segment-wise cumulative sum, numpy)."""
+    fmt = "float64"
+    svf_step_, svf_spec, _, svf_in = _svf_case(fmt, 0)
+    rls_step_, rls_spec, _, rls_in = _rls_case(fmt, 0, 45.0)
+    first = np.zeros(K, bool)
+    first[[0, 37, 100, 101, 200]] = True
+    zero = make_arith(fmt).encode(0.0)
+
+    def step(ar, s, x):
+        ar.section("svf")
+        sv, out = svf_step_(ar, {n: s[n] for n in svf_spec}, {"u": x["u"]})
+        ar.section("rls")
+        rs, _ = rls_step_(ar, {n: s[n] for n in rls_spec}, {n: x[n] for n in rls_in})
+        ar.section("acc")
+        acc = ar.store(ar.add(ar.load(ar.restart(x["first"], s["acc"], zero)), ar.load(x["u"])))
+        return {**sv, **rs, "acc": acc}, {"acc": acc}
+    spec = {**svf_spec, **rls_spec, "acc": ("word", zero)}
+    ck = compile_step(step, fmt, spec, {"u": "word", "first": "bool", **{n: "word" for n in rls_in}})
+    res = ck.run({"u": svf_in["u"], "first": first, **rls_in}, engine=engine)
+    assert len(ck.paths) == 4 and len(np.unique(res.leaf)) > 1       # resets taken
+    for name, (kstep, kspec, kin) in {"svf": (svf_step_, svf_spec, svf_in),
+                                      "rls": (rls_step_, rls_spec, rls_in)}.items():
+        want = _counting(kstep, fmt, kspec, kin)[2]
+        got = sum((Counter(ck.section_counts[leaf][name]) for leaf in res.leaf), Counter())
+        assert got == want, name
+    acc_counts = ck.section_counts[0]["acc"]
+    assert acc_counts == Counter({"LDF": 2, "ADDF": 1, "STF": 1})      # the restart: nothing
+    u = np.asarray(svf_in["u"], dtype=np.float64)
+    segments = np.split(u, np.flatnonzero(first)[1:])
+    assert np.array_equal(res.outputs["acc"], np.concatenate([np.cumsum(g) for g in segments]))
 
 
 def test_batch_streams_match_single_streams():
