@@ -124,11 +124,16 @@ def _replay(job: Job) -> dict:
             "worst_cycles": trace.isr.max, "budget_cycles": trace.isr.budget,
             "overruns": trace.isr.overruns, "events": dict(trace.events),
             "samples": trace.samples, "seconds": trace.samples / first.fs,
-            "rss_start_mb": round(rss[0], 1), "rss_peak_mb": round(max(rss), 1),
-            "worker_maxrss_mb": round(_maxrss_mb(), 1)}
+            "rss_start_mb": round(rss[0], 1), "rss_first_chunk_mb": round(rss[1], 1),
+            "rss_peak_mb": round(max(rss), 1), "worker_peak_mb": round(_peak_mb(), 1)}
 
 
-def _maxrss_mb() -> float:
-    """The worker process's peak RSS over its life so far, MB (ru_maxrss: KiB on Linux)."""
-    import resource
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 / 1e6
+def _peak_mb() -> float:
+    """The worker's peak RSS over its life so far, MB (VmHWM of /proc/self/status: unlike
+    ru_maxrss it starts afresh at exec, not at the parent's peak; 0 where there is none)."""
+    try:
+        with open("/proc/self/status") as fh:
+            kb = next(line.split()[1] for line in fh if line.startswith("VmHWM:"))
+    except (OSError, StopIteration):
+        return 0.0
+    return int(kb) * 1024 / 1e6
