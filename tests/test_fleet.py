@@ -187,7 +187,8 @@ def test_resume_reruns_only_what_is_missing(archive, fleet):
     rerun = {f"results/{Path(p).stem}.json" for p in map(str, archive["bad"])} | \
         {f"results/baseline/{Path(p).stem}.json" for p in map(str, archive["bad"])}
     assert rewritten == rerun | {f"results/{Path(lost).stem}.json"}
-    volatile = ("wall_s", "rss_start_mb", "rss_peak_mb")       # the rerun's own measurements
+    volatile = ("wall_s", "rss_start_mb", "rss_first_chunk_mb", "rss_peak_mb",
+                "worker_peak_mb")                           # the rerun's own measurements
     strip = lambda rows: [{k: v for k, v in r.items() if k not in volatile}  # noqa: E731
                           for r in rows]
     assert strip(json.loads(stdout)["recordings"]) == strip(fleet["json"]["recordings"])
