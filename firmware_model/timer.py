@@ -20,6 +20,7 @@ for bit against the host feature pipeline.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from fractions import Fraction
 
 import numpy as np
 
@@ -123,7 +124,7 @@ def capture_pulses(times, *, t0: float, n: int, setup: TimerSetup, fs: float,
     lat = latency_cycles
     if isinstance(lat, bool) or not isinstance(lat, int) or lat < 0:
         raise ValueError(f"latency_cycles must be an integer >= 0, got {latency_cycles!r}")
-    latch = np.floor((times - t0) * setup.f_timer + latency_cycles / 2.0).astype(np.int64)
+    latch = _latch_ticks(times, t0, setup.f_timer, latency_cycles)
     rows = -(-latch // setup.period)                 # first TINT0 at or after the latch
     inside = (rows >= 0) & (rows < n)
     rows, latch = rows[inside], latch[inside]
@@ -133,6 +134,19 @@ def capture_pulses(times, *, t0: float, n: int, setup: TimerSetup, fs: float,
     ticks[rows] = (count_k - latch % _COUNTER_MOD) % _COUNTER_MOD
     return PulseCapture(pulse, ticks, None, int(np.count_nonzero(~inside)),
                         int(rows.size - np.unique(rows).size))
+
+
+def _latch_ticks(times: np.ndarray, t0: float, f_timer: float, latency_cycles: int) -> np.ndarray:
+    """Timer-1 count at each pulse's latch, floor((t - t0) f_timer + latency/2), in exact
+    integers: times on the recording format's 1 ns grid, f_timer / 1e9 = p / q reduced.  A
+    float product lands on either side of an integer count by rounding alone (the counts are
+    integers for many pulse times), so a chunk's own t0 would latch some pulses one tick
+    apart from the whole recording's."""
+    rate = Fraction(f_timer) / 10 ** _TIME_DECIMALS
+    p, q = rate.numerator, rate.denominator
+    dt = np.round(times * 10 ** _TIME_DECIMALS).astype(np.int64) \
+        - int(round(t0 * 10 ** _TIME_DECIMALS))
+    return (2 * p * dt + latency_cycles * q) // (2 * q)
 
 
 def _ideal(times: np.ndarray, t0: float, n: int, fs: float) -> PulseCapture:

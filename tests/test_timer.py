@@ -72,3 +72,36 @@ def test_speed_from_timer_counts_matches_the_pulse_times_within_resolution():
     truth = 2 * np.pi / periods[-len(omegas) + 1:]
     rel = np.abs(np.array(omegas[1:]) - truth) / truth
     assert rel.max() <= 2 * s.tick_s / periods.min()            # one tick at each end
+
+
+@pytest.mark.parametrize("clock", [40, 50, 60])
+def test_latch_is_exact_on_the_tick_lattice_and_a_chunk_latches_as_the_whole(clock):
+    """Pulse times on the recording format's 1 ns grid, many of them exactly on a timer tick
+    (where a float product (t - t0) f_timer lands on either side of the integer by rounding):
+    every latch equals the exact floor((t - t0) f_timer + latency/2) computed with fractions,
+    and a chunk starting at sample m (its own t0 = m / fs) gives the same pulses and counts as
+    the whole recording from row m on."""
+    from fractions import Fraction
+    fs, n, lat, m = 200.0, 4000, 6, 1237
+    setup = timer0_setup(fs, clock)
+    rng = np.random.default_rng(clock)
+    ticks = np.sort(rng.choice(n * setup.period - 8, size=300, replace=False)) + 1
+    ns = np.round(ticks / setup.f_timer * 1e9)               # on (or within 1 ns of) a tick
+    times = ns / 1e9 + 0.0
+    whole = capture_pulses(times, t0=0.0, n=n, setup=setup, fs=fs, latency_cycles=lat)
+    f = Fraction(setup.f_timer)
+    exact = [(Fraction(int(t)) / 10 ** 9 * f + Fraction(lat, 2)).__floor__() for t in ns]
+    rows = np.flatnonzero(whole.pulse)
+    pairs = [(-(-x // setup.period), x) for x in exact]          # first TINT0 at/after the latch
+    pairs = [(r, x) for r, x in pairs if r < n]                   # beyond the last sample: dropped
+    want_rows, exact = [r for r, _ in pairs], [x for _, x in pairs]
+    assert rows.tolist() == sorted(set(want_rows))
+    last = dict(zip(want_rows, exact))          # two pulses in one period: the later latch stands
+    k = np.array(list(last))
+    want_ticks = (k * setup.period - np.array(list(last.values()))) % (1 << 32)
+    np.testing.assert_array_equal(whole.ticks[k], want_ticks)
+    t0 = m / fs
+    part = capture_pulses(times[times >= t0 - 1e-3], t0=t0, n=n - m, setup=setup, fs=fs,
+                          latency_cycles=lat)
+    np.testing.assert_array_equal(part.pulse, whole.pulse[m:])
+    np.testing.assert_array_equal(part.ticks, whole.ticks[m:])
