@@ -218,16 +218,12 @@ def test_read_chunks_equal_read_recording_and_name_the_line(archive, tmp_path):
 
 
 def test_chunked_stream_gives_the_run_decisions(archive, alone, tmp_path):
-    """Chunks of 137 samples (not a multiple of the 100-sample window): the windows, times,
-    classes, alarms and speeds of the whole run.  Scores are not compared: at a chunk start
-    the timer latch of a pulse may round to the neighbouring tick (1/15 MHz)."""
+    """Chunks of 137 samples (not a multiple of the 100-sample window): the log of the whole
+    run, scores included, line for line (the timer latch is exact integers, so a chunk's own
+    t0 latches every pulse on the tick the whole recording does)."""
     image = archive["tables"].read_bytes()
     for path in map(str, archive["good"][::5]):
         log = tmp_path / "chunked.jsonl"
         row = replay(Job(path, str(log), image, TargetConfig(), 137))
         assert row["status"] == "ok"
-        keys = ("recording", "window", "t", "class", "alarm", "rpm", "keyphasor_lost")
-        got = [{k: r[k] for k in keys} for r in map(json.loads, log.read_text().splitlines())]
-        want = [{k: r[k] for k in keys}
-                for r in map(json.loads, alone["tables", path]["log"].splitlines())]
-        assert got == want
+        assert log.read_text() == alone["tables", path]["log"]
