@@ -1,5 +1,7 @@
-"""The compiled ISR (firmware_model.compiled_isr) is the counting path reordered: for one stream
-its run equals the sample-by-sample replay record for record and cycle for cycle.
+"""The compiled ISR (firmware_model.compiled_isr: one fused tape per sample period, interpreted or
+as generated machine code) runs the counting path's kernels: for one stream its run equals the
+sample-by-sample replay record for record and cycle for cycle, in every compiled format, with
+RLS resets, a keyphasor dropout and window ends inside and across blocks.
 
 Exact equality is the right tolerance: both run the same kernels on the same words in the same
 format (the compiled tapes are traced from the kernels' own code, dsp/trace.py), and the cycle
@@ -48,8 +50,8 @@ def _run(tables, rec, fmt, engine, block=None, monkeypatch=None):
     return target.run([rec])
 
 
-@pytest.mark.parametrize("fmt, engine", [("c3x", "interp"), ("float64", "interp"),
-                                         ("ieee32", "interp"), ("c3x", "codegen")])
+@pytest.mark.parametrize("engine", ["interp", "codegen"])
+@pytest.mark.parametrize("fmt", ["c3x", "float64", "ieee32"])
 def test_compiled_run_equals_counting_run(tables, recording, fmt, engine, monkeypatch):
     want = _run(tables, recording, fmt, "counting")
     got = _run(tables, recording, fmt, engine, block=137, monkeypatch=monkeypatch)
@@ -70,16 +72,20 @@ def conventional_dt():
     return load_tables(export(train(recs, cfg, seed=0, epochs=2), "c3x"))
 
 
-def test_a_guard_path_is_priced_as_its_own(conventional_dt, recording, monkeypatch):
+@pytest.mark.parametrize("engine", ["interp", "codegen"])
+def test_a_guard_path_is_priced_as_its_own(conventional_dt, recording, engine, monkeypatch):
     """An RLS safeguard (den <= 0) is a path of its own on the tape: the chain's max cycles
-    then exceed its min, and still equal the counting path's."""
+    then exceed its min, and the whole run (records, every kernel, the ISR) still equals the
+    counting path's -- in the fused tape the window, orders and coefficients follow the reset
+    path."""
     want = _run(conventional_dt, recording, "c3x", "counting")
-    got = _run(conventional_dt, recording, "c3x", "interp", block=500, monkeypatch=monkeypatch)
+    got = _run(conventional_dt, recording, "c3x", engine, block=500, monkeypatch=monkeypatch)
     assert want.events.get("rls_bad_denominators", 0) > 0, \
         "the fixture no longer takes the RLS safeguard: pick another"
     chain = got.kernels["chain"]
     assert chain.max > chain.min and chain == want.kernels["chain"]
     assert got.windows == want.windows and got.events == want.events
+    assert got.kernels == want.kernels and got.isr == want.isr
 
 
 def test_a_batch_decides_as_its_streams_alone(tables, recording):
