@@ -8,9 +8,15 @@ training), all measured in one run:
   it is the warm-up, not timed), and ``ratio`` = c3x / float64 on one stream;
 * the counting engine (sample by sample through the counting arithmetic) on a short record,
   for the speed-up of the compiled ISR over it;
-* worst-case and mean sample-period cycles and CPU load at 200 Hz on a C32-60, and the
-  highest sample rate the firmware sustains: the largest rate whose timer-0 budget holds the
-  worst period, checked by replaying at that rate (no overrun) and 5 % above it (overruns).
+* worst-case and mean sample-period cycles and CPU load at 200 Hz on a C32-60;
+* the highest sample rate the firmware sustains, as a claim that can fail: computed from the
+  worst period on the calibration records (the training records: restart 0 of each condition)
+  -- the largest timer-0 rate whose budget holds it -- then VERIFIED by replaying other records
+  at that rate (seed 4, restarts 1 and 2 of every condition: records no part of the claim
+  saw) and counting overruns; the margin is the verification's worst period against the
+  budget at the claimed rate.  If an overrun occurs the claim is lowered to the rate the
+  verification's own worst period allows (and replayed there), and the result says so.  A
+  replay of the calibration records 5 % above the claim shows the budget binds.
 """
 
 from __future__ import annotations
@@ -51,6 +57,32 @@ def highest_rate(worst_cycles: int, clock: int = 60) -> float:
     return timer0_setup(200.0, clock).f_timer / -(-worst_cycles // 2)
 
 
+def _replay(tables, recs, rate: float | None, engine: str) -> dict:
+    """Overruns and the worst period of ``recs`` replayed by the c3x firmware at ``rate``."""
+    trace, _ = _timed(tables, recs, TargetConfig(fmt="c3x", settle_s=SETTLE_S, rate=rate,
+                                                 engine=engine))
+    worst, budget = trace.isr.max, trace.isr.budget
+    return {"rate_hz": trace.timer.rate_achieved, "overruns": trace.isr.overruns,
+            "worst_period_cycles": worst, "budget_cycles": budget,
+            "margin_cycles": budget - worst, "margin_percent": 100.0 * (budget - worst) / budget}
+
+
+def rate_claim(tables, calibration: list, verification: list, *,
+               engine: str = "codegen") -> dict:
+    """The highest sustained rate from the worst period on ``calibration``, verified on
+    ``verification`` (see the module docstring); ``engine`` runs the c3x firmware."""
+    worst = _replay(tables, calibration, None, engine)["worst_period_cycles"]
+    claimed = highest_rate(worst)
+    check = _replay(tables, verification, claimed, engine)
+    out = {"calibration_worst_cycles": worst, "claimed_rate_hz": claimed,
+           "verification": check, "verified": check["overruns"] == 0, "rate_hz": claimed,
+           "replay_above": _replay(tables, calibration, claimed * 1.05, engine)}
+    if not out["verified"]:
+        out["rate_hz"] = highest_rate(check["worst_period_cycles"])
+        out["lowered"] = _replay(tables, verification, out["rate_hz"], engine)
+    return out
+
+
 def measure(seconds: float = 600.0, model: str = "ct") -> dict:
     """The benchmark object (see the module docstring)."""
     cfg = paper_config(model)
@@ -71,15 +103,9 @@ def measure(seconds: float = 600.0, model: str = "ct") -> dict:
                                                         engine="counting")), fs)
     out["counting_c3x"] = counting
     out["compiled_over_counting"] = out["c3x"]["realtime_factor"] / counting["realtime_factor"]
-    worst = out["c3x"]["worst_period_cycles"]
-    rate = highest_rate(worst)
-    at = {}
-    for name, r in (("at", rate), ("above", rate * 1.05)):
-        trace, _ = _timed(tables, recs[:1],
-                          TargetConfig(fmt="c3x", settle_s=SETTLE_S, rate=r, engine="codegen"))
-        at[name] = {"rate_hz": trace.timer.rate_achieved, "overruns": trace.isr.overruns,
-                    "worst_period_cycles": trace.isr.max, "budget_cycles": trace.isr.budget}
-    out["highest_rate"] = {"rate_hz": rate, **{f"replay_{k}": v for k, v in at.items()}}
+    fresh = [simulate("rotor-kit", c, seconds=60.0, seed=4, restart=r) for r in (1, 2)
+             for c in CONDITIONS]
+    out["highest_rate"] = rate_claim(tables, training, fresh)
     return out
 
 
@@ -100,9 +126,16 @@ def main(json: bool = False) -> dict:
         print(f"c3x / float64 real-time factor (one stream): {res['ratio']:.3f}")
         print(f"counting engine, c3x: {c['realtime_factor']:.2f} x real time; compiled ISR is "
               f"{res['compiled_over_counting']:,.0f} x faster")
-        h = res["highest_rate"]
-        print(f"highest sustained rate: {h['rate_hz']:,.0f} Hz (worst period "
-              f"{res['c3x']['worst_period_cycles']:,} cycles); replay there: "
-              f"{h['replay_at']['overruns']} overruns; at +5 % "
-              f"({h['replay_above']['rate_hz']:,.0f} Hz): {h['replay_above']['overruns']} overruns")
+        h, v = res["highest_rate"], res["highest_rate"]["verification"]
+        print(f"highest sustained rate claimed: {h['claimed_rate_hz']:,.0f} Hz (worst period "
+              f"{h['calibration_worst_cycles']:,} cycles on the training records)")
+        print(f"  verified on {len(CONDITIONS) * 2} fresh records (seed 4, restarts 1-2): "
+              f"{v['overruns']} overruns, worst period {v['worst_period_cycles']:,} of "
+              f"{v['budget_cycles']:,} cycles (margin {v['margin_cycles']:,} cycles, "
+              f"{v['margin_percent']:.2f} %)")
+        if not h["verified"]:
+            print(f"  VERIFICATION FAILED: claim lowered to {h['rate_hz']:,.0f} Hz "
+                  f"({h['lowered']['overruns']} overruns there)")
+        a = h["replay_above"]
+        print(f"  training records at +5 % ({a['rate_hz']:,.0f} Hz): {a['overruns']} overruns")
     return res

@@ -198,7 +198,8 @@ def test_sections_price_each_kernel_and_restart_is_free(engine):
         acc = ar.store(ar.add(ar.load(ar.restart(x["first"], s["acc"], zero)), ar.load(x["u"])))
         return {**sv, **rs, "acc": acc}, {"acc": acc}
     spec = {**svf_spec, **rls_spec, "acc": ("word", zero)}
-    ck = compile_step(step, fmt, spec, {"u": "word", "first": "bool", **{n: "word" for n in rls_in}})
+    ck = compile_step(step, fmt, spec,
+                      {"u": "word", "first": "bool", **{n: "word" for n in rls_in}})
     res = ck.run({"u": svf_in["u"], "first": first, **rls_in}, engine=engine)
     assert len(ck.paths) == 4 and len(np.unique(res.leaf)) > 1       # resets taken
     for name, (kstep, kspec, kin) in {"svf": (svf_step_, svf_spec, svf_in),
