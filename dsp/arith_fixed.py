@@ -1,15 +1,24 @@
 """Fixed point behind the Arith interface (integer-exact through dsp.fixed).
 
-One Q format per Arith object holds every value (register and memory alike, as a C3x integer
-register or memory word holds it); products are exact in the double-width format and requantized
-to the working format with the object's rounding and overflow rule.  Every primitive charges the
-C3x integer instructions dsp.fixed derives for it (MPYI is 24 x 24 bits: a product of wider words
-costs the 16-bit limb decomposition), and every overflow is counted in ``events['overflow']``.
+One Q format per Arith object, the *working format*, holds every register value; products are
+exact in the double-width format and requantized to it with the object's rounding and overflow
+rule.  Every primitive charges the C3x integer instructions dsp.fixed derives for it (MPYI is
+24 x 24 bits: a product of wider words costs the 16-bit limb decomposition), and every overflow
+is counted in ``events['overflow']``.
+
+Per-variable formats: ``formats`` maps a variable name (host.ranges' names, ``array.word``) to
+the Q format its memory word has.  A store given that name requantizes the register from the
+working format into the variable's format (a shift with the object's rounding, saturated) and
+the word is read back aligned to the working format; both shifts are charged as the integer
+instructions they are (dsp.fixed.quantize_ops) and a saturation counts in
+``var_overflows[name]`` as well as in ``events['overflow']``.  A name without a format is kept
+in the working format.  docs/arithmetic-fixed.md, "Per-variable formats".
 """
 
 from __future__ import annotations
 
 from collections import Counter
+from typing import Mapping
 
 import numpy as np
 
@@ -24,9 +33,12 @@ class FixedArith(Arith):
     """Signed fixed point in one Q format, e.g. ``FixedArith(QFormat.parse('q8.24'))``."""
 
     def __init__(self, q: QFormat, *, rounding: Rounding = Rounding.HALF_UP,
-                 overflow: Overflow = Overflow.SATURATE) -> None:
+                 overflow: Overflow = Overflow.SATURATE,
+                 formats: Mapping[str, QFormat] | None = None) -> None:
         super().__init__()
         self.q, self.rounding, self.overflow = q, rounding, overflow
+        self.formats = dict(formats or {})
+        self.var_overflows: Counter[str] = Counter()
         self.name = str(q).lower()
         self.status = fixed.FixedStatus()
         self.huge = fixed.to_float(q.max_raw, q)
@@ -75,9 +87,40 @@ class FixedArith(Arith):
         self.count("LDI", self._words)
         return word
 
-    def store(self, v):
-        self.count("STI", self._words)
-        return v
+    def store(self, v, name=None):
+        """The memory word of register ``v``; ``name`` (a variable name, or one per row of a
+        lane-stacked word) applies that variable's format (module docstring)."""
+        if name is None:
+            self.count("STI", self._words)
+            return v
+        names = (name,) if isinstance(name, str) else tuple(name)
+        for n in names:
+            q = self.formats.get(n, self.q)
+            self.count("STI", -(-q.word // 32))
+        return self.requantize(v, name)
+
+    def requantize(self, v, name):
+        """``v`` through variable ``name``'s format (or one name per row) and back into the
+        working format: the two shifts of a named store, without its STI."""
+        if not isinstance(name, str):
+            return np.stack([self.requantize(row, n) for row, n in zip(v, name)]) \
+                if len(name) else v
+        qv = self.formats.get(name)
+        if qv is None:
+            return v
+        for ops in (fixed.quantize_ops(self.q.word, self.q.frac, qv, self.rounding,
+                                       Overflow.SATURATE),
+                    fixed.quantize_ops(qv.word, qv.frac, self.q, self.rounding,
+                                       Overflow.SATURATE)):
+            for mnemonic, n in ops.items():
+                self.count(mnemonic, n)
+        status = fixed.FixedStatus()
+        word = fixed.quantize(v, self.q.frac, qv, self.rounding, Overflow.SATURATE, status)
+        r = fixed.quantize(word, qv.frac, self.q, self.rounding, Overflow.SATURATE, status)
+        if status.overflows:
+            self.var_overflows[name] += status.overflows
+            self.events["overflow"] += status.overflows
+        return r
 
     def to_float(self, v):
         return fixed.to_float(v, self.q)

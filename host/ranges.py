@@ -33,9 +33,12 @@ from fractions import Fraction
 
 import numpy as np
 
+from dsp.arith_fixed import FixedArith
 from dsp.arith_float import Float64Arith
+from dsp.fixed import QFormat
 
-__all__ = ["WORDS", "PERCENTILE", "VariableRange", "Proposal", "record", "collect_ranges",
+__all__ = ["WORDS", "PERCENTILE", "VariableRange", "Proposal", "Replay", "record",
+           "replay_fixed", "collect_ranges",
            "check_word",
            "integer_bits", "propose", "summarize"]
 
@@ -133,17 +136,17 @@ def summarize(name: str, values: np.ndarray) -> VariableRange:
 
 
 # ---- running the firmware ------------------------------------------------------------------
-class _Recorder(Float64Arith):
-    """float64 that also logs each store (a fresh array, so identity names it) and each
+class _Logging:
+    """A format that also logs each store (a fresh array, so identity names it) and each
     reciprocal (its argument and result) until :meth:`take`."""
 
-    def __init__(self) -> None:
-        super().__init__()
+    def __init__(self, *args, **kw) -> None:
+        super().__init__(*args, **kw)
         self.stores: list = []
         self.recips: list = []
 
     def store(self, v):
-        w = np.array(super().store(v), dtype=np.float64)
+        w = np.array(super().store(v))
         self.stores.append(w)
         return w
 
@@ -157,6 +160,15 @@ class _Recorder(Float64Arith):
         out = self.stores, self.recips
         self.stores, self.recips = [], []
         return out
+
+
+class _Recorder(_Logging, Float64Arith):
+    """float64, logged."""
+
+
+class _FixedRecorder(_Logging, FixedArith):
+    """Fixed point with per-variable formats, logged: the probe requantizes each named word
+    through its variable's format (FixedArith.requantize) where the kernel hands it back."""
 
 
 class _Probe:
@@ -189,14 +201,18 @@ class _Probe:
             named += [(n, w) for n, w in zip(names, anon) if n is not None]
         else:                     # a rare path (an RLS reset re-stores P): counted, not named
             self.unnamed += 1
+        if isinstance(self.fw.ar, FixedArith):       # the words, not the registers below
+            for name, w in named:
+                w[...] = self.fw.ar.requantize(w, name)
         rnames = _recips(kernel, self.fw)
         if len(recips) != len(rnames):
             raise RuntimeError(f"{kernel}: {len(recips)} reciprocals, the schedule names "
                                f"{len(rnames)}: host/ranges.py must follow the kernel")
         for (arg, res), (an, rn) in zip(recips, rnames):
             named += ([(an, arg)] if an else []) + [(rn, res)]
+        ar = self.fw.ar
         for name, w in named:
-            self.values[name].append(np.asarray(w, dtype=np.float64).ravel())
+            self.values[name].append(np.asarray(ar.decode(w), dtype=np.float64).ravel())
 
     def _named(self, kernel: str, result) -> list:
         """(name, word) of the words the firmware keeps under a name after ``kernel``."""
@@ -305,26 +321,62 @@ def record(recordings, tables) -> tuple[dict[str, list], int]:
     batch, as ``rotorfdi run`` does (hardware front end, default settling time); every sample
     is recorded, the start-up transient included.
     """
+    run = _replay(recordings, tables, "float64", _Recorder)
+    return run.values, run.unnamed
+
+
+@dataclass
+class Replay:
+    """A recorded run: ``values`` as :func:`record` gives them (decoded to float64), the
+    ``decisions`` of each recording's windows, the saturations of each named store
+    (``overflows``; fixed point only) and the kernel calls whose scratch was not named."""
+
+    values: dict
+    decisions: np.ndarray
+    overflows: dict
+    unnamed: int
+
+
+def replay_fixed(recordings, tables, working: QFormat,
+                 formats: dict[str, QFormat]) -> Replay:
+    """The firmware in fixed point over ``recordings``: every register in ``working``, every
+    named word requantized through its variable's format in ``formats`` where its kernel hands
+    it back (FixedArith.requantize: a scratch word reloaded within the same kernel call is
+    read at working precision); names and batches as :func:`record`."""
+    return _replay(recordings, tables, str(working).lower(),
+                   lambda: _FixedRecorder(working, formats=formats))
+
+
+def _replay(recordings, tables, fmt: str, make_ar) -> Replay:
     from firmware_model.target import Target, TargetConfig, _Run
-    target = Target(TargetConfig(fmt="float64", engine="counting"))
+    target = Target(TargetConfig(fmt=fmt, engine="counting"))
     target.boot(tables)
     groups: dict[int, list] = defaultdict(list)
-    for r in recordings:
-        groups[len(r.y1)].append(r)
+    for i, r in enumerate(recordings):
+        groups[len(r.y1)].append(i)
     values: dict[str, list] = defaultdict(list)
-    unnamed = 0
-    for group in groups.values():
+    decisions, overflows, unnamed = {}, defaultdict(int), 0
+    for idx in groups.values():
+        group = [recordings[i] for i in idx]
         run = _Run(target, tables.config, group, tuple(range(len(group))), None, None)
         fw = run._firmware(len(group))
-        fw.ar = _Recorder()             # float64 words: the boot's tables serve it as they are
+        fw.ar = make_ar()           # the same format the state was encoded in at construction
         fw.probe = probe = _Probe(fw)
         y1, y2, pulse, timing = run._inputs(group)
+        outs = []
         for k in range(y1.shape[0]):
-            fw.sample(y1[k], y2[k], pulse[k], timing[k])
+            out = fw.sample(y1[k], y2[k], pulse[k], timing[k])[1]
+            if out is not None and out.decision is not None:
+                outs.append(out.decision)
         for n, v in probe.values.items():
             values[n] += v
+        for n, c in getattr(fw.ar, "var_overflows", {}).items():
+            overflows[n] += c
+        for j, i in enumerate(idx):
+            decisions[i] = [d[j] for d in outs]
         unnamed += probe.unnamed
-    return dict(values), unnamed
+    return Replay(dict(values), [np.array(decisions[i], dtype=np.int64)
+                                 for i in range(len(recordings))], dict(overflows), unnamed)
 
 
 def collect_ranges(recordings, tables) -> tuple[dict[str, VariableRange], int]:

@@ -627,3 +627,75 @@ def test_fxpmath_array_requant_of_64_bit_product_ignores_rounding_mode():
     ours = mul(ra, rb, Q31, Q31, Q31, Rounding.FLOOR, SAT)
     toward_zero = mul(ra, rb, Q31, Q31, Q31, Rounding.TOWARD_ZERO, SAT)
     assert np.array_equal(floor, toward_zero) and not np.array_equal(floor, ours)
+
+
+# -------------------------------------------- per-variable formats (dsp.arith_fixed.FixedArith)
+
+def named_store_oracle(raw: int, work: QFormat, var: QFormat, rounding: Rounding):
+    """A named store in exact rationals: working -> variable format (rounded, saturated) ->
+    back to the working format (rounded, saturated); (register raw, saturations)."""
+    word, n1 = oracle(value(raw, work.frac), var, rounding, SAT)
+    back, n2 = oracle(value(word, var.frac), work, rounding, SAT)
+    return back, n1 + n2
+
+
+@pytest.mark.parametrize("rounding", list(Rounding), ids=[r.name for r in Rounding])
+@FAST
+@given(work=format_and_raws(max_word=64, n=3), var=qformats(32))
+def test_named_store_matches_fraction_oracle_and_counts_per_variable(rounding, work, var):
+    from dsp.arith_fixed import FixedArith
+    (q, raws_) = work
+    ar = FixedArith(q, rounding=rounding, formats={"chain.svf.y1.0": var})
+    want = [named_store_oracle(r, q, var, rounding) for r in raws_]
+    got = [ar.store(r, "chain.svf.y1.0") for r in raws_]
+    assert got == [w for w, _ in want]
+    assert ar.var_overflows["chain.svf.y1.0"] == sum(n for _, n in want)
+    assert ar.events["overflow"] == sum(n for _, n in want)
+    batch = FixedArith(q, rounding=rounding, formats={"chain.svf.y1.0": var})
+    assert batch.store(arr(raws_), "chain.svf.y1.0").tolist() == got   # the array path
+
+
+@pytest.mark.parametrize("rounding", [Rounding.FLOOR, Rounding.TOWARD_ZERO, Rounding.HALF_EVEN,
+                                      Rounding.HALF_UP], ids=lambda r: r.name)
+@FAST
+@given(work=format_and_raws(max_word=32, frac_slack=0), var=qformats(32, 0))
+def test_named_store_narrowing_matches_fxpmath(rounding, work, var):
+    from dsp.arith_fixed import FixedArith
+    (q, (raw,)) = work
+    if not (0 <= var.frac <= q.frac < q.word and var.frac < var.word
+            and var.int_bits <= q.int_bits):
+        return  # fxpmath's exact domain, and a variable format the working one holds exactly
+    word = fxp_requant(raw, q.word, q.frac, var, rounding, SAT)
+    got = FixedArith(q, rounding=rounding, formats={"sonfin.x_s": var}).store(raw, "sonfin.x_s")
+    assert got == word << (q.frac - var.frac)     # read back: an exact left shift
+
+
+def test_named_store_lane_rows_take_their_own_formats_and_unknown_names_stay():
+    from dsp.arith_fixed import FixedArith
+    work = QFormat(64, 40)
+    ar = FixedArith(work, formats={"window.mean.omega01": QFormat(32, 20),
+                                   "window.mean.xi1": QFormat(32, 31)})
+    x = np.array([[300.123456789, -5000.0], [0.1234567891, 1.5]])
+    raw = from_float(x, work, Rounding.HALF_UP, SAT)
+    got = ar.store(raw, ("window.mean.omega01", "window.mean.xi1"))
+    # row 0: Q12.20, 2**-20 grid; -5000 is below -2048, saturates to the minimum -2**11
+    row0 = [round_exact(Fraction(v) * 2 ** 20, Rounding.HALF_UP) for v in (300.123456789,)]
+    assert got[0, 0] == row0[0] << 20 and got[0, 1] == -(2 ** 11) << 40
+    # row 1: Q1.31 holds [-1, 1): 1.5 saturates to 1 - 2**-31
+    assert got[1, 0] == round_exact(value(int(raw[1, 0]), 40) * 2 ** 31, Rounding.HALF_UP) << 9
+    assert got[1, 1] == ((1 << 31) - 1) << 9
+    assert ar.var_overflows == {"window.mean.omega01": 1, "window.mean.xi1": 1}
+    assert FixedArith(work, formats={}).store(raw, ("a", "b")).tolist() == raw.tolist()
+
+
+def test_named_store_q24_40_to_q9_23_charges_the_shift_pair_by_hand():
+    from dsp.arith_fixed import FixedArith
+    ar = FixedArith(QFormat(64, 40), formats={"orders.y1c1": QFormat(32, 23)})
+    ar.store(5 << 40, "orders.y1c1")
+    # to Q9.23 (17-bit right shift of the hi:lo pair, HALF_UP): ADDI/ADDC the half-LSB bias,
+    # LSH lo right 17, LSH hi left 15, OR -> the word; 15 integer bits above Q9.23's sign:
+    # ASH3 the source's top bits out, CMPI against both limits, LDIcond max/min.  STI.
+    # Back to Q24.40 (17-bit left shift into a pair): LSH word left 17 -> lo, ASH right 15
+    # -> hi (sign-extended); widening: no range check.
+    assert dict(ar.counts) == {"ADDI": 1, "ADDC": 1, "LSH": 3, "OR": 1, "ASH": 2, "CMPI": 2,
+                               "LDIcond": 2, "STI": 1}

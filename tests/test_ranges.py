@@ -269,3 +269,34 @@ def test_bad_tables_is_one_line_naming_the_file(kit, capsys, tmp_path):
     bad.write_bytes(b"not tables")
     code, out, err = _cli([str(kit[0] / "normal.csv"), "--tables", str(bad)], capsys)
     assert code == 1 and len(err.strip().splitlines()) == 1 and "bad.rfdi" in err
+
+
+@pytest.fixture(scope="module")
+def short_kit(kit):
+    """The kit's tables and its recordings' first second (1 s: the replay's cost is per
+    sample)."""
+    _, tables, recs, *_ = kit
+    n = int(tables.config.fs)
+    cut = [replace(r, y1=r.y1[:n], y2=r.y2[:n],
+                   keyphasor=r.keyphasor[r.keyphasor < r.t0 + n / r.fs]) for r in recs]
+    return tables, cut
+
+
+def test_fixed_replay_saturates_a_narrow_variable_and_counts_it_by_name(short_kit):
+    """io.y1 in Q4.4 (range [-8, 7.9375], lsb 1/16): the replayed words are the ADC codes
+    scaled (numpy) rounded half up to 1/16 and clipped; the saturations are counted under
+    io.y1 alone, one per element beyond the range; every variable the float64 run records is
+    named in the fixed run too."""
+    tables, recs = short_kit
+    from dsp.fixed import QFormat
+    from host.ranges import replay_fixed
+    run = replay_fixed(recs, tables, QFormat(64, 40), {"io.y1": QFormat(8, 4)})
+    adc = AdcConfig()
+    x = np.stack([adc_codes(r.y1, adc).codes for r in recs], 1) * adc.um_per_code
+    want = np.floor(x * 16 + 0.5) / 16
+    sat = (want > 7.9375) | (want < -8)
+    assert sat.any() and not sat.all()
+    np.testing.assert_array_equal(np.stack(run.values["io.y1"]), np.clip(want, -8, 7.9375))
+    assert run.overflows == {"io.y1": int(sat.sum())}
+    assert set(run.values) == set(record(recs, tables)[0])
+    assert run.unnamed == 0 and len(run.decisions) == len(recs)
