@@ -29,7 +29,8 @@ from firmware_model.errors import (TableConfigError, TableConsistencyError, Tabl
                                    TableTruncatedError, TableValueError, TableVersionError)
 from firmware_model.tables import (BITS, DIR_ENTRY_BYTES, FORCINGS, HEADER_BYTES, MAGIC,
                                    MAX_FEATURES, MAX_INPUTS, MAX_MF, MAX_NAME_BYTES, MAX_OUTPUTS,
-                                   MAX_RULES, MODELS, RLS_FORMS, SECTIONS, STRINGS, SVF_METHODS,
+                                   MAX_RULES, MAX_VARS, MODELS, RLS_FORMS, SECTIONS, STRINGS,
+                                   SVF_METHODS, VAR_FORMAT_WORDS, unpack_var_formats,
                                    VALUE, VERSION, FdiConfig, FeatureSelection, Header,
                                    InputScaling, crc_of, fixed_words, format_name, n_window_features,
                                    read_directory,
@@ -45,6 +46,7 @@ def pipeline_features(config: FdiConfig) -> int:
     return n_window_features(config)
 
 _TERMS = [s.name for s in SECTIONS].index("terms")
+_VARS = [s.name for s in SECTIONS].index("var_names")
 _KINDS = MappingProxyType({s.name: s.kind for s in SECTIONS})
 
 
@@ -64,6 +66,12 @@ class NetworkTables:
     words: Mapping[str, np.ndarray]
     crc32: int
     image_bytes: int
+    var_formats: tuple = ()
+    """Per-variable memory formats (firmware_model.tables.VarFormat), in image order."""
+
+    def formats(self) -> dict:
+        """{variable name: QFormat} of :attr:`var_formats` (dsp.arith_fixed.FixedArith)."""
+        return {f.name: f.q for f in self.var_formats}
 
     def words_used(self) -> dict[str, int]:
         """Target words per section, for RAM0/RAM1/external placement."""
@@ -232,7 +240,10 @@ def _sections(data: bytes, h: Header) -> dict[str, np.ndarray]:
     n_terms, most = directory[_TERMS][5], h.n_outputs * h.n_rules * h.n_inputs
     if n_terms > most:
         raise TableSizeError("terms", f"{n_terms} consequent terms, at most {most} fit the mask")
-    items, out = section_items(h, n_terms), {}
+    n_vars = directory[_VARS][5]
+    if n_vars > MAX_VARS:
+        raise TableLimitError("var_names", f"{n_vars} variables, at most {MAX_VARS}")
+    items, out = section_items(h, n_terms, n_vars), {}
     for s, (sid, kind, reserved, off, n_words, n_items) in zip(SECTIONS, directory):
         if (sid, kind, reserved) != (s.id, s.kind, 0):
             raise TableSizeError(s.name, f"directory entry (id {sid}, kind {kind}, reserved "
@@ -278,8 +289,10 @@ def _decode(h: Header, fmt: str, config: FdiConfig, words: dict) -> NetworkTable
                                  unpack_strings(words["feature_names"], n, "feature_names"))
     scaling = InputScaling(vals["input_offset"], vals["input_scale"], bool(h.input_asinh))
     check_description(config, selection, scaling, network)
+    var_formats = unpack_var_formats(words["var_names"], words["var_formats"],
+                                     words["var_formats"].size // VAR_FORMAT_WORDS)
     return NetworkTables(fmt, config, selection, scaling, network, MappingProxyType(words),
-                         h.crc32, h.total_bytes)
+                         h.crc32, h.total_bytes, var_formats)
 
 
 def _network(vals: dict, words: dict, n: int, r: int, o: int) -> SonfinNetwork:

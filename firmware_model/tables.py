@@ -38,7 +38,8 @@ from firmware_model.errors import (TableConfigError, TableFormatError, TableLimi
 __all__ = [
     "MAGIC", "VERSION", "HEADER_BYTES", "DIR_ENTRY_BYTES", "CRC_OFFSET", "MAX_FEATURES",
     "MAX_INPUTS", "MAX_MF", "MAX_RULES", "MAX_OUTPUTS", "MAX_NAME_BYTES", "MAX_WINDOW",
-    "MAX_SVF_ORDER", "MAX_ALARM_LATCH", "LAM_MIN", "FORMAT_KINDS", "MODELS", "FORCINGS",
+    "MAX_SVF_ORDER", "MAX_ALARM_LATCH", "MAX_VARS", "VAR_FORMAT_WORDS", "VarFormat",
+    "pack_var_formats", "unpack_var_formats", "LAM_MIN", "FORMAT_KINDS", "MODELS", "FORCINGS",
     "SVF_METHODS", "RLS_FORMS",
     "VALUE", "INT", "BITS", "STRINGS", "SECTIONS", "Section", "HEADER_FIELDS", "Header",
     "FdiConfig", "FeatureSelection", "InputScaling", "format_fields", "n_coefficients",
@@ -49,8 +50,8 @@ __all__ = [
 ]
 
 MAGIC = b"RFDI"
-VERSION = 4              # 2: rls_form (was reserved0), forcing_lags; 3: orders (was reserved1);
-                         # 4: signal, input_asinh (were reserved2)
+VERSION = 5              # 2: rls_form (was reserved0), forcing_lags; 3: orders (was reserved1);
+                         # 4: signal, input_asinh (were reserved2); 5: var_names, var_formats
 HEADER_BYTES = 104
 DIR_ENTRY_BYTES = 16
 CRC_OFFSET = 12          # the u32 CRC field; the CRC is computed with these 4 bytes zeroed
@@ -64,6 +65,8 @@ MAX_NAME_BYTES = 64      # UTF-8 bytes of one feature name or label
 MAX_WINDOW = 1 << 20     # samples per decision window
 MAX_SVF_ORDER = 8
 MAX_ALARM_LATCH = 1000   # consecutive fault windows before the alarm latches
+MAX_VARS = 1024          # per-variable formats (host.ranges names; the kit has <= 183)
+VAR_FORMAT_WORDS = 4     # q_word, q_frac (i32 each), max |x| at training (binary64, low first)
 LAM_MIN = 0.1            # forgetting factor floor (exclusive): nonsense below, P / lam overflows
 
 FORMAT_KINDS = ("float64", "ieee32", "c3x", "fixed")
@@ -86,8 +89,10 @@ SECTIONS = tuple(Section(i + 1, name, kind) for i, (name, kind) in enumerate((
     ("sel_index", INT), ("input_offset", VALUE), ("input_scale", VALUE),
     ("mf_input", INT), ("mf_centre", VALUE), ("mf_width", VALUE), ("mf_inv_width", VALUE),
     ("rule_mf", INT), ("a0", VALUE), ("term_mask", BITS), ("terms", VALUE), ("lt", VALUE),
-    ("feature_names", STRINGS), ("labels", STRINGS))))
-"""Every section, in image order; version 2 always has all of them (``lt`` may be empty)."""
+    ("feature_names", STRINGS), ("labels", STRINGS),
+    ("var_names", STRINGS), ("var_formats", INT))))
+"""Every section, in image order; every version has all of them (``lt``, ``var_names`` and
+``var_formats`` may be empty)."""
 
 HEADER_FIELDS = (
     ("magic", "4s"), ("version", "H"), ("header_bytes", "H"), ("total_bytes", "I"),
@@ -192,6 +197,58 @@ class InputScaling:
             raise ValueError(f"x has {x.shape[-1]} features, the scaling {len(self.offset)}")
         z = (x - self.offset) * self.scale
         return np.arcsinh(z) if self.asinh else z
+
+
+@dataclass(frozen=True)
+class VarFormat:
+    """One variable's memory format: its host.ranges ``name``, the Q format ``q`` its word has
+    (the working format itself for a variable one fixed format cannot hold) and the largest
+    |x| the float64 firmware stored in it at training."""
+
+    name: str
+    q: QFormat
+    max_abs: float
+
+    @property
+    def headroom(self) -> float | None:
+        """Bits between max |x| and the format's top, m - 1 - log2 max|x| (None if 0)."""
+        return None if self.max_abs == 0 else self.q.int_bits - 1 - float(np.log2(self.max_abs))
+
+    def check(self) -> None:
+        """TableValueError (field var_formats, naming the variable) unless ``q`` is a word of
+        2..64 bits holding max |x|: |x| <= (2**(word-1) - 1) lsb."""
+        if not (np.isfinite(self.max_abs) and self.max_abs >= 0):
+            raise TableValueError("var_formats", f"{self.name}: max |x| {self.max_abs!r} is "
+                                  "not finite and >= 0")
+        top = float(np.ldexp(float(self.q.max_raw), -self.q.frac))
+        if self.max_abs > top:
+            raise TableValueError("var_formats", f"{self.name}: max |x| {self.max_abs:.6g} at "
+                                  f"training does not fit {self.q} (largest {top:.6g})")
+
+
+def pack_var_formats(formats) -> tuple[np.ndarray, np.ndarray]:
+    """(var_names words, var_formats words) of :class:`VarFormat` s, in order."""
+    rows = [np.concatenate([np.array([f.q.word, f.q.frac], dtype="<i4").view("<u4"),
+                            np.array([f.max_abs], dtype="<f8").view("<u4")]) for f in formats]
+    words = np.concatenate(rows) if rows else np.zeros(0, dtype="<u4")
+    return pack_strings([f.name for f in formats]), words.astype("<u4")
+
+
+def unpack_var_formats(names: np.ndarray, words: np.ndarray, count: int) -> tuple:
+    """Inverse of :func:`pack_var_formats`, each checked (:meth:`VarFormat.check`)."""
+    out = []
+    rows = np.ascontiguousarray(words, dtype="<u4").reshape(count, VAR_FORMAT_WORDS)
+    for name, row in zip(unpack_strings(names, count, "var_names"), rows):
+        q_word, q_frac = (int(v) for v in row[:2].view("<i4"))
+        if not (2 <= q_word <= 64 and -128 <= q_frac <= 127):
+            raise TableValueError("var_formats", f"{name}: Q word {q_word}, frac {q_frac} "
+                                  "(2..64 bits, frac -128..127)")
+        f = VarFormat(name, QFormat(q_word, q_frac), float(row[2:].copy().view("<f8")[0]))
+        f.check()
+        out.append(f)
+    if len({f.name for f in out}) != len(out):
+        raise TableValueError("var_names", "holds a duplicate entry")
+    return tuple(out)
 
 
 # ---- number formats --------------------------------------------------------------------------
@@ -329,36 +386,43 @@ def reciprocal_words(width_words: np.ndarray, number_format: str, ar) -> np.ndar
 
 # ---- layout, building and the CRC ------------------------------------------------------------
 
-def section_items(h: Header, n_terms: int) -> dict[str, int]:
+def section_items(h: Header, n_terms: int, n_vars: int = 0) -> dict[str, int]:
     """Elements per section implied by the header counts.
 
-    ``n_terms`` is the number of present consequent terms (set bits of term_mask).
+    ``n_terms`` is the number of present consequent terms (set bits of term_mask), ``n_vars``
+    the per-variable formats (var_names' item count).
     """
     n, m, r, o = h.n_inputs, h.n_mf, h.n_rules, h.n_outputs
     return {"sel_index": n, "input_offset": n, "input_scale": n, "mf_input": m,
             "mf_centre": m, "mf_width": m, "mf_inv_width": m, "rule_mf": r * n,
             "a0": o * r, "term_mask": o * r * n, "terms": n_terms, "lt": n * n * h.has_lt,
-            "feature_names": n, "labels": o}
+            "feature_names": n, "labels": o, "var_names": n_vars,
+            "var_formats": VAR_FORMAT_WORDS * n_vars}
 
 
 def build_image(*, number_format: str, config: FdiConfig, selection: FeatureSelection,
                 network: SonfinNetwork, values: Mapping[str, np.ndarray],
-                input_asinh: bool = False) -> bytes:
+                input_asinh: bool = False, var_formats=()) -> bytes:
     """Lay out and seal an image.
 
     ``values`` maps each value section to its memory words (uint32, already quantized);
-    the int, bit and string sections are taken from ``selection`` and ``network``.
+    the int, bit and string sections are taken from ``selection`` and ``network``;
+    ``var_formats``: the per-variable :class:`VarFormat` s (none: the working format only).
     """
+    for f in var_formats:
+        f.check()
+    var_names, var_words = pack_var_formats(var_formats)
     sections = {**values,
                 "sel_index": np.asarray(selection.indices, dtype="<i4").view("<u4"),
                 "mf_input": network.mf_input.astype("<i4").view("<u4"),
                 "rule_mf": network.rule_mf.astype("<i4").ravel().view("<u4"),
                 "term_mask": pack_bits(network.term_mask),
                 "feature_names": pack_strings(selection.names),
-                "labels": pack_strings(network.labels)}
+                "labels": pack_strings(network.labels),
+                "var_names": var_names, "var_formats": var_words}
     header = _header_for(number_format, config, network)._replace(input_asinh=int(input_asinh))
     sections.setdefault("lt", np.zeros(0, dtype="<u4"))
-    items = section_items(header, int(network.term_mask.sum()))
+    items = section_items(header, int(network.term_mask.sum()), len(var_formats))
     offset = HEADER_BYTES + DIR_ENTRY_BYTES * len(SECTIONS)
     directory, body = bytearray(), bytearray()
     for s in SECTIONS:

@@ -3,8 +3,10 @@
 The image is validated by the firmware's own loader first, with the boot's check of the feature
 count against the pipeline's for the model case; a bad image is one line on stderr naming the
 file and field, exit 1.  A good one prints its header, front-end configuration,
-feature selection, every section (kind, shape, words, offset, first decoded values) and the
-CRC status; with ``--json`` exactly one JSON object on stdout.
+feature selection, every section (kind, shape, words, offset, first decoded values), the CRC
+status and, when the image carries per-variable formats, each variable's Q format, the largest
+|x| the float64 firmware stored in it at training and the headroom in bits above it; with
+``--json`` exactly one JSON object on stdout.
 """
 
 from __future__ import annotations
@@ -17,8 +19,8 @@ import numpy as np
 
 from dsp.arith import make_arith
 from firmware_model.loader import NetworkTables, load_file
-from firmware_model.tables import (BITS, INT, SECTIONS, STRINGS, VALUE, VERSION, Header, crc_of,
-                                   read_directory)
+from firmware_model.tables import (BITS, INT, SECTIONS, STRINGS, VALUE, VAR_FORMAT_WORDS,
+                                   VERSION, Header, crc_of, fixed_words, read_directory)
 
 __all__ = ["add_parser", "run", "describe"]
 
@@ -81,7 +83,17 @@ def describe(tables: NetworkTables, image: bytes) -> dict:
         "labels": list(net.labels),
         "sections": _sections(tables, image, h),
         "words_total": sum(tables.words_used().values()),
+        "variables": [{"name": f.name, "format": str(f.q), "word": f.q.word, "frac": f.q.frac,
+                       "max_abs": f.max_abs,
+                       "headroom_bits": None if f.headroom is None else round(f.headroom, 3),
+                       "working": f.q == _working(tables)}
+                      for f in tables.var_formats],
     }
+
+
+def _working(tables: NetworkTables):
+    """The tables' number format as a QFormat (None for the float formats)."""
+    return fixed_words(tables.number_format)
 
 
 def _sections(tables: NetworkTables, image: bytes, h: Header) -> list[dict]:
@@ -107,14 +119,17 @@ def _shape(tables: NetworkTables, name: str) -> tuple:
               "a0": net.consequent[:, :, 0], "term_mask": net.term_mask,
               "terms": net.consequent[:, :, 1:][net.term_mask],
               "lt": net.lt if net.lt is not None else np.zeros(0),
-              "feature_names": tables.selection.names, "labels": net.labels}
+              "feature_names": tables.selection.names, "labels": net.labels,
+              "var_names": np.zeros(len(tables.var_formats)),
+              "var_formats": np.zeros((len(tables.var_formats), VAR_FORMAT_WORDS))}
     return np.shape(arrays[name])
 
 
 def _first(tables: NetworkTables, s, ar) -> list:
     if s.kind == STRINGS:
-        return list((tables.selection.names if s.name == "feature_names"
-                     else tables.network.labels)[:_SHOWN])
+        names = {"feature_names": tables.selection.names, "labels": tables.network.labels,
+                 "var_names": [f.name for f in tables.var_formats]}[s.name]
+        return list(names[:_SHOWN])
     if s.kind == BITS:
         return [bool(b) for b in tables.network.term_mask.ravel()[:_SHOWN]]
     words = tables.words[s.name]
@@ -158,6 +173,14 @@ def _text(path: Path, r: dict) -> str:
           f"{s['words']:6d} words at byte {s['offset']:<6d} {_fmt(s['first'], s['items'])}"
           for s in r["sections"]),
     ]
+    if r["variables"]:
+        lines.append(f"  variables      {len(r['variables'])} per-variable formats (max |x|: the "
+                     "float64 firmware at training; headroom: bits above it):")
+        width = max(len(v["name"]) for v in r["variables"])
+        lines += [f"    {v['name']:<{width}}  {v['format']:<8} max |x| {v['max_abs']:<10.4g} "
+                  f"headroom {'-' if v['headroom_bits'] is None else format(v['headroom_bits'], '.1f')}"
+                  + ("  (working format: one fixed format cannot hold it)" if v["working"] else "")
+                  for v in r["variables"]]
     return "\n".join(lines)
 
 

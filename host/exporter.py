@@ -28,7 +28,7 @@ _REL_TOL = 2.0 ** -20      # float formats round with relative error <= 2**-24; 
 
 
 def export_tables(network: SonfinNetwork, *, config: FdiConfig, selection: FeatureSelection,
-                  scaling: InputScaling, number_format: str) -> bytes:
+                  scaling: InputScaling, number_format: str, var_formats=()) -> bytes:
     """Build the tables image of a trained network for one number format.
 
     Parameters
@@ -42,7 +42,10 @@ def export_tables(network: SonfinNetwork, *, config: FdiConfig, selection: Featu
     scaling : InputScaling
         Per-input ``offset`` and ``scale``, applied on target as ``(x - offset) * scale``.
     number_format : str
-        'float64', 'ieee32', 'c3x' or a Q format such as 'q8.24'.
+        'float64', 'ieee32', 'c3x' or a Q format such as 'q8.24' (with ``var_formats``: the
+        working format).
+    var_formats : sequence of firmware_model.tables.VarFormat
+        Per-variable memory formats (host.ranges names); each must hold its max |x|.
 
     Returns
     -------
@@ -66,7 +69,8 @@ def export_tables(network: SonfinNetwork, *, config: FdiConfig, selection: Featu
     values = {name: _quantize(name, x, fmt, ar) for name, x in arrays.items()}
     values["mf_inv_width"] = _inverse_widths(values["mf_width"], fmt, ar)
     image = build_image(number_format=fmt, config=config, selection=selection,
-                        network=network, values=values, input_asinh=scaling.asinh)
+                        network=network, values=values, input_asinh=scaling.asinh,
+                        var_formats=tuple(var_formats))
     load_tables(image)
     return image
 

@@ -101,7 +101,8 @@ def test_wrong_magic(data):
 
 @pytest.mark.parametrize("field, value", [("version", T.VERSION + 1), ("version", 1),
                                           ("version", 0), ("header_bytes", 96),
-                                          ("version", 2), ("version", 3)])
+                                          ("version", 2), ("version", 3),
+                                          ("version", 4)])
 def test_wrong_version_or_header_size(image, field, value):
     _raises(E.TableVersionError, T.patch_header(image, **{field: value}), field)
 
@@ -330,3 +331,45 @@ def test_fuzz_header_fields_raise_only_table_errors(image, data):
 
 
 _CODE = dict(T.HEADER_FIELDS)
+
+
+# ---- per-variable formats (version 5) --------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def image_vars():
+    from dsp.fixed import QFormat
+    return export_vars("q24.40", (T.VarFormat("io.y1", QFormat(32, 23), 55.25),
+                                  T.VarFormat("chain.rls0.alpha4", QFormat(32, 11), 1.474e5)))
+
+
+def export_vars(fmt, var_formats):
+    from test_tables import typical_description
+    from host.exporter import export_tables
+    net, cfg, sel, sc = typical_description()
+    return export_tables(net, config=cfg, selection=sel, scaling=sc, number_format=fmt,
+                         var_formats=var_formats)
+
+
+def test_var_formats_section_words_are_word_frac_and_the_binary64_max(image_vars):
+    off, n = _section(image_vars, "var_formats")
+    rows = [struct.unpack_from("<iid", image_vars, off + 16 * k) for k in range(n // 4)]
+    assert rows == [(32, 23, 55.25), (32, 11, 1.474e5)]
+    t = load_tables(image_vars)
+    assert [(f.name, f.q.word, f.q.frac, f.max_abs) for f in t.var_formats] == [
+        ("io.y1", 32, 23, 55.25), ("chain.rls0.alpha4", 32, 11, 1.474e5)]
+
+
+@pytest.mark.parametrize("index, word, needle", [
+    (0, 0, "io.y1: Q word 0"),                       # q_word of io.y1
+    (1, 27, "io.y1: max |x| 55.25 at training does not fit Q5.27"),
+    (5, 23, "chain.rls0.alpha4: max |x| 147400 at training does not fit Q9.23")])
+def test_damaged_var_formats_are_refused_naming_the_variable(image_vars, index, word, needle):
+    err = _raises(E.TableValueError, _set_word(image_vars, "var_formats", index, word),
+                  "var_formats")
+    assert needle in str(err)
+
+
+def test_var_section_counts_must_agree(image_vars):
+    _raises(E.TableSizeError, _set_dir(image_vars, "var_formats", 5, 4), "var_formats")
+    _raises(E.TableLimitError, _set_dir(image_vars, "var_names", 5, T.MAX_VARS + 1),
+            "var_names")

@@ -8,6 +8,7 @@ import argparse
 import json
 import struct
 import zlib
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -284,3 +285,36 @@ def test_inspect_of_a_bad_image_raises_an_error_naming_the_file(tmp_path):
     path.write_bytes(export()[:50])
     with pytest.raises(ValueError, match=r"bad\.bin: header: image is 50 bytes"):
         _inspect([str(path)])
+
+
+# ---- per-variable formats --------------------------------------------------------------------
+
+def test_export_refuses_a_variable_format_that_cannot_hold_its_range():
+    from dsp.fixed import QFormat
+    net, cfg, sel, sc = typical_description()
+    with pytest.raises(TableValueError, match=r"^var_formats: io\.y1: max \|x\| 55\.25 at "
+                       r"training does not fit Q4\.12 \(largest 7\.99976\)$"):
+        export_tables(net, config=cfg, selection=sel, scaling=sc, number_format="q24.40",
+                      var_formats=[T.VarFormat("io.y1", QFormat(16, 12), 55.25)])
+
+
+def test_inspect_lists_each_variable_format_range_and_headroom(tmp_path, capsys):
+    from dsp.fixed import QFormat
+    net, cfg, sel, sc = typical_description()
+    path = tmp_path / "v.bin"
+    write_image(path, export_tables(
+        net, config=cfg, selection=sel, scaling=sc, number_format="q24.40",
+        var_formats=[T.VarFormat("io.y1", QFormat(32, 23), 55.25),
+                     T.VarFormat("window.s.xi1", QFormat(64, 40), 0.004774)]))
+    assert _inspect([str(path), "--json"]) == 0
+    v = json.loads(capsys.readouterr().out)["variables"]
+    # headroom m - 1 - log2 max|x|: Q9.23 over 55.25 is 8 - 5.788 = 2.212 bits
+    assert v[0] == {"name": "io.y1", "format": "Q9.23", "word": 32, "frac": 23,
+                    "max_abs": 55.25, "headroom_bits": round(8 - math.log2(55.25), 3),
+                    "working": False}
+    assert v[1]["working"] and v[1]["format"] == "Q24.40"
+    assert _inspect([str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "2 per-variable formats" in out
+    assert "io.y1" in out and "Q9.23" in out and "headroom 2.2" in out
+    assert "window.s.xi1" in out and "working format: one fixed format cannot hold it" in out
