@@ -190,15 +190,9 @@ class CompiledIsr:
             WindowState(n_w, n_w, at["win.m"], at["win.s"]),
             at["win.p"] if fw.n_prod else fw.prod_mean,
             at.get("win.hi"), at.get("win.lo"), calls=len(ends))
-        end = fw._cycles
-        outs = []
-        for w, k in enumerate(ends):
-            fw._cycles = 0
-            out = fw.window_out(feats[w], None if scores is None else scores[w],
-                                None if decision is None else decision[w], marks=flags[w])
-            cycles[start + k] += end + fw._cycles
-            outs.append((start + int(k), out))
-        return outs
+        outs = fw.window_outs(feats, scores, decision, np.stack(flags))
+        cycles[start + ends] += fw._cycles          # a window end: one call of each end kernel
+        return [(start + int(k), out) for k, out in zip(ends, outs)]
 
     # ---- accounting ---------------------------------------------------------------------------
     def _vector(self, cycles, name, fn, *args, inline: bool = False, **kw):

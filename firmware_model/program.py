@@ -470,31 +470,47 @@ class Firmware:
         window's, which restart clear)."""
         if marks is None:
             marks, self.win_marks = self.win_marks, np.zeros_like(self.win_marks)
-        lost = marks[0] > 0
-        reason = None
+        return self.window_outs(feats[None], None if scores is None else scores[None],
+                                None if decision is None else decision[None], marks[None])[0]
+
+    def window_outs(self, feats, scores, decision, marks) -> list[WindowOut]:
+        """:meth:`window_out` of W consecutive window ends at once -- features (W, B, F),
+        scores (W, B, O) or None, decisions (W, B) or None, marks (W, M, B) -- the decision
+        kernel charged as W calls (one call's cycles added to the period's)."""
+        lost = marks[:, 0] > 0
+        reason = alarms = None
         if decision is not None:
             flat = flat_features(self.fdi)
             reason = window_reasons(
                 no_angle=lost, needs_angle=self.needs_angle,
-                rails=marks[1:] if self.adc is not None else None, window=self.fdi.window,
+                rails=np.moveaxis(marks[:, 1:], 1, 0) if self.adc is not None else None,
+                window=self.fdi.window,
                 y_std=None if flat is None else np.moveaxis(feats[..., list(flat)], -1, 0),
                 flat=self.flat)
             decision = np.where(reason != 0, UNDECIDED, decision)
-            self._decide(decision)
-        self.windows += 1
-        return WindowOut(self.windows - 1, feats, scores, decision, self.alarm.copy(), lost,
-                         reason)
+            alarms = [self._decide(d) for d in decision]
+            self._charge("decision", _DECIDE + decision_mix(rails=self.adc is not None,
+                                                            flat=self.fdi.signal),
+                         calls=len(decision))
+        outs = []
+        for w in range(len(feats)):
+            outs.append(WindowOut(self.windows, feats[w], None if scores is None else scores[w],
+                                  None if decision is None else decision[w],
+                                  self.alarm.copy() if alarms is None else alarms[w], lost[w],
+                                  None if reason is None else reason[w]))
+            self.windows += 1
+        return outs
 
-    def _decide(self, decision: np.ndarray) -> None:
+    def _decide(self, decision: np.ndarray) -> np.ndarray:
         """Consecutive fault windows per stream; the alarm latches at ``alarm_latch``.  An
-        undecided window is skipped: the run neither grows nor restarts.  Charged with the
-        undecided rule's instructions (undecided.decision_mix)."""
+        undecided window is skipped: the run neither grows nor restarts.  Returns the alarm
+        after this window (the undecided rule's instructions, undecided.decision_mix, are
+        charged by :meth:`window_outs`)."""
         fault = decision != self.normal
         held = decision == UNDECIDED
         self.run_len = np.where(held, self.run_len, np.where(fault, self.run_len + 1, 0))
         self.alarm |= self.run_len >= self.fdi.alarm_latch
-        self._charge("decision", _DECIDE + decision_mix(rails=self.adc is not None,
-                                                        flat=self.fdi.signal))
+        return self.alarm.copy()
 
     # ---- accounting ---------------------------------------------------------------------
     def _kernel(self, name, fn, *args, scale: int = 1, inline: bool = False, calls: int = 1,
