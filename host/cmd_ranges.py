@@ -60,14 +60,9 @@ def run(args) -> int:
 
 
 def note(p) -> str:
-    """What a variable one fixed format cannot hold needs; empty when it fits."""
-    if p.fits:
-        return ""
-    if "recip" in p.range.name or p.range.name.endswith("inv_n"):
-        return "needs a normalised reciprocal"
-    if p.range.signed:
-        return "crosses zero: |x| below the lsb rounds to 0"
-    return "needs block floating point"
+    """What a variable one fixed format cannot hold needs (host.ranges.needs)."""
+    from host.ranges import needs
+    return needs(p)
 
 
 def _g(x) -> str:

@@ -15,6 +15,15 @@ rate (``rotorfdi resample`` converts one).  The decision window is given in seco
 (``--window-s``, default 1.2 s) so it means the same at any rate; ``--window N`` gives it in
 samples.
 
+``--format fixed32`` (``fixed24``, ``fixed16``): per-variable fixed point.  The range analysis
+(host.ranges) runs the float64 firmware of the trained network over the training recordings,
+proposes each stored variable's Q format at that word length with ``--guard`` guard bits
+(default 2) and exports them (tables ABI: var_names, var_formats) with the registers' 64-bit
+working format as the tables' number format.  A variable whose integer and guard bits do not
+fit the word fails the export naming it and its range; a variable whose dynamic range one
+fixed format cannot hold is kept in the working format, and the command says which and what
+it would need (block floating point, a normalised reciprocal).
+
 ``--report DIR`` adds a held-out accuracy (host.train.heldout): leave one recording out where a
 condition has several recordings, the last third of the recording held out where it has one;
 each fold retrains everything (features, DI, scaling, SONFIN) without its held-out windows.
@@ -30,10 +39,11 @@ import numpy as np
 from host.conditions import check_condition, check_new
 from host.di import render_di_table
 from host.errors import RecordingError
-from host.exporter import write_image
+from host.exporter import export_tables, write_image
 from host.features import default_config
 from host.inputs import read_recordings
 from host.progress import progress
+from host.ranges import FIXED_FORMATS, check_word
 from host.report import confusion_text, percent_table
 from host.sonfin.train import TrainingError, render_training_report
 from host.train import export, heldout, heldout_split, recording_name, train
@@ -47,7 +57,10 @@ def add_parser(sub) -> None:
     p.add_argument("inputs", nargs="+", metavar="DIR_OR_FILES")
     p.add_argument("--model", choices=("ct", "dt"), default="ct")
     p.add_argument("--format", dest="fmt", default="c3x",
-                   help="tables number format: c3x, ieee32, float64, qM.N (default c3x)")
+                   help="tables number format: c3x, ieee32, float64, qM.N, or per-variable "
+                        "fixed point fixed32, fixed24, fixed16 (default c3x)")
+    p.add_argument("--guard", type=int, default=2, metavar="BITS",
+                   help="guard bits above each variable's max |x| with fixedNN (2)")
     p.add_argument("--out", required=True, type=Path, metavar="TABLES")
     p.add_argument("--report", type=Path, metavar="DIR", help="write reports and plots here")
     p.add_argument("--restart", type=int, default=None, help="only recordings of this restart")
@@ -71,12 +84,23 @@ def run(args) -> int:
     except ValueError as exc:
         print(f"rotorfdi train: error: {exc}", file=sys.stderr)
         return 2
+    word = FIXED_FORMATS.get(args.fmt.strip().lower())
+    if word is not None:
+        try:
+            check_word(word, args.guard)
+        except ValueError as exc:
+            print(f"rotorfdi train: error: {exc}", file=sys.stderr)
+            return 2
     _check_recordings(recs, args.new_condition)
     cfg = default_config(args.model, window=window, fs=recs[0].fs)
     with progress(total=2, desc="train") as bar:
         trained = train(recs, cfg, seed=args.seed, epochs=args.epochs)
         bar.update(); bar.set_description("export")
-        image = export(trained, args.fmt)
+        design = None if word is None else _fixed_design(trained, recs, word, args.guard)
+        image = export(trained, args.fmt) if design is None else export_tables(
+            trained.network, config=trained.config, selection=trained.selection,
+            scaling=trained.scaling, number_format=str(design.working).lower(),
+            var_formats=design.formats)
         bar.update()
     write_image(args.out, image)
     rep = trained.report
@@ -89,9 +113,37 @@ def run(args) -> int:
     print(f"SONFIN: {trained.network.n_rules} rules, training accuracy {rep.accuracy[-1]:.1%}, "
           f"{rep.elapsed_s:.1f} s")
     print(f"wrote {args.out} ({len(image)} bytes, {args.fmt})")
+    if design is not None:
+        print(_design_text(design, word, args.guard))
+        args.fmt = str(design.working).lower()        # the held-out tables' format
     if args.report:
         _report(args.report, trained, recs, args)
     return 0
+
+
+def _fixed_design(trained, recs, word: int, guard: int):
+    """Range analysis of the trained network's float64 firmware on the training recordings,
+    and the per-variable formats (host.ranges.variable_formats)."""
+    from firmware_model.loader import load_tables
+    from host.ranges import collect_ranges, variable_formats
+    tables = load_tables(export(trained, "float64"), pipeline=True)
+    ranges, _ = collect_ranges(recs, tables)
+    return variable_formats(ranges, word=word, guard=guard)
+
+
+def _design_text(design, word: int, guard: int) -> str:
+    """What the fixed-point export holds, the variables kept in the working format named."""
+    fixed = len(design.formats) - len(design.kept)
+    lines = [f"per-variable fixed point: {fixed} variables in {word}-bit formats with {guard} "
+             f"guard bits, registers in the working format {design.working}"
+             + (f"; {len(design.zero)} always zero, left in the working format"
+                if design.zero else "")]
+    if design.kept:
+        lines.append(f"{len(design.kept)} variables kept in the working format "
+                     f"{design.working}, not in one {word}-bit fixed format (their dynamic "
+                     "range exceeds word - guard bits):")
+        lines += [f"  {name}: {what}" for name, what in design.kept]
+    return "\n".join(lines)
 
 
 def _window_samples(args, fs: float) -> int:

@@ -38,7 +38,8 @@ from dsp.arith_float import Float64Arith
 from dsp.fixed import QFormat
 
 __all__ = ["WORDS", "PERCENTILE", "VariableRange", "Proposal", "Replay", "record",
-           "replay_fixed", "collect_ranges",
+           "replay_fixed", "collect_ranges", "FIXED_FORMATS", "WORKING_WORD", "VariableFormats",
+           "variable_formats", "needs",
            "check_word",
            "integer_bits", "propose", "summarize"]
 
@@ -122,6 +123,70 @@ def propose(r: VariableRange, *, word: int = 32, guard: int = 2) -> Proposal:
     resolution = math.log2(r.min_nonzero) + frac
     return Proposal(r, word, guard, m, frac, m - 1 - math.log2(r.max_abs), resolution,
                     r.dynamic_bits <= word - guard)
+
+
+FIXED_FORMATS = {"fixed16": 16, "fixed24": 24, "fixed32": 32}
+"""``rotorfdi train --format`` names of the per-variable formats -> their word length."""
+WORKING_WORD = 64
+"""The registers' word: a hi:lo pair of 32-bit registers (dsp.fixed's 64-bit formats)."""
+
+
+@dataclass(frozen=True)
+class VariableFormats:
+    """The formats of a fixed-point design: the ``working`` format of the registers (64 bits,
+    as many integer bits as the largest variable's proposal, so every register has the guard
+    bits too), the per-variable ``formats`` (firmware_model.tables.VarFormat, the ones one
+    fixed format cannot hold at the word length in the working format) and the names of those
+    ``kept`` in the working format with what they need, and the variables always ``zero``."""
+
+    working: QFormat
+    formats: tuple
+    kept: tuple
+    zero: tuple
+
+
+def variable_formats(ranges: dict, *, word: int, guard: int) -> VariableFormats:
+    """Propose each variable's format (:func:`propose`) and the working format.
+
+    ValueError naming the variable and its range when ``word`` bits cannot hold even its
+    integer bits and guard bits (int_bits > word); a variable of one sign whose dynamic range
+    exceeds word - guard bits is kept in the working format (``kept``: name, what it needs:
+    block floating point or a normalised reciprocal, :func:`needs`); one taking both signs
+    gets its format (its smallest |x| are zero crossings, not a scale).
+    """
+    from firmware_model.tables import VarFormat
+    check_word(word, guard)
+    props = [propose(r, word=word, guard=guard) for r in ranges.values()]
+    for p in props:
+        if p.int_bits is not None and p.int_bits > word:
+            raise ValueError(f"{p.range.name}: max |x| {p.range.max_abs:.6g} needs "
+                             f"{p.int_bits} integer bits with {guard} guard bits, more than a "
+                             f"{word}-bit word")
+    top = max((p.int_bits for p in props if p.int_bits is not None), default=1)
+    working = QFormat(WORKING_WORD, WORKING_WORD - top)
+    formats, kept = [], []
+    for p in props:
+        if p.int_bits is None:
+            continue
+        if p.fits or p.range.signed:      # a signed one's small |x| are zero crossings
+            formats.append(VarFormat(p.range.name, QFormat(word, p.frac), p.range.max_abs))
+        else:
+            formats.append(VarFormat(p.range.name, working, p.range.max_abs))
+            kept.append((p.range.name, needs(p)))
+    return VariableFormats(working, tuple(formats), tuple(kept),
+                           tuple(p.range.name for p in props if p.int_bits is None))
+
+
+def needs(p: Proposal) -> str:
+    """What a variable one fixed format cannot hold needs (docs/arithmetic-fixed.md §9);
+    empty when it fits."""
+    if p.fits:
+        return ""
+    if "recip" in p.range.name or p.range.name.endswith("inv_n"):
+        return "needs a normalised reciprocal"
+    if p.range.signed:
+        return "crosses zero: |x| below the lsb rounds to 0"
+    return "needs block floating point"
 
 
 def summarize(name: str, values: np.ndarray) -> VariableRange:

@@ -207,3 +207,58 @@ def test_cli_train_window_s_must_be_whole_samples(kit, tmp_path, capsys):
                  "--out", str(tmp_path / "t.rfdi")]) == 2
     err = capsys.readouterr().err
     assert "--window-s 1.234 is 246.8 samples at 200 Hz: not a whole number" in err
+
+
+# ---- per-variable fixed point (--format fixed32 / fixed24 / fixed16) -------------------------
+
+def _io_y1_max(kit) -> float:
+    """max |io.y1| over the restart-0 recordings: the ADC codes scaled, numpy."""
+    from firmware_model.adc import AdcConfig, adc_codes
+    from host.inputs import read_recordings
+    adc = AdcConfig()
+    return max(float(np.abs(adc_codes(r.y1, adc).codes * adc.um_per_code).max())
+               for r in read_recordings([str(kit / "rec")], restart=0, quiet=True))
+
+
+def test_cli_train_fixed32_exports_a_format_per_variable(kit, capsys):
+    import math
+    from firmware_model.tables import fixed_words
+    tables = kit / "f32.rfdi"
+    assert main(["train", str(kit / "rec"), "--restart", "0", "--model", "ct", "--format",
+                 "fixed32", "--out", str(tables), "--epochs", "3"]) == 0
+    out = capsys.readouterr().out
+    t = load_file(tables)
+    working = fixed_words(t.number_format)
+    by_name = {f.name: f for f in t.var_formats}
+    # io.y1: m = ceil(log2 max) + 1 sign + 2 guard integer bits of 32, max |x| numpy's
+    top = _io_y1_max(kit)
+    m = math.ceil(math.log2(top)) + 3
+    assert (by_name["io.y1"].q.word, by_name["io.y1"].q.frac) == (32, 32 - m)
+    assert by_name["io.y1"].max_abs == top
+    # the registers: 64 bits with the largest variable's integer and guard bits
+    big = max(f.max_abs for f in t.var_formats)
+    assert (working.word, working.int_bits) == (64, math.ceil(math.log2(big)) + 3)
+    kept = [f.name for f in t.var_formats if f.q == working]
+    assert kept and all(f.q.word == 32 for f in t.var_formats if f.q != working)
+    assert f"{len(t.var_formats) - len(kept)} variables in 32-bit formats with 2 guard bits" \
+        in out
+    assert f"{len(kept)} variables kept in the working format {working}" in out
+    for name in kept:
+        assert re.search(rf"^  {re.escape(name)}: needs (block floating point|a normalised "
+                         r"reciprocal)$", out, re.M), name
+
+
+def test_cli_train_fixed16_with_too_many_guard_bits_names_the_variable(kit, tmp_path, capsys):
+    import math
+    out = tmp_path / "f16.rfdi"
+    assert main(["train", str(kit / "rec"), "--restart", "0", "--format", "fixed16",
+                 "--guard", "12", "--out", str(out), "--epochs", "3"]) == 1
+    err = capsys.readouterr().err.strip()
+    top = _io_y1_max(kit)
+    assert err == (f"rotorfdi train: error: io.y1: max |x| {top:.6g} needs "
+                   f"{math.ceil(math.log2(top)) + 13} integer bits with 12 guard bits, more "
+                   "than a 16-bit word")
+    assert not out.exists()
+    assert main(["train", str(kit / "rec"), "--format", "fixed32", "--guard", "31",
+                 "--out", str(out)]) == 2
+    assert "--guard must be 0..30 for 32-bit words, got 31" in capsys.readouterr().err
