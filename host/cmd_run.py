@@ -29,6 +29,11 @@ run keeps the part file; SIGINT or SIGTERM stops the run, reports how many sampl
 windows it got through, exits 130 / 143).  ``--check`` also runs the float64 firmware and
 reports the fraction of windows with the same decision, listing each disagreement with its
 float64 score margin.
+Tables with per-variable formats (``rotorfdi train --format fixed32``): the run above is the
+working format's; ``per_variable`` adds the fixed replay with every named word in its own
+format (host.ranges.replay_fixed, the card's default settings): overflow events per variable
+and in the working format's ops, and with ``--check`` its decisions' share equal to float64
+and the SQNR (dB, None: identical) of every window-end feature word against float64.
 ``--json`` prints one JSON object on stdout; progress goes to stderr.
 
 Degraded inputs are flagged in ``input_flags`` (docs/reliability.md): a recording whose header
@@ -165,6 +170,8 @@ def run(args) -> int:
         ref = Target(replace(config, fmt="float64"))
         ref.boot(status.tables)
         out.update(_agreement(trace, ref.run(recs, names=names)))
+    if status.tables.var_formats:
+        out["per_variable"] = per_variable(status.tables, recs, check=args.check)
     if args.plot:
         from host.timeline import timelines
         out["plots"] = [str(p) for p in timelines(args.plot, out["decisions"], out["classes"])]
@@ -363,6 +370,31 @@ def _kernel(stats, bound) -> dict:
     return out
 
 
+def per_variable(tables, recs, *, check: bool) -> dict:
+    """Tables with per-variable formats: the fixed replay (host.ranges.replay_fixed, the card's
+    default settings) -- its saturations per variable and, with ``check``, its window decisions
+    against the float64 firmware's and each feature word's SQNR (dB; None: identical)."""
+    from firmware_model.tables import fixed_words
+    from host.ranges import FEATURE_PREFIXES, replay_fixed, replay_float64, sqnr_db
+    working = fixed_words(tables.number_format)
+    fixed = replay_fixed(recs, tables, working, tables.formats())
+    out = {"working_format": str(working), "variables": len(tables.var_formats),
+           "kept_in_working_format": [f.name for f in tables.var_formats if f.q == working],
+           "overflow_events": dict(sorted(fixed.overflows.items())),
+           "overflow_total": sum(fixed.overflows.values()),
+           "working_format_overflows": fixed.working_overflows}
+    if check:
+        ref = replay_float64(recs, tables)
+        same = sum(int(np.sum(a == b)) for a, b in zip(fixed.decisions, ref.decisions))
+        n = sum(len(d) for d in ref.decisions)
+        feats = [k for k in ref.values if k.startswith(FEATURE_PREFIXES)]
+        out["agreement_with_float64"] = same / n if n else 1.0
+        out["feature_sqnr_db"] = {k: None if v is None else round(v, 2) if np.isfinite(v)
+                                  else "-inf" for k, v in
+                                  sqnr_db(ref.values, fixed.values, feats).items()}
+    return out
+
+
 def _agreement(trace, ref) -> dict:
     key = lambda r: (r.stream, r.window)    # noqa: E731
     want = {key(r): r for r in ref.windows}
@@ -390,6 +422,19 @@ def _window_text(d: dict, classes) -> str:
         return f"{head}{d['class']}{why}{flag}"
     scores = " ".join(f"{c} {v:.3f}" for c, v in zip(classes, d["scores"]))
     return f"{head}{d['class']:<15s} margin {d['margin']:.3f}   scores: {scores}{flag}"
+
+
+def _print_per_variable(pv: dict) -> None:
+    print(f"per-variable formats ({pv['variables']} variables, registers "
+          f"{pv['working_format']}; {len(pv['kept_in_working_format'])} kept in it), fixed "
+          f"replay: {pv['overflow_total']} overflow events at the variables' stores, "
+          f"{pv['working_format_overflows']} in the working format's ops"
+          + "".join(f"\n  {k} {v}" for k, v in pv["overflow_events"].items()))
+    if "agreement_with_float64" in pv:
+        sq = {k: v for k, v in pv["feature_sqnr_db"].items() if v is not None}
+        worst = min(sq.items(), key=lambda kv: float(kv[1])) if sq else None
+        print(f"  decisions equal to float64: {pv['agreement_with_float64']:.4f}; feature "
+              f"SQNR worst {worst[0]} {worst[1]} dB" if worst else "  feature SQNR: exact")
 
 
 def _print_text(out: dict) -> None:
@@ -433,6 +478,8 @@ def _print_text(out: dict) -> None:
                 f" (float64 margin {d['float64_margin']:.3g})"
             print(f"  {d['recording']} window {d['window']}: {d['class']} vs float64 "
                   f"{d['float64_class']}{margin}")
+    if "per_variable" in out:
+        _print_per_variable(out["per_variable"])
     und = out["undecided"]
     print("undecided windows: " + (", ".join(
         f"{k} {v} of {und['windows_per_recording'][k]}"

@@ -39,7 +39,7 @@ from dsp.fixed import QFormat
 
 __all__ = ["WORDS", "PERCENTILE", "VariableRange", "Proposal", "Replay", "record",
            "replay_fixed", "collect_ranges", "FIXED_FORMATS", "WORKING_WORD", "VariableFormats",
-           "variable_formats", "needs",
+           "variable_formats", "needs", "replay_float64", "sqnr_db", "FEATURE_PREFIXES",
            "check_word",
            "integer_bits", "propose", "summarize"]
 
@@ -394,12 +394,14 @@ def record(recordings, tables) -> tuple[dict[str, list], int]:
 class Replay:
     """A recorded run: ``values`` as :func:`record` gives them (decoded to float64), the
     ``decisions`` of each recording's windows, the saturations of each named store
-    (``overflows``; fixed point only) and the kernel calls whose scratch was not named."""
+    (``overflows``; fixed point only), the kernel calls whose scratch was not named and the
+    overflows of the working format's own ops (``working_overflows``)."""
 
     values: dict
-    decisions: np.ndarray
+    decisions: list
     overflows: dict
     unnamed: int
+    working_overflows: int
 
 
 def replay_fixed(recordings, tables, working: QFormat,
@@ -412,6 +414,31 @@ def replay_fixed(recordings, tables, working: QFormat,
                    lambda: _FixedRecorder(working, formats=formats))
 
 
+def replay_float64(recordings, tables) -> Replay:
+    """:func:`record`'s float64 run with its window decisions (the reference of a fixed
+    replay)."""
+    return _replay(recordings, tables, "float64", _Recorder)
+
+
+FEATURE_PREFIXES = ("window.mean.", "window.std.", "orders.amp", "orders.nonsync",
+                    "orders.crest")
+"""The window-end feature words among the variables (what SONFIN's selection reads from)."""
+
+
+def sqnr_db(reference: dict, values: dict, names=None) -> dict:
+    """10 log10(sum x^2 / sum (x_fixed - x)^2) per variable (``names``, default all) over
+    every stored value: None when the two are identical, -inf when only the fixed one is
+    nonzero."""
+    out = {}
+    for n in names if names is not None else reference:
+        x = np.concatenate(reference[n])
+        e = np.concatenate(values[n]) - x
+        noise, signal = float(np.sum(e * e)), float(np.sum(x * x))
+        out[n] = None if noise == 0 else (10 * math.log10(signal / noise) if signal > 0
+                                          else -math.inf)
+    return out
+
+
 def _replay(recordings, tables, fmt: str, make_ar) -> Replay:
     from firmware_model.target import Target, TargetConfig, _Run
     target = Target(TargetConfig(fmt=fmt, engine="counting"))
@@ -420,7 +447,7 @@ def _replay(recordings, tables, fmt: str, make_ar) -> Replay:
     for i, r in enumerate(recordings):
         groups[len(r.y1)].append(i)
     values: dict[str, list] = defaultdict(list)
-    decisions, overflows, unnamed = {}, defaultdict(int), 0
+    decisions, overflows, unnamed, working = {}, defaultdict(int), 0, 0
     for idx in groups.values():
         group = [recordings[i] for i in idx]
         run = _Run(target, tables.config, group, tuple(range(len(group))), None, None)
@@ -435,13 +462,16 @@ def _replay(recordings, tables, fmt: str, make_ar) -> Replay:
                 outs.append(out.decision)
         for n, v in probe.values.items():
             values[n] += v
-        for n, c in getattr(fw.ar, "var_overflows", {}).items():
+        named = getattr(fw.ar, "var_overflows", {})
+        for n, c in named.items():
             overflows[n] += c
+        working += fw.ar.events["overflow"] - sum(named.values())
         for j, i in enumerate(idx):
             decisions[i] = [d[j] for d in outs]
         unnamed += probe.unnamed
     return Replay(dict(values), [np.array(decisions[i], dtype=np.int64)
-                                 for i in range(len(recordings))], dict(overflows), unnamed)
+                                 for i in range(len(recordings))], dict(overflows), unnamed,
+                  working)
 
 
 def collect_ranges(recordings, tables) -> tuple[dict[str, VariableRange], int]:

@@ -300,3 +300,47 @@ def test_fixed_replay_saturates_a_narrow_variable_and_counts_it_by_name(short_ki
     assert run.overflows == {"io.y1": int(sat.sum())}
     assert set(run.values) == set(record(recs, tables)[0])
     assert run.unnamed == 0 and len(run.decisions) == len(recs)
+
+
+def test_sqnr_db_is_signal_over_noise_power_in_closed_form():
+    from host.ranges import sqnr_db
+    ref = {"a": [np.ones(50), np.ones(50)], "b": [np.array([3.0, -4.0])],
+           "c": [np.zeros(3)], "d": [np.zeros(2)]}
+    got = {"a": [np.ones(50) + 0.1, np.ones(50) - 0.1], "b": [np.array([3.0, -4.0])],
+           "c": [np.zeros(3)], "d": [np.array([0.0, 1e-3])]}
+    s = sqnr_db(ref, got)
+    assert s["a"] == pytest.approx(20.0, abs=1e-12)   # 100 / (100 * 0.01): float sums, ~1e-14
+    assert s["b"] is None and s["c"] is None and s["d"] == -math.inf
+    assert list(sqnr_db(ref, got, ["b"])) == ["b"]
+
+
+def test_run_json_reports_overflow_events_per_variable_and_feature_sqnr(short_kit, tmp_path,
+                                                                        capsys):
+    """Tables declaring io.y1 in Q4.4 from a training max |x| of 7.9: the run's fixed replay
+    counts io.y1's saturations, one per element beyond [-8, 7.9375] by numpy; --check gives
+    the float64 agreement and an SQNR for every window-end feature word."""
+    from dsp.fixed import QFormat
+    from firmware_model.tables import VarFormat
+    from host.ranges import FEATURE_PREFIXES
+    tables, recs = short_kit
+    net, sel, sc = tables.network, tables.selection, tables.scaling
+    path = tmp_path / "pv.rfdi"
+    path.write_bytes(export_tables(net, config=tables.config, selection=sel, scaling=sc,
+                                   number_format="q24.40",
+                                   var_formats=[VarFormat("io.y1", QFormat(8, 4), 7.9),
+                                                VarFormat("window.s.xi1", QFormat(64, 40),
+                                                          0.0048)]))
+    files = [write_recording(r, tmp_path / f"r{i}.csv") for i, r in enumerate(recs)]
+    assert cli.main(["run", "--tables", str(path), *map(str, files), "--json", "--check"]) == 0
+    pv = json.loads(capsys.readouterr().out)["per_variable"]
+    adc = AdcConfig()
+    x = np.stack([adc_codes(r.y1, adc).codes for r in recs], 1) * adc.um_per_code
+    want = np.floor(x * 16 + 0.5) / 16
+    assert pv["overflow_events"] == {"io.y1": int(np.sum((want > 7.9375) | (want < -8)))}
+    assert pv["working_format"] == "Q24.40" and pv["kept_in_working_format"] == ["window.s.xi1"]
+    assert 0.0 <= pv["agreement_with_float64"] <= 1.0
+    names = set(record(recs, tables)[0])
+    assert set(pv["feature_sqnr_db"]) == {n for n in names if n.startswith(FEATURE_PREFIXES)}
+    assert cli.main(["run", "--tables", str(path), *map(str, files)]) == 0
+    assert (f"fixed replay: {pv['overflow_events']['io.y1']} overflow events at the variables' "
+            "stores") in capsys.readouterr().out
