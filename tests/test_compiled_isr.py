@@ -73,13 +73,15 @@ def conventional_dt():
 
 
 @pytest.mark.parametrize("engine", ["interp", "codegen"])
-def test_a_guard_path_is_priced_as_its_own(conventional_dt, recording, engine, monkeypatch):
+@pytest.mark.parametrize("fmt", ["c3x", "ieee32"])
+def test_a_guard_path_is_priced_as_its_own(conventional_dt, recording, fmt, engine,
+                                           monkeypatch):
     """An RLS safeguard (den <= 0) is a path of its own on the tape: the chain's max cycles
     then exceed its min, and the whole run (records, every kernel, the ISR) still equals the
     counting path's -- in the fused tape the window, orders and coefficients follow the reset
-    path."""
-    want = _run(conventional_dt, recording, "c3x", "counting")
-    got = _run(conventional_dt, recording, "c3x", engine, block=500, monkeypatch=monkeypatch)
+    path.  (float64 does not take the safeguard on this recording: its den stays positive.)"""
+    want = _run(conventional_dt, recording, fmt, "counting")
+    got = _run(conventional_dt, recording, fmt, engine, block=500, monkeypatch=monkeypatch)
     assert want.events.get("rls_bad_denominators", 0) > 0, \
         "the fixture no longer takes the RLS safeguard: pick another"
     chain = got.kernels["chain"]
