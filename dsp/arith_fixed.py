@@ -41,7 +41,10 @@ class FixedArith(Arith):
         self.var_overflows: Counter[str] = Counter()
         self.name = str(q).lower()
         self.status = fixed.FixedStatus()
-        self.huge = fixed.to_float(q.max_raw, q)
+        # the largest value a double holds exactly: max_raw itself rounds up past the range
+        # beyond 53 bits, and const(huge) would count an overflow on every call
+        drop = max(0, q.word - 1 - 53)
+        self.huge = fixed.to_float(q.max_raw >> drop << drop, q)
         pw, pf = fixed.product_format(q, q)
         self._words = -(-q.word // 32)
         self._ops = {

@@ -699,3 +699,16 @@ def test_named_store_q24_40_to_q9_23_charges_the_shift_pair_by_hand():
     # -> hi (sign-extended); widening: no range check.
     assert dict(ar.counts) == {"ADDI": 1, "ADDC": 1, "LSH": 3, "OR": 1, "ASH": 2, "CMPI": 2,
                                "LDIcond": 2, "STI": 1}
+
+
+@pytest.mark.parametrize("q", [QFormat(32, 31), QFormat(54, 20), QFormat(64, 40), QFormat(64, 0)],
+                         ids=str)
+def test_fixed_arith_huge_is_the_largest_exact_double_in_range(q):
+    """const(huge) (the elementary routines' 1/0) must not count an overflow: huge is the
+    largest multiple of 2**(word-54) lsb not above max_raw -- max_raw itself for word <= 54."""
+    from dsp.arith_fixed import FixedArith
+    ar = FixedArith(q)
+    raw = ar.const(ar.huge)
+    drop = max(0, q.word - 54)
+    assert raw == (q.max_raw >> drop) << drop and ar.events["overflow"] == 0
+    assert Fraction(ar.huge) == value(raw, q.frac)
