@@ -159,6 +159,14 @@ class Float64Arith(_IeeeArith):
         self.count("COS")
         return self._reference(np.cos, a)
 
+    def log(self, a):
+        self.count("LOG")
+        return self._reference(np.log, a)
+
+    def asinh(self, a):
+        self.count("ASINH")
+        return self._reference(np.arcsinh, a)
+
     def _reference(self, fn, a):
         with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
             return self._finite(self._v(fn(self._v(a))))

@@ -48,13 +48,13 @@ SIGNATURES = {
     "ISZERO": ("i", "v"), "WHERE": ("v", "ivv"), "FIX": ("i", "v"), "FLOAT": ("v", "i"),
     "SPLIT": ("vi", "v"), "SCALE2": ("v", "vi"),
     "RECIP": ("v", "v"), "RSQRT": ("v", "v"), "SQRT": ("v", "v"), "EXP": ("v", "v"),
-    "SIN": ("v", "v"), "COS": ("v", "v"),
+    "SIN": ("v", "v"), "COS": ("v", "v"), "LOG": ("v", "v"), "ASINH": ("v", "v"),
     "IAND": ("i", "i"), "ISUB": ("i", "ii"), "INEG": ("i", "i"), "ASH": ("i", "i"),
     "BAND": ("i", "ii"), "BOR": ("i", "ii"), "BNOT": ("i", "i"), "IADD": ("i", "ii"),
     "GUARD": ("", "i"), "END": ("", ""),
 }
 OPS = {name: code for code, name in enumerate(SIGNATURES)}
-ELEMENTARY = ("recip", "rsqrt", "sqrt", "exp", "sin", "cos")
+ELEMENTARY = ("recip", "rsqrt", "sqrt", "exp", "sin", "cos", "log", "asinh")
 _COMPOUND = ("mac", "gt", "div")
 
 
@@ -392,6 +392,12 @@ class TracingArith(Arith):
 
     def cos(self, a):
         return self._elementary("cos", a)
+
+    def log(self, a):
+        return self._elementary("log", a)
+
+    def asinh(self, a):
+        return self._elementary("asinh", a)
 
 
 def _trace(step, target, pool, prefix, state_spec, input_spec) -> Path:

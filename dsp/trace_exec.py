@@ -80,8 +80,9 @@ class CompiledKernel:
                 entry[(id(parent[0]), parent[1])] = len(rows)
             for at in range(start, len(path.ops)):
                 name, outs, ins, imm = path.ops[at]
-                if name == "EXP" and self.fmt == 1:
-                    raise TraceError("float64 EXP: numpy's exp is not libm's (bits differ)")
+                if name in ("EXP", "LOG", "ASINH") and self.fmt == 1:
+                    raise TraceError(f"float64 {name}: numpy's routine is not libm's (bits "
+                                     "differ); no compiled executor")
                 out_k, in_k = SIGNATURES[name]
                 row = [OPS[name], 0, 0, 0, 0, 0]
                 for j, (s, f) in enumerate(zip(ins, in_k)):
@@ -220,9 +221,9 @@ def compile_step(step, fmt, state_spec: dict, input_spec: dict) -> CompiledKerne
 # the interpreter
 
 (_LOAD, _STORE, _ADD, _SUB, _MUL, _NEG, _ABS, _RND, _LT, _ISZERO, _WHERE, _FIX, _FLOAT, _SPLIT,
- _SCALE2, _RECIP, _RSQRT, _SQRT, _EXP, _SIN, _COS, _IAND, _ISUB, _INEG, _ASH, _BAND, _BOR, _BNOT,
- _IADD, _GUARD, _END) = range(31)
-assert list(OPS)[_RND] == "RND" and list(OPS)[_END] == "END" and len(OPS) == 31
+ _SCALE2, _RECIP, _RSQRT, _SQRT, _EXP, _SIN, _COS, _LOG, _ASINH, _IAND, _ISUB, _INEG, _ASH, _BAND,
+ _BOR, _BNOT, _IADD, _GUARD, _END) = range(33)
+assert list(OPS)[_RND] == "RND" and list(OPS)[_END] == "END" and len(OPS) == 33
 
 
 _LAZY: list[tuple[str, dict]] = []     # (function name, njit options) not compiled yet

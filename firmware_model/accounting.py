@@ -16,7 +16,7 @@ and the peripheral bus cost nothing extra.  Counts are per stream: a batch of st
 same instructions (data-independent control flow), so one ledger serves the batch.
 
 The float64 reference format counts its elementary functions as one pseudo-op each (RECIP,
-RSQRT, SQRT, EXP, SIN, COS: numpy does the work); they are priced as the instruction mix of
+RSQRT, SQRT, EXP, SIN, COS, LOG, ASINH: numpy does the work); they are priced as the instruction mix of
 the firmware's own routine (dsp.elementary run once in c3x), so every format's run reports
 the cycles the C32 would spend on the same schedule.
 """
@@ -39,7 +39,8 @@ CALL_OVERHEAD = Counter({"CALL": 1, "RETS": 1})
 _READS, _WRITES = ("LDF", "LDI"), ("STF", "STI")
 _STACK_READS, _STACK_WRITES = ("POP", "POPF"), ("PUSH", "PUSHF")
 ROUTINES = {"RECIP": ("recip", 1.5), "RSQRT": ("rsqrt", 1.5), "SQRT": ("sqrt", 1.5),
-            "EXP": ("exp", -0.5), "SIN": ("sin", 0.3), "COS": ("cos", 0.3)}
+            "EXP": ("exp", -0.5), "SIN": ("sin", 0.3), "COS": ("cos", 0.3),
+            "LOG": ("log", 1.5), "ASINH": ("asinh", -0.7)}
 """Pseudo-op -> (Arith method, a sample argument): the routines float64 counts as one op."""
 
 

@@ -186,3 +186,22 @@ def test_elementary_fixed_q8_24_within_stated_lsb_bound(name, draw, ref):
     print(f"q8.24 {name}: max {err.max():.2f} lsb, rms {np.sqrt(np.mean(err**2)):.2f} lsb")
     assert np.all(err <= bound), f"q8.24 {name}({x[worst]!r}): {err[worst]:.2f} lsb > {bound[worst]:.2f}"
     assert ar.events["overflow"] == 0
+
+
+def test_float64_log_and_asinh_are_numpys_and_priced_as_the_c3x_routine():
+    """float64 is the reference: its log and asinh are numpy's to the bit (not the firmware's
+    polynomial, which is 7e-11 off in float64), counted as one pseudo-op each, and the ledger
+    prices each as the c3x routine's own instruction mix (firmware_model.accounting.ROUTINES)."""
+    from firmware_model.accounting import expand, routine_mix
+    x = np.array([1e-30, 1e-3, 0.5, 1.0, 3.0, 1e6])
+    ar = make_arith("float64")
+    np.testing.assert_array_equal(ar.to_float(ar.log(ar.const(x))), np.log(x))
+    np.testing.assert_array_equal(ar.to_float(ar.asinh(ar.const(np.r_[-x, 0.0, x]))),
+                                  np.arcsinh(np.r_[-x, 0.0, x]))
+    assert (ar.counts["LOG"], ar.counts["ASINH"]) == (1, 1)
+    assert not {"MPYF", "ADDF", "SUBF"} & set(+ar.counts)      # no polynomial ran
+    for op, method, arg in (("LOG", "log", 1.5), ("ASINH", "asinh", -0.7)):
+        c3 = make_arith("c3x")
+        getattr(c3, method)(c3.load(c3.encode(arg)))
+        c3.counts["LDF"] -= 1                         # the argument's load is the caller's
+        assert routine_mix(op) == +c3.counts and expand({op: 2})["MPYF"] == 2 * c3.counts["MPYF"]

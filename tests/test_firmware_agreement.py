@@ -33,9 +33,9 @@ legs' selected raw features x_j (the c3x leg's feature kernels ran in c3x), o, s
 The numerator/sum cancellation is neglected (so the bound is safe); the O(u**2) terms are
 covered by an additive 1e-12 (1 + |y|).  The c3x leg takes t = u = 2**-23; the float64 leg
 itself t = 0 (float64 tables are the trained values), u = 2**-52, and its asinh carries the
-truncation error of the project's ln polynomial (dsp.elementary.log, which float64 runs too:
-measured 7.05e-11 against np.log); the c3x-tables-in-float64 leg t = 2**-23, u = 2**-52, the
-same ln error and e_j = 0 (the same float64 front end).  A window's noise on |leg - float64|
+float64 ln's error against np.log, measured (0 since float64's ln is numpy's; 7.05e-11 when it
+ran the project's polynomial); the c3x-tables-in-float64 leg t = 2**-23, u = 2**-52, the same
+ln error and e_j = 0 (the same float64 front end).  A window's noise on |leg - float64|
 is the leg's bound plus the float64 leg's.  Measured worst |difference| / noise: float64 leg
 against the textbook 0.14-0.60, c3x 0.47-0.68, c3x tables in float64 0.08-0.11 (measured
 2026-12-17 at commit c619826), so the bound is tight to a factor of about 2 where it matters.
@@ -164,9 +164,9 @@ def _judge(ref: Leg, other: Leg, bound) -> tuple[list, float]:
 
 @functools.cache
 def _float64_log_error() -> float:
-    """The float64 firmware's ln, hence its asinh, is the project's polynomial routine
-    (dsp.elementary.log), not numpy's: its truncation error, measured against np.log on 10**6
-    mantissas in [1, 2) (ln a = e ln2 + t g(t) depends on the mantissa alone)."""
+    """The float64 firmware's ln error (hence its asinh's), measured against np.log on 10**6
+    mantissas in [1, 2): 0 with numpy's ln (dsp.arith_float), the truncation error if a
+    polynomial routine ran (ln a = e ln2 + ln m depends on the mantissa alone)."""
     a = np.linspace(1.0, 2.0, 10**6 + 1)
     return float(np.max(np.abs(make_arith("float64").log(a) - np.log(a))))
 

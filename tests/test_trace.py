@@ -301,9 +301,10 @@ def test_numpy_on_values_is_caught():
 def test_unsupported_format_and_float64_exp():
     with pytest.raises(TraceError, match="format"):
         compile_step(lambda ar, s, x: (s, {}), "q8.24", {}, {"a": "word"})
-    with pytest.raises(TraceError, match="EXP"):
-        compile_step(lambda ar, s, x: (s, {"e": ar.exp(ar.load(x["a"]))}), "float64", {},
-                     {"a": "word"})
+    for op in ("exp", "log", "asinh"):             # float64's numpy routines: no executor
+        with pytest.raises(TraceError, match=op.upper()):
+            compile_step(lambda ar, s, x: (s, {"e": getattr(ar, op)(ar.load(x["a"]))}),
+                         "float64", {}, {"a": "word"})
 
 
 def test_a_primitive_the_tracer_does_not_know_is_refused():
