@@ -162,6 +162,8 @@ class Path:
         self.state_out: dict = {}
         self.outputs: dict = {}
         self.marks: list = []         # (section name, counts when it began)
+        self.mark_ops: list = []      # the op index where each section began
+        self.op_mix: dict = {}        # op index -> the mnemonics it charged
 
     # ---- slots ----------------------------------------------------------------------------
     def new(self, kind: str) -> Sym:
@@ -198,6 +200,7 @@ class Path:
                      for f in outs_k)
         self.ops.append((name, tuple(o.slot for o in outs), tuple(s.slot for s in ins), imm))
         if mix:
+            self.op_mix[len(self.ops) - 1] = mix
             self.counts.update(mix)
         return outs[0] if len(outs) == 1 else outs
 
@@ -217,6 +220,16 @@ class Path:
     def mark(self, name: str) -> None:
         """Counts from here on belong to section ``name`` (until the next mark)."""
         self.marks.append((name, Counter(self.counts)))
+        self.mark_ops.append(len(self.ops))
+
+    def section_ops(self) -> dict:
+        """{section: [(op index start, end)]}: where each section's ops lie in ``ops``."""
+        names = [""] + [n for n, _ in self.marks]
+        bounds = [0] + self.mark_ops + [len(self.ops)]
+        out: dict = {}
+        for name, a, b in zip(names, bounds, bounds[1:]):
+            out.setdefault(name, []).append((a, b))
+        return out
 
     def sections(self) -> dict:
         """{section: its counts} (one section '' before the first mark)."""

@@ -109,7 +109,8 @@ def bus_charges(region: Region, reads: int, writes: int) -> Counter:
 
 
 class Ledger:
-    """Prices kernel calls and keeps per-kernel statistics.
+    """Prices kernel calls (modelled cycles where a kernel has a schedule, :meth:`model`) and
+    keeps per-kernel statistics.
 
     Parameters
     ----------
@@ -124,15 +125,25 @@ class Ledger:
         self.stack = stack
         self.kernels: dict[str, KernelStats] = {}
         self.seen: set[str] = set()
+        self.schedules: dict[str, tuple[Counter, int]] = {}
+
+    def model(self, kernel: str, base: Mapping[str, int], cycles: int) -> None:
+        """Price ``kernel``'s calls by its modelled schedule: a call whose mix holds ``base``
+        (the scheduled stream's mnemonics, firmware_model.schedule.traced) costs ``cycles`` for
+        that part, the rest of its mix priced alone."""
+        self.schedules[kernel] = (Counter(base), int(cycles))
 
     def price(self, kernel: str, counts: Mapping[str, int], *, inline: bool = False) -> int:
         """Cycles of one call of ``kernel`` with instruction mix ``counts`` (not recorded)."""
         counts = expand(counts)
         self.seen.update(counts)
-        mix = Counter(counts)
+        mix, scheduled = Counter(counts), 0
+        base, modelled = self.schedules.get(kernel, (None, 0))
+        if base is not None and not base - mix:
+            mix, scheduled = mix - base, modelled
         if not inline:
             mix += CALL_OVERHEAD
-        return cycles_of(mix) + cycles_of(self.memory(kernel, counts))
+        return scheduled + cycles_of(mix) + cycles_of(self.memory(kernel, counts))
 
     def memory(self, kernel: str, counts: Mapping[str, int]) -> Counter:
         """The bus-charge mnemonics of a call's memory accesses (home array and stack)."""

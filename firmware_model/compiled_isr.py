@@ -23,7 +23,9 @@ of its own) keeps its counts per kernel, each priced once by the Ledger; a perio
 over its kernels -- per stream; over a batch, the stream that spent the most.  For one stream
 the result equals the counting path's record for record and cycle for cycle
 (tests/test_compiled_isr.py); formats c3x, float64 and ieee32 (the fixed-point formats have no
-compiled executor and step the counting path).
+compiled executor and step the counting path).  The same tape's sections, and one trace of the
+window ends, are the instruction streams of the ledger's modelled schedules
+(:func:`model_schedules`, firmware_model.schedule), given at attach time to every engine.
 """
 
 from __future__ import annotations
@@ -37,14 +39,17 @@ from dsp.chain import ct_init, dt_init
 from dsp.chain_fast import (KEYPHASOR_WORDS, chain_rebuild, chain_spec, chain_state, chain_words,
                             keyphasor_spec, keyphasor_traced)
 from dsp.keyphasor import KeyphasorState
+from dsp.sonfin import sonfin_recall
+from dsp.trace import Sym, trace_paths
 from dsp.trace_exec import AUTO_CODEGEN_SAMPLES, FORMATS, CompiledKernel, compile_step
 from dsp.window_stats import (WindowState, mean_update, range_update, welford_update,
-                              window_first, window_inverse)
-from firmware_model.accounting import KernelStats
+                              window_finish, window_first, window_inverse)
+from firmware_model.accounting import KernelStats, expand
 from firmware_model.program import ISR_CONTEXT, Firmware, WindowOut, ct_coefficients
+from firmware_model.schedule import EXTERNAL, ONCHIP, traced
 from firmware_model.undecided import RAILS_MIX
 
-__all__ = ["CompiledIsr", "compiled_formats"]
+__all__ = ["CompiledIsr", "compiled_formats", "model_schedules"]
 
 
 def compiled_formats() -> tuple[str, ...]:
@@ -207,6 +212,78 @@ class CompiledIsr:
             result = fw._kernel(name, fn, *args, inline=inline, calls=len(cycles), **kw)
         cycles += fw._cycles
         return result
+
+
+def model_schedules(fw: Firmware) -> None:
+    """Give ``fw``'s ledger the modelled schedule of each kernel of the settled ISR tape
+    (keyphasor, chain, coefficients, orders, window: the root path's sections, their memory
+    operands where the kernel's home array is placed; the recall's loops over the tables'
+    counts, :func:`_table_counts`), for every engine alike."""
+    for root in (isr_tape(fw, True).paths[0], *_window_ends(fw)):
+        counts, spans = root.sections(), root.section_ops()
+        for name, span in spans.items():
+            if name:
+                home = fw.ledger.homes.get(name)
+                mem = EXTERNAL if home is not None and home.kind == "external" else ONCHIP
+                trips = _table_counts(fw) if name == "sonfin" else frozenset()
+                base, sched = traced(root, span, counts[name], mem, expand, trips)
+                fw.ledger.model(name, base, sched.cycles)
+
+
+def _table_counts(fw: Firmware) -> frozenset:
+    """The loop counts of the SONFIN recall: n inputs, M functions, R rules, O outputs."""
+    net = fw.tables.network
+    return frozenset({net.n_inputs, len(net.mf_centre), net.n_rules, net.n_outputs})
+
+
+def _window_ends(fw: Firmware) -> list:
+    """The window-end kernels traced as Firmware.finish_windows calls them (window_finish of
+    every lane, amplitudes, SONFIN recall), one section each: their root paths."""
+    n_w, c, m = fw.win.n_window, fw.n_coef, fw.n_model
+
+    def step(ar, s, x):
+        ar.section("window_finish")
+        means, stds = zip(*(window_finish(WindowState(n_w, n_w, x[f"m{j}"], x[f"s{j}"]), ar=ar)
+                            for j in range(c)))
+        words = [w for pair in zip(means, stds) for w in pair]
+        if fw.n_prod:
+            ar.section("amplitudes")
+            prods = [x[f"p{j}"] for j in range(fw.n_prod)]
+            rng = [[x[f"{e}{j}"] for j in range(fw.n_range)] for e in ("hi", "lo")]
+            words += fw._amplitudes(prods, means[m:], stds[m:], *rng, ar=ar)
+        if fw.net is not None:
+            ar.section("sonfin")
+            sonfin_recall(_HostIndex(ar), fw.net, [words[i] for i in fw.tables.selection.indices])
+        return {}, {}
+
+    inputs = {f"{k}{j}": "word" for k, n in (("m", c), ("s", c), ("p", fw.n_prod),
+                                             ("hi", fw.n_range), ("lo", fw.n_range))
+              for j in range(n)}
+    return [trace_paths(step, make_arith(fw.fmt), {}, inputs)[0][0]]
+
+
+class _Flag(Sym):
+    """A traced condition the host also reads as a Python bool (False): the recall's class
+    index is host-side bookkeeping beside its CMPF / LDFcond / LDIcond (dsp.sonfin._argmax)."""
+
+    __slots__ = ()
+
+    def __bool__(self):
+        return False
+
+
+class _HostIndex:
+    """A tracing arithmetic whose ``gt`` conditions are :class:`_Flag`: traces the recall."""
+
+    def __init__(self, ar) -> None:
+        self._ar = ar
+
+    def __getattr__(self, name):
+        return getattr(self._ar, name)
+
+    def gt(self, a, b):
+        s = self._ar.gt(a, b)
+        return _Flag(s.rec, s.kind, s.slot)
 
 
 def _lanes(fw: Firmware) -> dict:

@@ -53,6 +53,7 @@ from dsp.keyphasor import half_angle, keyphasor_init, keyphasor_step
 from dsp.sonfin import quantize_network, sonfin_recall
 from dsp.orders import amplitude_names, order_amplitudes, order_products, product_names
 from dsp.signal_stats import SIGNAL_NAMES, signal_window
+from dsp.trace_exec import FORMATS as TRACED_FORMATS
 from dsp.window_stats import (mean_update, range_update, welford_update, window_advance,
                               window_finish, window_first, window_init)
 from firmware_model.adc import AdcConfig, scale_codes
@@ -262,8 +263,12 @@ class Firmware:
         return out
 
     def attach(self, ledger) -> None:
-        """Give the firmware the Ledger that prices its kernels (after linking)."""
+        """Give the firmware the Ledger that prices its kernels (after linking), with the
+        modelled schedules of its traced kernels (formats the tracer runs)."""
         self.ledger = ledger
+        if self.fmt in TRACED_FORMATS:
+            from firmware_model.compiled_isr import model_schedules   # it imports this module
+            model_schedules(self)
 
     # ---- the ISRs ----------------------------------------------------------------------
     def photo_isr_cycles(self) -> int:
@@ -453,10 +458,11 @@ class Firmware:
                      inline=True, calls=calls)
         return feats, scores, decision
 
-    def _amplitudes(self, prod_means, means, stds, hi, lo) -> list:
+    def _amplitudes(self, prod_means, means, stds, hi, lo, *, ar=None) -> list:
         """The window-end features (:func:`window_signals`), and the product means cleared
-        for the next window (the range lanes restart at their first sample)."""
-        ar = self.ar
+        for the next window (the range lanes restart at their first sample); ``ar``: the
+        arithmetic (default the firmware's; a traced one for the modelled schedule)."""
+        ar = self.ar if ar is None else ar
         amps = window_signals(prod_means, means, stds, hi, lo, ar=ar, signal=self.fdi.signal,
                               n_window=self.fdi.window)
         zero = ar.const(0.0)

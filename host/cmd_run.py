@@ -326,7 +326,7 @@ def summary(trace, windows: Windows, bounds=None) -> dict:
     """The run's summary as a JSON-ready dict (the ``--json`` object).
 
     ``bounds`` (firmware_model.lower_bound.table_bounds of the tables) adds each kernel's
-    hand-counted ``lower_bound`` (cycles per call) beside its measured cycles.
+    hand-counted ``lower_bound`` (cycles per call) beside its modelled cycles.
     """
     from host.report import verdicts
 
@@ -350,8 +350,8 @@ def summary(trace, windows: Windows, bounds=None) -> dict:
         "alarms": alarms,
         "undecided": {"windows": sum(undecided.values()), "per_recording": undecided,
                       "windows_per_recording": counted},
-        "cycles": {"isr_worst": isr.max, "isr_mean": isr.mean, "isr_min": isr.min,
-                   "budget": isr.budget, "load_percent": isr.load_percent,
+        "cycles": {"kind": "modelled", "isr_worst": isr.max, "isr_mean": isr.mean,
+                   "isr_min": isr.min, "budget": isr.budget, "load_percent": isr.load_percent,
                    "worst_percent": isr.worst_percent,
                    "per_kernel": {k: _kernel(s, bounds.get(k))
                                   for k, s in trace.kernels.items()}},
@@ -451,10 +451,10 @@ def _print_text(out: dict) -> None:
     print(f"\n{out['windows']} windows, format {out['format']}, model {out['model']}, "
           f"C32-{out['clock']}, {out['rate_hz']:g} Hz (achieved {out['rate_achieved_hz']:.6g} Hz,"
           f" period {out['timer_period']})")
-    print(f"sample period: worst {c['isr_worst']} / budget {c['budget']} cycles "
+    print(f"sample period (modelled): worst {c['isr_worst']} / budget {c['budget']} cycles "
           f"({c['worst_percent']:.2f} %), mean load {c['load_percent']:.2f} %, "
           f"overruns {out['overruns']}")
-    print("cycles per call (min / mean / max; hand-counted lower bound, mean / bound):")
+    print("modelled cycles per call (min / mean / max; hand-counted lower bound, mean / bound):")
     for k, s in c["per_kernel"].items():
         bound = s.get("lower_bound")
         beside = (f"   bound {bound:6d} ({s['mean'] / bound:4.2f}x)" if bound else "")

@@ -175,3 +175,40 @@ def test_json_and_text_show_the_bound(recs, tmp_path, capsys):
     assert cli.main(["run", "--tables", str(tables), str(rec), "--settle", "0.5"]) == 0
     out = capsys.readouterr().out
     assert f"bound {want['chain'].cycles:6d}" in out
+
+
+# Kernels whose modelled cycles stay above 1.3 x the bound on the runs below, and why
+# (docs/firmware.md "Modelled"); the test holds these sets exact both ways.
+ABOVE = {
+    "adc": "the IOSTRB wait state of each read (the bound prices the ADC at 1 cycle a read)",
+    "acquire": "no schedule: a fixed mix priced alone",
+    "keyphasor": "recip with range checks (35 vs 20), serial",
+    "orders": "CALL + RETS (8) on a 91-cycle body",
+    "window": "1/n of the window count (recip, priced alone)",
+    "window_finish": "sqrt per lane with range checks, serial",
+    "amplitudes": "sqrt with range checks, serial",
+    "decision": "no schedule: a fixed mix priced alone, CALL + RETS",
+    "hostlink": "each FIFO write 2 cycles + 1 wait state on IOSTRB",
+}
+ABOVE_CASE = {"ct": {"coefficients": "rsqrt / sqrt with range checks (45 / 49 vs 27 / 28)"},
+              "dt": {"chain": "4 recip per RLS with range checks, against fewer MACs than CT"}}
+
+
+@pytest.mark.parametrize("model", ["ct", "dt"])
+def test_modelled_cycles_are_within_1_3_of_the_bound(recs, model):
+    """Modelled <= 1.3 x bound (issue 14) for every kernel but those in ABOVE / ABOVE_CASE,
+    which stay above it for the reason given (a kernel that drops below, or rises above,
+    fails).  The SONFIN tables of this small network sit on chip: its schedule meets it."""
+    net = _net(3, 4, terms=5, lt=model == "dt")
+    target = Target(TargetConfig(fmt="c3x", settle_s=0.5))
+    status = target.boot(_image(model, net))
+    trace = target.run(recs)
+    assert trace_region(trace, "sonfin_tables") != "STRB0"
+    bounds = table_bounds(status.tables)
+    ratio = {k: s.mean / bounds[k].cycles for k, s in trace.kernels.items()}
+    assert {k for k, r in ratio.items() if r > 1.3} == set(ABOVE) | set(ABOVE_CASE[model]), ratio
+
+
+def trace_region(trace, array):
+    """The region ``array`` was placed in."""
+    return next(p.region for p in trace.placements if p.name == array)
