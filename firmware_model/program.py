@@ -561,10 +561,12 @@ def _sonfin_words(tables: NetworkTables, fmt: str) -> tuple[int, int]:
     """(tables, scratch) words of the recall in format ``fmt``.
 
     Tables: the image's sections the recall reads (tables.words_used(); mf_width and the
-    strings stay on the host), value sections re-sized to ``fmt``'s words per value.
+    strings stay on the host, and the per-variable Q formats become the immediate shift counts
+    of the fixed-point build's ASH instructions, no data words), value sections re-sized to
+    ``fmt``'s words per value.
     Scratch (dsp.sonfin schedule): x_s, u (with lt), q, s, F' and the scores.
     """
-    host_only = ("mf_width", "feature_names", "labels")
+    host_only = ("mf_width", "feature_names", "labels", "var_names", "var_formats")
     ratio = words_per_value(fmt) / words_per_value(tables.number_format)
     kinds = {s.name: s.kind for s in SECTIONS}
     words = sum(int(n * ratio) if kinds[name] == VALUE else n

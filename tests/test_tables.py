@@ -318,3 +318,18 @@ def test_inspect_lists_each_variable_format_range_and_headroom(tmp_path, capsys)
     assert "2 per-variable formats" in out
     assert "io.y1" in out and "Q9.23" in out and "headroom 2.2" in out
     assert "window.s.xi1" in out and "working format: one fixed format cannot hold it" in out
+
+
+def test_per_variable_formats_take_no_sonfin_table_words_on_the_target():
+    """The formats become the fixed-point build's ASH shift counts (immediates): the recall's
+    table memory is that of the same network without them."""
+    from dsp.fixed import QFormat
+    from firmware_model.program import _sonfin_words
+    net, cfg, sel, sc = typical_description()
+    plain = export_tables(net, config=cfg, selection=sel, scaling=sc, number_format="q24.40")
+    formats = export_tables(net, config=cfg, selection=sel, scaling=sc, number_format="q24.40",
+                            var_formats=[T.VarFormat("io.y1", QFormat(32, 23), 55.25),
+                                         T.VarFormat("window.s.xi1", QFormat(64, 40), 0.004774)])
+    assert len(formats) > len(plain)
+    assert _sonfin_words(load_tables(formats), "q24.40") == _sonfin_words(load_tables(plain),
+                                                                         "q24.40")
