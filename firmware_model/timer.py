@@ -26,10 +26,11 @@ import numpy as np
 
 from firmware_model.cycles import CLOCKS
 
-__all__ = ["TimerSetup", "timer0_setup", "PulseCapture", "capture_pulses"]
+__all__ = ["TimerSetup", "timer0_setup", "PulseCapture", "capture_pulses", "pulse_rows",
+           "TIME_DECIMALS"]
 
 _COUNTER_MOD = 1 << 32
-_TIME_DECIMALS = 9          # the recording format's time resolution (docs/recording-format.md)
+TIME_DECIMALS = 9           # the recording format's time resolution (docs/recording-format.md)
 
 
 @dataclass(frozen=True)
@@ -142,16 +143,23 @@ def _latch_ticks(times: np.ndarray, t0: float, f_timer: float, latency_cycles: i
     float product lands on either side of an integer count by rounding alone (the counts are
     integers for many pulse times), so a chunk's own t0 would latch some pulses one tick
     apart from the whole recording's."""
-    rate = Fraction(f_timer) / 10 ** _TIME_DECIMALS
+    rate = Fraction(f_timer) / 10 ** TIME_DECIMALS
     p, q = rate.numerator, rate.denominator
-    dt = np.round(times * 10 ** _TIME_DECIMALS).astype(np.int64) \
-        - int(round(t0 * 10 ** _TIME_DECIMALS))
+    dt = np.round(times * 10 ** TIME_DECIMALS).astype(np.int64) \
+        - int(round(t0 * 10 ** TIME_DECIMALS))
     return (2 * p * dt + latency_cycles * q) // (2 * q)
+
+
+def pulse_rows(times: np.ndarray, t0: float, fs: float) -> np.ndarray:
+    """The recording format's row rule: sample index k of the interval (t_{k-1}, t_k] holding
+    each pulse time (times on the format's 1 ns grid; docs/recording-format.md)."""
+    pos = (np.round(np.asarray(times, dtype=np.float64), TIME_DECIMALS) - t0) * fs
+    return np.ceil(pos - 1e-6).astype(np.int64)
 
 
 def _ideal(times: np.ndarray, t0: float, n: int, fs: float) -> PulseCapture:
     """Exact times, the recording format's row rule (each pulse on the row ending its interval)."""
-    rows = np.ceil((np.round(times, _TIME_DECIMALS) - t0) * fs - 1e-6).astype(np.int64)
+    rows = pulse_rows(times, t0, fs)
     inside = (rows >= 0) & (rows < n)
     rows, times_in = rows[inside], times[inside]
     t = t0 + np.arange(n) / fs

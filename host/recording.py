@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from firmware_model.timer import TIME_DECIMALS, pulse_rows
 from .atomic_write import write_atomic
 from .errors import RecordingError
 
@@ -26,7 +27,6 @@ FORMAT_VERSION = 1
 COLUMNS = ("t_s", "y1_um", "y2_um", "kp", "kp_t_s")
 _UNITS = {"um": 1.0, "µm": 1.0, "mm": 1000.0}
 _RESERVED = ("sample_rate_hz", "t0_s", "displacement_unit")
-_TIME_DECIMALS = 9
 
 
 @dataclass
@@ -62,12 +62,6 @@ class Recording:
         return self.t0 + np.arange(self.n) / self.fs
 
 
-def pulse_rows(times: np.ndarray, t0: float, fs: float) -> np.ndarray:
-    """Sample index k of the interval (t_{k-1}, t_k] holding each pulse time."""
-    pos = (np.round(times, _TIME_DECIMALS) - t0) * fs
-    return np.ceil(pos - 1e-6).astype(np.int64)
-
-
 def write_recording(rec: Recording, path: str | Path) -> Path:
     """Write ``rec`` to ``path`` whole (host.atomic_write: mode as the umask gives)."""
     path = Path(path)
@@ -98,10 +92,10 @@ def _header(rec: Recording, path: Path) -> str:
 def _body(rec: Recording, rows: np.ndarray) -> str:
     kp_t = [""] * rec.n
     kp = ["0"] * rec.n
-    for k, tp in zip(rows.tolist(), np.round(rec.keyphasor, _TIME_DECIMALS).tolist()):
-        kp_t[k] = f"{tp:.{_TIME_DECIMALS}f}"
+    for k, tp in zip(rows.tolist(), np.round(rec.keyphasor, TIME_DECIMALS).tolist()):
+        kp_t[k] = f"{tp:.{TIME_DECIMALS}f}"
         kp[k] = "1"
-    t = np.round(rec.t, _TIME_DECIMALS).tolist()
+    t = np.round(rec.t, TIME_DECIMALS).tolist()
     return "".join(f"{a:.9f},{b:.6f},{c:.6f},{d},{e}\n"
                    for a, b, c, d, e in zip(t, rec.y1.tolist(), rec.y2.tolist(), kp, kp_t))
 
