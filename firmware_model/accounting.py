@@ -3,8 +3,10 @@
 Per kernel call (docs/design.md "Cycle counting"):
 
     cycles = cycles_of(counts)                       the call's own instruction mix (cycles.py)
-           + CALL + RETS                             unless the code is inline in the ISR
            + bus charges of its memory accesses      WAIT / XWRITE / XBUS, cycles.py
+
+Every kernel is inline in the ISR (each has one call site: docs/firmware.md "Modelled
+cycles"), so no call costs a CALL or a RETS.
 
 Memory accesses are attributed by an approximation (docs/firmware.md): every LDF/LDI (read)
 and STF/STI (write) of a kernel goes to the region its *home array* (its state block) was
@@ -34,10 +36,9 @@ from dsp.arith import make_arith
 from firmware_model.cycles import cycles_of
 from firmware_model.memmap import Region
 
-__all__ = ["CALL_OVERHEAD", "ROUTINES", "KernelStats", "bus_charges", "routine_mix",
+__all__ = ["ROUTINES", "KernelStats", "bus_charges", "routine_mix",
            "expand", "Ledger"]
 
-CALL_OVERHEAD = Counter({"CALL": 1, "RETS": 1})
 _READS, _WRITES = ("LDF", "LDI"), ("STF", "STI")
 _STACK_READS, _STACK_WRITES = ("POP", "POPF"), ("PUSH", "PUSHF")
 ROUTINES = {"RECIP": ("recip", 1.5), "RSQRT": ("rsqrt", 1.5), "SQRT": ("sqrt", 1.5),
@@ -135,7 +136,7 @@ class Ledger:
         that part, the rest of its mix priced alone."""
         self.schedules[kernel] = (Counter(base), int(cycles))
 
-    def price(self, kernel: str, counts: Mapping[str, int], *, inline: bool = False) -> int:
+    def price(self, kernel: str, counts: Mapping[str, int]) -> int:
         """Cycles of one call of ``kernel`` with instruction mix ``counts`` (not recorded)."""
         counts = expand(counts)
         self.seen.update(counts)
@@ -143,8 +144,6 @@ class Ledger:
         base, modelled = self.schedules.get(kernel, (None, 0))
         if base is not None and not base - mix:
             mix, scheduled = mix - base, modelled
-        if not inline:
-            mix += CALL_OVERHEAD
         return scheduled + cycles_of(mix) + cycles_of(self.memory(kernel, counts))
 
     def memory(self, kernel: str, counts: Mapping[str, int]) -> Counter:
@@ -154,10 +153,9 @@ class Ledger:
         return (bus_charges(home, get(_READS), get(_WRITES))
                 + bus_charges(self.stack, get(_STACK_READS), get(_STACK_WRITES)))
 
-    def charge(self, kernel: str, counts: Mapping[str, int], *, inline: bool = False,
-               calls: int = 1) -> int:
+    def charge(self, kernel: str, counts: Mapping[str, int], *, calls: int = 1) -> int:
         """Price a call and record ``calls`` such calls in the kernel's statistics; returns the
         cycles of one."""
-        cycles = self.price(kernel, counts, inline=inline)
+        cycles = self.price(kernel, counts)
         self.kernels.setdefault(kernel, KernelStats()).add(cycles, calls)
         return cycles

@@ -31,6 +31,7 @@ window ends, are the instruction streams of the ledger's modelled schedules
 from __future__ import annotations
 
 from collections import Counter
+from dataclasses import replace
 
 import numpy as np
 
@@ -46,7 +47,8 @@ from dsp.window_stats import (WindowState, mean_update, range_update, welford_up
                               window_finish, window_first, window_inverse)
 from firmware_model.accounting import KernelStats, expand
 from firmware_model.program import ISR_CONTEXT, Firmware, WindowOut, ct_coefficients
-from firmware_model.schedule import EXTERNAL, ONCHIP, traced
+from firmware_model import fixed_streams
+from firmware_model.schedule import EXTERNAL, ONCHIP, schedule, traced, traced_stream
 from firmware_model.undecided import RAILS_MIX
 
 __all__ = ["CompiledIsr", "compiled_formats", "model_schedules"]
@@ -102,7 +104,7 @@ class CompiledIsr:
         self._vector(cycles, "isr", None, ISR_CONTEXT)
         if fw.adc is not None:
             self._vector(cycles, "adc", None, {"LDI": 2})
-        x = self._vector(cycles, "acquire", fw._acquire_words, y1, y2, timing, inline=True)
+        x = self._vector(cycles, "acquire", fw._acquire_words, y1, y2, timing)
         inputs = {"pulse": pulse, "delta": x["delta"], "y1": x["y1"], "y2": x["y2"]}
         start = min(max(fw.settle - fw.k, 0), n)
         if start:                                      # the settling time: no window yet
@@ -117,7 +119,7 @@ class CompiledIsr:
             inputs["first"] = np.broadcast_to((count == 1)[:, None], shape)
             no_angle, res = self._run(self.tape, inputs, cycles[start:], engine)
             if fw.adc is not None:              # the rail counts, every sample in a window
-                price = fw.ledger.price("rails", RAILS_MIX, inline=True)
+                price = fw.ledger.price("rails", RAILS_MIX)
                 fw.ledger.kernels.setdefault("rails", KernelStats()).add(price, n - start)
                 cycles[start:] += price
             marks = fw.window_marks(no_angle, y1[start:], y2[start:])
@@ -200,34 +202,72 @@ class CompiledIsr:
         return [(start + int(k), out) for k, out in zip(ends, outs)]
 
     # ---- accounting ---------------------------------------------------------------------------
-    def _vector(self, cycles, name, fn, *args, inline: bool = False, **kw):
+    def _vector(self, cycles, name, fn, *args, **kw):
         """One vectorized pass of kernel ``name`` over the block's samples, charged as
         ``len(cycles)`` calls; ``fn`` None: ``args[0]`` is the kernel's fixed mix.  Adds one
         call's cycles to ``cycles``; returns what ``fn`` returned."""
         fw = self.fw
         fw._cycles = 0
         if fn is None:
-            result = fw._charge(name, args[0], inline=True, calls=len(cycles))
+            result = fw._charge(name, args[0], calls=len(cycles))
         else:
-            result = fw._kernel(name, fn, *args, inline=inline, calls=len(cycles), **kw)
+            result = fw._kernel(name, fn, *args, calls=len(cycles), **kw)
         cycles += fw._cycles
         return result
 
 
 def model_schedules(fw: Firmware) -> None:
-    """Give ``fw``'s ledger the modelled schedule of each kernel of the settled ISR tape
-    (keyphasor, chain, coefficients, orders, window: the root path's sections, their memory
-    operands where the kernel's home array is placed; the recall's loops over the tables'
-    counts, :func:`_table_counts`), for every engine alike."""
-    for root in (isr_tape(fw, True).paths[0], *_window_ends(fw)):
+    """Give ``fw``'s ledger the modelled schedule of each kernel: the traced ones from the
+    settled ISR tape (keyphasor, chain, coefficients, orders, window with its count and 1/n:
+    the root path's sections) and the window ends (:func:`_window_ends`), the fixed ones
+    (acquire, decision) from their instruction streams (firmware_model.fixed_streams); memory
+    operands where the kernel's home array is placed, the recall's loops over the tables'
+    counts (:func:`_table_counts`), for every engine alike."""
+    tape = isr_tape(fw, True).paths[0]
+    for root in (tape, *_window_ends(fw)):
         counts, spans = root.sections(), root.section_ops()
         for name, span in spans.items():
             if name:
-                home = fw.ledger.homes.get(name)
-                mem = EXTERNAL if home is not None and home.kind == "external" else ONCHIP
+                mem = _mem(fw, name)
                 trips = _table_counts(fw) if name == "sonfin" else frozenset()
-                base, sched = traced(root, span, counts[name], mem, expand, trips)
+                before, once = _window_once(fw, tape, mem) if name == "window" else ((), {})
+                base, sched = traced(root, span, counts[name] + Counter(once), mem, expand,
+                                     trips, before)
                 fw.ledger.model(name, base, sched.cycles)
+    fixed = {"acquire": (fixed_streams.acquire(_mem(fw, "acquire")), fw.acquire_counts())}
+    if fw.net is not None:
+        fixed["decision"] = (fixed_streams.decision(_mem(fw, "decision"),
+                                                    rails=fw.adc is not None,
+                                                    flat=fw.fdi.signal), fw.decision_counts())
+    for name, (stream, charged) in fixed.items():
+        if fixed_streams.mix(stream) != charged:
+            raise ValueError(f"{name}: the stream's mix {dict(fixed_streams.mix(stream))} is "
+                             f"not the charged {dict(charged)} (firmware_model.fixed_streams)")
+        fw.ledger.model(name, charged, schedule(stream).cycles)
+
+
+def _mem(fw: Firmware, kernel: str) -> str:
+    """Where ``kernel``'s memory operands are: its home array's region kind."""
+    home = fw.ledger.homes.get(kernel)
+    return EXTERNAL if home is not None and home.kind == "external" else ONCHIP
+
+
+def _window_once(fw: Firmware, tape, mem: str) -> tuple[list, Counter]:
+    """The window's once-per-sample part as instructions ahead of its lanes, and their counts:
+    the count's ADDI and first-sample CMPI (fixed_streams.window_count) into the tape's
+    ``first``, then 1/n (window_inverse's FLOAT and recip, traced) into its ``inv_n``."""
+    def step(ar, s, x):
+        return {}, {"inv": ar.recip(ar.float_(x["n"]))}
+
+    path = trace_paths(step, make_arith(fw.fmt), {}, {"n": "int"})[0][0]
+    stream, _ = traced_stream(path, [(0, len(path.ops))], mem, expand)
+    n, inv = ("i", path.inputs["n"]), path.outputs["inv"][:2]
+    names = {n: "n", inv: ("v", tape.inputs["inv_n"])}
+    rename = lambda vals: tuple(names.get(v, ("once", v)) for v in vals)   # noqa: E731
+    first = ("i", tape.inputs["first"]) if fw.n_range else None
+    count = fixed_streams.window_count(mem, "n", first)
+    return count + [replace(i, dst=rename(i.dst), src=rename(i.src)) for i in stream], \
+        path.counts + fixed_streams.mix(count)
 
 
 def _table_counts(fw: Firmware) -> frozenset:

@@ -18,7 +18,9 @@ What every bound assumes (docs/reference/c3x.md):
   stores of theta/P/window state, the elementary routines' iteration counts and polynomial
   degrees) -- the bound measures the schedule, not a different algorithm;
 * every operand in on-chip RAM (no wait states, docs/reference/c3x.md §7.4), no pipeline conflicts
-  (register-group stalls, bank conflicts, docs/reference/c3x.md §7.3), program fetch from the cache;
+  (register-group stalls, bank conflicts, docs/reference/c3x.md §7.3), program fetch from the cache
+  -- but for the ADC and the host-link FIFO on IOSTRB, whose words exist only on the device:
+  their bus cycles (a read 1 + w, a write 2 + w, §7.4) are in the bound (:func:`_io`);
 * operand loads free: the C3x's 3-operand and parallel forms read memory operands in the same
   cycle (docs/reference/c3x.md §7.2); addressing (AR updates, index tables) free,
   as in the emulation;
@@ -33,8 +35,8 @@ What every bound assumes (docs/reference/c3x.md):
 * the elementary routines (recip, rsqrt, sqrt, exp, sin/cos) are serial chains (each
   Newton-Raphson or Horner step needs the last), counted as docs/reference/c3x.md §8 structures them, with the
   firmware's own iteration counts and degrees (dsp.elementary) and without its range checks;
-* no CALL/RETS: the kernels are inlined into the ISR (the emulation charges CALL + RETS, 8
-  cycles, to every kernel that is not inline).
+* no CALL/RETS: the kernels are inlined into the ISR, as the firmware is (each kernel has one
+  call site).
 
 So ``bound <= emulated cycles`` for every kernel call on on-chip memory (tests/test_lower_bound.py
 holds that on real c3x runs), and the ratio says how far the emulated schedule is from
@@ -55,6 +57,7 @@ from firmware_model.cycles import cycles_of
 from firmware_model.hostlink import record_words
 from firmware_model.program import RANGE_LANES
 from firmware_model.tables import FdiConfig, n_window_lanes, tracked_orders
+from firmware_model.target import TargetConfig
 
 __all__ = ["Bound", "KERNELS", "words", "matvec", "recip", "rsqrt", "sqrt", "exp", "sincos",
            "kernel_bounds", "table_bounds"]
@@ -210,10 +213,19 @@ def _isr() -> Bound:
     return Bound("isr", mix, "TRAP + RETI + 2 x 8 parallel words (R0-R7) + 2 x 16 PUSH/POP")
 
 
-def _adc() -> Bound:
+def _io(reads: int, writes: int, wait: int) -> Counter:
+    """The bus cycles no schedule avoids for ``reads`` + ``writes`` accesses to a device on
+    IOSTRB with ``wait`` wait states (the board's memory map; docs/reference/c3x.md §7.4: an
+    external read 1 + w cycles, a write 2 + w): the extra cycles beyond the access's own
+    instruction word, as the named charges WAIT (w per access) and XWRITE (1 per write)."""
+    return _c(WAIT=wait * (reads + writes), XWRITE=writes)
+
+
+def _adc(wait: int) -> Bound:
     # Two LDI from the ADC on IOSTRB: the external bus carries one access per cycle
-    # [docs/reference/c3x.md §7.3]; zero wait states assumed.
-    return Bound("adc", _c(LDI=2), "2 LDI")
+    # [docs/reference/c3x.md §7.3], each read 1 + w cycles (§7.4): the ADC's data exist only
+    # on the device, so its bus cycles belong to any schedule.
+    return Bound("adc", _c(LDI=2) + _io(2, 0, wait), f"2 LDI + 2 x {wait} IOSTRB wait")
 
 
 def _rails() -> Bound:
@@ -238,16 +250,17 @@ def _keyphasor(cfg: FdiConfig) -> Bound:
     # (1 sub, 1 mul, recip); glitch: period' < 0.75 period (1 mul), glitches + 1 (1 add);
     # pulses + 1 (1 add); since + T (1 add); ds = domega since, phi = since (omega + 0.5 ds),
     # dphi = omega + ds (3 mul, 2 adds); lost: since > 1.5 period (1 mul).  CMPF: glitch
-    # (early, valid before), pulses > 3, pulses > 2.5 (shared by domega and valid), lost;
+    # (early, valid before), pulses > 3, pulses > 2.5 (shared by domega and valid), lost,
+    # pulses > 0.5 (a period needs a pulse before: the first only starts the count);
     # LDFcond: glitches, pulses, clamp, omega, domega, period, since.  Stores: 6 state words +
     # phi, dphi, ddphi.  A speed unit other than 1 rescales dphi, ddphi (2 mul).
     # With ``signal``, the ½X angle (dsp.keyphasor.half_angle): new turn (CMPF), parity
     # toggled (SUBF, LDFcond), phi/2 + pi p (MPYF, MPYF3||ADDF3), parity and angle stored.
     su, h = int(cfg.speed_unit != 1.0), int(cfg.signal)
     mpy, add, store = 8 + 2 * su + 2 * h, 9 + 2 * h, 9 + 2 * h
-    mix = words(mpy=mpy, add=add, store=store, single={"CMPF": 5 + h, "LDFcond": 7 + h})
+    mix = words(mpy=mpy, add=add, store=store, single={"CMPF": 6 + h, "LDFcond": 7 + h})
     mix += recip() + recip()
-    return Bound("keyphasor", mix, f"words(mpy {mpy}, add {add}, store {store}) + {5 + h} "
+    return Bound("keyphasor", mix, f"words(mpy {mpy}, add {add}, store {store}) + {6 + h} "
                  f"CMPF + {7 + h} LDFcond + 2 recip")
 
 
@@ -454,12 +467,14 @@ def _decision(*, rails: bool, flat: bool) -> Bound:
                  f"{4 + 2 * (r + f)} LDIcond + {2 * f} CMPF")
 
 
-def _hostlink(net: SonfinNetwork) -> Bound:
+def _hostlink(net: SonfinNetwork, wait: int) -> Bound:
     # One store per record word (header, O scores, n features) to the FIFO on IOSTRB: the
-    # external bus carries one access per cycle [docs/reference/c3x.md §7.3]; zero wait states assumed.
+    # external bus carries one access per cycle [docs/reference/c3x.md §7.3], each write
+    # 2 + w cycles (§7.4): every record word must cross the bus to the FIFO.
     header = record_words(0, 0)
-    return Bound("hostlink", _c(STI=header, STF=net.n_outputs + net.n_inputs),
-                 f"{header} STI + (O + n) STF")
+    n = net.n_outputs + net.n_inputs
+    return Bound("hostlink", _c(STI=header, STF=n) + _io(0, header + n, wait),
+                 f"({header} STI + (O + n) STF) x (2 + {wait}) IOSTRB write")
 
 
 def _photo_isr() -> Bound:
@@ -470,7 +485,8 @@ def _photo_isr() -> Bound:
 
 
 def kernel_bounds(cfg: FdiConfig, network: SonfinNetwork | None = None, *,
-                  frontend: str = "hardware", input_asinh: bool = False) -> dict[str, Bound]:
+                  frontend: str = "hardware", input_asinh: bool = False,
+                  iostrb_wait: int = TargetConfig.iostrb_wait_states) -> dict[str, Bound]:
     """The lower bound of every kernel the firmware runs for ``cfg`` (and ``network``).
 
     Parameters
@@ -483,9 +499,12 @@ def kernel_bounds(cfg: FdiConfig, network: SonfinNetwork | None = None, *,
         The ideal front end has no ADC read.
     input_asinh : bool
         The network's inputs are asinh-scaled (host.scaling 'baseline'): n asinh in sonfin.
+    iostrb_wait : int
+        Wait states of IOSTRB, where the ADC and the host-link FIFO sit (default: the card's,
+        firmware_model.target.TargetConfig).
     """
     c = n_window_lanes(cfg)                       # the window's lanes
-    out = [_isr()] + ([_adc()] if frontend == "hardware" else [])
+    out = [_isr()] + ([_adc(iostrb_wait)] if frontend == "hardware" else [])
     out += [_acquire(), _keyphasor(cfg), _chain(cfg)]
     out += [_rails()] if frontend == "hardware" else []
     out += [_coefficients()] if cfg.model == "ct" else []
@@ -496,12 +515,13 @@ def kernel_bounds(cfg: FdiConfig, network: SonfinNetwork | None = None, *,
     out += [_window(c, p, r), _window_finish(c)] + ([_amplitudes(p, cfg.signal)] if p else [])
     if network is not None:
         out += [_sonfin(network, input_asinh), _decision(rails=frontend == "hardware", flat=cfg.signal),
-                _hostlink(network)]
+                _hostlink(network, iostrb_wait)]
     out.append(_photo_isr())
     return {b.kernel: b for b in out}
 
 
-def table_bounds(tables, *, frontend: str = "hardware") -> dict[str, Bound]:
+def table_bounds(tables, *, frontend: str = "hardware",
+                 iostrb_wait: int = TargetConfig.iostrb_wait_states) -> dict[str, Bound]:
     """:func:`kernel_bounds` of loaded tables (firmware_model.loader.NetworkTables)."""
     return kernel_bounds(tables.config, tables.network, frontend=frontend,
-                         input_asinh=tables.scaling.asinh)
+                         input_asinh=tables.scaling.asinh, iostrb_wait=iostrb_wait)

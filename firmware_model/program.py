@@ -7,7 +7,7 @@ Sample ISR (TINT0, once per sample; paper Fig. 1), every step a kernel of dsp/ i
 firmware's number format, for a batch of streams at once:
 
     context save        ST, R0-R7 (PUSH + PUSHF), AR0-AR7, IR0, IR1, BK, DP, RS, RE, RC
-    adc                 LDI of both channels from IOSTRB                       (inline)
+    adc                 LDI of both channels from IOSTRB
     acquire             codes -> micrometres (FLOAT, MPYF); the photo-switch latch -> delta
     keyphasor           phi, phi', phi'' (dsp.keyphasor); "no valid angle" (not valid, or
                         lost) ORed into the window's keyphasor flag
@@ -21,7 +21,7 @@ firmware's number format, for a batch of streams at once:
                         of y1, y2 and the RLS residuals eps1, eps2), the mean of every order
                         product, the range (max, min) of eps1, eps2 (dsp.window_stats)
     rails               per probe, samples whose code is at either ADC rail -- hardware
-                        front end (inline)
+                        front end
     -- at a window end: --
     window_finish       mean, std -> the 2C window features
     amplitudes          the 1X / 2X (3X) amplitudes from the product means -- with ``orders``;
@@ -32,8 +32,11 @@ firmware's number format, for a batch of streams at once:
                         features that need it, a clipped or flat probe -> decision
                         UNDECIDED and a reason), then the alarm: latched after
                         ``alarm_latch`` consecutive fault windows, undecided ones skipped
-    hostlink            the record to the FIFO (IOSTRB)                        (inline)
+    hostlink            the record to the FIFO (IOSTRB)
     context restore, RETI
+
+Every kernel is inline in the ISR: each has one call site, so the firmware spends no CALL or
+RETS on it (docs/firmware.md "Modelled cycles").
 
 The photo-switch ISR (external interrupt) only reads timer 1 and stores the latch and a flag:
 its cost is :data:`PHOTO_ISR`.  Case 1 / case 2 and every setting come from the tables.
@@ -273,7 +276,7 @@ class Firmware:
     # ---- the ISRs ----------------------------------------------------------------------
     def photo_isr_cycles(self) -> int:
         """Cycles of one photo-switch ISR (recorded in the ledger as 'photo_isr')."""
-        return self.ledger.price("photo_isr", PHOTO_ISR, inline=True)
+        return self.ledger.price("photo_isr", PHOTO_ISR)
 
     def sample(self, y1, y2, pulse, timing) -> tuple[int, WindowOut | None]:
         """One sample ISR over the batch; returns (cycles, window output or None).
@@ -282,7 +285,7 @@ class Firmware:
         ``timing``: timer ticks from the latch (int) or exact delta (s).
         """
         self._cycles = 0
-        self._charge("isr", ISR_CONTEXT, inline=True)
+        self._charge("isr", ISR_CONTEXT)
         x = self._acquire(y1, y2, timing)
         x.update(self._kernel("keyphasor", self._keyphasor, pulse, x.pop("delta")))
         self._kernel("chain", self.chain_step, self.chain, x, ar=self.ar)
@@ -290,7 +293,7 @@ class Firmware:
         if self.k >= self.settle:
             self.win_marks += self.window_marks(self.no_angle, y1, y2)
             if self.adc is not None:
-                self._charge("rails", RAILS_MIX, inline=True)
+                self._charge("rails", RAILS_MIX)
             signal = [x["y1"], x["y2"], *self.chain["eps"]] if self.fdi.signal else []
             coef = self._coefficients() + signal
             prods = self._kernel("orders", self.order_words, x, self.chain["sc"],
@@ -304,8 +307,20 @@ class Firmware:
     # ---- ISR steps ----------------------------------------------------------------------
     def _acquire(self, y1, y2, timing) -> dict:
         if self.adc is not None:
-            self._charge("adc", {"LDI": 2}, inline=True)
-        return self._kernel("acquire", self._acquire_words, y1, y2, timing, inline=True)
+            self._charge("adc", {"LDI": 2})
+        return self._kernel("acquire", self._acquire_words, y1, y2, timing)
+
+    def acquire_counts(self) -> Counter:
+        """The acquire kernel's mix per sample (:meth:`_acquire_words` on one sample)."""
+        ar, saved = self.ar, Counter(self.ar.counts)
+        ar.reset_counts()
+        codes = np.zeros(self.batch, np.int64 if self.adc is not None else np.float64)
+        self._acquire_words(codes, codes, np.zeros(self.batch, np.int64 if self.tick_s is not
+                                                   None else np.float64))
+        counts = Counter(ar.counts)
+        ar.reset_counts()
+        ar.counts.update(saved)
+        return counts
 
     def _acquire_words(self, y1, y2, timing) -> dict:
         ar = self.ar
@@ -455,7 +470,7 @@ class Firmware:
         decision = np.broadcast_to(np.asarray(res.decision, dtype=np.int64), feats.shape[:-1])
         header = record_words(0, 0)
         self._charge("hostlink", {"STI": header, "STF": len(res.scores) + len(sel)},
-                     inline=True, calls=calls)
+                     calls=calls)
         return feats, scores, decision
 
     def _amplitudes(self, prod_means, means, stds, hi, lo, *, ar=None) -> list:
@@ -495,9 +510,7 @@ class Firmware:
                 flat=self.flat)
             decision = np.where(reason != 0, UNDECIDED, decision)
             alarms = [self._decide(d) for d in decision]
-            self._charge("decision", _DECIDE + decision_mix(rails=self.adc is not None,
-                                                            flat=self.fdi.signal),
-                         calls=len(decision))
+            self._charge("decision", self.decision_counts(), calls=len(decision))
         outs = []
         for w in range(len(feats)):
             outs.append(WindowOut(self.windows, feats[w], None if scores is None else scores[w],
@@ -506,6 +519,11 @@ class Firmware:
                                   None if reason is None else reason[w]))
             self.windows += 1
         return outs
+
+    def decision_counts(self) -> Counter:
+        """The decision kernel's mix per window end: the alarm update and the undecided rule
+        (undecided.decision_mix)."""
+        return _DECIDE + decision_mix(rails=self.adc is not None, flat=self.fdi.signal)
 
     def _decide(self, decision: np.ndarray) -> np.ndarray:
         """Consecutive fault windows per stream; the alarm latches at ``alarm_latch``.  An
@@ -519,20 +537,19 @@ class Firmware:
         return self.alarm.copy()
 
     # ---- accounting ---------------------------------------------------------------------
-    def _kernel(self, name, fn, *args, scale: int = 1, inline: bool = False, calls: int = 1,
-                **kw):
+    def _kernel(self, name, fn, *args, scale: int = 1, calls: int = 1, **kw):
         """Run ``fn`` and charge its counts delta (times ``scale`` parallel lanes) to ``name``,
         as ``calls`` calls (a vectorized pass over that many samples or windows)."""
         self.ar.reset_counts()
         result = fn(*args, **kw)
         if self.probe is not None:
             self.probe(name, result)
-        self._charge(name, lanes(self.ar.counts, scale), inline=inline, calls=calls)
+        self._charge(name, lanes(self.ar.counts, scale), calls=calls)
         return result
 
-    def _charge(self, name, counts, *, inline: bool = False, calls: int = 1) -> int:
+    def _charge(self, name, counts, *, calls: int = 1) -> int:
         """Charge ``calls`` calls of mix ``counts``; adds one call's cycles to the period's."""
-        cycles = self.ledger.charge(name, counts, inline=inline, calls=calls)
+        cycles = self.ledger.charge(name, counts, calls=calls)
         self._cycles += cycles
         return cycles
 

@@ -192,7 +192,7 @@ def traced_stream(path, spans, mem: str, expand=None) -> tuple[list[Instr], Coun
     order when there are several.  A constant of the value file is a load from ``mem`` at
     every read when on chip (folded where the reader has room), once and kept in a register
     when external.  Ops that charged nothing (the host's
-    conditions, a restart) pass their values through.
+    conditions, a restart) pass their last operand through and load nothing.
     """
     out: list[Instr] = []
     charged: Counter = Counter()
@@ -212,13 +212,14 @@ def traced_stream(path, spans, mem: str, expand=None) -> tuple[list[Instr], Coun
             if name in ("GUARD", "END"):
                 continue
             outs_k, ins_k = SIGNATURES[name]
-            src = tuple(val(f, s) for f, s in zip(ins_k, ins))
             dst = tuple((f, s) for f, s in zip(outs_k, outs))
             mix = path.op_mix.get(k)
-            if not mix:
+            if not mix:                 # passes its last operand through: loads nothing
+                last = (ins_k[-1], ins[-1]) if ins else None
                 for d in dst:
-                    alias[d] = src[-1] if src else d
+                    alias[d] = alias.get(last, last) if last else d
                 continue
+            src = tuple(val(f, s) for f, s in zip(ins_k, ins))
             mix = expand(mix) if expand else mix
             charged.update(mix)
             ops = [m for m, n in mix.items() for _ in range(n)]
@@ -230,14 +231,18 @@ def traced_stream(path, spans, mem: str, expand=None) -> tuple[list[Instr], Coun
     return out, charged
 
 
-def traced(path, spans, counts, mem: str, expand=None, trips: frozenset = frozenset()
-           ) -> tuple[Counter, Schedule]:
+def traced(path, spans, counts, mem: str, expand=None, trips: frozenset = frozenset(),
+           before: Sequence[Instr] = ()) -> tuple[Counter, Schedule]:
     """(base, schedule) of a traced section whose calls charge ``counts``: ``base`` the part of
-    the counts the schedule replaces -- its ops' mnemonics and the constant loads (as many as
-    the counts charge beyond the ops, at most one per constant read) -- so a call charging
+    the counts the schedule replaces -- its ops' mnemonics, those of the instructions
+    ``before`` it (a stream the section's calls also charge) and the constant loads (as many
+    as the counts charge beyond the ops, at most one per constant read) -- so a call charging
     ``counts`` costs ``schedule.cycles + cycles_of(counts - base)``."""
     stream, charged = traced_stream(path, spans, mem, expand)
-    reads = sum(1 for i in stream if i.op == "LDF" and not i.src)      # the constant reads
+    const = lambda i: i.op == "LDF" and not i.src                  # noqa: E731 (a constant read)
+    stream = list(before) + stream
+    charged = charged + Counter(i.op for i in before if not const(i))
+    reads = sum(map(const, stream))
     extra = min(counts.get("LDF", 0) - charged["LDF"], reads)
     base = charged + Counter({"LDF": max(0, extra)})
     return +base, schedule(stream, trips)

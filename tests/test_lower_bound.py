@@ -8,7 +8,9 @@ import pytest
 
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.cycles import OP_COSTS, cycles_of
+from firmware_model import fixed_streams
 from firmware_model.lower_bound import KERNELS, kernel_bounds, table_bounds
+from firmware_model.schedule import ONCHIP, schedule
 from firmware_model.loader import load_tables
 from firmware_model.tables import FeatureSelection, InputScaling
 from firmware_model.target import Target, TargetConfig
@@ -64,8 +66,8 @@ def test_small_configuration_by_hand():
     ud = kernel_bounds(replace(cfg, rls_form="ud"))["chain"].cycles
     assert ud == 7 + sincos + 4 * 37 + 2 * 149 == 501
     # keyphasor: 8 MPYF, 9 ADDF -> 8 pairs + 1 lone ADDF (1 store) + 8 stores (4 words) = 13,
-    #   + 5 CMPF + 7 LDFcond + 2 recip.
-    assert got["keyphasor"] == 13 + 12 + 2 * recip == 65
+    #   + 6 CMPF + 7 LDFcond + 2 recip.
+    assert got["keyphasor"] == 13 + 13 + 2 * recip == 66
     # coefficients: 15 MPYF, 3 ADDF -> 3 pairs + 12 lone MPYF (7 stores) + 2 ABSF = 17.
     assert got["coefficients"] == 17 + 2 * rsqrt + 2 * sqrt == 127
     # window, C = 5: 15 MPYF, 25 ADDF -> 15 pairs + 10 lone ADDF (10 stores) + ADDI (the
@@ -81,12 +83,19 @@ def test_small_configuration_by_hand():
     #   3 pairs + 4 lone (2 stores) = 7; argmax CMPF, LDFcond, LDIcond = 3.
     assert got["sonfin"] == 20 + 3 + 8 + 6 + 8 + 2 * exp + recip + 8 + 7 + 3 == 139
     assert got["isr"] == 5 + 4 + 16 + 32 == 57
-    assert got["acquire"] == 9 and got["adc"] == 2 and got["photo_isr"] == 16
+    # adc: 2 LDI from IOSTRB, each read 1 + w cycles (docs/reference/c3x.md §7.4; the card's
+    #   w = 1): 2 x 2.
+    assert got["acquire"] == 9 and got["adc"] == 2 * 2 and got["photo_isr"] == 16
     # decision (hardware front end: the rail rule; no signal lanes: no flat rule): stores run,
     #   alarm, flag, 2 rail counts = 5 in the slots of ADDI, AND, NEGI and the 2 ORs
     #   (ADDI||STI, AND||STI, NEGI||STI, 2 OR||STI), 2 LDI presets alone, 3 + 2 CMPI,
     #   4 + 2 LDIcond: 5 + 2 + 5 + 6.
-    assert got["decision"] == 5 + 2 + 5 + 6 == 18 and got["hostlink"] == 4 + 2 + 2
+    # hostlink: 4 header + 2 scores + 2 features to the FIFO on IOSTRB, each write 2 + w = 3.
+    assert got["decision"] == 5 + 2 + 5 + 6 == 18 and got["hostlink"] == (4 + 2 + 2) * 3
+    # the I/O bus cycles follow the wait states: w = 0 -> 1 a read, 2 a write; w = 3 -> 4, 5
+    for w, read, write in ((0, 1, 2), (3, 4, 5)):
+        io = kernel_bounds(cfg, _net(2, 2, terms=1), iostrb_wait=w)
+        assert io["adc"].cycles == 2 * read and io["hostlink"].cycles == 8 * write
     # rails: LDI||LDI presets, 4 CMPI, 4 LDIcond, 2 ADDI||STI.
     assert got["rails"] == 1 + 4 + 4 + 2 == 11
     # the bound's mixes are priced by the one cycle table
@@ -180,17 +189,11 @@ def test_json_and_text_show_the_bound(recs, tmp_path, capsys):
 # Kernels whose modelled cycles stay above 1.3 x the bound on the runs below, and why
 # (docs/firmware.md "Modelled"); the test holds these sets exact both ways.
 ABOVE = {
-    "adc": "the IOSTRB wait state of each read (the bound prices the ADC at 1 cycle a read)",
-    "acquire": "no schedule: a fixed mix priced alone",
-    "keyphasor": "recip with range checks (35 vs 20), serial",
-    "orders": "CALL + RETS (8) on a 91-cycle body",
-    "window": "1/n of the window count (recip, priced alone)",
-    "window_finish": "sqrt per lane with range checks, serial",
+    "keyphasor": "2 recip with range checks (29 words folded vs 20), serial",
+    "window_finish": "sqrt per lane with range checks (41 words vs 28), serial",
     "amplitudes": "sqrt with range checks, serial",
-    "decision": "no schedule: a fixed mix priced alone, CALL + RETS",
-    "hostlink": "each FIFO write 2 cycles + 1 wait state on IOSTRB",
 }
-ABOVE_CASE = {"ct": {"coefficients": "rsqrt / sqrt with range checks (45 / 49 vs 27 / 28)"},
+ABOVE_CASE = {"ct": {"coefficients": "rsqrt / sqrt with range checks (38 / 41 words vs 27 / 28)"},
               "dt": {"chain": "4 recip per RLS with range checks, against fewer MACs than CT"}}
 
 
@@ -212,3 +215,25 @@ def test_modelled_cycles_are_within_1_3_of_the_bound(recs, model):
 def trace_region(trace, array):
     """The region ``array`` was placed in."""
     return next(p.region for p in trace.placements if p.name == array)
+
+
+@pytest.mark.parametrize("wait", [0, 2])
+def test_io_kernels_are_their_bus_cycles(recs, wait):
+    """The ADC reads and the FIFO writes sit on IOSTRB: at w wait states each read costs 1 + w,
+    each write 2 + w (docs/reference/c3x.md §7.4), in the bound as in the run -- no schedule
+    shortens them, so the two are equal at any w.  The fixed sequences are priced by their
+    schedules: acquire 10 words (tests/test_schedule.py, by hand), the decision its stream's."""
+    net = _net(3, 4, terms=5)
+    target = Target(TargetConfig(fmt="c3x", settle_s=0.5, iostrb_wait_states=wait))
+    status = target.boot(_image("ct", net))
+    trace = target.run(recs[:1])
+    bounds = table_bounds(status.tables, iostrb_wait=wait)
+    record = 4 + net.n_outputs + net.n_inputs
+    assert bounds["adc"].cycles == 2 * (1 + wait) and bounds["hostlink"].cycles == \
+        record * (2 + wait)
+    for k in ("adc", "hostlink"):
+        assert trace.kernels[k].min == trace.kernels[k].max == bounds[k].cycles, k
+    assert trace.kernels["acquire"].min == trace.kernels["acquire"].max == 10
+    cfg = status.tables.config
+    want = schedule(fixed_streams.decision(ONCHIP, rails=True, flat=cfg.signal)).cycles
+    assert trace.kernels["decision"].min == trace.kernels["decision"].max == want

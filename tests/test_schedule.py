@@ -4,9 +4,21 @@ The oracles are the C3x structures of docs/reference/c3x.md §8 counted by hand 
 cycle per word, 4 per repeat setup), written out in each test, not the module's output.
 """
 
+from collections import Counter
+
 import pytest
 
-from firmware_model.schedule import EXTERNAL, MIN_TRIPS, ONCHIP, Instr, schedule
+from dsp.arith import make_arith
+from dsp.trace import trace_paths
+from firmware_model import fixed_streams
+from firmware_model.accounting import Ledger, expand
+from firmware_model.adc import AdcConfig
+from firmware_model.compiled_isr import CompiledIsr
+from firmware_model.memmap import C32_MAP
+from firmware_model.program import HOMES, Firmware
+from firmware_model.schedule import (EXTERNAL, MIN_TRIPS, ONCHIP, Instr, schedule,
+                                     traced_stream)
+from host.features import default_config
 
 
 def _dot(n, mem=ONCHIP):
@@ -99,3 +111,73 @@ def test_a_table_count_is_a_loop_at_any_count():
     assert schedule(three).cycles == 3
     assert schedule(three, frozenset({3})).cycles == 7
     assert schedule(three, frozenset({4, 5})).cycles == 3
+
+
+# ---- the fixed sequences (firmware_model.fixed_streams) ------------------------------------
+
+def test_acquire_schedules_as_ten_words_by_hand():
+    """19 instructions; LDI count and LDI latch fold into ADDI3 / SUBI3, the three scale
+    constants into the MPYF3s: 14.  By hand: LDI flag || STI 0 (flag clear); ADDI3 count +
+    period (two memory operands: no partner); SUBI3 - latch || STI count; then each of delta,
+    y1, y2: FLOAT, MPYF3, its STF in the next FLOAT's slot -- FLOAT, MPYF, FLOAT||STF, MPYF,
+    FLOAT||STF, MPYF, STF: 3 + 7 = 10 (the last STF has no later partner)."""
+    s = schedule(fixed_streams.acquire(ONCHIP))
+    assert s.cycles == 10 and s.mix["LDI||STI"] == 1 and s.mix["SUBI||STI"] == 1
+    # from external memory nothing folds or pairs: one word each
+    assert schedule(fixed_streams.acquire(EXTERNAL)).cycles == 19
+
+
+def test_decision_schedules_as_twelve_words_by_hand():
+    """Without rails and flat lanes: 17 instructions; LDI flag folds into AND3, LDI class into
+    CMPI and the class word's LDIcond, LDI run into ADDI3 and the held run's LDIcond (LDI
+    alarm stays: its LDIcond already reads the 1 from memory): 14.  The only partners are the
+    stores: STI 0 to the flag beside an integer op, STI run || STI alarm at the end (the
+    alarm's store waits for its LDIcond, the last instruction): 14 - 2 = 12."""
+    s = schedule(fixed_streams.decision(ONCHIP, rails=False, flat=False))
+    assert s.cycles == 12 and s.words[-1] == "STI||STI"
+
+
+@pytest.mark.parametrize("hardware", [False, True])
+@pytest.mark.parametrize("signal", [False, True])
+def test_fixed_streams_hold_the_charged_mixes(hardware, signal):
+    """Each stream is the firmware's own mix, instruction for instruction: acquire as
+    Firmware._acquire_words counts it (hardware and ideal front end), the decision as
+    Firmware.decision_counts (rails with the hardware front end, flat with the signal
+    lanes)."""
+    cfg = default_config("ct", window=32, orders=signal, signal=signal)
+    fw = Firmware(cfg, fmt="c3x", batch=2, settle=0, adc=AdcConfig() if hardware else None,
+                  tick_s=1e-6 if hardware else None)
+    assert fixed_streams.mix(fixed_streams.acquire(ONCHIP)) == fw.acquire_counts()
+    assert fixed_streams.mix(fixed_streams.decision(ONCHIP, rails=hardware, flat=signal)) == \
+        fw.decision_counts()
+
+
+def test_an_uncharged_op_loads_nothing():
+    """A restart (``ar.restart``: a select charged nothing, the window's first sample) passes
+    its word through: the stream of restart + ADDF + STF is ADDF, STF -- no load of the
+    restart's cleared constant."""
+    def step(ar, s, x):
+        w = ar.restart(x["first"], s["m"], ar.encode(0.0))
+        return {"m": ar.store(ar.add(w, x["y"]))}, {}
+
+    path = trace_paths(step, make_arith("c3x"), {"m": ("word", 0.0)},
+                       {"first": "bool", "y": "reg"})[0][0]
+    stream, charged = traced_stream(path, [(0, len(path.ops))], ONCHIP)
+    assert [i.op for i in stream] == ["ADDF", "STF"] and charged == Counter(ADDF=1, STF=1)
+
+
+@pytest.mark.parametrize("signal", [False, True])
+def test_the_window_count_and_its_reciprocal_are_scheduled(signal):
+    """The window kernel's whole mix per sample -- its lanes (the ISR tape's section) and the
+    count, first-sample test and 1/n outside the tape (CompiledIsr.once) -- is in its modelled
+    schedule: nothing of it is priced alone; so are acquire's."""
+    cfg = default_config("ct", window=32, orders=signal, signal=signal)
+    fw = Firmware(cfg, fmt="c3x", batch=1, settle=0, adc=AdcConfig(), tick_s=1e-6)
+    ram = {r.name: r for r in C32_MAP}
+    ledger = Ledger({k: ram["RAM0"] for k in HOMES}, ram["RAM1"])
+    fw.attach(ledger)
+    isr = CompiledIsr(fw, engine="interp")
+    window = expand(Counter(isr.tape.section_counts[0]["window"]) + isr.once)
+    assert {"RECIP", "FLOAT", "CMPI"} & set(isr.once) and not window - ledger.schedules[
+        "window"][0]
+    assert ledger.schedules["acquire"][0] == fw.acquire_counts()

@@ -166,7 +166,7 @@ def test_kernel_cycles_equal_the_sum_of_its_primitives():
     st = window_init(n_window=4, ar=ar, batch=(2,))
     ar.reset_counts()
     window_step(st, ar.encode(np.array([1.0, 2.0])), ar=ar)
-    by_hand = sum(OP_COSTS[m].cycles * n for m, n in ar.counts.items()) + 4 + 4   # CALL, RETS
+    by_hand = sum(OP_COSTS[m].cycles * n for m, n in ar.counts.items())   # inline: no CALL
     stack = next(r for r in C32_MAP if r.name == "RAM1")
     assert Ledger({"window": stack}, stack).price("window", ar.counts) == by_hand
     ext = {r.name: r for r in c32_map(strb0_wait=2)}["STRB0"]
