@@ -95,21 +95,17 @@ def _exp(r):
 def _man(r):
     """Q2.31 mantissa M of a register image.
 
-    The implied bit is restored [TI §5.3].
+    The implied bit is restored [TI §5.3]: s = 0 gives +1 + f in [2**31, 2**32), s = 1 gives
+    -2 + f in [-2**32, -2**31); both are the sign-extended man32 with bit 31 flipped.
     """
-    f = r & 0x7FFFFFFF
-    if r & 0x80000000:
-        return f - 0x1_00000000          # s = 1: M = -2 + f, in [-2**32, -2**31)
-    return f + 0x80000000                # s = 0: M = +1 + f, in [2**31, 2**32)
+    return _sext32(r) ^ 0x80000000
 
 
 @njit(**_JIT)
 def _pack(m, e):
-    """Register image from a normalized Q2.31 mantissa and exponent."""
-    f = m & 0x7FFFFFFF
-    if m < 0:
-        f |= 0x80000000
-    return ((e & 0xFF) << 32) | f
+    """Register image from a normalized Q2.31 mantissa and exponent (the inverse of _man:
+    bit 31 flipped back, the low 32 bits kept)."""
+    return ((e & 0xFF) << 32) | ((m ^ 0x80000000) & _M32)
 
 
 def _bitlen(t):
