@@ -6,8 +6,9 @@ rule.  Every primitive charges the C3x integer instructions dsp.fixed derives fo
 24 x 24 bits: a product of wider words costs the 16-bit limb decomposition), and every overflow
 is counted in ``events['overflow']``.
 
-Per-variable formats: ``formats`` maps a variable name (host.ranges' names, ``array.word``) to
-the Q format its memory word has.  A store given that name requantizes the register from the
+Per-variable formats: ``formats`` maps a variable name (firmware_model.var_words' names,
+``array.word``) to the Q format its memory word has, or to a :class:`dsp.fixed.Normalised`
+word (a mantissa with its own exponent: the value keeps that many significant bits).  A store given that name requantizes the register from the
 working format into the variable's format (a shift with the object's rounding, saturated) and
 the word is read back aligned to the working format; both shifts are charged as the integer
 instructions they are (dsp.fixed.quantize_ops) and a saturation counts in
@@ -22,9 +23,9 @@ from typing import Mapping
 
 import numpy as np
 
-from dsp import fixed
+from dsp import elementary, fixed
 from dsp.arith import Arith
-from dsp.fixed import Overflow, QFormat, Rounding
+from dsp.fixed import Normalised, Overflow, QFormat, Rounding
 
 __all__ = ["FixedArith"]
 
@@ -99,7 +100,7 @@ class FixedArith(Arith):
         names = (name,) if isinstance(name, str) else tuple(name)
         for n in names:
             q = self.formats.get(n, self.q)
-            self.count("STI", -(-q.word // 32))
+            self.count("STI", 2 if isinstance(q, Normalised) else -(-q.word // 32))
         return self.requantize(v, name)
 
     def requantize(self, v, name):
@@ -111,6 +112,15 @@ class FixedArith(Arith):
         qv = self.formats.get(name)
         if qv is None:
             return v
+        if isinstance(qv, Normalised):
+            for mnemonic, n in fixed.normalise_ops(self.q).items():
+                self.count(mnemonic, n)
+            status = fixed.FixedStatus()
+            r = fixed.normalise(v, self.q, qv, self.rounding, status)
+            if status.overflows:
+                self.var_overflows[name] += status.overflows
+                self.events["overflow"] += status.overflows
+            return r
         for ops in (fixed.quantize_ops(self.q.word, self.q.frac, qv, self.rounding,
                                        Overflow.SATURATE),
                     fixed.quantize_ops(qv.word, qv.frac, self.q, self.rounding,
@@ -178,6 +188,15 @@ class FixedArith(Arith):
         r = fixed.quantize(i, 0, self.q, Rounding.FLOOR, self.overflow, self.status)
         self._sync(before)
         return r
+
+    # ---- elementary routines that form no intermediate beyond their result ----------------
+    def sqrt(self, a):
+        """sqrt(a) from the normalised mantissa (dsp.elementary.sqrt_normalised)."""
+        return elementary.sqrt_normalised(self, a)
+
+    def asinh(self, a):
+        """asinh(a) with ln|a| split off above 1 (dsp.elementary.asinh_normalised)."""
+        return elementary.asinh_normalised(self, a)
 
     # ---- exponent hooks for dsp.elementary ------------------------------------------------
     def split_exp(self, a):

@@ -18,6 +18,12 @@ log     a = m 2**e, m in [1, 2): ln a = e ln2 + t g(t), t = m - 1, g(t) = ln(1 +
         degree-11 polynomial on [0, 1] (Chebyshev nodes); log(0) = -huge.
 asinh   sign(a) ln(|a| + sqrt(a**2 + 1)); asinh(0) = 0 (the input layer of SONFIN's baseline
         scaling, docs/sonfin.md).
+
+Fixed point, where a register has no exponent, uses two routines that form no intermediate
+larger than their result (docs/arithmetic-fixed.md §11): ``sqrt_normalised`` takes the square
+root of the mantissa, sqrt(m 2**e) = m rsqrt(m) 2**(e/2) (1/sqrt(a) of a small a does not fit
+the format), and ``asinh_normalised`` uses ln|a| + ln(1 + sqrt(1 + (1/a)**2)) for |a| >= 1
+(a**2 does not fit when |a| is above the format's square root).
 sin/cos k = nearest whole turn, r = a - k 2pi (two-part 2pi), t = r / 2pi in [-1/2, 1/2), folded
         to [-1/4, 1/4] by symmetry, then sin(2 pi t) by an odd degree-11 polynomial; cos uses
         t + 1/4.
@@ -33,7 +39,8 @@ import math
 import numpy as np
 
 __all__ = [
-    "recip", "rsqrt", "sqrt", "exp", "log", "asinh", "sin", "cos",
+    "recip", "rsqrt", "sqrt", "exp", "log", "asinh", "sin", "cos", "sqrt_normalised",
+    "asinh_normalised",
     "RECIP_ITERATIONS", "RSQRT_ITERATIONS", "EXP_COEFFS", "LOG_COEFFS", "SIN_COEFFS",
     "RSQRT_SEED",
 ]
@@ -128,6 +135,36 @@ def rsqrt(ar, a):
 def sqrt(ar, a):
     """sqrt(a) = a * rsqrt(a) for a >= 0 (exactly 0 at 0)."""
     return ar.where(ar.is_zero(a), ar.const(0.0), ar.mul(a, rsqrt(ar, a)))
+
+
+def sqrt_normalised(ar, a):
+    """sqrt(a) for a >= 0 from the mantissa: a = m 2**e with e even (m in [1, 4)), sqrt(m) =
+    m rsqrt(m) in [1, 2), then scaled by 2**(e/2); exactly 0 at 0 (the mantissa of 0 is taken
+    as 1, so rsqrt never sees 0)."""
+    zero = ar.is_zero(a)
+    m, e = ar.split_exp(a)
+    odd = ar.iand(e, 1)
+    m = ar.where(odd, ar.mul(m, ar.const(2.0)), m)
+    m = ar.where(zero, ar.const(1.0), m)
+    half_e = ar.ash(ar.isub(e, odd), -1)
+    s = ar.scale2(ar.mul(m, rsqrt(ar, m)), half_e)
+    return ar.where(zero, ar.const(0.0), s)
+
+
+def asinh_normalised(ar, a):
+    """asinh(a) = sign(a) (ln|a| + ln(1 + sqrt(1 + (1/a)**2))) for |a| >= 1, the
+    :func:`asinh` form below 1 (both computed, one kept: data-independent control flow; the
+    large-argument form of |a| < 1 is taken at 1)."""
+    x = ar.abs(a)
+    big = ar.lt(ar.const(1.0), x)
+    xb = ar.where(big, x, ar.const(1.0))
+    r = recip(ar, xb)
+    large = ar.add(log(ar, xb), log(ar, ar.add(ar.const(1.0),
+                                              sqrt_normalised(ar, ar.mac(ar.const(1.0), r, r)))))
+    small = log(ar, ar.add(x, sqrt_normalised(ar, ar.mac(ar.const(1.0), x,
+                                                          ar.where(big, ar.const(0.0), x)))))
+    y = ar.where(big, large, small)
+    return ar.where(ar.lt(a, ar.const(0.0)), ar.neg(y), y)
 
 
 def exp(ar, a):

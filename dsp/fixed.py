@@ -43,7 +43,7 @@ __all__ = [
     "quantize", "from_float", "to_float", "format_raw", "product_format",
     "add", "sub", "neg", "mul", "mac", "shift_left", "shift_right", "compare",
     "mpy_ops", "add_ops", "sub_ops", "neg_ops", "compare_ops", "quantize_ops",
-    "mac_ops",
+    "mac_ops", "Normalised", "normalise", "normalise_ops",
 ]
 
 _U64 = np.uint64
@@ -179,6 +179,56 @@ def quantize(raw, src_frac: int, dst: QFormat, rounding: Rounding,
     """
     y, n = _requant(_prep(raw), src_frac - dst.frac, dst, rounding, overflow)
     return _finish(y, n, status, "quantize")
+
+
+@dataclass(frozen=True)
+class Normalised:
+    """A memory word that keeps ``mantissa`` significant bits (two's complement) and its own
+    exponent, for a variable one Q format of that word cannot hold (block floating point with a
+    block of one word; docs/arithmetic-fixed.md §11)."""
+
+    mantissa: int
+
+    def __post_init__(self) -> None:
+        if not 2 <= self.mantissa <= 64:
+            raise ValueError(f"mantissa must be 2..64 bits, got {self.mantissa}")
+
+    def __str__(self) -> str:
+        return f"M{self.mantissa}E"
+
+
+def normalise(raw, q: QFormat, m: Normalised, rounding: Rounding,
+              status: FixedStatus | None = None):
+    """``raw`` (in ``q``) through a :class:`Normalised` word and back into ``q``: each value
+    with more than ``m.mantissa - 1`` magnitude bits loses the low bits beyond them, rounded;
+    smaller values are kept exactly.  A value rounded past ``q``'s top saturates (counted
+    under ``"normalise"``)."""
+    x = np.asarray(raw, dtype=np.int64)
+    mag = np.where(x < 0, -(x + 1), x)                  # ~x for negatives: the bits to keep
+    # bit length by frexp, which may round a magnitude of more than 53 bits up by one bit
+    bits = np.minimum(np.frexp(mag.astype(np.float64))[1].astype(np.int64), 63)
+    bits -= (np.left_shift(np.int64(1), np.maximum(bits - 1, 0)) > mag) & (bits > 0)
+    shift = np.maximum(bits - (m.mantissa - 1), 0)
+    out, n = x.copy(), 0
+    for s in np.unique(shift):
+        if s == 0:
+            continue
+        sel = shift == s
+        y = _round_shift(x[sel], int(s), rounding)
+        top = (q.max_raw >> int(s)) if s < 64 else 0
+        over = y > top
+        n += int(np.count_nonzero(over))
+        out[sel] = np.where(over, q.max_raw, y << int(s))
+    out = out if np.ndim(raw) else int(out)
+    return _finish(out, n, status, "normalise")
+
+
+def normalise_ops(q: QFormat) -> dict[str, int]:
+    """The integer instructions of one normalised store and reload of a ``q`` register: its
+    exponent by FLOAT (PUSHF, POP, ASH of the float image's exponent field), the shift count
+    (SUBI), the mantissa shift out and back (ASH, per 32-bit word of ``q``)."""
+    w = _words(q.word)
+    return {"FLOAT": 1, "PUSHF": 1, "POP": 1, "ASH": 1 + 2 * w, "SUBI": 1}
 
 
 def from_float(x, q: QFormat, rounding: Rounding, overflow: Overflow,

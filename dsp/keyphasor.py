@@ -14,7 +14,10 @@ from the free-running timer it latched in the photo-switch interrupt.  From thos
 
 These are the phi, phi', phi'' of the paper's forcing terms (eqs. 24-26, 45).  The angle is
 measured from the keyphasor mark, so it differs from the unbalance angle by the constant phi0
-the model estimates.  ``valid`` turns on after three pulses (omega needs two, domega three);
+the model estimates.  The first pulse only starts the count: the time from power-up to it is
+not a revolution (a pulse in the first sample gave omega = 2 pi / 5 ms, 6.7e4 rad/s, and an SVF
+forcing state 7e4 times its running range), so omega and period stay 0 until the second pulse.
+``valid`` turns on after three pulses (omega needs two, domega three);
 ``lost`` flags a dropout: no pulse for more than 1.5 periods.  Once valid, a pulse sooner than
 3/4 of the last period is a glitch (a spurious edge: the rotor cannot gain a third of its speed
 in one revolution -- from rest at constant acceleration the period ratio after the third pulse
@@ -76,9 +79,10 @@ def keyphasor_step(state: KeyphasorState, pulse, delta, *, fs: float, ar):
     pulse = pulse & np.logical_not(glitch)
     seen = ar.where(pulse, ar.add(pulses, ar.const(1.0)), pulses)
     seen = ar.where(ar.gt(seen, ar.const(3.0)), ar.const(3.0), seen)
-    omega = ar.where(pulse, omega_new, omega_old)
+    timed = pulse & ar.gt(pulses, ar.const(0.5))     # a pulse with one before it: a period
+    omega = ar.where(timed, omega_new, omega_old)
     domega = ar.where(pulse & ar.gt(seen, ar.const(2.5)), domega_new, ar.load(state.domega))
-    period = ar.where(pulse, period_new, period_old)
+    period = ar.where(timed, period_new, period_old)
     since = ar.where(pulse, d, ar.add(since, t))
     state = KeyphasorState(ar.store(since), ar.store(period), ar.store(omega),
                            ar.store(domega), ar.store(seen), ar.store(glitches))

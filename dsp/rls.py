@@ -280,7 +280,9 @@ def _ud_update(state: RlsState, psi: list, regs: list, eps_w, lam: float, ar,
         if j == 0:                       # D_0 alpha_0 / (alpha_1 lam) = D_0 / alpha_1
             dj = ar.mul(ar.load(p[slot(0, 0)]), r)
         else:
-            dj = ar.mul(ar.mul(ar.load(p[slot(j, j)]), alpha_prev), r)
+            # D_j (alpha_j / alpha_j+1): the ratio is in (0, 1], so no product exceeds D_j
+            # (D_j alpha_j first reached p0 alpha_j at start-up, beyond a fixed format)
+            dj = ar.mul(ar.load(p[slot(j, j)]), ar.mul(alpha_prev, r))
             dj = dj if inv_lam is None else ar.mul(dj, inv_lam)
             mu = ar.neg(ar.mul(fj, r_prev))
             for i in range(j):

@@ -70,8 +70,9 @@ class NetworkTables:
     """Per-variable memory formats (firmware_model.tables.VarFormat), in image order."""
 
     def formats(self) -> dict:
-        """{variable name: QFormat} of :attr:`var_formats` (dsp.arith_fixed.FixedArith)."""
-        return {f.name: f.q for f in self.var_formats}
+        """{variable name: QFormat or dsp.fixed.Normalised} of :attr:`var_formats`
+        (dsp.arith_fixed.FixedArith)."""
+        return {f.name: f.memory for f in self.var_formats}
 
     def words_used(self) -> dict[str, int]:
         """Target words per section, for RAM0/RAM1/external placement."""

@@ -27,7 +27,7 @@ from typing import Mapping
 import numpy as np
 
 from dsp import rotor_models as rm
-from dsp.fixed import QFormat
+from dsp.fixed import Normalised, QFormat
 from dsp.orders import ORDERS, ORDERS_SIGNAL, amplitude_names
 from dsp.signal_stats import SIGNAL_NAMES
 from dsp.rls import FORMS as RLS_FORMS
@@ -43,15 +43,17 @@ __all__ = [
     "SVF_METHODS", "RLS_FORMS",
     "VALUE", "INT", "BITS", "STRINGS", "SECTIONS", "Section", "HEADER_FIELDS", "Header",
     "FdiConfig", "FeatureSelection", "InputScaling", "format_fields", "n_coefficients",
-    "n_window_lanes", "tracked_orders", "n_window_features",
+    "n_window_lanes", "tracked_orders", "n_window_features", "coefficient_names",
+    "SIGNAL_LANES",
     "format_name", "words_per_value", "values_to_words", "words_to_values", "fixed_words",
     "pack_strings", "unpack_strings", "pack_bits", "unpack_bits", "reciprocal_words",
     "section_items", "build_image", "read_directory", "crc_of", "seal", "patch_header",
 ]
 
 MAGIC = b"RFDI"
-VERSION = 5              # 2: rls_form (was reserved0), forcing_lags; 3: orders (was reserved1);
-                         # 4: signal, input_asinh (were reserved2); 5: var_names, var_formats
+VERSION = 6              # 2: rls_form (was reserved0), forcing_lags; 3: orders (was reserved1);
+                         # 4: signal, input_asinh (were reserved2); 5: var_names, var_formats;
+                         # 6: var_formats' kind (bits 8-15 of q_word): normalised words
 HEADER_BYTES = 104
 DIR_ENTRY_BYTES = 16
 CRC_OFFSET = 12          # the u32 CRC field; the CRC is computed with these 4 bytes zeroed
@@ -201,13 +203,24 @@ class InputScaling:
 
 @dataclass(frozen=True)
 class VarFormat:
-    """One variable's memory format: its host.ranges ``name``, the Q format ``q`` its word has
-    (the working format itself for a variable one fixed format cannot hold) and the largest
-    |x| the float64 firmware stored in it at training."""
+    """One variable's memory format: its ``name`` (firmware_model.var_words), the Q format
+    ``q`` its word has and the largest |x| the float64 firmware stored in it at training.
+    ``normalised``: the word is a ``q.word``-bit mantissa with its own exponent
+    (dsp.fixed.Normalised; ``q`` is then the format the training max would have), for a
+    variable one Q format of that word cannot hold."""
 
     name: str
     q: QFormat
     max_abs: float
+    normalised: bool = False
+
+    @property
+    def memory(self):
+        """What FixedArith stores the word as: ``q``, or dsp.fixed.Normalised(q.word)."""
+        return Normalised(self.q.word) if self.normalised else self.q
+
+    def __str__(self) -> str:
+        return f"{self.q.word}-bit mantissa + exponent" if self.normalised else str(self.q)
 
     @property
     def headroom(self) -> float | None:
@@ -221,14 +234,15 @@ class VarFormat:
             raise TableValueError("var_formats", f"{self.name}: max |x| {self.max_abs!r} is "
                                   "not finite and >= 0")
         top = float(np.ldexp(float(self.q.max_raw), -self.q.frac))
-        if self.max_abs > top:
+        if not self.normalised and self.max_abs > top:
             raise TableValueError("var_formats", f"{self.name}: max |x| {self.max_abs:.6g} at "
                                   f"training does not fit {self.q} (largest {top:.6g})")
 
 
 def pack_var_formats(formats) -> tuple[np.ndarray, np.ndarray]:
     """(var_names words, var_formats words) of :class:`VarFormat` s, in order."""
-    rows = [np.concatenate([np.array([f.q.word, f.q.frac], dtype="<i4").view("<u4"),
+    rows = [np.concatenate([np.array([f.q.word | int(f.normalised) << 8, f.q.frac],
+                                     dtype="<i4").view("<u4"),
                             np.array([f.max_abs], dtype="<f8").view("<u4")]) for f in formats]
     words = np.concatenate(rows) if rows else np.zeros(0, dtype="<u4")
     return pack_strings([f.name for f in formats]), words.astype("<u4")
@@ -239,11 +253,13 @@ def unpack_var_formats(names: np.ndarray, words: np.ndarray, count: int) -> tupl
     out = []
     rows = np.ascontiguousarray(words, dtype="<u4").reshape(count, VAR_FORMAT_WORDS)
     for name, row in zip(unpack_strings(names, count, "var_names"), rows):
-        q_word, q_frac = (int(v) for v in row[:2].view("<i4"))
-        if not (2 <= q_word <= 64 and -128 <= q_frac <= 127):
-            raise TableValueError("var_formats", f"{name}: Q word {q_word}, frac {q_frac} "
-                                  "(2..64 bits, frac -128..127)")
-        f = VarFormat(name, QFormat(q_word, q_frac), float(row[2:].copy().view("<f8")[0]))
+        field, q_frac = (int(v) for v in row[:2].view("<i4"))
+        q_word, kind = field & 0xFF, field >> 8
+        if not (2 <= q_word <= 64 and -128 <= q_frac <= 127 and kind in (0, 1)):
+            raise TableValueError("var_formats", f"{name}: Q word {q_word}, kind {kind}, "
+                                  f"frac {q_frac} (2..64 bits, kind 0 or 1, frac -128..127)")
+        f = VarFormat(name, QFormat(q_word, q_frac), float(row[2:].copy().view("<f8")[0]),
+                      bool(kind))
         f.check()
         out.append(f)
     if len({f.name for f in out}) != len(out):
@@ -543,6 +559,21 @@ def n_coefficients(fdi: FdiConfig) -> int:
     """Per-sample coefficients the firmware's pipeline estimates for the configuration: 5 (CT),
     2 d (DT: both probes' theta, d = dsp.rotor_models.dt_dim)."""
     return CT_COEFFICIENTS if fdi.model == "ct" else 2 * rm.dt_dim(fdi.forcing_lags)
+
+
+_CT_NAMES = ("omega01", "omega02", "xi1", "xi2", "e")
+_DT_NAMES = tuple(f"{p}_{i}" for i in (1, 2) for p in ("a1", "a2", "b1", "b2"))
+_DT_LAG_NAMES = tuple(f"{p}_{i}" for i in (1, 2) for p in ("a1", "a2", "b1", "b2", "b3", "b4"))
+SIGNAL_LANES = ("y1", "y2", "eps1", "eps2")
+"""The window lanes ``signal`` adds after the coefficients."""
+
+
+def coefficient_names(model: str, forcing_lags: bool = False) -> tuple[str, ...]:
+    """Names of the per-sample coefficients of a model case (DT: with or without eq. 45's
+    forcing lags)."""
+    if model == "ct":
+        return _CT_NAMES
+    return _DT_LAG_NAMES if forcing_lags else _DT_NAMES
 
 
 def n_window_lanes(fdi: FdiConfig) -> int:

@@ -28,9 +28,10 @@ from firmware_model.hostlink import DiagnosisRecord, HostLink
 from firmware_model.memmap import (DEVICE_ADDRESSES, MemoryImage, c32_map, link, region_of)
 from firmware_model.program import HOMES, BootStatus, Firmware, boot
 from firmware_model.loader import NetworkTables
-from firmware_model.tables import FdiConfig
+from firmware_model.tables import FdiConfig, fixed_words
 from firmware_model.timer import TimerSetup, capture_pulses, timer0_setup
 from firmware_model.undecided import UNDECIDED, UNDECIDED_LABEL, reason_text
+from firmware_model.var_words import per_variable
 
 __all__ = ["TargetConfig", "IsrStats", "RunTrace", "Target", "FirmwareNotLoaded", "run",
            "ENGINES", "BLOCK_SAMPLES"]
@@ -276,6 +277,9 @@ class _Run:
         fw = Firmware(self.fdi, fmt=self.fmt, batch=batch, settle=self.settle,
                       tables=self.tables, adc=self.cfg.adc if hardware else None,
                       tick_s=self.timer.tick_s if hardware else None)
+        if self.tables is not None and self.tables.var_formats \
+                and self.fmt == self.tables.number_format:
+            per_variable(fw, fixed_words(self.fmt), self.tables.formats())
         if self.image is None:
             self.image = link(fw.arrays(), regions=self.regions, policy=self.cfg.placement,
                               pin=self.cfg.pin, sram_words=self.cfg.sram_words)

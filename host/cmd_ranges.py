@@ -6,11 +6,12 @@ Runs the float64 firmware (the tables' front end and network) over the recording
 folders), records every stored variable by name (host.ranges) and prints one line per variable:
 max |x|, the 99.99th percentile of |x|, the smallest nonzero |x|, the dynamic range in bits,
 the proposed Qm.n (m counts the sign) at ``--word`` bits with ``--guard`` guard bits, the
-headroom above max |x| in bits, the bits the smallest value keeps, and where one fixed format
-cannot hold the variable (dynamic range > word - guard bits): "needs block floating point",
-for a reciprocal "needs a normalised reciprocal", and for a variable taking both signs
-"crosses zero" (its smallest values are zero crossings that round to 0, not a scale).  docs/arithmetic-fixed.md, "Range analysis
-and proposed formats".
+headroom above max |x| in bits, the bits the smallest value keeps, and where one Q format of
+the word cannot hold the variable (one sign over more dynamic range than word - guard bits)
+"normalised" and why: ``train --format fixedNN`` gives it a mantissa with its own exponent;
+a variable taking both signs is marked "crosses
+zero" (its smallest values are zero crossings that round to 0, not a scale).
+docs/arithmetic-fixed.md, "Range analysis and proposed formats".
 """
 
 from __future__ import annotations
@@ -60,9 +61,13 @@ def run(args) -> int:
 
 
 def note(p) -> str:
-    """What a variable one fixed format cannot hold needs (host.ranges.needs)."""
+    """Why one Q format cannot hold the variable (host.ranges.needs: it gets a normalised
+    word), or that a signed one's smallest values are zero crossings."""
     from host.ranges import needs
-    return needs(p)
+    why = needs(p)
+    if why:
+        return f"normalised: {why}"
+    return "" if p.fits else "crosses zero: |x| below the lsb rounds to 0"
 
 
 def _g(x) -> str:

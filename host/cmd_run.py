@@ -379,7 +379,7 @@ def per_variable(tables, recs, *, check: bool) -> dict:
     working = fixed_words(tables.number_format)
     fixed = replay_fixed(recs, tables, working, tables.formats())
     out = {"working_format": str(working), "variables": len(tables.var_formats),
-           "kept_in_working_format": [f.name for f in tables.var_formats if f.q == working],
+           "normalised": [f.name for f in tables.var_formats if f.normalised],
            "overflow_events": dict(sorted(fixed.overflows.items())),
            "overflow_total": sum(fixed.overflows.values()),
            "working_format_overflows": fixed.working_overflows}
@@ -426,7 +426,7 @@ def _window_text(d: dict, classes) -> str:
 
 def _print_per_variable(pv: dict) -> None:
     print(f"per-variable formats ({pv['variables']} variables, registers "
-          f"{pv['working_format']}; {len(pv['kept_in_working_format'])} kept in it), fixed "
+          f"{pv['working_format']}; {len(pv['normalised'])} normalised), fixed "
           f"replay: {pv['overflow_total']} overflow events at the variables' stores, "
           f"{pv['working_format_overflows']} in the working format's ops"
           + "".join(f"\n  {k} {v}" for k, v in pv["overflow_events"].items()))

@@ -4,8 +4,9 @@ The image is validated by the firmware's own loader first, with the boot's check
 count against the pipeline's for the model case; a bad image is one line on stderr naming the
 file and field, exit 1.  A good one prints its header, front-end configuration,
 feature selection, every section (kind, shape, words, offset, first decoded values), the CRC
-status and, when the image carries per-variable formats, each variable's Q format, the largest
-|x| the float64 firmware stored in it at training and the headroom in bits above it; with
+status and, when the image carries per-variable formats, each variable's Q format (or its
+normalised word: a mantissa with its own exponent), the largest |x| the float64 firmware
+stored in it at training and the headroom in bits above it; with
 ``--json`` exactly one JSON object on stdout.
 """
 
@@ -20,7 +21,7 @@ import numpy as np
 from dsp.arith import make_arith
 from firmware_model.loader import NetworkTables, load_file
 from firmware_model.tables import (BITS, INT, SECTIONS, STRINGS, VALUE, VAR_FORMAT_WORDS,
-                                   VERSION, Header, crc_of, fixed_words, read_directory)
+                                   VERSION, Header, crc_of, read_directory)
 
 __all__ = ["add_parser", "run", "describe"]
 
@@ -83,17 +84,13 @@ def describe(tables: NetworkTables, image: bytes) -> dict:
         "labels": list(net.labels),
         "sections": _sections(tables, image, h),
         "words_total": sum(tables.words_used().values()),
-        "variables": [{"name": f.name, "format": str(f.q), "word": f.q.word, "frac": f.q.frac,
-                       "max_abs": f.max_abs,
-                       "headroom_bits": None if f.headroom is None else round(f.headroom, 3),
-                       "working": f.q == _working(tables)}
+        "variables": [{"name": f.name, "format": str(f), "word": f.q.word,
+                       "frac": None if f.normalised else f.q.frac,
+                       "normalised": f.normalised, "max_abs": f.max_abs,
+                       "headroom_bits": None if f.headroom is None or f.normalised
+                       else round(f.headroom, 3)}
                       for f in tables.var_formats],
     }
-
-
-def _working(tables: NetworkTables):
-    """The tables' number format as a QFormat (None for the float formats)."""
-    return fixed_words(tables.number_format)
 
 
 def _sections(tables: NetworkTables, image: bytes, h: Header) -> list[dict]:
@@ -177,9 +174,10 @@ def _text(path: Path, r: dict) -> str:
         lines.append(f"  variables      {len(r['variables'])} per-variable formats (max |x|: the "
                      "float64 firmware at training; headroom: bits above it):")
         width = max(len(v["name"]) for v in r["variables"])
-        lines += [f"    {v['name']:<{width}}  {v['format']:<8} max |x| {v['max_abs']:<10.4g} "
+        lines += [f"    {v['name']:<{width}}  {v['format']:<28} max |x| {v['max_abs']:<10.4g} "
                   f"headroom {'-' if v['headroom_bits'] is None else format(v['headroom_bits'], '.1f')}"
-                  + ("  (working format: one fixed format cannot hold it)" if v["working"] else "")
+                  + ("  (normalised: one Q format of the word cannot hold it)"
+                     if v["normalised"] else "")
                   for v in r["variables"]]
     return "\n".join(lines)
 

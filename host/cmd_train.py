@@ -19,10 +19,11 @@ samples.
 (host.ranges) runs the float64 firmware of the trained network over the training recordings,
 proposes each stored variable's Q format at that word length with ``--guard`` guard bits
 (default 2) and exports them (tables ABI: var_names, var_formats) with the registers' 64-bit
-working format as the tables' number format.  A variable whose integer and guard bits do not
-fit the word fails the export naming it and its range; a variable whose dynamic range one
-fixed format cannot hold is kept in the working format, and the command says which and what
-it would need (block floating point, a normalised reciprocal).
+working format as the tables' number format.  A variable of one sign whose dynamic range
+exceeds word - guard bits (the UD diagonal, M2/n, a reciprocal) gets a normalised word, a
+word-bit mantissa with its own exponent (block floating point with a block of one word), and
+the command names each with the reason; any other variable whose integer and guard bits do not
+fit the word fails the export naming it and its range.
 
 ``--report DIR`` adds a held-out accuracy (host.train.heldout): leave one recording out where a
 condition has several recordings, the last third of the recording held out where it has one;
@@ -132,17 +133,16 @@ def _fixed_design(trained, recs, word: int, guard: int):
 
 
 def _design_text(design, word: int, guard: int) -> str:
-    """What the fixed-point export holds, the variables kept in the working format named."""
-    fixed = len(design.formats) - len(design.kept)
-    lines = [f"per-variable fixed point: {fixed} variables in {word}-bit formats with {guard} "
+    """What the fixed-point export holds, the normalised variables named with the reason."""
+    fixed = len(design.formats) - len(design.normalised)
+    lines = [f"per-variable fixed point: {fixed} variables in {word}-bit Q formats with {guard} "
              f"guard bits, registers in the working format {design.working}"
              + (f"; {len(design.zero)} always zero, left in the working format"
                 if design.zero else "")]
-    if design.kept:
-        lines.append(f"{len(design.kept)} variables kept in the working format "
-                     f"{design.working}, not in one {word}-bit fixed format (their dynamic "
-                     "range exceeds word - guard bits):")
-        lines += [f"  {name}: {what}" for name, what in design.kept]
+    if design.normalised:
+        lines.append(f"{len(design.normalised)} variables normalised (a {word}-bit mantissa "
+                     "with its own exponent), one Q format of the word cannot hold them:")
+        lines += [f"  {name}: {what}" for name, what in design.normalised]
     return "\n".join(lines)
 
 

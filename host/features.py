@@ -34,17 +34,13 @@ from dsp.orders import ORDERS, ORDERS_SIGNAL, amplitude_names, order_products
 from dsp.signal_stats import SIGNAL_NAMES
 from dsp.window_stats import range_run, window_run
 from firmware_model.program import chain_config, ct_coefficients, window_signals
-from firmware_model.tables import FdiConfig, n_coefficients, n_window_lanes, tracked_orders
+from firmware_model.tables import (SIGNAL_LANES, FdiConfig, coefficient_names, n_coefficients,
+                                   n_window_lanes, tracked_orders)
 from host.recording import Recording, pulse_rows
 
 __all__ = ["default_config", "SETTLE_S", "FeatureSet", "coefficient_names", "feature_names",
            "keyphasor_inputs", "coefficients", "extract"]
 
-_CT_NAMES = ("omega01", "omega02", "xi1", "xi2", "e")
-_DT_NAMES = tuple(f"{p}_{i}" for i in (1, 2) for p in ("a1", "a2", "b1", "b2"))
-SIGNAL_LANES = ("y1", "y2", "eps1", "eps2")
-"""The window lanes ``signal`` adds after the coefficients."""
-_DT_LAG_NAMES = tuple(f"{p}_{i}" for i in (1, 2) for p in ("a1", "a2", "b1", "b2", "b3", "b4"))
 SETTLE_S = 2.0
 """Seconds discarded at the start of a recording while the keyphasor and the RLS converge."""
 
@@ -82,14 +78,6 @@ class FeatureSet:
     names: tuple[str, ...]
     labels: np.ndarray
     recording: np.ndarray
-
-
-def coefficient_names(model: str, forcing_lags: bool = False) -> tuple[str, ...]:
-    """Names of the per-sample coefficients of a model case (DT: with or without eq. 45's
-    forcing lags)."""
-    if model == "ct":
-        return _CT_NAMES
-    return _DT_LAG_NAMES if forcing_lags else _DT_NAMES
 
 
 def feature_names(model: str, forcing_lags: bool = False, orders: bool = False,

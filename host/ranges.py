@@ -5,23 +5,9 @@ formats"): run the float design -- here the firmware model itself (firmware_mode
 the same kernels, counting path, hardware front end as ``rotorfdi run``) in float64 -- over
 representative recordings and collect each stored variable's range.
 
-How the variables are observed, without touching the kernels: the firmware runs on
-:class:`_Recorder`, a Float64Arith whose ``store`` and ``recip`` also log what they produce
-(the values are float64's own, bit for bit), and its ``probe`` hook hands over each kernel's
-result.  A logged store is named by identity when the word is one the firmware keeps under a
-name -- the compiled path's state names (dsp.chain_fast.chain_words: ``svf.y1.2``,
-``rls0.theta1``, ``rls0.p4``; dsp.keyphasor state fields) or a kernel's output -- and
-otherwise by the kernel's documented schedule of scratch spills (:func:`_scratch`: the RLS's
-h, or f and k for the UD form; SONFIN's layer words x_s, u, q, s), checked by count.
-Reciprocals are registers, named by the same schedules (:func:`_recips`): the RLS's
-denominator and its reciprocal (for the UD form each alpha_j and 1/alpha_j, alpha_d being the
-denominator), 1/n of the window, the keyphasor's 1/period, SONFIN's 1/sum.
-
-Names are ``array.word``: the firmware array (firmware_model.program.HOMES) and the word.
-The regressors are words named elsewhere: CT psi_i = (chain.svf.y{i}.2, chain.svf.y{i}.1,
-chain.svf.uc.0, chain.svf.us.0), DT psi_i = (chain.lag.y{i}_1, chain.lag.y{i}_2, chain.f1,
-chain.f2).  Window-end features are window.mean.*, window.std.* and the orders' amplitude and
-signal words.  SONFIN layers are one variable each (all rules / memberships alike).
+The variables are the firmware's named words (firmware_model.var_words: ``array.word``,
+how each store and reciprocal is named), observed by running the firmware with a logging
+float64 format and :class:`~firmware_model.var_words.WordProbe` as its probe.
 """
 
 from __future__ import annotations
@@ -33,9 +19,9 @@ from fractions import Fraction
 
 import numpy as np
 
-from dsp.arith_fixed import FixedArith
 from dsp.arith_float import Float64Arith
 from dsp.fixed import QFormat
+from firmware_model.var_words import LoggedFixed, LoggingArith, WordProbe
 
 __all__ = ["WORDS", "PERCENTILE", "VariableRange", "Proposal", "Replay", "record",
            "replay_fixed", "collect_ranges", "FIXED_FORMATS", "WORKING_WORD", "VariableFormats",
@@ -135,58 +121,59 @@ WORKING_WORD = 64
 class VariableFormats:
     """The formats of a fixed-point design: the ``working`` format of the registers (64 bits,
     as many integer bits as the largest variable's proposal, so every register has the guard
-    bits too), the per-variable ``formats`` (firmware_model.tables.VarFormat, the ones one
-    fixed format cannot hold at the word length in the working format) and the names of those
-    ``kept`` in the working format with what they need, and the variables always ``zero``."""
+    bits too), the per-variable ``formats`` (firmware_model.tables.VarFormat), the
+    ``normalised`` ones (name, why one Q format of the word cannot hold it) and the variables
+    always ``zero``."""
 
     working: QFormat
     formats: tuple
-    kept: tuple
+    normalised: tuple
     zero: tuple
 
 
 def variable_formats(ranges: dict, *, word: int, guard: int) -> VariableFormats:
     """Propose each variable's format (:func:`propose`) and the working format.
 
-    ValueError naming the variable and its range when ``word`` bits cannot hold even its
-    integer bits and guard bits (int_bits > word); a variable of one sign whose dynamic range
-    exceeds word - guard bits is kept in the working format (``kept``: name, what it needs:
-    block floating point or a normalised reciprocal, :func:`needs`); one taking both signs
-    gets its format (its smallest |x| are zero crossings, not a scale).
+    A variable of one sign whose dynamic range exceeds word - guard bits (the UD diagonal,
+    M2/n, a reciprocal) gets a normalised word -- a word-bit mantissa with its own exponent,
+    dsp.fixed.Normalised; :func:`needs` says why -- whatever its integer bits; every other
+    variable gets its Q format, and ValueError names the variable and its range when its
+    integer and guard bits exceed the word.  One taking both signs keeps its Q format (its
+    smallest |x| are zero crossings, not a scale).
     """
     from firmware_model.tables import VarFormat
     check_word(word, guard)
     props = [propose(r, word=word, guard=guard) for r in ranges.values()]
     for p in props:
-        if p.int_bits is not None and p.int_bits > word:
+        if p.int_bits is not None and p.int_bits > word and not needs(p):
             raise ValueError(f"{p.range.name}: max |x| {p.range.max_abs:.6g} needs "
                              f"{p.int_bits} integer bits with {guard} guard bits, more than a "
                              f"{word}-bit word")
     top = max((p.int_bits for p in props if p.int_bits is not None), default=1)
     working = QFormat(WORKING_WORD, WORKING_WORD - top)
-    formats, kept = [], []
+    formats, normalised = [], []
     for p in props:
         if p.int_bits is None:
             continue
-        if p.fits or p.range.signed:      # a signed one's small |x| are zero crossings
-            formats.append(VarFormat(p.range.name, QFormat(word, p.frac), p.range.max_abs))
-        else:
-            formats.append(VarFormat(p.range.name, working, p.range.max_abs))
-            kept.append((p.range.name, needs(p)))
-    return VariableFormats(working, tuple(formats), tuple(kept),
+        why = needs(p)
+        formats.append(VarFormat(p.range.name, QFormat(word, p.frac), p.range.max_abs,
+                                 normalised=bool(why)))
+        if why:
+            normalised.append((p.range.name, why))
+    return VariableFormats(working, tuple(formats), tuple(normalised),
                            tuple(p.range.name for p in props if p.int_bits is None))
 
 
 def needs(p: Proposal) -> str:
-    """What a variable one fixed format cannot hold needs (docs/arithmetic-fixed.md §9);
-    empty when it fits."""
-    if p.fits:
+    """Why one Q format of the word cannot hold the variable -- it keeps one sign over more
+    dynamic range than word - guard bits, so it gets a normalised word (docs/arithmetic-fixed.md
+    §11); empty when a Q format can."""
+    if p.fits or p.range.signed:          # a signed one's small |x| are zero crossings
         return ""
-    if "recip" in p.range.name or p.range.name.endswith("inv_n"):
-        return "needs a normalised reciprocal"
-    if p.range.signed:
-        return "crosses zero: |x| below the lsb rounds to 0"
-    return "needs block floating point"
+    what = ("a reciprocal" if "recip" in p.range.name or p.range.name.endswith("inv_n")
+            else "block floating point")
+    return (f"{p.range.dynamic_bits:.1f} bits of dynamic range, more than {p.word} - "
+            f"{p.guard} guard bits: {what}")
 
 
 def summarize(name: str, values: np.ndarray) -> VariableRange:
@@ -201,181 +188,8 @@ def summarize(name: str, values: np.ndarray) -> VariableRange:
 
 
 # ---- running the firmware ------------------------------------------------------------------
-class _Logging:
-    """A format that also logs each store (a fresh array, so identity names it) and each
-    reciprocal (its argument and result) until :meth:`take`."""
-
-    def __init__(self, *args, **kw) -> None:
-        super().__init__(*args, **kw)
-        self.stores: list = []
-        self.recips: list = []
-
-    def store(self, v):
-        w = np.array(super().store(v))
-        self.stores.append(w)
-        return w
-
-    def recip(self, a):
-        r = super().recip(a)
-        self.recips.append((a, r))
-        return r
-
-    def take(self) -> tuple[list, list]:
-        """The stores and reciprocals logged since the last call."""
-        out = self.stores, self.recips
-        self.stores, self.recips = [], []
-        return out
-
-
-class _Recorder(_Logging, Float64Arith):
-    """float64, logged."""
-
-
-class _FixedRecorder(_Logging, FixedArith):
-    """Fixed point with per-variable formats, logged: the probe requantizes each named word
-    through its variable's format (FixedArith.requantize) where the kernel hands it back."""
-
-
-class _Probe:
-    """The firmware's probe: names each kernel's words and keeps their values."""
-
-    def __init__(self, fw) -> None:
-        from host.features import SIGNAL_LANES, coefficient_names
-        from dsp.orders import amplitude_names, product_names
-        from dsp.signal_stats import SIGNAL_NAMES
-        self.fw = fw
-        coef = coefficient_names(fw.fdi.model, fw.fdi.forcing_lags) if fw.fdi.model == "ct" \
-            else ()
-        self.coef = coef
-        self.lanes = (coefficient_names(fw.fdi.model, fw.fdi.forcing_lags)
-                      + (SIGNAL_LANES if fw.fdi.signal else ()))
-        self.products = product_names(fw.orders) if fw.n_prod else ()
-        self.ends = ((amplitude_names(fw.orders) if fw.n_prod else ())
-                     + (SIGNAL_NAMES if fw.fdi.signal else ()))
-        self.values: dict[str, list] = defaultdict(list)
-        self.unnamed = 0          # kernel calls whose scratch did not follow the schedule
-
-    def __call__(self, kernel: str, result) -> None:
-        stores, recips = self.fw.ar.take()
-        named = self._named(kernel, result)
-        known = {id(w) for _, w in named} | {id(w.base) for _, w in named
-                                              if isinstance(w, np.ndarray) and w.base is not None}
-        anon = [w for w in stores if id(w) not in known]
-        names = _scratch(kernel, self.fw)
-        if len(anon) == len(names):
-            named += [(n, w) for n, w in zip(names, anon) if n is not None]
-        else:                     # a rare path (an RLS reset re-stores P): counted, not named
-            self.unnamed += 1
-        if isinstance(self.fw.ar, FixedArith):       # the words, not the registers below
-            for name, w in named:
-                w[...] = self.fw.ar.requantize(w, name)
-        rnames = _recips(kernel, self.fw)
-        if len(recips) != len(rnames):
-            raise RuntimeError(f"{kernel}: {len(recips)} reciprocals, the schedule names "
-                               f"{len(rnames)}: host/ranges.py must follow the kernel")
-        for (arg, res), (an, rn) in zip(recips, rnames):
-            named += ([(an, arg)] if an else []) + [(rn, res)]
-        ar = self.fw.ar
-        for name, w in named:
-            self.values[name].append(np.asarray(ar.decode(w), dtype=np.float64).ravel())
-
-    def _named(self, kernel: str, result) -> list:
-        """(name, word) of the words the firmware keeps under a name after ``kernel``."""
-        fw = self.fw
-        if kernel in ("acquire", "keyphasor"):
-            out = [(f"{'io' if kernel == 'acquire' else 'keyphasor'}.{k}", w)
-                   for k, w in result.items()]
-            if kernel == "keyphasor":
-                from dsp.chain_fast import KEYPHASOR_WORDS
-                out += [(f"keyphasor.{f}", getattr(fw.kp, f)) for f in KEYPHASOR_WORDS]
-                if fw.fdi.signal:
-                    out.append(("keyphasor.parity", fw.kp_parity))
-            return out
-        if kernel == "chain":
-            from dsp.chain_fast import chain_words
-            out = [(f"chain.{k}", w) for k, w in chain_words(fw.chain).items()
-                   if not k.endswith((".resets", ".bad"))]
-            return out + [(f"chain.eps{i}", w) for i, w in enumerate(fw.chain["eps"])]
-        if kernel == "coefficients":
-            return [(f"coefficients.{n}", w) for n, w in zip(self.coef, result)]
-        if kernel == "orders":
-            return [(f"orders.{n}", w) for n, w in zip(self.products, result)]
-        if kernel == "window":
-            out = _lanes("window.mean", self.lanes, fw.win.mean) + \
-                _lanes("window.s", self.lanes, fw.win.s)
-            if fw.n_prod:
-                out += _lanes("orders.mean", self.products, fw.prod_mean)
-            if fw.n_range:
-                out += _lanes("orders.hi", ("eps1", "eps2"), fw.eps_hi) + \
-                    _lanes("orders.lo", ("eps1", "eps2"), fw.eps_lo)
-            return out
-        if kernel == "window_finish":
-            return _lanes("window.std", self.lanes, result[1])
-        if kernel == "amplitudes":
-            return [(f"orders.{n}", w) for n, w in zip(self.ends, result)]
-        if kernel == "sonfin":
-            return [("sonfin.y", w) for w in result.scores] + \
-                [("sonfin.F", w) for w in result.firing]
-        return []
-
-
-def _lanes(prefix: str, names, word) -> list:
-    """(prefix.lane, row) of a lane-stacked word (L, B); each row's base is the stored word."""
-    return [(f"{prefix}.{n}", word[i]) for i, n in enumerate(names)]
-
-
-def _rls_scratch(i: int, r) -> tuple:
-    """The RLS's scratch spills in store order (dsp.rls schedule): h_j, or for the UD form
-    f_1..f_d-1 then k_i as each column j updates k_0..k_j-1 and stores k_j."""
-    d = r.dim
-    if r.form == "conventional":
-        return tuple(f"chain.rls{i}.h{j}" for j in range(d))
-    f = tuple(f"chain.rls{i}.f{j}" for j in range(1, d))
-    return f + tuple(f"chain.rls{i}.k{m}" for j in range(d) for m in range(j + 1))
-
-
-def _scratch(kernel: str, fw) -> tuple:
-    """Names of ``kernel``'s stores not kept under a name, in store order (None: a cleared
-    word, 0)."""
-    if kernel == "chain":
-        lead = ("chain.f1", "chain.f2") if fw.fdi.model == "dt" and not fw.fdi.forcing_lags \
-            else ()
-        return lead + sum((_rls_scratch(i, r) for i, r in enumerate(fw.chain["rls"])), ())
-    if kernel == "coefficients":
-        return ("coefficients.e_1", "coefficients.e_2")   # each probe's e before the mean
-    if kernel == "window_finish":
-        return (None,)
-    if kernel == "amplitudes":
-        return (None,) * fw.n_prod
-    if kernel == "sonfin":
-        net = fw.net
-        n = net.n_inputs
-        return (("sonfin.x_s",) * (n if net.offset is not None else 0)
-                + ("sonfin.u",) * (n if net.lt is not None else 0)
-                + ("sonfin.q",) * len(net.centre) + ("sonfin.s",) * len(net.rule_mf))
-    return ()
-
-
-def _recips(kernel: str, fw) -> tuple:
-    """(argument name or None, result name) of ``kernel``'s reciprocals, in call order."""
-    if kernel == "keyphasor":
-        return ((None, "keyphasor.recip_period"), (None, "keyphasor.recip_span"))
-    if kernel == "chain":
-        out = ()
-        for i, r in enumerate(fw.chain["rls"]):
-            if r.form == "conventional":
-                out += ((f"chain.rls{i}.den", f"chain.rls{i}.recip_den"),)
-            else:
-                out += tuple((f"chain.rls{i}.alpha{j}", f"chain.rls{i}.recip_alpha{j}")
-                             for j in range(1, r.dim + 1))
-        return out
-    if kernel == "window":
-        return ((None, "window.inv_n"),)
-    if kernel == "amplitudes" and fw.fdi.signal:
-        return ((None, "orders.recip_std(eps1)"), (None, "orders.recip_std(eps2)"))
-    if kernel == "sonfin":
-        return ((None, "sonfin.recip_sum"),)
-    return ()
+class _Recorder(LoggingArith, Float64Arith):
+    """float64, logged (firmware_model.var_words names what it logs)."""
 
 
 def record(recordings, tables) -> tuple[dict[str, list], int]:
@@ -411,7 +225,7 @@ def replay_fixed(recordings, tables, working: QFormat,
     it back (FixedArith.requantize: a scratch word reloaded within the same kernel call is
     read at working precision); names and batches as :func:`record`."""
     return _replay(recordings, tables, str(working).lower(),
-                   lambda: _FixedRecorder(working, formats=formats))
+                   lambda: LoggedFixed(working, formats=formats))
 
 
 def replay_float64(recordings, tables) -> Replay:
@@ -453,7 +267,7 @@ def _replay(recordings, tables, fmt: str, make_ar) -> Replay:
         run = _Run(target, tables.config, group, tuple(range(len(group))), None, None)
         fw = run._firmware(len(group))
         fw.ar = make_ar()           # the same format the state was encoded in at construction
-        fw.probe = probe = _Probe(fw)
+        fw.probe = probe = WordProbe(fw)
         y1, y2, pulse, timing = run._inputs(group)
         outs = []
         for k in range(y1.shape[0]):

@@ -5,8 +5,9 @@ its plain arrays t0, fs, y1, y2, keyphasor).  What it computes, and where it is 
 
 * keyphasor (docs/recording-format.md, dsp/keyphasor.py's docstring): a pulse belongs to the
   sample interval (t_{k-1}, t_k]; from the accepted pulse times tau_i, period_i = tau_i -
-  tau_{i-1} (before the first pulse a virtual one at t0 - T: the firmware's "since" starts at 0
-  one sample before t0), omega_i = 2 pi / period_i, domega_i = (omega_i - omega_{i-1}) /
+  tau_{i-1} from the second pulse on (the first only starts the count: omega = 0 and phi = 0
+  until the second; before the first pulse the phase runs from t0 - T, the firmware's "since"
+  starting at 0 one sample before t0), omega_i = 2 pi / period_i, domega_i = (omega_i - omega_{i-1}) /
   ((period_i + period_{i-1}) / 2) from the third pulse on; at sample k, s = t_k - tau_last,
   phi = omega s + domega s^2 / 2, phi' = omega + domega s, phi'' = domega; a pulse sooner than
   3/4 of the last period after three accepted ones is a glitch (ignored); the half angle is
@@ -59,6 +60,10 @@ def keyphasor(t0: float, fs: float, n: int, pulses: np.ndarray) -> dict:
         p_new = tau - last
         if count >= 3 and p_new < 0.75 * period:
             continue                              # a glitch
+        if count == 0:                            # the first pulse only starts the count
+            last, count = tau, 1
+            events.append((row, tau, omega, domega, count))
+            continue
         w_new = 2.0 * math.pi / p_new
         if count >= 2:
             domega = (w_new - omega) / (0.5 * (p_new + period))

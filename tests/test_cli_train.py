@@ -238,14 +238,16 @@ def test_cli_train_fixed32_exports_a_format_per_variable(kit, capsys):
     # the registers: 64 bits with the largest variable's integer and guard bits
     big = max(f.max_abs for f in t.var_formats)
     assert (working.word, working.int_bits) == (64, math.ceil(math.log2(big)) + 3)
-    kept = [f.name for f in t.var_formats if f.q == working]
-    assert kept and all(f.q.word == 32 for f in t.var_formats if f.q != working)
-    assert f"{len(t.var_formats) - len(kept)} variables in 32-bit formats with 2 guard bits" \
+    normalised = [f for f in t.var_formats if f.normalised]
+    assert normalised and all(f.q.word == 32 for f in t.var_formats)
+    assert f"{len(t.var_formats) - len(normalised)} variables in 32-bit Q formats with 2 guard " \
+        "bits" in out
+    assert f"{len(normalised)} variables normalised (a 32-bit mantissa with its own exponent)" \
         in out
-    assert f"{len(kept)} variables kept in the working format {working}" in out
-    for name in kept:
-        assert re.search(rf"^  {re.escape(name)}: needs (block floating point|a normalised "
-                         r"reciprocal)$", out, re.M), name
+    for f in normalised:          # one sign, more dynamic range than 32 - 2 bits
+        assert re.search(rf"^  {re.escape(f.name)}: \d+\.\d bits of dynamic range, more than "
+                         r"32 - 2 guard bits: (block floating point|a reciprocal)$", out, re.M), \
+            f.name
 
 
 def test_cli_train_fixed16_with_too_many_guard_bits_names_the_variable(kit, tmp_path, capsys):

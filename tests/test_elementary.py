@@ -205,3 +205,49 @@ def test_float64_log_and_asinh_are_numpys_and_priced_as_the_c3x_routine():
         getattr(c3, method)(c3.load(c3.encode(arg)))
         c3.counts["LDF"] -= 1                         # the argument's load is the caller's
         assert routine_mix(op) == +c3.counts and expand({op: 2})["MPYF"] == 2 * c3.counts["MPYF"]
+
+
+# ---- fixed point: the normalised sqrt and asinh (no intermediate beyond the result) ---------
+#
+# Q20.44 (lsb u = 2**-44, range [-2**19, 2**19)), the 64-bit working format of the per-variable
+# designs.  sqrt(a), a = m 2**e (e even, m in [1, 4)): split_exp's right shift of a >= 1 rounds
+# m by 1/2 u, which moves sqrt(m) by <= u/4; m rsqrt(m) is the Q8.24 derivation's sqrt at m
+# (0.5 + m rsqrt_lsb(m) lsb); the 2**(e/2) shift multiplies that, and a right shift rounds by
+# another 1/2 lsb -> ((0.75 + m rsqrt_lsb(m)) 2**(e/2) + 0.5) lsb.  1/sqrt(a) itself reaches
+# 2**22 at a = 2**-44: a * rsqrt(a) saturated there (the planted fault below).
+# asinh: its logs carry the degree-11 polynomial's own error E (computed here from the
+# coefficients in float64 against numpy's log1p: no format involved) at most twice (the
+# |a| >= 1 form adds two logs), and each log's Horner steps, the two-part e ln2 and the sums
+# round by <= 16 lsb (12 coefficients, 3 products and sums, 1/2 lsb each, times the |t| <= 1
+# gain), the sqrt adds <= 9 lsb / 2 at arguments in [1, 2] (the bound above): 2 E + 64 lsb.
+Q20_44 = 2.0**-44
+
+
+def _sqrt_q20_44_lsb(x):
+    e = 2 * np.floor(np.log2(x) / 2)
+    m = x / 2.0**e
+    return (0.75 + m * _rsqrt_lsb(m)) * 2.0 ** (e / 2) + 0.5
+
+
+@pytest.mark.parametrize("name", ["sqrt", "asinh"])
+def test_fixed_normalised_routines_within_bound_and_never_saturate(name):
+    from dsp.arith_fixed import FixedArith
+    from dsp.elementary import LOG_COEFFS
+    from dsp.fixed import QFormat
+    ar = FixedArith(QFormat(64, 44))
+    rng = np.random.default_rng(11)
+    if name == "sqrt":
+        x = np.exp2(rng.uniform(-40, 18.9, N))
+        bound = _sqrt_q20_44_lsb(x)
+    else:
+        x = rng.choice([-1, 1], N) * np.exp2(rng.uniform(-20, 18.9, N))
+        t = np.linspace(0.0, 1.0, 200_001)
+        poly = t * np.polynomial.polynomial.polyval(t, LOG_COEFFS)
+        e_poly = float(np.max(np.abs(poly - np.log1p(t))))
+        bound = np.full(N, 2 * e_poly / Q20_44 + 64)
+    got, exact_in = _run(ar, name, x)
+    err = np.abs(got - getattr(np, "arcsinh" if name == "asinh" else name)(exact_in)) / Q20_44
+    worst = int(np.argmax(err / bound))
+    print(f"q20.44 {name}: max {err.max():.1f} lsb, worst/bound {err[worst] / bound[worst]:.4f}")
+    assert np.all(err <= bound), f"{name}({exact_in[worst]!r}): {err[worst]:.1f} > {bound[worst]:.1f}"
+    assert ar.events["overflow"] == 0

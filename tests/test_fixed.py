@@ -712,3 +712,39 @@ def test_fixed_arith_huge_is_the_largest_exact_double_in_range(q):
     drop = max(0, q.word - 54)
     assert raw == (q.max_raw >> drop) << drop and ar.events["overflow"] == 0
     assert Fraction(ar.huge) == value(raw, q.frac)
+
+
+# ---- normalised words (a mantissa with its own exponent) --------------------------------------
+
+@settings(max_examples=400, deadline=None)
+@given(raw=st.lists(st.integers(-2**63, 2**63 - 1), min_size=1, max_size=20),
+       mantissa=st.integers(2, 40),
+       rounding=st.sampled_from([Rounding.HALF_UP, Rounding.FLOOR, Rounding.HALF_EVEN]))
+def test_normalise_keeps_mantissa_bits_by_the_fraction_oracle(raw, mantissa, rounding):
+    """Each value keeps its top ``mantissa`` bits (sign included): the oracle shifts by
+    bit_length(|x| or ~x) - (mantissa - 1) with Python ints and rounds the exact Fraction by
+    the same rule (quantize's oracle); a value rounded past the 64-bit top saturates."""
+    from dsp.fixed import Normalised, normalise
+    q = QFormat(64, 40)
+    st_ = FixedStatus()
+    got = normalise(np.array(raw, dtype=np.int64), q, Normalised(mantissa), rounding, st_)
+    over = 0
+    for x, g in zip(raw, got):
+        s = max((~x if x < 0 else x).bit_length() - (mantissa - 1), 0)
+        want = _round_fraction(Fraction(x, 2**s), rounding) * 2**s
+        if want > q.max_raw:
+            want, over = q.max_raw, over + 1
+        assert int(g) == want, (x, s)
+        m = want >> s if want != q.max_raw else None
+        assert m is None or -(2 ** (mantissa - 1)) <= m <= 2 ** (mantissa - 1)
+    assert st_.overflows == over
+
+
+def _round_fraction(f: Fraction, rounding: Rounding) -> int:
+    fl = math.floor(f)
+    rem = f - fl
+    if rounding is Rounding.FLOOR:
+        return fl
+    if rounding is Rounding.HALF_UP:
+        return fl + (rem >= Fraction(1, 2))
+    return fl + (rem > Fraction(1, 2) or (rem == Fraction(1, 2) and fl % 2 == 1))

@@ -118,6 +118,19 @@ def test_keyphasor_run_up_from_rest_rejects_no_pulse():
 
 
 @pytest.mark.parametrize("fmt", ["float64", "c3x"])
+def test_keyphasor_first_pulse_gives_no_speed(fmt):
+    """A pulse in the first sample: the time since power-up is not a period, so the speed stays
+    0 until the second pulse and then is the shaft's (25 Hz, to the constant-speed test's
+    1e-5); the bogus 2 pi / (T - delta) was 6.7e4 rad/s, 400 times the shaft's speed."""
+    pulse, delta, _ = _pulses(25.0, 0.5, phase0=2 * math.pi - 0.1)   # mark 4 ms after t = 0
+    first, second = np.flatnonzero(pulse)[:2]
+    assert first == 1
+    out = keyphasor_run(pulse, delta, fs=FS, ar=make_arith(fmt))
+    assert np.all(out["dphi"][:second] == 0.0)
+    assert np.max(np.abs(out["dphi"][second:] / (2 * math.pi * 25.0) - 1)) < 1e-5
+
+
+@pytest.mark.parametrize("fmt", ["float64", "c3x"])
 def test_half_angle_toggles_once_per_accepted_pulse(fmt):
     """The ½X angle (dsp.keyphasor.half_angle) is phi/2 + pi (accepted pulses mod 2): the
     oracle counts the pulses with numpy; a spurious edge (a glitch the keyphasor ignores) does

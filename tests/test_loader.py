@@ -333,7 +333,7 @@ def test_fuzz_header_fields_raise_only_table_errors(image, data):
 _CODE = dict(T.HEADER_FIELDS)
 
 
-# ---- per-variable formats (version 5) --------------------------------------------------------
+# ---- per-variable formats (version 5; kind: version 6) --------------------------------------------------------
 
 @pytest.fixture(scope="module")
 def image_vars():
@@ -367,6 +367,23 @@ def test_damaged_var_formats_are_refused_naming_the_variable(image_vars, index, 
     err = _raises(E.TableValueError, _set_word(image_vars, "var_formats", index, word),
                   "var_formats")
     assert needle in str(err)
+
+
+def test_a_normalised_variable_is_kind_1_in_bits_8_15_of_its_word_field():
+    """A normalised word (a mantissa with its own exponent) holds any max: q_word carries
+    kind 1 in bits 8-15 (256 + 24 for a 24-bit mantissa), the loader gives FixedArith a
+    dsp.fixed.Normalised for it; kind 2 is refused naming the variable."""
+    from dsp.fixed import Normalised, QFormat
+    image = export_vars("q24.40", (T.VarFormat("chain.rls0.p0", QFormat(24, 2), 1e6, True),
+                                   T.VarFormat("io.y1", QFormat(32, 23), 55.25)))
+    off, _ = _section(image, "var_formats")
+    assert struct.unpack_from("<iid", image, off) == (256 + 24, 2, 1e6)
+    t = load_tables(image)
+    assert t.formats() == {"chain.rls0.p0": Normalised(24), "io.y1": QFormat(32, 23)}
+    assert str(t.var_formats[0]) == "24-bit mantissa + exponent"
+    err = _raises(E.TableValueError, _set_word(image, "var_formats", 0, 512 + 24),
+                  "var_formats")
+    assert "chain.rls0.p0: Q word 24, kind 2" in str(err)
 
 
 def test_var_section_counts_must_agree(image_vars):

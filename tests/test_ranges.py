@@ -302,6 +302,43 @@ def test_fixed_replay_saturates_a_narrow_variable_and_counts_it_by_name(short_ki
     assert run.unnamed == 0 and len(run.decisions) == len(recs)
 
 
+def test_the_target_runs_the_per_variable_formats_of_its_tables(short_kit):
+    """A fixed image with io.y1 in Q4.4: the target itself (rotorfdi run's firmware, not a
+    host replay) saturates io.y1 where numpy says it leaves [-8, 7.9375] -- its overflow
+    events are those plus the working format's own (the replay's count) -- its decisions are
+    the replay's, and the requantizing shifts are charged: the acquire kernel costs more
+    cycles than with no per-variable format."""
+    from dsp.fixed import QFormat
+    from firmware_model.loader import load_tables
+    from firmware_model.tables import VarFormat
+    from firmware_model.target import Target, TargetConfig
+    from host.ranges import replay_fixed
+    tables, recs = short_kit
+    net, sel, sc = tables.network, tables.selection, tables.scaling
+
+    def target_run(var_formats):
+        image = export_tables(net, config=tables.config, selection=sel, scaling=sc,
+                              number_format="q24.40", var_formats=var_formats)
+        target = Target(TargetConfig(engine="counting"))
+        target.boot(image)
+        return target.run(recs)
+
+    narrow = [VarFormat("io.y1", QFormat(8, 4), 7.9)]
+    trace = target_run(narrow)
+    run = replay_fixed(recs, load_tables(export_tables(
+        net, config=tables.config, selection=sel, scaling=sc, number_format="q24.40",
+        var_formats=narrow)), QFormat(64, 40), {"io.y1": QFormat(8, 4)})
+    adc = AdcConfig()
+    x = np.stack([adc_codes(r.y1, adc).codes for r in recs], 1) * adc.um_per_code
+    sat = int(np.sum((np.floor(x * 16 + 0.5) / 16 > 7.9375) | (np.floor(x * 16 + 0.5) < -128)))
+    assert sat > 0 and run.overflows == {"io.y1": sat}
+    assert trace.events["overflow"] == sat + run.working_overflows
+    by_stream = [[w.decision for w in trace.windows if w.stream == i] for i in range(len(recs))]
+    assert by_stream == [list(d) for d in run.decisions]
+    wide = target_run([VarFormat("io.y1", QFormat(64, 40), 7.9)])
+    assert trace.kernels["acquire"].mean > wide.kernels["acquire"].mean
+
+
 def test_sqnr_db_is_signal_over_noise_power_in_closed_form():
     from host.ranges import sqnr_db
     ref = {"a": [np.ones(50), np.ones(50)], "b": [np.array([3.0, -4.0])],
@@ -337,7 +374,7 @@ def test_run_json_reports_overflow_events_per_variable_and_feature_sqnr(short_ki
     x = np.stack([adc_codes(r.y1, adc).codes for r in recs], 1) * adc.um_per_code
     want = np.floor(x * 16 + 0.5) / 16
     assert pv["overflow_events"] == {"io.y1": int(np.sum((want > 7.9375) | (want < -8)))}
-    assert pv["working_format"] == "Q24.40" and pv["kept_in_working_format"] == ["window.s.xi1"]
+    assert pv["working_format"] == "Q24.40" and pv["normalised"] == []
     assert 0.0 <= pv["agreement_with_float64"] <= 1.0
     names = set(record(recs, tables)[0])
     assert set(pv["feature_sqnr_db"]) == {n for n in names if n.startswith(FEATURE_PREFIXES)}

@@ -305,19 +305,21 @@ def test_inspect_lists_each_variable_format_range_and_headroom(tmp_path, capsys)
     write_image(path, export_tables(
         net, config=cfg, selection=sel, scaling=sc, number_format="q24.40",
         var_formats=[T.VarFormat("io.y1", QFormat(32, 23), 55.25),
-                     T.VarFormat("window.s.xi1", QFormat(64, 40), 0.004774)]))
+                     T.VarFormat("window.s.xi1", QFormat(32, 40), 0.004774, True)]))
     assert _inspect([str(path), "--json"]) == 0
     v = json.loads(capsys.readouterr().out)["variables"]
     # headroom m - 1 - log2 max|x|: Q9.23 over 55.25 is 8 - 5.788 = 2.212 bits
     assert v[0] == {"name": "io.y1", "format": "Q9.23", "word": 32, "frac": 23,
                     "max_abs": 55.25, "headroom_bits": round(8 - math.log2(55.25), 3),
-                    "working": False}
-    assert v[1]["working"] and v[1]["format"] == "Q24.40"
+                    "normalised": False}
+    assert v[1] == {"name": "window.s.xi1", "format": "32-bit mantissa + exponent", "word": 32,
+                    "frac": None, "max_abs": 0.004774, "headroom_bits": None,
+                    "normalised": True}
     assert _inspect([str(path)]) == 0
     out = capsys.readouterr().out
     assert "2 per-variable formats" in out
     assert "io.y1" in out and "Q9.23" in out and "headroom 2.2" in out
-    assert "window.s.xi1" in out and "working format: one fixed format cannot hold it" in out
+    assert "window.s.xi1" in out and "normalised: one Q format of the word cannot hold it" in out
 
 
 def test_per_variable_formats_take_no_sonfin_table_words_on_the_target():
