@@ -57,7 +57,7 @@ from firmware_model.cycles import cycles_of
 from firmware_model.hostlink import record_words
 from firmware_model.program import RANGE_LANES
 from firmware_model.tables import FdiConfig, n_window_lanes, tracked_orders
-from firmware_model.target import TargetConfig
+from firmware_model.memmap import DEVICE_ADDRESSES, region_of
 
 __all__ = ["Bound", "KERNELS", "words", "matvec", "recip", "rsqrt", "sqrt", "exp", "sincos",
            "kernel_bounds", "table_bounds"]
@@ -486,7 +486,7 @@ def _photo_isr() -> Bound:
 
 def kernel_bounds(cfg: FdiConfig, network: SonfinNetwork | None = None, *,
                   frontend: str = "hardware", input_asinh: bool = False,
-                  iostrb_wait: int = TargetConfig.iostrb_wait_states) -> dict[str, Bound]:
+                  iostrb_wait: int | None = None) -> dict[str, Bound]:
     """The lower bound of every kernel the firmware runs for ``cfg`` (and ``network``).
 
     Parameters
@@ -499,10 +499,12 @@ def kernel_bounds(cfg: FdiConfig, network: SonfinNetwork | None = None, *,
         The ideal front end has no ADC read.
     input_asinh : bool
         The network's inputs are asinh-scaled (host.scaling 'baseline'): n asinh in sonfin.
-    iostrb_wait : int
+    iostrb_wait : int, optional
         Wait states of IOSTRB, where the ADC and the host-link FIFO sit (default: the card's,
-        firmware_model.target.TargetConfig).
+        the default memory map's, firmware_model.memmap.C32_MAP).
     """
+    if iostrb_wait is None:
+        iostrb_wait = region_of(DEVICE_ADDRESSES["adc_y1"]).wait_states
     c = n_window_lanes(cfg)                       # the window's lanes
     out = [_isr()] + ([_adc(iostrb_wait)] if frontend == "hardware" else [])
     out += [_acquire(), _keyphasor(cfg), _chain(cfg)]
@@ -521,7 +523,7 @@ def kernel_bounds(cfg: FdiConfig, network: SonfinNetwork | None = None, *,
 
 
 def table_bounds(tables, *, frontend: str = "hardware",
-                 iostrb_wait: int = TargetConfig.iostrb_wait_states) -> dict[str, Bound]:
+                 iostrb_wait: int | None = None) -> dict[str, Bound]:
     """:func:`kernel_bounds` of loaded tables (firmware_model.loader.NetworkTables)."""
     return kernel_bounds(tables.config, tables.network, frontend=frontend,
                          input_asinh=tables.scaling.asinh, iostrb_wait=iostrb_wait)
