@@ -66,12 +66,17 @@ def keyphasor_step(state: KeyphasorState, pulse, delta, *, fs: float, ar):
     since, omega_old = ar.load(state.since), ar.load(state.omega)
     d = ar.load(delta)
     period_new = ar.add(since, ar.sub(t, d))
-    inv = ar.recip(period_new)
+    pulses = ar.load(state.pulses)
+    after_one = ar.gt(pulses, ar.const(0.5))
+    # before the first pulse ``since`` counts from power-up, not from a pulse: the reciprocals
+    # are taken of 1 s instead (their results are not kept), so no register leaves the range
+    # a period spans (2 pi / period' of a first pulse in the first sample saturated fixed point)
+    timing = ar.where(after_one, period_new, ar.const(1.0))
+    inv = ar.recip(timing)
     omega_new = ar.mul(ar.const(2.0 * math.pi), inv)
     period_old = ar.load(state.period)
-    span = ar.mul(ar.const(0.5), ar.add(period_new, period_old))   # mid-revolution to mid
+    span = ar.mul(ar.const(0.5), ar.add(timing, period_old))   # mid-revolution to mid
     domega_new = ar.mul(ar.sub(omega_new, omega_old), ar.recip(span))
-    pulses = ar.load(state.pulses)
     early = ar.lt(period_new, ar.mul(ar.const(_GLITCH), period_old))
     glitch = pulse & ar.gt(pulses, ar.const(2.5)) & early
     glitches = ar.load(state.glitches)
@@ -79,7 +84,7 @@ def keyphasor_step(state: KeyphasorState, pulse, delta, *, fs: float, ar):
     pulse = pulse & np.logical_not(glitch)
     seen = ar.where(pulse, ar.add(pulses, ar.const(1.0)), pulses)
     seen = ar.where(ar.gt(seen, ar.const(3.0)), ar.const(3.0), seen)
-    timed = pulse & ar.gt(pulses, ar.const(0.5))     # a pulse with one before it: a period
+    timed = pulse & after_one               # a pulse with one before it: a period
     omega = ar.where(timed, omega_new, omega_old)
     domega = ar.where(pulse & ar.gt(seen, ar.const(2.5)), domega_new, ar.load(state.domega))
     period = ar.where(timed, period_new, period_old)

@@ -251,17 +251,18 @@ def _keyphasor(cfg: FdiConfig) -> Bound:
     # pulses + 1 (1 add); since + T (1 add); ds = domega since, phi = since (omega + 0.5 ds),
     # dphi = omega + ds (3 mul, 2 adds); lost: since > 1.5 period (1 mul).  CMPF: glitch
     # (early, valid before), pulses > 3, pulses > 2.5 (shared by domega and valid), lost,
-    # pulses > 0.5 (a period needs a pulse before: the first only starts the count);
-    # LDFcond: glitches, pulses, clamp, omega, domega, period, since.  Stores: 6 state words +
-    # phi, dphi, ddphi.  A speed unit other than 1 rescales dphi, ddphi (2 mul).
+    # pulses > 0.5 (a period needs a pulse before: the first only starts the count; the
+    # reciprocals' argument is 1 s until then); LDFcond: glitches, pulses, clamp, omega,
+    # domega, period, since, the reciprocals' argument.  Stores: 6 state words + phi, dphi,
+    # ddphi.  A speed unit other than 1 rescales dphi, ddphi (2 mul).
     # With ``signal``, the ½X angle (dsp.keyphasor.half_angle): new turn (CMPF), parity
     # toggled (SUBF, LDFcond), phi/2 + pi p (MPYF, MPYF3||ADDF3), parity and angle stored.
     su, h = int(cfg.speed_unit != 1.0), int(cfg.signal)
     mpy, add, store = 8 + 2 * su + 2 * h, 9 + 2 * h, 9 + 2 * h
-    mix = words(mpy=mpy, add=add, store=store, single={"CMPF": 6 + h, "LDFcond": 7 + h})
+    mix = words(mpy=mpy, add=add, store=store, single={"CMPF": 6 + h, "LDFcond": 8 + h})
     mix += recip() + recip()
     return Bound("keyphasor", mix, f"words(mpy {mpy}, add {add}, store {store}) + {6 + h} "
-                 f"CMPF + {7 + h} LDFcond + 2 recip")
+                 f"CMPF + {8 + h} LDFcond + 2 recip")
 
 
 def _rls(d: int, cfg: FdiConfig) -> tuple[Counter, str]:

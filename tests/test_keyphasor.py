@@ -130,6 +130,23 @@ def test_keyphasor_first_pulse_gives_no_speed(fmt):
     assert np.max(np.abs(out["dphi"][second:] / (2 * math.pi * 25.0) - 1)) < 1e-5
 
 
+def test_keyphasor_first_pulse_saturates_no_fixed_register():
+    """A first pulse 10 us after the sample before t0: the time since power-up, T - delta =
+    10 us, is no period; its reciprocals (2 pi / 10 us = 6.3e5, above Q20.44's 5.2e5, and
+    domega's 1 / span**2) are taken of 1 s instead, so the fixed run counts no overflow; the
+    speed is 0 until the second pulse and the shaft's from the fourth (the third is the first
+    period between two of its marks, and domega takes one more: it differences two periods),
+    to the float formats' 1e-5 (Q20.44 rounds at 2**-44 relative)."""
+    pulse, delta, _ = _pulses(25.0, 0.5)
+    pulse[0], delta[0] = True, 1.0 / FS - 1e-5          # an edge before the shaft's first mark
+    ar = make_arith("q20.44")
+    out = keyphasor_run(pulse, delta, fs=FS, ar=ar)
+    second, fourth = np.flatnonzero(pulse)[[1, 3]]
+    assert ar.events["overflow"] == 0
+    assert np.all(out["dphi"][:second] == 0.0)
+    assert np.max(np.abs(out["dphi"][fourth:] / (2 * math.pi * 25.0) - 1)) < 1e-5
+
+
 @pytest.mark.parametrize("fmt", ["float64", "c3x"])
 def test_half_angle_toggles_once_per_accepted_pulse(fmt):
     """The ½X angle (dsp.keyphasor.half_angle) is phi/2 + pi (accepted pulses mod 2): the
