@@ -66,6 +66,10 @@ _OVF = ST_V | ST_LV
 _UNF = ST_UF | ST_LUF | ST_Z
 
 _JIT = {"cache": True, "nogil": True}
+# MPYF, RND, LDF and STF are inlined into the compiled code that calls them (else LLVM calls
+# them: each result goes through memory on the tape's dependency path); ADDF/SUBF stay calls
+# (inlined too, the firmware's tape ran slower).  Measurements: docs/fast_path.md "Speed".
+_HOT = {**_JIT, "forceinline": True}
 # signatures of the public kernels: int64 only, so no caller can compile an unsigned variant
 _R1 = "UniTuple(int64, 2)(int64)"
 _R2 = "UniTuple(int64, 2)(int64, int64)"
@@ -166,7 +170,7 @@ def _copy(r):
 # compiled scalar kernels
 
 
-@njit(_R1, **_JIT)
+@njit(_R1, **_HOT)
 def ldf_st(w):
     """LDF mem32 -> R, exact.
 
@@ -197,7 +201,7 @@ def ldf_imm_st(u):
     return r, 0
 
 
-@njit(_W1, **_JIT)
+@njit(_W1, **_HOT)
 def stf_k(r):
     """STF R -> mem32, truncating.
 
@@ -279,7 +283,7 @@ def cmpf_st(a, b):
     return subf_st(a, b)[1]
 
 
-@njit(_R2, **_JIT)
+@njit(_R2, **_HOT)
 def mpyf_st(a, b):
     """MPYF3 a * b -> (reg, st).
 
@@ -305,7 +309,7 @@ def absf_st(a):
     return _normalize(abs(_man(a)), _exp(a))
 
 
-@njit(_R1, **_JIT)
+@njit(_R1, **_HOT)
 def rnd_st(a):
     """RND to single precision -> (reg, st).
 

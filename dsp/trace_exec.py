@@ -181,7 +181,7 @@ class CompiledKernel:
         outputs = {}
         for names, arr in ((ov_names, out_v), (oi_names, out_i)):
             for j, n in enumerate(names):
-                col = np.ascontiguousarray(arr[:, :, j].T)
+                col = arr[:, :, j].T             # a view: callers mostly read a few samples
                 if self.output_kinds[n] == "bool":
                     col = col.astype(bool)
                 outputs[n] = col.reshape((k_len,) + batch)
