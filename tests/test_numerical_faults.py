@@ -117,15 +117,18 @@ def recording(tmp_path_factory):
     return write_recording(simulate("rotor-kit", "imbalance", seconds=0.75, seed=2), path)
 
 
-@pytest.mark.parametrize("settings, fmt, want", [
-    (dict(lam=0.5, trace_max=1e4), "c3x", ("rls_covariance_resets",)),
+@pytest.mark.parametrize("settings, fmt, want, absent", [
+    (dict(lam=0.5, trace_max=1e4), "c3x", ("rls_covariance_resets",), ()),
     (dict(p0=1e30, rls_form="conventional"), "c3x", ("overflow", "underflow",
-                                                      "rls_bad_denominators")),
-    (dict(rls_form="conventional"), "q8.24", ("overflow", "rls_bad_denominators")),
-    (dict(p0=1e30), "c3x", ("overflow",)),            # UD: no bad denominator is possible
-    ({}, "q8.24", ("overflow",)),
+                                                      "rls_bad_denominators"), ()),
+    (dict(rls_form="conventional"), "q8.24", ("overflow", "rls_bad_denominators"), ()),
+    # UD: no bad denominator is possible, and with D_j (alpha_j / alpha_j+1) no product
+    # exceeds D_j (dsp.rls): p0 = 1e30 stays 8 decades below the c3x range
+    (dict(p0=1e30), "c3x", (), ("overflow",)),
+    ({}, "q8.24", ("overflow",), ()),
 ], ids=["windup-c3x", "p0-1e30-c3x", "q8.24", "p0-1e30-c3x-ud", "q8.24-ud"])
-def test_faults_are_counted_in_the_run_summary(recording, tmp_path, capsys, settings, fmt, want):
+def test_faults_are_counted_in_the_run_summary(recording, tmp_path, capsys, settings, fmt, want,
+                                               absent):
     tables = _image(tmp_path / "tables.bin", **settings)
     code = cli.main(["run", "--tables", str(tables), str(recording), "--format", fmt,
                      "--settle", "0.25", "--json", "--out", str(tmp_path / "log.jsonl")])
@@ -133,6 +136,8 @@ def test_faults_are_counted_in_the_run_summary(recording, tmp_path, capsys, sett
     assert code == 0 and summary["format"] == fmt
     for event in want:
         assert summary["events"].get(event, 0) > 0, (event, summary["events"])
+    for event in absent:
+        assert summary["events"].get(event, 0) == 0, (event, summary["events"])
     if settings.get("rls_form", default_config("ct").rls_form) == "ud":
         assert summary["events"].get("rls_bad_denominators", 0) == 0
     log = [json.loads(line) for line in (tmp_path / "log.jsonl").read_text().splitlines()]
