@@ -11,6 +11,7 @@ the settling time and a keyphasor dropout straddle block boundaries.
 
 from dataclasses import replace
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -72,16 +73,27 @@ def conventional_dt():
     return load_tables(export(train(recs, cfg, seed=0, epochs=2), "c3x"))
 
 
+@pytest.fixture(scope="module")
+def bouncing(recording):
+    """The recording with a bouncing photo-switch edge before the keyphasor is valid: two
+    edges 10 us either side of the sample instant 10 ms after t0, so the second is taken as a
+    20 us revolution (the glitch filter arms after three pulses) and the forcing regressors
+    jump by ~10^7: the conventional RLS loses its den > 0 in c3x and ieee32."""
+    tk = recording.t0 + 2 / recording.fs
+    kp = np.sort(np.concatenate([recording.keyphasor, [tk - 1e-5, tk + 1e-5]]))
+    return replace(recording, keyphasor=kp)
+
+
 @pytest.mark.parametrize("engine", ["interp", "codegen"])
 @pytest.mark.parametrize("fmt", ["c3x", "ieee32"])
-def test_a_guard_path_is_priced_as_its_own(conventional_dt, recording, fmt, engine,
+def test_a_guard_path_is_priced_as_its_own(conventional_dt, bouncing, fmt, engine,
                                            monkeypatch):
     """An RLS safeguard (den <= 0) is a path of its own on the tape: the chain's max cycles
     then exceed its min, and the whole run (records, every kernel, the ISR) still equals the
     counting path's -- in the fused tape the window, orders and coefficients follow the reset
     path.  (float64 does not take the safeguard on this recording: its den stays positive.)"""
-    want = _run(conventional_dt, recording, fmt, "counting")
-    got = _run(conventional_dt, recording, fmt, engine, block=500, monkeypatch=monkeypatch)
+    want = _run(conventional_dt, bouncing, fmt, "counting")
+    got = _run(conventional_dt, bouncing, fmt, engine, block=500, monkeypatch=monkeypatch)
     assert want.events.get("rls_bad_denominators", 0) > 0, \
         "the fixture no longer takes the RLS safeguard: pick another"
     chain = got.kernels["chain"]
