@@ -1,7 +1,7 @@
 """The firmware's variables by name, and the per-variable fixed-point firmware built on them.
 
 A fixed-point design names every word the firmware stores (docs/arithmetic-fixed.md §9-§10):
-the range analysis (host.ranges) records each one's values in float64, and the fixed firmware
+the host's range analysis records each one's values in float64, and the fixed firmware
 requantizes each one into its own Q format where its kernel hands it back.  Both run the
 firmware with :class:`WordProbe` as its probe (Firmware.probe: called after each kernel, before
 the kernel's counts are charged, so the requantizing shifts are charged to the kernel).

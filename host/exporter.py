@@ -45,7 +45,7 @@ def export_tables(network: SonfinNetwork, *, config: FdiConfig, selection: Featu
         'float64', 'ieee32', 'c3x' or a Q format such as 'q8.24' (with ``var_formats``: the
         working format).
     var_formats : sequence of firmware_model.tables.VarFormat
-        Per-variable memory formats (host.ranges names); each must hold its max |x|.
+        Per-variable memory formats (firmware_model.var_words names); each must hold its max |x|.
 
     Returns
     -------
