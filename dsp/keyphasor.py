@@ -70,12 +70,15 @@ def keyphasor_step(state: KeyphasorState, pulse, delta, *, fs: float, ar):
     after_one = ar.gt(pulses, ar.const(0.5))
     # before the first pulse ``since`` counts from power-up, not from a pulse: the reciprocals
     # are taken of 1 s instead (their results are not kept), so no register leaves the range
-    # a period spans (2 pi / period' of a first pulse in the first sample saturated fixed point)
+    # a period spans (2 pi / period' of a first pulse in the first sample saturated fixed
+    # point, and between the first two pulses domega' = (2 pi / T) (2 / T) = 5e5 rad/s^2)
     timing = ar.where(after_one, period_new, ar.const(1.0))
     inv = ar.recip(timing)
     omega_new = ar.mul(ar.const(2.0 * math.pi), inv)
     period_old = ar.load(state.period)
-    span = ar.mul(ar.const(0.5), ar.add(timing, period_old))   # mid-revolution to mid
+    # likewise the last period until the second pulse sets one (0 made 1/span 2/T)
+    last = ar.where(ar.gt(pulses, ar.const(1.5)), period_old, ar.const(1.0))
+    span = ar.mul(ar.const(0.5), ar.add(timing, last))   # mid-revolution to mid
     domega_new = ar.mul(ar.sub(omega_new, omega_old), ar.recip(span))
     early = ar.lt(period_new, ar.mul(ar.const(_GLITCH), period_old))
     glitch = pulse & ar.gt(pulses, ar.const(2.5)) & early

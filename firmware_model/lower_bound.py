@@ -252,17 +252,18 @@ def _keyphasor(cfg: FdiConfig) -> Bound:
     # dphi = omega + ds (3 mul, 2 adds); lost: since > 1.5 period (1 mul).  CMPF: glitch
     # (early, valid before), pulses > 3, pulses > 2.5 (shared by domega and valid), lost,
     # pulses > 0.5 (a period needs a pulse before: the first only starts the count; the
-    # reciprocals' argument is 1 s until then); LDFcond: glitches, pulses, clamp, omega,
-    # domega, period, since, the reciprocals' argument.  Stores: 6 state words + phi, dphi,
+    # reciprocals' argument is 1 s until then), pulses > 1.5 (the span's last period, 1 s
+    # until the second pulse); LDFcond: glitches, pulses, clamp, omega, domega, period,
+    # since, the reciprocals' argument, the span's last period.  Stores: 6 state words + phi, dphi,
     # ddphi.  A speed unit other than 1 rescales dphi, ddphi (2 mul).
     # With ``signal``, the ½X angle (dsp.keyphasor.half_angle): new turn (CMPF), parity
     # toggled (SUBF, LDFcond), phi/2 + pi p (MPYF, MPYF3||ADDF3), parity and angle stored.
     su, h = int(cfg.speed_unit != 1.0), int(cfg.signal)
     mpy, add, store = 8 + 2 * su + 2 * h, 9 + 2 * h, 9 + 2 * h
-    mix = words(mpy=mpy, add=add, store=store, single={"CMPF": 6 + h, "LDFcond": 8 + h})
+    mix = words(mpy=mpy, add=add, store=store, single={"CMPF": 7 + h, "LDFcond": 9 + h})
     mix += recip() + recip()
-    return Bound("keyphasor", mix, f"words(mpy {mpy}, add {add}, store {store}) + {6 + h} "
-                 f"CMPF + {8 + h} LDFcond + 2 recip")
+    return Bound("keyphasor", mix, f"words(mpy {mpy}, add {add}, store {store}) + {7 + h} "
+                 f"CMPF + {9 + h} LDFcond + 2 recip")
 
 
 def _rls(d: int, cfg: FdiConfig) -> tuple[Counter, str]:

@@ -130,16 +130,19 @@ def test_keyphasor_first_pulse_gives_no_speed(fmt):
     assert np.max(np.abs(out["dphi"][second:] / (2 * math.pi * 25.0) - 1)) < 1e-5
 
 
-def test_keyphasor_first_pulse_saturates_no_fixed_register():
-    """A first pulse 10 us after the sample before t0: the time since power-up, T - delta =
-    10 us, is no period; its reciprocals (2 pi / 10 us = 6.3e5, above Q20.44's 5.2e5, and
-    domega's 1 / span**2) are taken of 1 s instead, so the fixed run counts no overflow; the
+@pytest.mark.parametrize("delta0", [1.0 / FS - 1e-5, 1e-5], ids=["after-t-1", "before-t0"])
+def test_keyphasor_first_pulse_saturates_no_fixed_register(delta0):
+    """A first pulse 10 us after the sample before t0 (or 10 us before t0): the time since
+    power-up, T - delta = 10 us, is no period; its reciprocals (2 pi / 10 us = 6.3e5, above Q19.45's 2.6e5, and
+    domega's 1 / span**2) are taken of 1 s instead, and so is the span's last period until
+    the second pulse (domega' = (2 pi / T)(2 / T) = 5e5 on the samples between the first two
+    pulses), so the fixed run counts no overflow; the
     speed is 0 until the second pulse and the shaft's from the fourth (the third is the first
     period between two of its marks, and domega takes one more: it differences two periods),
-    to the float formats' 1e-5 (Q20.44 rounds at 2**-44 relative)."""
+    to the float formats' 1e-5 (Q19.45 rounds at 2**-45 relative)."""
     pulse, delta, _ = _pulses(25.0, 0.5)
-    pulse[0], delta[0] = True, 1.0 / FS - 1e-5          # an edge before the shaft's first mark
-    ar = make_arith("q20.44")
+    pulse[0], delta[0] = True, delta0                   # an edge before the shaft's first mark
+    ar = make_arith("q19.45")
     out = keyphasor_run(pulse, delta, fs=FS, ar=ar)
     second, fourth = np.flatnonzero(pulse)[[1, 3]]
     assert ar.events["overflow"] == 0

@@ -66,8 +66,8 @@ def test_small_configuration_by_hand():
     ud = kernel_bounds(replace(cfg, rls_form="ud"))["chain"].cycles
     assert ud == 7 + sincos + 4 * 37 + 2 * 149 == 501
     # keyphasor: 8 MPYF, 9 ADDF -> 8 pairs + 1 lone ADDF (1 store) + 8 stores (4 words) = 13,
-    #   + 6 CMPF + 8 LDFcond + 2 recip.
-    assert got["keyphasor"] == 13 + 14 + 2 * recip == 67
+    #   + 7 CMPF + 9 LDFcond + 2 recip.
+    assert got["keyphasor"] == 13 + 16 + 2 * recip == 69
     # coefficients: 15 MPYF, 3 ADDF -> 3 pairs + 12 lone MPYF (7 stores) + 2 ABSF = 17.
     assert got["coefficients"] == 17 + 2 * rsqrt + 2 * sqrt == 127
     # window, C = 5: 15 MPYF, 25 ADDF -> 15 pairs + 10 lone ADDF (10 stores) + ADDI (the
