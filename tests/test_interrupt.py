@@ -46,12 +46,16 @@ def test_a_signal_mid_run_leaves_a_valid_part_log(long_recording, tmp_path, sig,
          str(long_recording), "--format", "float64", "--engine", "counting", "--settle", "0.25",
          "--out", str(log),
          "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 90
+    # wall-clock allowances, not tolerances: on a loaded machine the first windows can take
+    # minutes (a cold numba cache compiles the kernels first), and a signal that lands in a
+    # compile waits for it to return; the test signals only once three windows are logged
+    deadline = time.monotonic() + 300
     while _lines_in(part) < 3 and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
     assert proc.poll() is None, "the run ended before it could be interrupted"
+    assert _lines_in(part) >= 3, "no three windows in 300 s: the signal would miss the replay"
     proc.send_signal(sig)
-    out, err = proc.communicate(timeout=60)
+    out, err = proc.communicate(timeout=180)
     assert proc.returncode == code
     assert out == "" and not log.exists()
     lines = part.read_text(encoding="utf-8").split("\n")
