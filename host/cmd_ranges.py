@@ -19,6 +19,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from host.ranges import DEFAULT_GUARD
+
 __all__ = ["add_parser", "run", "table_text", "note"]
 
 
@@ -29,7 +31,8 @@ def add_parser(sub) -> None:
     p.add_argument("recordings", nargs="+", metavar="RECORDINGS")
     p.add_argument("--tables", type=Path, required=True, metavar="TABLES")
     p.add_argument("--word", type=int, default=32, metavar="BITS", help="16, 24 or 32")
-    p.add_argument("--guard", type=int, default=2, metavar="BITS", help="guard bits (2)")
+    p.add_argument("--guard", type=int, default=DEFAULT_GUARD, metavar="BITS",
+                   help=f"guard bits ({DEFAULT_GUARD})")
     p.add_argument("--json", action="store_true", help="one JSON object on stdout")
     p.set_defaults(run=run)
 

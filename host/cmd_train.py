@@ -18,7 +18,7 @@ samples.
 ``--format fixed32`` (``fixed24``, ``fixed16``): per-variable fixed point.  The range analysis
 (host.ranges) runs the float64 firmware of the trained network over the training recordings,
 proposes each stored variable's Q format at that word length with ``--guard`` guard bits
-(default 2) and exports them (tables ABI: var_names, var_formats) with the registers' 64-bit
+(default 3) and exports them (tables ABI: var_names, var_formats) with the registers' 64-bit
 working format as the tables' number format.  A variable of one sign whose dynamic range
 exceeds word - guard bits (the UD diagonal, M2/n, a reciprocal) gets a normalised word, a
 word-bit mantissa with its own exponent (block floating point with a block of one word), and
@@ -44,7 +44,7 @@ from host.exporter import export_tables, write_image
 from host.features import default_config
 from host.inputs import read_recordings
 from host.progress import progress
-from host.ranges import FIXED_FORMATS, check_word
+from host.ranges import DEFAULT_GUARD, FIXED_FORMATS, check_word
 from host.report import confusion_text, percent_table
 from host.sonfin.train import TrainingError, render_training_report
 from host.train import export, heldout, heldout_split, recording_name, train
@@ -60,8 +60,8 @@ def add_parser(sub) -> None:
     p.add_argument("--format", dest="fmt", default="c3x",
                    help="tables number format: c3x, ieee32, float64, qM.N, or per-variable "
                         "fixed point fixed32, fixed24, fixed16 (default c3x)")
-    p.add_argument("--guard", type=int, default=2, metavar="BITS",
-                   help="guard bits above each variable's max |x| with fixedNN (2)")
+    p.add_argument("--guard", type=int, default=DEFAULT_GUARD, metavar="BITS",
+                   help=f"guard bits above each variable's max |x| with fixedNN ({DEFAULT_GUARD})")
     p.add_argument("--out", required=True, type=Path, metavar="TABLES")
     p.add_argument("--report", type=Path, metavar="DIR", help="write reports and plots here")
     p.add_argument("--restart", type=int, default=None, help="only recordings of this restart")

@@ -23,7 +23,7 @@ from dsp.arith_float import Float64Arith
 from dsp.fixed import QFormat
 from firmware_model.var_words import LoggedFixed, LoggingArith, WordProbe
 
-__all__ = ["WORDS", "PERCENTILE", "VariableRange", "Proposal", "Replay", "record",
+__all__ = ["WORDS", "PERCENTILE", "DEFAULT_GUARD", "VariableRange", "Proposal", "Replay", "record",
            "replay_fixed", "collect_ranges", "FIXED_FORMATS", "WORKING_WORD", "VariableFormats",
            "variable_formats", "needs", "replay_float64", "sqnr_db", "FEATURE_PREFIXES",
            "check_word",
@@ -33,6 +33,9 @@ WORDS = (16, 24, 32)
 """Word lengths a proposal is made for."""
 PERCENTILE = 99.99
 """The high percentile of |x| reported beside the maximum."""
+DEFAULT_GUARD = 3
+"""Guard bits of a proposal unless told: the fewest that held every recall record of the paper
+protocol's design seed 2 at 32 bits (2 left 5 saturations; docs/results.md, "Fixed point")."""
 
 
 @dataclass(frozen=True)
@@ -99,7 +102,7 @@ def check_word(word: int, guard: int) -> None:
         raise ValueError(f"--guard must be 0..{word - 2} for {word}-bit words, got {guard}")
 
 
-def propose(r: VariableRange, *, word: int = 32, guard: int = 2) -> Proposal:
+def propose(r: VariableRange, *, word: int = 32, guard: int = DEFAULT_GUARD) -> Proposal:
     """The Q format of ``r`` at ``word`` bits (16, 24 or 32) with ``guard`` guard bits."""
     check_word(word, guard)
     if r.max_abs == 0:

@@ -230,23 +230,24 @@ def test_cli_train_fixed32_exports_a_format_per_variable(kit, capsys):
     t = load_file(tables)
     working = fixed_words(t.number_format)
     by_name = {f.name: f for f in t.var_formats}
-    # io.y1: m = ceil(log2 max) + 1 sign + 2 guard integer bits of 32, max |x| numpy's
+    # io.y1: m = ceil(log2 max) + 1 sign + 3 guard (the default) integer bits of 32, max |x|
+    # numpy's
     top = _io_y1_max(kit)
-    m = math.ceil(math.log2(top)) + 3
+    m = math.ceil(math.log2(top)) + 4
     assert (by_name["io.y1"].q.word, by_name["io.y1"].q.frac) == (32, 32 - m)
     assert by_name["io.y1"].max_abs == top
     # the registers: 64 bits with the largest variable's integer and guard bits
     big = max(f.max_abs for f in t.var_formats)
-    assert (working.word, working.int_bits) == (64, math.ceil(math.log2(big)) + 3)
+    assert (working.word, working.int_bits) == (64, math.ceil(math.log2(big)) + 4)
     normalised = [f for f in t.var_formats if f.normalised]
     assert normalised and all(f.q.word == 32 for f in t.var_formats)
-    assert f"{len(t.var_formats) - len(normalised)} variables in 32-bit Q formats with 2 guard " \
+    assert f"{len(t.var_formats) - len(normalised)} variables in 32-bit Q formats with 3 guard " \
         "bits" in out
     assert f"{len(normalised)} variables normalised (a 32-bit mantissa with its own exponent)" \
         in out
-    for f in normalised:          # one sign, more dynamic range than 32 - 2 bits
+    for f in normalised:          # one sign, more dynamic range than 32 - 3 bits
         assert re.search(rf"^  {re.escape(f.name)}: \d+\.\d bits of dynamic range, more than "
-                         r"32 - 2 guard bits: (block floating point|a reciprocal)$", out, re.M), \
+                         r"32 - 3 guard bits: (block floating point|a reciprocal)$", out, re.M), \
             f.name
 
 

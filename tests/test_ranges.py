@@ -241,19 +241,19 @@ def test_command_json_and_table(kit, capsys):
     assert code == 0
     got = json.loads(out)
     by = {v["name"]: v for v in got["variables"]}
-    assert set(by) == set(values) and got["word"] == 16 and got["guard"] == 2
+    assert set(by) == set(values) and got["word"] == 16 and got["guard"] == 3   # the default
     for name, v in values.items():
         r = summarize(name, np.concatenate(v))
         got = by[name]
         assert (got["count"], got["max_abs"], got["p99_99"], got["min_nonzero"]) == \
             (r.count, r.max_abs, r.p_high, r.min_nonzero)
-        assert got["format"] == propose(r, word=16).qformat
+        assert got["format"] == propose(r, word=16, guard=3).qformat
     assert by["chain.rls0.p0"]["fits"] is False and by["chain.rls0.p0"]["needs"]
     code, out, _ = _cli([str(d), "--tables", str(d / "t.rfdi")], capsys)
     assert code == 0
     row = next(line for line in out.splitlines() if line.startswith("chain.rls0.recip_alpha4 "))
     r = summarize("r", np.concatenate(values["chain.rls0.recip_alpha4"]))
-    assert propose(r).qformat in row.split()
+    assert propose(r, guard=3).qformat in row.split()
 
 
 @pytest.mark.parametrize("argv, needle", [
