@@ -41,21 +41,22 @@ def _lines_in(path: Path) -> int:
 def test_a_signal_mid_run_leaves_a_valid_part_log(long_recording, tmp_path, sig, code, name):
     log = tmp_path / "log.jsonl"
     part = tmp_path / "log.jsonl.part"
+    # SIGINT as a user's shell delivers it: a runner started in the background of a
+    # non-interactive shell passes SIGINT on ignored, and Python then never raises
+    # KeyboardInterrupt (the run finished with exit 0 in such a CI run)
     proc = subprocess.Popen(
         [sys.executable, "-m", "host.cli", "run", "--tables", str(CORPUS / "good_tables.bin"),
          str(long_recording), "--format", "float64", "--engine", "counting", "--settle", "0.25",
          "--out", str(log),
-         "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    # wall-clock allowances, not tolerances: on a loaded machine the first windows can take
-    # minutes (a cold numba cache compiles the kernels first), and a signal that lands in a
-    # compile waits for it to return; the test signals only once three windows are logged
-    deadline = time.monotonic() + 300
+         "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.monotonic() + 90
     while _lines_in(part) < 3 and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
     assert proc.poll() is None, "the run ended before it could be interrupted"
-    assert _lines_in(part) >= 3, "no three windows in 300 s: the signal would miss the replay"
+    assert _lines_in(part) >= 3, "no three windows in 90 s: the signal would miss the replay"
     proc.send_signal(sig)
-    out, err = proc.communicate(timeout=180)
+    out, err = proc.communicate(timeout=60)
     assert proc.returncode == code
     assert out == "" and not log.exists()
     lines = part.read_text(encoding="utf-8").split("\n")
