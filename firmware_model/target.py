@@ -107,7 +107,9 @@ class RunTrace:
     sample periods (sample ISR + photo-switch ISR); ``memory`` is words used per region and
     ``placements`` where each array went; ``events`` counts overflow/underflow, covariance
     resets, keyphasor dropouts, ADC clipping and host-link drops; ``mnemonics`` every
-    instruction the run priced (all of them are in cycles.OP_COSTS, or it would have failed).
+    instruction the run priced (all of them are in cycles.OP_COSTS, or it would have failed);
+    ``var_overflows`` the saturations at each named word of per-variable tables (part of
+    ``events['overflow']``).
     """
 
     fmt: str
@@ -124,6 +126,7 @@ class RunTrace:
     events: dict[str, int]
     samples: int
     mnemonics: tuple[str, ...] = ()
+    var_overflows: dict = field(default_factory=dict)
 
 
 class Target:
@@ -248,6 +251,7 @@ class _Run:
         self.link = HostLink(cfg.fifo_depth)
         self.settle = int(round(cfg.settle_s * fdi.fs))
         self.events: Counter[str] = Counter()
+        self.var_overflows: Counter[str] = Counter()
         self.records: list[DiagnosisRecord] = []
         self.keep = True                       # False when streaming: records are handed out
         self.periods = KernelStats()           # sample-period cycles, kept as running stats
@@ -270,7 +274,8 @@ class _Run:
         return RunTrace(self.fmt, self.fdi.model, self.timer, self.names, labels, names,
                         self.records, dict(self.ledger.kernels), self._isr_stats(),
                         self.image.words_used(), self.image.placements,
-                        dict(self.events), self.samples, tuple(sorted(self.ledger.seen)))
+                        dict(self.events), self.samples, tuple(sorted(self.ledger.seen)),
+                        dict(self.var_overflows))
 
     def _firmware(self, batch: int) -> Firmware:
         hardware = self.cfg.frontend == "hardware"
@@ -391,6 +396,7 @@ class _Run:
         ev = self.events
         ev.update(fw.events)
         ev.update({k: int(v) for k, v in fw.ar.events.items()})
+        self.var_overflows.update(getattr(fw.ar, "var_overflows", {}))
         ev["keyphasor_glitches"] += int(np.sum(fw.ar.decode(fw.kp.glitches)))
         for r in fw.chain["rls"]:
             ev["rls_covariance_resets"] += int(np.sum(r.resets))

@@ -30,10 +30,10 @@ windows it got through, exits 130 / 143).  ``--check`` also runs the float64 fir
 reports the fraction of windows with the same decision, listing each disagreement with its
 float64 score margin.
 Tables with per-variable formats (``rotorfdi train --format fixed32``): the run above is the
-working format's; ``per_variable`` adds the fixed replay with every named word in its own
-format (host.ranges.replay_fixed, the card's default settings): overflow events per variable
-and in the working format's ops, and with ``--check`` its decisions' share equal to float64
-and the SQNR (dB, None: identical) of every window-end feature word against float64.
+per-variable firmware (every named word in its own format); ``per_variable`` adds its overflow
+events per variable and in the working format's own ops, and with ``--check`` (from
+host.ranges' replays, which keep every named word's values) the share of decisions equal to
+float64 and the SQNR (dB, None: identical) of every window-end feature word against float64.
 ``--json`` prints one JSON object on stdout; progress goes to stderr.
 
 Degraded inputs are flagged in ``input_flags`` (docs/reliability.md): a recording whose header
@@ -171,7 +171,7 @@ def run(args) -> int:
         ref.boot(status.tables)
         out.update(_agreement(trace, ref.run(recs, names=names)))
     if status.tables.var_formats:
-        out["per_variable"] = per_variable(status.tables, recs, check=args.check)
+        out["per_variable"] = per_variable(status.tables, recs, trace, check=args.check)
     if args.plot:
         from host.timeline import timelines
         out["plots"] = [str(p) for p in timelines(args.plot, out["decisions"], out["classes"])]
@@ -370,20 +370,22 @@ def _kernel(stats, bound) -> dict:
     return out
 
 
-def per_variable(tables, recs, *, check: bool) -> dict:
-    """Tables with per-variable formats: the fixed replay (host.ranges.replay_fixed, the card's
-    default settings) -- its saturations per variable and, with ``check``, its window decisions
-    against the float64 firmware's and each feature word's SQNR (dB; None: identical)."""
+def per_variable(tables, recs, trace, *, check: bool) -> dict:
+    """Tables with per-variable formats: the run's saturations per variable and in the
+    working format's own ops (``trace``: the target ran the per-variable firmware) and, with
+    ``check``, the share of window decisions equal to the float64 firmware's and each feature
+    word's SQNR (dB; None: identical), from host.ranges' replays (the card's default settings),
+    which keep every named word's values."""
     from firmware_model.tables import fixed_words
-    from host.ranges import FEATURE_PREFIXES, replay_fixed, replay_float64, sqnr_db
     working = fixed_words(tables.number_format)
-    fixed = replay_fixed(recs, tables, working, tables.formats())
+    named = dict(sorted(trace.var_overflows.items()))
     out = {"working_format": str(working), "variables": len(tables.var_formats),
            "normalised": [f.name for f in tables.var_formats if f.normalised],
-           "overflow_events": dict(sorted(fixed.overflows.items())),
-           "overflow_total": sum(fixed.overflows.values()),
-           "working_format_overflows": fixed.working_overflows}
+           "overflow_events": named, "overflow_total": sum(named.values()),
+           "working_format_overflows": trace.events.get("overflow", 0) - sum(named.values())}
     if check:
+        from host.ranges import FEATURE_PREFIXES, replay_fixed, replay_float64, sqnr_db
+        fixed = replay_fixed(recs, tables, working, tables.formats())
         ref = replay_float64(recs, tables)
         same = sum(int(np.sum(a == b)) for a, b in zip(fixed.decisions, ref.decisions))
         n = sum(len(d) for d in ref.decisions)
@@ -426,8 +428,8 @@ def _window_text(d: dict, classes) -> str:
 
 def _print_per_variable(pv: dict) -> None:
     print(f"per-variable formats ({pv['variables']} variables, registers "
-          f"{pv['working_format']}; {len(pv['normalised'])} normalised), fixed "
-          f"replay: {pv['overflow_total']} overflow events at the variables' stores, "
+          f"{pv['working_format']}; {len(pv['normalised'])} normalised), this "
+          f"run: {pv['overflow_total']} overflow events at the variables' stores, "
           f"{pv['working_format_overflows']} in the working format's ops"
           + "".join(f"\n  {k} {v}" for k, v in pv["overflow_events"].items()))
     if "agreement_with_float64" in pv:

@@ -379,5 +379,5 @@ def test_run_json_reports_overflow_events_per_variable_and_feature_sqnr(short_ki
     names = set(record(recs, tables)[0])
     assert set(pv["feature_sqnr_db"]) == {n for n in names if n.startswith(FEATURE_PREFIXES)}
     assert cli.main(["run", "--tables", str(path), *map(str, files)]) == 0
-    assert (f"fixed replay: {pv['overflow_events']['io.y1']} overflow events at the variables' "
+    assert (f"this run: {pv['overflow_events']['io.y1']} overflow events at the variables' "
             "stores") in capsys.readouterr().out
