@@ -30,6 +30,8 @@ window ends, are the instruction streams of the ledger's modelled schedules
 
 from __future__ import annotations
 
+import hashlib
+import pickle
 from collections import Counter
 from dataclasses import replace
 
@@ -61,6 +63,8 @@ def compiled_formats() -> tuple[str, ...]:
 
 
 _TAPES: dict = {}           # (tables' settings, format, settled) -> the traced ISR tape
+_SCHEDULES: dict = {}       # _schedule_key -> each kernel's (base, modelled cycles)
+_SCHEDULES_KEPT = 16        # the most recent firmwares' schedules (a tables image each)
 
 
 class CompiledIsr:
@@ -217,12 +221,40 @@ class CompiledIsr:
 
 
 def model_schedules(fw: Firmware) -> None:
-    """Give ``fw``'s ledger the modelled schedule of each kernel: the traced ones from the
-    settled ISR tape (keyphasor, chain, coefficients, orders, window with its count and 1/n:
-    the root path's sections) and the window ends (:func:`_window_ends`), the fixed ones
-    (acquire, decision) from their instruction streams (firmware_model.fixed_streams); memory
-    operands where the kernel's home array is placed, the recall's loops over the tables'
-    counts (:func:`_table_counts`), for every engine alike."""
+    """Give ``fw``'s ledger the modelled schedule of each kernel (:func:`_modelled`), built
+    once per process for each firmware that would build the same ones (:func:`_schedule_key`):
+    a replay pays the tracing and scheduling once, not at every run."""
+    key = _schedule_key(fw)
+    if key not in _SCHEDULES:
+        if len(_SCHEDULES) >= _SCHEDULES_KEPT:
+            _SCHEDULES.pop(next(iter(_SCHEDULES)))       # the oldest
+        _SCHEDULES[key] = _modelled(fw)
+    for name, (base, cycles) in _SCHEDULES[key].items():
+        fw.ledger.model(name, base, cycles)
+
+
+def _schedule_key(fw: Firmware) -> tuple:
+    """Everything :func:`_modelled` reads: the tables' settings and format (the traced tape),
+    where each kernel's memory operands are, the quantized network and the selected features
+    (the window ends' trace: its structure, its constants), the front end (the acquire and
+    decision mixes)."""
+    mem = tuple(sorted((k, _mem(fw, k)) for k in fw.ledger.homes))
+    net = None if fw.net is None else (
+        hashlib.sha256(pickle.dumps(fw.net, protocol=5)).hexdigest(),
+        tuple(fw.tables.selection.indices))
+    fixed = (tuple(sorted(fw.acquire_counts().items())), fw.adc is not None)
+    return fw.fdi, fw.fmt, mem, net, fixed
+
+
+def _modelled(fw: Firmware) -> dict:
+    """The modelled schedule of each kernel, name -> (base, cycles) (accounting.Ledger.model):
+    the traced ones from the settled ISR tape (keyphasor, chain, coefficients, orders, window
+    with its count and 1/n: the root path's sections) and the window ends
+    (:func:`_window_ends`), the fixed ones (acquire, decision) from their instruction streams
+    (firmware_model.fixed_streams); memory operands where the kernel's home array is placed,
+    the recall's loops over the tables' counts (:func:`_table_counts`), for every engine
+    alike."""
+    out = {}
     tape = isr_tape(fw, True).paths[0]
     for root in (tape, *_window_ends(fw)):
         counts, spans = root.sections(), root.section_ops()
@@ -233,7 +265,7 @@ def model_schedules(fw: Firmware) -> None:
                 before, once = _window_once(fw, tape, mem) if name == "window" else ((), {})
                 base, sched = traced(root, span, counts[name] + Counter(once), mem, expand,
                                      trips, before)
-                fw.ledger.model(name, base, sched.cycles)
+                out[name] = (base, sched.cycles)
     fixed = {"acquire": (fixed_streams.acquire(_mem(fw, "acquire")), fw.acquire_counts())}
     if fw.net is not None:
         fixed["decision"] = (fixed_streams.decision(_mem(fw, "decision"),
@@ -243,7 +275,8 @@ def model_schedules(fw: Firmware) -> None:
         if fixed_streams.mix(stream) != charged:
             raise ValueError(f"{name}: the stream's mix {dict(fixed_streams.mix(stream))} is "
                              f"not the charged {dict(charged)} (firmware_model.fixed_streams)")
-        fw.ledger.model(name, charged, schedule(stream).cycles)
+        out[name] = (charged, schedule(stream).cycles)
+    return out
 
 
 def _mem(fw: Firmware, kernel: str) -> str:

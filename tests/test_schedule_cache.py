@@ -1,0 +1,95 @@
+"""The modelled schedules are built once per process for each firmware that would build the
+same ones (firmware_model.compiled_isr.model_schedules): a cached run prices every kernel as a
+run that built its schedules itself."""
+
+import numpy as np
+import pytest
+
+from dsp.sonfin_tables import SonfinNetwork
+from firmware_model import compiled_isr
+from firmware_model.tables import FeatureSelection, InputScaling
+from firmware_model.target import Target, TargetConfig
+from host.exporter import export_tables
+from host.features import default_config, feature_names
+from host.sim import simulate
+
+LABELS = ("normal", "imbalance")
+
+
+def _image(seed, *, rules=3, model="ct"):
+    """A small network's c3x tables (n = 3 inputs, ``rules`` rules, one function per rule and
+    input); ``seed`` draws its numbers, ``rules`` its structure."""
+    rng = np.random.default_rng(seed)
+    n, o = 3, len(LABELS)
+    mask = np.zeros((o, rules, n), dtype=bool)
+    mask.reshape(-1)[:4] = True
+    cons = rng.normal(size=(o, rules, 1 + n))
+    cons[:, :, 1:][~mask] = 0.0
+    net = SonfinNetwork(mf_input=np.repeat(np.arange(n), rules),
+                        mf_centre=rng.normal(size=n * rules),
+                        mf_width=1.0 + rng.random(n * rules),
+                        rule_mf=np.array([[j * rules + i for j in range(n)]
+                                          for i in range(rules)]),
+                        consequent=cons, term_mask=mask, labels=LABELS, lt=None)
+    idx = tuple(range(0, 2 * n, 2))
+    sel = FeatureSelection(idx, tuple(feature_names(model)[i] for i in idx))
+    return export_tables(net, config=default_config(model, window=64), selection=sel,
+                         scaling=InputScaling(np.zeros(n), np.ones(n)), number_format="c3x")
+
+
+@pytest.fixture(scope="module")
+def rec():
+    return [simulate("rotor-kit", "imbalance", seconds=1.5, seed=3)]
+
+
+def _kernels(image, rec, **config):
+    target = Target(TargetConfig(fmt="c3x", settle_s=0.5, **config))
+    assert target.boot(image).loaded
+    trace = target.run(rec)
+    return {k: (s.min, s.max, s.mean) for k, s in trace.kernels.items()}
+
+
+def _uncached(image, rec, **config):
+    compiled_isr._SCHEDULES.clear()
+    return _kernels(image, rec, **config)
+
+
+def test_a_second_run_reuses_the_schedules(rec, monkeypatch):
+    """The second run of the same tables builds nothing and prices every kernel alike."""
+    image = _image(0)
+    first = _uncached(image, rec)
+    built = []
+    monkeypatch.setattr(compiled_isr, "_modelled",
+                        lambda fw: built.append(fw) or pytest.fail("schedules rebuilt"))
+    assert _kernels(image, rec) == first
+    assert built == []
+
+
+@pytest.mark.parametrize("change", [
+    pytest.param({"config": {"placement": "external"}}, id="placement"),
+    pytest.param({"seed": 1}, id="network-numbers"),
+    pytest.param({"rules": 4}, id="network-structure"),
+])
+def test_a_different_firmware_gets_its_own_schedules(rec, change):
+    """A firmware differing in where its arrays sit or in its network is priced as if it had
+    built its schedules alone, after a run of the first one filled the cache."""
+    base = _image(0)
+    other = _image(change.get("seed", 0), rules=change.get("rules", 3))
+    config = change.get("config", {})
+    alone = _uncached(other, rec, **config)
+    _uncached(base, rec)
+    assert _kernels(other, rec, **config) == alone
+    if "config" in change:            # an external recall is slower: the key must hold it
+        assert alone["sonfin"] != _kernels(base, rec)["sonfin"]
+
+
+def test_the_cache_keeps_the_most_recent_firmwares(rec):
+    """A full cache drops its oldest entry for a new firmware."""
+    compiled_isr._SCHEDULES.clear()
+    for k in range(compiled_isr._SCHEDULES_KEPT):
+        compiled_isr._SCHEDULES[("filler", k)] = {}
+    _kernels(_image(0), rec)
+    assert len(compiled_isr._SCHEDULES) == compiled_isr._SCHEDULES_KEPT
+    assert ("filler", 0) not in compiled_isr._SCHEDULES
+    assert ("filler", 1) in compiled_isr._SCHEDULES
+    compiled_isr._SCHEDULES.clear()
