@@ -13,11 +13,11 @@ from dsp.trace import trace_paths
 from firmware_model import fixed_streams
 from firmware_model.accounting import Ledger, expand
 from firmware_model.adc import AdcConfig
-from firmware_model.compiled_isr import CompiledIsr
+from firmware_model.compiled_isr import CompiledIsr, _table_counts, _window_ends
 from firmware_model.memmap import C32_MAP
 from firmware_model.program import HOMES, Firmware
-from firmware_model.schedule import (EXTERNAL, MIN_TRIPS, ONCHIP, Instr, schedule,
-                                     traced_stream)
+from firmware_model.schedule import (EXTERNAL, MIN_TRIPS, ONCHIP, WINDOW, Instr, fold,
+                                     loops, order, pair, schedule, sets_flags, traced_stream)
 from host.features import default_config
 
 
@@ -113,6 +113,182 @@ def test_a_table_count_is_a_loop_at_any_count():
     assert schedule(three, frozenset({4, 5})).cycles == 3
 
 
+# ---- the issue order: dependencies and the status register --------------------------------
+
+def _newton(tag, steps):
+    """y' = y (2 - v y), ``steps`` times: MPYF, SUBF, MPYF per step, each reading the last."""
+    out, y = [], f"{tag}y0"
+    for i in range(steps):
+        out += [Instr("MPYF", (f"{tag}m{i}",), (f"{tag}v", y)),
+                Instr("SUBF", (f"{tag}s{i}",), ("two", f"{tag}m{i}")),
+                Instr("MPYF", (f"{tag}y{i + 1}",), (y, f"{tag}s{i}"))]
+        y = f"{tag}y{i + 1}"
+    return out
+
+
+def test_independent_chains_interleave():
+    """Two Newton chains of 4 steps (12 instructions each): alone each is serial, 12 words.
+    In program order the greedy pairing reaches the second chain from the first's tail only
+    (18 words); interleaved by the critical path, per step MPYF a; MPYF b || SUBF a;
+    SUBF b || MPYF a; MPYF b -- 4 words for 6 instructions, 16 for both chains."""
+    a, b = _newton("a", 4), _newton("b", 4)
+    assert schedule(a).cycles == schedule(b).cycles == 12
+    both = schedule(a + b)
+    assert both.cycles == 16 < 2 * 12 and not both.loops
+    assert both.words[:4] == ["MPYF", "MPYF||SUBF", "MPYF||SUBF", "MPYF"]
+    assert len(pair(fold(a + b))) == 18
+
+
+def _check_dependencies(stream, issue):
+    """Every value is read after its writer (program order's last before the reader) and
+    before the next writer, in the issue order ``issue`` (indices into ``stream``)."""
+    at = {}
+    for q, k in enumerate(issue):
+        at.setdefault(k, q)
+    writer = {}
+    for k, ins in enumerate(stream):
+        for v in ins.src:
+            if v in writer:
+                assert at[writer[v]] < at[k], (k, v)
+        for v in ins.dst:
+            writer[v] = k
+    for k, ins in enumerate(stream):                      # write after read
+        for j in range(k):
+            if set(stream[j].src) & set(ins.dst):
+                assert at[j] < at[k], (j, k)
+
+
+def test_a_dependent_chain_is_never_read_before_it_is_written():
+    """Random streams of arithmetic on a few reused registers (write after read and write after
+    write as well as read after write): in both issue orders every read sees its value."""
+    import random
+    rng = random.Random(7)
+    for _ in range(30):
+        stream = [Instr(rng.choice(["MPYF", "ADDF", "SUBF", "NEGF"]), (f"r{rng.randrange(6)}",),
+                        tuple(f"r{rng.randrange(6)}" for _ in range(rng.randrange(1, 3))))
+                  for _ in range(40)]
+        for critical in (False, True):
+            _check_dependencies(stream, order(stream, critical))
+
+
+def _check_flags(stream, issue):
+    """No flag-setting instruction between a conditional load and the instruction whose flags
+    it reads (the last flag setter before it writes its condition)."""
+    last = None
+    for k in issue:
+        ins = stream[k]
+        if ins.op in ("LDFcond", "LDIcond"):
+            assert last is not None and ins.src[0] in stream[last].dst, \
+                f"{ins} reads the flags of {stream[last] if last is not None else None}"
+        if sets_flags(ins.op):
+            last = k
+
+
+def _flagged_stream():
+    """A compare and its conditional load with independent flag setters of longer paths
+    (which the critical path puts first) and a condition read twice, the second time after
+    an ADDF that sets the flags."""
+    out = [Instr("CMPF", ("c",), ("a", "b")),
+           Instr("LDFcond", ("r",), ("c", "p", "q")),
+           Instr("ADDF", ("t",), ("r", "k")),
+           Instr("LDFcond", ("u",), ("c", "t", "q")),
+           Instr("STF", ("mu",), ("u",), (ONCHIP,))]
+    return out + _newton("x", 3) + _newton("z", 2)
+
+
+@pytest.mark.parametrize("critical", [False, True])
+def test_no_flag_setter_between_a_compare_and_its_conditional_load(critical):
+    """The status register: in the issue order no flag setter falls between a compare and a
+    conditional load of its condition; the second LDFcond of c, after the ADDF that set the
+    flags, has the CMPF again before it (2 CMPF words in the schedule)."""
+    stream = _flagged_stream()
+    issue = order(stream, critical)
+    _check_flags(stream, issue)
+    _check_dependencies(stream, [k for k in issue])
+    assert [stream[k].op for k in issue].count("CMPF") == 2
+    assert schedule(stream).mix["CMPF"] == 2
+
+
+def test_a_store_beside_a_compare_keeps_the_flags_but_arithmetic_does_not():
+    """Pairing moves no flag setter between a compare and its conditional load: CMPF, STF m,
+    LDFcond, then an independent MPYF and two stores: the MPYF may not join STF m (MPYF3 || STF
+    there would set the flags before the LDFcond); it takes the next store's slot: CMPF, STF,
+    LDFcond, MPYF || STF, STF.  The STF beside an MPYF before any compare: one word."""
+    held = [Instr("CMPF", ("c",), ("a", "b")), Instr("STF", ("m",), ("s",), (ONCHIP,)),
+            Instr("LDFcond", ("r",), ("c", "p", "q")), Instr("MPYF", ("y",), ("e", "f")),
+            Instr("STF", ("n",), ("r",), (ONCHIP,)), Instr("STF", ("o",), ("y",), (ONCHIP,))]
+    words = pair(held)
+    assert words == ["CMPF", "STF", "LDFcond", "MPYF||STF", "STF"], words
+    free = [Instr("MPYF", ("y",), ("e", "f")), Instr("STF", ("m",), ("s",), (ONCHIP,))]
+    assert pair(free) == ["MPYF||STF"]
+
+
+def test_stores_keep_their_order():
+    """Stores issue in program order (the values name words, not addresses: two stores may be
+    to the same word): ADDF r; STF r; STF q -- the second store, ready first, neither issues
+    nor pairs ahead of the first (ADDF3 || STF q would): ADDF, STF || STF."""
+    stream = [Instr("ADDF", ("r",), ("a", "b")), Instr("STF", ("w1",), ("r",), (ONCHIP,)),
+              Instr("STF", ("w2",), ("q",), (ONCHIP,))]
+    for critical in (False, True):
+        assert order(stream, critical) == [0, 1, 2]
+    assert schedule(stream).words == ["ADDF", "STF||STF"]
+
+
+def test_a_store_waits_for_the_reads_before_it():
+    """A store may overwrite a word read before it (a restart's zero into a lane's S): an LDF
+    of the word and a store of an independent value after it issue in that order."""
+    stream = [Instr("LDF", ("s",), (), (ONCHIP,)), Instr("MPYF", ("v",), ("s", "k")),
+              Instr("STF", ("s word",), ("zero",), (ONCHIP,))]
+    assert order(stream, True) == [0, 1, 2]
+
+
+def test_the_stack_keeps_its_order():
+    """PUSHF a, POP a' and PUSHF b, POP b' of two independent routines (the exponent seeds):
+    one stack, so the four keep program order however the rest interleaves."""
+    stream = [Instr("PUSHF", ("ta",), ("a",)), Instr("POP", ("ia",), ("ta",)),
+              Instr("PUSHF", ("tb",), ("b",)), Instr("POP", ("ib",), ("tb",))]
+    stream += _newton("b", 3)
+    issue = order(stream, True)
+    assert [k for k in issue if k < 4] == [0, 1, 2, 3]
+
+
+def test_the_recall_still_forms_its_loops():
+    """The SONFIN recall's schedule (a small network on chip, the tables' counts) keeps the
+    repeat loops of its program order: every loop the program-order schedule finds is in the
+    modelled schedule, which costs no more."""
+    import numpy as np
+
+    from dsp.sonfin_tables import SonfinNetwork
+    from firmware_model.loader import load_tables
+    from firmware_model.tables import FeatureSelection, InputScaling
+    from host.exporter import export_tables
+    from host.features import feature_names
+    n, r = 3, 4
+    rng = np.random.default_rng(0)
+    net = SonfinNetwork(mf_input=np.repeat(np.arange(n), r), mf_centre=rng.normal(size=n * r),
+                        mf_width=1.0 + rng.random(n * r),
+                        rule_mf=np.array([[j * r + i for j in range(n)] for i in range(r)]),
+                        consequent=np.pad(rng.normal(size=(2, r, 1)), ((0, 0), (0, 0), (0, n))),
+                        term_mask=np.zeros((2, r, n), dtype=bool),
+                        labels=("normal", "imbalance"), lt=None)
+    cfg = default_config("ct", window=64)
+    idx = tuple(range(0, 2 * n, 2))
+    sel = FeatureSelection(idx, tuple(feature_names("ct")[i] for i in idx))
+    tables = load_tables(export_tables(net, config=cfg, selection=sel, number_format="c3x",
+                                       scaling=InputScaling(np.zeros(n), np.ones(n))))
+    fw = Firmware(tables.config, fmt="c3x", batch=1, settle=0, tables=tables)
+    path = _window_ends(fw)[0]
+    stream, _ = traced_stream(path, path.section_ops()["sonfin"], ONCHIP, expand)
+    counts = _table_counts(fw)
+    folded = fold(stream)
+    words = pair([folded[k] for k in order(folded, critical=False)])
+    first = loops(words, counts)
+    s = schedule(stream, counts)
+    assert first and s.loops
+    assert {(b, t) for _, b, t in first} == {(b, t) for _, b, t in s.loops}
+    assert s.cycles <= len(words) + sum(4 for _ in first)
+
+
 # ---- the fixed sequences (firmware_model.fixed_streams) ------------------------------------
 
 def test_acquire_schedules_as_ten_words_by_hand():
@@ -130,9 +306,12 @@ def test_acquire_schedules_as_ten_words_by_hand():
 def test_decision_schedules_as_twelve_words_by_hand():
     """Without rails and flat lanes: 17 instructions; LDI flag folds into AND3, LDI class into
     CMPI and the class word's LDIcond, LDI run into ADDI3 and the held run's LDIcond (LDI
-    alarm stays: its LDIcond already reads the 1 from memory): 14.  The only partners are the
-    stores: STI 0 to the flag beside an integer op, STI run || STI alarm at the end (the
-    alarm's store waits for its LDIcond, the last instruction): 14 - 2 = 12."""
+    alarm stays: its LDIcond already reads the 1 from memory): 14.  One status register: in
+    program order the held run's LDIcond reads the undecided test after CMPI class (a second
+    CMPI); issued as CMPI class, LDIcond run, then CMPI undecided with both its LDIconds, it
+    takes one.  The only partners are the stores: STI 0 to the flag beside an integer op, STI
+    run || STI alarm at the end (the alarm's store waits for its LDIcond, the last
+    instruction): 14 - 2 = 12."""
     s = schedule(fixed_streams.decision(ONCHIP, rails=False, flat=False))
     assert s.cycles == 12 and s.words[-1] == "STI||STI"
 
