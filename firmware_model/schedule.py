@@ -52,9 +52,10 @@ of its conditional loads are ready where it can be; and the ready conditional lo
 condition ST holds issue first.  The pair pass never moves a flag setter between a producer
 and its conditional load, nor pairs a producer of read flags with another flag setter.  A
 conditional load whose condition no flag setter of the stream writes is not constrained (none
-in the firmware's streams).  The traced conditions that combine compares (``&``, ``|`` of two
-conditions) charge nothing and pass their last operand through (:func:`traced_stream`), so
-their conditional load reads that compare's flags.
+in the firmware's streams).  The traced conditions that combine compares (``c1 & c2``: six of
+the keyphasor's selects) charge nothing and pass their last operand through
+(:func:`traced_stream`), so their one conditional load reads that compare's flags; the chip
+takes a conditional load per condition (not modelled: the kernels charge one).
 
 The kernels have data-independent control flow (conditional loads, no branches), so the only
 flow control is the loops' setup; the model keeps no register allocation (the parallel forms'

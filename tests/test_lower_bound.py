@@ -187,14 +187,26 @@ def test_json_and_text_show_the_bound(recs, tmp_path, capsys):
 
 
 # Kernels whose modelled cycles stay above 1.3 x the bound on the runs below, and why
-# (docs/firmware.md "Modelled"); the test holds these sets exact both ways.
+# (docs/firmware.md "Modelled"); the test holds these sets exact both ways.  The list scheduler
+# (firmware_model.schedule.order) interleaves independent chains, but the C3x pairs a multiply
+# only with an add, subtract or store (no MPYF || MPYF), so two Newton chains save at most one
+# word per step, and the one status register costs a compare again where a condition is read
+# after other flag-setting work.
 ABOVE = {
-    "keyphasor": "2 recip with range checks (29 words folded vs 20), serial",
-    "window_finish": "sqrt per lane with range checks (41 words vs 28), serial",
-    "amplitudes": "sqrt with range checks, serial",
+    "keyphasor": "2 recip with range checks (29 words vs the bound's 20); interleaved they "
+                 "pair a few MPYF3||SUBF3, about what comparing again for the reused "
+                 "conditions (one ST) costs: 103 cycles as in program order",
+    "window_finish": "a sqrt per lane with range checks (41 words vs 28); the identical lanes "
+                     "are one RPTB of a lane (MIN_TRIPS), two lanes' bodies exceed the 64-word "
+                     "cache, so the lanes' chains cannot interleave",
+    "amplitudes": "a sqrt per amplitude with range checks, the amplitudes one RPTB of 46 words "
+                  "(as window_finish's lanes): serial",
 }
-ABOVE_CASE = {"ct": {"coefficients": "rsqrt / sqrt with range checks (38 / 41 words vs 27 / 28)"},
-              "dt": {"chain": "4 recip per RLS with range checks, against fewer MACs than CT"}}
+ABOVE_CASE = {"ct": {"coefficients": "2 rsqrt + 2 sqrt with range checks (38 / 41 words vs 27 "
+                                     "/ 28): the probes interleave (177 -> 173 cycles), at "
+                                     "most one MPYF3||SUBF3 per Newton step"},
+              "dt": {"chain": "4 recip per RLS with range checks against fewer MACs than CT: "
+                              "the probes' updates interleave (477 -> 461 cycles), 1.302 x"}}
 
 
 @pytest.mark.parametrize("model", ["ct", "dt"])
