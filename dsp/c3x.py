@@ -13,10 +13,13 @@ Representation
 
 Layers
 ------
-The algorithms are written once, as numba ``@njit`` kernels on int64 scalars, so that other
-compiled code (the firmware's fast path) calls them directly: ``addf_st(a, b) -> (reg, st)`` and
-the other ``*_st`` kernels return the result and the status bits (ST started from 0); the
-flagless ``*_k`` kernels return one value.  The public functions (``addf``, ``stf``, ...) take
+The algorithms are written once, as numba ``@njit`` kernels on int64 scalars on the unpacked
+register (M, e) -- ``addf_u(am, ae, bm, be) -> (M, e, st)`` and the other ``*_u`` kernels, the
+one implementation of each operation -- so that other compiled code calls them directly: the
+generated firmware code (dsp.trace_codegen) keeps M and e in registers from operation to
+operation.  ``addf_st(a, b) -> (reg, st)`` and the other ``*_st`` kernels take and return register
+images (unpack, the ``*_u`` kernel, pack) with the status bits (ST started from 0); the flagless
+``*_k`` kernels return one value.  The public functions (``addf``, ``stf``, ...) take
 Python ints or numpy integer arrays (elementwise, broadcast) and run the same kernels.  Array
 results are ``int64`` arrays: register images, memory words (values in ``[0, 2**32)``), FIX
 integers (signed) and status words alike; ``decode`` returns ``float64``.
@@ -126,9 +129,21 @@ def _bitlen_compiled(t):
     return impl
 
 
-@njit(**_JIT)
-def _normalize(s, e):
-    """norm(S, E) (docs/arithmetic-c3x.md): S * 2**(E-31), S != 0 -> (reg, st).
+_ZERO_M = 0x80000000             # M of ZERO (mantissa field 0)
+_SAT_POS_M, _SAT_NEG_M = 0xFFFFFFFF, -0x100000000     # M of SAT_POS, SAT_NEG (e = 127)
+_SAT_SINGLE_M = 0xFFFFFF00       # M of SAT_POS_SINGLE
+_U3 = "UniTuple(int64, 3)"
+
+
+@njit(**_HOT)
+def _unpack(r):
+    """(M, e) of a register image: the form the operations below work on."""
+    return _man(r), _exp(r)
+
+
+@njit(**_HOT)
+def _norm_u(s, e):
+    """norm(S, E) (docs/arithmetic-c3x.md): S * 2**(E-31), S != 0 -> (M, e, st).
 
     Shifts S to 32 significant bits (sign excluded), right shifts by floor, then saturates on
     exponent overflow and flushes to zero on underflow [TI Fig. 5-16/5-17].
@@ -141,13 +156,20 @@ def _normalize(s, e):
     e += k
     if e > 127:
         if s < 0:
-            return SAT_NEG, _OVF | ST_N
-        return SAT_POS, _OVF
+            return _SAT_NEG_M, 127, _OVF | ST_N
+        return _SAT_POS_M, 127, _OVF
     if e < -127:
-        return ZERO, _UNF
+        return _ZERO_M, -128, _UNF
     if s < 0:
-        return _pack(s, e), ST_N
-    return _pack(s, e), 0
+        return s, e, ST_N
+    return s, e, 0
+
+
+@njit(**_JIT)
+def _normalize(s, e):
+    """norm(S, E) as a register image and its status bits (:func:`_norm_u`)."""
+    m, e, st = _norm_u(s, e)
+    return _pack(m, e), st
 
 
 @njit(**_JIT)
@@ -156,33 +178,198 @@ def _is_zero(r):
     return (r & 0xFF_00000000) == 0x80_00000000
 
 
-@njit(**_JIT)
-def _copy(r):
+@njit(**_HOT)
+def _copy_u(m, e):
     """An operand passed through, with its flags (U2: ZERO if zero)."""
-    if _is_zero(r):
-        return ZERO, ST_Z
-    if r & 0x80000000:
-        return r, ST_N
-    return r, 0
+    if e == -128:
+        return _ZERO_M, -128, ST_Z
+    if m < 0:
+        return m, e, ST_N
+    return m, e, 0
 
 
 # ---------------------------------------------------------------------------------------------
-# compiled scalar kernels
+# compiled scalar kernels on unpacked registers (M, e) -> (M, e, st): the one implementation of
+# each operation.  The register-image kernels further down unpack, call them and pack; compiled
+# code that keeps M and e in registers between operations (dsp.trace_codegen) calls them
+# directly.
 
 
-@njit(_R1, **_HOT)
-def ldf_st(w):
+@njit(_U3 + "(int64)", **_HOT)
+def ldf_u(w):
     """LDF mem32 -> R, exact.
 
     ``man = w[23:0] << 8``; N, Z; V = UF = 0 [TI §5.3, ch. 13 LDF].
     """
-    w &= _M32
-    r = ((w >> 24) << 32) | ((w & 0xFFFFFF) << 8)    # Q2.23 -> Q2.31 (exact)
-    if (w >> 24) == 0x80:
-        return r, ST_Z                   # the raw bits are kept (a copy); N = 0 for zero
+    e = (((w >> 24) & 0xFF) ^ 0x80) - 0x80
+    m = _sext32((w & 0xFFFFFF) << 8) ^ 0x80000000     # Q2.23 -> Q2.31 (exact)
+    if e == -128:
+        return m, e, ST_Z                # the raw bits are kept (a copy); N = 0 for zero
     if w & 0x800000:
-        return r, ST_N
-    return r, 0
+        return m, e, ST_N
+    return m, e, 0
+
+
+@njit("int64(int64, int64)", **_HOT)
+def stf_u(m, e):
+    """STF R -> mem32, truncating.
+
+    Drop the 8 mantissa LSBs (truncation = floor) [TI §5.3].
+    """
+    return ((e & 0xFF) << 24) | (((m ^ 0x80000000) & _M32) >> 8)   # Q2.31 -> Q2.23 (floor)
+
+
+@njit("int64(int64)", **_HOT)
+def stored_u(m):
+    """M of LDF(STF(R)): the 8 LSBs floored away, e unchanged (a stored word loaded back)."""
+    return m & -0x100
+
+
+@njit(_U3 + "(int64, int64, int64, int64)", **_JIT)
+def addf_u(am, ae, bm, be):
+    """ADDF3 a + b.
+
+    Align the smaller-exponent mantissa by floor, add, normalize [TI §5.6, Fig. 5-17].
+    """
+    if ae == -128:
+        return _copy_u(bm, be)
+    if be == -128:
+        return _copy_u(am, ae)
+    if ae < be:
+        am, ae, bm, be = bm, be, am, ae
+    d = ae - be
+    if d >= 32:
+        return _copy_u(am, ae)           # U1: the smaller operand is lost entirely
+    s = am + (bm >> d)                   # Q2.31 at 2**ea -> Q3.31, b aligned by floor
+    if s == 0:
+        return _ZERO_M, -128, ST_Z       # T1: exact cancellation is no underflow
+    return _norm_u(s, ae)
+
+
+@njit(_U3 + "(int64, int64)", **_JIT)
+def negf_u(am, ae):
+    """NEGF -a.
+
+    Exact negation, renormalized (may overflow, T3, or underflow, T4) [TI ch. 13 NEGF].
+    """
+    if ae == -128:
+        return _ZERO_M, -128, ST_Z
+    return _norm_u(-am, ae)
+
+
+@njit(_U3 + "(int64, int64, int64, int64)", **_JIT)
+def subf_u(am, ae, bm, be):
+    """SUBF3 a - b.
+
+    Align by floor first, then subtract (U3); 0 - b = NEGF(b) (T2) [TI §5.6].
+    """
+    if be == -128:
+        return _copy_u(am, ae)
+    if ae == -128:
+        return negf_u(bm, be)
+    if ae >= be:
+        if ae - be >= 32:
+            return _copy_u(am, ae)       # U1
+        s = am - (bm >> (ae - be))       # Q2.31 - Q2.31 (b floored) -> Q3.31
+        e = ae
+    else:
+        if be - ae >= 32:
+            return negf_u(bm, be)        # U1 (through NEGF: T3 applies)
+        s = (am >> (be - ae)) - bm       # Q2.31 (a floored) - Q2.31 -> Q3.31
+        e = be
+    if s == 0:
+        return _ZERO_M, -128, ST_Z       # T1
+    return _norm_u(s, e)
+
+
+@njit("int64(int64, int64, int64, int64)", **_JIT)
+def cmpf_u(am, ae, bm, be):
+    """CMPF: status bits of a - b.
+
+    The status bits of SUBF3 a - b; no result is written [TI §5.6, ch. 13 CMPF].
+    """
+    return subf_u(am, ae, bm, be)[2]
+
+
+@njit(_U3 + "(int64, int64, int64, int64)", **_HOT)
+def mpyf_u(am, ae, bm, be):
+    """MPYF3 a * b.
+
+    24x24-bit product of the truncated mantissas, normalized [TI §5.5, Fig. 5-16].
+    """
+    if ae == -128 or be == -128:
+        return _ZERO_M, -128, ST_Z
+    p = (am >> 8) * (bm >> 8)            # Q2.31 -> Q2.23 (floor) each; Q2.23 x Q2.23 -> Q4.46
+    return _norm_u(p, ae + be - 15)      # Q4.46 read as Q.31 at exponent ea+eb-15
+
+
+@njit(_U3 + "(int64, int64)", **_JIT)
+def absf_u(am, ae):
+    """ABSF |a|.
+
+    Exact |value|; |-2**128| overflows to SAT_POS with V [TI ch. 13 ABSF].
+    """
+    if ae == -128:
+        return _ZERO_M, -128, ST_Z
+    return _norm_u(abs(am), ae)
+
+
+@njit(_U3 + "(int64, int64)", **_HOT)
+def rnd_u(am, ae):
+    """RND to single precision.
+
+    Round to a single mantissa, nearest, ties to +inf; Z unchanged [TI §5.8, 13-202].
+    """
+    if ae == -128:
+        return _ZERO_M, -128, ST_UF | ST_LUF     # a zero source underflows
+    m = (am + 0x80) >> 8                 # Q2.31 -> Q2.23 (nearest, ties to +inf; X1 included)
+    rm, re, st = _norm_u(m << 8, ae)     # Q2.23 -> Q2.31 (exact); a carry renormalizes
+    if st & ST_V:
+        rm = _SAT_SINGLE_M               # only a positive carry at e = 127 can overflow
+    return rm, re, st & ~ST_Z
+
+
+@njit("UniTuple(int64, 2)(int64, int64)", **_JIT)
+def fix_u(am, ae):
+    """FIX: floor to int32 -> (int, st).
+
+    floor(value); exponents above 30 saturate; UF = 0 [TI §5.9, 13-99].
+    """
+    if ae == -128:
+        return 0, ST_Z
+    if ae > 30:
+        if am < 0:
+            return -0x80000000, _OVF | ST_N
+        return 0x7FFFFFFF, _OVF
+    i = am >> min(31 - ae, 63)           # Q2.31 at 2**e -> integer (floor)
+    if i < 0:
+        return i, ST_N
+    if i == 0:
+        return i, ST_Z
+    return i, 0
+
+
+@njit(_U3 + "(int64)", **_JIT)
+def float_u(i):
+    """FLOAT: int32 -> R.
+
+    The low 32 bits of i as int32, exact; 0 -> ZERO; V = UF = 0 [TI ch. 13 FLOAT].
+    """
+    i = _sext32(i)
+    if i == 0:
+        return _ZERO_M, -128, ST_Z
+    return _norm_u(i, 31)                # integer = Q32.0 read as Q.31 at exponent 31
+
+
+# ---------------------------------------------------------------------------------------------
+# compiled scalar kernels on register images (reg, st): the operations above, unpacked and packed
+
+
+@njit(_R1, **_HOT)
+def ldf_st(w):
+    """LDF mem32 -> R (:func:`ldf_u`)."""
+    m, e, st = ldf_u(w)
+    return _pack(m, e), st
 
 
 @njit(_R1, **_JIT)
@@ -203,126 +390,56 @@ def ldf_imm_st(u):
 
 @njit(_W1, **_HOT)
 def stf_k(r):
-    """STF R -> mem32, truncating.
-
-    Drop the 8 mantissa LSBs (truncation = floor) [TI §5.3].
-    """
-    return (((r >> 32) & 0xFF) << 24) | ((r & _M32) >> 8)    # Q2.31 -> Q2.23 (floor)
+    """STF R -> mem32 (:func:`stf_u`)."""
+    return stf_u(*_unpack(r))
 
 
 @njit(_R2, **_JIT)
 def addf_st(a, b):
-    """ADDF3 a + b -> (reg, st).
-
-    Align the smaller-exponent mantissa by floor, add, normalize [TI §5.6, Fig. 5-17].
-    """
-    a &= _M40
-    b &= _M40
-    if _is_zero(a):
-        return _copy(b)
-    if _is_zero(b):
-        return _copy(a)
-    ea, eb = _exp(a), _exp(b)
-    if ea < eb:
-        a, b, ea, eb = b, a, eb, ea
-    d = ea - eb
-    if d >= 32:
-        return _copy(a)                  # U1: the smaller operand is lost entirely
-    s = _man(a) + (_man(b) >> d)         # Q2.31 at 2**ea -> Q3.31, b aligned by floor
-    if s == 0:
-        return ZERO, ST_Z                # T1: exact cancellation is no underflow
-    return _normalize(s, ea)
+    """ADDF3 a + b -> (reg, st) (:func:`addf_u`)."""
+    m, e, st = addf_u(*_unpack(a), *_unpack(b))
+    return _pack(m, e), st
 
 
 @njit(_R1, **_JIT)
 def negf_st(a):
-    """NEGF -a -> (reg, st).
-
-    Exact negation, renormalized (may overflow, T3, or underflow, T4) [TI ch. 13 NEGF].
-    """
-    a &= _M40
-    if _is_zero(a):
-        return ZERO, ST_Z
-    return _normalize(-_man(a), _exp(a))
+    """NEGF -a -> (reg, st) (:func:`negf_u`)."""
+    m, e, st = negf_u(*_unpack(a))
+    return _pack(m, e), st
 
 
 @njit(_R2, **_JIT)
 def subf_st(a, b):
-    """SUBF3 a - b -> (reg, st).
-
-    Align by floor first, then subtract (U3); 0 - b = NEGF(b) (T2) [TI §5.6].
-    """
-    a &= _M40
-    b &= _M40
-    if _is_zero(b):
-        return _copy(a)
-    if _is_zero(a):
-        return negf_st(b)
-    ea, eb = _exp(a), _exp(b)
-    if ea >= eb:
-        if ea - eb >= 32:
-            return _copy(a)              # U1
-        s = _man(a) - (_man(b) >> (ea - eb))    # Q2.31 - Q2.31 (b floored) -> Q3.31
-        e = ea
-    else:
-        if eb - ea >= 32:
-            return negf_st(b)            # U1 (through NEGF: T3 applies)
-        s = (_man(a) >> (eb - ea)) - _man(b)    # Q2.31 (a floored) - Q2.31 -> Q3.31
-        e = eb
-    if s == 0:
-        return ZERO, ST_Z                # T1
-    return _normalize(s, e)
+    """SUBF3 a - b -> (reg, st) (:func:`subf_u`)."""
+    m, e, st = subf_u(*_unpack(a), *_unpack(b))
+    return _pack(m, e), st
 
 
 @njit(_S2, **_JIT)
 def cmpf_st(a, b):
-    """CMPF: status bits of a - b.
-
-    The status bits of SUBF3 a - b; no result is written [TI §5.6, ch. 13 CMPF].
-    """
-    return subf_st(a, b)[1]
+    """CMPF: status bits of a - b (:func:`cmpf_u`)."""
+    return cmpf_u(*_unpack(a), *_unpack(b))
 
 
 @njit(_R2, **_HOT)
 def mpyf_st(a, b):
-    """MPYF3 a * b -> (reg, st).
-
-    24x24-bit product of the truncated mantissas, normalized [TI §5.5, Fig. 5-16].
-    """
-    a &= _M40
-    b &= _M40
-    if _is_zero(a) or _is_zero(b):
-        return ZERO, ST_Z
-    p = (_man(a) >> 8) * (_man(b) >> 8)  # Q2.31 -> Q2.23 (floor) each; Q2.23 x Q2.23 -> Q4.46
-    return _normalize(p, _exp(a) + _exp(b) - 15)    # Q4.46 read as Q.31 at exponent ea+eb-15
+    """MPYF3 a * b -> (reg, st) (:func:`mpyf_u`)."""
+    m, e, st = mpyf_u(*_unpack(a), *_unpack(b))
+    return _pack(m, e), st
 
 
 @njit(_R1, **_JIT)
 def absf_st(a):
-    """ABSF |a| -> (reg, st).
-
-    Exact |value|; |-2**128| overflows to SAT_POS with V [TI ch. 13 ABSF].
-    """
-    a &= _M40
-    if _is_zero(a):
-        return ZERO, ST_Z
-    return _normalize(abs(_man(a)), _exp(a))
+    """ABSF |a| -> (reg, st) (:func:`absf_u`)."""
+    m, e, st = absf_u(*_unpack(a))
+    return _pack(m, e), st
 
 
 @njit(_R1, **_HOT)
 def rnd_st(a):
-    """RND to single precision -> (reg, st).
-
-    Round to a single mantissa, nearest, ties to +inf; Z unchanged [TI §5.8, 13-202].
-    """
-    a &= _M40
-    if _is_zero(a):
-        return ZERO, ST_UF | ST_LUF      # a zero source underflows
-    m = (_man(a) + 0x80) >> 8            # Q2.31 -> Q2.23 (nearest, ties to +inf; X1 included)
-    r, st = _normalize(m << 8, _exp(a))  # Q2.23 -> Q2.31 (exact); a carry renormalizes
-    if st & ST_V:
-        r = SAT_POS_SINGLE               # only a positive carry at e = 127 can overflow
-    return r, st & ~ST_Z
+    """RND to single precision -> (reg, st) (:func:`rnd_u`)."""
+    m, e, st = rnd_u(*_unpack(a))
+    return _pack(m, e), st
 
 
 @njit(_R1, **_JIT)
@@ -344,37 +461,15 @@ def norm_st(a):
 
 @njit(_R1, **_JIT)
 def fix_st(a):
-    """FIX: floor to int32 -> (int, st).
-
-    floor(value); exponents above 30 saturate; UF = 0 [TI §5.9, 13-99].
-    """
-    a &= _M40
-    if _is_zero(a):
-        return 0, ST_Z
-    e = _exp(a)
-    m = _man(a)
-    if e > 30:
-        if m < 0:
-            return -0x80000000, _OVF | ST_N
-        return 0x7FFFFFFF, _OVF
-    i = m >> min(31 - e, 63)             # Q2.31 at 2**e -> integer (floor)
-    if i < 0:
-        return i, ST_N
-    if i == 0:
-        return i, ST_Z
-    return i, 0
+    """FIX: floor to int32 -> (int, st) (:func:`fix_u`)."""
+    return fix_u(*_unpack(a))
 
 
 @njit(_R1, **_JIT)
 def float_st(i):
-    """FLOAT: int32 -> (reg, st).
-
-    The low 32 bits of i as int32, exact; 0 -> ZERO; V = UF = 0 [TI ch. 13 FLOAT].
-    """
-    i = _sext32(i)
-    if i == 0:
-        return ZERO, ST_Z
-    return _normalize(i, 31)             # integer = Q32.0 read as Q.31 at exponent 31
+    """FLOAT: int32 -> (reg, st) (:func:`float_u`)."""
+    m, e, st = float_u(i)
+    return _pack(m, e), st
 
 
 @njit(**_JIT)

@@ -264,6 +264,15 @@ def _flagged(r_st, ev):
 
 
 @_njit(cache=True, nogil=True)
+def _flagged_u(r_st, ev):
+    """:func:`_flagged` of a ``dsp.c3x.*_u`` kernel's (M, e, st): (M, e)."""
+    m, e, st = r_st
+    ev[0] += (st >> 1) & 1               # ST_V
+    ev[1] += (st >> 4) & 1               # ST_UF
+    return m, e
+
+
+@_njit(cache=True, nogil=True)
 def _fin(r, ev):
     """An IEEE result; a non-finite one counted as overflow (as _IeeeArith._finite)."""
     ev[0] += 1 - int(math.isfinite(r))
@@ -287,10 +296,17 @@ def _ffix(x, ev):
 
 
 @_njit(cache=True, nogil=True)
+def _split_c3x_u(m, e):
+    """C3xArith.split_exp on an unpacked register: (M, e) of the mantissa at exponent 0 and the
+    exponent, from the stored single (PUSHF; POP; ASH; AND; PUSH; POPF): LDF(STF(a) & 0xFFFFFF)."""
+    return c3x.stored_u(m), 0, e
+
+
+@_njit(cache=True, nogil=True)
 def _split_c3x(a):
-    """C3xArith.split_exp: (m, e) from the stored single (PUSHF; POP; ASH; AND; PUSH; POPF)."""
-    w = c3x.stf_k(a)
-    return c3x.ldf_st(w & 0xFFFFFF)[0], (((w >> 24) & 0xFF) ^ 0x80) - 0x80
+    """:func:`_split_c3x_u` on a register image: (m, e)."""
+    m, me, e = _split_c3x_u(c3x._man(a), c3x._exp(a))
+    return c3x._pack(m, me), e
 
 
 @_njit(cache=True, nogil=True)
@@ -301,17 +317,25 @@ def _split_ieee(x):
 
 
 @_njit(cache=True, nogil=True)
-def _scale2_c3x(a, n, ev):
-    """C3xArith.scale2: MPYF by the word n << 24, saturating n > 127, flushing n < -127."""
-    word = 0x80000000 if n < -127 else (min(max(n, -127), 127) & 0xFF) << 24
-    r = _flagged(c3x.mpyf_st(a, c3x.ldf_st(word)[0]), ev)
-    if ((a >> 32) & 0xFF) != 0x80:
+def _scale2_c3x_u(am, ae, n, ev):
+    """C3xArith.scale2 on an unpacked register: MPYF by the word n << 24 (M = 2**31 at
+    exponent n), saturating n > 127, flushing n < -127."""
+    be = -128 if n < -127 else min(max(n, -127), 127)
+    m, e = _flagged_u(c3x.mpyf_u(am, ae, 0x80000000, be), ev)
+    if ae != -128:
         if n > 127:
             ev[0] += 1
-            r = c3x.SAT_NEG if a & 0x80000000 else c3x.SAT_POS
+            m, e = (c3x._SAT_NEG_M if am < 0 else c3x._SAT_POS_M), 127
         elif n < -127:
             ev[1] += 1
-    return r
+    return m, e
+
+
+@_njit(cache=True, nogil=True)
+def _scale2_c3x(a, n, ev):
+    """:func:`_scale2_c3x_u` on a register image."""
+    m, e = _scale2_c3x_u(c3x._man(a), c3x._exp(a), n, ev)
+    return c3x._pack(m, e)
 
 
 @_njit(cache=True, nogil=True)

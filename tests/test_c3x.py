@@ -938,6 +938,15 @@ def test_unary_kernel_compiled_equals_python(kernel):
         assert kernel(x) == kernel.py_func(x)
 
 
+def test_unpacked_store_is_the_stored_word_loaded_back():
+    """stored_u, the STF + LDF of the generated code's unpacked values, gives the register
+    LDF(STF(r)) of every image, zero (with its raw mantissa) and the saturated ones included."""
+    regs = random_regs(np.random.default_rng(RNG_SEED + 7), 3000).tolist()
+    for r in regs + [ZERO, ZERO | 0x1234567F, SAT_POS, SAT_NEG, SAT_POS_SINGLE]:
+        m, e = c3x._unpack(r)
+        assert c3x._pack(c3x.stored_u(m), e) == c3x.ldf_st(c3x.stf_k(r))[0], hex(r)
+
+
 def test_normalize_kernel_compiled_equals_python():
     rng = np.random.default_rng(RNG_SEED + 4)
     s = rng.integers(-2**50, 2**50, 2000) >> rng.integers(0, 50, 2000)

@@ -283,6 +283,40 @@ def test_keyphasor_run_matches(fmt):
 
 
 # ---- what tracing refuses --------------------------------------------------------------------
+def test_c3x_codegen_restarts_from_the_cleared_word():
+    """The generated c3x code keeps each value unpacked (mantissa, exponent); a restart selects
+    between a state word and the cleared word, a constant it must read as a word (read as a
+    register, 0x80000000 is -2.0: this function's first draft did, and only the firmware's
+    window lanes showed it)."""
+    ar = make_arith("c3x")
+    zero = ar.encode(0.0)
+    first = np.zeros(K, bool)
+    first[[0, 50, 51, 199]] = True
+    u = ar.encode(np.random.default_rng(7).normal(size=K))
+
+    def step(ar, s, x):
+        acc = ar.store(ar.add(ar.load(ar.restart(x["first"], s["acc"], zero)), ar.load(x["u"])))
+        return {"acc": acc}, {"acc": acc}
+    ck = compile_step(step, "c3x", {"acc": ("word", zero)}, {"u": "word", "first": "bool"})
+    res, want = (ck.run({"u": u, "first": first}, engine=e) for e in ("codegen", "interp"))
+    assert _same(res.outputs["acc"], want.outputs["acc"]) and res.events == want.events
+    starts = np.flatnonzero(first)
+    sums = np.concatenate([np.cumsum(g) for g in np.split(ar.decode(u), starts[1:])])
+    assert np.allclose(ar.decode(res.outputs["acc"]), sums, rtol=0, atol=1e-5 * K)
+
+
+def test_c3x_codegen_refuses_a_register_loaded_as_a_word():
+    """The unpacked form relies on the tracer's rule that LDF reads memory words: a tape that
+    loads a register is refused, not run with other bits than the interpreter's."""
+    from dsp.trace_codegen import source
+
+    def step(ar, s, x):
+        v = ar.load(x["a"])
+        return s, {"r": ar.load(ar.add(v, v))}
+    with pytest.raises(ValueError, match="is a register where the op reads a word"):
+        source(compile_step(step, "c3x", {}, {"a": "word"}))
+
+
 def test_python_branch_on_data_is_caught():
     def step(ar, s, x):
         v = ar.load(x["a"])
