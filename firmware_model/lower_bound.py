@@ -53,11 +53,12 @@ from dsp import elementary
 from dsp import rotor_models as rm
 from dsp.orders import ORDERS, product_names
 from dsp.sonfin_tables import SonfinNetwork
+from firmware_model.accounting import bus_charges
 from firmware_model.cycles import cycles_of
 from firmware_model.hostlink import record_words
-from firmware_model.program import RANGE_LANES
+from firmware_model.program import HOMES, RANGE_LANES
 from firmware_model.tables import FdiConfig, n_window_lanes, tracked_orders
-from firmware_model.memmap import DEVICE_ADDRESSES, region_of
+from firmware_model.memmap import C32_MAP, DEVICE_ADDRESSES, Region, region_of
 
 __all__ = ["Bound", "KERNELS", "words", "matvec", "recip", "rsqrt", "sqrt", "exp", "sincos",
            "kernel_bounds", "table_bounds"]
@@ -113,17 +114,60 @@ def words(*, mpy: int = 0, add: int = 0, store: int = 0, alu: Mapping[str, int] 
         left -= slot
         mix[f"{op}||{'STI' if op.endswith('I') or op in _LOGIC else 'STF'}"] += slot
         mix[op] += n - slot
-    mix[pair] += -(-left // 2)
+    mix[pair] += left // 2
+    mix[pair.split("||")[0]] += left % 2      # an odd store alone: its word is the same
     mix.update(dict(single or {}))
     return +mix
 
 
 def matvec(rows: int, cols: int) -> Counter:
-    """y = A x, ``rows`` x ``cols``, A and x in memory, rows inside one RPTB, each row a
-    dot product by RPTS: per row MPYF3, LDF 0, RPTS cols-2, (cols-1) x MPYF3||ADDF3, ADDF, STF;
-    rows (cols + 7) + 4 cycles [docs/reference/c3x.md §8 "matrix x vector"]."""
-    row = _c(MPYF=1, LDF=1, RPTS=1, MPYF__ADDF=cols - 1, ADDF=1, STF=1)
-    return _c(RPTB=1) + Counter({m: n * rows for m, n in row.items()})
+    """y = A x, ``rows`` x ``cols`` (both table counts), A and x in memory: each row a dot
+    product by RPTS, the rows a DBcondD loop.  Per row MPYF3 (the first product into the
+    accumulator), MPYF3, RPTS cols-3, (cols-2) x MPYF3||ADDF3, ADDF, STF, DBcondD: cols + 7;
+    before the rows LDI of the row counter and the first row's first MPYF3: rows (cols + 7) + 2.
+
+    Not the rows in one RPTB around the rows' RPTS, as docs/reference/c3x.md §8 "matrix x
+    vector" writes it: the C3x has one set of repeat registers RS/RE/RC, so repeat loops do
+    not nest (§7.3: an inner loop is straight-line code or a DBcondD loop), and the row count
+    comes from the tables, so the rows cannot be straight-line.  The DBcondD costs 1 and its
+    three slots execute [§7.2]: they hold the row's ADDF and STF and the next row's first
+    MPYF3 (the last trip's reads a word past A, unused).  The first product goes straight into
+    the accumulator (no LDF 0 clear): the same sum, p0 + p1 + ..., in the same order."""
+    inner = cols - 2
+    row = _c(MPYF=2, RPTS=int(inner > 0), MPYF__ADDF=inner, ADDF=1, STF=1, DBcondD=1)
+    return _c(LDI=1, MPYF=1) + Counter({m: n * rows for m, n in row.items()})
+
+
+def _outer_loop(trips: int) -> Counter:
+    """A table-count loop whose body holds a repeat loop: a DBcondD loop (repeat loops do not
+    nest, docs/reference/c3x.md §7.3) -- LDI of its counter, a DBcondD per trip (1 cycle; its
+    three slots hold the body's last three words, §7.2) -- where a loop without one inside is
+    an RPTB (4 cycles once, §7.1)."""
+    return _c(LDI=1, DBcondD=trips)
+
+
+def _off_chip(mix: Counter, region: Region, *, loads: bool = False) -> Counter:
+    """``mix`` with its stores (and with ``loads`` its loads and the stack's PUSH / POP) to
+    external ``region``: a parallel word with an external operand issues alone (the external
+    bus serves one access per cycle, docs/reference/c3x.md §7.3), so every parallel word
+    holding such an access splits into its single words; and the bus cycles those accesses
+    cost beyond their words at the region's wait states and width (§7.4: a read 1 + w, a write
+    2 + w; accounting.bus_charges, as the ledger charges them)."""
+    store = ("STF", "STI")
+    load = ("LDF", "LDI") if loads else ()
+    out, reads, writes = Counter(), 0, 0
+    for word, n in mix.items():
+        parts = word.split("||")
+        ext = [p for p in parts if p in store or p in load]
+        if len(parts) == 2 and ext:
+            for p in parts:
+                out[p] += n
+        else:
+            out[word] += n
+        for p in parts:
+            writes += n * (p in store or (loads and p in ("PUSH", "PUSHF")))
+            reads += n * (p in load or (loads and p in ("POP", "POPF")))
+    return +(out + bus_charges(region, reads, writes))
 
 
 # ---- elementary routines: serial chains, docs/reference/c3x.md §8 structure, dsp.elementary's counts -------
@@ -412,7 +456,10 @@ def _window_finish(c: int) -> Bound:
                  "+ C sqrt")
 
 
-def _sonfin(net: SonfinNetwork, input_asinh: bool = False) -> Bound:
+def _sonfin(net: SonfinNetwork, input_asinh: bool = False, tables: Region | None = None,
+            scratch: Region | None = None) -> Bound:
+    """The recall; ``tables`` / ``scratch``: the external region the SONFIN tables / the
+    recall's scratch (x_s, u, q, s, F', y) were placed in, None on chip."""
     n, m, r, o = net.n_inputs, len(net.mf_centre), net.n_rules, net.n_outputs
     t = int(net.term_mask.sum())
     rep = _c(RPTB=1)
@@ -427,8 +474,10 @@ def _sonfin(net: SonfinNetwork, input_asinh: bool = False) -> Bound:
     # q_k = ((u - c_k) / w_k)^2, stored: a loop over the M membership functions.
     mix += rep + words(mpy=2 * m, add=m, store=m)
     # s_i = sum of the rule's n q's (RPTS of ADDF3 per rule), running min (CMPF, LDFcond),
-    # stored: a loop over the R rules.
-    mix += rep + Counter({"RPTS": r if n > 2 else 0}) + words(
+    # stored: a loop over the R rules -- a DBcondD loop around the RPTS (no nesting, §7.3;
+    # its slots: the CMPF, LDFcond and STF), an RPTB when n <= 2 leaves no inner loop.
+    inner = n > 2
+    mix += (_outer_loop(r) if inner else rep) + Counter({"RPTS": r if inner else 0}) + words(
         add=r * (n - 1), store=r, single={"CMPF": r, "LDFcond": r})
     # F'_i = exp(min(s_min - s_i, cap)) (SUBF, CMPF, LDFcond, exp), sum += F'_i (ADDF), stored.
     mix += rep + words(add=2 * r, store=r, single={"CMPF": r, "LDFcond": r})
@@ -436,19 +485,36 @@ def _sonfin(net: SonfinNetwork, input_asinh: bool = False) -> Bound:
     # 1 / sum F'.
     mix += recip()
     # y_o = (sum_i F'_i (a0_oi + sum of its present terms a x_s)) / sum: per output a repeat
-    # loop over the rules (RPTS of MPYF3||ADDF3 when there are no terms, else RPTB), the
-    # product by 1/sum and the store; outputs in one RPTB.
-    mix += rep + Counter({"RPTS" if t == 0 else "RPTB": o})
+    # loop over the rules (RPTS of MPYF3||ADDF3 when there are no terms and the a0 are on
+    # chip, else RPTB: an external a0 is an LDF of its own in the body), the product by 1/sum
+    # and the store; the outputs a DBcondD loop around them (no nesting, §7.3; its slots: the
+    # last ADDF, the MPYF by 1/sum, the STF).
+    mix += _outer_loop(o) + Counter({"RPTS" if t == 0 and tables is None else "RPTB": o})
     mix += words(mpy=o * r + t + o, add=o * r - o + t, store=o)
     # argmax: CMPF, LDFcond, LDIcond per output after the first.
     mix += _c(CMPF=o - 1, LDFcond=o - 1, LDIcond=o - 1)
     lt = " + matvec(n, n)" if net.lt is not None else ""
     lt += " + n asinh" if input_asinh else ""
-    formula = (f"n={n} M={m} R={r} O={o} T={t}: 5 RPTB + words(mpy n, add n, store n){lt} + "
-               "words(mpy 2M, add M, store M) + [R RPTS] + words(add R(n-1), store R) + "
-               "words(add 2R, store R) + 2R CMPF + 2R LDFcond + R exp + recip + O RPTS + "
-               "words(mpy OR+T+O, add OR-O+T, store O) + 3(O-1) argmax")
-    return Bound("sonfin", mix, formula)
+    formula = (f"n={n} M={m} R={r} O={o} T={t}: {3 + (not inner)} RPTB + words(mpy n, add n, "
+               f"store n){lt} + words(mpy 2M, add M, store M) + "
+               f"{'DBcondD loop + R RPTS' if inner else ''} + words(add R(n-1), store R) + "
+               "words(add 2R, store R) + 2R CMPF + 2R LDFcond + R exp + recip + DBcondD loop "
+               "+ O RPTS/RPTB + words(mpy OR+T+O, add OR-O+T, store O) + 3(O-1) argmax")
+    if scratch is not None:
+        # every store is to the scratch: each its own word, its bus cycles
+        mix = _off_chip(mix, scratch)
+        formula += f"; stores to {scratch.name}: alone, 2 + {scratch.wait_states} each"
+    if tables is not None:
+        # Each table word is read once per recall (its one use): offset, scale (n each), R
+        # (n x n), c, 1/w (M each), a0 (O x R), the T present terms -- each an LDF of its
+        # own (an external operand folds into no arithmetic and pairs with nothing, §7.3),
+        # with its bus cycles (§7.4: 1 + w).  The recall's own stored words it reads back
+        # (x_s, u, q, F') come from registers: no register allocation, as on chip.
+        loads = 2 * n + (n * n if net.lt is not None else 0) + 2 * m + o * r + t
+        mix = mix + _c(LDF=loads) + bus_charges(tables, loads, 0)
+        formula += (f"; tables in {tables.name}: + (2n{' + n^2' if net.lt is not None else ''}"
+                    f" + 2M + OR + T) = {loads} LDF, 1 + {tables.wait_states} each")
+    return Bound("sonfin", +mix, formula)
 
 
 def _decision(*, rails: bool, flat: bool) -> Bound:
@@ -486,9 +552,17 @@ def _photo_isr() -> Bound:
                  "TRAP + 2 PUSH + LDI + 2 STI + 2 POP + RETI")
 
 
+def _external(placement: Mapping[str, Region], array: str) -> Region | None:
+    """The region ``array`` was placed in if it is external, else None (on chip, or not
+    given: the on-chip bound)."""
+    region = placement.get(array)
+    return region if region is not None and region.kind == "external" else None
+
+
 def kernel_bounds(cfg: FdiConfig, network: SonfinNetwork | None = None, *,
                   frontend: str = "hardware", input_asinh: bool = False,
-                  iostrb_wait: int | None = None) -> dict[str, Bound]:
+                  iostrb_wait: int | None = None,
+                  placement: Mapping[str, Region] | None = None) -> dict[str, Bound]:
     """The lower bound of every kernel the firmware runs for ``cfg`` (and ``network``).
 
     Parameters
@@ -504,9 +578,18 @@ def kernel_bounds(cfg: FdiConfig, network: SonfinNetwork | None = None, *,
     iostrb_wait : int, optional
         Wait states of IOSTRB, where the ADC and the host-link FIFO sit (default: the card's,
         the default memory map's, firmware_model.memmap.C32_MAP).
+    placement : mapping, optional
+        Array name -> the Region the linker placed it in (the run's memory image, with the
+        configured wait states); an array not given is on chip.  The SONFIN tables and
+        scratch in external memory: the recall's table words are LDFs of their own, its
+        stores issue alone, with their bus cycles (:func:`_sonfin`); any other kernel whose
+        home array (firmware_model.program.HOMES: the array the ledger attributes its
+        accesses to) is external: its stores issue alone with their bus cycles, the stack's
+        pushes, pops, saves and restores too for the ISRs (:func:`_off_chip`).
     """
     if iostrb_wait is None:
         iostrb_wait = region_of(DEVICE_ADDRESSES["adc_y1"]).wait_states
+    placement = dict(placement or {})
     c = n_window_lanes(cfg)                       # the window's lanes
     out = [_isr()] + ([_adc(iostrb_wait)] if frontend == "hardware" else [])
     out += [_acquire(), _keyphasor(cfg), _chain(cfg)]
@@ -518,14 +601,45 @@ def kernel_bounds(cfg: FdiConfig, network: SonfinNetwork | None = None, *,
     out += [_orders(orders)] if p else []
     out += [_window(c, p, r), _window_finish(c)] + ([_amplitudes(p, cfg.signal)] if p else [])
     if network is not None:
-        out += [_sonfin(network, input_asinh), _decision(rails=frontend == "hardware", flat=cfg.signal),
+        out += [_sonfin(network, input_asinh, _external(placement, "sonfin_tables"),
+                        _external(placement, "sonfin_scratch")),
+                _decision(rails=frontend == "hardware", flat=cfg.signal),
                 _hostlink(network, iostrb_wait)]
     out.append(_photo_isr())
-    return {b.kernel: b for b in out}
+    bounds = {b.kernel: b for b in out}
+    stack = _external(placement, "stack")
+    for k, b in bounds.items():
+        home = _external(placement, HOMES.get(k, ""))
+        if k in ("sonfin", "adc", "hostlink") or (home is None and stack is None):
+            continue
+        mix, notes = b.mix, []
+        if k == "isr" and home is not None:          # its home is the stack
+            mix = _off_chip(mix, home, loads=True)
+            notes.append(f"context in {home.name}")
+        elif k == "photo_isr":
+            stack_ops = Counter({op: mix[op] for op in ("PUSH", "POP")})
+            if stack is not None:
+                mix = mix + bus_charges(stack, stack_ops["POP"], stack_ops["PUSH"])
+                notes.append(f"stack in {stack.name}")
+            if home is not None:                   # the latch and flag stores
+                mix = _off_chip(mix, home)
+                notes.append(f"stores to {home.name}")
+        elif home is not None:
+            mix = _off_chip(mix, home)
+            notes.append(f"stores to {home.name}: alone, 2 + {home.wait_states} each")
+        if notes:
+            bounds[k] = Bound(k, mix, f"{b.formula}; {', '.join(notes)}")
+    return bounds
 
 
-def table_bounds(tables, *, frontend: str = "hardware",
-                 iostrb_wait: int | None = None) -> dict[str, Bound]:
-    """:func:`kernel_bounds` of loaded tables (firmware_model.loader.NetworkTables)."""
+def table_bounds(tables, *, frontend: str = "hardware", iostrb_wait: int | None = None,
+                 placements=None, regions=C32_MAP) -> dict[str, Bound]:
+    """:func:`kernel_bounds` of loaded tables (firmware_model.loader.NetworkTables), for the
+    run's memory image: ``placements`` (memmap.Placement of each array: RunTrace.placements)
+    in ``regions`` (the run's map with its wait states: Target.regions); without
+    ``placements`` every array is on chip."""
+    by_name = {r.name: r for r in regions}
+    placement = {p.name: by_name[p.region] for p in placements or ()}
     return kernel_bounds(tables.config, tables.network, frontend=frontend,
-                         input_asinh=tables.scaling.asinh, iostrb_wait=iostrb_wait)
+                         input_asinh=tables.scaling.asinh, iostrb_wait=iostrb_wait,
+                         placement=placement)

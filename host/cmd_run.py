@@ -157,7 +157,9 @@ def run(args) -> int:
     trace = _replay(target, recs, names, args, windows)
     if isinstance(trace, int):
         return trace
-    out = summary(trace, windows, bounds=table_bounds(status.tables, frontend=config.frontend))
+    out = summary(trace, windows, bounds=table_bounds(
+        status.tables, frontend=config.frontend, iostrb_wait=config.iostrb_wait_states,
+        placements=trace.placements, regions=target.regions))
     out["input_flags"] = [f for rec, name in zip(recs, names)
                           for f in input_flags(rec, name, status.tables.config, args.settle)]
     if abs(trace.timer.rate_requested - recs[0].fs) > 1e-9 * recs[0].fs:

@@ -12,6 +12,7 @@ from firmware_model import fixed_streams
 from firmware_model.lower_bound import KERNELS, kernel_bounds, table_bounds
 from firmware_model.schedule import ONCHIP, schedule
 from firmware_model.loader import load_tables
+from firmware_model.memmap import C32_MAP, c32_map
 from firmware_model.tables import FeatureSelection, InputScaling
 from firmware_model.target import Target, TargetConfig
 from host import cli
@@ -55,16 +56,18 @@ def test_small_configuration_by_hand():
     b = kernel_bounds(cfg, _net(2, 2, terms=1))
     got = {k: v.cycles for k, v in b.items()}
     # chain: forcing 7 MPYF + 2 ADDF -> 2 pairs + 5 lone = 7; sin/cos 48;
-    #   4 SVFs, each matvec(3, 4) = 3 (4 + 7) + 4 = 37;
+    #   4 SVFs, each matvec(3, 4): the rows a DBcondD loop (LDI counter + the first MPYF3 =
+    #   2), per row MPYF3, MPYF3, RPTS 4, 2 MPYF3||ADDF3, ADDF, STF, DBcondD = 11: 3 x 11 + 2
+    #   = 35;
     #   2 RLS d=4, T=10: MPYF 4+16+4+4+4+10 = 42, ADDF 4+12+4+4+10 = 34, stores 1+4+4+10 = 19:
     #   34 pairs + 8 lone MPYF (8 stores in their slots) + 11 stores two a word (6) = 48,
     #   + 14 RND + CMPF + LDFcond + recip = 48 + 16 + 20 = 84.
-    assert got["chain"] == 7 + sincos + 4 * 37 + 2 * 84 == 371
+    assert got["chain"] == 7 + sincos + 4 * 35 + 2 * 84 == 363
     # the UD form, d = 4: MPYF eps 4 + f 6 + g 4 + alpha 4 + D 7 + mu 3 + U, k 12 + theta 8
     #   = 48, ADDF 4 + 6 + 4 + 12 + 4 = 30, stores 1 + 3 + 12 + 4 + 4 + 4 = 28 -> 30 pairs +
     #   18 MPYF||STF + 3 NEGF||STF + 7 stores (4 words) = 55, + 14 RND + 4 recip = 149.
     ud = kernel_bounds(replace(cfg, rls_form="ud"))["chain"].cycles
-    assert ud == 7 + sincos + 4 * 37 + 2 * 149 == 501
+    assert ud == 7 + sincos + 4 * 35 + 2 * 149 == 493
     # keyphasor: 8 MPYF, 9 ADDF -> 8 pairs + 1 lone ADDF (1 store) + 8 stores (4 words) = 13,
     #   + 7 CMPF + 9 LDFcond + 2 recip.
     assert got["keyphasor"] == 13 + 16 + 2 * recip == 69
@@ -75,13 +78,14 @@ def test_small_configuration_by_hand():
     assert got["window"] == 27 + 10 + recip == 57
     # window_finish, C = 5: 5 MPYF (5 stores) + 11 stores (6 words) + 5 CMPF + 5 LDFcond.
     assert got["window_finish"] == 5 + 6 + 10 + 5 * sqrt == 161
-    # sonfin: 5 RPTB (scaling, memberships, rules, firing, outputs) = 20;
+    # sonfin: 4 RPTB (scaling, memberships, rules -- n = 2: no inner loop --, firing) = 16;
     #   scaling 2 pairs + 2 stores in one word = 3; memberships 8 MPYF 4 ADDF -> 4 pairs +
     #   4 lone (4 stores) = 8; rules (n = 2: one ADDF each, no RPTS) 2 + 2 CMPF + 2 LDFcond = 6;
     #   firing 4 ADDF (2 stores) + 2 CMPF + 2 LDFcond + 2 exp = 8 + 56; recip 20;
-    #   outputs: a term, so one RPTB per output (8); MPYF 2*2+1+2 = 7, ADDF 4-2+1 = 3 ->
-    #   3 pairs + 4 lone (2 stores) = 7; argmax CMPF, LDFcond, LDIcond = 3.
-    assert got["sonfin"] == 20 + 3 + 8 + 6 + 8 + 2 * exp + recip + 8 + 7 + 3 == 139
+    #   outputs: a term, so one RPTB per output (8) inside a DBcondD loop (LDI + 2 DBcondD =
+    #   3: RPTBs do not nest); MPYF 2*2+1+2 = 7, ADDF 4-2+1 = 3 -> 3 pairs + 4 lone (2
+    #   stores) = 7; argmax CMPF, LDFcond, LDIcond = 3.
+    assert got["sonfin"] == 16 + 3 + 8 + 6 + 8 + 2 * exp + recip + 3 + 8 + 7 + 3 == 138
     assert got["isr"] == 5 + 4 + 16 + 32 == 57
     # adc: 2 LDI from IOSTRB, each read 1 + w cycles (docs/reference/c3x.md §7.4; the card's
     #   w = 1): 2 x 2.
@@ -115,6 +119,53 @@ def test_small_configuration_by_hand():
     assert o["amplitudes"] == 14 + 4 * sqrt == 126
 
 
+
+def test_external_placement_by_hand():
+    """The configuration above, SONFIN n=2, M=4, R=2, O=2, T=1 (on chip: 138), with its arrays
+    in external SRAM (STRB0, 32-bit, w wait states), counted from docs/reference/c3x.md
+    §7.3-§7.4, not from the module's code: an external operand folds into nothing and pairs
+    with nothing, a read costs 1 + w cycles, a write 2 + w.
+
+      tables external: every table word read once, an LDF of its own: offset 2 + scale 2 +
+        c 4 + 1/w 4 + a0 2 x 2 + 1 term = 17 LDF, each 1 + w: 138 + 17 (1 + w);
+      scratch external: its 12 stores (x_s 2, q 4, s 2, F' 2, y 2), on chip in 11 words
+        (scaling STF||STF, memberships 4 MPYF||STF, rules 2 and firing 2 ADDF||STF, outputs
+        2 MPYF||STF), become the 10 ops alone + 12 STF: 11 words more, and each write's bus
+        cycles beyond its word, 1 + w: 138 + 11 + 12 (1 + w);
+      window_finish, C = 5, home 'window' external: 5 MPYF||STF + 6 STF||STF (11 stores)
+        become 5 MPYF + 16 STF, each store 2 + w: 161 - 11 + 5 + 16 (2 + w) = 187 + 16 w;
+      isr, the stack external: the 16 saves and restores of R0-R7 issue alone (32 words for
+        16), 16 PUSH + 16 saves written at 2 + w, 16 POP + 16 restores read at 1 + w:
+        5 + 4 + 32 + 32 + 32 (1 + w) + 32 w = 105 + 64 w.
+    """
+    cfg = replace(default_config("ct", window=32, orders=False), svf_order=3, svf_method="zoh",
+                  lam=1.0, trace_max=0.0, speed_unit=1.0, rls_form="conventional")
+    net = _net(2, 2, terms=1)
+    for w in (0, 2):
+        strb0 = next(r for r in c32_map(strb0_wait=w) if r.name == "STRB0")
+        on = kernel_bounds(cfg, net)
+        tab = kernel_bounds(cfg, net, placement={"sonfin_tables": strb0})
+        scr = kernel_bounds(cfg, net, placement={"sonfin_scratch": strb0})
+        both = kernel_bounds(cfg, net, placement={"sonfin_tables": strb0,
+                                                   "sonfin_scratch": strb0})
+        assert on["sonfin"].cycles == 138
+        assert tab["sonfin"].cycles == 138 + 17 * (1 + w)
+        assert scr["sonfin"].cycles == 138 + 11 + 12 * (1 + w)
+        assert both["sonfin"].cycles == 138 + 17 * (1 + w) + 11 + 12 * (1 + w)
+        # the tables' placement moves only the recall
+        assert {k: v.cycles for k, v in tab.items() if k != "sonfin"} == \
+            {k: v.cycles for k, v in on.items() if k != "sonfin"}
+        win = kernel_bounds(cfg, net, placement={"window": strb0})
+        assert win["window_finish"].cycles == 187 + 16 * w
+        stack = kernel_bounds(cfg, net, placement={"stack": strb0})
+        assert stack["isr"].cycles == 105 + 64 * w
+        # an on-chip region anywhere is the on-chip bound
+        ram = next(r for r in C32_MAP if r.name == "RAM1")
+        assert {k: v.cycles for k, v in kernel_bounds(
+            cfg, net, placement=dict.fromkeys(("sonfin_tables", "window", "stack"), ram)
+        ).items()} == {k: v.cycles for k, v in on.items()}
+
+
 def test_configuration_changes_move_the_bound():
     base = replace(default_config("ct", window=32), lam=1.0, trace_max=0.0, svf_order=4,
                    rls_form="conventional")
@@ -126,9 +177,9 @@ def test_configuration_changes_move_the_bound():
     assert 10 <= lam <= 20
     # a trace bound: d - 1 ADDF and a CMPF per RLS
     assert kernel_bounds(replace(base, trace_max=1e6))["chain"].cycles > b["chain"].cycles
-    # a first-order-hold SVF adds the output rows: 4 x matvec(4, 5) = 4 x 52
+    # a first-order-hold SVF adds the output rows: 4 x matvec(4, 5) = 4 x (4 (5 + 7) + 2)
     foh = kernel_bounds(replace(base, svf_method="foh"))["chain"].cycles - b["chain"].cycles
-    assert foh == 4 * 52
+    assert foh == 4 * 50
     dt = kernel_bounds(default_config("dt", window=32))
     assert "coefficients" not in dt and dt["window"].cycles > b["window"].cycles
     assert "adc" not in kernel_bounds(base, frontend="ideal")
@@ -153,17 +204,26 @@ def recs():
 
 
 @pytest.mark.parametrize("model", ["ct", "dt"])
-def test_bound_is_at_most_every_measured_call(recs, model):
+@pytest.mark.parametrize("card", [{}, {"placement": "external"},
+                                  {"placement": "external", "wait_states": 2},
+                                  {"pin": {"sonfin_tables": "STRB0"}, "wait_states": 1}],
+                         ids=["onchip", "external", "external-w2", "tables-strb0-w1"])
+def test_bound_is_at_most_every_measured_call(recs, model, card):
     """The honest test: on a real c3x run every kernel's fewest cycles per call is at least its
-    hand-counted bound (on-chip placement, the bound's assumption; with and without terms)."""
+    hand-counted bound for the run's placement (on chip; every array in external SRAM, at 0
+    and 2 wait states; only the SONFIN tables there), with and without terms."""
     net = _net(3, 4, terms=5, lt=model == "dt")
     image = _image(model, net)
-    target = Target(TargetConfig(fmt="c3x", settle_s=0.5))
+    target = Target(TargetConfig(fmt="c3x", settle_s=0.5, **card))
     status = target.boot(image)
     assert status.loaded, status.reason
     trace = target.run(recs)
-    bounds = table_bounds(status.tables)
+    bounds = table_bounds(status.tables, placements=trace.placements, regions=target.regions)
     assert set(trace.kernels) == set(bounds)
+    external = trace_region(trace, "sonfin_tables") == "STRB0"
+    assert external == bool(card)
+    if external:           # the bound follows the placement: above the on-chip one
+        assert bounds["sonfin"].cycles > table_bounds(status.tables)["sonfin"].cycles
     for k, stats in trace.kernels.items():
         assert stats.calls > 0
         assert 0 < bounds[k].cycles <= stats.min, (k, bounds[k].cycles, stats.min)
@@ -184,6 +244,18 @@ def test_json_and_text_show_the_bound(recs, tmp_path, capsys):
     assert cli.main(["run", "--tables", str(tables), str(rec), "--settle", "0.5"]) == 0
     out = capsys.readouterr().out
     assert f"bound {want['chain'].cycles:6d}" in out
+    # the run's placement: with --placement external the bound is the external one
+    assert cli.main(["run", "--tables", str(tables), str(rec), "--settle", "0.5",
+                     "--placement", "external", "--wait-states", "1", "--json"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    strb0 = next(r for r in c32_map(strb0_wait=1) if r.name == "STRB0")
+    t = load_tables(tables.read_bytes())
+    ext = kernel_bounds(t.config, t.network, input_asinh=t.scaling.asinh,
+                        placement=dict.fromkeys(s["memory"]["placements"], strb0))
+    got = {k: v["lower_bound"] for k, v in s["cycles"]["per_kernel"].items()}
+    assert got == {k: ext[k].cycles for k in got} and got["sonfin"] > want["sonfin"].cycles
+
+
 
 
 # Kernels whose modelled cycles stay above 1.3 x the bound on the runs below, and why
