@@ -126,9 +126,9 @@ def matvec(rows: int, cols: int) -> Counter:
     accumulator), MPYF3, RPTS cols-3, (cols-2) x MPYF3||ADDF3, ADDF, STF, DBcondD: cols + 7;
     before the rows LDI of the row counter and the first row's first MPYF3: rows (cols + 7) + 2.
 
-    Not the rows in one RPTB around the rows' RPTS, as docs/reference/c3x.md §8 "matrix x
-    vector" writes it: the C3x has one set of repeat registers RS/RE/RC, so repeat loops do
-    not nest (§7.3: an inner loop is straight-line code or a DBcondD loop), and the row count
+    Not the rows in one RPTB around the rows' RPTS: the C3x has one set of repeat registers
+    RS/RE/RC, so repeat loops do not nest (§7.3: an inner loop is straight-line code or a
+    DBcondD loop; docs/reference/c3x.md §8 "matrix x vector"), and the row count
     comes from the tables, so the rows cannot be straight-line.  The DBcondD costs 1 and its
     three slots execute [§7.2]: they hold the row's ADDF and STF and the next row's first
     MPYF3 (the last trip's reads a word past A, unused).  The first product goes straight into
