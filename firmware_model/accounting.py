@@ -10,7 +10,13 @@ cycles"), so no call costs a CALL or a RETS.
 
 Memory accesses are attributed by an approximation (docs/firmware.md): every LDF/LDI (read)
 and STF/STI (write) of a kernel goes to the region its *home array* (its state block) was
-placed in, every PUSH/PUSHF (write) and POP/POPF (read) to the region of the stack.  An access
+placed in, every PUSH/PUSHF (write) and POP/POPF (read) to the region of the stack -- but
+for a kernel with a *scratch* array apart from its home (the recall: its home the read-only
+``sonfin_tables``, its stored words in ``sonfin_scratch``) the writes go to the scratch's
+region: a read-only home is never written.  The reads stay at the home: the mix does not
+tell a table read from a scratch read (both LDF), and the tables' region is the one the bound
+counts external (firmware_model.lower_bound), so charging them all there errs on the dear
+side (none at all at 0 wait states on a 32-bit bus: the default STRB0).  An access
 to an external region with w wait states and a b-bit bus costs t = 32/b transfers of 1 + w
 cycles (read) or 2 + w (write) instead of 1 (docs/reference/c3x.md §7.4): the extra cycles are charged as
 ``WAIT`` = t w per access, ``XWRITE`` = t per write, ``XBUS`` = t - 1 per access.  On-chip RAM
@@ -121,11 +127,16 @@ class Ledger:
         Kernel name -> the Region of its home array.
     stack : Region
         Where the stack was placed.
+    scratch : mapping, optional
+        Kernel name -> the Region of its scratch array, for a kernel whose stored words are
+        not in its home array (the recall: ``sonfin_scratch``); its writes are charged there.
     """
 
-    def __init__(self, homes: Mapping[str, Region], stack: Region) -> None:
+    def __init__(self, homes: Mapping[str, Region], stack: Region,
+                 scratch: Mapping[str, Region] | None = None) -> None:
         self.homes = dict(homes)
         self.stack = stack
+        self.scratch = dict(scratch or {})
         self.kernels: dict[str, KernelStats] = {}
         self.seen: set[str] = set()
         self.schedules: dict[str, tuple[Counter, int]] = {}
@@ -147,10 +158,12 @@ class Ledger:
         return scheduled + cycles_of(mix) + cycles_of(self.memory(kernel, counts))
 
     def memory(self, kernel: str, counts: Mapping[str, int]) -> Counter:
-        """The bus-charge mnemonics of a call's memory accesses (home array and stack)."""
+        """The bus-charge mnemonics of a call's memory accesses: its reads at the home array,
+        its writes at the scratch array where it has one (else the home), and the stack's."""
         home = self.homes[kernel]
+        written = self.scratch.get(kernel, home)
         get = lambda names: sum(counts.get(m, 0) for m in names)   # noqa: E731
-        return (bus_charges(home, get(_READS), get(_WRITES))
+        return (bus_charges(home, get(_READS), 0) + bus_charges(written, 0, get(_WRITES))
                 + bus_charges(self.stack, get(_STACK_READS), get(_STACK_WRITES)))
 
     def charge(self, kernel: str, counts: Mapping[str, int], *, calls: int = 1) -> int:

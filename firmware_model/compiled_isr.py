@@ -238,7 +238,7 @@ def _schedule_key(fw: Firmware) -> tuple:
     where each kernel's memory operands are, the quantized network and the selected features
     (the window ends' trace: its structure, its constants), the front end (the acquire and
     decision mixes)."""
-    mem = tuple(sorted((k, _mem(fw, k)) for k in fw.ledger.homes))
+    mem = tuple(sorted((k, _mem(fw, k), _mem(fw, k, scratch=True)) for k in fw.ledger.homes))
     net = None if fw.net is None else (
         hashlib.sha256(pickle.dumps(fw.net, protocol=5)).hexdigest(),
         tuple(fw.tables.selection.indices))
@@ -251,20 +251,22 @@ def _modelled(fw: Firmware) -> dict:
     the traced ones from the settled ISR tape (keyphasor, chain, coefficients, orders, window
     with its count and 1/n: the root path's sections) and the window ends
     (:func:`_window_ends`), the fixed ones (acquire, decision) from their instruction streams
-    (firmware_model.fixed_streams); memory operands where the kernel's home array is placed,
-    the recall's loops over the tables' counts (:func:`_table_counts`), for every engine
-    alike."""
+    (firmware_model.fixed_streams); memory operands where the array they touch is placed (a
+    kernel's own words: its scratch array's region where the ledger has one, the recall's
+    ``sonfin_scratch``, else its home array's; its constants: its home array's, the recall's
+    tables; schedule.traced_stream), the recall's loops over the tables' counts
+    (:func:`_table_counts`), for every engine alike."""
     out = {}
     tape = isr_tape(fw, True).paths[0]
     for root in (tape, *_window_ends(fw)):
         counts, spans = root.sections(), root.section_ops()
         for name, span in spans.items():
             if name:
-                mem = _mem(fw, name)
+                mem, const_mem = _mem(fw, name, scratch=True), _mem(fw, name)
                 trips = _table_counts(fw) if name == "sonfin" else frozenset()
                 before, once = _window_once(fw, tape, mem) if name == "window" else ((), {})
                 base, sched = traced(root, span, counts[name] + Counter(once), mem, expand,
-                                     trips, before)
+                                     trips, before, const_mem)
                 out[name] = (base, sched.cycles)
     fixed = {"acquire": (fixed_streams.acquire(_mem(fw, "acquire")), fw.acquire_counts())}
     if fw.net is not None:
@@ -279,9 +281,13 @@ def _modelled(fw: Firmware) -> dict:
     return out
 
 
-def _mem(fw: Firmware, kernel: str) -> str:
-    """Where ``kernel``'s memory operands are: its home array's region kind."""
+def _mem(fw: Firmware, kernel: str, scratch: bool = False) -> str:
+    """Where ``kernel``'s memory operands are: its home array's region kind; with ``scratch``
+    where its own stored words are: the kind of its scratch region (accounting.Ledger's
+    ``scratch``: the recall's ``sonfin_scratch``) where it has one, else the home's."""
     home = fw.ledger.homes.get(kernel)
+    if scratch:
+        home = fw.ledger.scratch.get(kernel, home)
     return EXTERNAL if home is not None and home.kind == "external" else ONCHIP
 
 

@@ -488,18 +488,31 @@ def _regions(first: Sequence[int], at: Sequence[int], found: Sequence) -> tuple:
     return seq, groups, frozenset(2 * i + 1 for i in range(len(found)))
 
 
-def traced_stream(path, spans, mem: str, expand=None) -> tuple[list[Instr], Counter]:
+def traced_stream(path, spans, mem: str, expand=None, const_mem: str | None = None) \
+        -> tuple[list[Instr], Counter]:
     """The instruction stream of a traced path's ops in ``spans`` ((start, end) op indices:
-    dsp.trace.Path.section_ops), its loads and stores in memory of kind ``mem``; and the
-    mnemonics the ops charged.
+    dsp.trace.Path.section_ops); and the mnemonics the ops charged.
 
     Each op becomes the instructions of its charged mnemonics (``path.op_mix``; ``expand`` maps
     a mix to single words, e.g. accounting.expand for float64's routine pseudo-ops), chained in
-    order when there are several.  A constant of the value file is a load from ``mem`` at
-    every read when on chip (folded where the reader has room), once and kept in a register
-    when external.  Ops that charged nothing (the host's
-    conditions, a restart) pass their last operand through and load nothing.
+    order when there are several.  Ops that charged nothing (the host's conditions, a restart)
+    pass their last operand through and load nothing.
+
+    Memory operands are attributed to the array they touch (docs/firmware.md "Modelled
+    cycles"): the loads and stores of the kernel's own words (a traced LOAD / STORE: its state
+    or scratch) are in memory of kind ``mem``; a read of a constant of the value file (slot <
+    0: the SONFIN tables' words, the routines' constants) is a load from ``const_mem``
+    (default ``mem``: every kernel but the recall has its constants and its data in one home
+    array).  An on-chip constant is a load at every read (folded where the reader has room,
+    docs/reference/c3x.md §7.2).  An external one is loaded once, at its first read, and kept
+    in a register for the others (an external operand folds into nothing and pairs with
+    nothing, §7.3, so the load is a word of its own either way).  That is exact for a word
+    read once -- the recall's table words (offset, scale, c, 1/w, a0, the terms: each read
+    once per call) -- and for a constant read again it assumes a free register; the reads
+    beyond the first are not lost: :func:`traced` leaves them to be priced alone (one LDF
+    each, with the bus cycles the ledger charges every read).
     """
+    const_mem = mem if const_mem is None else const_mem
     out: list[Instr] = []
     charged: Counter = Counter()
     alias: dict = {}
@@ -507,9 +520,9 @@ def traced_stream(path, spans, mem: str, expand=None) -> tuple[list[Instr], Coun
 
     def val(file, slot):
         key = (file, slot)
-        if slot < 0 and file == "v" and (mem == ONCHIP or key not in alias):
+        if slot < 0 and file == "v" and (const_mem == ONCHIP or key not in alias):
             alias[key] = ("t", next(fresh))
-            out.append(Instr("LDF", (alias[key],), (), (mem,)))
+            out.append(Instr("LDF", (alias[key],), (), (const_mem,)))
         return alias.get(key, key)
 
     for start, end in spans:
@@ -538,13 +551,15 @@ def traced_stream(path, spans, mem: str, expand=None) -> tuple[list[Instr], Coun
 
 
 def traced(path, spans, counts, mem: str, expand=None, trips: frozenset = frozenset(),
-           before: Sequence[Instr] = ()) -> tuple[Counter, Schedule]:
+           before: Sequence[Instr] = (), const_mem: str | None = None) \
+        -> tuple[Counter, Schedule]:
     """(base, schedule) of a traced section whose calls charge ``counts``: ``base`` the part of
     the counts the schedule replaces -- its ops' mnemonics, those of the instructions
     ``before`` it (a stream the section's calls also charge) and the constant loads (as many
     as the counts charge beyond the ops, at most one per constant read) -- so a call charging
-    ``counts`` costs ``schedule.cycles + cycles_of(counts - base)``."""
-    stream, charged = traced_stream(path, spans, mem, expand)
+    ``counts`` costs ``schedule.cycles + cycles_of(counts - base)``.  ``mem`` / ``const_mem``:
+    where the section's own words / its constants are (:func:`traced_stream`)."""
+    stream, charged = traced_stream(path, spans, mem, expand, const_mem)
     const = lambda i: i.op == "LDF" and not i.src                  # noqa: E731 (a constant read)
     stream = list(before) + stream
     charged = charged + Counter(i.op for i in before if not const(i))

@@ -292,7 +292,10 @@ class _Run:
             homes = {k: self.image.region(a) for k, a in HOMES.items()
                      if any(p.name == a for p in self.image.placements)}
             homes.update(adc=iostrb, hostlink=iostrb)
-            self.ledger = Ledger(homes, self.image.region("stack"))
+            # the recall writes its scratch, not its read-only tables (its home)
+            scratch = {k: self.image.region(a) for k, a in (("sonfin", "sonfin_scratch"),)
+                       if k in homes and any(p.name == a for p in self.image.placements)}
+            self.ledger = Ledger(homes, self.image.region("stack"), scratch=scratch)
         fw.attach(self.ledger)
         return fw
 

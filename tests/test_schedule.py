@@ -345,6 +345,33 @@ def test_an_uncharged_op_loads_nothing():
     assert [i.op for i in stream] == ["ADDF", "STF"] and charged == Counter(ADDF=1, STF=1)
 
 
+
+def test_constants_and_own_words_take_their_own_memory():
+    """m' = m c + y c, m a stored word (LOAD ... STORE), c a constant (a table word): with
+    ``const_mem`` EXTERNAL and ``mem`` ONCHIP the constant is one external LDF (read once, kept
+    in a register) and the LOAD / STORE are on chip.  By hand (§7.2, §7.3): LDF c (external:
+    folds into nothing); MPYF3 *m, c (the on-chip m folded); MPYF3 y, c; ADDF3; STF -- 5 words,
+    between all on chip (c and m folded: 2 MPYF3, ADDF3, STF = 4) and all external (LDF m and
+    LDF c alone: 6).  ``const_mem`` defaults to ``mem``."""
+    def step(ar, s, x):
+        c = ar.encode(1.5)
+        return {"m": ar.store(ar.add(ar.mul(ar.load(s["m"]), c), ar.mul(x["y"], c)))}, {}
+
+    path = trace_paths(step, make_arith("c3x"), {"m": ("word", 0.0)}, {"y": "reg"})[0][0]
+    span = [(0, len(path.ops))]
+    split, charged = traced_stream(path, span, ONCHIP, const_mem=EXTERNAL)
+    assert charged == Counter(LDF=1, MPYF=2, ADDF=1, STF=1)
+    tags = Counter((i.op, "const" if i.op == "LDF" and not i.src else "own", i.mem)
+                   for i in split if i.mem)
+    assert tags == Counter({("LDF", "const", (EXTERNAL,)): 1, ("LDF", "own", (ONCHIP,)): 1,
+                            ("STF", "own", (ONCHIP,)): 1})
+    assert schedule(split).cycles == 5
+    for mem, cycles in ((ONCHIP, 4), (EXTERNAL, 6)):
+        alone = traced_stream(path, span, mem)[0]
+        assert alone == traced_stream(path, span, mem, const_mem=mem)[0]
+        assert schedule(alone).cycles == cycles
+
+
 @pytest.mark.parametrize("signal", [False, True])
 def test_the_window_count_and_its_reciprocal_are_scheduled(signal):
     """The window kernel's whole mix per sample -- its lanes (the ISR tape's section) and the

@@ -1,0 +1,160 @@
+"""The recall's memory operands go to the array they touch (docs/firmware.md "Modelled cycles"):
+its table words (constants of the trace) to ``sonfin_tables``, its own stored words (loads and
+stores) and its writes' bus cycles to ``sonfin_scratch``; every other kernel to its one home.
+
+The oracles: the cycles of the code before the change on the same runs (written out below,
+measured on 315c77d, where every access was the tables'), the placement the bus charges
+follow by docs/reference/c3x.md §7.4 (an external read costs w wait states, a write 1 + w more
+than a word), and the hand-counted bound of the run's placement.
+"""
+
+from collections import Counter
+
+import numpy as np
+import pytest
+
+from dsp.sonfin_tables import SonfinNetwork
+from firmware_model.accounting import Ledger, bus_charges, expand
+from firmware_model.compiled_isr import _window_ends
+from firmware_model.lower_bound import table_bounds
+from firmware_model.memmap import c32_map
+from firmware_model.program import Firmware
+from firmware_model.tables import FeatureSelection, InputScaling
+from firmware_model.target import Target, TargetConfig
+from host.exporter import export_tables
+from host.features import default_config, feature_names
+from host.sim import simulate
+
+LABELS = ("normal", "imbalance")
+TABLES_OUT = {"sonfin_tables": "STRB0", "sonfin_scratch": "RAM1"}
+BOTH_OUT = {"sonfin_tables": "STRB0", "sonfin_scratch": "STRB0"}
+# sonfin's modelled cycles per call before the change (315c77d), n=3, M=12, R=4, O=2, T=5
+# (DT with the linear transform): on chip, and tables and scratch in STRB0 at w = 1.  The
+# other kernels did not depend on the recall's placement and do not now.
+BEFORE = {("ct", "onchip"): 291, ("dt", "onchip"): 315,
+          ("ct", "both-out"): 713, ("dt", "both-out"): 780}
+OTHERS = {"acquire": 10, "adc": 4, "amplitudes": 577, "decision": 26, "hostlink": 27,
+          "isr": 73, "keyphasor": 103, "orders": 90, "photo_isr": 16, "rails": 14}
+
+
+def _net(n, r, *, terms=0, lt=False, seed=0):
+    """n inputs, one membership function per rule and input (M = n r), r rules, 2 outputs,
+    ``terms`` consequent terms (the first ones of output 0); tests/test_lower_bound's."""
+    rng = np.random.default_rng(seed)
+    o = len(LABELS)
+    mask = np.zeros((o, r, n), dtype=bool)
+    mask.reshape(-1)[:terms] = True
+    cons = rng.normal(size=(o, r, 1 + n))
+    cons[:, :, 1:][~mask] = 0.0
+    return SonfinNetwork(mf_input=np.repeat(np.arange(n), r), mf_centre=rng.normal(size=n * r),
+                         mf_width=1.0 + rng.random(n * r),
+                         rule_mf=np.array([[j * r + i for j in range(n)] for i in range(r)]),
+                         consequent=cons, term_mask=mask, labels=LABELS,
+                         lt=np.eye(n) + 0.1 if lt else None)
+
+
+def _image(model):
+    net = _net(3, 4, terms=5, lt=model == "dt")
+    cfg = default_config(model, window=64)
+    idx = tuple(range(0, 2 * net.n_inputs, 2))
+    sel = FeatureSelection(idx, tuple(feature_names(model)[i] for i in idx))
+    n = net.n_inputs
+    return export_tables(net, config=cfg, selection=sel,
+                         scaling=InputScaling(np.zeros(n), np.ones(n)), number_format="c3x")
+
+
+@pytest.fixture(scope="module")
+def recs():
+    return [simulate("rotor-kit", "imbalance", seconds=2.0, seed=3)]
+
+
+_RUNS: dict = {}
+
+
+def _run(recs, model, pin=None, wait=0):
+    """(trace, bounds of its placement, placement of the two arrays) of a c3x run."""
+    key = (model, tuple(sorted((pin or {}).items())), wait)
+    if key not in _RUNS:
+        target = Target(TargetConfig(fmt="c3x", settle_s=0.5, pin=pin or {}, wait_states=wait))
+        status = target.boot(_image(model))
+        assert status.loaded, status.reason
+        trace = target.run(recs)
+        bounds = table_bounds(status.tables, placements=trace.placements,
+                              regions=target.regions)
+        where = {p.name: p.region for p in trace.placements if p.name.startswith("sonfin")}
+        _RUNS[key] = trace, bounds, where
+    return _RUNS[key]
+
+
+def _sonfin(trace):
+    s = trace.kernels["sonfin"]
+    assert s.calls > 0 and s.min == s.max          # data-independent: one mix per call
+    return s.min
+
+
+def _accesses(model):
+    """(reads, writes) per recall: its LDF / LDI and STF / STI, from the traced window end."""
+    target = Target(TargetConfig(fmt="c3x"))
+    tables = target.boot(_image(model)).tables
+    fw = Firmware(tables.config, fmt="c3x", batch=1, settle=0, tables=tables)
+    counts = expand(_window_ends(fw)[0].sections()["sonfin"])
+    return counts["LDF"] + counts["LDI"], counts["STF"] + counts["STI"]
+
+
+@pytest.mark.parametrize("model", ["ct", "dt"])
+def test_on_chip_scratch_schedules_below_an_external_one(recs, model):
+    """Tables in STRB0: the recall with its scratch on chip (its stored words fold and pair,
+    their stores cost no bus cycles) models fewer cycles than with the scratch in STRB0 too,
+    at 0 and 1 wait states, and stays at or above the bound of its placement; and more than
+    with both on chip (the table words' loads stay external: alone, unfolded)."""
+    onchip = _sonfin(_run(recs, model)[0])
+    for wait in (0, 1):
+        out, out_b, where = _run(recs, model, TABLES_OUT, wait)
+        both, _, where_both = _run(recs, model, BOTH_OUT, wait)
+        assert where == TABLES_OUT and where_both == BOTH_OUT
+        assert onchip < _sonfin(out) < _sonfin(both), (wait, onchip, _sonfin(out), _sonfin(both))
+        assert out_b["sonfin"].cycles <= _sonfin(out)
+        for k, s in out.kernels.items():
+            assert out_b[k].cycles <= s.min, k
+
+
+@pytest.mark.parametrize("model", ["ct", "dt"])
+def test_scratch_writes_cost_no_external_bus(recs, model):
+    """One wait state on STRB0 adds 1 cycle per external access (docs/reference/c3x.md §7.4):
+    with the scratch on chip the recall's cycles grow by its reads only (the reads stay
+    charged at the tables: the mix does not tell them apart), with the scratch external by
+    its reads and its writes.  The schedules do not depend on w."""
+    reads, writes = _accesses(model)
+    assert reads > 0 and writes > 0
+    on = _sonfin(_run(recs, model, TABLES_OUT, 1)[0]) - _sonfin(_run(recs, model, TABLES_OUT)[0])
+    off = _sonfin(_run(recs, model, BOTH_OUT, 1)[0]) - _sonfin(_run(recs, model, BOTH_OUT)[0])
+    assert on == reads
+    assert off == reads + writes
+
+
+def test_the_ledger_prices_a_kernels_writes_at_its_scratch():
+    """Ledger(scratch=...): the writes' bus charges (WAIT, XWRITE, XBUS) at the scratch's
+    region, the reads at the home's; a kernel without scratch as before."""
+    regions = {r.name: r for r in c32_map(strb0_wait=2)}
+    strb0, ram1, stack = regions["STRB0"], regions["RAM1"], regions["RAM0"]
+    counts = Counter(LDF=10, STF=7, STI=2, MPYF=3)
+    split = Ledger({"sonfin": strb0, "window": strb0}, stack, scratch={"sonfin": ram1})
+    assert split.memory("sonfin", counts) == bus_charges(strb0, 10, 0)
+    assert split.memory("sonfin", counts)["XWRITE"] == 0
+    assert split.memory("window", counts) == bus_charges(strb0, 10, 9)
+    assert split.memory("window", counts)["XWRITE"] == 9
+    one = Ledger({"sonfin": strb0}, stack)
+    assert one.memory("sonfin", counts) == bus_charges(strb0, 10, 9)
+
+
+@pytest.mark.parametrize("model", ["ct", "dt"])
+def test_on_chip_and_all_external_are_as_before(recs, model):
+    """Both arrays on chip (the default placement of this small network), or both in STRB0:
+    every kernel's cycles are what they were before the change."""
+    for label, pin, wait in (("onchip", None, 0), ("both-out", BOTH_OUT, 1)):
+        trace, _, where = _run(recs, model, pin, wait)
+        if pin is None:
+            assert "STRB0" not in where.values(), where
+        assert _sonfin(trace) == BEFORE[model, label]
+        got = {k: (s.min, s.max) for k, s in trace.kernels.items() if k in OTHERS}
+        assert got == {k: (v, v) for k, v in OTHERS.items()}
