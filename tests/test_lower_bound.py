@@ -6,7 +6,6 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.cycles import OP_COSTS, cycles_of
 from firmware_model import fixed_streams
 from firmware_model.lower_bound import KERNELS, kernel_bounds, table_bounds
@@ -20,24 +19,8 @@ from host.exporter import export_tables
 from host.features import default_config, feature_names
 from host.recording import write_recording
 from host.sim import simulate
+from small_network import small_net as _net
 
-LABELS = ("normal", "imbalance")
-
-
-def _net(n, r, *, terms=0, lt=False, seed=0):
-    """n inputs, one membership function per rule and input (M = n r), r rules, 2 outputs,
-    ``terms`` consequent terms (the first ones of output 0)."""
-    rng = np.random.default_rng(seed)
-    o = len(LABELS)
-    mask = np.zeros((o, r, n), dtype=bool)
-    mask.reshape(-1)[:terms] = True
-    cons = rng.normal(size=(o, r, 1 + n))
-    cons[:, :, 1:][~mask] = 0.0
-    return SonfinNetwork(mf_input=np.repeat(np.arange(n), r), mf_centre=rng.normal(size=n * r),
-                         mf_width=1.0 + rng.random(n * r),
-                         rule_mf=np.array([[j * r + i for j in range(n)] for i in range(r)]),
-                         consequent=cons, term_mask=mask, labels=LABELS,
-                         lt=np.eye(n) + 0.1 if lt else None)
 
 
 def test_small_configuration_by_hand():

@@ -13,7 +13,6 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.accounting import Ledger, bus_charges, expand
 from firmware_model.compiled_isr import _window_ends
 from firmware_model.lower_bound import table_bounds
@@ -24,8 +23,8 @@ from firmware_model.target import Target, TargetConfig
 from host.exporter import export_tables
 from host.features import default_config, feature_names
 from host.sim import simulate
+from small_network import small_net as _net
 
-LABELS = ("normal", "imbalance")
 TABLES_OUT = {"sonfin_tables": "STRB0", "sonfin_scratch": "RAM1"}
 BOTH_OUT = {"sonfin_tables": "STRB0", "sonfin_scratch": "STRB0"}
 # sonfin's modelled cycles per call before the change (315c77d), n=3, M=12, R=4, O=2, T=5
@@ -35,22 +34,6 @@ BEFORE = {("ct", "onchip"): 291, ("dt", "onchip"): 315,
           ("ct", "both-out"): 713, ("dt", "both-out"): 780}
 OTHERS = {"acquire": 10, "adc": 4, "amplitudes": 577, "decision": 26, "hostlink": 27,
           "isr": 73, "keyphasor": 103, "orders": 90, "photo_isr": 16, "rails": 14}
-
-
-def _net(n, r, *, terms=0, lt=False, seed=0):
-    """n inputs, one membership function per rule and input (M = n r), r rules, 2 outputs,
-    ``terms`` consequent terms (the first ones of output 0); tests/test_lower_bound's."""
-    rng = np.random.default_rng(seed)
-    o = len(LABELS)
-    mask = np.zeros((o, r, n), dtype=bool)
-    mask.reshape(-1)[:terms] = True
-    cons = rng.normal(size=(o, r, 1 + n))
-    cons[:, :, 1:][~mask] = 0.0
-    return SonfinNetwork(mf_input=np.repeat(np.arange(n), r), mf_centre=rng.normal(size=n * r),
-                         mf_width=1.0 + rng.random(n * r),
-                         rule_mf=np.array([[j * r + i for j in range(n)] for i in range(r)]),
-                         consequent=cons, term_mask=mask, labels=LABELS,
-                         lt=np.eye(n) + 0.1 if lt else None)
 
 
 def _image(model):
