@@ -235,8 +235,9 @@ def source(kernel) -> str:
             for s, f in zip(outs, out_k):
                 scope[(f, s)] = f"{f}{s}{tag}"
             o = [ref(scope, f, s, "any") for s, f in zip(outs, out_k)]
-            if vals:
-                _kinds(vals, name, o, args, ins)
+            if vals:        # what the op makes: a STORE a word, a WHERE what it selects
+                made = reads if name == "WHERE" else "w" if name == "STORE" else "r"
+                vals.kind.update((n, made) for n, f in zip(o, out_k) if f == "v")
             lines.extend(ind + line for line in _op_line(fmt, name, o, *args[:3], imm).split("\n"))
         for f, arr, (onames, _) in zip("vi", ("out_v", "out_i"), kernel.output_slots):
             lines.extend(f"{ind}{arr}[b, k, {j}] = {packed(scope, f, path.outputs[n][1])}"
@@ -263,18 +264,6 @@ def _where_reads(vals: _Values, scope: dict, ins) -> str:
         raise ValueError("c3x tape: a WHERE " + ("between two constants" if not kinds else
                                                  "selects between a word and a register"))
     return kinds.pop()
-
-
-def _kinds(vals: _Values, name: str, outs: list, args: list, ins) -> None:
-    """Record the kinds of a c3x op's value results: a STORE makes a word, a WHERE what it
-    selects between (both alike), every other op a register."""
-    if name == "WHERE":
-        kind = vals.kind.get(args[1], "w" if args[1].startswith("KW") else "r")
-    else:
-        kind = "w" if name == "STORE" else "r"
-    for o, f in zip(outs, SIGNATURES[name][0]):
-        if f == "v":
-            vals.kind[o] = kind
 
 
 def _key(kernel) -> tuple[str, str]:

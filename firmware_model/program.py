@@ -86,6 +86,9 @@ HOMES = {"isr": "stack", "acquire": "io", "photo_isr": "io", "keyphasor": "keyph
          "window_finish": "window", "sonfin": "sonfin_tables", "decision": "alarm",
          "rails": "window"}
 """Kernel -> the array its loads and stores are attributed to (adc, hostlink: IOSTRB)."""
+SCRATCH = {"sonfin": "sonfin_scratch"}
+"""Kernel -> the array its stores go to where it is not its home (the recall's tables are
+read-only; accounting.Ledger's ``scratch``)."""
 
 SC_SAVE = Counter({"STF": 2, "STI": 2})
 """The chain keeps sin phi, cos phi for the order products as 40-bit values: STF (exponent and
