@@ -5,32 +5,20 @@ run that built its schedules itself."""
 import numpy as np
 import pytest
 
-from dsp.sonfin_tables import SonfinNetwork
 from firmware_model import compiled_isr
 from firmware_model.tables import FeatureSelection, InputScaling
 from firmware_model.target import Target, TargetConfig
 from host.exporter import export_tables
 from host.features import default_config, feature_names
 from host.sim import simulate
-
-LABELS = ("normal", "imbalance")
+from small_network import small_net as _net
 
 
 def _image(seed, *, rules=3, model="ct"):
-    """A small network's c3x tables (n = 3 inputs, ``rules`` rules, one function per rule and
-    input); ``seed`` draws its numbers, ``rules`` its structure."""
-    rng = np.random.default_rng(seed)
-    n, o = 3, len(LABELS)
-    mask = np.zeros((o, rules, n), dtype=bool)
-    mask.reshape(-1)[:4] = True
-    cons = rng.normal(size=(o, rules, 1 + n))
-    cons[:, :, 1:][~mask] = 0.0
-    net = SonfinNetwork(mf_input=np.repeat(np.arange(n), rules),
-                        mf_centre=rng.normal(size=n * rules),
-                        mf_width=1.0 + rng.random(n * rules),
-                        rule_mf=np.array([[j * rules + i for j in range(n)]
-                                          for i in range(rules)]),
-                        consequent=cons, term_mask=mask, labels=LABELS, lt=None)
+    """A small network's c3x tables (n = 3 inputs, ``rules`` rules, 4 consequent terms);
+    ``seed`` draws its numbers, ``rules`` its structure."""
+    n = 3
+    net = _net(n, rules, terms=4, seed=seed)
     idx = tuple(range(0, 2 * n, 2))
     sel = FeatureSelection(idx, tuple(feature_names(model)[i] for i in idx))
     return export_tables(net, config=default_config(model, window=64), selection=sel,
