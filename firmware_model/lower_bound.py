@@ -28,13 +28,16 @@ What every bound assumes (docs/reference/c3x.md):
   one STF/STI, or two stores (docs/reference/c3x.md §7.2: one word, 1 cycle) -- dependencies between the
   operations are ignored, which is what makes it a bound;
 * RND, CMPF, CMPI, LDFcond, LDIcond have no parallel form (docs/reference/c3x.md §7.2: single-cycle class);
-* loops whose trip count comes from the tables (SVF order m, the SONFIN's n, M, R, O) are
-  repeat loops: RPTS (one-word body) or RPTB, 4 cycles of setup per entry, 0 per iteration
-  (docs/reference/c3x.md §7.1, §7.2); loops fixed by the model case (RLS d, the two probes, the C coefficient
-  lanes) are straight-line code;
-* the elementary routines (recip, rsqrt, sqrt, exp, sin/cos) are serial chains (each
-  Newton-Raphson or Horner step needs the last), counted as docs/reference/c3x.md §8 structures them, with the
-  firmware's own iteration counts and degrees (dsp.elementary) and without its range checks;
+* loops whose trip count comes from the tables (the SONFIN's n, M, R, O) are repeat loops:
+  RPTS (one-word body) or RPTB, 4 cycles of setup per entry, 0 per iteration
+  (docs/reference/c3x.md §7.1, §7.2); loops fixed by the model case (RLS d, the two probes,
+  the C coefficient lanes) and the SVF rows (order m <= tables.MAX_SVF_ORDER: straight code
+  per order, :func:`_svf`) are straight-line code;
+* the elementary routines (recip, rsqrt, sqrt, exp, log, sin/cos) are serial chains (each
+  Newton-Raphson or Horner step needs the last), counted step by step as dsp.elementary
+  computes them (its exponent split and 2^n scaling, iteration counts, degrees and range
+  checks), in the structures of docs/reference/c3x.md §8 -- a check the firmware makes twice on
+  the same flags counted once;
 * no CALL/RETS: the kernels are inlined into the ISR, as the firmware is (each kernel has one
   call site).
 
@@ -170,54 +173,63 @@ def _off_chip(mix: Counter, region: Region, *, loads: bool = False) -> Counter:
     return +(out + bus_charges(region, reads, writes))
 
 
-# ---- elementary routines: serial chains, docs/reference/c3x.md §8 structure, dsp.elementary's counts -------
+# ---- elementary routines: serial chains, dsp.elementary's steps, docs/reference/c3x.md §8 ------
 
-_EXP_IMAGE = _c(PUSHF=1, POP=1, ASH=1, NEGI=1, PUSH=1, POPF=1)
-"""Reciprocal seed from the exponent: the float image to an integer (PUSHF, POP), the exponent
-negated in place (ASH, NEGI), back (PUSH, POPF): 6 [docs/reference/c3x.md §8 "seed ... ≈ 6-8"]."""
-_RSQRT_IMAGE = _c(PUSHF=1, POP=1, AND=1, SUBI=1, ASH=1, NEGI=1, PUSH=1, POPF=1)
-"""rsqrt seed: as _EXP_IMAGE plus the exponent's parity (AND) made even (SUBI), halved (ASH):
-8 [docs/reference/c3x.md §8 "seed ≈ 8"]."""
+_SPLIT_EXP = _c(PUSHF=1, POP=1, ASH=1, AND=1, PUSH=1, POPF=1)
+"""v = m 2^e from the float image: PUSHF v, POP (the image as an integer), e by ASH -24, m's
+image by AND 0FFFFFFh (exponent 0), PUSH, POPF: 6 [docs/reference/c3x.md §8 "a seed from the
+exponent by integer operations"; dsp.elementary's ``split_exp``]."""
+_SCALE2 = _c(CMPI=2, LSH=1, STI=1, MPYF=1)
+"""v 2^n: n range-checked against +-127 (2 CMPI, branch-free, as the firmware saturates), the
+word n << 24 (LSH) stored (STI) and read as the MPYF's memory operand: 5 (``scale2``)."""
 
 
 def recip() -> Counter:
-    """1/v: ABSF; exponent seed (6); linear mantissa seed 24/17 - 8/17 m (MPYF, SUBF); each of
-    the RECIP_ITERATIONS Newton steps y(2 - v y) = MPYF, SUBRF, MPYF; sign restored (NEGF,
-    LDFcond) [docs/reference/c3x.md §8 "reciprocal": seed + iterations x 3 + sign fix]."""
+    """1/v as dsp.elementary.recip computes it: ABSF; split (6); linear seed 24/17 - 8/17 m
+    (MPYF, SUBF); y 2^-e (NEGI, scale2 5); each of the RECIP_ITERATIONS Newton steps
+    y(2 - v y) = MPYF, SUBRF, MPYF; the range checks: one CMPF of v with 0 sets both the sign's
+    N and the zero's Z (the firmware compares twice), after NEGF of y the two conditional loads
+    (huge where v = 0, -y where v < 0) [docs/reference/c3x.md §8 "reciprocal": seed + iterations
+    x 3 + sign fix]."""
     it = elementary.RECIP_ITERATIONS
-    return (_c(ABSF=1) + _EXP_IMAGE + _c(MPYF=1, SUBF=1) + _c(MPYF=2 * it, SUBF=it)
-            + _c(NEGF=1, LDFcond=1))
+    return (_c(ABSF=1) + _SPLIT_EXP + _c(MPYF=1, SUBF=1, NEGI=1) + _SCALE2
+            + _c(MPYF=2 * it, SUBF=it) + _c(NEGF=1, CMPF=1, LDFcond=2))
 
 
 def rsqrt() -> Counter:
-    """1/sqrt(v): seed (8); linear seed c0 + c1 m (MPYF, ADDF); v/2 (MPYF); each of the
-    RSQRT_ITERATIONS steps y(1.5 - (v/2) y^2) = MPYF, MPYF, SUBRF, MPYF [docs/reference/c3x.md §8 "1/sqrt v":
-    seed ≈ 8, iterations x 4-5]."""
+    """1/sqrt(v) as dsp.elementary.rsqrt computes it: split (6); an odd exponent's mantissa
+    doubled (AND the parity, MPYF by 2, LDFcond) and the exponent halved (SUBI, ASH); linear
+    seed c0 + c1 m (MPYF, ADDF) times 2^-e/2 (NEGI, scale2 5); v/2 (MPYF); each of the
+    RSQRT_ITERATIONS steps y(1.5 - (v/2) y^2) = MPYF, MPYF, SUBRF, MPYF; huge where v = 0
+    (CMPF, LDFcond) [docs/reference/c3x.md §8 "1/sqrt v": seed, iterations x 4]."""
     it = elementary.RSQRT_ITERATIONS
-    return _RSQRT_IMAGE + _c(MPYF=1, ADDF=1) + _c(MPYF=1) + _c(MPYF=3 * it, SUBF=it)
+    return (_SPLIT_EXP + _c(AND=1, MPYF=1, LDFcond=1, SUBI=1, ASH=1) + _c(MPYF=1, ADDF=1, NEGI=1)
+            + _SCALE2 + _c(MPYF=1) + _c(MPYF=3 * it, SUBF=it) + _c(CMPF=1, LDFcond=1))
 
 
 def sqrt() -> Counter:
-    """sqrt(v) = v * rsqrt(v): rsqrt + the final MPYF [docs/reference/c3x.md §8]."""
+    """sqrt(v) = v * rsqrt(v), 0 where v = 0: rsqrt + the final MPYF; the zero's CMPF and
+    LDFcond are rsqrt's, moved after the MPYF (rsqrt's huge at 0 only feeds the product the
+    select replaces) [docs/reference/c3x.md §8]."""
     return rsqrt() + _c(MPYF=1)
 
 
 def exp() -> Counter:
     """e^a: n = FIX(a log2 e) (MPYF, FIX), FLOAT n; r = a - n ln2_hi - n ln2_lo (MPYF,
     MPYF3||SUBF3, SUBF); Horner of the degree len(EXP_COEFFS) - 1 polynomial (MPYF, ADDF per
-    degree); 2^n as the word n << 24 (LSH, PUSH, POPF) times p (MPYF) [docs/reference/c3x.md §8 "exp"]."""
+    degree); p 2^n (scale2 5) [docs/reference/c3x.md §8 "exp"]."""
     deg = len(elementary.EXP_COEFFS) - 1
     return (_c(MPYF=1, FIX=1, FLOAT=1) + _c(MPYF=1, MPYF__SUBF=1, SUBF=1)
-            + _c(MPYF=deg, ADDF=deg) + _c(LSH=1, PUSH=1, POPF=1, MPYF=1))
+            + _c(MPYF=deg, ADDF=deg) + _SCALE2)
 
 
 def log() -> Counter:
-    """ln v: exponent e and mantissa m from the float image (PUSHF, POP, ASH, PUSH, POPF),
-    FLOAT e; t = m - 1 (SUBF); Horner of g(t) (MPYF, ADDF per degree), t g (MPYF); e ln2_hi +
-    t g + e ln2_lo (MPYF, MPYF3||ADDF3, ADDF) [docs/reference/c3x.md §8 structure, as exp]."""
+    """ln v: split (6), FLOAT e; t = m - 1 (SUBF); Horner of g(t) (MPYF, ADDF per degree),
+    t g (MPYF); e ln2_hi + t g + e ln2_lo (MPYF, MPYF3||ADDF3, ADDF); -huge where v = 0 (CMPF,
+    LDFcond) [docs/reference/c3x.md §8 structure, as exp]."""
     deg = len(elementary.LOG_COEFFS) - 1
-    return (_c(PUSHF=1, POP=1, ASH=1, PUSH=1, POPF=1, FLOAT=1, SUBF=1)
-            + _c(MPYF=deg, ADDF=deg) + _c(MPYF=2, MPYF__ADDF=1, ADDF=1))
+    return (_SPLIT_EXP + _c(FLOAT=1, SUBF=1) + _c(MPYF=deg, ADDF=deg)
+            + _c(MPYF=2, MPYF__ADDF=1, ADDF=1) + _c(CMPF=1, LDFcond=1))
 
 
 def asinh() -> Counter:
@@ -358,13 +370,17 @@ def _rls_ud(d: int, cfg: FdiConfig) -> tuple[Counter, str]:
 
 def _svf(cfg: FdiConfig) -> tuple[Counter, str]:
     """One SVF of order m: the state update [Ad Bd] [x; u] (m x (m+1)); bilinear and FOH add the
-    output rows [C D] [x; u]."""
+    output rows [C D] [x; u].  Straight-line rows, not :func:`matvec`'s DBcondD loop: m is a
+    tables count but at most tables.MAX_SVF_ORDER, so the firmware can hold straight code for
+    each order and pick one at boot (what the modelled schedule issues: the traced tape is the
+    tables' own order), m (m + 1) words against matvec's m (m + 8) + 2 -- the cheaper is the
+    bound.  Per matrix m (m+1) MPYF, m^2 ADDF, m stores."""
     m = cfg.svf_order
-    mix = matvec(m, m + 1)
-    if cfg.svf_method != "zoh":
-        mix += matvec(m, m + 1)
     n = 1 if cfg.svf_method == "zoh" else 2
-    return mix, f"SVF m={m}: {n} x matvec({m}, {m + 1})"
+    mix = Counter()
+    for _ in range(n):
+        mix += words(mpy=m * (m + 1), add=m * m, store=m)
+    return mix, f"SVF m={m}: {n} x words(mpy m(m+1), add m^2, store m)"
 
 
 _SC_KEEP = _c(STF__STF=1, STI__STI=1)

@@ -27,48 +27,52 @@ def test_small_configuration_by_hand():
     """CT, SVF order 3 (ZOH), lambda 1, no trace bound; SONFIN n=2, M=4, R=2, O=2, T=1.
 
     Counted here from the schedule the module documents, not from its code:
-      recip  = ABSF 1 + exponent seed 6 + linear seed 2 + 3 Newton steps x 3 + sign 2  = 20
-      rsqrt  = seed 8 + linear seed 2 + v/2 1 + 4 steps x 4                             = 27
-      sqrt   = rsqrt + MPYF                                                             = 28
-      exp    = MPYF FIX FLOAT 3 + reduction 3 + Horner 9 x 2 + 2^n (LSH PUSH POPF MPYF) 4 = 28
+      split  = PUSHF POP ASH AND PUSH POPF (v = m 2^e)                                  = 6
+      scale2 = 2 CMPI (n's range) + LSH + STI + MPYF (the word a memory operand)        = 5
+      recip  = ABSF 1 + split 6 + linear seed 2 + 2^-e (NEGI + scale2) 6 + 3 Newton
+               steps x 3 + checks (NEGF, one CMPF for sign and zero, 2 LDFcond) 4        = 28
+      rsqrt  = split 6 + odd exponent (AND, MPYF, LDFcond) 3 + e/2 (SUBI, ASH) 2 +
+               linear seed 2 + 2^-e/2 (NEGI + scale2) 6 + v/2 1 + 4 steps x 4 +
+               zero (CMPF, LDFcond) 2                                                   = 38
+      sqrt   = rsqrt + MPYF (rsqrt's zero check is sqrt's)                              = 39
+      exp    = MPYF FIX FLOAT 3 + reduction 3 + Horner 9 x 2 + 2^n (scale2) 5          = 29
       sincos = turns 8 + quarter turn 4 + 2 x (fold 6 + t^2 1 + Horner 5 x 2 + x t 1)  = 48
     """
-    recip, rsqrt, sqrt, exp, sincos = 20, 27, 28, 28, 48
+    recip, rsqrt, sqrt, exp, sincos = 28, 38, 39, 29, 48
     cfg = replace(default_config("ct", window=32, orders=False), svf_order=3, svf_method="zoh",
                   lam=1.0, trace_max=0.0, speed_unit=1.0, rls_form="conventional")
     b = kernel_bounds(cfg, _net(2, 2, terms=1))
     got = {k: v.cycles for k, v in b.items()}
     # chain: forcing 7 MPYF + 2 ADDF -> 2 pairs + 5 lone = 7; sin/cos 48;
-    #   4 SVFs, each matvec(3, 4): the rows a DBcondD loop (LDI counter + the first MPYF3 =
-    #   2), per row MPYF3, MPYF3, RPTS 4, 2 MPYF3||ADDF3, ADDF, STF, DBcondD = 11: 3 x 11 + 2
-    #   = 35;
+    #   4 SVFs, each straight rows (m = 3 is at most MAX_SVF_ORDER: code per order):
+    #   12 MPYF, 9 ADDF, 3 stores -> 9 pairs + 3 MPYF||STF = 12;
     #   2 RLS d=4, T=10: MPYF 4+16+4+4+4+10 = 42, ADDF 4+12+4+4+10 = 34, stores 1+4+4+10 = 19:
     #   34 pairs + 8 lone MPYF (8 stores in their slots) + 11 stores two a word (6) = 48,
-    #   + 14 RND + CMPF + LDFcond + recip = 48 + 16 + 20 = 84.
-    assert got["chain"] == 7 + sincos + 4 * 35 + 2 * 84 == 363
+    #   + 14 RND + CMPF + LDFcond + recip = 48 + 16 + 28 = 92.
+    assert got["chain"] == 7 + sincos + 4 * 12 + 2 * 92 == 287
     # the UD form, d = 4: MPYF eps 4 + f 6 + g 4 + alpha 4 + D 7 + mu 3 + U, k 12 + theta 8
     #   = 48, ADDF 4 + 6 + 4 + 12 + 4 = 30, stores 1 + 3 + 12 + 4 + 4 + 4 = 28 -> 30 pairs +
-    #   18 MPYF||STF + 3 NEGF||STF + 7 stores (4 words) = 55, + 14 RND + 4 recip = 149.
+    #   18 MPYF||STF + 3 NEGF||STF + 7 stores (4 words) = 55, + 14 RND + 4 recip = 181.
     ud = kernel_bounds(replace(cfg, rls_form="ud"))["chain"].cycles
-    assert ud == 7 + sincos + 4 * 35 + 2 * 149 == 493
+    assert ud == 7 + sincos + 4 * 12 + 2 * 181 == 465
     # keyphasor: 8 MPYF, 9 ADDF -> 8 pairs + 1 lone ADDF (1 store) + 8 stores (4 words) = 13,
     #   + 7 CMPF + 9 LDFcond + 2 recip.
-    assert got["keyphasor"] == 13 + 16 + 2 * recip == 69
+    assert got["keyphasor"] == 13 + 16 + 2 * recip == 85
     # coefficients: 15 MPYF, 3 ADDF -> 3 pairs + 12 lone MPYF (7 stores) + 2 ABSF = 17.
-    assert got["coefficients"] == 17 + 2 * rsqrt + 2 * sqrt == 127
+    assert got["coefficients"] == 17 + 2 * rsqrt + 2 * sqrt == 171
     # window, C = 5: 15 MPYF, 25 ADDF -> 15 pairs + 10 lone ADDF (10 stores) + ADDI (the
     #   11th store) + FLOAT = 27, + 10 RND + recip.
-    assert got["window"] == 27 + 10 + recip == 57
+    assert got["window"] == 27 + 10 + recip == 65
     # window_finish, C = 5: 5 MPYF (5 stores) + 11 stores (6 words) + 5 CMPF + 5 LDFcond.
-    assert got["window_finish"] == 5 + 6 + 10 + 5 * sqrt == 161
+    assert got["window_finish"] == 5 + 6 + 10 + 5 * sqrt == 216
     # sonfin: 4 RPTB (scaling, memberships, rules -- n = 2: no inner loop --, firing) = 16;
     #   scaling 2 pairs + 2 stores in one word = 3; memberships 8 MPYF 4 ADDF -> 4 pairs +
     #   4 lone (4 stores) = 8; rules (n = 2: one ADDF each, no RPTS) 2 + 2 CMPF + 2 LDFcond = 6;
-    #   firing 4 ADDF (2 stores) + 2 CMPF + 2 LDFcond + 2 exp = 8 + 56; recip 20;
+    #   firing 4 ADDF (2 stores) + 2 CMPF + 2 LDFcond + 2 exp = 8 + 58; recip 28;
     #   outputs: a term, so one RPTB per output (8) inside a DBcondD loop (LDI + 2 DBcondD =
     #   3: RPTBs do not nest); MPYF 2*2+1+2 = 7, ADDF 4-2+1 = 3 -> 3 pairs + 4 lone (2
     #   stores) = 7; argmax CMPF, LDFcond, LDIcond = 3.
-    assert got["sonfin"] == 16 + 3 + 8 + 6 + 8 + 2 * exp + recip + 3 + 8 + 7 + 3 == 138
+    assert got["sonfin"] == 16 + 3 + 8 + 6 + 8 + 2 * exp + recip + 3 + 8 + 7 + 3 == 148
     assert got["isr"] == 5 + 4 + 16 + 32 == 57
     # adc: 2 LDI from IOSTRB, each read 1 + w cycles (docs/reference/c3x.md §7.4; the card's
     #   w = 1): 2 x 2.
@@ -91,7 +95,7 @@ def test_small_configuration_by_hand():
     o = {k: v.cycles for k, v in kernel_bounds(replace(cfg, orders=True, n_features=14)).items()}
     # window: MPYF 15 + 8, ADDF 25 + 16, stores 10 + 8 + 1 -> 23 pairs + 18 ADDF||STF +
     #   ADDI||STI + FLOAT = 43, + 18 RND + recip.
-    assert o["window"] == 43 + 18 + recip == 81
+    assert o["window"] == 43 + 18 + recip == 89
     # orders: 12 MPYF, 1 SUBF, 8 stores -> 1 pair + 8 MPYF||STF + 3 MPYF = 12; sin/cos of phi
     #   are the chain's, restored as 40-bit registers: LDF||LDF, LDI||LDI = 2 (no sin/cos).
     assert o["orders"] == 12 + 2 == 14
@@ -99,24 +103,26 @@ def test_small_configuration_by_hand():
     assert o["chain"] == got["chain"] + 2
     # amplitudes: 12 MPYF, 4 ADDF, 12 stores -> 4 pairs + 8 MPYF||STF + 4 stores (2 words)
     #   = 14, + 4 sqrt.
-    assert o["amplitudes"] == 14 + 4 * sqrt == 126
+    assert o["amplitudes"] == 14 + 4 * sqrt == 170
 
 
 
 def test_external_placement_by_hand():
-    """The configuration above, SONFIN n=2, M=4, R=2, O=2, T=1 (on chip: 138), with its arrays
+    """The configuration above, SONFIN n=2, M=4, R=2, O=2, T=1 (on chip: 148), with its arrays
     in external SRAM (STRB0, 32-bit, w wait states), counted from docs/reference/c3x.md
     §7.3-§7.4, not from the module's code: an external operand folds into nothing and pairs
     with nothing, a read costs 1 + w cycles, a write 2 + w.
 
       tables external: every table word read once, an LDF of its own: offset 2 + scale 2 +
-        c 4 + 1/w 4 + a0 2 x 2 + 1 term = 17 LDF, each 1 + w: 138 + 17 (1 + w);
+        c 4 + 1/w 4 + a0 2 x 2 + 1 term = 17 LDF, each 1 + w: 148 + 17 (1 + w);
       scratch external: its 12 stores (x_s 2, q 4, s 2, F' 2, y 2), on chip in 11 words
         (scaling STF||STF, memberships 4 MPYF||STF, rules 2 and firing 2 ADDF||STF, outputs
-        2 MPYF||STF), become the 10 ops alone + 12 STF: 11 words more, and each write's bus
-        cycles beyond its word, 1 + w: 138 + 11 + 12 (1 + w);
+        2 MPYF||STF), become the 10 ops alone + 12 STF: 11 words more; with the 2^n words of
+        the 2 exp and the recip (3 STI, words of their own already) each write's bus cycles
+        beyond its word, 1 + w: 148 + 11 + 15 (1 + w);
       window_finish, C = 5, home 'window' external: 5 MPYF||STF + 6 STF||STF (11 stores)
-        become 5 MPYF + 16 STF, each store 2 + w: 161 - 11 + 5 + 16 (2 + w) = 187 + 16 w;
+        become 5 MPYF + 16 STF, each store 2 + w, and the 5 sqrt's 2^n words (STI) 1 + w
+        more each: 216 - 11 + 5 + 16 (2 + w) + 5 (1 + w) = 247 + 21 w;
       isr, the stack external: the 16 saves and restores of R0-R7 issue alone (32 words for
         16), 16 PUSH + 16 saves written at 2 + w, 16 POP + 16 restores read at 1 + w:
         5 + 4 + 32 + 32 + 32 (1 + w) + 32 w = 105 + 64 w.
@@ -131,15 +137,15 @@ def test_external_placement_by_hand():
         scr = kernel_bounds(cfg, net, placement={"sonfin_scratch": strb0})
         both = kernel_bounds(cfg, net, placement={"sonfin_tables": strb0,
                                                    "sonfin_scratch": strb0})
-        assert on["sonfin"].cycles == 138
-        assert tab["sonfin"].cycles == 138 + 17 * (1 + w)
-        assert scr["sonfin"].cycles == 138 + 11 + 12 * (1 + w)
-        assert both["sonfin"].cycles == 138 + 17 * (1 + w) + 11 + 12 * (1 + w)
+        assert on["sonfin"].cycles == 148
+        assert tab["sonfin"].cycles == 148 + 17 * (1 + w)
+        assert scr["sonfin"].cycles == 148 + 11 + 15 * (1 + w)
+        assert both["sonfin"].cycles == 148 + 17 * (1 + w) + 11 + 15 * (1 + w)
         # the tables' placement moves only the recall
         assert {k: v.cycles for k, v in tab.items() if k != "sonfin"} == \
             {k: v.cycles for k, v in on.items() if k != "sonfin"}
         win = kernel_bounds(cfg, net, placement={"window": strb0})
-        assert win["window_finish"].cycles == 187 + 16 * w
+        assert win["window_finish"].cycles == 247 + 21 * w
         stack = kernel_bounds(cfg, net, placement={"stack": strb0})
         assert stack["isr"].cycles == 105 + 64 * w
         # an on-chip region anywhere is the on-chip bound
@@ -160,9 +166,10 @@ def test_configuration_changes_move_the_bound():
     assert 10 <= lam <= 20
     # a trace bound: d - 1 ADDF and a CMPF per RLS
     assert kernel_bounds(replace(base, trace_max=1e6))["chain"].cycles > b["chain"].cycles
-    # a first-order-hold SVF adds the output rows: 4 x matvec(4, 5) = 4 x (4 (5 + 7) + 2)
+    # a first-order-hold SVF adds the output rows: 4 x (20 MPYF, 16 ADDF, 4 stores) =
+    # 4 x (16 pairs + 4 MPYF||STF)
     foh = kernel_bounds(replace(base, svf_method="foh"))["chain"].cycles - b["chain"].cycles
-    assert foh == 4 * 50
+    assert foh == 4 * 20
     dt = kernel_bounds(default_config("dt", window=32))
     assert "coefficients" not in dt and dt["window"].cycles > b["window"].cycles
     assert "adc" not in kernel_bounds(base, frontend="ideal")
@@ -241,34 +248,13 @@ def test_json_and_text_show_the_bound(recs, tmp_path, capsys):
 
 
 
-# Kernels whose modelled cycles stay above 1.3 x the bound on the runs below, and why
-# (docs/firmware.md "Modelled"); the test holds these sets exact both ways.  The list scheduler
-# (firmware_model.schedule.order) interleaves independent chains, but the C3x pairs a multiply
-# only with an add, subtract or store (no MPYF || MPYF), so two Newton chains save at most one
-# word per step, and the one status register costs a compare again where a condition is read
-# after other flag-setting work.
-ABOVE = {
-    "keyphasor": "2 recip with range checks (29 words vs the bound's 20); interleaved they "
-                 "pair a few MPYF3||SUBF3, about what comparing again for the reused "
-                 "conditions (one ST) costs: 103 cycles as in program order",
-    "window_finish": "a sqrt per lane with range checks (41 words vs 28); the identical lanes "
-                     "are one RPTB of a lane (MIN_TRIPS), two lanes' bodies exceed the 64-word "
-                     "cache, so the lanes' chains cannot interleave",
-    "amplitudes": "a sqrt per amplitude with range checks, the amplitudes one RPTB of 46 words "
-                  "(as window_finish's lanes): serial",
-}
-ABOVE_CASE = {"ct": {"coefficients": "2 rsqrt + 2 sqrt with range checks (38 / 41 words vs 27 "
-                                     "/ 28): the probes interleave (177 -> 173 cycles), at "
-                                     "most one MPYF3||SUBF3 per Newton step"},
-              "dt": {"chain": "4 recip per RLS with range checks against fewer MACs than CT: "
-                              "the probes' updates interleave (477 -> 461 cycles), 1.302 x"}}
-
-
 @pytest.mark.parametrize("model", ["ct", "dt"])
 def test_modelled_cycles_are_within_1_3_of_the_bound(recs, model):
-    """Modelled <= 1.3 x bound (issue 14) for every kernel but those in ABOVE / ABOVE_CASE,
-    which stay above it for the reason given (a kernel that drops below, or rises above,
-    fails).  The SONFIN tables of this small network sit on chip: its schedule meets it."""
+    """Modelled <= 1.3 x bound (issue 14) for every kernel.  The SONFIN tables of this small
+    network sit on chip.  (Until 2026-12-18 the bound's elementary routines left out the
+    firmware's exponent split, 2^n scaling and range checks, 8-11 words each, and looped the
+    SVF rows the schedule issues straight: keyphasor, coefficients, window_finish, amplitudes
+    and the DT chain stood at 1.3-1.5 for that, not for their schedules.)"""
     net = _net(3, 4, terms=5, lt=model == "dt")
     target = Target(TargetConfig(fmt="c3x", settle_s=0.5))
     status = target.boot(_image(model, net))
@@ -276,7 +262,7 @@ def test_modelled_cycles_are_within_1_3_of_the_bound(recs, model):
     assert trace_region(trace, "sonfin_tables") != "STRB0"
     bounds = table_bounds(status.tables)
     ratio = {k: s.mean / bounds[k].cycles for k, s in trace.kernels.items()}
-    assert {k for k, r in ratio.items() if r > 1.3} == set(ABOVE) | set(ABOVE_CASE[model]), ratio
+    assert max(ratio.values()) <= 1.3, ratio
 
 
 def trace_region(trace, array):
