@@ -63,12 +63,14 @@ class TraceError(TypeError):
 
 
 class Sym:
-    """A traced value: a slot of kind 'v' (register/word), 'int' or 'bool' (both in file i)."""
+    """A traced value: a slot of kind 'v' (register/word), 'int' or 'bool' (both in file i);
+    ``word``: a memory word folded into the constant pool (a load of a concrete word: the
+    SONFIN tables), not a literal constant of the code (``ar.const``)."""
 
-    __slots__ = ("rec", "kind", "slot")
+    __slots__ = ("rec", "kind", "slot", "word")
 
-    def __init__(self, rec, kind, slot):
-        self.rec, self.kind, self.slot = rec, kind, slot
+    def __init__(self, rec, kind, slot, word=False):
+        self.rec, self.kind, self.slot, self.word = rec, kind, slot, word
 
     @property
     def file(self) -> str:
@@ -164,6 +166,7 @@ class Path:
         self.marks: list = []         # (section name, counts when it began)
         self.mark_ops: list = []      # the op index where each section began
         self.op_mix: dict = {}        # op index -> the mnemonics it charged
+        self.word_reads: dict = {}    # op index -> its operands read from memory words (Sym.word)
 
     # ---- slots ----------------------------------------------------------------------------
     def new(self, kind: str) -> Sym:
@@ -171,11 +174,11 @@ class Path:
         self.n[file] += 1
         return Sym(self, kind, self.n[file] - 1)
 
-    def const(self, file: str, value) -> Sym:
+    def const(self, file: str, value, word: bool = False) -> Sym:
         if file == "v":
             bits = int(value) if self.word_dtype.kind == "i" else \
                 int(np.float64(value).view(np.int64))
-            return Sym(self, "v", -1 - self.pool.intern("v", bits))
+            return Sym(self, "v", -1 - self.pool.intern("v", bits), word)
         return Sym(self, "bool" if isinstance(value, (bool, np.bool_)) else "int",
                    -1 - self.pool.intern("i", int(value)))
 
@@ -196,6 +199,9 @@ class Path:
     def emit(self, name: str, args, kind: str = "v", imm: int = 0, mix: Counter | None = None):
         outs_k, ins_k = SIGNATURES[name]
         ins = tuple(self.operand(a, f) for a, f in zip(args, ins_k))
+        words = tuple(j for j, a in enumerate(ins) if a.word)
+        if words:
+            self.word_reads[len(self.ops)] = words
         outs = tuple(self.new("v" if f == "v" else kind if kind != "v" else "int")
                      for f in outs_k)
         self.ops.append((name, tuple(o.slot for o in outs), tuple(s.slot for s in ins), imm))
@@ -321,7 +327,7 @@ class TracingArith(Arith):
         if isinstance(word, Sym):
             return self._op("LOAD", "load", (word,), probe=[self._scratch.encode(1.5)])
         self._path.counts.update(self._mix("load", self._scratch.encode(1.5)))
-        return self._path.const("v", self._scratch.load(word))
+        return self._path.const("v", self._scratch.load(word), word=True)
 
     def store(self, v):
         return self._op("STORE", "store", (v,))

@@ -130,13 +130,20 @@ class Ledger:
     scratch : mapping, optional
         Kernel name -> the Region of its scratch array, for a kernel whose stored words are
         not in its home array (the recall: ``sonfin_scratch``); its writes are charged there.
+    literals : mapping, optional
+        Kernel name -> the Region of the code's literal constants it reads, where they are
+        not in its home array (the recall's routine coefficients: ``sonfin_constants``):
+        where its modelled schedule reads them (its reads' bus charges stay at the home, as
+        the mix does not tell them apart).
     """
 
     def __init__(self, homes: Mapping[str, Region], stack: Region,
-                 scratch: Mapping[str, Region] | None = None) -> None:
+                 scratch: Mapping[str, Region] | None = None,
+                 literals: Mapping[str, Region] | None = None) -> None:
         self.homes = dict(homes)
         self.stack = stack
         self.scratch = dict(scratch or {})
+        self.literals = dict(literals or {})
         self.kernels: dict[str, KernelStats] = {}
         self.seen: set[str] = set()
         self.schedules: dict[str, tuple[Counter, int]] = {}

@@ -238,7 +238,7 @@ def _schedule_key(fw: Firmware) -> tuple:
     where each kernel's memory operands are, the quantized network and the selected features
     (the window ends' trace: its structure, its constants), the front end (the acquire and
     decision mixes)."""
-    mem = tuple(sorted((k, _mem(fw, k), _mem(fw, k, scratch=True)) for k in fw.ledger.homes))
+    mem = tuple(sorted((k, *(_mem(fw, k, of) for of in _OPERANDS)) for k in fw.ledger.homes))
     net = None if fw.net is None else (
         hashlib.sha256(pickle.dumps(fw.net, protocol=5)).hexdigest(),
         tuple(fw.tables.selection.indices))
@@ -262,11 +262,11 @@ def _modelled(fw: Firmware) -> dict:
         counts, spans = root.sections(), root.section_ops()
         for name, span in spans.items():
             if name:
-                mem, const_mem = _mem(fw, name, scratch=True), _mem(fw, name)
+                mem, const_mem, lit_mem = (_mem(fw, name, of) for of in _OPERANDS)
                 trips = _table_counts(fw) if name == "sonfin" else frozenset()
                 before, once = _window_once(fw, tape, mem) if name == "window" else ((), {})
                 base, sched = traced(root, span, counts[name] + Counter(once), mem, expand,
-                                     trips, before, const_mem)
+                                     trips, before, const_mem, lit_mem)
                 out[name] = (base, sched.cycles)
     fixed = {"acquire": (fixed_streams.acquire(_mem(fw, "acquire")), fw.acquire_counts())}
     if fw.net is not None:
@@ -281,13 +281,19 @@ def _modelled(fw: Firmware) -> dict:
     return out
 
 
-def _mem(fw: Firmware, kernel: str, scratch: bool = False) -> str:
-    """Where ``kernel``'s memory operands are: its home array's region kind; with ``scratch``
-    where its own stored words are: the kind of its scratch region (accounting.Ledger's
-    ``scratch``: the recall's ``sonfin_scratch``) where it has one, else the home's."""
+_OPERANDS = ("scratch", "home", "literals")
+"""The memory operands of a kernel by where they live: its own stored words, the words it
+reads from its home (the recall's tables), the code's literal constants."""
+
+
+def _mem(fw: Firmware, kernel: str, of: str = "home") -> str:
+    """Where ``kernel``'s memory operands ``of`` (_OPERANDS) are, as a region kind: its home
+    array's; its own stored words at its scratch region where it has one (accounting.Ledger's
+    ``scratch``: the recall's ``sonfin_scratch``), its literal constants at its literals
+    region where it has one (the recall's ``sonfin_constants``), else the home's."""
     home = fw.ledger.homes.get(kernel)
-    if scratch:
-        home = fw.ledger.scratch.get(kernel, home)
+    if of != "home":
+        home = getattr(fw.ledger, of).get(kernel, home)
     return EXTERNAL if home is not None and home.kind == "external" else ONCHIP
 
 

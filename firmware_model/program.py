@@ -89,6 +89,10 @@ HOMES = {"isr": "stack", "acquire": "io", "photo_isr": "io", "keyphasor": "keyph
 SCRATCH = {"sonfin": "sonfin_scratch"}
 """Kernel -> the array its stores go to where it is not its home (the recall's tables are
 read-only; accounting.Ledger's ``scratch``)."""
+LITERALS = {"sonfin": "sonfin_constants"}
+"""Kernel -> the array of the code's literal constants it reads where they are not in its
+home (the recall's routine coefficients are not table words; accounting.Ledger's
+``literals``)."""
 
 SC_SAVE = Counter({"STF": 2, "STI": 2})
 """The chain keeps sin phi, cos phi for the order products as 40-bit values: STF (exponent and
@@ -265,7 +269,9 @@ class Firmware:
         if self.tables is not None:
             tables, scratch = _sonfin_words(self.tables, self.fmt)
             out += [ArraySpec("sonfin_tables", tables, once),
-                    ArraySpec("sonfin_scratch", scratch, once)]
+                    ArraySpec("sonfin_scratch", scratch, once),
+                    ArraySpec("sonfin_constants", _recall_constants(self.fmt, self.net) * v,
+                              once)]
         return out
 
     def attach(self, ledger) -> None:
@@ -595,3 +601,21 @@ def _sonfin_words(tables: NetworkTables, fmt: str) -> tuple[int, int]:
     n, m, r, o = net.n_inputs, len(net.mf_centre), net.n_rules, net.n_outputs
     scratch = n + (n if net.lt is not None else 0) + m + 2 * r + o
     return words, scratch * words_per_value(fmt)
+
+
+def _recall_constants(fmt: str, net) -> int:
+    """The distinct words of the literal constants (``ar.const``) one recall of ``net`` reads
+    in format ``fmt``: the coefficients of exp, recip (and asinh with the baseline scaling), the firing
+    cap -- the ``sonfin_constants`` array.  Counted by running the recall once with ``const``
+    recorded.  (float64 runs its routines in numpy as pseudo-ops, priced alone as the c3x
+    routines' mixes outside the modelled schedule: only the cap is its.)"""
+    ar = make_arith(fmt)
+    seen, const = set(), ar.const
+
+    def recorded(x):
+        seen.add(np.asarray(ar.encode(float(x))).tobytes())     # one word per distinct word
+        return const(x)
+
+    ar.const = recorded
+    sonfin_recall(ar, net, [ar.encode(0.5)] * net.n_inputs)
+    return len(seen)

@@ -488,8 +488,8 @@ def _regions(first: Sequence[int], at: Sequence[int], found: Sequence) -> tuple:
     return seq, groups, frozenset(2 * i + 1 for i in range(len(found)))
 
 
-def traced_stream(path, spans, mem: str, expand=None, const_mem: str | None = None) \
-        -> tuple[list[Instr], Counter]:
+def traced_stream(path, spans, mem: str, expand=None, const_mem: str | None = None,
+                  lit_mem: str | None = None) -> tuple[list[Instr], Counter]:
     """The instruction stream of a traced path's ops in ``spans`` ((start, end) op indices:
     dsp.trace.Path.section_ops); and the mnemonics the ops charged.
 
@@ -500,30 +500,36 @@ def traced_stream(path, spans, mem: str, expand=None, const_mem: str | None = No
 
     Memory operands are attributed to the array they touch (docs/firmware.md "Modelled
     cycles"): the loads and stores of the kernel's own words (a traced LOAD / STORE: its state
-    or scratch) are in memory of kind ``mem``; a read of a constant of the value file (slot <
-    0: the SONFIN tables' words, the routines' constants) is a load from ``const_mem``
-    (default ``mem``: every kernel but the recall has its constants and its data in one home
-    array).  An on-chip constant is a load at every read (folded where the reader has room,
-    docs/reference/c3x.md §7.2).  An external one is loaded once, at its first read, and kept
-    in a register for the others (an external operand folds into nothing and pairs with
-    nothing, §7.3, so the load is a word of its own either way).  That is exact for a word
-    read once -- the recall's table words (offset, scale, c, 1/w, a0, the terms: each read
-    once per call) -- and for a constant read again it assumes a free register; the reads
-    beyond the first are not lost: :func:`traced` leaves them to be priced alone (one LDF
-    each, with the bus cycles the ledger charges every read).
+    or scratch) are in memory of kind ``mem``; a read of a memory word folded into the pool
+    (``path.word_reads``: a load of a concrete word, the SONFIN tables' words) is a load from
+    ``const_mem``, a read of the code's literal constants (``ar.const``: the routines'
+    coefficients, the cap) one from ``lit_mem`` (both default ``mem``: every kernel but the
+    recall has its constants and its data in one home array).  An on-chip constant is a load at every read
+    (folded where the reader has room, docs/reference/c3x.md §7.2).  An external one is
+    loaded once, at its first read, and kept in a register for the others (an external
+    operand folds into nothing and pairs with nothing, §7.3, so the load is a word of its own
+    either way).  That is exact for a word read once -- the recall's table words (offset,
+    scale, c, 1/w, a0, the terms: each read once per call) -- and for a constant read again
+    it assumes a free register; the reads beyond the first are not lost: :func:`traced`
+    leaves them to be priced alone (one LDF each, with the bus cycles the ledger charges
+    every read).
     """
     const_mem = mem if const_mem is None else const_mem
+    lit_mem = mem if lit_mem is None else lit_mem
     out: list[Instr] = []
     charged: Counter = Counter()
     alias: dict = {}
     fresh = iter(range(1 << 62))
 
-    def val(file, slot):
-        key = (file, slot)
-        if slot < 0 and file == "v" and (const_mem == ONCHIP or key not in alias):
+    def val(file, slot, word):
+        if slot >= 0 or file != "v":
+            return alias.get((file, slot), (file, slot))
+        kind = const_mem if word else lit_mem
+        key = (file, slot, kind)
+        if kind == ONCHIP or key not in alias:
             alias[key] = ("t", next(fresh))
-            out.append(Instr("LDF", (alias[key],), (), (const_mem,)))
-        return alias.get(key, key)
+            out.append(Instr("LDF", (alias[key],), (), (kind,)))
+        return alias[key]
 
     for start, end in spans:
         for k in range(start, end):
@@ -538,7 +544,8 @@ def traced_stream(path, spans, mem: str, expand=None, const_mem: str | None = No
                 for d in dst:
                     alias[d] = alias.get(last, last) if last else d
                 continue
-            src = tuple(val(f, s) for f, s in zip(ins_k, ins))
+            words = path.word_reads.get(k, ())
+            src = tuple(val(f, s, j in words) for j, (f, s) in enumerate(zip(ins_k, ins)))
             mix = expand(mix) if expand else mix
             charged.update(mix)
             ops = [m for m, n in mix.items() for _ in range(n)]
@@ -551,15 +558,16 @@ def traced_stream(path, spans, mem: str, expand=None, const_mem: str | None = No
 
 
 def traced(path, spans, counts, mem: str, expand=None, trips: frozenset = frozenset(),
-           before: Sequence[Instr] = (), const_mem: str | None = None) \
-        -> tuple[Counter, Schedule]:
+           before: Sequence[Instr] = (), const_mem: str | None = None,
+           lit_mem: str | None = None) -> tuple[Counter, Schedule]:
     """(base, schedule) of a traced section whose calls charge ``counts``: ``base`` the part of
     the counts the schedule replaces -- its ops' mnemonics, those of the instructions
     ``before`` it (a stream the section's calls also charge) and the constant loads (as many
     as the counts charge beyond the ops, at most one per constant read) -- so a call charging
-    ``counts`` costs ``schedule.cycles + cycles_of(counts - base)``.  ``mem`` / ``const_mem``:
-    where the section's own words / its constants are (:func:`traced_stream`)."""
-    stream, charged = traced_stream(path, spans, mem, expand, const_mem)
+    ``counts`` costs ``schedule.cycles + cycles_of(counts - base)``.  ``mem`` / ``const_mem`` /
+    ``lit_mem``: where the section's own words / the memory words it reads / its literal
+    constants are (:func:`traced_stream`)."""
+    stream, charged = traced_stream(path, spans, mem, expand, const_mem, lit_mem)
     const = lambda i: i.op == "LDF" and not i.src                  # noqa: E731 (a constant read)
     stream = list(before) + stream
     charged = charged + Counter(i.op for i in before if not const(i))

@@ -26,7 +26,7 @@ from firmware_model.compiled_isr import CompiledIsr, compiled_formats
 from firmware_model.adc import AdcConfig, adc_codes
 from firmware_model.hostlink import DiagnosisRecord, HostLink
 from firmware_model.memmap import (DEVICE_ADDRESSES, MemoryImage, c32_map, link, region_of)
-from firmware_model.program import HOMES, SCRATCH, BootStatus, Firmware, boot
+from firmware_model.program import HOMES, LITERALS, SCRATCH, BootStatus, Firmware, boot
 from firmware_model.loader import NetworkTables
 from firmware_model.tables import FdiConfig, fixed_words
 from firmware_model.timer import TimerSetup, capture_pulses, timer0_setup
@@ -290,10 +290,12 @@ class _Run:
                               pin=self.cfg.pin, sram_words=self.cfg.sram_words)
             iostrb = region_of(DEVICE_ADDRESSES["adc_y1"], self.regions)
             placed = {p.name for p in self.image.placements}
-            homes, scratch = ({k: self.image.region(a) for k, a in arrays.items() if a in placed}
-                              for arrays in (HOMES, SCRATCH))
+            homes, scratch, literals = (
+                {k: self.image.region(a) for k, a in arrays.items() if a in placed}
+                for arrays in (HOMES, SCRATCH, LITERALS))
             homes.update(adc=iostrb, hostlink=iostrb)
-            self.ledger = Ledger(homes, self.image.region("stack"), scratch=scratch)
+            self.ledger = Ledger(homes, self.image.region("stack"), scratch=scratch,
+                                 literals=literals)
         fw.attach(self.ledger)
         return fw
 

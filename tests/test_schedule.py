@@ -347,14 +347,15 @@ def test_an_uncharged_op_loads_nothing():
 
 
 def test_constants_and_own_words_take_their_own_memory():
-    """m' = m c + y c, m a stored word (LOAD ... STORE), c a constant (a table word): with
-    ``const_mem`` EXTERNAL and ``mem`` ONCHIP the constant is one external LDF (read once, kept
-    in a register) and the LOAD / STORE are on chip.  By hand (§7.2, §7.3): LDF c (external:
-    folds into nothing); MPYF3 *m, c (the on-chip m folded); MPYF3 y, c; ADDF3; STF -- 5 words,
-    between all on chip (c and m folded: 2 MPYF3, ADDF3, STF = 4) and all external (LDF m and
-    LDF c alone: 6).  ``const_mem`` defaults to ``mem``."""
-    def step(ar, s, x):
-        c = ar.encode(1.5)
+    """m' = m c + y c, m a stored word (LOAD ... STORE), c a table word (a load of a concrete
+    word): with ``const_mem`` EXTERNAL and ``mem`` ONCHIP the table word is one external LDF
+    (read once, kept in a register) and the LOAD / STORE are on chip.  By hand (§7.2, §7.3):
+    LDF c (external: folds into nothing); MPYF3 *m, c (the on-chip m folded); MPYF3 y, c;
+    ADDF3; STF -- 5 words, between all on chip (c and m folded: 2 MPYF3, ADDF3, STF = 4) and
+    all external (LDF m and LDF c alone: 6).  ``const_mem`` defaults to ``mem``.  A literal
+    constant (``ar.const``) in c's place is not a table word: it goes to ``lit_mem``."""
+    def step(ar, s, x, literal=False):
+        c = ar.const(1.5) if literal else ar.load(ar.encode(1.5))
         return {"m": ar.store(ar.add(ar.mul(ar.load(s["m"]), c), ar.mul(x["y"], c)))}, {}
 
     path = trace_paths(step, make_arith("c3x"), {"m": ("word", 0.0)}, {"y": "reg"})[0][0]
@@ -370,6 +371,12 @@ def test_constants_and_own_words_take_their_own_memory():
         alone = traced_stream(path, span, mem)[0]
         assert alone == traced_stream(path, span, mem, const_mem=mem)[0]
         assert schedule(alone).cycles == cycles
+    lit = trace_paths(lambda ar, s, x: step(ar, s, x, literal=True), make_arith("c3x"),
+                      {"m": ("word", 0.0)}, {"y": "reg"})[0][0]
+    span = [(0, len(lit.ops))]
+    assert schedule(traced_stream(lit, span, ONCHIP, const_mem=EXTERNAL)[0]).cycles == 4
+    assert schedule(traced_stream(lit, span, ONCHIP, const_mem=EXTERNAL,
+                                  lit_mem=EXTERNAL)[0]).cycles == 5
 
 
 @pytest.mark.parametrize("signal", [False, True])

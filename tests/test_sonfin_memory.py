@@ -1,6 +1,8 @@
 """The recall's memory operands go to the array they touch (docs/firmware.md "Modelled cycles"):
-its table words (constants of the trace) to ``sonfin_tables``, its own stored words (loads and
-stores) and its writes' bus cycles to ``sonfin_scratch``; every other kernel to its one home.
+its table words (memory words folded into the trace's constants) to ``sonfin_tables``, its own
+stored words (loads and stores) and its writes' bus cycles to ``sonfin_scratch``, its code's
+literal constants (the routines' coefficients) to ``sonfin_constants``; every other kernel to
+its one home.
 
 The oracles: the cycles of the code before the change on the same runs (written out below,
 measured on 315c77d, where every access was the tables'), the placement the bus charges
@@ -14,6 +16,7 @@ import numpy as np
 import pytest
 
 from firmware_model.accounting import Ledger, bus_charges, expand
+from dsp.trace import SIGNATURES
 from firmware_model.compiled_isr import _window_ends
 from firmware_model.lower_bound import table_bounds
 from firmware_model.memmap import c32_map
@@ -25,8 +28,10 @@ from host.features import default_config, feature_names
 from host.sim import simulate
 from small_network import small_net as _net
 
-TABLES_OUT = {"sonfin_tables": "STRB0", "sonfin_scratch": "RAM1"}
-BOTH_OUT = {"sonfin_tables": "STRB0", "sonfin_scratch": "STRB0"}
+TABLES_OUT = {"sonfin_tables": "STRB0", "sonfin_scratch": "RAM1", "sonfin_constants": "RAM1"}
+LITERALS_OUT = {"sonfin_tables": "STRB0", "sonfin_scratch": "RAM1",
+                "sonfin_constants": "STRB0"}
+BOTH_OUT = {"sonfin_tables": "STRB0", "sonfin_scratch": "STRB0", "sonfin_constants": "STRB0"}
 # sonfin's modelled cycles per call before the change (315c77d), n=3, M=12, R=4, O=2, T=5
 # (DT with the linear transform): on chip, and tables and scratch in STRB0 at w = 1.  The
 # other kernels did not depend on the recall's placement and do not now.
@@ -141,3 +146,54 @@ def test_on_chip_and_all_external_are_as_before(recs, model):
         assert _sonfin(trace) == BEFORE[model, label]
         got = {k: (s.min, s.max) for k, s in trace.kernels.items() if k in OTHERS}
         assert got == {k: (v, v) for k, v in OTHERS.items()}
+
+
+def _recall_path(model):
+    """The traced window end, its recall's op span and the network."""
+    target = Target(TargetConfig(fmt="c3x"))
+    tables = target.boot(_image(model)).tables
+    fw = Firmware(tables.config, fmt="c3x", batch=1, settle=0, tables=tables)
+    path = _window_ends(fw)[0]
+    return path, path.section_ops()["sonfin"], tables.network
+
+
+@pytest.mark.parametrize("model", ["ct", "dt"])
+def test_the_trace_tells_table_words_from_literal_constants(model):
+    """dsp.trace marks the operands read from memory words (a load of a concrete word): in the
+    recall, exactly the table words, each read once per call -- offset and scale (n each), the
+    linear transform (n^2), centres and inverse widths (M each), a0 (O R), the present terms
+    (T) [docs/firmware.md "Hand-counted lower bounds"] -- and every other constant read is a
+    literal of the code; the literals' distinct values are the words of ``sonfin_constants``."""
+    path, spans, net = _recall_path(model)
+    n, m, r, o = net.n_inputs, len(net.mf_centre), net.n_rules, net.n_outputs
+    want = 2 * n + (n * n if net.lt is not None else 0) + 2 * m + o * r + int(net.term_mask.sum())
+    words, literals = 0, set()
+    for start, end in spans:
+        for k in range(start, end):
+            _, _, ins, _ = path.ops[k]
+            marked = path.word_reads.get(k, ())
+            assert all(ins[j] < 0 for j in marked)          # only constants are marked
+            words += len(marked)
+            literals |= {s for j, s in enumerate(ins) if s < 0 and j not in marked
+                         and SIGNATURES[path.ops[k][0]][1][j] == "v"}
+    assert words == want
+    _, _, where = _run_placed(model)
+    assert literals and where["sonfin_constants"] == len(literals)
+
+
+def _run_placed(model, pin=None):
+    trace, bounds, where = _run([simulate("rotor-kit", "imbalance", seconds=2.0, seed=3)],
+                                model, pin)
+    return trace, bounds, {p.name: p.words for p in trace.placements}
+
+
+@pytest.mark.parametrize("model", ["ct", "dt"])
+def test_literal_constants_on_chip_fold(recs, model):
+    """Tables in STRB0: the recall's literal constants on chip fold into their readers
+    (exp's and recip's coefficients, read at every rule) and model fewer cycles than with them
+    in STRB0 beside the tables (each an LDF of its own at its every read but the first: the
+    recall's cycles until 2026-12-18), at or above the bound either way."""
+    on, on_b, where = _run(recs, model, TABLES_OUT)
+    out, out_b, where_out = _run(recs, model, LITERALS_OUT)
+    assert where == TABLES_OUT and where_out == LITERALS_OUT
+    assert out_b["sonfin"].cycles <= _sonfin(on) < _sonfin(out)
