@@ -9,8 +9,11 @@ residuals) -- so one compiled pass over the block runs the whole recursive part 
 words flowing from kernel to kernel in registers of the generated code.  What is left outside
 is elementwise in time: the acquisition before the tape (one vectorized pass of the counting
 arithmetic), 1/n and the first-sample flag of the window count (a table of the window's
-length), the rail counts, and the window ends after it (window_finish, amplitudes, SONFIN,
-decision, host link: one vectorized pass over the block's window ends).
+length), the rail counts, and the window ends after it: window_finish, amplitudes and the
+SONFIN recall as a second traced tape over the block's window ends (:func:`ends_tape`, run by
+the interpreter: traced once per tables image, nothing to compile; float64, whose exp has no
+compiled executor, calls Firmware.finish_windows, one vectorized pass of the counting
+arithmetic), then the class index, the decision and the host link as on the counting path.
 
 Window ends inside the tape: each sample outputs the lanes' accumulators, the host reads them
 at the samples that end a window; the window's first sample restarts them from the cleared
@@ -42,18 +45,19 @@ from dsp.chain import ct_init, dt_init
 from dsp.chain_fast import (KEYPHASOR_WORDS, chain_rebuild, chain_spec, chain_state, chain_words,
                             keyphasor_spec, keyphasor_traced)
 from dsp.keyphasor import KeyphasorState
-from dsp.sonfin import sonfin_recall
+from dsp.sonfin import _argmax, sonfin_recall
 from dsp.trace import Sym, trace_paths
 from dsp.trace_exec import AUTO_CODEGEN_SAMPLES, FORMATS, CompiledKernel, compile_step
 from dsp.window_stats import (WindowState, mean_update, range_update, welford_update,
                               window_finish, window_first, window_inverse)
 from firmware_model.accounting import KernelStats, expand
+from firmware_model.hostlink import record_words
 from firmware_model.program import ISR_CONTEXT, Firmware, WindowOut, ct_coefficients
 from firmware_model import fixed_streams
 from firmware_model.schedule import EXTERNAL, ONCHIP, schedule, traced, traced_stream
 from firmware_model.undecided import RAILS_MIX
 
-__all__ = ["CompiledIsr", "compiled_formats", "model_schedules"]
+__all__ = ["CompiledIsr", "compiled_formats", "model_schedules", "ends_tape", "ENDS_FORMATS"]
 
 
 def compiled_formats() -> tuple[str, ...]:
@@ -65,6 +69,10 @@ def compiled_formats() -> tuple[str, ...]:
 _TAPES: dict = {}           # (tables' settings, format, settled) -> the traced ISR tape
 _SCHEDULES: dict = {}       # _schedule_key -> each kernel's (base, modelled cycles)
 _SCHEDULES_KEPT = 16        # the most recent firmwares' schedules (a tables image each)
+_ENDS: dict = {}            # the tables' key -> the window ends' traced tape (ends_tape)
+ENDS_FORMATS = ("c3x", "ieee32")
+"""Formats whose window ends run as a traced tape (float64's exp, log and asinh are numpy's:
+no compiled executor; its window ends stay on the counting path)."""
 
 
 class CompiledIsr:
@@ -89,6 +97,7 @@ class CompiledIsr:
             raise ValueError(f"engine {engine!r}; expected 'auto', 'codegen' or 'interp'")
         self.fw, self.streamed, self.choice = fw, expected, engine
         self.head, self.tape = (isr_tape(fw, settled) for settled in (False, True))
+        self.ends = ends_tape(fw)
         fw.ar.reset_counts()
         self.inv = window_inverse(np.arange(1, fw.win.n_window + 1), ar=fw.ar)  # 1/n by count
         fw.ar.reset_counts()
@@ -197,13 +206,43 @@ class CompiledIsr:
         at = {name: np.stack([res.outputs[f"{name}{j}"][ends] for j in range(len(w))])
               for name, w in _lanes(fw).items() if len(w)}          # (L, W, B)
         fw._cycles = 0
-        feats, scores, decision = fw.finish_windows(
-            WindowState(n_w, n_w, at["win.m"], at["win.s"]),
-            at["win.p"] if fw.n_prod else fw.prod_mean,
-            at.get("win.hi"), at.get("win.lo"), calls=len(ends))
+        if self.ends is None:
+            feats, scores, decision = fw.finish_windows(
+                WindowState(n_w, n_w, at["win.m"], at["win.s"]),
+                at["win.p"] if fw.n_prod else fw.prod_mean,
+                at.get("win.hi"), at.get("win.lo"), calls=len(ends))
+        else:
+            feats, scores, decision = self._finish(at)
         outs = fw.window_outs(feats, scores, decision, np.stack(flags))
         cycles[start + ends] += fw._cycles          # a window end: one call of each end kernel
         return [(start + int(k), out) for k, out in zip(ends, outs)]
+
+    def _finish(self, at: dict) -> tuple:
+        """Firmware.finish_windows of the W window ends in ``at`` (lane -> (L, W, B) words) by
+        the window-end tape: each end kernel charged its section's counts as W calls, the host
+        link as there; the class index by dsp.sonfin's argmax (the chip's compares) on the
+        score words, uncharged (the recall's section holds its CMPF, LDFcond, LDIcond)."""
+        fw, tape = self.fw, self.ends
+        names = {"win.m": "m", "win.s": "s", "win.p": "p", "win.hi": "hi", "win.lo": "lo"}
+        inputs = {f"{names[lane]}{j}": words[j] for lane, words in at.items()
+                  for j in range(len(words))}
+        res = tape.run({k: inputs[k] for k in tape.input_spec}, {}, engine="interp")
+        calls = len(at["win.m"][0])
+        for name, counts in tape.section_counts[0].items():
+            fw._charge(name, counts, calls=calls)
+        fw.ar.events.update(res.events)
+        ar, out = fw.ar, res.outputs
+        feats = np.stack([np.asarray(ar.decode(out[f"f{i}"]), dtype=np.float64)
+                          for i in range(sum(n.startswith("f") for n in out))], axis=-1)
+        if fw.net is None:
+            return feats, None, None
+        words = [out[f"score{o}"] for o in range(len(fw.net.labels))]
+        scores = np.stack([np.asarray(ar.decode(w), dtype=np.float64) for w in words], -1)
+        decision = np.asarray(_argmax(make_arith(fw.fmt), words), dtype=np.int64)
+        fw._charge("hostlink", {"STI": record_words(0, 0),
+                                "STF": len(words) + len(fw.tables.selection.indices)},
+                   calls=calls)
+        return feats, scores, np.broadcast_to(decision, feats.shape[:-1])
 
     # ---- accounting ---------------------------------------------------------------------------
     def _vector(self, cycles, name, fn, *args, **kw):
@@ -239,11 +278,15 @@ def _schedule_key(fw: Firmware) -> tuple:
     (the window ends' trace: its structure, its constants), the front end (the acquire and
     decision mixes)."""
     mem = tuple(sorted((k, *(_mem(fw, k, of) for of in _OPERANDS)) for k in fw.ledger.homes))
-    net = None if fw.net is None else (
+    fixed = (tuple(sorted(fw.acquire_counts().items())), fw.adc is not None)
+    return fw.fdi, fw.fmt, mem, _net_key(fw), fixed
+
+
+def _net_key(fw: Firmware):
+    """The quantized network (a digest) and the selected features, None without tables."""
+    return None if fw.net is None else (
         hashlib.sha256(pickle.dumps(fw.net, protocol=5)).hexdigest(),
         tuple(fw.tables.selection.indices))
-    fixed = (tuple(sorted(fw.acquire_counts().items())), fw.adc is not None)
-    return fw.fdi, fw.fmt, mem, net, fixed
 
 
 def _modelled(fw: Firmware) -> dict:
@@ -324,6 +367,19 @@ def _table_counts(fw: Firmware) -> frozenset:
 def _window_ends(fw: Firmware) -> list:
     """The window-end kernels traced as Firmware.finish_windows calls them (window_finish of
     every lane, amplitudes, SONFIN recall), one section each: their root paths."""
+    return [trace_paths(_ends_step(fw), make_arith(fw.fmt), {}, _ends_inputs(fw))[0][0]]
+
+
+def _ends_inputs(fw: Firmware) -> dict:
+    """The window-end step's inputs: each lane's accumulator words at the window's end."""
+    return {f"{k}{j}": "word" for k, n in (("m", fw.n_coef), ("s", fw.n_coef), ("p", fw.n_prod),
+                                           ("hi", fw.n_range), ("lo", fw.n_range))
+            for j in range(n)}
+
+
+def _ends_step(fw: Firmware):
+    """The window ends as one step: outputs the feature words ``f0..`` and the recall's
+    score words ``score0..`` (its class index is host-side: :class:`_HostIndex`)."""
     n_w, c, m = fw.win.n_window, fw.n_coef, fw.n_model
 
     def step(ar, s, x):
@@ -336,15 +392,29 @@ def _window_ends(fw: Firmware) -> list:
             prods = [x[f"p{j}"] for j in range(fw.n_prod)]
             rng = [[x[f"{e}{j}"] for j in range(fw.n_range)] for e in ("hi", "lo")]
             words += fw._amplitudes(prods, means[m:], stds[m:], *rng, ar=ar)
+        out = {f"f{i}": w for i, w in enumerate(words)}
         if fw.net is not None:
             ar.section("sonfin")
-            sonfin_recall(_HostIndex(ar), fw.net, [words[i] for i in fw.tables.selection.indices])
-        return {}, {}
+            res = sonfin_recall(_HostIndex(ar), fw.net,
+                                [words[i] for i in fw.tables.selection.indices])
+            out.update({f"score{o}": w for o, w in enumerate(res.scores)})
+        return {}, out
 
-    inputs = {f"{k}{j}": "word" for k, n in (("m", c), ("s", c), ("p", fw.n_prod),
-                                             ("hi", fw.n_range), ("lo", fw.n_range))
-              for j in range(n)}
-    return [trace_paths(step, make_arith(fw.fmt), {}, inputs)[0][0]]
+    return step
+
+
+def ends_tape(fw: Firmware) -> CompiledKernel | None:
+    """The window ends of ``fw``'s tables as one traced tape (:func:`_ends_step`; traced once
+    per process for each tables image and format, run by the interpreter: no compile per
+    image), or None where a routine of the recall has no compiled executor (float64's exp)."""
+    if fw.fmt not in ENDS_FORMATS:
+        return None
+    key = (fw.fdi, fw.fmt, _net_key(fw))
+    if key not in _ENDS:
+        if len(_ENDS) >= _SCHEDULES_KEPT:
+            _ENDS.pop(next(iter(_ENDS)))
+        _ENDS[key] = compile_step(_ends_step(fw), fw.fmt, {}, _ends_inputs(fw))
+    return _ENDS[key]
 
 
 class _Flag(Sym):

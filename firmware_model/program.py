@@ -44,6 +44,8 @@ its cost is :data:`PHOTO_ISR`.  Case 1 / case 2 and every setting come from the 
 
 from __future__ import annotations
 
+import hashlib
+import pickle
 from collections import Counter
 from dataclasses import dataclass
 
@@ -603,12 +605,24 @@ def _sonfin_words(tables: NetworkTables, fmt: str) -> tuple[int, int]:
     return words, scratch * words_per_value(fmt)
 
 
+_RECALL_CONSTANTS: dict = {}   # (format, digest of the quantized network) -> its literals
+
+
 def _recall_constants(fmt: str, net) -> int:
     """The distinct words of the literal constants (``ar.const``) one recall of ``net`` reads
     in format ``fmt``: the coefficients of exp, recip (and asinh with the baseline scaling), the firing
     cap -- the ``sonfin_constants`` array.  Counted by running the recall once with ``const``
-    recorded.  (float64 runs its routines in numpy as pseudo-ops, priced alone as the c3x
-    routines' mixes outside the modelled schedule: only the cap is its.)"""
+    recorded, once per process for each network and format (a c3x recall takes 0.1 s).
+    (float64 runs its routines in numpy as pseudo-ops, priced alone as the c3x routines' mixes
+    outside the modelled schedule: only the cap is its.)"""
+    key = (fmt, hashlib.sha256(pickle.dumps(net, protocol=5)).hexdigest())
+    if key not in _RECALL_CONSTANTS:
+        _RECALL_CONSTANTS[key] = _literals(fmt, net)
+    return _RECALL_CONSTANTS[key]
+
+
+def _literals(fmt: str, net) -> int:
+    """:func:`_recall_constants`, counted."""
     ar = make_arith(fmt)
     seen, const = set(), ar.const
 
