@@ -366,7 +366,11 @@ def _table_counts(fw: Firmware) -> frozenset:
 
 def _window_ends(fw: Firmware) -> list:
     """The window-end kernels traced as Firmware.finish_windows calls them (window_finish of
-    every lane, amplitudes, SONFIN recall), one section each: their root paths."""
+    every lane, amplitudes, SONFIN recall), one section each: their root paths (the window-end
+    tape's where the format has one)."""
+    tape = ends_tape(fw)
+    if tape is not None:
+        return tape.paths[:1]
     return [trace_paths(_ends_step(fw), make_arith(fw.fmt), {}, _ends_inputs(fw))[0][0]]
 
 
