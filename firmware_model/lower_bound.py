@@ -90,8 +90,9 @@ def _c(**kw) -> Counter:
     return Counter({k.replace("__", "||"): v for k, v in kw.items() if v})
 
 
-_LOGIC = ("AND", "OR")
-"""Integer logic ops (their parallel forms store with STI: AND3||STI, OR3||STI)."""
+_LOGIC = ("AND", "OR", "FIX")
+"""Ops with an integer result but no I suffix (their parallel forms store with STI: AND3||STI,
+OR3||STI, FIX||STI)."""
 
 
 def words(*, mpy: int = 0, add: int = 0, store: int = 0, alu: Mapping[str, int] | None = None,
