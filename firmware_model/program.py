@@ -80,8 +80,10 @@ ISR_CONTEXT = Counter({"TRAP": 1, "PUSH": 24, "PUSHF": 8, "POP": 24, "POPF": 8, 
 """Interrupt entry (TRAP class, 5), full context save/restore (docs/reference/c3x.md §7.5), RETI."""
 PHOTO_ISR = Counter({"TRAP": 1, "PUSH": 2, "LDI": 1, "STI": 2, "POP": 2, "RETI": 1})
 """Photo-switch ISR: save ST, R0; LDI timer-1 counter; STI latch, flag; restore; RETI."""
-STACK_WORDS = 35
-"""32 context words + interrupt PC + a kernel's return address + the PUSHF/POP scratch word."""
+STACK_WORDS = 34
+"""32 context words + the interrupt's PC + the PUSHF/POP scratch word (the kernels are inline:
+no return address; an interrupt clears GIE, so the photo-switch ISR never nests in the sample
+ISR, docs/reference/c3x.md §7.5; until 2026-12-18 a return-address word was reserved too)."""
 HOMES = {"isr": "stack", "acquire": "io", "photo_isr": "io", "keyphasor": "keyphasor",
          "chain": "chain", "coefficients": "coefficients", "window": "window",
          "orders": "orders", "amplitudes": "orders",
