@@ -13,7 +13,8 @@ DIR gets, per recording, ``logs/NAME.jsonl`` (the same lines as ``rotorfdi run -
 to ``.part`` and renamed when whole) and ``results/NAME.json`` (its summary row, written as the
 task comes back), then ``summary.csv`` and ``summary.json``: per recording its verdict (majority
 class, share of the decided windows), alarms, first alarm time, worst sample period (cycles),
-overruns, events -- or its error.  A failing recording does not stop the others; the command
+overruns, events, degraded-input flags (``rotorfdi run``'s ``input_flags``: clipped at
+acquisition, keyphasor lost or never valid) -- or its error.  A failing recording does not stop the others; the command
 exits 1 when any failed, naming how many.  ``--resume`` keeps the rows of recordings already
 complete with the same tables and runs the rest.  With ``--baseline-tables`` every recording
 also runs against T0 (logs in ``baseline/``) and the summary lists the recordings whose verdict
@@ -28,16 +29,18 @@ import io
 import json
 import sys
 import time
+from collections import Counter
 from pathlib import Path
 
-from .cmd_run import add_target_options, option_error
+from .cmd_run import add_target_options, flag_line, option_error
 
 __all__ = ["add_parser", "run", "CSV_COLUMNS"]
 
 CSV_COLUMNS = ("recording", "status", "verdict", "share", "windows", "undecided", "alarms",
                "first_alarm_s", "worst_cycles", "budget_cycles", "overruns", "events",
-               "baseline_verdict", "changed", "error")
-"""summary.csv's columns (events as ``name=count`` joined by ``;``, the non-zero ones)."""
+               "input_flags", "baseline_verdict", "changed", "error")
+"""summary.csv's columns (events as ``name=count`` joined by ``;``, the non-zero ones; the
+degraded-input flags as ``flag=count`` joined by ``;``, rotorfdi run's ``input_flags``)."""
 
 
 def add_parser(sub) -> None:
@@ -200,7 +203,8 @@ def _summary(args, paths, rows, images, wall) -> dict:
                         for r in recs if r.get("changed")],
             "totals": {"recordings": len(recs), "ok": len(ok), "failed": len(recs) - len(ok),
                        "signal_s": signal_s, "wall_s": round(wall, 3),
-                       "alarming": sum(1 for r in ok if r["alarms"])}}
+                       "alarming": sum(1 for r in ok if r["alarms"]),
+                       "flagged": sum(1 for r in ok if r.get("input_flags"))}}
 
 
 def _write(folder: Path, out: dict) -> None:
@@ -212,8 +216,10 @@ def _write(folder: Path, out: dict) -> None:
     w = csv.writer(text, lineterminator="\n")
     w.writerow(CSV_COLUMNS)
     for r in out["recordings"]:
+        flags = Counter(f["flag"] for f in r.get("input_flags", ()))
         cells = dict(r, events=";".join(f"{k}={v}" for k, v in sorted(r.get("events", {}).items())
-                                        if v))
+                                        if v),
+                     input_flags=";".join(f"{k}={v}" for k, v in sorted(flags.items())))
         w.writerow(["" if cells.get(c) is None else cells[c] for c in CSV_COLUMNS])
     write_atomic(folder / "summary.csv", text.getvalue().encode("utf-8"))
 
@@ -221,10 +227,14 @@ def _write(folder: Path, out: dict) -> None:
 def _print_text(out: dict, folder: Path) -> None:
     t = out["totals"]
     print(f"{t['recordings']} recordings: {t['ok']} replayed, {t['failed']} failed, "
-          f"{t['alarming']} alarming; {t['signal_s']:.1f} s of signal in {t['wall_s']:.1f} s "
+          f"{t['alarming']} alarming, {t['flagged']} with degraded inputs; {t['signal_s']:.1f} s "
+          f"of signal in {t['wall_s']:.1f} s "
           f"({t['signal_s'] / max(t['wall_s'], 1e-9):.1f} x real time)")
     for f in out["failed"]:
         print(f"FAILED {f['recording']}: {f['error']}")
+    for r in out["recordings"]:
+        for f in r.get("input_flags", ()):
+            print(flag_line(f))
     for c in out["changed"]:
         print(f"CHANGED {c['recording']}: {c['baseline_verdict']} -> {c['verdict']}")
     print(f"summary: {folder / 'summary.csv'}, {folder / 'summary.json'}")

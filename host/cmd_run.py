@@ -272,6 +272,12 @@ def input_flags(rec, name: str, fdi, settle_s: float) -> list[dict]:
     return flags
 
 
+def flag_line(flag: dict) -> str:
+    """One degraded-input flag (:func:`input_flags`) as a line of text output."""
+    detail = ", ".join(f"{k} {v}" for k, v in flag.items() if k not in ("recording", "flag"))
+    return f"DEGRADED {flag['recording']}: {flag['flag']} ({detail})"
+
+
 class Windows:
     """Window records as JSON-ready dicts: class names, margin, keyphasor speed."""
 
@@ -468,8 +474,7 @@ def _print_text(out: dict) -> None:
     print(f"memory words: RAM0 {m['ram0_words']}/256, RAM1 {m['ram1_words']}/256, "
           f"external {m['external_words']}")
     for f in out.get("input_flags", []):
-        detail = ", ".join(f"{k} {v}" for k, v in f.items() if k not in ("recording", "flag"))
-        print(f"DEGRADED {f['recording']}: {f['flag']} ({detail})")
+        print(flag_line(f))
     events = {k: v for k, v in sorted(out["events"].items()) if v}
     print("events: " + ("" if events else "none"))
     for k, v in events.items():

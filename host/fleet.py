@@ -72,10 +72,12 @@ def replay(job: Job) -> dict:
 
 
 def _replay(job: Job) -> dict:
+    from types import SimpleNamespace
+
     import numpy as np
 
     from firmware_model.target import Target
-    from host.cmd_run import Log, Windows
+    from host.cmd_run import Log, Windows, input_flags
     from host.recording import read_chunks
     from host.report import verdict
 
@@ -90,12 +92,16 @@ def _replay(job: Job) -> dict:
     windows = Windows([first], [job.recording], tables.network.labels, tables.config.window)
     span = tables.config.window / first.fs
 
+    pulses, samples = [], [0]           # every chunk's pulse times and rows: the input flags
+
     def fed():
         """The chunks, each one's pulses (and the last window's before it) given to Windows,
         which reads them when the chunk's windows come out."""
         chunk, tail = first, np.empty(0)
         while chunk is not None:
             chunk.metadata["path"] = job.recording        # the rate error names the file
+            pulses.append(chunk.keyphasor)
+            samples[0] += chunk.n
             windows.pulses[0] = np.concatenate([tail, chunk.keyphasor])
             yield chunk
             rss.append(rss_mb())
@@ -116,6 +122,8 @@ def _replay(job: Job) -> dict:
     log.close(whole=True)
     trace = target.last_trace
     v = verdict(job.recording, seen, windows.classes).as_dict()
+    whole = SimpleNamespace(metadata=first.metadata, keyphasor=np.concatenate(pulses),
+                            t0=first.t0, n=samples[0], fs=first.fs)
     return {"recording": job.recording, "status": "ok", "log": Path(job.log).name,
             "tables": digest(job.tables), "format": trace.fmt,
             "verdict": v["majority"], "share": v["share"], "windows": v["windows"],
@@ -123,6 +131,8 @@ def _replay(job: Job) -> dict:
             "alarms": v["alarms"], "first_alarm_s": v["first_alarm_s"],
             "worst_cycles": trace.isr.max, "budget_cycles": trace.isr.budget,
             "overruns": trace.isr.overruns, "events": dict(trace.events),
+            "input_flags": input_flags(whole, job.recording, tables.config,
+                                       job.config.settle_s),
             "samples": trace.samples, "seconds": trace.samples / first.fs,
             "rss_start_mb": round(rss[0], 1), "rss_first_chunk_mb": round(rss[1], 1),
             "rss_peak_mb": round(max(rss), 1), "worker_peak_mb": round(_peak_mb(), 1)}

@@ -1,6 +1,7 @@
 """``rotorfdi fleet`` on a 2-worker Dask LocalCluster (processes): a synthetic archive of 24
-short simulated recordings (four seeds of the six conditions) and three bad files (a truncated
-CSV, a 500 Hz recording, a file that is no recording).
+short simulated recordings (four seeds of the six conditions), one with degraded inputs (samples
+declared clipped at acquisition, a keyphasor dropout) and three bad files (a truncated CSV, a
+500 Hz recording, a file that is no recording).
 
 Oracles, none of them the fleet's code: ``rotorfdi run --out --json`` on each recording alone
 (the log lines, the worst sample period, overruns, events and the error message of a bad
@@ -56,6 +57,11 @@ def archive(tmp_path_factory):
     arch.mkdir()
     good = [write_recording(simulate("rotor-kit", c, seconds=SECONDS, seed=30 + s, restart=1),
                             arch / f"{c}_s{s}.csv") for c in CONDITIONS for s in range(4)]
+    rec = simulate("rotor-kit", "imbalance", seconds=SECONDS, seed=40, restart=1)
+    kp = np.asarray(rec.keyphasor)
+    good.append(write_recording(
+        replace(rec, keyphasor=kp[(kp < 2.6) | (kp > 3.3)],
+                metadata={**rec.metadata, "adc_clipped_y1": "7"}), arch / "degraded.csv"))
     text = good[0].read_bytes()
     (arch / "zz_truncated.csv").write_bytes(text[:len(text) // 2])
     write_recording(simulate("rotor-kit", "normal", seconds=2.0, seed=5, fs=500.0),
@@ -139,6 +145,13 @@ def test_summary_complete_and_equal_to_run_alone(archive, fleet, alone):
             == {k: v for k, v in run["events"].items() if v}
         assert row["windows"] == run["windows"]
         assert row["rss_peak_mb"] > 0
+        assert row["input_flags"] == run["input_flags"]
+        assert table[path]["input_flags"] == ";".join(
+            f"{k}={v}" for k, v in sorted(Counter(f["flag"] for f in run["input_flags"]).items()))
+    degraded = rows[str(archive["good"][-1])]
+    assert {f["flag"] for f in degraded["input_flags"]} == {"adc_clipped_at_acquisition",
+                                                            "keyphasor_lost"}
+    assert fleet["json"]["totals"]["flagged"] == 1
 
 
 def test_failures_listed_with_their_error_and_the_rest_ran(archive, fleet, alone):
@@ -150,7 +163,7 @@ def test_failures_listed_with_their_error_and_the_rest_ran(archive, fleet, alone
     assert fleet["json"]["totals"]["ok"] == len(archive["good"])
     assert fleet["code"] == 1
     assert fleet["stderr"].strip().splitlines() == [
-        f"rotorfdi fleet: error: 3 of 27 recordings failed (listed in "
+        f"rotorfdi fleet: error: 3 of 28 recordings failed (listed in "
         f"{fleet['out'] / 'summary.csv'})"]
 
 
@@ -222,8 +235,9 @@ def test_chunked_stream_gives_the_run_decisions(archive, alone, tmp_path):
     run, scores included, line for line (the timer latch is exact integers, so a chunk's own
     t0 latches every pulse on the tick the whole recording does)."""
     image = archive["tables"].read_bytes()
-    for path in map(str, archive["good"][::5]):
+    for path in map(str, archive["good"][::5] + archive["good"][-1:]):
         log = tmp_path / "chunked.jsonl"
         row = replay(Job(path, str(log), image, TargetConfig(), 137))
         assert row["status"] == "ok"
         assert log.read_text() == alone["tables", path]["log"]
+        assert row["input_flags"] == alone["tables", path]["json"]["input_flags"]
