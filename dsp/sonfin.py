@@ -83,6 +83,15 @@ class SonfinWords:
         """Number of present consequent terms, all outputs (excluding a0)."""
         return sum(len(t) for row in self.terms for t in row)
 
+    @property
+    def table_reads(self) -> int:
+        """The table words one :func:`sonfin_recall` loads, each once: offset and scale (n
+        each, with the scaling), the linear transform (n^2), centres and inverse widths (M
+        each), a0 (O R) and the present terms.  Its other loads are its own stored words."""
+        n, m = self.n_inputs, len(self.centre)
+        return (2 * n * (self.offset is not None) + (n * n if self.lt is not None else 0)
+                + 2 * m + sum(map(len, self.a0)) + self.n_terms)
+
 
 @dataclass(frozen=True)
 class SonfinOutput:

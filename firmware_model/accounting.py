@@ -13,10 +13,13 @@ and STF/STI (write) of a kernel goes to the region its *home array* (its state b
 placed in, every PUSH/PUSHF (write) and POP/POPF (read) to the region of the stack -- but
 for a kernel with a *scratch* array apart from its home (the recall: its home the read-only
 ``sonfin_tables``, its stored words in ``sonfin_scratch``) the writes go to the scratch's
-region: a read-only home is never written.  The reads stay at the home: the mix does not
-tell a table read from a scratch read (both LDF), and the tables' region is the one the bound
-counts external (firmware_model.lower_bound), so charging them all there errs on the dear
-side (none at all at 0 wait states on a 32-bit bus: the default STRB0).  An access
+region: a read-only home is never written.  Its reads: the mix does not tell a table read
+from a scratch read (both LDF), but the recall reads each table word once a call
+(dsp.sonfin.SonfinWords.table_reads), so that many are charged at the home and the rest --
+its own stored words read back, its literal constants -- at the scratch's region (the
+literals counted there too: on chip both by default; until 2026-12-18 every read was the
+tables', which at w wait states on STRB0 charged the recall w cycles for each of its ~1 000
+on-chip reads).  An access
 to an external region with w wait states and a b-bit bus costs t = 32/b transfers of 1 + w
 cycles (read) or 2 + w (write) instead of 1 (docs/reference/c3x.md §7.4): the extra cycles are charged as
 ``WAIT`` = t w per access, ``XWRITE`` = t per write, ``XBUS`` = t - 1 per access.  On-chip RAM
@@ -133,17 +136,23 @@ class Ledger:
     literals : mapping, optional
         Kernel name -> the Region of the code's literal constants it reads, where they are
         not in its home array (the recall's routine coefficients: ``sonfin_constants``):
-        where its modelled schedule reads them (its reads' bus charges stay at the home, as
-        the mix does not tell them apart).
+        where its modelled schedule reads them.
+    home_reads : mapping, optional
+        Kernel name -> how many of a call's reads are of its home array, for a kernel with a
+        scratch array (the recall: its table words, dsp.sonfin.SonfinWords.table_reads); its
+        other reads are charged at the scratch's region (its stored words read back, and its
+        literal constants: at the scratch's too).  Without it every read is the home's.
     """
 
     def __init__(self, homes: Mapping[str, Region], stack: Region,
                  scratch: Mapping[str, Region] | None = None,
-                 literals: Mapping[str, Region] | None = None) -> None:
+                 literals: Mapping[str, Region] | None = None,
+                 home_reads: Mapping[str, int] | None = None) -> None:
         self.homes = dict(homes)
         self.stack = stack
         self.scratch = dict(scratch or {})
         self.literals = dict(literals or {})
+        self.home_reads = dict(home_reads or {})
         self.kernels: dict[str, KernelStats] = {}
         self.seen: set[str] = set()
         self.schedules: dict[str, tuple[Counter, int]] = {}
@@ -165,12 +174,16 @@ class Ledger:
         return scheduled + cycles_of(mix) + cycles_of(self.memory(kernel, counts))
 
     def memory(self, kernel: str, counts: Mapping[str, int]) -> Counter:
-        """The bus-charge mnemonics of a call's memory accesses: its reads at the home array,
-        its writes at the scratch array where it has one (else the home), and the stack's."""
+        """The bus-charge mnemonics of a call's memory accesses: its reads at the home array
+        (those beyond ``home_reads`` at the scratch's), its writes at the scratch array where
+        it has one (else the home), and the stack's."""
         home = self.homes[kernel]
         written = self.scratch.get(kernel, home)
         get = lambda names: sum(counts.get(m, 0) for m in names)   # noqa: E731
-        return (bus_charges(home, get(_READS), 0) + bus_charges(written, 0, get(_WRITES))
+        reads = get(_READS)
+        at_home = min(reads, self.home_reads.get(kernel, reads))
+        return (bus_charges(home, at_home, 0)
+                + bus_charges(written, reads - at_home, get(_WRITES))
                 + bus_charges(self.stack, get(_STACK_READS), get(_STACK_WRITES)))
 
     def charge(self, kernel: str, counts: Mapping[str, int], *, calls: int = 1) -> int:

@@ -294,8 +294,9 @@ class _Run:
                 {k: self.image.region(a) for k, a in arrays.items() if a in placed}
                 for arrays in (HOMES, SCRATCH, LITERALS))
             homes.update(adc=iostrb, hostlink=iostrb)
+            reads = {} if fw.net is None else {"sonfin": fw.net.table_reads}
             self.ledger = Ledger(homes, self.image.region("stack"), scratch=scratch,
-                                 literals=literals)
+                                 literals=literals, home_reads=reads)
         fw.attach(self.ledger)
         return fw
 

@@ -109,20 +109,24 @@ def test_on_chip_scratch_schedules_below_an_external_one(recs, model):
 @pytest.mark.parametrize("model", ["ct", "dt"])
 def test_scratch_writes_cost_no_external_bus(recs, model):
     """One wait state on STRB0 adds 1 cycle per external access (docs/reference/c3x.md §7.4):
-    with the scratch on chip the recall's cycles grow by its reads only (the reads stay
-    charged at the tables: the mix does not tell them apart), with the scratch external by
-    its reads and its writes.  The schedules do not depend on w."""
+    with the scratch on chip the recall's cycles grow by its table-word reads only -- as many
+    as the trace marks as memory words (each table word once a call) -- with the scratch
+    external too by all its reads and its writes.  The schedules do not depend on w."""
     reads, writes = _accesses(model)
     assert reads > 0 and writes > 0
+    path, spans, _ = _recall_path(model)
+    table = sum(len(path.word_reads.get(k, ())) for a, b in spans for k in range(a, b))
+    assert 0 < table < reads
     on = _sonfin(_run(recs, model, TABLES_OUT, 1)[0]) - _sonfin(_run(recs, model, TABLES_OUT)[0])
     off = _sonfin(_run(recs, model, BOTH_OUT, 1)[0]) - _sonfin(_run(recs, model, BOTH_OUT)[0])
-    assert on == reads
+    assert on == table
     assert off == reads + writes
 
 
 def test_the_ledger_prices_a_kernels_writes_at_its_scratch():
     """Ledger(scratch=...): the writes' bus charges (WAIT, XWRITE, XBUS) at the scratch's
-    region, the reads at the home's; a kernel without scratch as before."""
+    region, the reads at the home's -- with ``home_reads`` that many, the rest at the
+    scratch's; a kernel without scratch as before."""
     regions = {r.name: r for r in c32_map(strb0_wait=2)}
     strb0, ram1, stack = regions["STRB0"], regions["RAM1"], regions["RAM0"]
     counts = Counter(LDF=10, STF=7, STI=2, MPYF=3)
@@ -133,6 +137,10 @@ def test_the_ledger_prices_a_kernels_writes_at_its_scratch():
     assert split.memory("window", counts)["XWRITE"] == 9
     one = Ledger({"sonfin": strb0}, stack)
     assert one.memory("sonfin", counts) == bus_charges(strb0, 10, 9)
+    tables = Ledger({"sonfin": strb0}, stack, scratch={"sonfin": ram1}, home_reads={"sonfin": 4})
+    assert tables.memory("sonfin", counts) == bus_charges(strb0, 4, 0) == Counter(WAIT=8)
+    both = Ledger({"sonfin": strb0}, stack, scratch={"sonfin": strb0}, home_reads={"sonfin": 4})
+    assert both.memory("sonfin", counts) == bus_charges(strb0, 10, 9)
 
 
 @pytest.mark.parametrize("model", ["ct", "dt"])
