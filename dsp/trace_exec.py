@@ -17,8 +17,10 @@ per stream exactly where the counting path counts them.
 from __future__ import annotations
 
 import math
+import os
 import threading
 from collections import Counter
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
@@ -167,13 +169,16 @@ class CompiledKernel:
                 else "interp"
         if engine == "codegen":
             from dsp.trace_codegen import generated
-            generated(self)(files[0], files[1], ins[0], ins[1], out_v, out_i, runs, leaf, events)
+            _by_streams(generated(self), (files[0], files[1], ins[0], ins[1], out_v, out_i,
+                                          runs, leaf, events), range(9))
         elif engine == "interp":
             st_v, bits_out = self._bits(files[0]), self._bits(out_v)
-            _run(self.fmt, self.tape, self.v0, self.i0, self._state[1][0], self._state[1][1],
-                 st_v, files[1], self._inputs[1][0], self._inputs[1][1], self._bits(ins[0]),
-                 ins[1], self._leaf_state[0], self._leaf_state[1], ov_slots, oi_slots,
-                 bits_out, out_i, runs, leaf, events)
+            _by_streams(_run, (self.fmt, self.tape, self.v0, self.i0, self._state[1][0],
+                               self._state[1][1], st_v, files[1], self._inputs[1][0],
+                               self._inputs[1][1], self._bits(ins[0]), ins[1],
+                               self._leaf_state[0], self._leaf_state[1], ov_slots, oi_slots,
+                               bits_out, out_i, runs, leaf, events),
+                        (6, 7, 10, 11, 16, 17, 18, 19, 20))
             files[0], out_v = (x if self.fmt == 0 else x.view(np.float64).astype(self.v_dtype)
                                for x in (st_v, bits_out))
         else:
@@ -193,6 +198,30 @@ class CompiledKernel:
                     col[0].item() if col.dtype.kind == "i" else col[0]   # np.float32 stays
         return RunResult(outputs, final, self.path_counts, runs, events,
                          np.ascontiguousarray(leaf.T).reshape((k_len,) + batch))
+
+
+_THREADS = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+_POOL: list = []            # the worker threads, made at the first batch that uses them
+
+
+def _by_streams(fn, args: tuple, streams) -> None:
+    """``fn(*args)``, a compiled run (nogil) whose arguments at the positions ``streams`` have
+    the streams on their first axis: with several streams and cores, one call per thread on
+    a contiguous share of the streams (views: each writes its own rows), so a batch uses every
+    core; the streams are independent, so the results are the same bits as one call's."""
+    b = len(args[next(iter(streams))])
+    n = min(b, _THREADS or 1)
+    if n < 2:
+        fn(*args)
+        return
+    if not _POOL:
+        _POOL.append(ThreadPoolExecutor(_THREADS, thread_name_prefix="rotorfdi-tape"))
+    cuts = np.linspace(0, b, n + 1).astype(int)
+    at = set(streams)
+    jobs = [_POOL[0].submit(fn, *(a[lo:hi] if j in at else a for j, a in enumerate(args)))
+            for lo, hi in zip(cuts[:-1], cuts[1:])]
+    for job in jobs:
+        job.result()
 
 
 def _split(spec: dict, slots: dict, glob) -> tuple:
