@@ -170,7 +170,7 @@ class CompiledKernel:
         if engine == "codegen":
             from dsp.trace_codegen import generated
             _by_streams(generated(self), (files[0], files[1], ins[0], ins[1], out_v, out_i,
-                                          runs, leaf, events), range(9))
+                                          runs, leaf, events), range(9), self.fmt == 0)
         elif engine == "interp":
             st_v, bits_out = self._bits(files[0]), self._bits(out_v)
             _by_streams(_run, (self.fmt, self.tape, self.v0, self.i0, self._state[1][0],
@@ -178,7 +178,7 @@ class CompiledKernel:
                                self._inputs[1][1], self._bits(ins[0]), ins[1],
                                self._leaf_state[0], self._leaf_state[1], ov_slots, oi_slots,
                                bits_out, out_i, runs, leaf, events),
-                        (6, 7, 10, 11, 16, 17, 18, 19, 20))
+                        (6, 7, 10, 11, 16, 17, 18, 19, 20), self.fmt == 0)
             files[0], out_v = (x if self.fmt == 0 else x.view(np.float64).astype(self.v_dtype)
                                for x in (st_v, bits_out))
         else:
@@ -204,13 +204,17 @@ _THREADS = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else
 _POOL: list = []            # the worker threads, made at the first batch that uses them
 
 
-def _by_streams(fn, args: tuple, streams) -> None:
+def _by_streams(fn, args: tuple, streams, threads: bool) -> None:
     """``fn(*args)``, a compiled run (nogil) whose arguments at the positions ``streams`` have
-    the streams on their first axis: with several streams and cores, one call per thread on
-    a contiguous share of the streams (views: each writes its own rows), so a batch uses every
-    core; the streams are independent, so the results are the same bits as one call's."""
+    the streams on their first axis: with ``threads``, several streams and cores, one call per
+    thread on a contiguous share of the streams (views: each writes its own rows), so a batch
+    uses every core; the streams are independent, so the results are the same bits as one
+    call's.  Threads pay for c3x, whose emulated primitives make the tape compute-bound (six
+    streams 1.5 x faster on 2 cores); the float64 and ieee32 tapes are bound by writing the
+    per-sample lane outputs (no faster on 2 cores, and slower on a batch's first block, whose
+    fresh pages the threads fault in together: docs/performance.md), so they run in one."""
     b = len(args[next(iter(streams))])
-    n = min(b, _THREADS or 1)
+    n = min(b, _THREADS or 1) if threads else 1
     if n < 2:
         fn(*args)
         return
