@@ -48,7 +48,7 @@ import numpy as np
 from dsp.sonfin_tables import SonfinNetwork
 
 __all__ = ["S_CAP", "SonfinWords", "SonfinOutput", "quantize_network", "sonfin_recall",
-           "recall_batch"]
+           "class_index", "recall_batch"]
 
 S_CAP = 60.0
 
@@ -180,7 +180,7 @@ def sonfin_recall(ar, tables: SonfinWords, x: list) -> SonfinOutput:
     r = ar.recip(total)
     scores = [ar.store(ar.mul(_weighted_sum(ar, tables, o, firing, xs), r))
               for o in range(len(tables.labels))]
-    return SonfinOutput(scores, firing, smin, _argmax(ar, scores))
+    return SonfinOutput(scores, firing, smin, class_index(ar, scores))
 
 
 def recall_batch(ar, tables: SonfinWords, X) -> tuple[np.ndarray, np.ndarray]:
@@ -277,8 +277,8 @@ def _weighted_sum(ar, tables, o, firing, xs):
     return acc
 
 
-def _argmax(ar, scores):
-    """Index of the first largest score.
+def class_index(ar, scores):
+    """Index of the first largest score (by the chip's compares: the recall's decision).
 
     CMPF, LDFcond, LDIcond per output after the first.
     """

@@ -45,7 +45,7 @@ from dsp.chain import ct_init, dt_init
 from dsp.chain_fast import (KEYPHASOR_WORDS, chain_rebuild, chain_spec, chain_state, chain_words,
                             keyphasor_spec, keyphasor_traced)
 from dsp.keyphasor import KeyphasorState
-from dsp.sonfin import _argmax, sonfin_recall
+from dsp.sonfin import class_index, sonfin_recall
 from dsp.trace import Sym, trace_paths
 from dsp.trace_exec import AUTO_CODEGEN_SAMPLES, FORMATS, CompiledKernel, compile_step
 from dsp.window_stats import (WindowState, mean_update, range_update, welford_update,
@@ -238,7 +238,7 @@ class CompiledIsr:
             return feats, None, None
         words = [out[f"score{o}"] for o in range(len(fw.net.labels))]
         scores = np.stack([np.asarray(ar.decode(w), dtype=np.float64) for w in words], -1)
-        decision = np.asarray(_argmax(make_arith(fw.fmt), words), dtype=np.int64)
+        decision = np.asarray(class_index(make_arith(fw.fmt), words), dtype=np.int64)
         fw._charge("hostlink", {"STI": record_words(0, 0),
                                 "STF": len(words) + len(fw.tables.selection.indices)},
                    calls=calls)
@@ -423,7 +423,7 @@ def ends_tape(fw: Firmware) -> CompiledKernel | None:
 
 class _Flag(Sym):
     """A traced condition the host also reads as a Python bool (False): the recall's class
-    index is host-side bookkeeping beside its CMPF / LDFcond / LDIcond (dsp.sonfin._argmax)."""
+    index is host-side bookkeeping beside its CMPF / LDFcond / LDIcond (dsp.sonfin.class_index)."""
 
     __slots__ = ()
 
