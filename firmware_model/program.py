@@ -612,8 +612,8 @@ _RECALL_CONSTANTS: dict = {}   # (format, digest of the quantized network) -> it
 
 def _recall_constants(fmt: str, net) -> int:
     """The distinct words of the literal constants (``ar.const``) one recall of ``net`` reads
-    in format ``fmt``: the coefficients of exp, recip (and asinh with the baseline scaling), the firing
-    cap -- the ``sonfin_constants`` array.  Counted by running the recall once with ``const``
+    in format ``fmt``: the coefficients of exp, recip (and asinh with the baseline scaling),
+    the firing cap -- the ``sonfin_constants`` array.  Counted by running the recall once with ``const``
     recorded, once per process for each network and format (a c3x recall takes 0.1 s).
     (float64 runs its routines in numpy as pseudo-ops, priced alone as the c3x routines' mixes
     outside the modelled schedule: only the cap is its.)"""

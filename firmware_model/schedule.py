@@ -504,9 +504,9 @@ def traced_stream(path, spans, mem: str, expand=None, const_mem: str | None = No
     (``path.word_reads``: a load of a concrete word, the SONFIN tables' words) is a load from
     ``const_mem``, a read of the code's literal constants (``ar.const``: the routines'
     coefficients, the cap) one from ``lit_mem`` (both default ``mem``: every kernel but the
-    recall has its constants and its data in one home array).  An on-chip constant is a load at every read
-    (folded where the reader has room, docs/reference/c3x.md §7.2).  An external one is
-    loaded once, at its first read, and kept in a register for the others (an external
+    recall has its constants and its data in one home array).  An on-chip constant is a load
+    at every read (folded where the reader has room, docs/reference/c3x.md §7.2).  An external
+    one is loaded once, at its first read, and kept in a register for the others (an external
     operand folds into nothing and pairs with nothing, §7.3, so the load is a word of its own
     either way).  That is exact for a word read once -- the recall's table words (offset,
     scale, c, 1/w, a0, the terms: each read once per call) -- and for a constant read again
