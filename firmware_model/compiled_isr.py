@@ -33,8 +33,6 @@ window ends, are the instruction streams of the ledger's modelled schedules
 
 from __future__ import annotations
 
-import hashlib
-import pickle
 from collections import Counter
 from dataclasses import replace
 
@@ -223,8 +221,7 @@ class CompiledIsr:
         link as there; the class index by dsp.sonfin's argmax (the chip's compares) on the
         score words, uncharged (the recall's section holds its CMPF, LDFcond, LDIcond)."""
         fw, tape = self.fw, self.ends
-        names = {"win.m": "m", "win.s": "s", "win.p": "p", "win.hi": "hi", "win.lo": "lo"}
-        inputs = {f"{names[lane]}{j}": words[j] for lane, words in at.items()
+        inputs = {f"{lane.removeprefix('win.')}{j}": words[j] for lane, words in at.items()
                   for j in range(len(words))}
         res = tape.run({k: inputs[k] for k in tape.input_spec}, {}, engine="interp")
         calls = len(at["win.m"][0])
@@ -284,9 +281,7 @@ def _schedule_key(fw: Firmware) -> tuple:
 
 def _net_key(fw: Firmware):
     """The quantized network (a digest) and the selected features, None without tables."""
-    return None if fw.net is None else (
-        hashlib.sha256(pickle.dumps(fw.net, protocol=5)).hexdigest(),
-        tuple(fw.tables.selection.indices))
+    return None if fw.net is None else (fw.net_digest, tuple(fw.tables.selection.indices))
 
 
 def _modelled(fw: Firmware) -> dict:
@@ -375,7 +370,8 @@ def _window_ends(fw: Firmware) -> list:
 
 
 def _ends_inputs(fw: Firmware) -> dict:
-    """The window-end step's inputs: each lane's accumulator words at the window's end."""
+    """The window-end step's inputs: each lane's accumulator words at the window's end, named
+    as the tape's lanes (_lanes) without their ``win.`` prefix."""
     return {f"{k}{j}": "word" for k, n in (("m", fw.n_coef), ("s", fw.n_coef), ("p", fw.n_prod),
                                            ("hi", fw.n_range), ("lo", fw.n_range))
             for j in range(n)}

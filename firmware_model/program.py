@@ -48,6 +48,7 @@ import hashlib
 import pickle
 from collections import Counter
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -254,6 +255,13 @@ class Firmware:
         self.probe = None    # host range analysis: called (kernel, result) after each kernel
 
     # ---- memory -------------------------------------------------------------------------
+    @cached_property
+    def net_digest(self) -> str | None:
+        """SHA-256 of the quantized network (None without tables): the key of what is derived
+        from it once per process -- its literal count, its window-end tape, its schedules."""
+        return None if self.net is None else \
+            hashlib.sha256(pickle.dumps(self.net, protocol=5)).hexdigest()
+
     def arrays(self) -> list[ArraySpec]:
         """Every array the firmware keeps, sized in target words (one stream's worth)."""
         v, c, once = words_per_value(self.fmt), self.n_coef, 1.0 / self.fdi.window
@@ -274,9 +282,20 @@ class Firmware:
             tables, scratch = _sonfin_words(self.tables, self.fmt)
             out += [ArraySpec("sonfin_tables", tables, once),
                     ArraySpec("sonfin_scratch", scratch, once),
-                    ArraySpec("sonfin_constants", _recall_constants(self.fmt, self.net) * v,
-                              once)]
+                    ArraySpec("sonfin_constants", self._recall_constants() * v, once)]
         return out
+
+    def _recall_constants(self) -> int:
+        """The ``sonfin_constants`` array's words: the distinct literal constants one recall
+        reads -- the coefficients of exp, recip (and asinh with the baseline scaling), the
+        firing cap -- counted once per process for each network and format (a c3x recall
+        takes 0.1 s: :func:`_literals`).  (float64 runs its routines in numpy as pseudo-ops,
+        priced alone as the c3x routines' mixes outside the modelled schedule: only the cap is
+        its.)"""
+        key = (self.fmt, self.net_digest)
+        if key not in _RECALL_CONSTANTS:
+            _RECALL_CONSTANTS[key] = _literals(self.fmt, self.net)
+        return _RECALL_CONSTANTS[key]
 
     def attach(self, ledger) -> None:
         """Give the firmware the Ledger that prices its kernels (after linking), with the
@@ -610,21 +629,10 @@ def _sonfin_words(tables: NetworkTables, fmt: str) -> tuple[int, int]:
 _RECALL_CONSTANTS: dict = {}   # (format, digest of the quantized network) -> its literals
 
 
-def _recall_constants(fmt: str, net) -> int:
-    """The distinct words of the literal constants (``ar.const``) one recall of ``net`` reads
-    in format ``fmt``: the coefficients of exp, recip (and asinh with the baseline scaling),
-    the firing cap -- the ``sonfin_constants`` array.  Counted by running the recall once with ``const``
-    recorded, once per process for each network and format (a c3x recall takes 0.1 s).
-    (float64 runs its routines in numpy as pseudo-ops, priced alone as the c3x routines' mixes
-    outside the modelled schedule: only the cap is its.)"""
-    key = (fmt, hashlib.sha256(pickle.dumps(net, protocol=5)).hexdigest())
-    if key not in _RECALL_CONSTANTS:
-        _RECALL_CONSTANTS[key] = _literals(fmt, net)
-    return _RECALL_CONSTANTS[key]
-
-
 def _literals(fmt: str, net) -> int:
-    """:func:`_recall_constants`, counted."""
+    """The distinct words of the literal constants (``ar.const``) one recall of ``net`` reads
+    in format ``fmt`` (Firmware._recall_constants), counted by running it with ``const``
+    recorded."""
     ar = make_arith(fmt)
     seen, const = set(), ar.const
 
