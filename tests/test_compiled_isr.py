@@ -102,11 +102,13 @@ def test_a_guard_path_is_priced_as_its_own(conventional_dt, bouncing, fmt, engin
     assert got.kernels == want.kernels and got.isr == want.isr
 
 
-def test_a_batch_decides_as_its_streams_alone(tables, recording):
+@pytest.mark.parametrize("engine", ["interp", "codegen"])
+def test_a_batch_decides_as_its_streams_alone(tables, recording, engine):
     """Streams in one compiled batch give the records each gives alone (a period's cycles are
-    the costliest stream's)."""
+    the costliest stream's) -- with c3x's batch cut into one share of the streams per core
+    (dsp.trace_exec._by_streams) in either engine."""
     other = simulate("rotor-kit", "misalignment", seconds=4.5, seed=4, restart=2)
-    target = Target(TargetConfig(fmt="c3x", settle_s=0.73, engine="interp"))
+    target = Target(TargetConfig(fmt="c3x", settle_s=0.73, engine=engine))
     target.boot(tables)
     both = target.run([recording, other])
     alone = [target.run([r]) for r in (recording, other)]
