@@ -1,2 +1,2 @@
-"""Benchmarks: python -m benchmarks SUITE (the suites of host.cmd_bench.SUITES, listed by
+"""Benchmarks: python -m benchmarks SUITE (the suites of host.cli.cmd_bench.SUITES, listed by
 ``rotorfdi bench --help``); python -m benchmarks.longrun on its own."""

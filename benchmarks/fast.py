@@ -1,8 +1,8 @@
-"""Samples per second of the compiled CT chain (both probes), per format (dsp.chain_fast).
+"""Samples per second of the compiled CT chain (both probes), per format (dsp.trace.compiled_chain).
 
 One stream, the chain of benchmarks.kernels (same configuration and run-up record), measured in
-one run for every format on three paths: the generated straight-line code (dsp.trace_codegen,
-the default engine), the tape interpreter (dsp.trace_exec) and the counting path (dsp.chain,
+one run for every format on three paths: the generated straight-line code (dsp.trace.codegen,
+the default engine), the tape interpreter (dsp.trace.interp) and the counting path (dsp.chain,
 one Python call per primitive).  Reported per format: samples/s of each, the ratio of the
 compiled rate to compiled float64 and to the counting path, and the projected time for a day
 of 200 Hz data (17.28 M samples).  The first run of a format compiles its generated code (about
@@ -15,9 +15,10 @@ import time
 
 import numpy as np
 
-from benchmarks.kernels import _record
-from dsp import chain, chain_fast
-from dsp.arith import make_arith
+from benchmarks.kernels import chain_record
+from dsp import chain
+from dsp.trace import compiled_chain
+from dsp.formats import make_arith
 
 __all__ = ["measure", "main", "DAY_SAMPLES"]
 
@@ -28,7 +29,7 @@ _CFG = chain.CtConfig(fs=200.0, cutoff=2 * np.pi * 30, p0=10.0, speed_unit=2 * n
 
 def _words(fmt: str, n: int) -> dict:
     ar = make_arith(fmt)
-    rec = chain._scaled(chain._check_record(_record(n)), _CFG.speed_unit)
+    rec = chain._scaled(chain._check_record(chain_record(n)), _CFG.speed_unit)
     return {k: ar.encode(rec[k]) for k in ("y1", "y2", "phi", "dphi", "ddphi")}
 
 
@@ -60,7 +61,7 @@ def measure(n: int = 200_000, rounds: int = 3) -> dict:
     results = {}
     for fmt in FORMATS:
         t = time.perf_counter()
-        ck = chain_fast.ct_kernel(_CFG, fmt)
+        ck = compiled_chain.ct_kernel(_CFG, fmt)
         words = _words(fmt, n)
         ck.run({k: v[:2] for k, v in words.items()}, engine="codegen")   # compile or load
         prepare = time.perf_counter() - t

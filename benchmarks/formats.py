@@ -2,7 +2,7 @@
 
 Paths measured in one run, so the ratios are comparable:
   compiled  c3x ADDF/MPYF called from numba code (what the firmware's compiled loop runs on)
-  scalar    one Python-level call per op (dsp.c3x.addf, dsp.fixed.add, numpy float64 scalar)
+  scalar    one Python-level call per op (dsp.formats.c3x.addf, dsp.formats.fixed.add, numpy float64 scalar)
   batch     one call on 1000 streams, reported per element
   counting  the Arith interface the kernels use (one call per op, mnemonics counted)
 """
@@ -14,9 +14,9 @@ import time
 import numpy as np
 from numba import njit
 
-from dsp import c3x, fixed
-from dsp.arith import make_arith
-from dsp.fixed import Overflow, QFormat, Rounding
+from dsp.formats import c3x, fixed
+from dsp.formats import make_arith
+from dsp.formats.fixed import Overflow, QFormat, Rounding
 
 __all__ = ["measure", "main"]
 
@@ -95,7 +95,7 @@ def measure(min_seconds: float = 0.2) -> dict:
 
 
 def _fixed_rates(fa, fb, min_seconds: float) -> dict:
-    """dsp.fixed add + mul (Q8.24, HALF_UP, SATURATE) on Python ints and on int64 batches."""
+    """dsp.formats.fixed add + mul (Q8.24, HALF_UP, SATURATE) on Python ints and on int64 batches."""
     q, rnd, sat = QFormat.parse("q8.24"), Rounding.HALF_UP, Overflow.SATURATE
     xa, xb = fixed.from_float(fa / 4, q, rnd, sat), fixed.from_float(fb / 4, q, rnd, sat)
     x, y = int(xa[0]), int(xb[0])

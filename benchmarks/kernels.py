@@ -14,7 +14,7 @@ import time
 import numpy as np
 
 from dsp import chain
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 
 __all__ = ["measure", "main"]
 
@@ -23,7 +23,8 @@ BATCH = 64
 RATE_HZ = 200.0       # the record's sample rate (the paper's acquisition rate)
 
 
-def _record(n: int, batch: tuple = ()) -> dict:
+def chain_record(n: int, batch: tuple = ()) -> dict:
+    """A chain input record of n samples (a speed ramp from 30 Hz), broadcast to ``batch``."""
     t = np.arange(n) / RATE_HZ
     w = 2 * np.pi * (30.0 + 0.5 * t)
     phi = np.mod(2 * np.pi * (30.0 * t + 0.25 * t ** 2), 2 * np.pi)
@@ -55,7 +56,7 @@ def measure(min_seconds: float = 1.0, rounds: int = 3) -> dict:
     burst of load from other processes does not bias one format's ratio.
     """
     cfg = chain.CtConfig(fs=RATE_HZ, cutoff=2 * np.pi * 30, p0=10.0, speed_unit=2 * np.pi * 100)
-    one, many = _record(200), _record(50, (BATCH,))
+    one, many = chain_record(200), chain_record(50, (BATCH,))
     fmts = []
     for fmt in FORMATS:
         try:

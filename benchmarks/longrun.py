@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from firmware_model.target import Target, TargetConfig, _Run, run
+from firmware_model.target import Target, TargetConfig, TargetRun, run
 from host.recording import Recording
 from host.sim import simulate
 
@@ -116,7 +116,7 @@ def _whole_child(minutes: float, fmt: str, queue) -> None:
                     np.concatenate([p.keyphasor for p in parts]), dict(parts[0].metadata))
     del parts
     target = _target(fmt)
-    staged = _Run(target, target.tables.config, [rec], ("whole",), None, None)._inputs([rec])
+    staged = TargetRun(target, target.tables.config, [rec], ("whole",), None, None).inputs([rec])
     held = rec.y1.nbytes + rec.y2.nbytes + sum(a.nbytes for a in staged)
     del staged
     before, peak_before = rss_mb(), peak_mb()

@@ -14,7 +14,7 @@ the forcing gain (hence e) is not identified (docs/results.md).  A window of N s
 whole number of revolutions; the leakage of the other orders into the means is O(1 / (Omega N
 T)) of their amplitude, the same on every window, which the network learns.
 
-Per sample (:func:`order_products`): sin(phi), cos(phi) (dsp.elementary routines), cos 2phi =
+Per sample (:func:`order_products`): sin(phi), cos(phi) (dsp.formats.elementary routines), cos 2phi =
 c^2 - s^2, sin 2phi = 2 s c, with 3X cos 3phi = c2 c - s2 s, sin 3phi = s2 c + c2 s (angle
 addition: no third sin/cos call), and the 4 per order products, stored -- the window keeps their
 running means (dsp.window_stats.mean_update).  At a window end (:func:`order_amplitudes`): one

@@ -1,4 +1,4 @@
-"""Recursive least squares with forgetting factor (paper eqs. 6-11), once over ``dsp.arith``.
+"""Recursive least squares with forgetting factor (paper eqs. 6-11), once over ``dsp.formats.base``.
 
 Two forms (``RlsState.form``, the tables' ``rls_form``), equal in exact arithmetic:
 'conventional' updates P itself (eqs. 8-11 as printed, below); 'ud' updates Bierman's factors
@@ -34,7 +34,7 @@ Register / memory schedule of :func:`rls_step` (C3x; d = len(psi))
     h spill: h_i is STF'ed as soon as it is complete and reloaded as a memory operand (d STF,
       d(d+5)/2 LDF of h per call); on c3x the STF truncates h to a single -- that is the
       firmware's arithmetic.
-    recip(den) (dsp.elementary.recip) uses its own 4 registers while nothing else is live;
+    recip(den) (dsp.formats.elementary.recip) uses its own 4 registers while nothing else is live;
       eps is reloaded once (LDF) for phase 3.
     phase 3 (6 registers): r = 1/den, eps, 1/lam, g_i, product, trace accumulator.
     With lam = 1 the 1/lam multiplies are not executed; without ``trace_max`` neither is the

@@ -1,4 +1,4 @@
-"""SONFIN recall, written once over ``dsp.arith``.
+"""SONFIN recall, written once over ``dsp.formats.base``.
 
 Juang & Lin, IEEE TFS 6(1), 1998; Bai et al. 2000, eq. (44).
 
@@ -6,7 +6,7 @@ The six layers of docs/sonfin.md §1 as the firmware evaluates them, for the net
 ``dsp.sonfin_tables.SonfinNetwork`` quantized to target words by :func:`quantize_network`:
 
     x_s   = (x - offset) * scale                 optional input scaling (scale precomputed),
-            or asinh((x - offset) * scale)       with ``asinh`` (dsp.elementary.asinh)
+            or asinh((x - offset) * scale)       with ``asinh`` (dsp.formats.elementary.asinh)
     u     = R x_s                                layer 1 (optional linear transformation)
     q_k   = ((u_j(k) - c_k) * iw_k)**2           layer 2, iw_k = 1/w_k precomputed on the host
     s_i   = sum_j q_{k(i, j)}                    layer 3: F_i = exp(-s_i)
@@ -17,7 +17,7 @@ The six layers of docs/sonfin.md §1 as the firmware evaluates them, for the net
 
 Choices (documented in docs/sonfin.md):
   * **one exp per rule** (exp of the summed squared distances), not one per membership function
-    and a product: the C3x has no exp instruction (dsp.elementary.exp, 45 ops); the trained
+    and a product: the C3x has no exp instruction (dsp.formats.elementary.exp, 45 ops); the trained
     networks have R/M = 0.78-1.09 rules per fuzzy set, so neither form is clearly cheaper
     (+-10 %); the per-rule sum has one rounding where the product has n, and it allows the
     min shift below, which decided it;

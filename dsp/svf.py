@@ -1,4 +1,4 @@
-"""State variable filter (SVF): paper eq. (12) and Fig. 2, written once over ``dsp.arith``.
+"""State variable filter (SVF): paper eq. (12) and Fig. 2, written once over ``dsp.formats.base``.
 
 The SVF is an n-th order low-pass ``F(s) = 1 / (f0 + f1 s + ... + fn s^n)`` realised in state
 form so that its states are the filtered signal and its first n-1 time derivatives (Young 1981,

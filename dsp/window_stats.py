@@ -1,4 +1,4 @@
-"""Windowed mean and standard deviation of a feature stream (Welford), once over ``dsp.arith``.
+"""Windowed mean and standard deviation of a feature stream (Welford), once over ``dsp.formats.base``.
 
 The DI method and the decision windows summarise each estimated quantity (paper section II) by
 its mean and standard deviation over N samples.  Welford's update avoids the catastrophic

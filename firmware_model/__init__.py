@@ -8,8 +8,7 @@ light submodule (``firmware_model.memmap``) or ``ENGINES`` costs nothing.
 
 __all__ = ["ENGINES", "Target", "TargetConfig", "run"]
 
-ENGINES = ("auto", "codegen", "interp", "counting")
-"""How the target executes the firmware (``TargetConfig.engine``, firmware_model.target)."""
+from firmware_model.engines import ENGINES
 
 _FROM_TARGET = ("Target", "TargetConfig", "run")
 

@@ -28,7 +28,7 @@ same instructions (data-independent control flow), so one ledger serves the batc
 
 The float64 reference format counts its elementary functions as one pseudo-op each (RECIP,
 RSQRT, SQRT, EXP, SIN, COS, LOG, ASINH: numpy does the work); they are priced as the instruction mix of
-the firmware's own routine (dsp.elementary run once in c3x).  Priced alone, those mixes take
+the firmware's own routine (dsp.formats.elementary run once in c3x).  Priced alone, those mixes take
 no part in a kernel's modelled schedule (:meth:`Ledger.model`), where c3x's own routine
 instructions fold and pair: float64's modelled cycles are therefore an upper estimate of the
 c3x schedule's (measured: CT period mean 1 596 against 1 310, docs/performance.md).
@@ -41,7 +41,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from functools import lru_cache
 
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 from firmware_model.cycles import cycles_of
 from firmware_model.memmap import Region
 

@@ -21,7 +21,7 @@ from typing import Mapping
 
 import numpy as np
 
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.errors import (TableConfigError, TableConsistencyError, TableCrcError,
                                    TableError, TableFormatError, TableLimitError,
@@ -70,8 +70,8 @@ class NetworkTables:
     """Per-variable memory formats (firmware_model.tables.VarFormat), in image order."""
 
     def formats(self) -> dict:
-        """{variable name: QFormat or dsp.fixed.Normalised} of :attr:`var_formats`
-        (dsp.arith_fixed.FixedArith)."""
+        """{variable name: QFormat or dsp.formats.fixed.Normalised} of :attr:`var_formats`
+        (dsp.formats.fixed_arith.FixedArith)."""
         return {f.name: f.memory for f in self.var_formats}
 
     def words_used(self) -> dict[str, int]:

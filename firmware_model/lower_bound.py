@@ -34,7 +34,7 @@ What every bound assumes (docs/reference/c3x.md):
   the C coefficient lanes) and the SVF rows (order m <= tables.MAX_SVF_ORDER: straight code
   per order, :func:`_svf`) are straight-line code;
 * the elementary routines (recip, rsqrt, sqrt, exp, log, sin/cos) are serial chains (each
-  Newton-Raphson or Horner step needs the last), counted step by step as dsp.elementary
+  Newton-Raphson or Horner step needs the last), counted step by step as dsp.formats.elementary
   computes them (its exponent split and 2^n scaling, iteration counts, degrees and range
   checks), in the structures of docs/reference/c3x.md §8 -- a check the firmware makes twice on
   the same flags counted once;
@@ -52,7 +52,7 @@ from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from dsp import elementary
+from dsp.formats import elementary
 from dsp import rotor_models as rm
 from dsp.orders import ORDERS, product_names
 from dsp.sonfin_tables import SonfinNetwork
@@ -174,19 +174,19 @@ def _off_chip(mix: Counter, region: Region, *, loads: bool = False) -> Counter:
     return +(out + bus_charges(region, reads, writes))
 
 
-# ---- elementary routines: serial chains, dsp.elementary's steps, docs/reference/c3x.md §8 ------
+# ---- elementary routines: serial chains, dsp.formats.elementary's steps, docs/reference/c3x.md §8 ------
 
 _SPLIT_EXP = _c(PUSHF=1, POP=1, ASH=1, AND=1, PUSH=1, POPF=1)
 """v = m 2^e from the float image: PUSHF v, POP (the image as an integer), e by ASH -24, m's
 image by AND 0FFFFFFh (exponent 0), PUSH, POPF: 6 [docs/reference/c3x.md §8 "a seed from the
-exponent by integer operations"; dsp.elementary's ``split_exp``]."""
+exponent by integer operations"; dsp.formats.elementary's ``split_exp``]."""
 _SCALE2 = _c(CMPI=2, LSH=1, STI=1, MPYF=1)
 """v 2^n: n range-checked against +-127 (2 CMPI, branch-free, as the firmware saturates), the
 word n << 24 (LSH) stored (STI) and read as the MPYF's memory operand: 5 (``scale2``)."""
 
 
 def recip() -> Counter:
-    """1/v as dsp.elementary.recip computes it: ABSF; split (6); linear seed 24/17 - 8/17 m
+    """1/v as dsp.formats.elementary.recip computes it: ABSF; split (6); linear seed 24/17 - 8/17 m
     (MPYF, SUBF); y 2^-e (NEGI, scale2 5); each of the RECIP_ITERATIONS Newton steps
     y(2 - v y) = MPYF, SUBRF, MPYF; the range checks: one CMPF of v with 0 sets both the sign's
     N and the zero's Z (the firmware compares twice), after NEGF of y the two conditional loads
@@ -198,7 +198,7 @@ def recip() -> Counter:
 
 
 def rsqrt() -> Counter:
-    """1/sqrt(v) as dsp.elementary.rsqrt computes it: split (6); an odd exponent's mantissa
+    """1/sqrt(v) as dsp.formats.elementary.rsqrt computes it: split (6); an odd exponent's mantissa
     doubled (AND the parity, MPYF by 2, LDFcond) and the exponent halved (SUBI, ASH); linear
     seed c0 + c1 m (MPYF, ADDF) times 2^-e/2 (NEGI, scale2 5); v/2 (MPYF); each of the
     RSQRT_ITERATIONS steps y(1.5 - (v/2) y^2) = MPYF, MPYF, SUBRF, MPYF; huge where v = 0

@@ -53,13 +53,12 @@ from functools import cached_property
 import numpy as np
 
 from dsp import rotor_models as rm
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 from dsp.chain import CtConfig, DtConfig, ct_init, ct_step, dt_init, dt_step
 from dsp.keyphasor import half_angle, keyphasor_init, keyphasor_step
 from dsp.sonfin import quantize_network, sonfin_recall
 from dsp.orders import amplitude_names, order_amplitudes, order_products, product_names
 from dsp.signal_stats import SIGNAL_NAMES, signal_window
-from dsp.trace_exec import FORMATS as TRACED_FORMATS
 from dsp.window_stats import (mean_update, range_update, welford_update, window_advance,
                               window_finish, window_first, window_init)
 from firmware_model.adc import AdcConfig, scale_codes
@@ -298,12 +297,9 @@ class Firmware:
         return _RECALL_CONSTANTS[key]
 
     def attach(self, ledger) -> None:
-        """Give the firmware the Ledger that prices its kernels (after linking), with the
-        modelled schedules of its traced kernels (formats the tracer runs)."""
+        """Give the firmware the Ledger that prices its kernels (after linking); the modelled
+        schedules go into it next (firmware_model.modelled.model_schedules)."""
         self.ledger = ledger
-        if self.fmt in TRACED_FORMATS:
-            from firmware_model.compiled_isr import model_schedules   # it imports this module
-            model_schedules(self)
 
     # ---- the ISRs ----------------------------------------------------------------------
     def photo_isr_cycles(self) -> int:

@@ -69,7 +69,7 @@ from collections import Counter
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 
-from dsp.trace import SIGNATURES
+from dsp.trace.tracer import SIGNATURES
 from firmware_model.cycles import OP_COSTS, cycles_of
 
 __all__ = ["Instr", "Schedule", "schedule", "fold", "order", "pair", "loops", "sets_flags",
@@ -491,7 +491,7 @@ def _regions(first: Sequence[int], at: Sequence[int], found: Sequence) -> tuple:
 def traced_stream(path, spans, mem: str, expand=None, const_mem: str | None = None,
                   lit_mem: str | None = None) -> tuple[list[Instr], Counter]:
     """The instruction stream of a traced path's ops in ``spans`` ((start, end) op indices:
-    dsp.trace.Path.section_ops); and the mnemonics the ops charged.
+    dsp.trace.tracer.Path.section_ops); and the mnemonics the ops charged.
 
     Each op becomes the instructions of its charged mnemonics (``path.op_mix``; ``expand`` maps
     a mix to single words, e.g. accounting.expand for float64's routine pseudo-ops), chained in

@@ -8,7 +8,7 @@ both through this module, so they cannot drift apart.  The byte-level specificat
 field, is ``docs/tables.md``.
 
 Value words by number format (``values_to_words`` / ``words_to_values``):
-  c3x      one TMS320C3x single word per value (dsp.c3x, TI RND rounding on export)
+  c3x      one TMS320C3x single word per value (dsp.formats.c3x, TI RND rounding on export)
   ieee32   one IEEE-754 binary32 bit pattern per value
   float64  two words per value: the binary64 bit pattern, low word first
   qM.N     the raw two's-complement integer: sign-extended to one word if M+N <= 32, else the
@@ -27,7 +27,7 @@ from typing import Mapping
 import numpy as np
 
 from dsp import rotor_models as rm
-from dsp.fixed import Normalised, QFormat
+from dsp.formats.fixed import Normalised, QFormat
 from dsp.orders import ORDERS, ORDERS_SIGNAL, amplitude_names
 from dsp.signal_stats import SIGNAL_NAMES
 from dsp.rls import FORMS as RLS_FORMS
@@ -67,7 +67,7 @@ MAX_NAME_BYTES = 64      # UTF-8 bytes of one feature name or label
 MAX_WINDOW = 1 << 20     # samples per decision window
 MAX_SVF_ORDER = 8
 MAX_ALARM_LATCH = 1000   # consecutive fault windows before the alarm latches
-MAX_VARS = 1024          # per-variable formats (firmware_model.var_words names; the kit has <= 183)
+MAX_VARS = 1024          # per-variable formats (firmware_model.per_variable names; the kit has <= 183)
 VAR_FORMAT_WORDS = 4     # q_word, q_frac (i32 each), max |x| at training (binary64, low first)
 LAM_MIN = 0.1            # forgetting factor floor (exclusive): nonsense below, P / lam overflows
 
@@ -203,10 +203,10 @@ class InputScaling:
 
 @dataclass(frozen=True)
 class VarFormat:
-    """One variable's memory format: its ``name`` (firmware_model.var_words), the Q format
+    """One variable's memory format: its ``name`` (firmware_model.per_variable), the Q format
     ``q`` its word has and the largest |x| the float64 firmware stored in it at training.
     ``normalised``: the word is a ``q.word``-bit mantissa with its own exponent
-    (dsp.fixed.Normalised; ``q`` is then the format the training max would have), for a
+    (dsp.formats.fixed.Normalised; ``q`` is then the format the training max would have), for a
     variable one Q format of that word cannot hold."""
 
     name: str
@@ -216,7 +216,7 @@ class VarFormat:
 
     @property
     def memory(self):
-        """What FixedArith stores the word as: ``q``, or dsp.fixed.Normalised(q.word)."""
+        """What FixedArith stores the word as: ``q``, or dsp.formats.fixed.Normalised(q.word)."""
         return Normalised(self.q.word) if self.normalised else self.q
 
     def __str__(self) -> str:

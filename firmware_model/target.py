@@ -20,9 +20,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from firmware_model import ENGINES
+from firmware_model.engines import ENGINES
 from firmware_model.accounting import KernelStats, Ledger
 from firmware_model.compiled_isr import CompiledIsr, compiled_formats
+from firmware_model.modelled import model_schedules
 from firmware_model.adc import AdcConfig, adc_codes
 from firmware_model.hostlink import DiagnosisRecord, HostLink
 from firmware_model.memmap import (DEVICE_ADDRESSES, MemoryImage, c32_map, link, region_of)
@@ -31,10 +32,10 @@ from firmware_model.loader import NetworkTables
 from firmware_model.tables import FdiConfig, fixed_words
 from firmware_model.timer import TimerSetup, capture_pulses, timer0_setup
 from firmware_model.undecided import UNDECIDED, UNDECIDED_LABEL, reason_text
-from firmware_model.var_words import per_variable
+from firmware_model.per_variable import per_variable
 
 __all__ = ["TargetConfig", "IsrStats", "RunTrace", "Target", "FirmwareNotLoaded", "run",
-           "ENGINES", "BLOCK_SAMPLES"]
+           "ENGINES", "BLOCK_SAMPLES", "TargetRun"]
 
 FRONTENDS = ("hardware", "ideal")
 BLOCK_SAMPLES = 60_000
@@ -58,7 +59,7 @@ class TargetConfig:
     words and cycles; c3x, float64, ieee32) executed by the tape interpreter or by generated
     machine code (its first compile takes tens of seconds, then it is cached on disk); 'auto'
     takes the counting path for the fixed-point formats and otherwise the tapes, as machine
-    code when it is cached or the run is long (dsp.trace_exec.AUTO_CODEGEN_SAMPLES).
+    code when it is cached or the run is long (dsp.trace.interp.AUTO_CODEGEN_SAMPLES).
     """
 
     clock: int = 60
@@ -188,7 +189,7 @@ class Target:
         _check_rates(recs, fdi)
         names = tuple(names) if names is not None else tuple(
             str(getattr(r, "metadata", {}).get("path", i)) for i, r in enumerate(recs))
-        return _Run(self, fdi, recs, names, on_record, progress).trace()
+        return TargetRun(self, fdi, recs, names, on_record, progress).trace()
 
 
     def stream(self, chunks: Iterable, *, name: str = "stream",
@@ -210,9 +211,9 @@ class Target:
         if first is None:
             raise ValueError("no samples given")
         handed: list[DiagnosisRecord] = []
-        run = _Run(self, fdi, [first], (name,), handed.append, None)
+        run = TargetRun(self, fdi, [first], (name,), handed.append, None)
         run.keep = False
-        fw = run._firmware(1)
+        fw = run.firmware(1)
         photo = fw.photo_isr_cycles()
         chunk = first
         while chunk is not None:
@@ -238,8 +239,11 @@ def run(chunks: Iterable, tables: bytes | NetworkTables, *,
     return target.stream(chunks, name=name)
 
 
-class _Run:
-    """One run: group recordings by length, link, replay each group, gather the trace."""
+class TargetRun:
+    """One run: group recordings by length, link, replay each group, gather the trace.
+
+    :meth:`Target.run` and :meth:`Target.stream` make one; :meth:`firmware` and :meth:`inputs`
+    are public for host tools that step the firmware themselves (host.ranges' word probe)."""
 
     def __init__(self, target: Target, fdi: FdiConfig, recs, names, on_record, progress):
         cfg = target.config
@@ -277,7 +281,8 @@ class _Run:
                         dict(self.events), self.samples, tuple(sorted(self.ledger.seen)),
                         dict(self.var_overflows))
 
-    def _firmware(self, batch: int) -> Firmware:
+    def firmware(self, batch: int) -> Firmware:
+        """A firmware for ``batch`` streams, linked, its ledger attached and scheduled."""
         hardware = self.cfg.frontend == "hardware"
         fw = Firmware(self.fdi, fmt=self.fmt, batch=batch, settle=self.settle,
                       tables=self.tables, adc=self.cfg.adc if hardware else None,
@@ -298,17 +303,18 @@ class _Run:
             self.ledger = Ledger(homes, self.image.region("stack"), scratch=scratch,
                                  literals=literals, home_reads=reads)
         fw.attach(self.ledger)
+        model_schedules(fw)
         return fw
 
     def _group(self, idx: list[int]) -> None:
         recs = [self.recs[i] for i in idx]
-        fw = self._firmware(len(recs))
+        fw = self.firmware(len(recs))
         self._replay(fw, idx, recs, fw.photo_isr_cycles())
         self._gather_events(fw)
 
     def _replay(self, fw: Firmware, idx: list[int], recs, photo: int) -> None:
         """Every TINT0 of ``recs`` (one batch) through the firmware."""
-        y1, y2, pulse, timing = self._inputs(recs)
+        y1, y2, pulse, timing = self.inputs(recs)
         isr = self._compiled(fw, y1.size)
         if isr is not None:
             self._replay_blocks(isr, idx, recs, photo, (y1, y2, pulse, timing))
@@ -357,7 +363,9 @@ class _Run:
             if self.progress is not None:
                 self.progress(1)
 
-    def _inputs(self, recs):
+    def inputs(self, recs):
+        """The recordings as the ISR reads them, (K, B) each: y1, y2 (ADC codes or um), the
+        photo switch's pulse flags and the timer latch's timing."""
         cfg, hardware = self.cfg, self.cfg.frontend == "hardware"
         y = [np.stack([np.asarray(getattr(r, ch), dtype=np.float64) for r in recs], 1)
              for ch in ("y1", "y2")]

@@ -17,8 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dsp.arith import make_arith
-from dsp.chain_fast import keyphasor_run
+from dsp.formats import make_arith
+from dsp.trace.compiled_chain import keyphasor_run
 from dsp.sonfin import quantize_network, recall_batch
 from firmware_model.adc import AdcConfig, adc_codes
 from firmware_model.loader import NetworkTables

@@ -1,7 +1,7 @@
 """Network-tables export: a float64 network description -> the firmware's binary image.
 
-Every value array is quantized to target words by ``dsp.arith.make_arith(fmt).encode`` (c3x: TI
-RND rounding to C3x singles; qM.N: dsp.fixed, round half up, a value out of range is refused;
+Every value array is quantized to target words by ``dsp.formats.make_arith(fmt).encode`` (c3x: TI
+RND rounding to C3x singles; qM.N: dsp.formats.fixed, round half up, a value out of range is refused;
 ieee32: nearest binary32; float64: as is) and laid out by ``firmware_model.tables``, the ABI the
 loader reads.  The image is loaded back before it is returned, so an image the firmware would
 refuse is never written.  Layout: ``docs/tables.md``.
@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.errors import TableValueError
 from firmware_model.loader import check_description, load_tables
@@ -45,7 +45,7 @@ def export_tables(network: SonfinNetwork, *, config: FdiConfig, selection: Featu
         'float64', 'ieee32', 'c3x' or a Q format such as 'q8.24' (with ``var_formats``: the
         working format).
     var_formats : sequence of firmware_model.tables.VarFormat
-        Per-variable memory formats (firmware_model.var_words names); each must hold its max |x|.
+        Per-variable memory formats (firmware_model.per_variable names); each must hold its max |x|.
 
     Returns
     -------

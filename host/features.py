@@ -1,7 +1,7 @@
 """Feature pipeline: recordings -> keyphasor -> SVF/RLS chain -> process coefficients -> window stats.
 
 The same dsp kernels the firmware runs (dsp.keyphasor, dsp.chain, dsp.rotor_models,
-dsp.window_stats) -- the chain and keyphasor through their compiled trace (dsp.chain_fast:
+dsp.window_stats) -- the chain and keyphasor through their compiled trace (dsp.trace.compiled_chain:
 the same bits and counts as the counting path, tests/test_trace.py) -- in whatever number
 format is given -- float64 for training, c3x to see what
 the chip would compute.  Recordings of equal length run as one batch of streams.
@@ -28,8 +28,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from dsp import rotor_models as rm
-from dsp.arith import Arith, make_arith
-from dsp.chain_fast import ct_run, dt_run, keyphasor_run
+from dsp.formats import make_arith
+from dsp.formats.base import Arith
+from dsp.trace.compiled_chain import ct_run, dt_run, keyphasor_run
 from dsp.orders import ORDERS, ORDERS_SIGNAL, amplitude_names, order_products
 from dsp.signal_stats import SIGNAL_NAMES
 from dsp.window_stats import range_run, window_run

@@ -3,7 +3,7 @@
 The recording is read in chunks (host.recording.read_chunks) and streamed through the firmware
 model (``Target.stream``, what ``firmware_model.target.run`` wraps), so a worker holds one chunk
 of one recording at a time.  Each window goes to the recording's JSON-lines log as it ends,
-through the same code as ``rotorfdi run --out`` (host.cmd_run ``Log``/``Windows``: written to
+through the same code as ``rotorfdi run --out`` (host.replay ``Log``/``Windows``: written to
 ``.part``, renamed when whole).  The task returns the recording's summary row; a failure (bad
 file, bad rate, anything else) is a row with its error, never an exception.
 """
@@ -77,7 +77,7 @@ def _replay(job: Job) -> dict:
     import numpy as np
 
     from firmware_model.target import Target
-    from host.cmd_run import Log, Windows, input_flags
+    from host.replay import Log, Windows, input_flags
     from host.recording import read_chunks
     from host.report import verdict
 

@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 from scipy import io, signal
 
-from .errors import RecordingError
-from .recording import Recording
+from host.errors import RecordingError
+from host.recording import Recording
 
 __all__ = ["decimate", "resample_recording", "detect_pulses", "accel_to_displacement",
            "read_numeric_csv", "import_mafaulda", "import_cwru", "import_generic_csv"]

@@ -5,9 +5,9 @@ formats"): run the float design -- here the firmware model itself (firmware_mode
 the same kernels, counting path, hardware front end as ``rotorfdi run``) in float64 -- over
 representative recordings and collect each stored variable's range.
 
-The variables are the firmware's named words (firmware_model.var_words: ``array.word``,
+The variables are the firmware's named words (firmware_model.per_variable: ``array.word``,
 how each store and reciprocal is named), observed by running the firmware with a logging
-float64 format and :class:`~firmware_model.var_words.WordProbe` as its probe.
+float64 format and :class:`~firmware_model.per_variable.WordProbe` as its probe.
 """
 
 from __future__ import annotations
@@ -19,9 +19,9 @@ from fractions import Fraction
 
 import numpy as np
 
-from dsp.arith_float import Float64Arith
-from dsp.fixed import QFormat
-from firmware_model.var_words import LoggedFixed, LoggingArith, WordProbe
+from dsp.formats.ieee_arith import Float64Arith
+from dsp.formats.fixed import QFormat
+from firmware_model.per_variable import LoggedFixed, LoggingArith, WordProbe
 
 __all__ = ["WORDS", "PERCENTILE", "DEFAULT_GUARD", "VariableRange", "Proposal", "Replay", "record",
            "replay_fixed", "collect_ranges", "FIXED_FORMATS", "WORKING_WORD", "VariableFormats",
@@ -117,7 +117,7 @@ def propose(r: VariableRange, *, word: int = 32, guard: int = DEFAULT_GUARD) -> 
 FIXED_FORMATS = {"fixed16": 16, "fixed24": 24, "fixed32": 32}
 """``rotorfdi train --format`` names of the per-variable formats -> their word length."""
 WORKING_WORD = 64
-"""The registers' word: a hi:lo pair of 32-bit registers (dsp.fixed's 64-bit formats)."""
+"""The registers' word: a hi:lo pair of 32-bit registers (dsp.formats.fixed's 64-bit formats)."""
 
 
 @dataclass(frozen=True)
@@ -139,7 +139,7 @@ def variable_formats(ranges: dict, *, word: int, guard: int) -> VariableFormats:
 
     A variable of one sign whose dynamic range exceeds word - guard bits (the UD diagonal,
     M2/n, a reciprocal) gets a normalised word -- a word-bit mantissa with its own exponent,
-    dsp.fixed.Normalised; :func:`needs` says why -- whatever its integer bits; every other
+    dsp.formats.fixed.Normalised; :func:`needs` says why -- whatever its integer bits; every other
     variable gets its Q format, and ValueError names the variable and its range when its
     integer and guard bits exceed the word.  One taking both signs keeps its Q format (its
     smallest |x| are zero crossings, not a scale).
@@ -192,7 +192,7 @@ def summarize(name: str, values: np.ndarray) -> VariableRange:
 
 # ---- running the firmware ------------------------------------------------------------------
 class _Recorder(LoggingArith, Float64Arith):
-    """float64, logged (firmware_model.var_words names what it logs)."""
+    """float64, logged (firmware_model.per_variable names what it logs)."""
 
 
 def record(recordings, tables) -> tuple[dict[str, list], int]:
@@ -257,7 +257,7 @@ def sqnr_db(reference: dict, values: dict, names=None) -> dict:
 
 
 def _replay(recordings, tables, fmt: str, make_ar) -> Replay:
-    from firmware_model.target import Target, TargetConfig, _Run
+    from firmware_model.target import Target, TargetConfig, TargetRun
     target = Target(TargetConfig(fmt=fmt, engine="counting"))
     target.boot(tables)
     groups: dict[int, list] = defaultdict(list)
@@ -267,11 +267,11 @@ def _replay(recordings, tables, fmt: str, make_ar) -> Replay:
     decisions, overflows, unnamed, working = {}, defaultdict(int), 0, 0
     for idx in groups.values():
         group = [recordings[i] for i in idx]
-        run = _Run(target, tables.config, group, tuple(range(len(group))), None, None)
-        fw = run._firmware(len(group))
+        run = TargetRun(target, tables.config, group, tuple(range(len(group))), None, None)
+        fw = run.firmware(len(group))
         fw.ar = make_ar()           # the same format the state was encoded in at construction
         fw.probe = probe = WordProbe(fw)
-        y1, y2, pulse, timing = run._inputs(group)
+        y1, y2, pulse, timing = run.inputs(group)
         outs = []
         for k in range(y1.shape[0]):
             out = fw.sample(y1[k], y2[k], pulse[k], timing[k])[1]

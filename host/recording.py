@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from firmware_model.timer import TIME_DECIMALS, pulse_rows
-from .atomic_write import write_atomic
-from .errors import RecordingError
+from host.atomic_write import write_atomic
+from host.errors import RecordingError
 
 __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "COLUMNS", "Recording", "read_recording",
            "read_chunks", "write_recording", "pulse_rows"]

@@ -21,7 +21,7 @@ fault seen at a higher severity in recall than in training land far from every r
 a log scale it stays next to its own (design seeds, docs/results.md "Scaling").
 
 Either way the target computes x_s = (x - offset) * scale with ``scale`` precomputed here, so no
-division runs on the DSP (and asinh by dsp.elementary for ``baseline``); (offset, scale) are data that go into the network tables
+division runs on the DSP (and asinh by dsp.formats.elementary for ``baseline``); (offset, scale) are data that go into the network tables
 (``firmware_model.tables.InputScaling``, the one definition the exporter, loader and
 firmware share).
 """

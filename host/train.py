@@ -34,7 +34,7 @@ from host.features import SETTLE_S, FeatureSet, extract
 from host.recording import Recording, pulse_rows
 from host.scaling import fit_scaling
 from host.sim.rigs import CONDITIONS
-from host.sonfin.train import TrainingReport, train_sonfin
+from host.sonfin.fit import TrainingReport, train_sonfin
 
 __all__ = ["SAMPLES_PER_CONDITION", "RecordingWindows", "Trained", "training_hop",
            "condition_labels", "recording_name", "training_starts", "decision_starts",

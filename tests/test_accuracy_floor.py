@@ -1,6 +1,6 @@
 """An accuracy floor on the rotor kit's paper protocol, CT and DT (issue 16 item 5).
 
-host.cmd_paper.run_protocol, what ``rotorfdi paper --model M --seed 1 --restarts 1 --json``
+host.cli.cmd_paper.run_protocol, what ``rotorfdi paper --model M --seed 1 --restarts 1 --json``
 runs: host.paper.protocol_recordings("rotor-kit", seed=1, restarts=1), paper_config(M), SONFIN
 trained with seed 1, the float64 recall on float64-exported tables and the c3x recall on c3x
 tables over 6 conditions x 1 restart x 10 sets = 60 sets (one set is 1.7 points).
@@ -18,7 +18,7 @@ really is computed from the float64 tables.
 import numpy as np
 import pytest
 
-from host.cmd_paper import run_protocol
+from host.cli.cmd_paper import run_protocol
 
 FLOOR = {"ct": 0.950, "dt": 0.917}      # measured 100.0 % and 96.7 %, minus 5 points
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 from firmware_model.adc import AdcConfig, adc_codes, scale_codes
 from host.sim import simulate
 

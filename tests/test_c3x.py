@@ -1,4 +1,4 @@
-"""Tests of dsp.c3x against docs/arithmetic-c3x.md (TI SPRU031 §5.3-§5.9).
+"""Tests of dsp.formats.c3x against docs/arithmetic-c3x.md (TI SPRU031 §5.3-§5.9).
 
 The oracle in this file is independent of the module: it reads register images and words with
 the §2 value formula ``(1 + f) * 2**e`` / ``(-2 + f) * 2**e`` into exact ``Fraction`` values,
@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings, strategies as st
 
-from dsp import c3x
-from dsp.c3x import (
+from dsp.formats import c3x
+from dsp.formats.c3x import (
     ST_LUF, ST_LV, ST_N, ST_UF, ST_V, ST_Z, SAT_NEG, SAT_POS, SAT_POS_SINGLE, WORD_MAX, WORD_MIN,
     WORD_ZERO, ZERO,
 )

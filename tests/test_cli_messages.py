@@ -13,7 +13,7 @@ import sys
 import pytest
 
 from host import cli
-from host.cmd_bench import SUITES
+from host.cli.cmd_bench import SUITES
 
 
 def _errors(err: str) -> list[str]:

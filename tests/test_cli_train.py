@@ -214,7 +214,7 @@ def test_cli_train_window_s_must_be_whole_samples(kit, tmp_path, capsys):
 def _io_y1_max(kit) -> float:
     """max |io.y1| over the restart-0 recordings: the ADC codes scaled, numpy."""
     from firmware_model.adc import AdcConfig, adc_codes
-    from host.inputs import read_recordings
+    from host.cli.inputs import read_recordings
     adc = AdcConfig()
     return max(float(np.abs(adc_codes(r.y1, adc).codes * adc.um_per_code).max())
                for r in read_recordings([str(kit / "rec")], restart=0, quiet=True))

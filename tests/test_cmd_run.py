@@ -26,7 +26,7 @@ from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.loader import load_file
 from firmware_model.tables import FeatureSelection, InputScaling
 from host import cli
-from host.cmd_run import EVENTS
+from host.cli.cmd_run import EVENTS
 from host.exporter import export_tables
 from host.features import default_config, feature_names
 from host.recording import Recording, write_recording

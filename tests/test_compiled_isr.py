@@ -4,7 +4,7 @@ sample-by-sample replay record for record and cycle for cycle, in every compiled
 RLS resets, a keyphasor dropout and window ends inside and across blocks.
 
 Exact equality is the right tolerance: both run the same kernels on the same words in the same
-format (the compiled tapes are traced from the kernels' own code, dsp/trace.py), and the cycle
+format (the compiled tapes are traced from the kernels' own code, dsp/trace/tracer.py), and the cycle
 counts are the same instruction mixes priced by the same Ledger.  Small blocks make windows,
 the settling time and a keyphasor dropout straddle block boundaries.
 """
@@ -106,7 +106,7 @@ def test_a_guard_path_is_priced_as_its_own(conventional_dt, bouncing, fmt, engin
 def test_a_batch_decides_as_its_streams_alone(tables, recording, engine):
     """Streams in one compiled batch give the records each gives alone (a period's cycles are
     the costliest stream's) -- with c3x's batch cut into one share of the streams per core
-    (dsp.trace_exec._by_streams) in either engine."""
+    (dsp.trace.interp._by_streams) in either engine."""
     other = simulate("rotor-kit", "misalignment", seconds=4.5, seed=4, restart=2)
     target = Target(TargetConfig(fmt="c3x", settle_s=0.73, engine=engine))
     target.boot(tables)
@@ -138,9 +138,9 @@ def test_engine_is_validated():
 
 def test_windows_with_the_keyphasor_lost_are_flagged_by_the_firmware(tables, recording):
     """The firmware's per-window flag (any sample with no pulse for 1.5 periods) names the
-    windows the host's independent reading of the pulse times names (host.cmd_run.input_flags),
+    windows the host's independent reading of the pulse times names (host.replay.input_flags),
     on both engines."""
-    from host.cmd_run import input_flags
+    from host.replay import input_flags
     (flag,) = [f for f in input_flags(recording, "rec", tables.config, 0.73)
                if f["flag"] == "keyphasor_lost"]
     w0, w1 = flag["windows"]

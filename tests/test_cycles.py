@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 from firmware_model.cycles import OP_COSTS, UnknownMnemonic, cycles_of
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "reference" / "c3x.md"

@@ -33,7 +33,7 @@ import math
 import numpy as np
 import pytest
 
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 
 UNIT = {"ieee32": 2.0**-24, "c3x": 2.0**-23}
 N = 20_000
@@ -231,9 +231,9 @@ def _sqrt_q20_44_lsb(x):
 
 @pytest.mark.parametrize("name", ["sqrt", "asinh"])
 def test_fixed_normalised_routines_within_bound_and_never_saturate(name):
-    from dsp.arith_fixed import FixedArith
-    from dsp.elementary import LOG_COEFFS
-    from dsp.fixed import QFormat
+    from dsp.formats.fixed_arith import FixedArith
+    from dsp.formats.elementary import LOG_COEFFS
+    from dsp.formats.fixed import QFormat
     ar = FixedArith(QFormat(64, 44))
     rng = np.random.default_rng(11)
     if name == "sqrt":

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 from dsp.orders import AMPLITUDE_NAMES
 from dsp.signal_stats import SIGNAL_NAMES
 from firmware_model.tables import n_window_lanes

@@ -55,7 +55,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 from dsp.sonfin import S_CAP
 from firmware_model.loader import load_tables
 from firmware_model.target import Target, TargetConfig
@@ -165,7 +165,7 @@ def _judge(ref: Leg, other: Leg, bound) -> tuple[list, float]:
 @functools.cache
 def _float64_log_error() -> float:
     """The float64 firmware's ln error (hence its asinh's), measured against np.log on 10**6
-    mantissas in [1, 2): 0 with numpy's ln (dsp.arith_float), the truncation error if a
+    mantissas in [1, 2): 0 with numpy's ln (dsp.formats.ieee_arith), the truncation error if a
     polynomial routine ran (ln a = e ln2 + ln m depends on the mantissa alone)."""
     a = np.linspace(1.0, 2.0, 10**6 + 1)
     return float(np.max(np.abs(make_arith("float64").log(a) - np.log(a))))

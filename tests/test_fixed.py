@@ -1,5 +1,5 @@
-# test_fixed.py - dsp.fixed against exact rationals, fxpmath, hand tables and a C3x limb model
-"""Tests of the integer-backed fixed-point core ``dsp.fixed``.
+# test_fixed.py - dsp.formats.fixed against exact rationals, fxpmath, hand tables and a C3x limb model
+"""Tests of the integer-backed fixed-point core ``dsp.formats.fixed``.
 
 Oracles: (a) ``fractions.Fraction`` arithmetic with the rounding rules written
 independently (``math.floor``, ``math.trunc``, ``round`` = ties-to-even,
@@ -20,7 +20,7 @@ from fxpmath import Fxp
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from dsp.fixed import (
+from dsp.formats.fixed import (
     FixedStatus, Overflow, QFormat, Rounding, add, add_ops, compare, compare_ops,
     format_raw, from_float, mac, mac_ops, mpy_ops, mul, neg, neg_ops, product_format,
     quantize, quantize_ops, shift_left, shift_right, sub, sub_ops, to_float,
@@ -36,7 +36,7 @@ Q31, Q15, Q3232 = QFormat(32, 31), QFormat(16, 15), QFormat(64, 32)
 # ---------------------------------------------------------------- oracles
 
 def round_exact(v: Fraction, rounding: Rounding) -> int:
-    """Rounding of an exact rational, written independently of dsp.fixed."""
+    """Rounding of an exact rational, written independently of dsp.formats.fixed."""
     if rounding is Rounding.FLOOR:
         return math.floor(v)
     if rounding is Rounding.TOWARD_ZERO:
@@ -629,7 +629,7 @@ def test_fxpmath_array_requant_of_64_bit_product_ignores_rounding_mode():
     assert np.array_equal(floor, toward_zero) and not np.array_equal(floor, ours)
 
 
-# -------------------------------------------- per-variable formats (dsp.arith_fixed.FixedArith)
+# -------------------------------------------- per-variable formats (dsp.formats.fixed_arith.FixedArith)
 
 def named_store_oracle(raw: int, work: QFormat, var: QFormat, rounding: Rounding):
     """A named store in exact rationals: working -> variable format (rounded, saturated) ->
@@ -643,7 +643,7 @@ def named_store_oracle(raw: int, work: QFormat, var: QFormat, rounding: Rounding
 @FAST
 @given(work=format_and_raws(max_word=64, n=3), var=qformats(32))
 def test_named_store_matches_fraction_oracle_and_counts_per_variable(rounding, work, var):
-    from dsp.arith_fixed import FixedArith
+    from dsp.formats.fixed_arith import FixedArith
     (q, raws_) = work
     ar = FixedArith(q, rounding=rounding, formats={"chain.svf.y1.0": var})
     want = [named_store_oracle(r, q, var, rounding) for r in raws_]
@@ -660,7 +660,7 @@ def test_named_store_matches_fraction_oracle_and_counts_per_variable(rounding, w
 @FAST
 @given(work=format_and_raws(max_word=32, frac_slack=0), var=qformats(32, 0))
 def test_named_store_narrowing_matches_fxpmath(rounding, work, var):
-    from dsp.arith_fixed import FixedArith
+    from dsp.formats.fixed_arith import FixedArith
     (q, (raw,)) = work
     if not (0 <= var.frac <= q.frac < q.word and var.frac < var.word
             and var.int_bits <= q.int_bits):
@@ -671,7 +671,7 @@ def test_named_store_narrowing_matches_fxpmath(rounding, work, var):
 
 
 def test_named_store_lane_rows_take_their_own_formats_and_unknown_names_stay():
-    from dsp.arith_fixed import FixedArith
+    from dsp.formats.fixed_arith import FixedArith
     work = QFormat(64, 40)
     ar = FixedArith(work, formats={"window.mean.omega01": QFormat(32, 20),
                                    "window.mean.xi1": QFormat(32, 31)})
@@ -689,7 +689,7 @@ def test_named_store_lane_rows_take_their_own_formats_and_unknown_names_stay():
 
 
 def test_named_store_q24_40_to_q9_23_charges_the_shift_pair_by_hand():
-    from dsp.arith_fixed import FixedArith
+    from dsp.formats.fixed_arith import FixedArith
     ar = FixedArith(QFormat(64, 40), formats={"orders.y1c1": QFormat(32, 23)})
     ar.store(5 << 40, "orders.y1c1")
     # to Q9.23 (17-bit right shift of the hi:lo pair, HALF_UP): ADDI/ADDC the half-LSB bias,
@@ -706,7 +706,7 @@ def test_named_store_q24_40_to_q9_23_charges_the_shift_pair_by_hand():
 def test_fixed_arith_huge_is_the_largest_exact_double_in_range(q):
     """const(huge) (the elementary routines' 1/0) must not count an overflow: huge is the
     largest multiple of 2**(word-54) lsb not above max_raw -- max_raw itself for word <= 54."""
-    from dsp.arith_fixed import FixedArith
+    from dsp.formats.fixed_arith import FixedArith
     ar = FixedArith(q)
     raw = ar.const(ar.huge)
     drop = max(0, q.word - 54)
@@ -724,7 +724,7 @@ def test_normalise_keeps_mantissa_bits_by_the_fraction_oracle(raw, mantissa, rou
     """Each value keeps its top ``mantissa`` bits (sign included): the oracle shifts by
     bit_length(|x| or ~x) - (mantissa - 1) with Python ints and rounds the exact Fraction by
     the same rule (quantize's oracle); a value rounded past the 64-bit top saturates."""
-    from dsp.fixed import Normalised, normalise
+    from dsp.formats.fixed import Normalised, normalise
     q = QFormat(64, 40)
     st_ = FixedStatus()
     got = normalise(np.array(raw, dtype=np.int64), q, Normalised(mantissa), rounding, st_)

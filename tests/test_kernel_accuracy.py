@@ -44,7 +44,7 @@ import numpy as np
 import pytest
 
 from dsp import chain, rls, svf, window_stats
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 
 FLOAT_UNITS = {  # u_coef/u_in, u_op, u_store
     "ieee32": (2.0 ** -24, 2.0 ** -24, 2.0 ** -24),
@@ -256,7 +256,7 @@ def _ct_psi(rec, cfg, fmt):
     """Per probe: regressors (float64 reference SVF) and the SVF bound relative to their range.
 
     The forcing regressors are computed in the target too (sin/cos within 47u absolute,
-    dsp.elementary, times |u| <= max|u|), which adds 47u + 4u to their SVF input error.
+    dsp.formats.elementary, times |u| <= max|u|), which adds 47u + 4u to their SVF input error.
     """
     design = svf.svf_design(order=cfg.order, cutoff=cfg.cutoff, fs=cfg.fs)
     w, a = rec["dphi"] / cfg.cutoff, rec["ddphi"] / cfg.cutoff ** 2
@@ -314,7 +314,7 @@ def test_cycle_mix_per_call_is_priced_and_same_for_c3x_and_ieee32(kernel):
 def test_ct_recover_format_vs_float64_within_elementary_bounds(fmt, probe):
     """w0 = ws rsqrt(A1): encode u + rsqrt 6u + MPYF 2u -> 9u; xi = -A2 r / 2: + NEGF, 2 MPYF
     -> 13u; e = sqrt(b1^2 + b2^2) r^2: encode 2u + MAC 4u + sqrt 8u + r^2 (2 x 6u + 2u) + MPYF
-    2u -> 30u (relative; dsp.elementary's bounds).  Fixed point: the same counts of 1-LSB
+    2u -> 30u (relative; dsp.formats.elementary's bounds).  Fixed point: the same counts of 1-LSB
     roundings, relative to the smallest intermediate (A2 ~ 0.034 at ws = 2 pi 30); omega0 is
     returned in units of 2 pi 100 rad/s so that Q8.24 holds it."""
     from test_rotor_models import E, PHI0, W0, XI

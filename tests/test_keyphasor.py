@@ -13,7 +13,7 @@ import math
 import numpy as np
 import pytest
 
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 from dsp.keyphasor import keyphasor_run
 
 FS = 200.0
@@ -154,8 +154,8 @@ def test_keyphasor_first_pulse_saturates_no_fixed_register(delta0):
 def test_half_angle_toggles_once_per_accepted_pulse(fmt):
     """The ½X angle (dsp.keyphasor.half_angle) is phi/2 + pi (accepted pulses mod 2): the
     oracle counts the pulses with numpy; a spurious edge (a glitch the keyphasor ignores) does
-    not toggle it; compiled (chain_fast.keyphasor_run) and stepped give the same bits."""
-    from dsp.chain_fast import keyphasor_run as compiled_run
+    not toggle it; compiled (compiled_chain.keyphasor_run) and stepped give the same bits."""
+    from dsp.trace.compiled_chain import keyphasor_run as compiled_run
     from dsp.keyphasor import half_angle, keyphasor_init, keyphasor_step
     ar = make_arith(fmt)
     pulse, delta, _ = _pulses(25.0, 2.0)

@@ -337,7 +337,7 @@ _CODE = dict(T.HEADER_FIELDS)
 
 @pytest.fixture(scope="module")
 def image_vars():
-    from dsp.fixed import QFormat
+    from dsp.formats.fixed import QFormat
     return export_vars("q24.40", (T.VarFormat("io.y1", QFormat(32, 23), 55.25),
                                   T.VarFormat("chain.rls0.alpha4", QFormat(32, 11), 1.474e5)))
 
@@ -372,8 +372,8 @@ def test_damaged_var_formats_are_refused_naming_the_variable(image_vars, index, 
 def test_a_normalised_variable_is_kind_1_in_bits_8_15_of_its_word_field():
     """A normalised word (a mantissa with its own exponent) holds any max: q_word carries
     kind 1 in bits 8-15 (256 + 24 for a 24-bit mantissa), the loader gives FixedArith a
-    dsp.fixed.Normalised for it; kind 2 is refused naming the variable."""
-    from dsp.fixed import Normalised, QFormat
+    dsp.formats.fixed.Normalised for it; kind 2 is refused naming the variable."""
+    from dsp.formats.fixed import Normalised, QFormat
     image = export_vars("q24.40", (T.VarFormat("chain.rls0.p0", QFormat(24, 2), 1e6, True),
                                    T.VarFormat("io.y1", QFormat(32, 23), 55.25)))
     off, _ = _section(image, "var_formats")

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from firmware_model.cycles import OP_COSTS, cycles_of
-from firmware_model import fixed_streams
+from firmware_model import untraced_streams
 from firmware_model.lower_bound import KERNELS, kernel_bounds, table_bounds
 from firmware_model.schedule import ONCHIP, schedule
 from firmware_model.loader import load_tables
@@ -288,5 +288,5 @@ def test_io_kernels_are_their_bus_cycles(recs, wait):
         assert trace.kernels[k].min == trace.kernels[k].max == bounds[k].cycles, k
     assert trace.kernels["acquire"].min == trace.kernels["acquire"].max == 10
     cfg = status.tables.config
-    want = schedule(fixed_streams.decision(ONCHIP, rails=True, flat=cfg.signal)).cycles
+    want = schedule(untraced_streams.decision(ONCHIP, rails=True, flat=cfg.signal)).cycles
     assert trace.kernels["decision"].min == trace.kernels["decision"].max == want

@@ -17,7 +17,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 from dsp.rls import p_matrix, rls_init, rls_step, ud_factors
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.tables import FeatureSelection, InputScaling

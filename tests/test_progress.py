@@ -1,4 +1,4 @@
-"""Progress bars only on a terminal (host.progress): a pipe or a log file gets no bar."""
+"""Progress bars only on a terminal (host.cli.progress): a pipe or a log file gets no bar."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import io
 import subprocess
 import sys
 
-from host import progress as progress_mod
+from host.cli import progress as progress_mod
 
 
 class _Terminal(io.StringIO):

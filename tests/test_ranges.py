@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from dsp.chain_fast import ct_run
+from dsp.trace.compiled_chain import ct_run
 from dsp.rls import tri_index
 from dsp.sonfin_tables import SonfinNetwork
 from dsp.svf import svf_design
@@ -157,14 +157,14 @@ def test_ud_scratch_f_and_k_follow_their_definitions(kit):
 
 
 def test_theta_and_residuals_are_the_compiled_chains(kit):
-    """The compiled float64 chain (dsp.chain_fast, bit-identical to the counting path) fed
+    """The compiled float64 chain (dsp.trace.compiled_chain, bit-identical to the counting path) fed
     with the recorded acquisition and keyphasor words gives the recorded theta and eps."""
     _, tables, _, _, pc, _ = kit
     cfg = chain_config(tables.config)
     assert cfg.speed_unit == 1.0
     rec = {"y1": pc["io.y1"], "y2": pc["io.y2"], "phi": pc["keyphasor.phi"],
            "dphi": pc["keyphasor.dphi"], "ddphi": pc["keyphasor.ddphi"]}
-    from dsp.arith import make_arith
+    from dsp.formats import make_arith
     _, theta, eps = ct_run(rec, cfg, ar=make_arith("float64"), engine="interp", residuals=True)
     for i in range(2):
         for j in range(4):
@@ -288,7 +288,7 @@ def test_fixed_replay_saturates_a_narrow_variable_and_counts_it_by_name(short_ki
     io.y1 alone, one per element beyond the range; every variable the float64 run records is
     named in the fixed run too."""
     tables, recs = short_kit
-    from dsp.fixed import QFormat
+    from dsp.formats.fixed import QFormat
     from host.ranges import replay_fixed
     run = replay_fixed(recs, tables, QFormat(64, 40), {"io.y1": QFormat(8, 4)})
     adc = AdcConfig()
@@ -308,7 +308,7 @@ def test_the_target_runs_the_per_variable_formats_of_its_tables(short_kit):
     events are those plus the working format's own (the replay's count) -- its decisions are
     the replay's, and the requantizing shifts are charged: the acquire kernel costs more
     cycles than with no per-variable format."""
-    from dsp.fixed import QFormat
+    from dsp.formats.fixed import QFormat
     from firmware_model.loader import load_tables
     from firmware_model.tables import VarFormat
     from firmware_model.target import Target, TargetConfig
@@ -356,7 +356,7 @@ def test_run_json_reports_overflow_events_per_variable_and_feature_sqnr(short_ki
     """Tables declaring io.y1 in Q4.4 from a training max |x| of 7.9: the run's fixed replay
     counts io.y1's saturations, one per element beyond [-8, 7.9375] by numpy; --check gives
     the float64 agreement and an SQNR for every window-end feature word."""
-    from dsp.fixed import QFormat
+    from dsp.formats.fixed import QFormat
     from firmware_model.tables import VarFormat
     from host.ranges import FEATURE_PREFIXES
     tables, recs = short_kit

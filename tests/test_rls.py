@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dsp import rls
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 
 THETA = np.array([1.0, -2.0, 0.5, 3.0])
 

@@ -16,7 +16,7 @@ import scipy.signal as ss
 
 from dsp import chain
 from dsp import rotor_models as rm
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 
 W0, XI, E, PHI0 = 2 * np.pi * 35, 0.02, 0.125, 0.6
 

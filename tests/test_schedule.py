@@ -8,12 +8,14 @@ from collections import Counter
 
 import pytest
 
-from dsp.arith import make_arith
-from dsp.trace import trace_paths
-from firmware_model import fixed_streams
+from dsp.formats import make_arith
+from dsp.trace.tracer import trace_paths
+from firmware_model import untraced_streams
 from firmware_model.accounting import Ledger, expand
 from firmware_model.adc import AdcConfig
-from firmware_model.compiled_isr import CompiledIsr, _table_counts, _window_ends
+from firmware_model.compiled_isr import CompiledIsr
+from firmware_model.isr_tapes import window_ends
+from firmware_model.modelled import model_schedules, table_counts
 from firmware_model.memmap import C32_MAP
 from firmware_model.program import HOMES, Firmware
 from firmware_model.schedule import (EXTERNAL, MIN_TRIPS, ONCHIP, WINDOW, Instr, fold,
@@ -277,9 +279,9 @@ def test_the_recall_still_forms_its_loops():
     tables = load_tables(export_tables(net, config=cfg, selection=sel, number_format="c3x",
                                        scaling=InputScaling(np.zeros(n), np.ones(n))))
     fw = Firmware(tables.config, fmt="c3x", batch=1, settle=0, tables=tables)
-    path = _window_ends(fw)[0]
+    path = window_ends(fw)[0]
     stream, _ = traced_stream(path, path.section_ops()["sonfin"], ONCHIP, expand)
-    counts = _table_counts(fw)
+    counts = table_counts(fw)
     folded = fold(stream)
     words = pair([folded[k] for k in order(folded, critical=False)])
     first = loops(words, counts)
@@ -289,7 +291,7 @@ def test_the_recall_still_forms_its_loops():
     assert s.cycles <= len(words) + sum(4 for _ in first)
 
 
-# ---- the fixed sequences (firmware_model.fixed_streams) ------------------------------------
+# ---- the fixed sequences (firmware_model.untraced_streams) ------------------------------------
 
 def test_acquire_schedules_as_ten_words_by_hand():
     """19 instructions; LDI count and LDI latch fold into ADDI3 / SUBI3, the three scale
@@ -297,10 +299,10 @@ def test_acquire_schedules_as_ten_words_by_hand():
     period (two memory operands: no partner); SUBI3 - latch || STI count; then each of delta,
     y1, y2: FLOAT, MPYF3, its STF in the next FLOAT's slot -- FLOAT, MPYF, FLOAT||STF, MPYF,
     FLOAT||STF, MPYF, STF: 3 + 7 = 10 (the last STF has no later partner)."""
-    s = schedule(fixed_streams.acquire(ONCHIP))
+    s = schedule(untraced_streams.acquire(ONCHIP))
     assert s.cycles == 10 and s.mix["LDI||STI"] == 1 and s.mix["SUBI||STI"] == 1
     # from external memory nothing folds or pairs: one word each
-    assert schedule(fixed_streams.acquire(EXTERNAL)).cycles == 19
+    assert schedule(untraced_streams.acquire(EXTERNAL)).cycles == 19
 
 
 def test_decision_schedules_as_twelve_words_by_hand():
@@ -312,7 +314,7 @@ def test_decision_schedules_as_twelve_words_by_hand():
     takes one.  The only partners are the stores: STI 0 to the flag beside an integer op, STI
     run || STI alarm at the end (the alarm's store waits for its LDIcond, the last
     instruction): 14 - 2 = 12."""
-    s = schedule(fixed_streams.decision(ONCHIP, rails=False, flat=False))
+    s = schedule(untraced_streams.decision(ONCHIP, rails=False, flat=False))
     assert s.cycles == 12 and s.words[-1] == "STI||STI"
 
 
@@ -326,8 +328,8 @@ def test_fixed_streams_hold_the_charged_mixes(hardware, signal):
     cfg = default_config("ct", window=32, orders=signal, signal=signal)
     fw = Firmware(cfg, fmt="c3x", batch=2, settle=0, adc=AdcConfig() if hardware else None,
                   tick_s=1e-6 if hardware else None)
-    assert fixed_streams.mix(fixed_streams.acquire(ONCHIP)) == fw.acquire_counts()
-    assert fixed_streams.mix(fixed_streams.decision(ONCHIP, rails=hardware, flat=signal)) == \
+    assert untraced_streams.mix(untraced_streams.acquire(ONCHIP)) == fw.acquire_counts()
+    assert untraced_streams.mix(untraced_streams.decision(ONCHIP, rails=hardware, flat=signal)) == \
         fw.decision_counts()
 
 
@@ -389,6 +391,7 @@ def test_the_window_count_and_its_reciprocal_are_scheduled(signal):
     ram = {r.name: r for r in C32_MAP}
     ledger = Ledger({k: ram["RAM0"] for k in HOMES}, ram["RAM1"])
     fw.attach(ledger)
+    model_schedules(fw)
     isr = CompiledIsr(fw, engine="interp")
     window = expand(Counter(isr.tape.section_counts[0]["window"]) + isr.once)
     assert {"RECIP", "FLOAT", "CMPI"} & set(isr.once) and not window - ledger.schedules[

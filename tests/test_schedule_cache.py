@@ -1,11 +1,11 @@
 """The modelled schedules are built once per process for each firmware that would build the
-same ones (firmware_model.compiled_isr.model_schedules): a cached run prices every kernel as a
+same ones (firmware_model.modelled.model_schedules): a cached run prices every kernel as a
 run that built its schedules itself."""
 
 import numpy as np
 import pytest
 
-from firmware_model import compiled_isr
+from firmware_model import modelled
 from firmware_model.tables import FeatureSelection, InputScaling
 from firmware_model.target import Target, TargetConfig
 from host.exporter import export_tables
@@ -38,7 +38,7 @@ def _kernels(image, rec, **config):
 
 
 def _uncached(image, rec, **config):
-    compiled_isr._SCHEDULES.clear()
+    modelled._SCHEDULES.clear()
     return _kernels(image, rec, **config)
 
 
@@ -47,7 +47,7 @@ def test_a_second_run_reuses_the_schedules(rec, monkeypatch):
     image = _image(0)
     first = _uncached(image, rec)
     built = []
-    monkeypatch.setattr(compiled_isr, "_modelled",
+    monkeypatch.setattr(modelled, "_modelled",
                         lambda fw: built.append(fw) or pytest.fail("schedules rebuilt"))
     assert _kernels(image, rec) == first
     assert built == []
@@ -73,11 +73,11 @@ def test_a_different_firmware_gets_its_own_schedules(rec, change):
 
 def test_the_cache_keeps_the_most_recent_firmwares(rec):
     """A full cache drops its oldest entry for a new firmware."""
-    compiled_isr._SCHEDULES.clear()
-    for k in range(compiled_isr._SCHEDULES_KEPT):
-        compiled_isr._SCHEDULES[("filler", k)] = {}
+    modelled._SCHEDULES.clear()
+    for k in range(modelled._SCHEDULES_KEPT):
+        modelled._SCHEDULES[("filler", k)] = {}
     _kernels(_image(0), rec)
-    assert len(compiled_isr._SCHEDULES) == compiled_isr._SCHEDULES_KEPT
-    assert ("filler", 0) not in compiled_isr._SCHEDULES
-    assert ("filler", 1) in compiled_isr._SCHEDULES
-    compiled_isr._SCHEDULES.clear()
+    assert len(modelled._SCHEDULES) == modelled._SCHEDULES_KEPT
+    assert ("filler", 0) not in modelled._SCHEDULES
+    assert ("filler", 1) in modelled._SCHEDULES
+    modelled._SCHEDULES.clear()

@@ -6,7 +6,7 @@ import dataclasses as dc
 import numpy as np
 import pytest
 
-from host import cmd_simulate
+from host.cli import cmd_simulate
 from host.errors import RecordingError
 from host.recording import read_recording, write_recording
 from host.sim import get_rig, protocol_runs, simulate, simulate_protocol

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 
 from firmware_model.accounting import Ledger, bus_charges, expand
-from dsp.trace import SIGNATURES
-from firmware_model.compiled_isr import _window_ends
+from dsp.trace.tracer import SIGNATURES
+from firmware_model.isr_tapes import window_ends
 from firmware_model.lower_bound import table_bounds
 from firmware_model.memmap import c32_map
 from firmware_model.program import Firmware
@@ -85,7 +85,7 @@ def _accesses(model):
     target = Target(TargetConfig(fmt="c3x"))
     tables = target.boot(_image(model)).tables
     fw = Firmware(tables.config, fmt="c3x", batch=1, settle=0, tables=tables)
-    counts = expand(_window_ends(fw)[0].sections()["sonfin"])
+    counts = expand(window_ends(fw)[0].sections()["sonfin"])
     return counts["LDF"] + counts["LDI"], counts["STF"] + counts["STI"]
 
 
@@ -161,13 +161,13 @@ def _recall_path(model):
     target = Target(TargetConfig(fmt="c3x"))
     tables = target.boot(_image(model)).tables
     fw = Firmware(tables.config, fmt="c3x", batch=1, settle=0, tables=tables)
-    path = _window_ends(fw)[0]
+    path = window_ends(fw)[0]
     return path, path.section_ops()["sonfin"], tables.network
 
 
 @pytest.mark.parametrize("model", ["ct", "dt"])
 def test_the_trace_tells_table_words_from_literal_constants(model):
-    """dsp.trace marks the operands read from memory words (a load of a concrete word): in the
+    """dsp.trace.tracer marks the operands read from memory words (a load of a concrete word): in the
     recall, exactly the table words, each read once per call -- offset and scale (n each), the
     linear transform (n^2), centres and inverse widths (M each), a0 (O R), the present terms
     (T) [docs/firmware.md "Hand-counted lower bounds"] -- and every other constant read is a

@@ -23,7 +23,7 @@ O(u**2) terms, which the additive 1e-12 (1 + |y|) covers.
 import numpy as np
 import pytest
 
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 from dsp.sonfin import S_CAP, quantize_network, recall_batch, sonfin_recall
 from dsp.sonfin_tables import SonfinNetwork
 from host.sonfin import train_sonfin

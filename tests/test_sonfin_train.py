@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 from dsp.sonfin import quantize_network, recall_batch
 from host.sonfin import TrainingError, render_training_report, train_sonfin
 from host.sonfin.learning import ConsequentRls, premise_gradient

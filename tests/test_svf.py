@@ -7,7 +7,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dsp import svf
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 
 
 def _scipy_derivatives(x, *, order, cutoff, fs, method):

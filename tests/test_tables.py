@@ -14,13 +14,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 from dsp.sonfin import quantize_network
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model import tables as T
 from firmware_model.errors import TableConfigError, TableFormatError, TableValueError
 from firmware_model.loader import load_file, load_tables, pipeline_features
-from host import cmd_tables
+from host.cli import cmd_tables
 from host.exporter import export_tables, write_image
 
 FORMATS = ("float64", "ieee32", "c3x", "q8.24", "q4.12", "q16.40")
@@ -290,7 +290,7 @@ def test_inspect_of_a_bad_image_raises_an_error_naming_the_file(tmp_path):
 # ---- per-variable formats --------------------------------------------------------------------
 
 def test_export_refuses_a_variable_format_that_cannot_hold_its_range():
-    from dsp.fixed import QFormat
+    from dsp.formats.fixed import QFormat
     net, cfg, sel, sc = typical_description()
     with pytest.raises(TableValueError, match=r"^var_formats: io\.y1: max \|x\| 55\.25 at "
                        r"training does not fit Q4\.12 \(largest 7\.99976\)$"):
@@ -299,7 +299,7 @@ def test_export_refuses_a_variable_format_that_cannot_hold_its_range():
 
 
 def test_inspect_lists_each_variable_format_range_and_headroom(tmp_path, capsys):
-    from dsp.fixed import QFormat
+    from dsp.formats.fixed import QFormat
     net, cfg, sel, sc = typical_description()
     path = tmp_path / "v.bin"
     write_image(path, export_tables(
@@ -325,7 +325,7 @@ def test_inspect_lists_each_variable_format_range_and_headroom(tmp_path, capsys)
 def test_per_variable_formats_take_no_sonfin_table_words_on_the_target():
     """The formats become the fixed-point build's ASH shift counts (immediates): the recall's
     table memory is that of the same network without them."""
-    from dsp.fixed import QFormat
+    from dsp.formats.fixed import QFormat
     from firmware_model.program import _sonfin_words
     net, cfg, sel, sc = typical_description()
     plain = export_tables(net, config=cfg, selection=sel, scaling=sc, number_format="q24.40")

@@ -6,7 +6,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 from dsp.chain import ct_init, ct_step
 from dsp.sonfin import quantize_network, recall_batch
 from dsp.sonfin_tables import SonfinNetwork

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 from dsp.keyphasor import keyphasor_init, keyphasor_step
 from firmware_model.timer import capture_pulses, timer0_setup
 from host.features import keyphasor_inputs

@@ -1,4 +1,4 @@
-"""The compiled fast path (dsp.trace, dsp.trace_exec, dsp.trace_codegen, dsp.chain_fast) against
+"""The compiled fast path (dsp.trace.tracer, dsp.trace.interp, dsp.trace.codegen, dsp.trace.compiled_chain) against
 the counting path: bit-identical words, identical per-stream counts and events."""
 
 from __future__ import annotations
@@ -8,13 +8,15 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from dsp import chain, chain_fast
-from dsp.arith import make_arith
+from dsp import chain
+
+from dsp.trace import compiled_chain
+from dsp.formats import make_arith
 from dsp.keyphasor import KeyphasorState, keyphasor_init, keyphasor_step
 from dsp.rls import rls_init, rls_step
 from dsp.svf import svf_coeffs, svf_design, svf_init, svf_step
-from dsp.trace import TraceError
-from dsp.trace_exec import compile_step
+from dsp.trace.tracer import TraceError
+from dsp.trace.interp import compile_step
 
 FORMATS = ("c3x", "float64", "ieee32")
 ENGINES = ("interp",)          # the generated engine: test_codegen_matches_counting_path
@@ -91,7 +93,7 @@ def _rls_case(fmt, seed, trace_max, form="conventional"):
 def _keyphasor_case(fmt, seed):
     ar, fs = make_arith(fmt), 200.0
     st0 = keyphasor_init(ar=ar)
-    fields = chain_fast.KEYPHASOR_WORDS
+    fields = compiled_chain.KEYPHASOR_WORDS
 
     def step(ar, s, x):
         st, phi, dphi, ddphi, valid, lost = keyphasor_step(
@@ -248,12 +250,12 @@ def test_chain_bits_counts(fmt, model, seed):
     if model == "ct":
         cfg = chain.CtConfig(cutoff=2 * np.pi * 30, p0=10.0, lam=0.995,
                              speed_unit=2 * np.pi * 100, rls_form=form)
-        slow, fast = chain.ct_run, chain_fast.ct_run
+        slow, fast = chain.ct_run, compiled_chain.ct_run
     else:
         cfg = chain.DtConfig(p0=10.0, lam=0.995, speed_unit=2 * np.pi * 100,
                              forcing="literal" if seed else "unbalance", rls_form=form,
                              forcing_lags=bool(seed))
-        slow, fast = chain.dt_run, chain_fast.dt_run
+        slow, fast = chain.dt_run, compiled_chain.dt_run
     rec = _record(seed)
     a1, a2 = make_arith(fmt), make_arith(fmt)
     st1, th1 = slow(rec, cfg, ar=a1)
@@ -267,7 +269,7 @@ def test_chain_bits_counts(fmt, model, seed):
 def test_chain_batch_equals_streams():
     cfg = chain.DtConfig(p0=10.0, lam=0.995)
     rec = _record(2, n=120, batch=(3,))
-    _, th = chain_fast.dt_run(rec, cfg, ar=make_arith("c3x"), engine="interp")
+    _, th = compiled_chain.dt_run(rec, cfg, ar=make_arith("c3x"), engine="interp")
     _, th0 = chain.dt_run({k: v[:, 1] for k, v in rec.items()}, cfg, ar=make_arith("c3x"))
     assert np.array_equal(th[..., 1], th0)
 
@@ -278,7 +280,7 @@ def test_keyphasor_run_matches(fmt):
     _, _, _, inputs = _keyphasor_case(fmt, 5)
     pulse, delta = inputs["pulse"], make_arith(fmt).decode(inputs["delta"])
     want = keyphasor_run(pulse, delta, fs=200.0, ar=make_arith(fmt))
-    got = chain_fast.keyphasor_run(pulse, delta, fs=200.0, ar=make_arith(fmt), engine="interp")
+    got = compiled_chain.keyphasor_run(pulse, delta, fs=200.0, ar=make_arith(fmt), engine="interp")
     assert all(np.array_equal(want[k], got[k]) for k in want)
 
 
@@ -308,7 +310,7 @@ def test_c3x_codegen_restarts_from_the_cleared_word():
 def test_c3x_codegen_refuses_a_register_loaded_as_a_word():
     """The unpacked form relies on the tracer's rule that LDF reads memory words: a tape that
     loads a register is refused, not run with other bits than the interpreter's."""
-    from dsp.trace_codegen import source
+    from dsp.trace.codegen import source
 
     def step(ar, s, x):
         v = ar.load(x["a"])
@@ -342,7 +344,7 @@ def test_unsupported_format_and_float64_exp():
 
 
 def test_a_primitive_the_tracer_does_not_know_is_refused():
-    from dsp.arith_c3x import C3xArith
+    from dsp.formats.c3x_arith import C3xArith
 
     class Extended(C3xArith):
         def fma(self, a, b, c):
@@ -352,13 +354,13 @@ def test_a_primitive_the_tracer_does_not_know_is_refused():
 
 
 def test_host_features_switch_to_chain_fast(monkeypatch):
-    """host.features with dsp.chain_fast's runners (the lead's one-line switch): same features."""
+    """host.features with dsp.trace.compiled_chain's runners (the lead's one-line switch): same features."""
     import host.features as hf
     from host.sim import simulate
     recs = [simulate("rotor-kit", c, seconds=1.5, seed=4) for c in ("normal", "imbalance")]
     cfg = hf.default_config("ct", window=32)
     want = hf.extract(recs, cfg, fmt="c3x", settle_s=0.5)
     for name in ("ct_run", "dt_run", "keyphasor_run"):
-        monkeypatch.setattr(hf, name, getattr(chain_fast, name))
+        monkeypatch.setattr(hf, name, getattr(compiled_chain, name))
     got = hf.extract(recs, cfg, fmt="c3x", settle_s=0.5)
     assert np.array_equal(want.x, got.x) and want.names == got.names

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import host.train as T
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 from host.features import coefficients, default_config, extract
 from host.sim import simulate
 

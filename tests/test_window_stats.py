@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from dsp import window_stats as ws
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 
 
 def test_window_float64_matches_numpy_block_mean_std():

@@ -6,6 +6,6 @@ The trained network is a ``dsp.sonfin_tables.SonfinNetwork``; ``dsp.sonfin`` rec
 number format.  See docs/sonfin.md.
 """
 
-from host.sonfin.train import TrainingError, TrainingReport, render_training_report, train_sonfin
+from host.sonfin.fit import TrainingError, TrainingReport, render_training_report, train_sonfin
 
 __all__ = ["train_sonfin", "TrainingReport", "TrainingError", "render_training_report"]

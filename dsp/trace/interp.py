@@ -1,12 +1,12 @@
-"""The compiled executor of traced tapes (dsp.trace): one numba interpreter for every format.
+"""The compiled executor of traced tapes (dsp.trace.tracer): one numba interpreter for every format.
 
 :func:`compile_step` traces a kernel step (all its paths) and flattens the paths into one tape --
 an int64 table ``(op, out, a, b, c, out2)`` with GUARD jumps and one END per path.
 :meth:`CompiledKernel.run` loops over streams, samples and the tape in compiled code, carrying
 the state slots from one sample to the next; each opcode runs its format's semantics (c3x: the
-``dsp.c3x.*_st`` kernels with their status bits; float64; ieee32: float32 arithmetic, round to
+``dsp.formats.c3x.*_st`` kernels with their status bits; float64; ieee32: float32 arithmetic, round to
 nearest-even), written once below as small numba functions that the generated engine
-(dsp.trace_codegen) calls too.  Values of float formats travel as their float64 bit patterns in
+(dsp.trace.codegen) calls too.  Values of float formats travel as their float64 bit patterns in
 the int64 slot file, so one interpreter (compiled once, cached) serves every tape and format.
 
 Counts are the tape's: each END carries its path's static counts, the interpreter counts how
@@ -16,22 +16,21 @@ per stream exactly where the counting path counts them.
 
 from __future__ import annotations
 
-import math
 import os
-import threading
 from collections import Counter
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from dsp.arith import Arith, make_arith
-from dsp.trace import OPS, SIGNATURES, TraceError, trace_paths
+from dsp.formats import make_arith
+from dsp.formats.base import Arith
+from dsp.trace import semantics as sem
+from dsp.trace.tracer import OPS, SIGNATURES, TraceError, trace_paths
 
 __all__ = ["compile_step", "CompiledKernel", "RunResult", "FORMATS", "AUTO_CODEGEN_SAMPLES"]
 
 FORMATS = ("c3x", "float64", "ieee32")
 AUTO_CODEGEN_SAMPLES = 2_000_000      # samples x streams from which 'auto' compiles the tape
-_I32_MIN, _I32_MAX = -(2 ** 31), 2 ** 31 - 1
 
 
 class RunResult:
@@ -118,7 +117,7 @@ class CompiledKernel:
                                    .reshape(len(self.paths), -1)))
         self.path_counts = [p.counts for p in self.paths]
         self.section_counts = [p.sections() for p in self.paths]
-        """Per path: {section (dsp.trace ``ar.section``; '' before the first): counts}."""
+        """Per path: {section (dsp.trace.tracer ``ar.section``; '' before the first): counts}."""
         self.tree, self.pool = paths, pool
         self.state_names, self.input_names = self._state[2], self._inputs[2]
         self.output_slots = self._leaf_out
@@ -135,7 +134,7 @@ class CompiledKernel:
     def run(self, inputs: dict, state: dict | None = None, *, engine: str = "auto") -> RunResult:
         """Run over ``inputs`` {name: (K, *batch) words/flags}; ``state`` {name: words} or the
         spec's initial words.  ``engine``: 'codegen' (straight-line code generated from the
-        tape, dsp.trace_codegen), 'interp' (the tape interpreter) or 'auto': codegen when its
+        tape, dsp.trace.codegen), 'interp' (the tape interpreter) or 'auto': codegen when its
         machine code is cached or the run has ``AUTO_CODEGEN_SAMPLES`` samples or more (its
         first compile costs tens of seconds), else interp.  Returns outputs (K, *batch), the
         final state and the counts."""
@@ -164,11 +163,11 @@ class CompiledKernel:
         leaf = np.zeros((b, k_len), np.int64)
         events = np.zeros((b, 2), np.int64)
         if engine == "auto":
-            from dsp.trace_codegen import is_cached
+            from dsp.trace.codegen import is_cached
             engine = "codegen" if k_len * b >= AUTO_CODEGEN_SAMPLES or is_cached(self) \
                 else "interp"
         if engine == "codegen":
-            from dsp.trace_codegen import generated
+            from dsp.trace.codegen import generated
             _by_streams(generated(self), (files[0], files[1], ins[0], ins[1], out_v, out_i,
                                           runs, leaf, events), range(9), self.fmt == 0)
         elif engine == "interp":
@@ -259,125 +258,14 @@ def compile_step(step, fmt, state_spec: dict, input_spec: dict) -> CompiledKerne
 assert list(OPS)[_RND] == "RND" and list(OPS)[_END] == "END" and len(OPS) == 33
 
 
-_LAZY: list[tuple[str, dict]] = []     # (function name, njit options) not compiled yet
-_JIT_LOCK = threading.Lock()
-
-
-def _njit(**options):
-    """``numba.njit(**options)``, applied by :func:`_jit` when a tape first runs: importing this
-    module loads neither numba nor dsp.c3x, so a command that runs no tape starts quickly."""
-    def mark(fn):
-        _LAZY.append((fn.__name__, options))
-        return fn
-    return mark
-
-
 def _jit() -> None:
-    """Bind the interpreter and its op helpers to their compiled versions, once per process
-    (numba's disk cache: a load after the first run); the generated engine imports them."""
+    """Compile the interpreter and the rules (dsp.trace.semantics) once per process."""
     global c3x
-    with _JIT_LOCK:
-        if not _LAZY:
-            return
-        from numba import njit
-        from dsp import c3x
-        for name, options in _LAZY:
-            globals()[name] = njit(**options)(globals()[name])
-        _LAZY.clear()
+    from dsp.formats import c3x
+    sem.jit()
 
 
-# ---- the primitives' semantics, shared by the interpreter and the generated code ------------
-@_njit(cache=True, nogil=True)
-def _flagged(r_st, ev):
-    """The result of a ``dsp.c3x.*_st`` kernel; its V and UF status bits counted into ev."""
-    r, st = r_st
-    ev[0] += (st >> 1) & 1               # ST_V
-    ev[1] += (st >> 4) & 1               # ST_UF
-    return r
-
-
-@_njit(cache=True, nogil=True)
-def _flagged_u(r_st, ev):
-    """:func:`_flagged` of a ``dsp.c3x.*_u`` kernel's (M, e, st): (M, e)."""
-    m, e, st = r_st
-    ev[0] += (st >> 1) & 1               # ST_V
-    ev[1] += (st >> 4) & 1               # ST_UF
-    return m, e
-
-
-@_njit(cache=True, nogil=True)
-def _fin(r, ev):
-    """An IEEE result; a non-finite one counted as overflow (as _IeeeArith._finite)."""
-    ev[0] += 1 - int(math.isfinite(r))
-    return r
-
-
-@_njit(cache=True, nogil=True)
-def _sel(c, a, b):
-    """a where c else b (LDFcond)."""
-    return a if c != 0 else b
-
-
-@_njit(cache=True, nogil=True)
-def _ffix(x, ev):
-    """FIX of the IEEE formats: floor saturated to int32 (counted), NaN -> 0."""
-    f = np.floor(x)
-    ev[0] += int(f > _I32_MAX or f < _I32_MIN)
-    if math.isnan(f):
-        return 0
-    return int(min(max(f, _I32_MIN), _I32_MAX))
-
-
-@_njit(cache=True, nogil=True)
-def _split_c3x_u(m, e):
-    """C3xArith.split_exp on an unpacked register: (M, e) of the mantissa at exponent 0 and the
-    exponent, from the stored single (PUSHF; POP; ASH; AND; PUSH; POPF): LDF(STF(a) & 0xFFFFFF)."""
-    return c3x.stored_u(m), 0, e
-
-
-@_njit(cache=True, nogil=True)
-def _split_c3x(a):
-    """:func:`_split_c3x_u` on a register image: (m, e)."""
-    m, me, e = _split_c3x_u(c3x._man(a), c3x._exp(a))
-    return c3x._pack(m, me), e
-
-
-@_njit(cache=True, nogil=True)
-def _split_ieee(x):
-    """_IeeeArith.split_exp: (m, e), m = 2 frexp mantissa (exact in either precision)."""
-    m, e = math.frexp(float(x))
-    return m * 2.0, int(e) - 1
-
-
-@_njit(cache=True, nogil=True)
-def _scale2_c3x_u(am, ae, n, ev):
-    """C3xArith.scale2 on an unpacked register: MPYF by the word n << 24 (M = 2**31 at
-    exponent n), saturating n > 127, flushing n < -127."""
-    be = -128 if n < -127 else min(max(n, -127), 127)
-    m, e = _flagged_u(c3x.mpyf_u(am, ae, 0x80000000, be), ev)
-    if ae != -128:
-        if n > 127:
-            ev[0] += 1
-            m, e = (c3x._SAT_NEG_M if am < 0 else c3x._SAT_POS_M), 127
-        elif n < -127:
-            ev[1] += 1
-    return m, e
-
-
-@_njit(cache=True, nogil=True)
-def _scale2_c3x(a, n, ev):
-    """:func:`_scale2_c3x_u` on a register image."""
-    m, e = _scale2_c3x_u(c3x._man(a), c3x._exp(a), n, ev)
-    return c3x._pack(m, e)
-
-
-@_njit(cache=True, nogil=True)
-def _pow2(n):
-    """2**n as _IeeeArith.scale2 builds it (n clipped to the float64 range)."""
-    return math.ldexp(1.0, min(max(n, -1074), 1023))
-
-
-@_njit(cache=True, nogil=True, error_model="numpy")
+@sem.compiled_later(cache=True, nogil=True, error_model="numpy")
 def _run(fmt, tape, v0, i0, sv, si, st_v, st_i, inv, ini, in_v, in_i, lsv, lsi, lov, loi,
          out_v, out_i, runs, leaf, events):
     """Streams x samples x tape.  fmt: 0 c3x, 1 float64, 2 ieee32 (values as float64 bits)."""
@@ -400,39 +288,39 @@ def _run(fmt, tape, v0, i0, sv, si, st_v, st_i, inv, ini, in_v, in_i, lsv, lsi, 
                 pc += 1
                 if op == _MUL:
                     if fmt == 0:
-                        v[o] = _flagged(c3x.mpyf_st(v[x], v[y]), ev)
+                        v[o] = sem.flagged(c3x.mpyf_st(v[x], v[y]), ev)
                     elif fmt == 1:
-                        vf[o] = _fin(vf[x] * vf[y], ev)
+                        vf[o] = sem.f64_mul(vf[x], vf[y], ev)
                     else:
-                        vf[o] = _fin(np.float32(vf[x]) * np.float32(vf[y]), ev)
+                        vf[o] = sem.f32_mul(vf[x], vf[y], ev)
                 elif op == _ADD:
                     if fmt == 0:
-                        v[o] = _flagged(c3x.addf_st(v[x], v[y]), ev)
+                        v[o] = sem.flagged(c3x.addf_st(v[x], v[y]), ev)
                     elif fmt == 1:
-                        vf[o] = _fin(vf[x] + vf[y], ev)
+                        vf[o] = sem.f64_add(vf[x], vf[y], ev)
                     else:
-                        vf[o] = _fin(np.float32(vf[x]) + np.float32(vf[y]), ev)
+                        vf[o] = sem.f32_add(vf[x], vf[y], ev)
                 elif op == _SUB:
                     if fmt == 0:
-                        v[o] = _flagged(c3x.subf_st(v[x], v[y]), ev)
+                        v[o] = sem.flagged(c3x.subf_st(v[x], v[y]), ev)
                     elif fmt == 1:
-                        vf[o] = _fin(vf[x] - vf[y], ev)
+                        vf[o] = sem.f64_sub(vf[x], vf[y], ev)
                     else:
-                        vf[o] = _fin(np.float32(vf[x]) - np.float32(vf[y]), ev)
+                        vf[o] = sem.f32_sub(vf[x], vf[y], ev)
                 elif op == _LOAD:
                     v[o] = c3x.ldf_st(v[x])[0] if fmt == 0 else v[x]
                 elif op == _STORE:
                     v[o] = c3x.stf_k(v[x]) if fmt == 0 else v[x]
                 elif op == _WHERE:
-                    v[o] = _sel(iv[x], v[y], v[z])
+                    v[o] = sem.sel(iv[x], v[y], v[z])
                 elif op == _NEG or op == _ABS:
                     if fmt == 0:
-                        v[o] = _flagged(c3x.negf_st(v[x]) if op == _NEG else c3x.absf_st(v[x]),
+                        v[o] = sem.flagged(c3x.negf_st(v[x]) if op == _NEG else c3x.absf_st(v[x]),
                                         ev)
                     else:
                         vf[o] = -vf[x] if op == _NEG else abs(vf[x])
                 elif op == _RND:                         # c3x only (identity elsewhere)
-                    v[o] = _flagged(c3x.rnd_st(v[x]), ev)
+                    v[o] = sem.flagged(c3x.rnd_st(v[x]), ev)
                 elif op == _LT:
                     if fmt == 0:
                         iv[o] = 1 if c3x.cmpf_st(v[x], v[y]) & c3x.ST_N else 0
@@ -445,9 +333,9 @@ def _run(fmt, tape, v0, i0, sv, si, st_v, st_i, inv, ini, in_v, in_i, lsv, lsi, 
                         iv[o] = 1 if vf[x] == 0.0 else 0
                 elif op == _FIX:
                     if fmt == 0:
-                        iv[o] = _flagged(c3x.fix_st(v[x]), ev)
+                        iv[o] = sem.flagged(c3x.fix_st(v[x]), ev)
                     else:
-                        iv[o] = _ffix(vf[x], ev)
+                        iv[o] = sem.ieee_fix(vf[x], ev)
                 elif op == _FLOAT:
                     if fmt == 0:
                         v[o] = c3x.float_st(iv[x])[0]
@@ -457,27 +345,27 @@ def _run(fmt, tape, v0, i0, sv, si, st_v, st_i, inv, ini, in_v, in_i, lsv, lsi, 
                         vf[o] = np.float32(iv[x])
                 elif op == _SPLIT:
                     if fmt == 0:
-                        v[o], iv[tape[pc - 1, 5]] = _split_c3x(v[x])
+                        v[o], iv[tape[pc - 1, 5]] = sem.split_c3x(v[x])
                     else:
-                        vf[o], iv[tape[pc - 1, 5]] = _split_ieee(vf[x])
+                        vf[o], iv[tape[pc - 1, 5]] = sem.ieee_split(vf[x])
                 elif op == _SCALE2:
                     n = iv[y]
                     if fmt == 0:
-                        v[o] = _scale2_c3x(v[x], n, ev)
+                        v[o] = sem.scale2_c3x(v[x], n, ev)
                     elif fmt == 1:
-                        vf[o] = _fin(vf[x] * _pow2(n), ev)
+                        vf[o] = sem.f64_scale2(vf[x], n, ev)
                     else:
-                        vf[o] = _fin(np.float32(vf[x]) * np.float32(_pow2(n)), ev)
+                        vf[o] = sem.f32_scale2(vf[x], n, ev)
                 elif op == _RECIP:
-                    vf[o] = _fin(1.0 / vf[x], ev)
+                    vf[o] = sem.f64_recip(vf[x], ev)
                 elif op == _RSQRT:
-                    vf[o] = _fin(1.0 / np.sqrt(vf[x]), ev)
+                    vf[o] = sem.f64_rsqrt(vf[x], ev)
                 elif op == _SQRT:
-                    vf[o] = _fin(np.sqrt(vf[x]), ev)
+                    vf[o] = sem.f64_sqrt(vf[x], ev)
                 elif op == _SIN:
-                    vf[o] = _fin(np.sin(vf[x]), ev)
+                    vf[o] = sem.f64_sin(vf[x], ev)
                 elif op == _COS:
-                    vf[o] = _fin(np.cos(vf[x]), ev)
+                    vf[o] = sem.f64_cos(vf[x], ev)
                 elif op == _IAND:
                     iv[o] = iv[x] & y
                 elif op == _ISUB:

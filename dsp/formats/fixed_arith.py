@@ -1,17 +1,17 @@
-"""Fixed point behind the Arith interface (integer-exact through dsp.fixed).
+"""Fixed point behind the Arith interface (integer-exact through dsp.formats.fixed).
 
 One Q format per Arith object, the *working format*, holds every register value; products are
 exact in the double-width format and requantized to it with the object's rounding and overflow
-rule.  Every primitive charges the C3x integer instructions dsp.fixed derives for it (MPYI is
+rule.  Every primitive charges the C3x integer instructions dsp.formats.fixed derives for it (MPYI is
 24 x 24 bits: a product of wider words costs the 16-bit limb decomposition), and every overflow
 is counted in ``events['overflow']``.
 
-Per-variable formats: ``formats`` maps a variable name (firmware_model.var_words' names,
-``array.word``) to the Q format its memory word has, or to a :class:`dsp.fixed.Normalised`
+Per-variable formats: ``formats`` maps a variable name (firmware_model.per_variable' names,
+``array.word``) to the Q format its memory word has, or to a :class:`dsp.formats.fixed.Normalised`
 word (a mantissa with its own exponent: the value keeps that many significant bits).  A store given that name requantizes the register from the
 working format into the variable's format (a shift with the object's rounding, saturated) and
 the word is read back aligned to the working format; both shifts are charged as the integer
-instructions they are (dsp.fixed.quantize_ops) and a saturation counts in
+instructions they are (dsp.formats.fixed.quantize_ops) and a saturation counts in
 ``var_overflows[name]`` as well as in ``events['overflow']``.  A name without a format is kept
 in the working format.  docs/arithmetic-fixed.md, "Per-variable formats".
 """
@@ -23,9 +23,9 @@ from typing import Mapping
 
 import numpy as np
 
-from dsp import elementary, fixed
-from dsp.arith import Arith
-from dsp.fixed import Normalised, Overflow, QFormat, Rounding
+from dsp.formats import elementary, fixed
+from dsp.formats.base import Arith
+from dsp.formats.fixed import Normalised, Overflow, QFormat, Rounding
 
 __all__ = ["FixedArith"]
 
@@ -191,14 +191,14 @@ class FixedArith(Arith):
 
     # ---- elementary routines that form no intermediate beyond their result ----------------
     def sqrt(self, a):
-        """sqrt(a) from the normalised mantissa (dsp.elementary.sqrt_normalised)."""
+        """sqrt(a) from the normalised mantissa (dsp.formats.elementary.sqrt_normalised)."""
         return elementary.sqrt_normalised(self, a)
 
     def asinh(self, a):
-        """asinh(a) with ln|a| split off above 1 (dsp.elementary.asinh_normalised)."""
+        """asinh(a) with ln|a| split off above 1 (dsp.formats.elementary.asinh_normalised)."""
         return elementary.asinh_normalised(self, a)
 
-    # ---- exponent hooks for dsp.elementary ------------------------------------------------
+    # ---- exponent hooks for dsp.formats.elementary ------------------------------------------------
     def split_exp(self, a):
         """a = m 2**e, m in [1, 2) for a > 0: FLOAT, PUSHF, POP, ASH (exponent), ASH (shift)."""
         for op in ("FLOAT", "PUSHF", "POP", "ASH", "ASH"):

@@ -40,7 +40,7 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     """Collect, propose, print; bad word/guard, tables or recordings: one line, exit 1."""
     from firmware_model.loader import load_file
-    from host.inputs import read_recordings
+    from host.cli.inputs import read_recordings
     from host.ranges import check_word, collect_ranges, propose
     check_word(args.word, args.guard)          # before the long run
     tables = load_file(args.tables, pipeline=True)

@@ -41,7 +41,7 @@ import sys
 
 import numpy as np
 
-from host.progress import progress
+from host.cli.progress import progress
 from host.report import confusion_text, percent_table, table1_text
 
 __all__ = ["add_parser", "run", "run_protocol"]

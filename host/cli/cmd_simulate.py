@@ -13,10 +13,10 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .conditions import not_one_of
-from .progress import progress
-from .recording import write_recording
-from .sim import CONDITIONS, PROFILES, RIGS, get_rig
+from host.conditions import not_one_of
+from host.cli.progress import progress
+from host.recording import write_recording
+from host.sim import CONDITIONS, PROFILES, RIGS, get_rig
 
 __all__ = ["add_parser", "run"]
 
@@ -49,7 +49,7 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     """Simulate and write; 2 on an unusable combination of options, else 0."""
-    from .sim import SpeedProfile, simulate, simulate_protocol    # numba, scipy: here
+    from host.sim import SpeedProfile, simulate, simulate_protocol    # numba, scipy: here
     rig = get_rig(args.rig)
     if args.seconds <= 0 or args.rate <= 0 or args.restarts < 0:
         return _usage("--seconds, --rate must be positive and --restarts >= 0")

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dsp.arith import make_arith
+from dsp.formats import make_arith
 from firmware_model.loader import NetworkTables, load_file
 from firmware_model.tables import (BITS, INT, SECTIONS, STRINGS, VALUE, VAR_FORMAT_WORDS,
                                    VERSION, Header, crc_of, read_directory)

@@ -32,7 +32,8 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from .cmd_run import add_target_options, flag_line, option_error
+from host.cli.cmd_run import add_target_options, option_error
+from host.replay import flag_line
 
 __all__ = ["add_parser", "run", "CSV_COLUMNS"]
 
@@ -74,8 +75,8 @@ def run(args) -> int:
     if wrong:
         print(f"rotorfdi fleet: error: {wrong}", file=sys.stderr)
         return 2
-    from host.cmd_run import target_config
-    from host.inputs import recording_paths
+    from host.cli.cmd_run import target_config
+    from host.cli.inputs import recording_paths
 
     images = {"": _tables(args.tables)}
     if args.baseline_tables is not None:
@@ -113,7 +114,7 @@ def _replay_all(args, paths, images, config) -> dict:
     """{(which, recording): row}: resumed rows, then each task's row as it comes back."""
     from host.atomic_write import write_atomic
     from host.fleet import Job, digest, log_names
-    from host.progress import progress
+    from host.cli.progress import progress
 
     jobs, rows = {}, {}
     for which, (image, fs) in images.items():

@@ -4,7 +4,7 @@ The kernels the tracer does not trace are fixed instruction mixes (firmware_mode
 firmware_model.undecided); these are the same instructions in the order the ISR issues them,
 each naming the values it reads and writes (firmware_model.schedule.Instr), so the schedule
 folds, pairs and loops them like a traced kernel.  Every stream's mix equals the mix the
-firmware charges (:func:`mix`; firmware_model.compiled_isr.model_schedules refuses a stream
+firmware charges (:func:`mix`; firmware_model.modelled.model_schedules refuses a stream
 whose mix differs, tests/test_schedule.py checks each against its source).
 
 ``mem`` is where the kernel's words are (schedule.ONCHIP or EXTERNAL): a load's source, a

@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from .errors import RecordingError
+from host.errors import RecordingError
 
 __all__ = ["add_parser", "run", "read_log"]
 

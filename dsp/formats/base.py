@@ -25,12 +25,9 @@ from collections import Counter
 
 import numpy as np
 
-from dsp import elementary
+from dsp.formats import elementary
 
-__all__ = ["Arith", "make_arith", "FORMAT_NAMES"]
-
-FORMAT_NAMES = ("float64", "ieee32", "c3x", "q<m>.<n> (e.g. q8.24)")
-
+__all__ = ["Arith"]
 
 class Arith:
     """Base of the number formats: counting plus the elementary routines.
@@ -94,7 +91,7 @@ class Arith:
 
     # ---- elementary routines (the C3x has no divide or sqrt instruction) ----------------
     def recip(self, a):
-        """1/a by Newton-Raphson from an exponent seed (dsp.elementary.recip)."""
+        """1/a by Newton-Raphson from an exponent seed (dsp.formats.elementary.recip)."""
         return elementary.recip(self, a)
 
     def div(self, a, b):
@@ -102,7 +99,7 @@ class Arith:
         return self.mul(a, self.recip(b))
 
     def rsqrt(self, a):
-        """1/sqrt(a) by Newton-Raphson (dsp.elementary.rsqrt)."""
+        """1/sqrt(a) by Newton-Raphson (dsp.formats.elementary.rsqrt)."""
         return elementary.rsqrt(self, a)
 
     def sqrt(self, a):
@@ -110,23 +107,23 @@ class Arith:
         return elementary.sqrt(self, a)
 
     def exp(self, a):
-        """e**a by 2**n * p(f) (dsp.elementary.exp)."""
+        """e**a by 2**n * p(f) (dsp.formats.elementary.exp)."""
         return elementary.exp(self, a)
 
     def log(self, a):
-        """ln(a) from the exponent and a polynomial in the mantissa (dsp.elementary.log)."""
+        """ln(a) from the exponent and a polynomial in the mantissa (dsp.formats.elementary.log)."""
         return elementary.log(self, a)
 
     def asinh(self, a):
-        """asinh(a) = sign(a) ln(|a| + sqrt(a^2 + 1)) (dsp.elementary.asinh)."""
+        """asinh(a) = sign(a) ln(|a| + sqrt(a^2 + 1)) (dsp.formats.elementary.asinh)."""
         return elementary.asinh(self, a)
 
     def sin(self, a):
-        """sin(a) by turn reduction and an odd polynomial (dsp.elementary.sin)."""
+        """sin(a) by turn reduction and an odd polynomial (dsp.formats.elementary.sin)."""
         return elementary.sin(self, a)
 
     def cos(self, a):
-        """cos(a) = sin of the quarter-turn-shifted reduced angle (dsp.elementary.cos)."""
+        """cos(a) = sin of the quarter-turn-shifted reduced angle (dsp.formats.elementary.cos)."""
         return elementary.cos(self, a)
 
     def __repr__(self) -> str:
@@ -136,26 +133,3 @@ class Arith:
 def _int(x):
     """A numpy integer result as a Python int when scalar (as the formats return FIX)."""
     return x if np.ndim(x) else int(x)
-
-
-def make_arith(spec: str, **options) -> Arith:
-    """Build a format from its name: 'float64', 'ieee32', 'c3x' or a Q format like 'q8.24'.
-
-    ``options`` go to the format (for fixed: ``rounding``, ``overflow``).
-    """
-    key = spec.strip().lower()
-    if key == "float64":
-        from dsp.arith_float import Float64Arith
-        return Float64Arith()
-    if key == "ieee32":
-        from dsp.arith_float import Ieee32Arith
-        return Ieee32Arith()
-    if key == "c3x":
-        from dsp.arith_c3x import C3xArith
-        return C3xArith()
-    if key.startswith("q"):
-        from dsp.arith_fixed import FixedArith
-        from dsp.fixed import QFormat
-        return FixedArith(QFormat.parse(key), **options)
-    raise ValueError(f"unknown number format {spec!r}; expected one of {', '.join(FORMAT_NAMES)}")
-

@@ -1,4 +1,4 @@
-"""`rotorfdi` command line: one parser, one subcommand module each (host/cmd_*.py).
+"""`rotorfdi` command line: one parser, one subcommand module each (host/cli/cmd_*.py).
 
 Exit codes (docs/design.md "The command line"): 0 success, 1 bad input (one line naming the file and
 field or line, no traceback), 2 usage error.  ``--debug`` shows the traceback instead.
@@ -14,10 +14,9 @@ import sys
 __all__ = ["main", "build_parser", "command_names"]
 
 # Subcommand modules, each with add_parser(subparsers) and run(args) -> int.
-SUBCOMMANDS = ("host.cmd_demo", "host.cmd_simulate", "host.cmd_import", "host.cmd_train",
-               "host.cmd_evaluate", "host.cmd_report", "host.cmd_resample", "host.cmd_fleet",
-               "host.cmd_run", "host.cmd_paper", "host.cmd_bench", "host.cmd_tables",
-               "host.cmd_ranges")
+SUBCOMMANDS = tuple(f"host.cli.cmd_{name}" for name in (
+    "demo", "simulate", "import", "train", "evaluate", "report", "resample", "fleet", "run",
+    "paper", "bench", "tables", "ranges"))
 
 EXAMPLES = """examples:
   rotorfdi demo                       the main job on the built-in simulated rotor kit
@@ -37,13 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name in SUBCOMMANDS:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name != name:      # a real import error inside an existing module
-                raise
-            continue                  # subcommand not built yet
-        module.add_parser(sub)
+        importlib.import_module(name).add_parser(sub)
     for command in _subparsers(parser):     # --debug after the subcommand too
         command.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
                              help="show tracebacks on errors")
@@ -90,6 +83,3 @@ def main(argv: list[str] | None = None) -> int:
         print(f"rotorfdi {args.command}: error: {_message(exc)}", file=sys.stderr)
         return 1
 
-
-if __name__ == "__main__":
-    sys.exit(main())

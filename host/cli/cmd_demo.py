@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from host.progress import progress
+from host.cli.progress import progress
 
 __all__ = ["add_parser", "run"]
 
@@ -120,7 +120,7 @@ def _firmware_predictions(trace, n_streams: int, ev) -> np.ndarray:
 
 def _plots(model, trained, tables, trace, fw_pct, training, out: Path) -> None:
     """``fw_pct``: the firmware's percent table over all windows (undecided row dropped)."""
-    from dsp.arith import make_arith
+    from dsp.formats import make_arith
     from host import plots
     from host.features import SETTLE_S, coefficient_names, coefficients
     labels = tables.network.labels

@@ -1,8 +1,8 @@
-"""The TMS320C3x float behind the Arith interface (bit-exact through dsp.c3x).
+"""The TMS320C3x float behind the Arith interface (bit-exact through dsp.formats.c3x).
 
 Register values are 40-bit extended-precision images ``exp8 << 32 | man32`` (Python int, or an
 int64 array for a batch of streams); words are 32-bit memory images.  ``store`` is STF (the 8
-low mantissa bits are dropped: truncation), ``load`` is LDF.  Every op goes through dsp.c3x with
+low mantissa bits are dropped: truncation), ``load`` is LDF.  Every op goes through dsp.formats.c3x with
 flags, and V / UF become ``events['overflow']`` / ``events['underflow']`` per element -- the
 chip saturates and flushes, the run reports how often.
 """
@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dsp import c3x
-from dsp.arith import Arith
+from dsp.formats import c3x
+from dsp.formats.base import Arith
 
 __all__ = ["C3xArith"]
 
@@ -123,7 +123,7 @@ class C3xArith(Arith):
         self.count("FLOAT")
         return c3x.float_(i)
 
-    # ---- exponent hooks for dsp.elementary ------------------------------------------------
+    # ---- exponent hooks for dsp.formats.elementary ------------------------------------------------
     def split_exp(self, a):
         """a = m 2**e, m in [1, 2) for a > 0: PUSHF a; POP; ASH -24 (e); AND 0FFFFFFh; PUSH; POPF.
 

@@ -9,7 +9,7 @@ the kernel's counts are charged, so the requantizing shifts are charged to the k
 How the words are named, without touching the kernels: the format is a :class:`LoggingArith`,
 whose ``store`` and ``recip`` also log what they produce.  A logged store is named by identity
 when the word is one the firmware keeps under a name -- the compiled path's state names
-(dsp.chain_fast.chain_words: ``svf.y1.2``, ``rls0.theta1``, ``rls0.p4``; dsp.keyphasor state
+(dsp.trace.compiled_chain.chain_words: ``svf.y1.2``, ``rls0.theta1``, ``rls0.p4``; dsp.keyphasor state
 fields) or a kernel's output -- and otherwise by the kernel's documented schedule of scratch
 spills (:func:`_scratch`: the RLS's h, or f and k for the UD form; SONFIN's layer words x_s, u,
 q, s), checked by count.  Reciprocals are registers, named by the same schedules
@@ -30,8 +30,8 @@ from collections import defaultdict
 
 import numpy as np
 
-from dsp.arith_fixed import FixedArith
-from dsp.fixed import QFormat
+from dsp.formats.fixed_arith import FixedArith
+from dsp.formats.fixed import QFormat
 
 __all__ = ["LoggingArith", "LoggedFixed", "WordProbe", "per_variable"]
 
@@ -116,7 +116,7 @@ class WordProbe:
         rnames = _recips(kernel, self.fw)
         if len(recips) != len(rnames):
             raise RuntimeError(f"{kernel}: {len(recips)} reciprocals, the schedule names "
-                               f"{len(rnames)}: firmware_model/var_words.py must follow the "
+                               f"{len(rnames)}: firmware_model/per_variable.py must follow the "
                                f"kernel")
         for (arg, res), (an, rn) in zip(recips, rnames):
             named += ([(an, arg)] if an else []) + [(rn, res)]
@@ -131,13 +131,13 @@ class WordProbe:
             out = [(f"{'io' if kernel == 'acquire' else 'keyphasor'}.{k}", w)
                    for k, w in result.items()]
             if kernel == "keyphasor":
-                from dsp.chain_fast import KEYPHASOR_WORDS
+                from dsp.trace.compiled_chain import KEYPHASOR_WORDS
                 out += [(f"keyphasor.{f}", getattr(fw.kp, f)) for f in KEYPHASOR_WORDS]
                 if fw.fdi.signal:
                     out.append(("keyphasor.parity", fw.kp_parity))
             return out
         if kernel == "chain":
-            from dsp.chain_fast import chain_words
+            from dsp.trace.compiled_chain import chain_words
             out = [(f"chain.{k}", w) for k, w in chain_words(fw.chain).items()
                    if not k.endswith((".resets", ".bad"))]
             return out + [(f"chain.eps{i}", w) for i, w in enumerate(fw.chain["eps"])]

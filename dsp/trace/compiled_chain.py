@@ -1,8 +1,8 @@
-"""Compiled runners of the feature chain: the same kernels, traced once, run by dsp.trace_exec.
+"""Compiled runners of the feature chain: the same kernels, traced once, run by dsp.trace.interp.
 
 Drop-in counterparts of ``dsp.chain.ct_run`` / ``dt_run`` and ``dsp.keyphasor.keyphasor_run``
 with the same arguments and results: the step that runs is ``dsp.chain.ct_step`` (or
-``dt_step``, ``keyphasor_step``) itself, traced by :class:`dsp.trace.TracingArith` and executed
+``dt_step``, ``keyphasor_step``) itself, traced by :class:`dsp.trace.tracer.TracingArith` and executed
 by the compiled interpreter, so the words are bit-identical to the counting path's (tests/
 test_trace.py holds them together).  Formats: c3x, float64, ieee32 (others raise TraceError).
 
@@ -22,10 +22,11 @@ from functools import lru_cache
 import numpy as np
 
 from dsp import chain, rotor_models as rm
-from dsp.arith import Arith, make_arith
+from dsp.formats import make_arith
+from dsp.formats.base import Arith
 from dsp.keyphasor import KeyphasorState, half_angle, keyphasor_init, keyphasor_step
 from dsp.rls import RlsState
-from dsp.trace_exec import CompiledKernel, RunResult, compile_step
+from dsp.trace.interp import CompiledKernel, RunResult, compile_step
 
 __all__ = ["ct_kernel", "dt_kernel", "chain_words", "chain_spec", "chain_rebuild",
            "chain_state", "keyphasor_kernel", "keyphasor_traced", "keyphasor_spec",
@@ -118,7 +119,7 @@ def chain_words(st: dict) -> dict:
 
 
 def chain_spec(st: dict) -> dict:
-    """The state spec (dsp.trace_exec.compile_step) of a chain state's named words."""
+    """The state spec (dsp.trace.interp.compile_step) of a chain state's named words."""
     return _spec(chain_words(st))
 
 

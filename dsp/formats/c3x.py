@@ -16,7 +16,7 @@ Layers
 The algorithms are written once, as numba ``@njit`` kernels on int64 scalars on the unpacked
 register (M, e) -- ``addf_u(am, ae, bm, be) -> (M, e, st)`` and the other ``*_u`` kernels, the
 one implementation of each operation -- so that other compiled code calls them directly: the
-generated firmware code (dsp.trace_codegen) keeps M and e in registers from operation to
+generated firmware code (dsp.trace.codegen) keeps M and e in registers from operation to
 operation.  ``addf_st(a, b) -> (reg, st)`` and the other ``*_st`` kernels take and return register
 images (unpack, the ``*_u`` kernel, pack) with the status bits (ST started from 0); the flagless
 ``*_k`` kernels return one value.  The public functions (``addf``, ``stf``, ...) take
@@ -191,7 +191,7 @@ def _copy_u(m, e):
 # ---------------------------------------------------------------------------------------------
 # compiled scalar kernels on unpacked registers (M, e) -> (M, e, st): the one implementation of
 # each operation.  The register-image kernels further down unpack, call them and pack; compiled
-# code that keeps M and e in registers between operations (dsp.trace_codegen) calls them
+# code that keeps M and e in registers between operations (dsp.trace.codegen) calls them
 # directly.
 
 

@@ -42,11 +42,11 @@ from host.di import render_di_table
 from host.errors import RecordingError
 from host.exporter import export_tables, write_image
 from host.features import default_config
-from host.inputs import read_recordings
-from host.progress import progress
+from host.cli.inputs import read_recordings
+from host.cli.progress import progress
 from host.ranges import DEFAULT_GUARD, FIXED_FORMATS, check_word
 from host.report import confusion_text, percent_table
-from host.sonfin.train import TrainingError, render_training_report
+from host.sonfin.fit import TrainingError, render_training_report
 from host.train import export, heldout, heldout_split, recording_name, train
 
 __all__ = ["add_parser", "run"]
