@@ -1,4 +1,4 @@
-# test_fixed.py - dsp.formats.fixed against exact rationals, fxpmath, hand tables and a C3x limb model
+# test_fixed.py - dsp.formats.fixed(_ops) against exact rationals, fxpmath, hand tables, a C3x model
 """Tests of the integer-backed fixed-point core ``dsp.formats.fixed``.
 
 Oracles: (a) ``fractions.Fraction`` arithmetic with the rounding rules written
@@ -21,9 +21,32 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from dsp.formats.fixed import (
-    FixedStatus, Overflow, QFormat, Rounding, add, add_ops, compare, compare_ops,
-    format_raw, from_float, mac, mac_ops, mpy_ops, mul, neg, neg_ops, product_format,
-    quantize, quantize_ops, shift_left, shift_right, sub, sub_ops, to_float,
+    FixedStatus,
+    Overflow,
+    QFormat,
+    Rounding,
+    add,
+    compare,
+    format_raw,
+    from_float,
+    mac,
+    mul,
+    neg,
+    product_format,
+    quantize,
+    shift_left,
+    shift_right,
+    sub,
+    to_float,
+)
+from dsp.formats.fixed_ops import (
+    add_ops,
+    compare_ops,
+    mac_ops,
+    mpy_ops,
+    neg_ops,
+    quantize_ops,
+    sub_ops,
 )
 
 FAST = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -358,7 +381,8 @@ def test_mul_q32_32_squared_falls_back_past_int64_exactly():
 def test_mul_q1_63_min_squared_saturates_and_counts():
     # Q1.63 x Q1.63 -> Q2.126 -> FLOOR -> Q1.63: (-1) * (-1) = +1 overflows
     q, status = QFormat(64, 63), FixedStatus()
-    got = mul(arr([q.min_raw, q.min_raw]), arr([q.min_raw, 1]), q, q, q, Rounding.FLOOR, SAT, status)
+    got = mul(arr([q.min_raw, q.min_raw]), arr([q.min_raw, 1]), q, q, q, Rounding.FLOOR, SAT,
+              status)
     assert got.tolist() == [q.max_raw, -1] and status.overflows == 1
 
 
@@ -500,7 +524,7 @@ def test_to_float_of_53_bit_raw_is_exact(fr):
     assert Fraction(float(to_float(arr([a]), q)[0])) == value(a, q.frac)
 
 
-# --------------------------------------------------------- C3x op counts
+# --------------------------------------------------------- C3x op counts (dsp.formats.fixed_ops)
 
 def test_mpy_ops_q1_15_squared_is_one_mpyi():
     assert mpy_ops(Q15, Q15) == {"MPYI": 1}
@@ -629,7 +653,7 @@ def test_fxpmath_array_requant_of_64_bit_product_ignores_rounding_mode():
     assert np.array_equal(floor, toward_zero) and not np.array_equal(floor, ours)
 
 
-# -------------------------------------------- per-variable formats (dsp.formats.fixed_arith.FixedArith)
+# ---------------------------------------- per-variable formats (dsp.formats.fixed_arith.FixedArith)
 
 def named_store_oracle(raw: int, work: QFormat, var: QFormat, rounding: Rounding):
     """A named store in exact rationals: working -> variable format (rounded, saturated) ->

@@ -2,16 +2,17 @@
 
 One Q format per Arith object, the *working format*, holds every register value; products are
 exact in the double-width format and requantized to it with the object's rounding and overflow
-rule.  Every primitive charges the C3x integer instructions dsp.formats.fixed derives for it (MPYI is
-24 x 24 bits: a product of wider words costs the 16-bit limb decomposition), and every overflow
-is counted in ``events['overflow']``.
+rule.  Every primitive charges the C3x integer instructions dsp.formats.fixed_ops counts for it
+(MPYI is 24 x 24 bits: a product of wider words costs the 16-bit limb decomposition), and every
+overflow is counted in ``events['overflow']``.
 
 Per-variable formats: ``formats`` maps a variable name (firmware_model.per_variable' names,
-``array.word``) to the Q format its memory word has, or to a :class:`dsp.formats.fixed.Normalised`
-word (a mantissa with its own exponent: the value keeps that many significant bits).  A store given that name requantizes the register from the
-working format into the variable's format (a shift with the object's rounding, saturated) and
-the word is read back aligned to the working format; both shifts are charged as the integer
-instructions they are (dsp.formats.fixed.quantize_ops) and a saturation counts in
+``array.word``) to the Q format its memory word has, or to a
+:class:`dsp.formats.fixed.Normalised` word (a mantissa with its own exponent: the value keeps that
+many significant bits).  A store given that name requantizes the register from the working
+format into the variable's format (a shift with the object's rounding, saturated) and the word
+is read back aligned to the working format; both shifts are charged as the integer instructions
+they are (dsp.formats.fixed_ops.quantize_ops) and a saturation counts in
 ``var_overflows[name]`` as well as in ``events['overflow']``.  A name without a format is kept
 in the working format.  docs/arithmetic-fixed.md, "Per-variable formats".
 """
@@ -23,7 +24,7 @@ from typing import Mapping
 
 import numpy as np
 
-from dsp.formats import elementary, fixed
+from dsp.formats import elementary, fixed, fixed_ops
 from dsp.formats.base import Arith
 from dsp.formats.fixed import Normalised, Overflow, QFormat, Rounding
 
@@ -49,10 +50,10 @@ class FixedArith(Arith):
         pw, pf = fixed.product_format(q, q)
         self._words = -(-q.word // 32)
         self._ops = {
-            "add": fixed.add_ops(q, overflow), "sub": fixed.sub_ops(q, overflow),
-            "neg": fixed.neg_ops(q, overflow), "cmp": fixed.compare_ops(q),
-            "mul": dict(Counter(fixed.mpy_ops(q, q))
-                        + Counter(fixed.quantize_ops(pw, pf, q, rounding, overflow))),
+            "add": fixed_ops.add_ops(q, overflow), "sub": fixed_ops.sub_ops(q, overflow),
+            "neg": fixed_ops.neg_ops(q, overflow), "cmp": fixed_ops.compare_ops(q),
+            "mul": dict(Counter(fixed_ops.mpy_ops(q, q))
+                        + Counter(fixed_ops.quantize_ops(pw, pf, q, rounding, overflow))),
         }
 
     # ---- bookkeeping -----------------------------------------------------------------
@@ -113,7 +114,7 @@ class FixedArith(Arith):
         if qv is None:
             return v
         if isinstance(qv, Normalised):
-            for mnemonic, n in fixed.normalise_ops(self.q).items():
+            for mnemonic, n in fixed_ops.normalise_ops(self.q).items():
                 self.count(mnemonic, n)
             status = fixed.FixedStatus()
             r = fixed.normalise(v, self.q, qv, self.rounding, status)
@@ -121,10 +122,10 @@ class FixedArith(Arith):
                 self.var_overflows[name] += status.overflows
                 self.events["overflow"] += status.overflows
             return r
-        for ops in (fixed.quantize_ops(self.q.word, self.q.frac, qv, self.rounding,
-                                       Overflow.SATURATE),
-                    fixed.quantize_ops(qv.word, qv.frac, self.q, self.rounding,
-                                       Overflow.SATURATE)):
+        for ops in (fixed_ops.quantize_ops(self.q.word, self.q.frac, qv, self.rounding,
+                                           Overflow.SATURATE),
+                    fixed_ops.quantize_ops(qv.word, qv.frac, self.q, self.rounding,
+                                           Overflow.SATURATE)):
             for mnemonic, n in ops.items():
                 self.count(mnemonic, n)
         status = fixed.FixedStatus()
@@ -198,7 +199,7 @@ class FixedArith(Arith):
         """asinh(a) with ln|a| split off above 1 (dsp.formats.elementary.asinh_normalised)."""
         return elementary.asinh_normalised(self, a)
 
-    # ---- exponent hooks for dsp.formats.elementary ------------------------------------------------
+    # ---- exponent hooks for dsp.formats.elementary ---------------------------------------------
     def split_exp(self, a):
         """a = m 2**e, m in [1, 2) for a > 0: FLOAT, PUSHF, POP, ASH (exponent), ASH (shift)."""
         for op in ("FLOAT", "PUSHF", "POP", "ASH", "ASH"):
