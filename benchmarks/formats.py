@@ -1,8 +1,9 @@
-"""Primitive ops per second for each number format and path (issue 2's benchmark).
+"""Primitive ops per second for each number format and path.
 
 Paths measured in one run, so the ratios are comparable:
   compiled  c3x ADDF/MPYF called from numba code (what the firmware's compiled loop runs on)
-  scalar    one Python-level call per op (dsp.formats.c3x.addf, dsp.formats.fixed.add, numpy float64 scalar)
+  scalar    one Python-level call per op (dsp.formats.c3x.addf, dsp.formats.fixed.add,
+            numpy float64 scalar)
   batch     one call on 1000 streams, reported per element
   counting  the Arith interface the kernels use (one call per op, mnemonics counted)
 """
@@ -14,8 +15,7 @@ import time
 import numpy as np
 from numba import njit
 
-from dsp.formats import c3x, fixed
-from dsp.formats import make_arith
+from dsp.formats import c3x, fixed, make_arith
 from dsp.formats.fixed import Overflow, QFormat, Rounding
 
 __all__ = ["measure", "main"]
@@ -37,7 +37,7 @@ def _rate(fn, ops_per_call: int, min_seconds: float = 0.2) -> float:
 
 @njit(cache=True)
 def _c3x_chain(a, b, n):
-    """n dependent ADDF + n dependent MPYF in compiled code (a loop-carried chain, not hoistable)."""
+    """n dependent ADDF + n dependent MPYF, compiled (a loop-carried chain, not hoistable)."""
     acc = a
     prod = b
     for _ in range(n):
@@ -67,13 +67,15 @@ def measure(min_seconds: float = 0.2) -> dict:
     n_chain = 200_000
     results = {
         "float64": {
-            "compiled": _rate(lambda: _f64_chain(1.0000001, 1e-3, n_chain), 2 * n_chain, min_seconds),
+            "compiled": _rate(lambda: _f64_chain(1.0000001, 1e-3, n_chain), 2 * n_chain,
+                              min_seconds),
             "scalar": _rate(lambda: (x64 + y64, x64 * y64), 2, min_seconds),
             "batch": _rate(lambda: (fa + fb, fa * fb), 2 * BATCH, min_seconds),
         },
         "c3x": {
             "compiled": _rate(lambda: _c3x_chain(one_c3x, eps, n_chain), 2 * n_chain, min_seconds),
-            "scalar": _rate(lambda: (c3x.addf(one_c3x, eps), c3x.mpyf(one_c3x, eps)), 2, min_seconds),
+            "scalar": _rate(lambda: (c3x.addf(one_c3x, eps), c3x.mpyf(one_c3x, eps)), 2,
+                            min_seconds),
             "batch": _rate(lambda: (c3x.addf(ra, rb), c3x.mpyf(ra, rb)), 2 * BATCH, min_seconds),
         },
         "q8.24": _fixed_rates(fa, fb, min_seconds),
@@ -87,15 +89,17 @@ def measure(min_seconds: float = 0.2) -> dict:
         xb, yb = ar.load(ar.encode(fa / 4)), ar.load(ar.encode(fb / 4))
         entry = results.setdefault(fmt, {})
         entry["counting"] = _rate(lambda: (ar.add(x, y), ar.mul(x, y)), 2, min_seconds)
-        entry["counting_batch"] = _rate(lambda: (ar.add(xb, yb), ar.mul(xb, yb)), 2 * BATCH, min_seconds)
+        entry["counting_batch"] = _rate(lambda: (ar.add(xb, yb), ar.mul(xb, yb)), 2 * BATCH,
+                                        min_seconds)
     base = results["float64"]
     for fmt, paths in results.items():
-        paths["ratio_to_float64"] = {p: paths[p] / base[p] for p in list(paths) if p in base and p != "ratio_to_float64"}
+        paths["ratio_to_float64"] = {p: paths[p] / base[p] for p in list(paths)
+                                     if p in base and p != "ratio_to_float64"}
     return results
 
 
 def _fixed_rates(fa, fb, min_seconds: float) -> dict:
-    """dsp.formats.fixed add + mul (Q8.24, HALF_UP, SATURATE) on Python ints and on int64 batches."""
+    """dsp.formats.fixed add + mul (Q8.24, HALF_UP, SATURATE) on Python ints and int64 batches."""
     q, rnd, sat = QFormat.parse("q8.24"), Rounding.HALF_UP, Overflow.SATURATE
     xa, xb = fixed.from_float(fa / 4, q, rnd, sat), fixed.from_float(fb / 4, q, rnd, sat)
     x, y = int(xa[0]), int(xb[0])
@@ -117,5 +121,6 @@ def main(json: bool = False) -> dict:
                 if path == "ratio_to_float64":
                     continue
                 ratio = paths["ratio_to_float64"].get(path)
-                print(f"{fmt:<9} {path:<15} {rate:>14,.0f} {'' if ratio is None else f'{ratio:>10.3f}x'}")
+                vs_float64 = '' if ratio is None else f'{ratio:>10.3f}x'
+                print(f"{fmt:<9} {path:<15} {rate:>14,.0f} {vs_float64}")
     return results

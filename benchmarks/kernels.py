@@ -1,4 +1,4 @@
-"""Samples per second of the SVF + RLS chain (both probes, CT model) per format (issue 3).
+"""Samples per second of the SVF + RLS chain (both probes, CT model) per format.
 
 One stream, the counting path (dsp.chain.ct_step over the Arith interface: one Python call per
 primitive, mnemonics counted), all formats measured in one run so the ratios to float64 are

@@ -4,8 +4,8 @@
 an int64 table ``(op, out, a, b, c, out2)`` with GUARD jumps and one END per path.
 :meth:`CompiledKernel.run` loops over streams, samples and the tape in compiled code, carrying
 the state slots from one sample to the next; each opcode runs its format's semantics (c3x: the
-``dsp.formats.c3x.*_st`` kernels with their status bits; float64; ieee32: float32 arithmetic, round to
-nearest-even), written once below as small numba functions that the generated engine
+``dsp.formats.c3x.*_st`` kernels with their status bits; float64; ieee32: float32 arithmetic,
+round to nearest-even), written once below as small numba functions that the generated engine
 (dsp.trace.codegen) calls too.  Values of float formats travel as their float64 bit patterns in
 the int64 slot file, so one interpreter (compiled once, cached) serves every tape and format.
 
@@ -208,10 +208,10 @@ def _by_streams(fn, args: tuple, streams, threads: bool) -> None:
     the streams on their first axis: with ``threads``, several streams and cores, one call per
     thread on a contiguous share of the streams (views: each writes its own rows), so a batch
     uses every core; the streams are independent, so the results are the same bits as one
-    call's.  Threads pay for c3x, whose emulated primitives make the tape compute-bound (six
-    streams 1.5 x faster on 2 cores); the float64 and ieee32 tapes are bound by writing the
-    per-sample lane outputs (no faster on 2 cores, and slower on a batch's first block, whose
-    fresh pages the threads fault in together: docs/performance.md), so they run in one."""
+    call's.  Threads pay where the tape is compute-bound: c3x, whose primitives are emulated.
+    The float64 and ieee32 tapes are bound by writing the per-sample lane outputs, which more
+    threads do not speed up, and threads would fault a batch's fresh output pages in together
+    (docs/performance.md), so they run in one."""
     b = len(args[next(iter(streams))])
     n = min(b, _THREADS or 1) if threads else 1
     if n < 2:

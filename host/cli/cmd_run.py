@@ -19,16 +19,15 @@ order of ``classes`` (top level of the summary, and in each log line), ``margin`
 second score (null when undecided), ``rpm`` the mean keyphasor speed over the window from the
 recording's pulse times (null with fewer than two pulses in it); the summary adds
 ``verdicts`` {recording: host.report.Verdict.as_dict} and with ``--plot`` ``plots``, the
-files written.  ``decisions`` are grouped by
-recording, in the order given.  A window whose inputs cannot
-carry a diagnosis (firmware_model.undecided: no valid shaft angle for features that need it, a
-probe clipped for most of the window or flat) is ``undecided (REASON)``: class "undecided" and
-a "reason" in the JSON records and the log, never a class computed from zeros.  ``--out`` streams the diagnosis log as JSON lines, flushed per
-window, into ``LOG.jsonl.part``, renamed to LOG.jsonl when the run is whole (an interrupted
-run keeps the part file; SIGINT or SIGTERM stops the run, reports how many samples and
-windows it got through, exits 130 / 143).  ``--check`` also runs the float64 firmware and
-reports the fraction of windows with the same decision, listing each disagreement with its
-float64 score margin.
+files written.  ``decisions`` are grouped by recording, in the order given.  A window whose
+inputs cannot carry a diagnosis (firmware_model.undecided: no valid shaft angle for features
+that need it, a probe clipped for most of the window or flat) is ``undecided (REASON)``: class
+"undecided" and a "reason" in the JSON records and the log, never a class computed from zeros.
+``--out`` streams the diagnosis log as JSON lines, flushed per window, into ``LOG.jsonl.part``,
+renamed to LOG.jsonl when the run is whole (an interrupted run keeps the part file; SIGINT or
+SIGTERM stops the run, reports how many samples and windows it got through, exits 130 / 143).
+``--check`` also runs the float64 firmware and reports the fraction of windows with the same
+decision, listing each disagreement with its float64 score margin.
 Tables with per-variable formats (``rotorfdi train --format fixed32``): the run above is the
 per-variable firmware (every named word in its own format); ``per_variable`` adds its overflow
 events per variable and in the working format's own ops, and with ``--check`` (from
@@ -57,7 +56,6 @@ from firmware_model.engines import ENGINES
 from firmware_model.lower_bound import table_bounds
 from firmware_model.memmap import POLICIES
 from firmware_model.undecided import UNDECIDED
-
 from host.cli.progress import progress
 from host.recording import read_recording
 from host.replay import Log, Windows, flag_line, input_flags
@@ -129,7 +127,7 @@ def option_error(args) -> str | None:
 
 def target_config(args):
     """The firmware_model TargetConfig of the card's options."""
-    from firmware_model.target import TargetConfig    # numba: only when a run runs
+    from firmware_model.target import TargetConfig  # numba: only when a run runs
     return TargetConfig(clock=args.clock, wait_states=args.wait_states, rate=args.rate,
                         fmt=args.fmt, placement=args.placement, settle_s=args.settle,
                         engine=args.engine)
