@@ -78,8 +78,9 @@ def test_run_without_tables_names_the_option():
 
 def test_bench_help_lists_every_suite_module():
     """Oracle: the suite modules on disk (benchmarks/*.py with a main), not SUITES itself."""
-    import benchmarks
     from pathlib import Path
+
+    import benchmarks
     folder = Path(benchmarks.__file__).parent
     on_disk = {p.stem for p in folder.glob("*.py")
                if not p.stem.startswith("_") and p.stem != "longrun"}   # longrun runs alone
@@ -106,3 +107,30 @@ def test_bench_kernels_table_has_a_title_and_units(monkeypatch, capsys):
     assert "samples/s" in header and "x real time" in header
     c3x = next(line for line in lines if line.startswith("c3x"))
     assert "0.50" in c3x.split()            # 100 samples/s is 0.50 x real time at 200 Hz
+
+
+@pytest.mark.parametrize("command", ["simulate", "import csv"])
+def test_a_missing_output_folder_is_named_not_the_temporary_file(tmp_path, monkeypatch,
+                                                                  capsys, command):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "probe.csv").write_text("1,2\n3,4\n5,6\n7,8\n")
+    argv = {"simulate": ["simulate", "--rig", "rotor-kit", "--condition", "normal",
+                         "--seconds", "1", "--seed", "5", "--out", "sp/paper"],
+            "import csv": ["import", "csv", "probe.csv", "--map", "y1=1,y2=2", "--fs-in",
+                           "100", "--out", "sp/paper"]}[command]
+    code = cli.main(argv)
+    assert code == 1
+    assert _errors(capsys.readouterr().err) == [
+        f"rotorfdi {argv[0]}: error: sp: no such folder (for sp/paper)"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["probe.csv"]
+
+
+def test_an_output_that_is_a_folder_is_named_not_the_temporary_file(tmp_path, monkeypatch,
+                                                                     capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "rec").mkdir()
+    code = cli.main(["simulate", "--rig", "rotor-kit", "--condition", "normal", "--seconds", "1",
+                     "--out", "rec"])
+    assert code == 1
+    assert _errors(capsys.readouterr().err) == ["rotorfdi simulate: error: rec: Is a directory"]
+    assert list((tmp_path / "rec").iterdir()) == []

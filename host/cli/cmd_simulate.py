@@ -13,12 +13,16 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from host.conditions import not_one_of
 from host.cli.progress import progress
+from host.conditions import not_one_of
 from host.recording import write_recording
 from host.sim import CONDITIONS, PROFILES, RIGS, get_rig
 
 __all__ = ["add_parser", "run"]
+
+MODE_OPTIONS = {"--condition": {"restart": 0, "severity": 1.0, "profile": "constant"},
+                "--all-conditions": {"restarts": 5}}
+"""The options only one mode uses, with their defaults: the other mode refuses them."""
 
 
 def add_parser(sub) -> None:
@@ -30,18 +34,18 @@ def add_parser(sub) -> None:
                       help=f"one condition, one file ({', '.join(CONDITIONS)})")
     what.add_argument("--all-conditions", action="store_true",
                       help="every condition of the rig and restarts 0..N, into DIR")
-    p.add_argument("--restarts", type=int, default=5, metavar="N",
+    p.add_argument("--restarts", type=int, metavar="N",
                    help="recall restarts after the training run (default 5)")
     p.add_argument("--seconds", type=float, default=12.0, metavar="S",
                    help="recorded seconds per file (default 12, as the paper)")
     p.add_argument("--seed", type=int, default=0, metavar="N")
-    p.add_argument("--restart", type=int, default=0, metavar="K",
+    p.add_argument("--restart", type=int, metavar="K",
                    help="restart index of a single file (default 0)")
-    p.add_argument("--severity", type=float, default=1.0,
+    p.add_argument("--severity", type=float,
                    help="fault severity, 0 = healthy, 1 = nominal (single file)")
     p.add_argument("--rate", type=float, default=200.0, metavar="HZ",
                    help="acquisition rate (default 200 Hz)")
-    p.add_argument("--profile", choices=PROFILES, default="constant",
+    p.add_argument("--profile", choices=PROFILES,
                    help="speed profile of a single file (default constant)")
     p.add_argument("--out", required=True, type=Path, metavar="FILE_OR_DIR")
     p.set_defaults(run=run)
@@ -49,9 +53,17 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     """Simulate and write; 2 on an unusable combination of options, else 0."""
-    from host.sim import SpeedProfile, simulate, simulate_protocol    # numba, scipy: here
+    from host.sim import SpeedProfile, simulate, simulate_protocol  # numba, scipy: here
     rig = get_rig(args.rig)
-    if args.seconds <= 0 or args.rate <= 0 or args.restarts < 0:
+    mode, other = ("--all-conditions", "--condition") if args.all_conditions else \
+        ("--condition", "--all-conditions")
+    for name in MODE_OPTIONS[other]:
+        if getattr(args, name) is not None:
+            return _usage(f"--{name} is not used with {mode} (only with {other})")
+    for name, default in MODE_OPTIONS[mode].items():
+        if getattr(args, name) is None:
+            setattr(args, name, default)
+    if args.seconds <= 0 or args.rate <= 0 or (args.all_conditions and args.restarts < 0):
         return _usage("--seconds, --rate must be positive and --restarts >= 0")
     if args.all_conditions:
         bar = lambda runs: progress(runs, desc=f"simulate {rig.name}", unit="file")
