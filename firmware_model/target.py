@@ -7,16 +7,16 @@ a :class:`RunTrace`.  Recordings of equal length replay at once as a batch of st
 are per stream (every stream runs the same instructions).  Records stream out through the
 ``on_record`` callback as each window ends, so an interrupted run keeps what it produced.
 
-Timing per sample period (budget = 2 * timer-0 period cycles, docs/reference/c3x.md §7.6): the sample ISR
-plus the photo-switch ISR when a pulse fell in the period (on any stream: pessimistic).  A
-period whose ISRs exceed the budget is an overrun (the next TINT0 arrives before RETI).
+Timing per sample period (budget = 2 * timer-0 period cycles, docs/reference/c3x.md §7.6): the
+sample ISR plus the photo-switch ISR when a pulse fell in the period (on any stream:
+pessimistic).  A period whose ISRs exceed the budget is an overrun (the next TINT0 arrives before RETI).
 """
 
 from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -35,7 +35,7 @@ from firmware_model.undecided import UNDECIDED, UNDECIDED_LABEL, reason_text
 from firmware_model.per_variable import per_variable
 
 __all__ = ["TargetConfig", "IsrStats", "RunTrace", "Target", "FirmwareNotLoaded", "run",
-           "ENGINES", "BLOCK_SAMPLES", "TargetRun"]
+           "ENGINES", "BLOCK_SAMPLES", "TargetRun", "window_features"]
 
 FRONTENDS = ("hardware", "ideal")
 BLOCK_SAMPLES = 60_000
@@ -237,6 +237,35 @@ def run(chunks: Iterable, tables: bytes | NetworkTables, *,
     if not status.loaded:
         raise FirmwareNotLoaded(status.reason)
     return target.stream(chunks, name=name)
+
+
+def window_features(recordings: Sequence, fdi: FdiConfig, *,
+                    config: TargetConfig = TargetConfig(),
+                    offsets: Sequence[int] = (0,)) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The window features the firmware computes for each recording, by the path
+    :meth:`Target.run` takes (acquisition, ADC, keyphasor, chain, lanes, window ends) with the
+    front end and format of ``config`` and no network loaded.
+
+    Windows start at the settling time plus each of ``offsets`` (samples; one replay per
+    offset, the window grid shifted while the firmware's state runs on unchanged), then every
+    ``fdi.window`` samples.  Returns per recording (start sample of each window (W,), from the
+    sample its record says ended it; features (W, F) as float64) in start order.
+    """
+    settle = int(round(config.settle_s * fdi.fs))
+    starts: list[list] = [[] for _ in recordings]
+    feats: list[list] = [[] for _ in recordings]
+    for o in offsets:
+        shifted = replace(config, settle_s=(settle + o) / fdi.fs)
+        for w in Target(shifted).run(recordings, fdi=fdi).windows:
+            rec = recordings[w.stream]          # the window ended at the sample of time w.t
+            starts[w.stream].append(int(round((w.t - rec.t0) * rec.fs)) - fdi.window + 1)
+            feats[w.stream].append(w.features)
+    out = []
+    for s, f in zip(starts, feats):
+        order = np.argsort(np.asarray(s, dtype=np.int64), kind="stable")
+        out.append((np.asarray(s, dtype=np.int64)[order],
+                    np.asarray(f, dtype=np.float64).reshape(len(s), -1)[order]))
+    return out
 
 
 class TargetRun:

@@ -1,10 +1,12 @@
-"""Feature pipeline: recordings -> keyphasor -> SVF/RLS chain -> process coefficients -> window stats.
+"""Features: the window features of recordings, as the firmware computes them, and their names.
 
-The same dsp kernels the firmware runs (dsp.keyphasor, dsp.chain, dsp.rotor_models,
-dsp.window_stats) -- the chain and keyphasor through their compiled trace (dsp.trace.compiled_chain:
-the same bits and counts as the counting path, tests/test_trace.py) -- in whatever number
-format is given -- float64 for training, c3x to see what
-the chip would compute.  Recordings of equal length run as one batch of streams.
+:func:`extract` asks the firmware model for them in one call
+(firmware_model.target.window_features): the path ``rotorfdi run`` takes -- acquisition and ADC,
+keyphasor, SVF + RLS chain, coefficients, order products, window lanes, window ends -- in
+whatever number format is given (float64 for training, c3x to see what the chip computes), so
+training and recall agree on what a window is, bit for bit (tests/test_features.py).
+:func:`coefficients` is the per-sample coefficient history (the paper's Fig. 9), from the same
+kernels (dsp.keyphasor, dsp.chain, dsp.rotor_models through dsp.trace.compiled_chain).
 
 Per-sample coefficients (paper Table I / section I):
   case 1 (ct): omega01, omega02 (rad/s), xi1, xi2, e (um; the mean of the two probes' estimates,
@@ -23,24 +25,25 @@ all by the firmware's own routines.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from dsp import rotor_models as rm
-from dsp.formats import make_arith
 from dsp.formats.base import Arith
 from dsp.trace.compiled_chain import ct_run, dt_run, keyphasor_run
 from dsp.orders import ORDERS, ORDERS_SIGNAL, amplitude_names, order_products
 from dsp.signal_stats import SIGNAL_NAMES
-from dsp.window_stats import range_run, window_run
-from firmware_model.program import chain_config, ct_coefficients, window_signals
-from firmware_model.tables import (SIGNAL_LANES, FdiConfig, coefficient_names, n_coefficients,
-                                   n_window_lanes, tracked_orders)
+from firmware_model.program import chain_config, ct_coefficients
+from firmware_model.tables import (SIGNAL_LANES, FdiConfig, coefficient_names, tracked_orders)
 from host.recording import Recording, pulse_rows
 
+if TYPE_CHECKING:
+    from firmware_model.target import TargetConfig
+
 __all__ = ["default_config", "SETTLE_S", "FeatureSet", "coefficient_names", "feature_names",
-           "keyphasor_inputs", "coefficients", "extract"]
+           "keyphasor_inputs", "coefficients", "window_offsets", "extract"]
 
 SETTLE_S = 2.0
 """Seconds discarded at the start of a recording while the keyphasor and the RLS converge."""
@@ -137,78 +140,48 @@ def _ct_coefficients(theta: np.ndarray, cfg: FdiConfig, ar: Arith) -> np.ndarray
     return np.stack([np.asarray(ar.decode(w), dtype=np.float64) for w in words], axis=-1)
 
 
-def _windows(coef: np.ndarray, cfg: FdiConfig, fmt: str, hop: int | None,
-             ranged: tuple = ()) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Mean/std features (n_win, B, 2C) of consecutive windows, or of windows every ``hop``,
-    and the maxima and minima (n_win, B, R) of the lanes ``ranged`` (the range lanes).
-
-    Sliding windows run through the same window kernels: each start offset o < N (step hop) is
-    one more stream of the batch, coefficient record coef[o:], so one pass gives them all.
-    """
-    k, b, c = coef.shape
-    offsets = [0] if hop is None else list(range(0, min(cfg.window, k - cfg.window + 1), hop))
-    span = k // cfg.window * cfg.window        # offset streams run short: edge-padded, dropped
-    x = np.stack([np.concatenate([coef[o:o + span], np.repeat(coef[-1:], o, axis=0)])[:span]
-                  for o in offsets], axis=1)                          # (span, O, B, C)
-    ar, o, r = make_arith(fmt), len(offsets), len(ranged)
-    means, stds = window_run(x.reshape(span, -1), n_window=cfg.window, ar=ar)
-    feats = np.stack([means.reshape(-1, o, b, c), stds.reshape(-1, o, b, c)],
-                     axis=-1)                                           # (W, O, B, C, 2)
-    hi = lo = np.zeros(feats.shape[:3] + (0,))
-    if r:
-        hi, lo = (v.reshape(-1, o, b, r) for v in
-                  range_run(x[..., list(ranged)].reshape(span, -1), n_window=cfg.window, ar=ar))
-    start = (np.arange(feats.shape[0])[:, None] * cfg.window + np.array(offsets)[None, :]).ravel()
-    order = np.argsort(start, kind="stable")
-    order = order[start[order] + cfg.window <= k]
-    flat = feats.shape[0] * o
-    return (feats.reshape(flat, b, c, 2)[order].reshape(-1, b, 2 * c),
-            hi.reshape(flat, b, r)[order], lo.reshape(flat, b, r)[order])
+def window_offsets(k: int, cfg: FdiConfig, hop: int | None) -> list[int]:
+    """Where the window grids start after settling, in samples, for ``k`` samples left: 0
+    alone (consecutive windows, ``hop`` None), or every ``hop`` below one window length."""
+    return [0] if hop is None else list(range(0, min(cfg.window, k - cfg.window + 1), hop))
 
 
 def extract(recs: list[Recording], cfg: FdiConfig, *, fmt: str = "float64",
-            hop: int | None = None, settle_s: float = SETTLE_S) -> FeatureSet:
-    """Window features of labelled recordings (label = metadata 'condition').
+            hop: int | None = None, settle_s: float = SETTLE_S,
+            card: TargetConfig | None = None) -> FeatureSet:
+    """Window features of labelled recordings (label = metadata 'condition'), as the firmware
+    computes them: firmware_model.target.window_features, the path ``rotorfdi run`` takes --
+    acquisition and ADC of ``card`` (default: the default card's hardware front end), keyphasor,
+    chain, lanes, window ends -- in ``fmt``, after ``settle_s``.
 
     ``hop=None``: consecutive windows (the firmware's decision windows); an integer: windows
-    starting every ``hop`` samples (training sets, e.g. the paper's 128 per condition).
+    starting every ``hop`` samples (training sets, e.g. the paper's 128 per condition), each
+    offset o < N of step ``hop`` one more replay of the window grid shifted by o.
     """
+    from firmware_model.target import TargetConfig, window_features   # numba: only here
     if not recs:
         raise ValueError("no recordings given")
-    rows, labels, owner = [], [], []
+    rows, labels, owner = {}, {}, {}
     by_length: dict[int, list[int]] = {}
     for i, r in enumerate(recs):
         if abs(r.fs - cfg.fs) > 1e-9 * cfg.fs:
             raise ValueError(f"recording {r.metadata.get('path', i)}: sample rate {r.fs} Hz, "
                              f"features configured for {cfg.fs} Hz")
         by_length.setdefault(r.n, []).append(i)
+    card = replace(card or TargetConfig(), fmt=fmt, settle_s=settle_s)
     settle = int(round(settle_s * cfg.fs))
     for n, idx in sorted(by_length.items()):
-        if n - settle < cfg.window:
+        k = n - settle
+        if k < cfg.window:
             raise ValueError(f"recordings of {n} samples are shorter than settling + one window")
-        coef = coefficients([recs[i] for i in idx], cfg, make_arith(fmt))[settle:]
-        c = n_coefficients(cfg)
-        ranged = (c + 2, c + 3) if cfg.signal else ()            # eps1, eps2
-        feats = _amplitudes(*_windows(coef, cfg, fmt, hop, ranged), cfg, fmt)
-        for j, i in enumerate(idx):
-            rows.append(feats[:, j])
-            labels += [recs[i].metadata.get("condition", "unknown")] * feats.shape[0]
-            owner += [i] * feats.shape[0]
-    return FeatureSet(np.concatenate(rows),
+        got = window_features([recs[i] for i in idx], cfg, config=card,
+                              offsets=window_offsets(k, cfg, hop))
+        for i, (_, x) in zip(idx, got):
+            rows[i] = x
+            labels[i] = [recs[i].metadata.get("condition", "unknown")] * len(x)
+            owner[i] = [i] * len(x)
+    order = [i for _, idx in sorted(by_length.items()) for i in idx]
+    return FeatureSet(np.concatenate([rows[i] for i in order]),
                       feature_names(cfg.model, cfg.forcing_lags, cfg.orders, cfg.signal),
-                      np.array(labels), np.array(owner))
-
-
-def _amplitudes(feats: np.ndarray, hi: np.ndarray, lo: np.ndarray, cfg: FdiConfig,
-                fmt: str) -> np.ndarray:
-    """Window features (W, B, 2(L + P)) and the range lanes' maxima / minima (W, B, R) -> (W,
-    B, F): the lanes' mean/std, then the window-end features (amplitudes, signal features), by
-    the firmware's routine (firmware_model.program.window_signals)."""
-    if not cfg.orders:
-        return feats
-    ar, l2, c = make_arith(fmt), 2 * n_window_lanes(cfg), n_coefficients(cfg)
-    enc = lambda a: [ar.encode(a[..., j]) for j in range(a.shape[-1])]     # noqa: E731
-    lanes = feats[..., 2 * c:l2]                          # the signal lanes' mean, std pairs
-    ends = window_signals(enc(feats[..., l2::2]), enc(lanes[..., 0::2]), enc(lanes[..., 1::2]),
-                          enc(hi), enc(lo), ar=ar, signal=cfg.signal, n_window=cfg.window)
-    return np.concatenate([feats[..., :l2], np.stack([ar.decode(w) for w in ends], -1)], -1)
+                      np.array([lb for i in order for lb in labels[i]]),
+                      np.array([o for i in order for o in owner[i]]))

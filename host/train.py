@@ -30,7 +30,7 @@ from firmware_model.tables import FdiConfig, FeatureSelection, InputScaling
 from host.di import DiReport, di_select
 from host.evaluate import confusion_matrix, recall_features
 from host.exporter import export_tables
-from host.features import SETTLE_S, FeatureSet, extract
+from host.features import SETTLE_S, FeatureSet, extract, window_offsets
 from host.recording import Recording, pulse_rows
 from host.scaling import fit_scaling
 from host.sim.rigs import CONDITIONS
@@ -120,11 +120,11 @@ def _plan(recs: list[Recording], cfg: FdiConfig, per_condition: int,
 def _grid_starts(n: int, cfg: FdiConfig, hop: int | None, settle_s: float) -> np.ndarray:
     """Start samples (in the recording) of the windows host.features.extract gives, in its
     row order: consecutive windows after settling (hop None), or with every offset o < N of
-    step hop added (the same grid as host.features._windows; training_windows checks the row
-    count against it)."""
+    step hop added (host.features.window_offsets, as extract replays them; training_windows
+    checks the row count against it)."""
     settle = int(round(settle_s * cfg.fs))
     k = n - settle
-    offsets = [0] if hop is None else list(range(0, min(cfg.window, k - cfg.window + 1), hop))
+    offsets = window_offsets(k, cfg, hop)
     start = (np.arange(k // cfg.window)[:, None] * cfg.window + np.array(offsets)[None, :]).ravel()
     start = np.sort(start, kind="stable")
     return settle + start[start + cfg.window <= k]

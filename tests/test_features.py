@@ -1,4 +1,7 @@
-"""Feature pipeline: shapes and names, batch = one-by-one, and the c3x pipeline near float64."""
+"""Feature pipeline: shapes and names, batch = one-by-one, the c3x pipeline near float64, and
+the training features equal to the window features ``rotorfdi run`` logs, bit for bit."""
+
+import json
 
 import numpy as np
 import pytest
@@ -6,9 +9,15 @@ import pytest
 from dsp.formats import make_arith
 from dsp.orders import AMPLITUDE_NAMES
 from dsp.signal_stats import SIGNAL_NAMES
-from firmware_model.tables import n_window_lanes
+from firmware_model.tables import FeatureSelection, InputScaling, n_window_lanes
+from firmware_model.target import TargetConfig
+from host import cli
+from host.exporter import export_tables
 from host.features import coefficients, default_config, extract, feature_names, keyphasor_inputs
+from host.recording import write_recording
 from host.sim import simulate
+
+from small_network import small_net
 
 CFG = default_config("ct", window=64)
 SETTLE = dict(settle_s=1.0)
@@ -106,15 +115,16 @@ def test_features_sliding_windows_include_the_consecutive_ones(recs):
     """hop = N/4 gives every window start k*hop; those at multiples of N are the tumbling ones
     (the same stream through the same operations: bit-identical), and each sliding window's
     mean/std equal numpy's over its samples of the per-sample lanes the pipeline windows
-    (host.features.coefficients, float64).
+    (host.features.coefficients, float64, from exact micrometres: the ideal front end).
 
     Tolerance: float64 Welford (u = 2**-53), the forms of tests/test_kernel_accuracy.py's window
     bound: mean within (N + 1)/2 * 3u max|x|, std within 4 N u (1 + |mean|/std) relative; plus
     numpy's pairwise sums, (log2 N + 1) u max|x| for the mean and (log2 N + 3) u relative for
     the std.  Measured 2026-12-17: at most 0.062 of that bound (mean) and 0.018 (std).
     """
-    tumbling = extract(recs, CFG, **SETTLE)
-    sliding = extract(recs, CFG, hop=16, **SETTLE)
+    ideal = dict(card=TargetConfig(frontend="ideal"), **SETTLE)   # exact um: no ADC steps
+    tumbling = extract(recs, CFG, **ideal)
+    sliding = extract(recs, CFG, hop=16, **ideal)
     rows0 = sliding.x[sliding.recording == 0]
     np.testing.assert_array_equal(rows0[::4][:len(tumbling.x) // 2],
                                   tumbling.x[tumbling.recording == 0])
@@ -135,3 +145,45 @@ def test_features_sliding_windows_include_the_consecutive_ones(recs):
         ratio_m, ratio_s = np.max(err_m / tol_m[:, b]), np.max(err_s / tol_s[:, b])
         print(f"recording {b}: error / Welford bound: mean {ratio_m:.3f}, std {ratio_s:.3f}")
         assert ratio_m <= 1 and ratio_s <= 1, f"recording {b}: {ratio_m:.3g}, {ratio_s:.3g}"
+
+
+@pytest.fixture(scope="module")
+def logged(tmp_path_factory, recs):
+    """A tables image of CFG's pipeline and the imbalance recording as a file."""
+    d = tmp_path_factory.mktemp("logged")
+    idx = (0, 2, 4)
+    sel = FeatureSelection(idx, tuple(feature_names("ct", orders=True, signal=True)[i]
+                                      for i in idx))
+    image = export_tables(small_net(3, 2, terms=4, seed=1), config=CFG, selection=sel,
+                          scaling=InputScaling(np.zeros(3), np.ones(3)), number_format="c3x")
+    (d / "t.rfdi").write_bytes(image)
+    return d / "t.rfdi", write_recording(recs[1], d / "imbalance.csv")
+
+
+def _run_log(tables, rec, log, *options) -> np.ndarray:
+    """The window features of ``rotorfdi run --out LOG`` (the diagnosis log's lines)."""
+    assert cli.main(["run", "--tables", str(tables), str(rec), "--out", str(log),
+                     "--json", *options]) == 0
+    return np.array([json.loads(line)["features"] for line in log.read_text().splitlines()])
+
+
+@pytest.mark.parametrize("fmt", ["float64", "ieee32", "c3x"])
+def test_training_features_are_the_windows_run_logs_bit_for_bit(fmt, recs, logged, tmp_path,
+                                                                capsys):
+    """extract -- what training and the host recall see -- equals, bit for bit, the window
+    features ``rotorfdi run`` logs for the same recording (acquisition, ADC, keyphasor latch,
+    chain, lanes, window ends); a sliding window at offset o is the run with ``--settle``
+    moved by o samples.  Planted: extract through the ideal front end (no ADC, exact pulse
+    times) differs from the run, so the comparison sees the acquisition path."""
+    tables, rec = logged
+    consecutive = extract(recs[1:], CFG, fmt=fmt, **SETTLE).x
+    np.testing.assert_array_equal(consecutive, _run_log(tables, rec, tmp_path / "a.jsonl",
+                                                        "--format", fmt, "--settle", "1.0"))
+    o, hop = 32, 16
+    sliding = extract(recs[1:], CFG, fmt=fmt, hop=hop, **SETTLE).x
+    shifted = _run_log(tables, rec, tmp_path / "b.jsonl", "--format", fmt,
+                       "--settle", repr(1.0 + o / CFG.fs))
+    np.testing.assert_array_equal(sliding[o // hop::CFG.window // hop][:len(shifted)], shifted)
+    ideal = extract(recs[1:], CFG, fmt=fmt, card=TargetConfig(frontend="ideal"), **SETTLE).x
+    assert not np.array_equal(ideal, consecutive)
+    capsys.readouterr()

@@ -1,7 +1,8 @@
 """The float64 feature pipeline end to end against an independent numpy/scipy reference.
 
-host.features.extract (float64) and the firmware model (Target, fmt float64, ideal front end:
-exact micrometres and pulse times; its compiled tapes and its counting path) are held, window
+host.features.extract (float64, what training sees) and the firmware model (Target, fmt
+float64; its compiled tapes and its counting path), both through the ideal front end (exact
+micrometres and pulse times, so the reference needs no ADC), are held, window
 by window and feature by feature, against tests/reference_pipeline.py -- written from the
 docs' definitions without dsp/, firmware_model/ or host/ code: transfer-function SVF (scipy
 lfilter), covariance-form RLS instead of the product's UD form, its own regressors,
@@ -74,7 +75,7 @@ def run(request):
     settle = int(round(SETTLE_S * cfg.fs))
     seconds = (settle + WINDOWS * cfg.window) / cfg.fs
     recs = [simulate(rig, cond, seconds=seconds, seed=SEED) for rig, cond in CASES]
-    host = extract(recs, cfg)
+    host = extract(recs, cfg, card=TargetConfig(frontend="ideal"))
     firmware = {}
     for engine in ENGINES:
         trace = Target(TargetConfig(fmt="float64", frontend="ideal", settle_s=SETTLE_S,

@@ -351,16 +351,3 @@ def test_a_primitive_the_tracer_does_not_know_is_refused():
             return self.add(self.mul(a, b), c)
     with pytest.raises(TraceError, match="fma has no opcode"):
         compile_step(lambda ar, s, x: (s, {}), Extended(), {}, {"a": "word"})
-
-
-def test_host_features_switch_to_chain_fast(monkeypatch):
-    """host.features with dsp.trace.compiled_chain's runners (the lead's one-line switch): same features."""
-    import host.features as hf
-    from host.sim import simulate
-    recs = [simulate("rotor-kit", c, seconds=1.5, seed=4) for c in ("normal", "imbalance")]
-    cfg = hf.default_config("ct", window=32)
-    want = hf.extract(recs, cfg, fmt="c3x", settle_s=0.5)
-    for name in ("ct_run", "dt_run", "keyphasor_run"):
-        monkeypatch.setattr(hf, name, getattr(compiled_chain, name))
-    got = hf.extract(recs, cfg, fmt="c3x", settle_s=0.5)
-    assert np.array_equal(want.x, got.x) and want.names == got.names

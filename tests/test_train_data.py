@@ -8,7 +8,8 @@ import pytest
 
 import host.train as T
 from dsp.formats import make_arith
-from host.features import coefficients, default_config, extract
+from firmware_model.target import TargetConfig, window_features
+from host.features import SETTLE_S, coefficients, default_config, extract, window_offsets
 from host.sim import simulate
 
 CONDS = ("normal", "imbalance", "misalignment")
@@ -86,16 +87,28 @@ def test_recordings_of_different_lengths_each_give_their_share(recs, cfg):
 
 
 def test_training_starts_are_where_the_windows_are(recs, cfg):
-    """The start samples training_starts reports are those of the rows extract gives: each
-    row's mean(omega01) is the mean of the coefficient over [start, start + window)."""
+    """The start samples training_starts reports are those of the rows training takes: the
+    firmware's own window ends for the training grid (window_features: the sample each
+    window's record says ended it), rows equal; and through the ideal front end, whose
+    per-sample coefficients host.features.coefficients computes from the same exact
+    micrometres, each row's mean(omega01) is the mean of the coefficient over
+    [start, start + window)."""
     rec = recs["imbalance"][1]
     feats, _ = T.training_windows([rec], cfg, per_condition=40)
     (starts,) = T.training_starts([rec], cfg, per_condition=40)
+    hop = T.training_hop(rec.n, cfg, per_condition=40)
+    settle = int(round(SETTLE_S * cfg.fs))
+    ((ended, rows),) = window_features([rec], cfg, config=TargetConfig(fmt="float64"),
+                                       offsets=window_offsets(rec.n - settle, cfg, hop))
+    np.testing.assert_array_equal(starts, ended[:40])
+    np.testing.assert_array_equal(feats.x, rows[:40])
+    ideal = TargetConfig(frontend="ideal")
     coef = coefficients([rec], cfg, make_arith("float64"))[:, 0, 0]
     j = feats.names.index("mean(omega01)")
     means = np.array([coef[s:s + WINDOW].mean() for s in starts])
-    np.testing.assert_allclose(feats.x[:, j], means, rtol=1e-9)
-    decision = extract([rec], cfg)
+    np.testing.assert_allclose(extract([rec], cfg, hop=hop, card=ideal).x[:40, j], means,
+                               rtol=1e-9)
+    decision = extract([rec], cfg, card=ideal)
     stops = T.decision_starts(rec.n, cfg)
     np.testing.assert_allclose(decision.x[:, j], [coef[s:s + WINDOW].mean() for s in stops],
                                rtol=1e-9)
