@@ -2,10 +2,11 @@
 
 Each command runs ``repeats`` times in a fresh process, as a user types it: ``python -m host.cli
 --help``, ``rotorfdi --help``, ``rotorfdi CMD --help`` for every subcommand and one argument
-error (``rotorfdi run`` without its arguments, exit 2).  Reported per command: median and
-max wall seconds and the exit code (a command that exits otherwise than expected stops the
-suite: a crash is not a fast start), with the machine's load average (os.getloadavg) before
-and after, since a loaded machine stretches every figure.
+error (``rotorfdi run`` without its arguments, exit 2); ``rotorfdi`` is the console script
+beside this interpreter, so an installed venv counts whether or not it is activated.  Reported
+per command: median and max wall seconds and the exit code (a command that exits otherwise than
+expected stops the suite: a crash is not a fast start), with the machine's load average
+(os.getloadavg) before and after, since a loaded machine stretches every figure.
 """
 
 from __future__ import annotations
@@ -16,17 +17,25 @@ import statistics
 import subprocess
 import sys
 import time
+from pathlib import Path
 
-__all__ = ["commands", "measure", "main"]
+__all__ = ["rotorfdi_command", "commands", "measure", "main"]
 
 REPEATS = 5
+
+
+def rotorfdi_command() -> list[str]:
+    """argv of ``rotorfdi``: the console script beside ``sys.executable`` (a venv's bin/, on PATH
+    or not), else the one on PATH, else ``python -m host.cli``."""
+    script = shutil.which("rotorfdi", path=str(Path(sys.executable).parent)) \
+        or shutil.which("rotorfdi")
+    return [script] if script else [sys.executable, "-m", "host.cli"]
 
 
 def commands() -> list[tuple[list[str], int]]:
     """(argv, expected exit code) of every measured command."""
     from host.cli import command_names
-    script = shutil.which("rotorfdi")
-    cli = [script] if script else [sys.executable, "-m", "host.cli"]
+    cli = rotorfdi_command()
     out = [([sys.executable, "-m", "host.cli", "--help"], 0), (cli + ["--help"], 0)]
     out += [(cli + [name, "--help"], 0) for name in command_names()]
     out.append((cli + ["run"], 2))

@@ -3,7 +3,9 @@
 
 from __future__ import annotations
 
+import os
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -12,10 +14,29 @@ from host.cli import command_names
 
 
 def test_every_subcommand_help_and_an_argument_error_are_measured():
-    labels = [" ".join(argv[1:]) for argv, _ in startup.commands()]
-    assert labels[:2] == ["-m host.cli --help", "--help"]
-    assert set(labels[2:-1]) == {f"{name} --help" for name in command_names()}
-    assert startup.commands()[-1][1] == 2 and labels[-1] == "run"
+    cli, cmds = startup.rotorfdi_command(), startup.commands()
+    assert cmds[:2] == [([sys.executable, "-m", "host.cli", "--help"], 0), (cli + ["--help"], 0)]
+    assert [argv[:len(cli)] for argv, _ in cmds[2:]] == [cli] * (len(cmds) - 2)
+    args = [argv[len(cli):] for argv, _ in cmds[2:-1]]
+    assert sorted(args) == sorted([name, "--help"] for name in command_names())
+    assert cmds[-1] == (cli + ["run"], 2)
+
+
+def test_the_console_script_beside_the_interpreter_is_found_without_path(monkeypatch):
+    """A fresh install run as venv/bin/python, its bin/ not on PATH, still measures rotorfdi."""
+    beside = Path(sys.executable).parent / "rotorfdi"
+    if not beside.exists():
+        pytest.skip(f"no console script {beside}: not an installed environment")
+    monkeypatch.setenv("PATH", os.defpath)
+    assert startup.rotorfdi_command() == [str(beside)]
+    monkeypatch.setenv("PATH", str(beside.parent))
+    assert startup.rotorfdi_command() == [str(beside)]
+
+
+def test_without_a_console_script_it_runs_the_module(tmp_path, monkeypatch):
+    monkeypatch.setattr(sys, "executable", str(tmp_path / "python"))
+    monkeypatch.setenv("PATH", str(tmp_path))
+    assert startup.rotorfdi_command() == [str(tmp_path / "python"), "-m", "host.cli"]
 
 
 def test_the_suite_runs_fresh_processes_and_reports(capsys):
