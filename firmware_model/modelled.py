@@ -62,7 +62,7 @@ def _modelled(fw: Firmware) -> dict:
     kernel's own words: its scratch array's region where the ledger has one, the recall's
     ``sonfin_scratch``, else its home array's; its constants: its home array's, the recall's
     tables; schedule.traced_stream), the recall's loops over the tables' counts
-    (:func:`_table_counts`), for every engine alike."""
+    (:func:`table_counts`), for every engine alike."""
     out = {}
     tape = isr_tape(fw, True).paths[0]
     for root in (tape, *window_ends(fw)):

@@ -1,7 +1,7 @@
 """The house's rules, read from every module's imports (parsed with ast, not grepped, so
 `import x as y`, `from x import y` and imports inside functions are all seen):
 
-- packages import one way: host -> firmware_model -> dsp (docs/design.md, "Layout");
+- packages import one way: host -> firmware_model -> dsp (docs/design.md, "Layout and imports");
 - inside dsp, the number formats (dsp.formats) import neither the trace compiler nor a kernel; a
   kernel (a module at dsp/ top level) imports dsp.formats and other kernels, never dsp.trace:
   the compiler sits above the kernels it traces;
