@@ -17,8 +17,8 @@ import numpy as np
 
 from benchmarks.kernels import chain_record
 from dsp import chain
-from dsp.trace import compiled_chain
 from dsp.formats import make_arith
+from dsp.trace import compiled_chain
 
 __all__ = ["measure", "main", "DAY_SAMPLES"]
 

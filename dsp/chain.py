@@ -28,8 +28,15 @@ import numpy as np
 
 from dsp import rotor_models as rm
 from dsp.rls import rls_init, rls_reference, rls_step
-from dsp.svf import DEFAULT_CUTOFF, check_words, svf_coeffs, svf_design, svf_init, svf_step
-from dsp.svf import svf_reference
+from dsp.svf import (
+    DEFAULT_CUTOFF,
+    check_words,
+    svf_coeffs,
+    svf_design,
+    svf_init,
+    svf_reference,
+    svf_step,
+)
 
 __all__ = ["CtConfig", "DtConfig", "ct_init", "ct_step", "ct_run", "ct_reference",
            "dt_init", "dt_step", "dt_run", "dt_reference"]

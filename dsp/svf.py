@@ -125,7 +125,7 @@ def svf_design(*, order: int = 4, cutoff: float = DEFAULT_CUTOFF, fs: float = 20
         raise ValueError(f"fs must be finite and > 0 Hz, got {fs!r}")
     if method not in _METHODS:
         raise ValueError(f"method must be one of {_METHODS}, got {method!r}")
-    import scipy.signal        # here, not at import: loading scipy slows every command's start
+    import scipy.signal  # here, not at import: loading scipy slows every command's start
     n = int(order)
     _, den = scipy.signal.butter(n, 1.0, analog=True)     # highest power first, monic
     f = np.asarray(den[::-1], dtype=np.float64)            # f0 .. fn

@@ -27,9 +27,9 @@ from collections import Counter
 import numpy as np
 
 from dsp.formats import make_arith
+from dsp.keyphasor import KeyphasorState
 from dsp.sonfin import class_index
 from dsp.trace.compiled_chain import KEYPHASOR_WORDS, chain_state, chain_words
-from dsp.keyphasor import KeyphasorState
 from dsp.trace.interp import AUTO_CODEGEN_SAMPLES, FORMATS, CompiledKernel
 from dsp.window_stats import WindowState, window_first, window_inverse
 from firmware_model.accounting import KernelStats

@@ -24,7 +24,13 @@ import numpy as np
 from dsp.chain import ct_init, dt_init
 from dsp.formats import make_arith
 from dsp.sonfin import sonfin_recall
-from dsp.trace.compiled_chain import chain_rebuild, chain_spec, chain_words, keyphasor_spec, keyphasor_traced
+from dsp.trace.compiled_chain import (
+    chain_rebuild,
+    chain_spec,
+    chain_words,
+    keyphasor_spec,
+    keyphasor_traced,
+)
 from dsp.trace.interp import CompiledKernel, compile_step
 from dsp.trace.tracer import Sym, trace_paths
 from dsp.window_stats import WindowState, mean_update, range_update, welford_update, window_finish

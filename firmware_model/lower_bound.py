@@ -52,16 +52,16 @@ from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
-from dsp.formats import elementary
 from dsp import rotor_models as rm
+from dsp.formats import elementary
 from dsp.orders import ORDERS, product_names
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.accounting import bus_charges
 from firmware_model.cycles import cycles_of
 from firmware_model.hostlink import record_words
+from firmware_model.memmap import C32_MAP, DEVICE_ADDRESSES, Region, region_of
 from firmware_model.program import HOMES, RANGE_LANES
 from firmware_model.tables import FdiConfig, n_window_lanes, tracked_orders
-from firmware_model.memmap import C32_MAP, DEVICE_ADDRESSES, Region, region_of
 
 __all__ = ["Bound", "KERNELS", "words", "matvec", "recip", "rsqrt", "sqrt", "exp", "sincos",
            "kernel_bounds", "table_bounds"]

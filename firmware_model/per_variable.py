@@ -30,8 +30,8 @@ from collections import defaultdict
 
 import numpy as np
 
-from dsp.formats.fixed_arith import FixedArith
 from dsp.formats.fixed import QFormat
+from dsp.formats.fixed_arith import FixedArith
 
 __all__ = ["LoggingArith", "LoggedFixed", "WordProbe", "per_variable"]
 
@@ -81,9 +81,9 @@ class WordProbe:
     shifts charged to the kernel); with ``keep`` keeps their values, decoded to float64."""
 
     def __init__(self, fw, *, keep: bool = True) -> None:
-        from firmware_model.tables import SIGNAL_LANES, coefficient_names
         from dsp.orders import amplitude_names, product_names
         from dsp.signal_stats import SIGNAL_NAMES
+        from firmware_model.tables import SIGNAL_LANES, coefficient_names
         self.fw = fw
         coef = coefficient_names(fw.fdi.model, fw.fdi.forcing_lags) if fw.fdi.model == "ct" \
             else ()

@@ -53,24 +53,45 @@ from functools import cached_property
 import numpy as np
 
 from dsp import rotor_models as rm
-from dsp.formats import make_arith
 from dsp.chain import CtConfig, DtConfig, ct_init, ct_step, dt_init, dt_step
+from dsp.formats import make_arith
 from dsp.keyphasor import half_angle, keyphasor_init, keyphasor_step
-from dsp.sonfin import quantize_network, sonfin_recall
 from dsp.orders import amplitude_names, order_amplitudes, order_products, product_names
 from dsp.signal_stats import SIGNAL_NAMES, signal_window
-from dsp.window_stats import (mean_update, range_update, welford_update, window_advance,
-                              window_finish, window_first, window_init)
+from dsp.sonfin import quantize_network, sonfin_recall
+from dsp.window_stats import (
+    mean_update,
+    range_update,
+    welford_update,
+    window_advance,
+    window_finish,
+    window_first,
+    window_init,
+)
 from firmware_model.adc import AdcConfig, scale_codes
 from firmware_model.errors import TableError
 from firmware_model.hostlink import record_words
 from firmware_model.loader import NetworkTables, load_tables
 from firmware_model.memmap import ArraySpec
-from firmware_model.tables import (SECTIONS, VALUE, FdiConfig, n_coefficients, n_window_lanes,
-                                   tracked_orders, words_per_value)
-from firmware_model.undecided import (RAILS_MIX, UNDECIDED, at_rails, decision_mix,
-                                      flat_features, flat_threshold_um, needs_keyphasor,
-                                      window_reasons)
+from firmware_model.tables import (
+    SECTIONS,
+    VALUE,
+    FdiConfig,
+    n_coefficients,
+    n_window_lanes,
+    tracked_orders,
+    words_per_value,
+)
+from firmware_model.undecided import (
+    RAILS_MIX,
+    UNDECIDED,
+    at_rails,
+    decision_mix,
+    flat_features,
+    flat_threshold_um,
+    needs_keyphasor,
+    window_reasons,
+)
 
 __all__ = ["BootStatus", "WindowOut", "Firmware", "boot", "chain_config", "ct_coefficients",
            "window_signals", "RANGE_LANES",

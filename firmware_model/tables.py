@@ -29,11 +29,15 @@ import numpy as np
 from dsp import rotor_models as rm
 from dsp.formats.fixed import Normalised, QFormat
 from dsp.orders import ORDERS, ORDERS_SIGNAL, amplitude_names
-from dsp.signal_stats import SIGNAL_NAMES
 from dsp.rls import FORMS as RLS_FORMS
+from dsp.signal_stats import SIGNAL_NAMES
 from dsp.sonfin_tables import SonfinNetwork
-from firmware_model.errors import (TableConfigError, TableFormatError, TableLimitError,
-                                   TableValueError)
+from firmware_model.errors import (
+    TableConfigError,
+    TableFormatError,
+    TableLimitError,
+    TableValueError,
+)
 
 __all__ = [
     "MAGIC", "VERSION", "HEADER_BYTES", "DIR_ENTRY_BYTES", "CRC_OFFSET", "MAX_FEATURES",

@@ -20,19 +20,19 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from firmware_model.engines import ENGINES
 from firmware_model.accounting import KernelStats, Ledger
-from firmware_model.compiled_isr import CompiledIsr, compiled_formats
-from firmware_model.modelled import model_schedules
 from firmware_model.adc import AdcConfig, adc_codes
+from firmware_model.compiled_isr import CompiledIsr, compiled_formats
+from firmware_model.engines import ENGINES
 from firmware_model.hostlink import DiagnosisRecord, HostLink
-from firmware_model.memmap import (DEVICE_ADDRESSES, MemoryImage, c32_map, link, region_of)
-from firmware_model.program import HOMES, LITERALS, SCRATCH, BootStatus, Firmware, boot
 from firmware_model.loader import NetworkTables
+from firmware_model.memmap import DEVICE_ADDRESSES, MemoryImage, c32_map, link, region_of
+from firmware_model.modelled import model_schedules
+from firmware_model.per_variable import per_variable
+from firmware_model.program import HOMES, LITERALS, SCRATCH, BootStatus, Firmware, boot
 from firmware_model.tables import FdiConfig, fixed_words
 from firmware_model.timer import TimerSetup, capture_pulses, timer0_setup
 from firmware_model.undecided import UNDECIDED, UNDECIDED_LABEL, reason_text
-from firmware_model.per_variable import per_variable
 
 __all__ = ["TargetConfig", "IsrStats", "RunTrace", "Target", "FirmwareNotLoaded", "run",
            "ENGINES", "BLOCK_SAMPLES", "TargetRun", "window_features"]

@@ -18,13 +18,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from dsp.formats import make_arith
-from dsp.trace.compiled_chain import keyphasor_run
 from dsp.sonfin import quantize_network, recall_batch
+from dsp.trace.compiled_chain import keyphasor_run
 from firmware_model.adc import AdcConfig, adc_codes
 from firmware_model.loader import NetworkTables
-from firmware_model.undecided import (UNDECIDED_LABEL, at_rails, flat_features,
-                                      flat_threshold_um, needs_keyphasor, reason_text,
-                                      window_reasons)
+from firmware_model.undecided import (
+    UNDECIDED_LABEL,
+    at_rails,
+    flat_features,
+    flat_threshold_um,
+    needs_keyphasor,
+    reason_text,
+    window_reasons,
+)
 from host.features import SETTLE_S, FeatureSet, extract, keyphasor_inputs
 from host.recording import Recording
 

@@ -17,9 +17,18 @@ from dsp.formats import make_arith
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.errors import TableValueError
 from firmware_model.loader import check_description, load_tables
-from firmware_model.tables import (FdiConfig, FeatureSelection, InputScaling, build_image,
-                                   fixed_words, format_fields, format_name, reciprocal_words,
-                                   values_to_words, words_to_values)
+from firmware_model.tables import (
+    FdiConfig,
+    FeatureSelection,
+    InputScaling,
+    build_image,
+    fixed_words,
+    format_fields,
+    format_name,
+    reciprocal_words,
+    values_to_words,
+    words_to_values,
+)
 from host.atomic_write import write_atomic
 
 __all__ = ["export_tables", "write_image"]

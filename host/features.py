@@ -32,11 +32,11 @@ import numpy as np
 
 from dsp import rotor_models as rm
 from dsp.formats.base import Arith
-from dsp.trace.compiled_chain import ct_run, dt_run, keyphasor_run
 from dsp.orders import ORDERS, ORDERS_SIGNAL, amplitude_names, order_products
 from dsp.signal_stats import SIGNAL_NAMES
+from dsp.trace.compiled_chain import ct_run, dt_run, keyphasor_run
 from firmware_model.program import chain_config, ct_coefficients
-from firmware_model.tables import (SIGNAL_LANES, FdiConfig, coefficient_names, tracked_orders)
+from firmware_model.tables import SIGNAL_LANES, FdiConfig, coefficient_names, tracked_orders
 from host.recording import Recording, pulse_rows
 
 if TYPE_CHECKING:
@@ -158,7 +158,7 @@ def extract(recs: list[Recording], cfg: FdiConfig, *, fmt: str = "float64",
     starting every ``hop`` samples (training sets, e.g. the paper's 128 per condition), each
     offset o < N of step ``hop`` one more replay of the window grid shifted by o.
     """
-    from firmware_model.target import TargetConfig, window_features   # numba: only here
+    from firmware_model.target import TargetConfig, window_features  # numba: only here
     if not recs:
         raise ValueError("no recordings given")
     rows, labels, owner = {}, {}, {}

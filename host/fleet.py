@@ -77,8 +77,8 @@ def _replay(job: Job) -> dict:
     import numpy as np
 
     from firmware_model.target import Target
-    from host.replay import Log, Windows, input_flags
     from host.recording import read_chunks
+    from host.replay import Log, Windows, input_flags
     from host.report import verdict
 
     rss = [rss_mb()]

@@ -19,8 +19,8 @@ from fractions import Fraction
 
 import numpy as np
 
-from dsp.formats.ieee_arith import Float64Arith
 from dsp.formats.fixed import QFormat
+from dsp.formats.ieee_arith import Float64Arith
 from firmware_model.per_variable import LoggedFixed, LoggingArith, WordProbe
 
 __all__ = ["WORDS", "PERCENTILE", "DEFAULT_GUARD", "VariableRange", "Proposal", "Replay", "record",

@@ -11,12 +11,24 @@ from fractions import Fraction
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from dsp.formats import c3x
 from dsp.formats.c3x import (
-    ST_LUF, ST_LV, ST_N, ST_UF, ST_V, ST_Z, SAT_NEG, SAT_POS, SAT_POS_SINGLE, WORD_MAX, WORD_MIN,
-    WORD_ZERO, ZERO,
+    SAT_NEG,
+    SAT_POS,
+    SAT_POS_SINGLE,
+    ST_LUF,
+    ST_LV,
+    ST_N,
+    ST_UF,
+    ST_V,
+    ST_Z,
+    WORD_MAX,
+    WORD_MIN,
+    WORD_ZERO,
+    ZERO,
 )
 
 # local to this file (no global profile): sized to keep the file well under a minute

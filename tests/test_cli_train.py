@@ -222,6 +222,7 @@ def _io_y1_max(kit) -> float:
 
 def test_cli_train_fixed32_exports_a_format_per_variable(kit, capsys):
     import math
+
     from firmware_model.tables import fixed_words
     tables = kit / "f32.rfdi"
     assert main(["train", str(kit / "rec"), "--restart", "0", "--model", "ct", "--format",

@@ -231,9 +231,9 @@ def _sqrt_q20_44_lsb(x):
 
 @pytest.mark.parametrize("name", ["sqrt", "asinh"])
 def test_fixed_normalised_routines_within_bound_and_never_saturate(name):
-    from dsp.formats.fixed_arith import FixedArith
     from dsp.formats.elementary import LOG_COEFFS
     from dsp.formats.fixed import QFormat
+    from dsp.formats.fixed_arith import FixedArith
     ar = FixedArith(QFormat(64, 44))
     rng = np.random.default_rng(11)
     if name == "sqrt":

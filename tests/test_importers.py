@@ -5,8 +5,7 @@ import pytest
 from scipy import io
 
 from host.errors import RecordingError
-from host.importers import (decimate, detect_pulses, import_cwru, import_generic_csv,
-                            import_mafaulda)
+from host.importers import decimate, detect_pulses, import_cwru, import_generic_csv, import_mafaulda
 from host.recording import read_recording, write_recording
 
 

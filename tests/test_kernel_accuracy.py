@@ -317,7 +317,8 @@ def test_ct_recover_format_vs_float64_within_elementary_bounds(fmt, probe):
     2u -> 30u (relative; dsp.formats.elementary's bounds).  Fixed point: the same counts of 1-LSB
     roundings, relative to the smallest intermediate (A2 ~ 0.034 at ws = 2 pi 30); omega0 is
     returned in units of 2 pi 100 rad/s so that Q8.24 holds it."""
-    from test_rotor_models import E, PHI0, W0, XI
+    from test_rotor_models import PHI0, W0, XI, E
+
     from dsp import rotor_models as rm
     ws = 2 * np.pi * 30
     theta = rm.ct_theta(probe=probe, omega0=W0, xi=XI, e=E, phi0=PHI0, omega_s=ws)

@@ -155,8 +155,8 @@ def test_half_angle_toggles_once_per_accepted_pulse(fmt):
     """The ½X angle (dsp.keyphasor.half_angle) is phi/2 + pi (accepted pulses mod 2): the
     oracle counts the pulses with numpy; a spurious edge (a glitch the keyphasor ignores) does
     not toggle it; compiled (compiled_chain.keyphasor_run) and stepped give the same bits."""
-    from dsp.trace.compiled_chain import keyphasor_run as compiled_run
     from dsp.keyphasor import half_angle, keyphasor_init, keyphasor_step
+    from dsp.trace.compiled_chain import keyphasor_run as compiled_run
     ar = make_arith(fmt)
     pulse, delta, _ = _pulses(25.0, 2.0)
     bad = pulse.copy()

@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from test_tables import export
 
 from firmware_model import errors as E
 from firmware_model import tables as T
 from firmware_model.loader import load_file, load_tables
-from test_tables import export
 
 FUZZ = settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -344,6 +344,7 @@ def image_vars():
 
 def export_vars(fmt, var_formats):
     from test_tables import typical_description
+
     from host.exporter import export_tables
     net, cfg, sel, sc = typical_description()
     return export_tables(net, config=cfg, selection=sel, scaling=sc, number_format=fmt,

@@ -6,12 +6,12 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from firmware_model.cycles import OP_COSTS, cycles_of
 from firmware_model import untraced_streams
-from firmware_model.lower_bound import KERNELS, kernel_bounds, table_bounds
-from firmware_model.schedule import ONCHIP, schedule
+from firmware_model.cycles import OP_COSTS, cycles_of
 from firmware_model.loader import load_tables
+from firmware_model.lower_bound import KERNELS, kernel_bounds, table_bounds
 from firmware_model.memmap import C32_MAP, c32_map
+from firmware_model.schedule import ONCHIP, schedule
 from firmware_model.tables import FeatureSelection, InputScaling
 from firmware_model.target import Target, TargetConfig
 from host import cli
@@ -19,8 +19,8 @@ from host.exporter import export_tables
 from host.features import default_config, feature_names
 from host.recording import write_recording
 from host.sim import simulate
-from small_network import small_net as _net
 
+from small_network import small_net as _net
 
 
 def test_small_configuration_by_hand():

@@ -2,9 +2,19 @@
 
 import pytest
 
-from firmware_model.memmap import (C32_MAP, DEVICE_ADDRESSES, PERIPHERAL_REGISTERS, ArraySpec,
-                                   LinkError, Region, UnmappedAddress, c32_map, check_map, link,
-                                   region_of)
+from firmware_model.memmap import (
+    C32_MAP,
+    DEVICE_ADDRESSES,
+    PERIPHERAL_REGISTERS,
+    ArraySpec,
+    LinkError,
+    Region,
+    UnmappedAddress,
+    c32_map,
+    check_map,
+    link,
+    region_of,
+)
 
 
 def test_c32_map_regions_are_disjoint_and_cover_24_bits():

@@ -21,8 +21,16 @@ import numpy as np
 import pytest
 
 from dsp.formats import make_arith
-from dsp.orders import (AMPLITUDE_NAMES, ORDERS_3X, ORDERS_SIGNAL, PRODUCT_NAMES,
-                        amplitude_names, order_amplitudes, order_products, product_names)
+from dsp.orders import (
+    AMPLITUDE_NAMES,
+    ORDERS_3X,
+    ORDERS_SIGNAL,
+    PRODUCT_NAMES,
+    amplitude_names,
+    order_amplitudes,
+    order_products,
+    product_names,
+)
 from dsp.window_stats import mean_update, window_inverse, window_run
 
 FS, N = 200.0, 200

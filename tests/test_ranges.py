@@ -18,10 +18,10 @@ import numpy as np
 import pytest
 import scipy.signal
 
-from dsp.trace.compiled_chain import ct_run
 from dsp.rls import tri_index
 from dsp.sonfin_tables import SonfinNetwork
 from dsp.svf import svf_design
+from dsp.trace.compiled_chain import ct_run
 from firmware_model.adc import AdcConfig, adc_codes
 from firmware_model.loader import load_file
 from firmware_model.program import chain_config
@@ -29,7 +29,7 @@ from firmware_model.tables import FeatureSelection, InputScaling
 from host import cli
 from host.exporter import export_tables
 from host.features import default_config, feature_names
-from host.ranges import (PERCENTILE, VariableRange, integer_bits, propose, record, summarize)
+from host.ranges import PERCENTILE, VariableRange, integer_bits, propose, record, summarize
 from host.recording import read_recording, write_recording
 from host.sim import simulate
 

@@ -54,10 +54,11 @@ import numpy as np
 import pytest
 import scipy.signal
 
-import reference_pipeline as ref
 from firmware_model.target import Target, TargetConfig
 from host.features import SETTLE_S, default_config, extract
 from host.sim import CONDITIONS, simulate
+
+import reference_pipeline as ref
 
 U = 2.0 ** -53
 WINDOWS = 3

@@ -54,7 +54,7 @@ def test_rls_kernel_equals_textbook_reference_and_padasip():
     _, hist = rls.rls_run(psi, y, lam=0.98, p0=100.0, ar=make_arith("float64"))
     ref = rls.rls_reference(psi, y, lam=0.98, p0=100.0)
     np.testing.assert_allclose(hist, ref, rtol=1e-10, atol=1e-12)
-    import padasip as pa   # in the test extra: an independent RLS implementation
+    import padasip as pa  # in the test extra: an independent RLS implementation
     f = pa.filters.FilterRLS(4, mu=0.98, eps=1 / 100.0, w="zeros")
     for k in range(len(y)):
         f.adapt(y[k], psi[k])

@@ -15,11 +15,22 @@ from firmware_model.accounting import Ledger, expand
 from firmware_model.adc import AdcConfig
 from firmware_model.compiled_isr import CompiledIsr
 from firmware_model.isr_tapes import window_ends
-from firmware_model.modelled import model_schedules, table_counts
 from firmware_model.memmap import C32_MAP
+from firmware_model.modelled import model_schedules, table_counts
 from firmware_model.program import HOMES, Firmware
-from firmware_model.schedule import (EXTERNAL, MIN_TRIPS, ONCHIP, WINDOW, Instr, fold,
-                                     loops, order, pair, schedule, sets_flags, traced_stream)
+from firmware_model.schedule import (
+    EXTERNAL,
+    MIN_TRIPS,
+    ONCHIP,
+    Instr,
+    fold,
+    loops,
+    order,
+    pair,
+    schedule,
+    sets_flags,
+    traced_stream,
+)
 from host.features import default_config
 
 

@@ -11,6 +11,7 @@ from firmware_model.target import Target, TargetConfig
 from host.exporter import export_tables
 from host.features import default_config, feature_names
 from host.sim import simulate
+
 from small_network import small_net as _net
 
 

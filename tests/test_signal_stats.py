@@ -19,8 +19,8 @@ import math
 import numpy as np
 import pytest
 
-from dsp.formats import make_arith
 from dsp.chain import CtConfig, ct_init, ct_step
+from dsp.formats import make_arith
 from dsp.orders import ORDERS_3X, order_amplitudes, order_products
 from dsp.signal_stats import SIGNAL_NAMES, signal_window
 from dsp.window_stats import range_run, window_run

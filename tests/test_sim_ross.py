@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from test_sim_dynamics import free_decay_poles, one_x, quiet
 
 from host.sim import protocol, rigs
-from test_sim_dynamics import free_decay_poles, one_x, quiet
 
 DATA = Path(__file__).parent / "data"
 PINNED = json.loads((DATA / "ross_jeffcott.json").read_text())

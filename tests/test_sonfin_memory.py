@@ -15,8 +15,8 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from firmware_model.accounting import Ledger, bus_charges, expand
 from dsp.trace.tracer import SIGNATURES
+from firmware_model.accounting import Ledger, bus_charges, expand
 from firmware_model.isr_tapes import window_ends
 from firmware_model.lower_bound import table_bounds
 from firmware_model.memmap import c32_map
@@ -26,6 +26,7 @@ from firmware_model.target import Target, TargetConfig
 from host.exporter import export_tables
 from host.features import default_config, feature_names
 from host.sim import simulate
+
 from small_network import small_net as _net
 
 TABLES_OUT = {"sonfin_tables": "STRB0", "sonfin_scratch": "RAM1", "sonfin_constants": "RAM1"}

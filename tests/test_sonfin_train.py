@@ -221,7 +221,8 @@ def test_train_bad_hyperparameter_is_named(kw, match):
 def test_train_iris_through_c3x_tables_with_scaling():
     """scikit-learn's bundled iris, stratified 50/50: host z-scoring fitted on the training half,
     then the raw features through c3x tables that carry the scaling (0.947 measured, 22 rules)."""
-    from sklearn import datasets   # in the test extra
+    from sklearn import datasets  # in the test extra
+
     from host.scaling import fit_scaling
     X, y = datasets.load_iris(return_X_y=True)
     rng = np.random.default_rng(0)

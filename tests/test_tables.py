@@ -6,9 +6,9 @@ Round trips hold bits, not closeness: for every number format, export -> load ->
 
 import argparse
 import json
+import math
 import struct
 import zlib
-import math
 from dataclasses import replace
 
 import numpy as np

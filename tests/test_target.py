@@ -6,8 +6,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from dsp.formats import make_arith
 from dsp.chain import ct_init, ct_step
+from dsp.formats import make_arith
 from dsp.sonfin import quantize_network, recall_batch
 from dsp.sonfin_tables import SonfinNetwork
 from dsp.window_stats import window_init, window_step

@@ -9,14 +9,13 @@ import numpy as np
 import pytest
 
 from dsp import chain
-
-from dsp.trace import compiled_chain
 from dsp.formats import make_arith
 from dsp.keyphasor import KeyphasorState, keyphasor_init, keyphasor_step
 from dsp.rls import rls_init, rls_step
 from dsp.svf import svf_coeffs, svf_design, svf_init, svf_step
-from dsp.trace.tracer import TraceError
+from dsp.trace import compiled_chain
 from dsp.trace.interp import compile_step
+from dsp.trace.tracer import TraceError
 
 FORMATS = ("c3x", "float64", "ieee32")
 ENGINES = ("interp",)          # the generated engine: test_codegen_matches_counting_path

@@ -15,8 +15,14 @@ from firmware_model.loader import load_tables
 from firmware_model.program import Firmware
 from firmware_model.tables import FeatureSelection, InputScaling
 from firmware_model.target import Target, TargetConfig
-from firmware_model.undecided import (UNDECIDED, UNDECIDED_LABEL, angle_free_features,
-                                      flat_features, needs_keyphasor, reason_text)
+from firmware_model.undecided import (
+    UNDECIDED,
+    UNDECIDED_LABEL,
+    angle_free_features,
+    flat_features,
+    needs_keyphasor,
+    reason_text,
+)
 from host import cli
 from host.evaluate import confusion_matrix, decision_counts, evaluate
 from host.exporter import export_tables

@@ -26,7 +26,6 @@ from pathlib import Path as FsPath
 import numpy as np
 
 from dsp.formats import c3x
-
 from dsp.trace import semantics
 from dsp.trace.tracer import SIGNATURES
 

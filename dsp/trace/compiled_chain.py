@@ -21,7 +21,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from dsp import chain, rotor_models as rm
+from dsp import chain
+from dsp import rotor_models as rm
 from dsp.formats import make_arith
 from dsp.formats.base import Arith
 from dsp.keyphasor import KeyphasorState, half_angle, keyphasor_init, keyphasor_step

@@ -28,10 +28,10 @@ import numpy as np
 
 from firmware_model.loader import load_file
 from firmware_model.undecided import UNDECIDED_LABEL
+from host.cli.inputs import read_recordings
 from host.conditions import not_one_of
 from host.errors import RecordingError
 from host.evaluate import evaluate
-from host.cli.inputs import read_recordings
 from host.report import confusion_json, confusion_text, percent_table
 from host.train import recording_name
 

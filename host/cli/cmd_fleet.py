@@ -113,8 +113,8 @@ def _tables(path: Path):
 def _replay_all(args, paths, images, config) -> dict:
     """{(which, recording): row}: resumed rows, then each task's row as it comes back."""
     from host.atomic_write import write_atomic
-    from host.fleet import Job, digest, log_names
     from host.cli.progress import progress
+    from host.fleet import Job, digest, log_names
 
     jobs, rows = {}, {}
     for which, (image, fs) in images.items():

@@ -56,7 +56,7 @@ def run(args) -> int:
         except ValueError as exc:
             print(f"rotorfdi import: error: {exc}", file=sys.stderr)
             return 2
-    from host.importers import import_cwru, import_generic_csv, import_mafaulda   # scipy
+    from host.importers import import_cwru, import_generic_csv, import_mafaulda  # scipy
     if args.layout == "mafaulda":
         extra = {"fs_in": args.fs_in} if args.fs_in else {}
         rec = import_mafaulda(args.file, fs=args.rate, **extra)

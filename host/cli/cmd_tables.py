@@ -20,8 +20,18 @@ import numpy as np
 
 from dsp.formats import make_arith
 from firmware_model.loader import NetworkTables, load_file
-from firmware_model.tables import (BITS, INT, SECTIONS, STRINGS, VALUE, VAR_FORMAT_WORDS,
-                                   VERSION, Header, crc_of, read_directory)
+from firmware_model.tables import (
+    BITS,
+    INT,
+    SECTIONS,
+    STRINGS,
+    VALUE,
+    VAR_FORMAT_WORDS,
+    VERSION,
+    Header,
+    crc_of,
+    read_directory,
+)
 
 __all__ = ["add_parser", "run", "describe"]
 

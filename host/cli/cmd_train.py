@@ -37,13 +37,13 @@ from pathlib import Path
 
 import numpy as np
 
+from host.cli.inputs import read_recordings
+from host.cli.progress import progress
 from host.conditions import check_condition, check_new
 from host.di import render_di_table
 from host.errors import RecordingError
 from host.exporter import export_tables, write_image
 from host.features import default_config
-from host.cli.inputs import read_recordings
-from host.cli.progress import progress
 from host.ranges import DEFAULT_GUARD, FIXED_FORMATS, check_word
 from host.report import confusion_text, percent_table
 from host.sonfin.fit import TrainingError, render_training_report
@@ -179,7 +179,7 @@ def _check_recordings(recs, new) -> None:
 
 
 def _report(folder: Path, trained, recs, args) -> None:
-    from host import plots       # matplotlib: only when plots are drawn
+    from host import plots  # matplotlib: only when plots are drawn
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "di.txt").write_text(render_di_table(trained.di) + "\n", encoding="utf-8")
     (folder / "training.txt").write_text(render_training_report(trained.report) + "\n",

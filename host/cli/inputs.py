@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from host.errors import RecordingError
 from host.cli.progress import progress
+from host.errors import RecordingError
 from host.recording import Recording, read_recording
 
 __all__ = ["recording_paths", "read_recordings"]
