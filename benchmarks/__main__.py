@@ -1,4 +1,5 @@
-"""python -m benchmarks SUITE [--json]: the suites of host.cli.cmd_bench.SUITES (``rotorfdi bench --help``)."""
+"""python -m benchmarks SUITE [--json]: the suites of host.cli.cmd_bench.SUITES
+(``rotorfdi bench --help``)."""
 
 import sys
 

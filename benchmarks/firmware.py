@@ -53,7 +53,8 @@ def _row(trace, wall: float, fs: float) -> dict:
 
 def highest_rate(worst_cycles: int, clock: int = 60) -> float:
     """The largest timer-0 rate whose sample period holds ``worst_cycles`` instruction cycles:
-    the budget is 2 x the period register (docs/reference/c3x.md §7.6), so the period is ceil(worst / 2)."""
+    the budget is 2 x the period register (docs/reference/c3x.md §7.6), so the period is
+    ceil(worst / 2)."""
     return timer0_setup(200.0, clock).f_timer / -(-worst_cycles // 2)
 
 

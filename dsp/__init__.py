@@ -1,1 +1,2 @@
-"""Target-independent numerics for rotorfdi: number formats and kernels (no I/O, no chip memory map)."""
+"""Target-independent numerics for rotorfdi: number formats and kernels (no I/O, no chip memory
+map)."""

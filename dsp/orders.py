@@ -14,10 +14,10 @@ the forcing gain (hence e) is not identified (docs/results.md).  A window of N s
 whole number of revolutions; the leakage of the other orders into the means is O(1 / (Omega N
 T)) of their amplitude, the same on every window, which the network learns.
 
-Per sample (:func:`order_products`): sin(phi), cos(phi) (dsp.formats.elementary routines), cos 2phi =
-c^2 - s^2, sin 2phi = 2 s c, with 3X cos 3phi = c2 c - s2 s, sin 3phi = s2 c + c2 s (angle
-addition: no third sin/cos call), and the 4 per order products, stored -- the window keeps their
-running means (dsp.window_stats.mean_update).  At a window end (:func:`order_amplitudes`): one
+Per sample (:func:`order_products`): sin(phi), cos(phi) (dsp.formats.elementary routines),
+cos 2phi = c^2 - s^2, sin 2phi = 2 s c, with 3X cos 3phi = c2 c - s2 s, sin 3phi = s2 c + c2 s
+(angle addition: no third sin/cos call), and the 4 per order products, stored -- the window keeps
+their running means (dsp.window_stats.mean_update).  At a window end (:func:`order_amplitudes`): one
 amplitude per order and probe.  Schedule: registers phi, y1, y2, s, c, c2, s2 (c3, s3) and one
 product; 3 LDF, 12 MPYF, 1 SUBF, 8 STF, the sin and cos routines (3X: 4 MPYF, 1 SUBF, 1 ADDF,
 4 MPYF, 4 STF more); window end per amplitude 2 LDF, 2 MPYF, 1 ADDF (mac), sqrt, 1 MPYF, 1 STF.

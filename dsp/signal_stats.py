@@ -40,8 +40,8 @@ __all__ = ["SIGNAL_NAMES", "signal_window"]
 
 _POWER_FLOOR = 2.0 ** -100
 """The non-synchronous power is clamped here, not at 0: sqrt(0) is 0 but its rsqrt's Newton
-steps run on the saturated seed and count overflows (dsp.formats.elementary), which must stay a health
-record.  sqrt(2**-100) = 2**-50 um: zero for any purpose."""
+steps run on the saturated seed and count overflows (dsp.formats.elementary), which must stay a
+health record.  sqrt(2**-100) = 2**-50 um: zero for any purpose."""
 SIGNAL_NAMES = ("nonsync(y1)", "nonsync(y2)", "crest(eps1)", "crest(eps2)")
 """The window-end features of :func:`signal_window`, in its order."""
 

@@ -6,9 +6,10 @@ here; the table image quantizes them to the target format.
 
 Layers (Juang & Lin 1998; docs/sonfin.md §1):
   u = R x (optional linear transformation, ``lt``), mu_k = exp(-(u_j(k) - c_k)**2 / w_k**2) for
-  membership function k on input j(k) = ``mf_input[k]``, rule i fires F_i = prod_j mu_{rule_mf[i, j]},
-  phi_i = F_i / sum F, output o: y_o = sum_i phi_i (a[o, i, 0] + sum_j a[o, i, 1 + j] x_j) where
-  only the terms with ``term_mask[o, i, j]`` are present (the rest are exactly 0).
+  membership function k on input j(k) = ``mf_input[k]``, rule i fires
+  F_i = prod_j mu_{rule_mf[i, j]}, phi_i = F_i / sum F, output o:
+  y_o = sum_i phi_i (a[o, i, 0] + sum_j a[o, i, 1 + j] x_j) where only the terms with
+  ``term_mask[o, i, j]`` are present (the rest are exactly 0).
 """
 
 from __future__ import annotations
@@ -42,10 +43,13 @@ class SonfinNetwork:
             ("mf_width", lambda: self.mf_width.shape == (m,) and np.all(self.mf_width > 0)),
             ("rule_mf", lambda: self.rule_mf.shape == (r, n)
              and np.all((0 <= self.rule_mf) & (self.rule_mf < m))),
-            ("rule_mf inputs", lambda: np.all(self.mf_input[self.rule_mf] == np.arange(n)[None, :])),
+            ("rule_mf inputs",
+             lambda: np.all(self.mf_input[self.rule_mf] == np.arange(n)[None, :])),
             ("consequent", lambda: self.consequent.shape == (o, r, 1 + n)),
-            ("term_mask", lambda: self.term_mask.shape == (o, r, n) and self.term_mask.dtype == bool),
-            ("masked terms are zero", lambda: np.all(self.consequent[:, :, 1:][~self.term_mask] == 0)),
+            ("term_mask", lambda: self.term_mask.shape == (o, r, n)
+             and self.term_mask.dtype == bool),
+            ("masked terms are zero",
+             lambda: np.all(self.consequent[:, :, 1:][~self.term_mask] == 0)),
             ("lt", lambda: self.lt is None or self.lt.shape == (n, n)),
             ("finite", lambda: all(np.all(np.isfinite(a))
                                    for a in (self.mf_centre, self.mf_width, self.consequent))),

@@ -1,13 +1,15 @@
-"""Windowed mean and standard deviation of a feature stream (Welford), once over ``dsp.formats.base``.
+"""Windowed mean and standard deviation of a feature stream (Welford), once over
+``dsp.formats.base``.
 
 The DI method and the decision windows summarise each estimated quantity (paper section II) by
 its mean and standard deviation over N samples.  Welford's update avoids the catastrophic
 cancellation of sum(x^2) - N mean^2 and needs O(1) memory: per stream two words (mean, S) and
 one integer count; both words are rounded (C3x RND) before they are stored, so the
-truncating STF does not bias the running sums.  S is the running *mean* square deviation M2/n (West's weighted form), not
-M2 itself, so it stays within the data's variance range instead of growing N-fold -- that is
-what lets a fixed-point word hold it.  Windows are consecutive blocks of N samples (tumbling):
-after the N-th sample :func:`window_finish` gives (mean, std) and the state restarts.
+truncating STF does not bias the running sums.  S is the running *mean* square deviation M2/n
+(West's weighted form), not M2 itself, so it stays within the data's variance range instead of
+growing N-fold -- that is what lets a fixed-point word hold it.  Windows are consecutive blocks
+of N samples (tumbling): after the N-th sample :func:`window_finish` gives (mean, std) and the
+state restarts.
 
     n    = n + 1
     d    = x - mean

@@ -21,16 +21,16 @@ literals counted there too: on chip both by default; until 2026-12-18 every read
 tables', which at w wait states on STRB0 charged the recall w cycles for each of its ~1 000
 on-chip reads).  An access
 to an external region with w wait states and a b-bit bus costs t = 32/b transfers of 1 + w
-cycles (read) or 2 + w (write) instead of 1 (docs/reference/c3x.md §7.4): the extra cycles are charged as
-``WAIT`` = t w per access, ``XWRITE`` = t per write, ``XBUS`` = t - 1 per access.  On-chip RAM
-and the peripheral bus cost nothing extra.  Counts are per stream: a batch of streams runs the
-same instructions (data-independent control flow), so one ledger serves the batch.
+cycles (read) or 2 + w (write) instead of 1 (docs/reference/c3x.md §7.4): the extra cycles are
+charged as ``WAIT`` = t w per access, ``XWRITE`` = t per write, ``XBUS`` = t - 1 per access.
+On-chip RAM and the peripheral bus cost nothing extra.  Counts are per stream: a batch of streams
+runs the same instructions (data-independent control flow), so one ledger serves the batch.
 
 The float64 reference format counts its elementary functions as one pseudo-op each (RECIP,
-RSQRT, SQRT, EXP, SIN, COS, LOG, ASINH: numpy does the work); they are priced as the instruction mix of
-the firmware's own routine (dsp.formats.elementary run once in c3x).  Priced alone, those mixes take
-no part in a kernel's modelled schedule (:meth:`Ledger.model`), where c3x's own routine
-instructions fold and pair: float64's modelled cycles are therefore an upper estimate of the
+RSQRT, SQRT, EXP, SIN, COS, LOG, ASINH: numpy does the work); they are priced as the instruction
+mix of the firmware's own routine (dsp.formats.elementary run once in c3x).  Priced alone, those
+mixes take no part in a kernel's modelled schedule (:meth:`Ledger.model`), where c3x's own
+routine instructions fold and pair: float64's modelled cycles are therefore an upper estimate of the
 c3x schedule's (measured: CT period mean 1 596 against 1 310, docs/performance.md).
 """
 

@@ -35,7 +35,8 @@ OP_COSTS: dict[str, OpCost] = {
     # More parallel instruction words (one word, 1 cycle; docs/reference/c3x.md §7.2): the
     # forms the modelled schedule (firmware_model.schedule) and the hand-counted bound
     # (firmware_model.lower_bound) issue.  FIX pairs with an integer store: FIX || STI.
-    **{m: OpCost(1, "TI SPRU031 ch. 13, parallel instruction (docs/reference/c3x.md §7.2)") for m in (
+    **{m: OpCost(1, "TI SPRU031 ch. 13, parallel instruction (docs/reference/c3x.md §7.2)")
+       for m in (
         "MPYF||SUBF", "MPYF||STF", "ADDF||STF", "SUBF||STF", "FLOAT||STF", "FIX||STI",
         "ABSF||STF", "NEGF||STF", "LDF||STF", "ADDI||STI", "SUBI||STI", "STF||STF",
         "STI||STI", "LDF||LDF", "LDI||LDI", "LDI||STI", "AND||STI", "OR||STI", "NEGI||STI")},

@@ -25,9 +25,10 @@ What every bound assumes (docs/reference/c3x.md):
   cycle (docs/reference/c3x.md §7.2); addressing (AR updates, index tables) free,
   as in the emulation;
 * :func:`words`: a parallel word holds one MPYF3 and one ADDF3/SUBF3, or one operation and
-  one STF/STI, or two stores (docs/reference/c3x.md §7.2: one word, 1 cycle) -- dependencies between the
-  operations are ignored, which is what makes it a bound;
-* RND, CMPF, CMPI, LDFcond, LDIcond have no parallel form (docs/reference/c3x.md §7.2: single-cycle class);
+  one STF/STI, or two stores (docs/reference/c3x.md §7.2: one word, 1 cycle) -- dependencies
+  between the operations are ignored, which is what makes it a bound;
+* RND, CMPF, CMPI, LDFcond, LDIcond have no parallel form (docs/reference/c3x.md §7.2:
+  single-cycle class);
 * loops whose trip count comes from the tables (the SONFIN's n, M, R, O) are repeat loops:
   RPTS (one-word body) or RPTB, 4 cycles of setup per entry, 0 per iteration
   (docs/reference/c3x.md §7.1, §7.2); loops fixed by the model case (RLS d, the two probes,
@@ -174,7 +175,7 @@ def _off_chip(mix: Counter, region: Region, *, loads: bool = False) -> Counter:
     return +(out + bus_charges(region, reads, writes))
 
 
-# ---- elementary routines: serial chains, dsp.formats.elementary's steps, docs/reference/c3x.md §8 ------
+# ---- elementary routines: serial chains, dsp.formats.elementary's steps, docs/reference/c3x.md §8
 
 _SPLIT_EXP = _c(PUSHF=1, POP=1, ASH=1, AND=1, PUSH=1, POPF=1)
 """v = m 2^e from the float image: PUSHF v, POP (the image as an integer), e by ASH -24, m's
@@ -241,14 +242,15 @@ def asinh() -> Counter:
 
 def _turns() -> Counter:
     """a / 2pi to the nearest turn: MPYF 1/2pi, ADDF 0.5, FIX, FLOAT, r = a - k 2pi_hi -
-    k 2pi_lo (MPYF, MPYF3||SUBF3, SUBF), t = r / 2pi (MPYF) [docs/reference/c3x.md §8 "sin/cos": range
-    reduction]."""
+    k 2pi_lo (MPYF, MPYF3||SUBF3, SUBF), t = r / 2pi (MPYF) [docs/reference/c3x.md §8 "sin/cos":
+    range reduction]."""
     return _c(MPYF=3, ADDF=1, FIX=1, FLOAT=1, MPYF__SUBF=1, SUBF=1)
 
 
 def _sin_folded() -> Counter:
     """Fold t to [-1/4, 1/4] (2 x CMPF, SUBF, LDFcond); t^2 (MPYF); Horner in t^2 of the odd
-    polynomial, len(SIN_COEFFS) - 1 steps (MPYF, ADDF); times t (MPYF) [docs/reference/c3x.md §8]."""
+    polynomial, len(SIN_COEFFS) - 1 steps (MPYF, ADDF); times t (MPYF)
+    [docs/reference/c3x.md §8]."""
     steps = len(elementary.SIN_COEFFS) - 1
     return _c(CMPF=2, SUBF=2, LDFcond=2) + _c(MPYF=1) + _c(MPYF=steps, ADDF=steps) + _c(MPYF=1)
 
@@ -262,10 +264,11 @@ def sincos() -> Counter:
 # ---- the kernels ----------------------------------------------------------------------------
 
 def _isr() -> Bound:
-    # TRAP-class entry (5) and RETI (4) [docs/reference/c3x.md §7.5]; the full context as the firmware keeps
-    # it, in the cheapest forms: R0-R7 (40 bits: integer and float halves) by STI||STI and
-    # STF||STF (two registers per word) and restored by LDF||LDF then LDI||LDI; the 16 other
-    # registers (ST, AR0-AR7, IR0, IR1, BK, DP, RS, RE, RC) have no parallel store: PUSH / POP.
+    # TRAP-class entry (5) and RETI (4) [docs/reference/c3x.md §7.5]; the full context as the
+    # firmware keeps it, in the cheapest forms: R0-R7 (40 bits: integer and float halves) by
+    # STI||STI and STF||STF (two registers per word) and restored by LDF||LDF then LDI||LDI;
+    # the 16 other registers (ST, AR0-AR7, IR0, IR1, BK, DP, RS, RE, RC) have no parallel
+    # store: PUSH / POP.
     mix = _c(TRAP=1, RETI=1, STF__STF=4, STI__STI=4, LDF__LDF=4, LDI__LDI=4, PUSH=16, POP=16)
     return Bound("isr", mix, "TRAP + RETI + 2 x 8 parallel words (R0-R7) + 2 x 16 PUSH/POP")
 

@@ -85,7 +85,8 @@ PERIPHERAL_REGISTERS = {
     "serial0_gctrl": 0x808040,
     "iostrb_ctrl": 0x808060, "strb0_ctrl": 0x808064, "strb1_ctrl": 0x808068,
 }
-"""Peripheral register addresses used by the firmware [docs/reference/c3x.md §7.4, MAME map comments]."""
+"""Peripheral register addresses used by the firmware [docs/reference/c3x.md §7.4, MAME map
+comments]."""
 
 DEVICE_ADDRESSES = {"adc_y1": 0x810000, "adc_y2": 0x810001, "hostlink_fifo": 0x810010}
 """The card's devices on IOSTRB (this model's board layout, not a TI fact)."""

@@ -57,11 +57,11 @@ def _modelled(fw: Firmware) -> dict:
     """The modelled schedule of each kernel, name -> (base, cycles) (accounting.Ledger.model):
     the traced ones from the settled ISR tape (keyphasor, chain, coefficients, orders, window
     with its count and 1/n: the root path's sections) and the window ends
-    (:func:`firmware_model.isr_tapes.window_ends`), the fixed ones (acquire, decision) from their instruction streams
-    (firmware_model.untraced_streams); memory operands where the array they touch is placed (a
-    kernel's own words: its scratch array's region where the ledger has one, the recall's
-    ``sonfin_scratch``, else its home array's; its constants: its home array's, the recall's
-    tables; schedule.traced_stream), the recall's loops over the tables' counts
+    (:func:`firmware_model.isr_tapes.window_ends`), the fixed ones (acquire, decision) from their
+    instruction streams (firmware_model.untraced_streams); memory operands where the array they
+    touch is placed (a kernel's own words: its scratch array's region where the ledger has one, the
+    recall's ``sonfin_scratch``, else its home array's; its constants: its home array's, the
+    recall's tables; schedule.traced_stream), the recall's loops over the tables' counts
     (:func:`table_counts`), for every engine alike."""
     out = {}
     tape = isr_tape(fw, True).paths[0]

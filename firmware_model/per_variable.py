@@ -9,13 +9,13 @@ the kernel's counts are charged, so the requantizing shifts are charged to the k
 How the words are named, without touching the kernels: the format is a :class:`LoggingArith`,
 whose ``store`` and ``recip`` also log what they produce.  A logged store is named by identity
 when the word is one the firmware keeps under a name -- the compiled path's state names
-(dsp.trace.compiled_chain.chain_words: ``svf.y1.2``, ``rls0.theta1``, ``rls0.p4``; dsp.keyphasor state
-fields) or a kernel's output -- and otherwise by the kernel's documented schedule of scratch
-spills (:func:`_scratch`: the RLS's h, or f and k for the UD form; SONFIN's layer words x_s, u,
-q, s), checked by count.  Reciprocals are registers, named by the same schedules
-(:func:`_recips`): the RLS's denominator and its reciprocal (for the UD form each alpha_j and
-1/alpha_j, alpha_d being the denominator), 1/n of the window, the keyphasor's 1/period,
-SONFIN's 1/sum.
+(dsp.trace.compiled_chain.chain_words: ``svf.y1.2``, ``rls0.theta1``, ``rls0.p4``;
+dsp.keyphasor state fields) or a kernel's output -- and otherwise by the kernel's documented
+schedule of scratch spills (:func:`_scratch`: the RLS's h, or f and k for the UD form; SONFIN's
+layer words x_s, u, q, s), checked by count.  Reciprocals are registers, named by the same
+schedules (:func:`_recips`): the RLS's denominator and its reciprocal (for the UD form each
+alpha_j and 1/alpha_j, alpha_d being the denominator), 1/n of the window, the keyphasor's
+1/period, SONFIN's 1/sum.
 
 Names are ``array.word``: the firmware array (firmware_model.program.HOMES) and the word.
 The regressors are words named elsewhere: CT psi_i = (chain.svf.y{i}.2, chain.svf.y{i}.1,

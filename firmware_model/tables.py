@@ -71,7 +71,8 @@ MAX_NAME_BYTES = 64      # UTF-8 bytes of one feature name or label
 MAX_WINDOW = 1 << 20     # samples per decision window
 MAX_SVF_ORDER = 8
 MAX_ALARM_LATCH = 1000   # consecutive fault windows before the alarm latches
-MAX_VARS = 1024          # per-variable formats (firmware_model.per_variable names; the kit has <= 183)
+MAX_VARS = 1024          # per-variable formats (firmware_model.per_variable names;
+                         # the kit has <= 183)
 VAR_FORMAT_WORDS = 4     # q_word, q_frac (i32 each), max |x| at training (binary64, low first)
 LAM_MIN = 0.1            # forgetting factor floor (exclusive): nonsense below, P / lam overflows
 

@@ -9,7 +9,8 @@ are per stream (every stream runs the same instructions).  Records stream out th
 
 Timing per sample period (budget = 2 * timer-0 period cycles, docs/reference/c3x.md §7.6): the
 sample ISR plus the photo-switch ISR when a pulse fell in the period (on any stream:
-pessimistic).  A period whose ISRs exceed the budget is an overrun (the next TINT0 arrives before RETI).
+pessimistic).  A period whose ISRs exceed the budget is an overrun (the next TINT0 arrives
+before RETI).
 """
 
 from __future__ import annotations

@@ -145,12 +145,15 @@ def _check_samples(samples, names, normal, ddof):
     for c, x in samples.items():
         x = np.asarray(x, dtype=np.float64)
         if x.ndim != 2 or x.shape[1] != len(names):
-            raise ValueError(f"condition {str(c)!r}: samples must be (n, {len(names)}), got {x.shape}")
+            raise ValueError(f"condition {str(c)!r}: samples must be (n, {len(names)}), "
+                             f"got {x.shape}")
         if x.shape[0] < ddof + 2:
-            raise ValueError(f"condition {str(c)!r}: {x.shape[0]} samples, need at least {ddof + 2}")
+            raise ValueError(f"condition {str(c)!r}: {x.shape[0]} samples, "
+                             f"need at least {ddof + 2}")
         bad = ~np.all(np.isfinite(x), axis=0)
         if np.any(bad):
-            raise ValueError(f"condition {str(c)!r}, feature {names[int(np.flatnonzero(bad)[0])]!r}: "
+            raise ValueError(f"condition {str(c)!r}, "
+                             f"feature {names[int(np.flatnonzero(bad)[0])]!r}: "
                              "non-finite samples")
         data[str(c)] = x
     return data

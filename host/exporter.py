@@ -1,10 +1,10 @@
 """Network-tables export: a float64 network description -> the firmware's binary image.
 
 Every value array is quantized to target words by ``dsp.formats.make_arith(fmt).encode`` (c3x: TI
-RND rounding to C3x singles; qM.N: dsp.formats.fixed, round half up, a value out of range is refused;
-ieee32: nearest binary32; float64: as is) and laid out by ``firmware_model.tables``, the ABI the
-loader reads.  The image is loaded back before it is returned, so an image the firmware would
-refuse is never written.  Layout: ``docs/tables.md``.
+RND rounding to C3x singles; qM.N: dsp.formats.fixed, round half up, a value out of range is
+refused; ieee32: nearest binary32; float64: as is) and laid out by ``firmware_model.tables``, the
+ABI the loader reads.  The image is loaded back before it is returned, so an image the firmware
+would refuse is never written.  Layout: ``docs/tables.md``.
 """
 
 from __future__ import annotations

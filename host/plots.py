@@ -1,8 +1,9 @@
 """PNG plots of the results (matplotlib, Agg backend): one function per figure, each writes a file.
 
 Figures follow the paper where it has one: coefficient traces per condition (Figs. 9, 11), DI
-feature densities (Fig. 7: every feature, the rejected ones in grey with why); plus the confusion matrix, the cycle budget of the firmware's
-kernels and the probe orbits.  Every axis carries its unit.
+feature densities (Fig. 7: every feature, the rejected ones in grey with why); plus the confusion
+matrix, the cycle budget of the firmware's kernels and the probe orbits.  Every axis carries its
+unit.
 """
 
 from __future__ import annotations

@@ -8,8 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["percent_table", "confusion_json", "confusion_text", "table1_text", "Verdict", "verdict", "verdicts",
-           "verdict_text"]
+__all__ = ["percent_table", "confusion_json", "confusion_text", "table1_text", "Verdict", "verdict",
+           "verdicts", "verdict_text"]
 
 
 def percent_table(confusion: np.ndarray, undecided=None) -> np.ndarray:

@@ -5,10 +5,10 @@ Bai et al. 2000 ask for "proper scaling".
 Default ``zscore``: offset = training mean, scale = 1 / training std (ddof 0), so the scaled
 features have mean 0 and unit variance on the training set.  Chosen because the SONFIN widths
 (sigma_init = 0.6, the cap sigma_max) are absolute numbers that mean the same on every feature
-only if every feature has the same spread; a synthetic prototype (docs/sonfin.md §5) measured z-scored inputs at
-0.97-0.99 accuracy where [0, 1] min-max inputs collapsed to 2-3 rules.  ``minmax`` maps the
-training range to [-1, 1] (offset = mid-range, scale = 2 / range) and is offered for bounded
-fixed-point inputs.
+only if every feature has the same spread; a synthetic prototype (docs/sonfin.md §5) measured
+z-scored inputs at 0.97-0.99 accuracy where [0, 1] min-max inputs collapsed to 2-3 rules.
+``minmax`` maps the training range to [-1, 1] (offset = mid-range, scale = 2 / range) and is
+offered for bounded fixed-point inputs.
 
 ``baseline`` (the training stage's default): offset = the mean of the *normal* windows, scale =
 1 / the pooled within-condition std (the root mean of each condition's variance), then x_s =
@@ -21,9 +21,9 @@ fault seen at a higher severity in recall than in training land far from every r
 a log scale it stays next to its own (design seeds, docs/results.md "Scaling").
 
 Either way the target computes x_s = (x - offset) * scale with ``scale`` precomputed here, so no
-division runs on the DSP (and asinh by dsp.formats.elementary for ``baseline``); (offset, scale) are data that go into the network tables
-(``firmware_model.tables.InputScaling``, the one definition the exporter, loader and
-firmware share).
+division runs on the DSP (and asinh by dsp.formats.elementary for ``baseline``); (offset, scale)
+are data that go into the network tables (``firmware_model.tables.InputScaling``, the one
+definition the exporter, loader and firmware share).
 """
 
 from __future__ import annotations

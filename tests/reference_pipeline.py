@@ -7,8 +7,9 @@ its plain arrays t0, fs, y1, y2, keyphasor).  What it computes, and where it is 
   sample interval (t_{k-1}, t_k]; from the accepted pulse times tau_i, period_i = tau_i -
   tau_{i-1} from the second pulse on (the first only starts the count: omega = 0 and phi = 0
   until the second; before the first pulse the phase runs from t0 - T, the firmware's "since"
-  starting at 0 one sample before t0), omega_i = 2 pi / period_i, domega_i = (omega_i - omega_{i-1}) /
-  ((period_i + period_{i-1}) / 2) from the third pulse on; at sample k, s = t_k - tau_last,
+  starting at 0 one sample before t0), omega_i = 2 pi / period_i,
+  domega_i = (omega_i - omega_{i-1}) / ((period_i + period_{i-1}) / 2) from the third pulse on;
+  at sample k, s = t_k - tau_last,
   phi = omega s + domega s^2 / 2, phi' = omega + domega s, phi'' = domega; a pulse sooner than
   3/4 of the last period after three accepted ones is a glitch (ignored); the half angle is
   phi / 2 + pi (accepted pulses mod 2);

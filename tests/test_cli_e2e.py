@@ -96,7 +96,8 @@ def test_e2e_recording_at_another_rate_than_the_tables_is_refused(tmp_path):
     slow = rotorfdi("simulate", "--rig", "rotor-kit", "--condition", "normal", "--rate", "100",
                     "--seconds", "4", "--out", tmp_path / "slow.csv")
     assert slow.returncode == 0, slow.stderr
-    for cmd in (["run", "--tables", tmp_path / "dt.rfdi"], ["evaluate", "--tables", tmp_path / "dt.rfdi"]):
+    for cmd in (["run", "--tables", tmp_path / "dt.rfdi"],
+                ["evaluate", "--tables", tmp_path / "dt.rfdi"]):
         r = rotorfdi(*cmd, tmp_path / "slow.csv")
         lines = [ln for ln in r.stderr.splitlines() if ln.strip() and "%|" not in ln]
         assert r.returncode == 1 and len(lines) == 1 and "Traceback" not in r.stderr, r.stderr

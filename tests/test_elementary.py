@@ -52,8 +52,10 @@ def _run(ar, name, x):
 
 
 CASES = [
-    ("recip", lambda rng: rng.choice([-1, 1], N) * np.exp(rng.uniform(-40, 40, N)), lambda x: 1 / x, "rel", lambda x: 5.0),
-    ("rsqrt", lambda rng: np.exp(rng.uniform(-40, 40, N)), lambda x: 1 / np.sqrt(x), "rel", lambda x: 6.0),
+    ("recip", lambda rng: rng.choice([-1, 1], N) * np.exp(rng.uniform(-40, 40, N)),
+     lambda x: 1 / x, "rel", lambda x: 5.0),
+    ("rsqrt", lambda rng: np.exp(rng.uniform(-40, 40, N)), lambda x: 1 / np.sqrt(x), "rel",
+     lambda x: 6.0),
     ("sqrt", lambda rng: np.exp(rng.uniform(-40, 40, N)), np.sqrt, "rel", lambda x: 8.0),
     ("exp", lambda rng: rng.uniform(-60, 60, N), np.exp, "rel", lambda x: 21.0 + np.abs(x)),
     ("log", lambda rng: np.exp(rng.uniform(-40, 40, N)), np.log, "abs",
@@ -98,8 +100,10 @@ def test_elementary_scalar_and_batch_paths_agree(fmt):
     batch, scalar = make_arith(fmt), make_arith(fmt)
     for name in ("recip", "sin", "cos", "exp"):
         arr = batch.to_float(getattr(batch, name)(batch.load(batch.encode(x))))
-        one = [scalar.to_float(getattr(scalar, name)(scalar.load(scalar.encode(float(v))))) for v in x]
-        np.testing.assert_array_equal(np.asarray(arr, dtype=np.float64), np.asarray(one, dtype=np.float64))
+        one = [scalar.to_float(getattr(scalar, name)(scalar.load(scalar.encode(float(v)))))
+               for v in x]
+        np.testing.assert_array_equal(np.asarray(arr, dtype=np.float64),
+                                      np.asarray(one, dtype=np.float64))
 
 
 @pytest.mark.parametrize("fmt", sorted(UNIT))
@@ -167,8 +171,11 @@ def _fixed_bounds(name, x):
 
 
 FIXED_CASES = [
-    ("recip", lambda rng: rng.choice([-1, 1], N) * np.exp(rng.uniform(math.log(0.05), math.log(100), N)), lambda x: 1 / x),
-    ("rsqrt", lambda rng: np.exp(rng.uniform(math.log(0.01), math.log(100), N)), lambda x: 1 / np.sqrt(x)),
+    ("recip",
+     lambda rng: rng.choice([-1, 1], N) * np.exp(rng.uniform(math.log(0.05), math.log(100), N)),
+     lambda x: 1 / x),
+    ("rsqrt", lambda rng: np.exp(rng.uniform(math.log(0.01), math.log(100), N)),
+     lambda x: 1 / np.sqrt(x)),
     ("sqrt", lambda rng: np.exp(rng.uniform(math.log(0.01), math.log(100), N)), np.sqrt),
     ("exp", lambda rng: rng.uniform(-5, 4.8, N), np.exp),
     ("sin", lambda rng: rng.uniform(-30, 30, N), np.sin),
@@ -184,7 +191,8 @@ def test_elementary_fixed_q8_24_within_stated_lsb_bound(name, draw, ref):
     bound = _fixed_bounds(name, x)
     worst = int(np.argmax(err / bound))
     print(f"q8.24 {name}: max {err.max():.2f} lsb, rms {np.sqrt(np.mean(err**2)):.2f} lsb")
-    assert np.all(err <= bound), f"q8.24 {name}({x[worst]!r}): {err[worst]:.2f} lsb > {bound[worst]:.2f}"
+    assert np.all(err <= bound), (f"q8.24 {name}({x[worst]!r}): {err[worst]:.2f} lsb > "
+                                  f"{bound[worst]:.2f}")
     assert ar.events["overflow"] == 0
 
 
@@ -249,5 +257,6 @@ def test_fixed_normalised_routines_within_bound_and_never_saturate(name):
     err = np.abs(got - getattr(np, "arcsinh" if name == "asinh" else name)(exact_in)) / Q20_44
     worst = int(np.argmax(err / bound))
     print(f"q20.44 {name}: max {err.max():.1f} lsb, worst/bound {err[worst] / bound[worst]:.4f}")
-    assert np.all(err <= bound), f"{name}({exact_in[worst]!r}): {err[worst]:.1f} > {bound[worst]:.1f}"
+    assert np.all(err <= bound), (f"{name}({exact_in[worst]!r}): {err[worst]:.1f} > "
+                                  f"{bound[worst]:.1f}")
     assert ar.events["overflow"] == 0

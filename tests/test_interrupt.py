@@ -3,9 +3,10 @@
 The run is a real subprocess on a 120 s recording stepped by the counting engine (slow enough
 that the signal always lands mid-replay, even when the machine is fast: the run stays busy for
 many seconds after the third window; the compiled engine would finish it in a fraction of a
-second); once its ``LOG.jsonl.part`` holds a few windows the test signals it.  Asserted: a non-zero exit (130 / 143), every line of the part
-file complete and valid JSON, no LOG.jsonl (the run was not whole), and one stderr line saying
-how far the run got, whose window count matches the part file.
+second); once its ``LOG.jsonl.part`` holds a few windows the test signals it.  Asserted: a
+non-zero exit (130 / 143), every line of the part file complete and valid JSON, no LOG.jsonl
+(the run was not whole), and one stderr line saying how far the run got, whose window count
+matches the part file.
 """
 
 from __future__ import annotations

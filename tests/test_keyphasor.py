@@ -133,10 +133,10 @@ def test_keyphasor_first_pulse_gives_no_speed(fmt):
 @pytest.mark.parametrize("delta0", [1.0 / FS - 1e-5, 1e-5], ids=["after-t-1", "before-t0"])
 def test_keyphasor_first_pulse_saturates_no_fixed_register(delta0):
     """A first pulse 10 us after the sample before t0 (or 10 us before t0): the time since
-    power-up, T - delta = 10 us, is no period; its reciprocals (2 pi / 10 us = 6.3e5, above Q19.45's 2.6e5, and
-    domega's 1 / span**2) are taken of 1 s instead, and so is the span's last period until
-    the second pulse (domega' = (2 pi / T)(2 / T) = 5e5 on the samples between the first two
-    pulses), so the fixed run counts no overflow; the
+    power-up, T - delta = 10 us, is no period; its reciprocals (2 pi / 10 us = 6.3e5, above
+    Q19.45's 2.6e5, and domega's 1 / span**2) are taken of 1 s instead, and so is the span's
+    last period until the second pulse (domega' = (2 pi / T)(2 / T) = 5e5 on the samples
+    between the first two pulses), so the fixed run counts no overflow; the
     speed is 0 until the second pulse and the shaft's from the fourth (the third is the first
     period between two of its marks, and domega takes one more: it differences two periods),
     to the float formats' 1e-5 (Q19.45 rounds at 2**-45 relative)."""

@@ -174,7 +174,8 @@ def test_the_rules_see_what_they_forbid(tmp_path):
     for rel, text in files.items():
         (tmp_path / rel).write_text(text)
     modules = {rel[:-3].replace("/", "."): tmp_path / rel for rel in files}
-    for rule, module in zip(RULES, ("firmware_model.x", "dsp.formats.x", "dsp.svf", "host.a", "host.a")):
+    for rule, module in zip(RULES, ("firmware_model.x", "dsp.formats.x", "dsp.svf", "host.a",
+                                    "host.a")):
         assert module in _offenders(rule, modules), rule.__name__
     assert sorted(map(sorted, _circles(_graph(modules)))) == [
         ["dsp.svf", "dsp.trace.tracer"], ["host.a", "host.cli.cmd_run"]]
@@ -182,7 +183,8 @@ def test_the_rules_see_what_they_forbid(tmp_path):
 
 def test_layering_parser_sees_every_import_form(tmp_path):
     probe = tmp_path / "probe.py"
-    probe.write_text("import host.cli as c\nfrom firmware_model import x\ndef f():\n    import dsp\n")
+    probe.write_text("import host.cli as c\nfrom firmware_model import x\n"
+                     "def f():\n    import dsp\n")
     assert _imported_packages(probe) == {"host", "firmware_model", "dsp"}
 
 

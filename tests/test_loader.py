@@ -333,7 +333,7 @@ def test_fuzz_header_fields_raise_only_table_errors(image, data):
 _CODE = dict(T.HEADER_FIELDS)
 
 
-# ---- per-variable formats (version 5; kind: version 6) --------------------------------------------------------
+# ---- per-variable formats (version 5; kind: version 6) ---------------------------------------
 
 @pytest.fixture(scope="module")
 def image_vars():

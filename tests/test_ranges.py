@@ -92,8 +92,8 @@ def test_svf_states_are_scipys_state_space_simulation(kit):
         u = per_call[f"io.{ch}"]
         got = np.stack([per_call[f"chain.svf.{ch}.{j}"] for j in range(n)], -1)
         for b in range(u.shape[1]):            # stored after sample k: x[k+1]
-            _, _, x = scipy.signal.dlsim((des.a_d, np.reshape(des.b_d, (n, 1)), np.eye(n), np.zeros((n, 1)),
-                                          1.0 / fdi.fs), np.append(u[:, b], 0.0))
+            _, _, x = scipy.signal.dlsim((des.a_d, np.reshape(des.b_d, (n, 1)), np.eye(n),
+                                          np.zeros((n, 1)), 1.0 / fdi.fs), np.append(u[:, b], 0.0))
             scale = np.abs(x).max()
             # dlsim's matrix products sum in another order: a few ulps per step, not growing
             # on a stable filter (|eig(Ad)| <= 0.70); bound 1e-13 relative to the largest

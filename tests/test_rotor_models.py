@@ -93,7 +93,8 @@ def test_ct_kernel_chain_float64_identifies_runup_at_200hz():
 
 
 def test_paper_setting_200hz_svf_at_200hz_is_biased():
-    """docs/design.md: the paper's literal 200 Hz SVF at 200 Hz sampling gives biased w0 (~ -53%)."""
+    """docs/design.md: the paper's literal 200 Hz SVF at 200 Hz sampling gives biased w0
+    (~ -53%)."""
     cfg = chain.CtConfig(fs=200.0, cutoff=2 * np.pi * 200)
     theta = chain.ct_reference(jeffcott_runup(fs=200.0), cfg)
     err = _errors(theta[-1, 0], 1, cfg.cutoff)

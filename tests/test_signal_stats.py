@@ -40,7 +40,8 @@ def _features(fmt, y1, y2, eps1, eps2, phi):
     ranges = [range_run(e, n_window=N, ar=ar) for e in (eps1, eps2)]
     enc = lambda v: ar.encode(v[0])                                     # noqa: E731
     words = signal_window([enc(stats[0][1]), enc(stats[1][1])], amps,
-                          [enc(stats[2][0]), enc(stats[3][0])], [enc(stats[2][1]), enc(stats[3][1])],
+                          [enc(stats[2][0]), enc(stats[3][0])],
+                          [enc(stats[2][1]), enc(stats[3][1])],
                           [enc(r[0]) for r in ranges], [enc(r[1]) for r in ranges], ar=ar,
                           n_window=N)
     return dict(zip(SIGNAL_NAMES, (float(np.asarray(ar.decode(w)).ravel()[0]) for w in words)))

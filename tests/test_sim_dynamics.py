@@ -21,7 +21,8 @@ def quiet(rig):
 def closed_form(rot, axis):
     """w0 = sqrt(K'/M), K' = K/(1 + K/(2 K_b)), xi = d/(2 sqrt(K' M)), written out here."""
     k_eff = rot.k_shaft / (1.0 + rot.k_shaft / (2.0 * rot.k_bearing[axis]))
-    return math.sqrt(k_eff / rot.mass_kg), rot.damping[axis] / (2.0 * math.sqrt(k_eff * rot.mass_kg))
+    return (math.sqrt(k_eff / rot.mass_kg),
+            rot.damping[axis] / (2.0 * math.sqrt(k_eff * rot.mass_kg)))
 
 
 def free_decay_poles(rig, fs=200.0, seconds=3.0):

@@ -31,7 +31,8 @@ def simulator_numbers(rig, unbalance_kgm):
 
 
 def pinned_1x(entry):
-    return np.array(entry["unbalance_1x_m"]) * np.exp(1j * np.array(entry["unbalance_1x_phase_rad"]))
+    return np.array(entry["unbalance_1x_m"]) * np.exp(
+        1j * np.array(entry["unbalance_1x_phase_rad"]))
 
 
 @pytest.mark.parametrize("name", ["rotor-kit", "fan"])
@@ -39,7 +40,8 @@ def test_simulator_matches_pinned_ross_within_2_percent(name):
     entry = PINNED["rigs"][name]
     rig = quiet(rigs.get_rig(name))
     inputs = entry["inputs"]
-    assert inputs["mass_kg"] == rig.rotor.mass_kg and inputs["k_bearing"] == list(rig.rotor.k_bearing)
+    assert (inputs["mass_kg"] == rig.rotor.mass_kg
+            and inputs["k_bearing"] == list(rig.rotor.k_bearing))
     assert inputs["damping"] == list(rig.rotor.damping)
     assert abs(inputs["k_shaft"] / rig.rotor.k_shaft - 1) < 1e-12
     poles, resp = simulator_numbers(rig, inputs["unbalance_kgm"])
@@ -65,7 +67,9 @@ def test_live_ross_reproduces_pinned_table_when_installed():
     rotor, mid = build_rotor(rs, rigs.get_rig("rotor-kit"))
     modal = rotor.run_modal(speed=0.0, num_modes=12, sparse=False)
     np.testing.assert_allclose(modal.wn[:2], entry["wn_rad_s"], rtol=1e-6)
-    resp = rotor.run_unbalance_response(node=mid, unbalance_magnitude=entry["inputs"]["unbalance_kgm"],
-                                        unbalance_phase=0.0, frequency=[entry["inputs"]["speed_rad_s"]])
+    resp = rotor.run_unbalance_response(node=mid,
+                                        unbalance_magnitude=entry["inputs"]["unbalance_kgm"],
+                                        unbalance_phase=0.0,
+                                        frequency=[entry["inputs"]["speed_rad_s"]])
     got = resp.forced_resp[6 * mid:6 * mid + 2, 0]
     np.testing.assert_allclose(got, pinned_1x(entry), rtol=1e-6)

@@ -168,9 +168,9 @@ def _recall_path(model):
 
 @pytest.mark.parametrize("model", ["ct", "dt"])
 def test_the_trace_tells_table_words_from_literal_constants(model):
-    """dsp.trace.tracer marks the operands read from memory words (a load of a concrete word): in the
-    recall, exactly the table words, each read once per call -- offset and scale (n each), the
-    linear transform (n^2), centres and inverse widths (M each), a0 (O R), the present terms
+    """dsp.trace.tracer marks the operands read from memory words (a load of a concrete word): in
+    the recall, exactly the table words, each read once per call -- offset and scale (n each),
+    the linear transform (n^2), centres and inverse widths (M each), a0 (O R), the present terms
     (T) [docs/firmware.md "Hand-counted lower bounds"] -- and every other constant read is a
     literal of the code; the literals' distinct values are the words of ``sonfin_constants``."""
     path, spans, net = _recall_path(model)

@@ -110,9 +110,9 @@ def test_c3x_firmware_features_are_near_float64(c3x_run):
 def test_cycles_are_credible_and_inside_every_grades_budget(c3x_run):
     _, _, trace = c3x_run
     k = {name: s for name, s in trace.kernels.items()}
-    assert k["isr"].max == 5 + 32 + 32 + 4                 # docs/reference/c3x.md §7.5, full context
-    assert 2 * 30 <= k["keyphasor"].max <= 300              # two reciprocals (§8: 25-30 each)
-    assert 450 <= k["chain"].min <= 2500                    # 4 SVF + 2 RLS d=4 + sin/cos (§8)
+    assert k["isr"].max == 5 + 32 + 32 + 4                # docs/reference/c3x.md §7.5, full context
+    assert 2 * 30 <= k["keyphasor"].max <= 300             # two reciprocals (§8: 25-30 each)
+    assert 450 <= k["chain"].min <= 2500                   # 4 SVF + 2 RLS d=4 + sin/cos (§8)
     assert k["window_finish"].calls == k["sonfin"].calls == len(trace.windows) // len(CONDITIONS)
     assert trace.isr.max < 100_000 and trace.isr.overruns == 0   # C32-40 budget at 200 Hz
     assert max(w.cycles for w in trace.windows) <= trace.isr.max  # window ends are the worst

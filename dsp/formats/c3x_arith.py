@@ -2,9 +2,9 @@
 
 Register values are 40-bit extended-precision images ``exp8 << 32 | man32`` (Python int, or an
 int64 array for a batch of streams); words are 32-bit memory images.  ``store`` is STF (the 8
-low mantissa bits are dropped: truncation), ``load`` is LDF.  Every op goes through dsp.formats.c3x with
-flags, and V / UF become ``events['overflow']`` / ``events['underflow']`` per element -- the
-chip saturates and flushes, the run reports how often.
+low mantissa bits are dropped: truncation), ``load`` is LDF.  Every op goes through
+dsp.formats.c3x with flags, and V / UF become ``events['overflow']`` / ``events['underflow']``
+per element -- the chip saturates and flushes, the run reports how often.
 """
 
 from __future__ import annotations
@@ -123,7 +123,7 @@ class C3xArith(Arith):
         self.count("FLOAT")
         return c3x.float_(i)
 
-    # ---- exponent hooks for dsp.formats.elementary ------------------------------------------------
+    # ---- exponent hooks for dsp.formats.elementary -----------------------------------------------
     def split_exp(self, a):
         """a = m 2**e, m in [1, 2) for a > 0: PUSHF a; POP; ASH -24 (e); AND 0FFFFFFh; PUSH; POPF.
 
@@ -132,8 +132,9 @@ class C3xArith(Arith):
         for op in ("PUSHF", "POP", "ASH", "AND", "PUSH", "POPF"):
             self.count(op)
         word = c3x.stf(a)
-        e = np.right_shift(np.left_shift(np.asarray(word, dtype=np.int64), 32), 56)  # sext(w[31:24])
-        m = c3x.ldf(np.bitwise_and(word, 0x00FFFFFF))                                  # exponent 0
+        # e: sext(w[31:24]); m: exponent 0
+        e = np.right_shift(np.left_shift(np.asarray(word, dtype=np.int64), 32), 56)
+        m = c3x.ldf(np.bitwise_and(word, 0x00FFFFFF))
         return m, (e if e.ndim else int(e))
 
     def scale2(self, a, n):

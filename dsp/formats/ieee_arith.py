@@ -5,8 +5,8 @@ correctly rounded (or faithfully rounded) functions, not the firmware's iteratio
 
 ieee32 models an IEEE-754 single-precision DSP core: every op rounds to nearest-even in float32
 (numpy float32 arithmetic is exactly that), memory holds float32, and the elementary routines are
-the same Newton-Raphson / polynomial firmware routines the C3x runs (dsp.formats.elementary).  It counts
-the same C3x-class mnemonics, so its instruction mix is comparable with the c3x format's.
+the same Newton-Raphson / polynomial firmware routines the C3x runs (dsp.formats.elementary).  It
+counts the same C3x-class mnemonics, so its instruction mix is comparable with the c3x format's.
 """
 
 from __future__ import annotations

@@ -44,8 +44,8 @@ from dsp.trace.semantics import (flagged, flagged_u, sel, split_c3x_u, scale2_c3
                                  f64_sin, f64_cos)
 '''
 # c3x: every value is two locals, its Q2.31 mantissa ``<name>m`` and exponent ``<name>e``
-# (dsp.formats.c3x's unpacked kernels), packed only where it leaves the step; a stored word is kept as
-# the register it loads back as, so LOAD is a copy (:class:`_Values`).
+# (dsp.formats.c3x's unpacked kernels), packed only where it leaves the step; a stored word is kept
+# as the register it loads back as, so LOAD is a copy (:class:`_Values`).
 _C3X = {"ADD": "{o}m, {o}e = flagged_u(addf_u({x}m, {x}e, {y}m, {y}e), ev)",
         "SUB": "{o}m, {o}e = flagged_u(subf_u({x}m, {x}e, {y}m, {y}e), ev)",
         "MUL": "{o}m, {o}e = flagged_u(mpyf_u({x}m, {x}e, {y}m, {y}e), ev)",
@@ -53,7 +53,8 @@ _C3X = {"ADD": "{o}m, {o}e = flagged_u(addf_u({x}m, {x}e, {y}m, {y}e), ev)",
         "ABS": "{o}m, {o}e = flagged_u(absf_u({x}m, {x}e), ev)",
         "RND": "{o}m, {o}e = flagged_u(rnd_u({x}m, {x}e), ev)",
         "STORE": "{o}m, {o}e = stored_u({x}m), {x}e", "LOAD": "{o}m, {o}e = {x}m, {x}e",
-        "LT": "{o} = (cmpf_u({x}m, {x}e, {y}m, {y}e) >> 3) & 1", "ISZERO": "{o} = int({x}e == -128)",
+        "LT": "{o} = (cmpf_u({x}m, {x}e, {y}m, {y}e) >> 3) & 1",
+        "ISZERO": "{o} = int({x}e == -128)",
         "FIX": "{o} = flagged(fix_u({x}m, {x}e), ev)", "FLOAT": "{o}m, {o}e, {o}s = float_u({x})",
         "SCALE2": "{o}m, {o}e = scale2_c3x_u({x}m, {x}e, {y}, ev)",
         "SPLIT": "{o}m, {o}e, {o1} = split_c3x_u({x}m, {x}e)",
@@ -95,8 +96,8 @@ def _op_line(fmt: int, name: str, outs: list, x: str, y: str, z: str, imm: int) 
     is the name both its locals start with).
 
     One expression per op, the primitives' semantics being the small functions of
-    dsp.trace.semantics and dsp.formats.c3x the interpreter calls too; no ``if`` expressions and one name
-    per slot, so the whole step stays one block for numba's passes (they are slow on many
+    dsp.trace.semantics and dsp.formats.c3x the interpreter calls too; no ``if`` expressions and one
+    name per slot, so the whole step stays one block for numba's passes (they are slow on many
     blocks x names).
     """
     if name == "ASH":
@@ -206,7 +207,8 @@ def source(kernel) -> str:
 
     def enter(slot, image, kind):
         if vals:
-            return ind + vals.unpack(f"v{slot}", image, kind[0] if isinstance(kind, tuple) else kind)
+            return ind + vals.unpack(f"v{slot}", image,
+                                     kind[0] if isinstance(kind, tuple) else kind)
         return f"{ind}v{slot} = {image}"
     lines += [enter(s, f"sv[{j}]", kernel.state_spec[n][0])
               for j, (s, n) in enumerate(zip(sv, kernel.state_names[0]))]

@@ -2,9 +2,9 @@
 
 Drop-in counterparts of ``dsp.chain.ct_run`` / ``dt_run`` and ``dsp.keyphasor.keyphasor_run``
 with the same arguments and results: the step that runs is ``dsp.chain.ct_step`` (or
-``dt_step``, ``keyphasor_step``) itself, traced by :class:`dsp.trace.tracer.TracingArith` and executed
-by the compiled interpreter, so the words are bit-identical to the counting path's (tests/
-test_trace.py holds them together).  Formats: c3x, float64, ieee32 (others raise TraceError).
+``dt_step``, ``keyphasor_step``) itself, traced by :class:`dsp.trace.tracer.TracingArith` and
+executed by the compiled interpreter, so the words are bit-identical to the counting path's
+(tests/test_trace.py holds them together).  Formats: c3x, float64, ieee32 (others raise TraceError).
 
 Accounting: ``ar.events`` grows by every stream's events, as on the counting path.  ``ar.counts``
 grows by the instruction mix of the stream that executed the most instructions; for one stream

@@ -272,7 +272,8 @@ class TracingArith(Arith):
         for klass in cls.__mro__[:cls.__mro__.index(Arith)]:
             for m, f in vars(klass).items():
                 if isinstance(f, FunctionType) and not m.startswith("_") and m not in own:
-                    raise TraceError(f"{klass.__name__}.{m} has no opcode: teach dsp.trace.tracer it")
+                    raise TraceError(f"{klass.__name__}.{m} has no opcode: "
+                                     "teach dsp.trace.tracer it")
         self._scratch = copy.deepcopy(self._target)
         self._mixes: dict = {}
 

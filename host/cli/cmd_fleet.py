@@ -15,10 +15,10 @@ task comes back), then ``summary.csv`` and ``summary.json``: per recording its v
 class, share of the decided windows), alarms, first alarm time, worst sample period (cycles),
 overruns, events, degraded-input flags (``rotorfdi run``'s ``input_flags``: clipped at
 acquisition, keyphasor lost or never valid) -- or its error.  A failing recording does not
-stop the others; the command exits 1 when any failed, naming how many.  ``--resume`` keeps the rows of recordings already
-complete with the same tables and runs the rest.  With ``--baseline-tables`` every recording
-also runs against T0 (logs in ``baseline/``) and the summary lists the recordings whose verdict
-changed.
+stop the others; the command exits 1 when any failed, naming how many.  ``--resume`` keeps the
+rows of recordings already complete with the same tables and runs the rest.  With
+``--baseline-tables`` every recording also runs against T0 (logs in ``baseline/``) and the
+summary lists the recordings whose verdict changed.
 """
 
 from __future__ import annotations

@@ -1,6 +1,7 @@
 """`rotorfdi import mafaulda|cwru|csv FILE --out REC.csv [--condition NAME] ...`.
 
-Converts a recording from a public layout (docs/recording-format.md "Importers") or a generic CSV into the
+Converts a recording from a public layout (docs/recording-format.md "Importers") or a generic \
+CSV into the
 rotorfdi recording format (docs/recording-format.md): anti-alias filtered and resampled to the
 acquisition rate, keyphasor pulses found on the tachometer waveform, condition label added.
 
@@ -68,8 +69,9 @@ def run(args) -> int:
         if missing:
             raise RecordingError(args.file, f"the csv layout needs {' and '.join(missing)}")
         rec = import_generic_csv(args.file, fs_in=args.fs_in,
-                                 mapping=_mapping(args.file, args.map), fs=args.rate, scale_to_um=args.scale_to_um,
-                                 delimiter=args.delimiter, skip_rows=args.skip_rows)
+                                 mapping=_mapping(args.file, args.map), fs=args.rate,
+                                 scale_to_um=args.scale_to_um, delimiter=args.delimiter,
+                                 skip_rows=args.skip_rows)
     if label is not None:
         rec.metadata["condition"] = label
     write_recording(rec, args.out)

@@ -25,7 +25,8 @@ seeds; ``seeds``, ``accuracy_per_seed``, ``accuracy_mean``, ``accuracy_sd`` (nul
 seed), ``accuracy_min``, ``worst_seed``, ``c3x_accuracy_per_seed``, ``agreement_per_seed``,
 ``selected_features_per_seed`` always; ``confusion`` is the mean over the seeds, % of each true
 condition's sets with rows = true condition, columns = result (the keys ``rows`` and
-``columns`` say so; the same orientation as ``evaluate --json``), ``c3x_accuracy`` and ``agreement_with_float64`` the means.
+``columns`` say so; the same orientation as ``evaluate --json``), ``c3x_accuracy`` and
+``agreement_with_float64`` the means.
 ``agreement_c3x_tables_in_float64`` is the mean over the seeds of the fraction of sets where the
 float64 recall on the c3x-rounded tables decides as on the float64 tables
 (``agreement_c3x_tables_in_float64_per_seed`` per seed).  One seed also keeps

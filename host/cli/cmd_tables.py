@@ -185,7 +185,8 @@ def _text(path: Path, r: dict) -> str:
                      "float64 firmware at training; headroom: bits above it):")
         width = max(len(v["name"]) for v in r["variables"])
         lines += [f"    {v['name']:<{width}}  {v['format']:<28} max |x| {v['max_abs']:<10.4g} "
-                  f"headroom {'-' if v['headroom_bits'] is None else format(v['headroom_bits'], '.1f')}"
+                  "headroom "
+                  f"{'-' if v['headroom_bits'] is None else format(v['headroom_bits'], '.1f')}"
                   + ("  (normalised: one Q format of the word cannot hold it)"
                      if v["normalised"] else "")
                   for v in r["variables"]]

@@ -29,7 +29,8 @@ import numpy as np
 from . import rotor as R
 from .rigs import RigSpec, effective_stiffness
 
-__all__ = ["Draws", "NEUTRAL", "draw_restart", "build_params", "bearing_kicks", "static_equilibrium"]
+__all__ = ["Draws", "NEUTRAL", "draw_restart", "build_params", "bearing_kicks",
+           "static_equilibrium"]
 
 
 @dataclass(frozen=True)
