@@ -74,14 +74,14 @@ def c3x_run():
 def test_float64_firmware_equals_host_features_bit_for_bit(short_recs, model):
     cfg = default_config(model, window=32)
     want = extract(short_recs, cfg, fmt="float64", settle_s=0.5).x
-    trace = Target(TargetConfig(fmt="float64", frontend="ideal", settle_s=0.5)).run(
+    trace = Target(TargetConfig(fmt="float64", settle_s=0.5)).run(
         short_recs, fdi=cfg)
     assert np.array_equal(features(trace), want)
 
 
 def test_float64_firmware_recall_equals_host_recall(short_recs):
     cfg = default_config(window=32)
-    target = Target(TargetConfig(fmt="float64", frontend="ideal", settle_s=0.5))
+    target = Target(TargetConfig(fmt="float64", settle_s=0.5))
     assert target.boot(image(cfg, "float64")).loaded
     trace = target.run(short_recs)
     t = target.tables
