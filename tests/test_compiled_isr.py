@@ -4,8 +4,8 @@ sample-by-sample replay record for record and cycle for cycle, in every compiled
 RLS resets, a keyphasor dropout and window ends inside and across blocks.
 
 Exact equality is the right tolerance: both run the same kernels on the same words in the same
-format (the compiled tapes are traced from the kernels' own code, dsp/trace/tracer.py), and the cycle
-counts are the same instruction mixes priced by the same Ledger.  Small blocks make windows,
+format (the compiled tapes are traced from the kernels' own code, dsp/trace/tracer.py), and the
+cycle counts are the same instruction mixes priced by the same Ledger.  Small blocks make windows,
 the settling time and a keyphasor dropout straddle block boundaries.
 """
 
@@ -161,7 +161,8 @@ def short_case():
     return tables, rec, _run(tables, rec, "c3x", "counting")
 
 
-@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=12, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(block=st.integers(1, 700))
 def test_any_block_size_gives_the_counting_run(short_case, block, monkeypatch):
     """Property: whatever the block length (a window split anywhere, several windows in one

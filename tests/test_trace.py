@@ -1,5 +1,6 @@
-"""The compiled fast path (dsp.trace.tracer, dsp.trace.interp, dsp.trace.codegen, dsp.trace.compiled_chain) against
-the counting path: bit-identical words, identical per-stream counts and events."""
+"""The compiled fast path (dsp.trace.tracer, dsp.trace.interp, dsp.trace.codegen,
+dsp.trace.compiled_chain) against the counting path: bit-identical words, identical per-stream
+counts and events."""
 
 from __future__ import annotations
 
