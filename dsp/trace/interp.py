@@ -256,6 +256,7 @@ def compile_step(step, fmt, state_spec: dict, input_spec: dict) -> CompiledKerne
  _SCALE2, _RECIP, _RSQRT, _SQRT, _EXP, _SIN, _COS, _LOG, _ASINH, _IAND, _ISUB, _INEG, _ASH, _BAND,
  _BOR, _BNOT, _IADD, _GUARD, _END) = range(33)
 assert list(OPS)[_RND] == "RND" and list(OPS)[_END] == "END" and len(OPS) == 33
+assert list(OPS)[_ADD:_MUL + 1] == ["ADD", "SUB", "MUL"]
 
 
 def _jit() -> None:
@@ -286,27 +287,11 @@ def _run(fmt, tape, v0, i0, sv, si, st_v, st_i, inv, ini, in_v, in_i, lsv, lsi, 
             while True:
                 op, o, x, y, z = tape[pc, 0], tape[pc, 1], tape[pc, 2], tape[pc, 3], tape[pc, 4]
                 pc += 1
-                if op == _MUL:
+                if _ADD <= op <= _MUL:                   # ADD, SUB, MUL
                     if fmt == 0:
-                        v[o] = sem.flagged(c3x.mpyf_st(v[x], v[y]), ev)
-                    elif fmt == 1:
-                        vf[o] = sem.f64_mul(vf[x], vf[y], ev)
+                        v[o] = sem.flagged(sem.c3x_arith(op - _ADD, v[x], v[y]), ev)
                     else:
-                        vf[o] = sem.f32_mul(vf[x], vf[y], ev)
-                elif op == _ADD:
-                    if fmt == 0:
-                        v[o] = sem.flagged(c3x.addf_st(v[x], v[y]), ev)
-                    elif fmt == 1:
-                        vf[o] = sem.f64_add(vf[x], vf[y], ev)
-                    else:
-                        vf[o] = sem.f32_add(vf[x], vf[y], ev)
-                elif op == _SUB:
-                    if fmt == 0:
-                        v[o] = sem.flagged(c3x.subf_st(v[x], v[y]), ev)
-                    elif fmt == 1:
-                        vf[o] = sem.f64_sub(vf[x], vf[y], ev)
-                    else:
-                        vf[o] = sem.f32_sub(vf[x], vf[y], ev)
+                        vf[o] = sem.ieee_arith(op - _ADD, vf[x], vf[y], fmt == 2, ev)
                 elif op == _LOAD:
                     v[o] = c3x.ldf_st(v[x])[0] if fmt == 0 else v[x]
                 elif op == _STORE:

@@ -20,9 +20,9 @@ import threading
 import numpy as np
 
 __all__ = ["compiled_later", "jit", "flagged", "flagged_u", "sel", "split_c3x_u", "split_c3x",
-           "scale2_c3x_u", "scale2_c3x", "fin", "pow2", "ieee_fix", "ieee_split", "f64_add",
-           "f64_sub", "f64_mul", "f64_scale2", "f32_add", "f32_sub", "f32_mul", "f32_scale2",
-           "f64_recip", "f64_rsqrt", "f64_sqrt", "f64_sin", "f64_cos"]
+           "scale2_c3x_u", "scale2_c3x", "c3x_arith", "ieee_arith", "fin", "pow2", "ieee_fix",
+           "ieee_split", "f64_add", "f64_sub", "f64_mul", "f64_scale2", "f32_add", "f32_sub",
+           "f32_mul", "f32_scale2", "f64_recip", "f64_rsqrt", "f64_sqrt", "f64_sin", "f64_cos"]
 
 I32_MIN, I32_MAX = -(2 ** 31), 2 ** 31 - 1
 _LAZY: list[tuple[dict, str, dict]] = []    # (module globals, function name, njit options)
@@ -116,6 +116,17 @@ def scale2_c3x(a, n, ev):
     return c3x._pack(m, e)
 
 
+@_rule
+def c3x_arith(k, a, b):
+    """ADDF (k 0), SUBF (1) or MPYF (2) of two register images: (result, status), the
+    interpreter's one branch for the three."""
+    if k == 0:
+        return c3x.addf_st(a, b)
+    if k == 1:
+        return c3x.subf_st(a, b)
+    return c3x.mpyf_st(a, b)
+
+
 # ---- float64 and ieee32 ---------------------------------------------------------------------
 @_rule
 def fin(r, ev):
@@ -164,6 +175,23 @@ def f32_mul(x, y, ev):
 def f32_scale2(x, n, ev):
     """Ieee32Arith.scale2: the float32 MPYF by 2**n."""
     return fin(np.float32(x) * np.float32(pow2(n)), ev)
+
+
+@_rule
+def ieee_arith(k, x, y, single, ev):
+    """ADD (k 0), SUB (1) or MUL (2) in float64, or with ``single`` in ieee32 (its float32
+    result as a float64): the interpreter's one branch for the three."""
+    if single:
+        if k == 0:
+            return float(f32_add(x, y, ev))
+        if k == 1:
+            return float(f32_sub(x, y, ev))
+        return float(f32_mul(x, y, ev))
+    if k == 0:
+        return f64_add(x, y, ev)
+    if k == 1:
+        return f64_sub(x, y, ev)
+    return f64_mul(x, y, ev)
 
 
 @_rule
