@@ -351,3 +351,32 @@ def test_a_primitive_the_tracer_does_not_know_is_refused():
             return self.add(self.mul(a, b), c)
     with pytest.raises(TraceError, match="fma has no opcode"):
         compile_step(lambda ar, s, x: (s, {}), Extended(), {}, {"a": "word"})
+
+
+# ---- the tape cache --------------------------------------------------------------------------
+def test_editing_the_interpreter_recompiles_no_tape(monkeypatch):
+    """Generated tapes are keyed by their own source, which names the hash of what it calls:
+    dsp/formats/c3x.py and dsp/trace/semantics.py.  An edit to either changes every tape's
+    source (a recompile); an edit to the interpreter (its thread pool, say) changes none.  The
+    edit is planted by appending to the bytes the key reads."""
+    import importlib
+    from pathlib import Path
+
+    from dsp.formats import c3x
+    from dsp.trace import codegen, interp, semantics
+    ck = compile_step(lambda ar, s, x: ({"a": ar.store(ar.add(ar.load(s["a"]), x["u"]))}, {}),
+                      "c3x", {"a": ("word", make_arith("c3x").encode(0.0))}, {"u": "reg"})
+    before = codegen.source(ck)
+    assert "dsp.trace.interp" not in before and codegen._DEPS in before
+    real = Path.read_bytes
+    try:
+        for module, recompiles in ((interp, False), (semantics, True), (c3x, True)):
+            edited = str(Path(module.__file__))
+            monkeypatch.setattr(Path, "read_bytes", lambda self, edited=edited: real(self) + (
+                b"\n# an edit\n" if str(self) == edited else b""))
+            importlib.reload(codegen)
+            assert (codegen.source(ck) != before) == recompiles, module.__name__
+    finally:
+        monkeypatch.undo()
+        importlib.reload(codegen)
+    assert codegen.source(ck) == before
