@@ -67,9 +67,13 @@ def test_compiled_run_equals_counting_run(tables, recording, fmt, engine, monkey
 @pytest.fixture(scope="module")
 def conventional_dt():
     """DT tables on the conventional RLS: its den <= 0 safeguard fires on this recording (the
-    UD form needs none)."""
+    UD form needs none).  The pipeline is kept small -- no forcing lags, the order amplitudes
+    without the signal lanes -- because each safeguard is a path of its own and the generated
+    code writes the rest of the sample once per path: with the lags and the signal lanes the
+    c3x tape's source is 385 kB and numba takes 7.5 min to compile it, this one 187 kB and
+    1.5 min, and the same four paths."""
     recs = [simulate("rotor-kit", c, seconds=4.0, seed=8) for c in CONDITIONS]
-    cfg = default_config("dt", window=100, rls_form="conventional", forcing_lags=True)
+    cfg = default_config("dt", window=100, rls_form="conventional", signal=False)
     return load_tables(export(train(recs, cfg, seed=0, epochs=2), "c3x"))
 
 
