@@ -67,13 +67,13 @@ def test_compiled_run_equals_counting_run(tables, recording, fmt, engine, monkey
 @pytest.fixture(scope="module")
 def conventional_dt():
     """DT tables on the conventional RLS: its den <= 0 safeguard fires on this recording (the
-    UD form needs none).  The pipeline is kept small -- no forcing lags, the order amplitudes
-    without the signal lanes -- because each safeguard is a path of its own and the generated
-    code writes the rest of the sample once per path: with the lags and the signal lanes the
-    c3x tape's source is 385 kB and numba takes 7.5 min to compile it, this one 187 kB and
-    1.5 min, and the same four paths."""
+    UD form needs none).  The pipeline is kept small -- the paper's coefficients alone, no
+    forcing lags -- because each safeguard is a path of its own and the generated code writes
+    the rest of the sample once per path: with the lags, the orders and the signal lanes the
+    c3x tape's source is 385 kB and numba took 7.5 min to compile it (446 s, the suite's
+    longest item), this one 156 kB and about 1 min, with the same four paths."""
     recs = [simulate("rotor-kit", c, seconds=4.0, seed=8) for c in CONDITIONS]
-    cfg = default_config("dt", window=100, rls_form="conventional", signal=False)
+    cfg = default_config("dt", window=100, rls_form="conventional", orders=False)
     return load_tables(export(train(recs, cfg, seed=0, epochs=2), "c3x"))
 
 
@@ -94,7 +94,7 @@ def test_a_guard_path_is_priced_as_its_own(conventional_dt, bouncing, fmt, engin
                                            monkeypatch):
     """An RLS safeguard (den <= 0) is a path of its own on the tape: the chain's max cycles
     then exceed its min, and the whole run (records, every kernel, the ISR) still equals the
-    counting path's -- in the fused tape the window, orders and coefficients follow the reset
+    counting path's -- in the fused tape the coefficients and the window follow the reset
     path.  (float64 does not take the safeguard on this recording: its den stays positive.)"""
     want = _run(conventional_dt, bouncing, fmt, "counting")
     got = _run(conventional_dt, bouncing, fmt, engine, block=500, monkeypatch=monkeypatch)
