@@ -331,7 +331,7 @@ def test_decision_schedules_as_twelve_words_by_hand():
 
 @pytest.mark.parametrize("hardware", [False, True])
 @pytest.mark.parametrize("signal", [False, True])
-def test_fixed_streams_hold_the_charged_mixes(hardware, signal):
+def test_untraced_streams_hold_the_charged_mixes(hardware, signal):
     """Each stream is the firmware's own mix, instruction for instruction: acquire as
     Firmware._acquire_words counts it (hardware and ideal front end), the decision as
     Firmware.decision_counts (rails with the hardware front end, flat with the signal

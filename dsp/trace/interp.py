@@ -5,7 +5,7 @@ an int64 table ``(op, out, a, b, c, out2)`` with GUARD jumps and one END per pat
 :meth:`CompiledKernel.run` loops over streams, samples and the tape in compiled code, carrying
 the state slots from one sample to the next; each opcode runs its format's semantics (c3x: the
 ``dsp.formats.c3x.*_st`` kernels with their status bits; float64; ieee32: float32 arithmetic,
-round to nearest-even), written once below as small numba functions that the generated engine
+round to nearest-even), the rules of dsp.trace.semantics, which the generated engine
 (dsp.trace.codegen) calls too.  Values of float formats travel as their float64 bit patterns in
 the int64 slot file, so one interpreter (compiled once, cached) serves every tape and format.
 
