@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import os
 import sys
-from pathlib import Path
 
 import pytest
 
@@ -22,14 +21,22 @@ def test_every_subcommand_help_and_an_argument_error_are_measured():
     assert cmds[-1] == (cli + ["run"], 2)
 
 
-def test_the_console_script_beside_the_interpreter_is_found_without_path(monkeypatch):
-    """A fresh install run as venv/bin/python, its bin/ not on PATH, still measures rotorfdi."""
-    beside = Path(sys.executable).parent / "rotorfdi"
-    if not beside.exists():
-        pytest.skip(f"no console script {beside}: not an installed environment")
+def test_the_console_script_beside_the_interpreter_is_found_without_path(tmp_path, monkeypatch):
+    """A fresh install run as venv/bin/python, its bin/ not on PATH, still measures rotorfdi:
+    a planted venv bin/ (an interpreter path and an executable ``rotorfdi`` beside it)."""
+    bin_dir = tmp_path / "venv" / "bin"
+    bin_dir.mkdir(parents=True)
+    beside = bin_dir / "rotorfdi"
+    beside.write_text("#!/bin/sh\n")
+    beside.chmod(0o755)
+    monkeypatch.setattr(sys, "executable", str(bin_dir / "python"))
     monkeypatch.setenv("PATH", os.defpath)
     assert startup.rotorfdi_command() == [str(beside)]
-    monkeypatch.setenv("PATH", str(beside.parent))
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "rotorfdi").write_text("#!/bin/sh\n")
+    (elsewhere / "rotorfdi").chmod(0o755)
+    monkeypatch.setenv("PATH", str(elsewhere))            # the one beside the interpreter wins
     assert startup.rotorfdi_command() == [str(beside)]
 
 
