@@ -161,7 +161,7 @@ def extract(recs: list[Recording], cfg: FdiConfig, *, fmt: str = "float64",
     from firmware_model.target import TargetConfig, window_features  # numba: only here
     if not recs:
         raise ValueError("no recordings given")
-    rows, labels, owner = {}, {}, {}
+    rows: dict[int, np.ndarray] = {}        # recording -> its windows, by length group
     by_length: dict[int, list[int]] = {}
     for i, r in enumerate(recs):
         if abs(r.fs - cfg.fs) > 1e-9 * cfg.fs:
@@ -176,12 +176,9 @@ def extract(recs: list[Recording], cfg: FdiConfig, *, fmt: str = "float64",
             raise ValueError(f"recordings of {n} samples are shorter than settling + one window")
         got = window_features([recs[i] for i in idx], cfg, config=card,
                               offsets=window_offsets(k, cfg, hop))
-        for i, (_, x) in zip(idx, got):
-            rows[i] = x
-            labels[i] = [recs[i].metadata.get("condition", "unknown")] * len(x)
-            owner[i] = [i] * len(x)
-    order = [i for _, idx in sorted(by_length.items()) for i in idx]
-    return FeatureSet(np.concatenate([rows[i] for i in order]),
+        rows.update((i, x) for i, (_, x) in zip(idx, got))
+    return FeatureSet(np.concatenate(list(rows.values())),
                       feature_names(cfg.model, cfg.forcing_lags, cfg.orders, cfg.signal),
-                      np.array([lb for i in order for lb in labels[i]]),
-                      np.array([o for i in order for o in owner[i]]))
+                      np.array([recs[i].metadata.get("condition", "unknown")
+                                for i, x in rows.items() for _ in x]),
+                      np.concatenate([np.full(len(x), i) for i, x in rows.items()]))
