@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-__all__ = ["RecordingError"]
+__all__ = ["MissingExtra", "RecordingError"]
 
 
 class RecordingError(ValueError):
@@ -29,3 +29,14 @@ class RecordingError(ValueError):
         if self.field is not None:
             where += f": field {self.field!r}"
         return f"{where}: {self.message}"
+
+
+class MissingExtra(RuntimeError):
+    """An optional dependency group (a ``pip install 'rotorfdi[EXTRA]'`` extra) is missing.
+
+    ``str()`` is the one line the CLI prints: what needs it and the command that installs it.
+    """
+
+    def __init__(self, extra: str, what: str):
+        self.extra = extra
+        super().__init__(f"{what} needs the '{extra}' extra: pip install 'rotorfdi[{extra}]'")

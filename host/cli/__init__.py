@@ -11,6 +11,8 @@ import importlib
 import os
 import sys
 
+from host.errors import MissingExtra
+
 __all__ = ["main", "build_parser", "command_names"]
 
 # Subcommand modules, each with add_parser(subparsers) and run(args) -> int.
@@ -77,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("rotorfdi: interrupted", file=sys.stderr)
         return 130
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, MissingExtra) as exc:
         if args.debug:
             raise
         print(f"rotorfdi {args.command}: error: {_message(exc)}", file=sys.stderr)
