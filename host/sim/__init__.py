@@ -5,10 +5,10 @@ all-conditions / restarts set), and the rig parameters in :mod:`host.sim.rigs`. 
 proper (numba, scipy) loads on first use, so the rig tables cost nothing to import.
 """
 
-from .rigs import CONDITIONS, PROFILES, RIGS, RigSpec, get_rig
+from .rigs import CONDITIONS, PHYSICS, PROFILES, RIGS, VARIATIONS, RigSpec, get_rig
 
-__all__ = ["CONDITIONS", "PROFILES", "RIGS", "RigSpec", "SpeedProfile", "get_rig",
-           "protocol_runs", "simulate", "simulate_protocol"]
+__all__ = ["CONDITIONS", "PHYSICS", "PROFILES", "RIGS", "VARIATIONS", "RigSpec", "SpeedProfile",
+           "get_rig", "protocol_runs", "simulate", "simulate_protocol"]
 
 _FROM_PROTOCOL = ("SpeedProfile", "protocol_runs", "simulate", "simulate_protocol")
 

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import rotor as R
-from .rigs import RigSpec, effective_stiffness
+from .rigs import PLANT, VARIATIONS, RigSpec, effective_stiffness
 
 __all__ = ["Draws", "NEUTRAL", "draw_restart", "build_params", "bearing_kicks",
            "static_equilibrium"]
@@ -44,22 +44,42 @@ class Draws:
     angle: float
     phi0: float
     phase: float
+    residual_scale: float = 1.0
+    residual_phase: float = 0.0
 
 
 NEUTRAL = Draws(speed=1.0, stiffness=(1.0, 1.0), damping=1.0, severity=1.0, angle=0.0,
                 phi0=0.0, phase=0.0)
 
 
-def draw_restart(rig: RigSpec, rng: np.random.Generator) -> Draws:
-    """Draw speed, stiffness, damping and severity factors and the random angles."""
+def draw_restart(rig: RigSpec, rng: np.random.Generator, variation: str = "paper") -> Draws:
+    """Draw speed, stiffness, damping and severity factors and the random angles.
+
+    ``paper``: one-sigma normal spreads of ``rig.variation`` (the same machine restarted), the
+    residual unbalance as built. ``plant``: the uniform bounds of :data:`rigs.PLANT`, and a new
+    residual unbalance each restart; the fault angle keeps the paper's spread.
+    """
     var = rig.variation
-    return Draws(speed=1.0 + var["speed"] * rng.standard_normal(),
-                 stiffness=tuple(1.0 + var["stiffness"] * rng.standard_normal(2)),
-                 damping=1.0 + var["damping"] * rng.standard_normal(),
-                 severity=1.0 + var["severity"] * rng.standard_normal(),
+    if variation == "paper":
+        return Draws(speed=1.0 + var["speed"] * rng.standard_normal(),
+                     stiffness=tuple(1.0 + var["stiffness"] * rng.standard_normal(2)),
+                     damping=1.0 + var["damping"] * rng.standard_normal(),
+                     severity=1.0 + var["severity"] * rng.standard_normal(),
+                     angle=var["angle"] * rng.standard_normal(),
+                     phi0=rng.uniform(0.0, 2.0 * math.pi),
+                     phase=rng.uniform(0.0, 2.0 * math.pi))
+    if variation != "plant":
+        raise ValueError(f"variation must be one of {', '.join(VARIATIONS)}, not {variation!r}")
+    pl = PLANT
+    return Draws(speed=1.0 + rng.uniform(-pl.speed, pl.speed),
+                 stiffness=tuple(1.0 + rng.uniform(-pl.stiffness, pl.stiffness, 2)),
+                 damping=1.0 + rng.uniform(-pl.damping, pl.damping),
+                 severity=rng.uniform(*pl.severity),
                  angle=var["angle"] * rng.standard_normal(),
                  phi0=rng.uniform(0.0, 2.0 * math.pi),
-                 phase=rng.uniform(0.0, 2.0 * math.pi))
+                 phase=rng.uniform(0.0, 2.0 * math.pi),
+                 residual_scale=1.0 + rng.uniform(-pl.residual, pl.residual),
+                 residual_phase=rng.uniform(0.0, 2.0 * math.pi))
 
 
 def _series(k_shaft: float, kb_a: float, kb_b: float) -> float:
@@ -79,7 +99,8 @@ def build_params(rig: RigSpec, condition: str, severity: float, draws: Draws) ->
     p[[R.M, R.IP, R.G]] = ro.mass_kg, ro.ip_kgm2, ro.mass_kg * ro.gravity
     p[[R.D1, R.D2]] = np.multiply(ro.damping, draws.damping)
     p[[R.CM, R.CV, R.CQ]] = rig.motor.c_motor, rig.motor.c_viscous, rig.motor.c_quadratic
-    ecc = ro.e_residual_m * np.exp(1j * ro.beta_residual_rad)
+    ecc = ro.e_residual_m * draws.residual_scale * np.exp(
+        1j * (ro.beta_residual_rad + draws.residual_phase))
     kb_pairs = [(kb[0], kb[0]), (kb[1], kb[1])]
     if condition == "imbalance":
         ecc += s * fa.e_added_m * np.exp(1j * (fa.beta_added_rad + draws.angle))

@@ -17,9 +17,10 @@ import numpy as np
 
 from ..recording import Recording, write_recording
 from . import faults, rotor, sensors
-from .rigs import PROFILES, RIGS, RigSpec, get_rig
+from .rigs import PHYSICS, PROFILES, RIGS, VARIATIONS, RigSpec, get_rig
 
-__all__ = ["SpeedProfile", "simulate", "simulate_protocol", "protocol_runs", "speed_command"]
+__all__ = ["PHYSICS", "SpeedProfile", "simulate", "simulate_protocol", "protocol_runs",
+           "speed_command"]
 
 
 @dataclass(frozen=True)
@@ -68,34 +69,69 @@ def _fastest_hz(rig: RigSpec, p: np.ndarray) -> float:
 
 def simulate(rig: str | RigSpec, condition: str, *, seconds: float = 12.0, seed: int = 0,
              restart: int = 0, severity: float = 1.0, fs: float = 200.0,
-             profile: SpeedProfile = SpeedProfile()) -> Recording:
+             profile: SpeedProfile = SpeedProfile(), variation: str = "paper",
+             physics: str = "jeffcott") -> Recording:
     """Simulate one recording of ``rig`` in ``condition`` (eqs. 17-23 plus fault forces).
 
     Returns a :class:`host.recording.Recording` at ``fs`` Hz, ``seconds`` long, after a
-    settling time ``rig.settle_s`` that is simulated and discarded.
+    settling time ``rig.settle_s`` that is simulated and discarded. ``variation``: ``paper``
+    (the same machine restarted) or ``plant`` (rigs.PlantVariation); ``physics``: one of
+    :data:`PHYSICS`.
     """
     spec = get_rig(rig) if isinstance(rig, str) else rig
-    ss = np.random.SeedSequence([seed, list(RIGS).index(spec.name) if spec.name in RIGS
-                                 else 99, _cond_index(spec, condition), restart])
+    if variation not in VARIATIONS:
+        raise ValueError(f"variation must be one of {', '.join(VARIATIONS)}, not {variation!r}")
+    if physics not in PHYSICS:
+        raise ValueError(f"physics must be one of {', '.join(PHYSICS)}, not {physics!r}")
+    rig_index = list(RIGS).index(spec.name) if spec.name in RIGS else 99
+    ss = np.random.SeedSequence([seed, rig_index, _cond_index(spec, condition), restart])
     rng_draw, rng_kick, rng_sense = (np.random.default_rng(s) for s in ss.spawn(3))
-    draws = faults.draw_restart(spec, rng_draw)
-    p = faults.build_params(spec, condition, severity, draws)
-    decim = max(1, round(spec.internal_rate_hz / fs))
+    draws = faults.draw_restart(spec, rng_draw, variation)
+    install = sensors.draw_installation(seed, rig_index, variation)
+    rate = spec.internal_rate_hz if physics == "jeffcott" else _ross().INTERNAL_RATE_HZ
+    decim = max(1, round(rate / fs))
     h = 1.0 / (fs * decim)
-    if 1.0 / h < 20.0 * _fastest_hz(spec, p):
-        raise ValueError(f"internal rate {1 / h:g} Hz is below 20x the fastest dynamics")
     n_settle = round(spec.settle_s * fs) * decim
     n_rec = round(seconds * fs)
     t = (np.arange(n_settle + n_rec * decim + 1) - n_settle) * h
     w_ref, gate = speed_command(spec, profile, t, draws.speed, rng_draw)
+    if physics == "jeffcott":
+        rel_um, phi = _jeffcott_motion(spec, condition, severity, draws, t, h, w_ref, gate,
+                                       rng_kick)
+    else:
+        if profile.kind != "constant":
+            raise ValueError(f"--physics ross simulates constant speed only, not the "
+                             f"{profile.kind} profile")
+        rel_um, phi = _ross().motion(spec, condition, severity, draws, t, w_ref, rng_kick)
+    meta = _metadata(spec, condition, severity, seed, restart, profile, h, variation, physics,
+                     install)
+    return _measure(spec, rel_um, phi, h, decim, n_settle, n_rec, rng_sense, install, meta)
+
+
+def _ross():
+    """host.sim.ross_physics, loaded on first use (it imports ROSS lazily itself)."""
+    from . import ross_physics
+    return ross_physics
+
+
+def _jeffcott_motion(spec, condition, severity, draws, t, h, w_ref, gate, rng_kick):
+    """Displacement at the probes (um from the healthy sag, pedestal ringing included) and
+    shaft angle on the internal grid t: eqs. (21)-(23) with the fault forces, RK4."""
+    p = faults.build_params(spec, condition, severity, draws)
+    if 1.0 / h < 20.0 * _fastest_hz(spec, p):
+        raise ValueError(f"internal rate {1 / h:g} Hz is below 20x the fastest dynamics")
     kick_phi, kick_ns = _kicks(spec, condition, p, severity, draws, t, w_ref, rng_kick)
     s0 = np.array([p[rotor.FP1] / p[rotor.K1], (p[rotor.FP2] + p[rotor.N0] - p[rotor.G])
                    / p[rotor.K2], 0.0, 0.0, draws.phi0, w_ref[0]])
     setup = rotor.ModelSetup(p=p, w_ref=w_ref, gate=gate, kick_phi=kick_phi,
                              kick_ns=kick_ns, s0=s0, h=h)
     states, kick_step = rotor.integrate(setup)
-    return _measure(spec, states, kick_step, kick_ns, h, decim, n_settle, n_rec, rng_sense,
-                    _metadata(spec, condition, severity, seed, restart, profile, h))
+    rel = (states[:, :2] - np.array(faults.static_equilibrium(spec))) * 1e6
+    fa = spec.faults
+    rel[:, 1] -= sensors.housing_response(kick_step, kick_ns, rel.shape[0], h,
+                                          fa.brg_housing_hz, fa.brg_housing_zeta,
+                                          fa.brg_housing_um_per_ns)
+    return rel, states[:, 4]
 
 
 def _cond_index(spec: RigSpec, condition: str) -> int:
@@ -112,21 +148,15 @@ def _kicks(spec, condition, p, severity, draws, t, w_ref, rng):
     return faults.bearing_kicks(spec, p, severity, draws, phi_end, rng)
 
 
-def _measure(spec, states, kick_step, kick_ns, h, decim, n_settle, n_rec, rng, meta):
-    """Probes, AA filter, sampling, ADC and keyphasor for the integrated states."""
-    y_eq = faults.static_equilibrium(spec)
-    rel = (states[:-1, :2] - np.array(y_eq)) * 1e6
-    fa = spec.faults
-    rel[:, 1] -= sensors.housing_response(kick_step, kick_ns, rel.shape[0], h,
-                                          fa.brg_housing_hz, fa.brg_housing_zeta,
-                                          fa.brg_housing_um_per_ns)
-    sampled = sensors.aa_decimate(rel, decim, 1.0 / h)
+def _measure(spec, rel_um, phi, h, decim, n_settle, n_rec, rng, install, meta):
+    """Probes, AA filter, sampling, ADC and keyphasor for the motion on the internal grid."""
+    sampled = sensors.aa_decimate(rel_um[:-1], decim, 1.0 / h)
     first = n_settle // decim
     sampled = sampled[first:first + n_rec]
-    phi = states[n_settle:n_settle + n_rec * decim:decim, 4]
-    y_um = sensors.add_runout_and_noise(sampled, phi, spec.probe, rng)
-    y_um, clipped = sensors.adc_convert(y_um, spec.probe, spec.adc)
-    t_kp = sensors.keyphasor_times(states[:, 4], h, spec.probe.kp_mark_rad,
+    y_um = sensors.add_runout_and_noise(sampled, phi[n_settle:n_settle + n_rec * decim:decim],
+                                        spec.probe, rng)
+    y_um, clipped = sensors.adc_convert(y_um, spec.probe, spec.adc, install)
+    t_kp = sensors.keyphasor_times(phi, h, spec.probe.kp_mark_rad,
                                    spec.probe.kp_jitter_s, rng) - n_settle * h
     fs = 1.0 / (h * decim)
     t_kp = t_kp[(t_kp > -1.0 / fs) & (t_kp <= (n_rec - 1) / fs)]
@@ -135,9 +165,12 @@ def _measure(spec, states, kick_step, kick_ns, h, decim, n_settle, n_rec, rng, m
                      metadata=meta)
 
 
-def _metadata(spec, condition, severity, seed, restart, profile, h):
+def _metadata(spec, condition, severity, seed, restart, profile, h, variation, physics,
+              install):
     pr, adc = spec.probe, spec.adc
-    return {"source": "rotorfdi host.sim (Jeffcott rotor, Bai et al. 2000 eqs. 17-23)",
+    source = ("rotorfdi host.sim (Jeffcott rotor, Bai et al. 2000 eqs. 17-23)"
+              if physics == "jeffcott" else "rotorfdi host.sim (ROSS finite-element rotor)")
+    return {"source": source, "physics": physics, "variation": variation,
             "rig": spec.name, "condition": condition, "severity": f"{severity:g}",
             "seed": str(seed), "restart": str(restart),
             "speed_rpm": f"{spec.motor.speed_rpm:g}", "speed_profile": profile.kind,
@@ -159,10 +192,12 @@ def protocol_runs(rig: str | RigSpec, restarts: int) -> list[tuple[str, int]]:
 
 def simulate_protocol(rig: str | RigSpec, out_dir: str | Path, *, restarts: int = 5,
                       seconds: float = 12.0, seed: int = 0, fs: float = 200.0,
-                      progress=None) -> list[Path]:
+                      progress=None, variation: str = "paper",
+                      physics: str = "jeffcott") -> list[Path]:
     """Write one file per condition and restart, ``<rig>_<condition>_r<k>.csv``.
 
-    ``progress``, if given, wraps the run list (e.g. ``tqdm``).
+    ``progress``, if given, wraps the run list (e.g. ``tqdm``); ``variation`` and ``physics``
+    as :func:`simulate`.
     """
     spec = get_rig(rig) if isinstance(rig, str) else rig
     out = Path(out_dir)
@@ -170,6 +205,7 @@ def simulate_protocol(rig: str | RigSpec, out_dir: str | Path, *, restarts: int 
     runs = protocol_runs(spec, restarts)
     paths = []
     for condition, restart in (progress(runs) if progress else runs):
-        rec = simulate(spec, condition, seconds=seconds, seed=seed, restart=restart, fs=fs)
+        rec = simulate(spec, condition, seconds=seconds, seed=seed, restart=restart, fs=fs,
+                       variation=variation, physics=physics)
         paths.append(write_recording(rec, out / f"{spec.name}_{condition}_r{restart}.csv"))
     return paths

@@ -13,14 +13,20 @@ from dataclasses import dataclass, field
 
 __all__ = [
     "RotorParams", "MotorParams", "ProbeParams", "AdcParams", "FaultParams", "RigSpec",
-    "RIGS", "CONDITIONS", "PROFILES", "get_rig", "effective_stiffness", "natural_frequency",
-    "damping_ratio", "unbalance_response",
+    "RIGS", "CONDITIONS", "PROFILES", "PHYSICS", "VARIATIONS", "PlantVariation", "PLANT", "get_rig",
+    "effective_stiffness", "natural_frequency", "damping_ratio", "unbalance_response",
 ]
 
 CONDITIONS = ("normal", "disturbance", "imbalance", "misalignment", "looseness",
               "faulty-bearing")
 PROFILES = ("constant", "ramp", "coast")
 """Speed profiles the motor can follow (host.sim.protocol.SpeedProfile)."""
+PHYSICS = ("jeffcott", "ross")
+"""The rotor models: the Jeffcott rotor of host.sim.rotor (eqs. 17-23) or a ROSS finite-element
+rotor (host.sim.ross_physics, the ``ross`` extra)."""
+VARIATIONS = ("paper", "plant")
+"""How recordings differ: ``paper`` the same machine restarted (``RigSpec.variation``),
+``plant`` machines as a plant has them (:class:`PlantVariation`)."""
 
 
 def _shaft_stiffness(e_pa: float, d_m: float, span_m: float) -> float:
@@ -140,6 +146,29 @@ class RigSpec:
     def bpfo_ratio(self) -> float:
         """Outer-race ball-pass frequency per shaft revolution, (n/2)(1 - d/D)."""
         return 0.5 * self.faults.brg_balls * (1.0 - self.faults.brg_d_over_D)
+
+
+@dataclass(frozen=True)
+class PlantVariation:
+    """``--variation plant``: the spread between machines and installations of one rig design.
+
+    Per recording: fault severity U(``severity``). Per restart: residual unbalance
+    x U(1 -+ ``residual``) at a uniformly random phase; speed, support stiffness (each
+    direction) and damping x U(1 -+ the fraction). Per seed (one installation, kept over its
+    restarts and conditions): probe sensitivity x U(1 -+ ``sensitivity``) and a DC gap of
+    U(``gap_um``) per probe, which the probe reports with the vibration. All bounds are uniform.
+    """
+
+    severity: tuple[float, float] = (0.5, 1.0)
+    residual: float = 0.30
+    speed: float = 0.02
+    stiffness: float = 0.05
+    damping: float = 0.10
+    sensitivity: float = 0.03
+    gap_um: tuple[float, float] = (200.0, 1000.0)
+
+
+PLANT = PlantVariation()
 
 
 def effective_stiffness(k_shaft: float, k_bearing: float) -> float:

@@ -10,15 +10,45 @@ revolution when the shaft angle passes the mark, with a small timing jitter.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 from scipy import signal
 
-from .rigs import AdcParams, ProbeParams
+from .rigs import PLANT, AdcParams, ProbeParams
+
+
+@dataclass(frozen=True)
+class Installation:
+    """One machine's probes as mounted: sensitivity factor and DC gap (um) per probe (y1, y2).
+
+    The card converts with the nominal sensitivity and removes the nominal gap voltage, so a
+    probe reports ``sensitivity * (y + gap_um)``: its gap as a DC level, scaled like the
+    vibration.
+    """
+
+    sensitivity: tuple[float, float] = (1.0, 1.0)
+    gap_um: tuple[float, float] = (0.0, 0.0)
+
+
+AS_BUILT = Installation()
+"""``--variation paper``: probes at the nominal sensitivity, zeroed at the healthy sag."""
+
+
+def draw_installation(seed: int, rig_index: int, variation: str) -> Installation:
+    """The installation of seed ``seed``: :data:`AS_BUILT` for ``paper``; for ``plant`` drawn
+    from ``SeedSequence([seed, rig_index, 'install'])``, the same for every condition and
+    restart of the seed (rigs.PlantVariation)."""
+    if variation == "paper":
+        return AS_BUILT
+    rng = np.random.default_rng(np.random.SeedSequence([seed, rig_index, 0x1A57]))
+    sens = 1.0 + rng.uniform(-PLANT.sensitivity, PLANT.sensitivity, 2)
+    gap = rng.uniform(*PLANT.gap_um, 2)
+    return Installation(sensitivity=tuple(sens.tolist()), gap_um=tuple(gap.tolist()))
 
 __all__ = ["aa_decimate", "aa_filter_taps", "add_runout_and_noise", "adc_convert",
-           "keyphasor_times", "housing_response"]
+           "keyphasor_times", "housing_response", "Installation", "AS_BUILT", "draw_installation"]
 
 AA_PASS_FRAC = 0.4      # pass band edge, fraction of the output rate (80 Hz at 200 Hz)
 AA_STOP_FRAC = 0.5      # stop band edge: the output Nyquist frequency
@@ -76,15 +106,18 @@ def add_runout_and_noise(y_um: np.ndarray, phi: np.ndarray, probe: ProbeParams,
     return out
 
 
-def adc_convert(y_um: np.ndarray, probe: ProbeParams,
-                adc: AdcParams) -> tuple[np.ndarray, np.ndarray]:
+def adc_convert(y_um: np.ndarray, probe: ProbeParams, adc: AdcParams,
+                install: Installation = AS_BUILT) -> tuple[np.ndarray, np.ndarray]:
     """Probe volts, gap removal, ADC; returns (micrometres, clipped count per channel).
 
-    V = V_gap + S y with S in V/um; the card subtracts the nominal gap voltage and converts
-    +-full_scale_v with ``bits`` bits (round to nearest, saturate). ``bits == 0`` skips it.
+    V = V_gap + S f (y + g) with S in V/um, f and g the installation's sensitivity factor and
+    gap; the card subtracts the nominal gap voltage, converts +-full_scale_v with ``bits`` bits
+    (round to nearest, saturate) and divides by the nominal S. ``bits == 0`` skips the ADC.
     """
     s_v_per_um = probe.sensitivity_v_per_mm * 1e-3
-    volts = probe.gap_v + s_v_per_um * y_um
+    # exact for AS_BUILT: x * 1.0 and x + 0.0 are exact, so paper recordings keep their bytes
+    volts = probe.gap_v + s_v_per_um * np.asarray(install.sensitivity) * (
+        y_um + np.asarray(install.gap_um))
     v_in = volts - probe.gap_v
     if adc.bits == 0:
         return v_in / s_v_per_um, np.zeros(y_um.shape[1], dtype=np.int64)
