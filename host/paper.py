@@ -70,14 +70,17 @@ def paper_config(model: str, **settings):
 
 
 def protocol_recordings(rig: str, *, seed: int, fs: float = 200.0, restarts: int = RESTARTS,
-                        progress=None) -> tuple[list[Recording], list[Recording]]:
-    """(training, recall) recordings: restart 0 of each condition, then restarts 1..N."""
+                        progress=None, variation: str = "paper",
+                        physics: str = "jeffcott") -> tuple[list[Recording], list[Recording]]:
+    """(training, recall) recordings: restart 0 of each condition, then restarts 1..N;
+    ``variation`` and ``physics`` as host.sim.simulate."""
     conditions = get_rig(rig).conditions
     seconds = RECORD_S + SETTLE_S
     jobs = [(c, r) for r in range(restarts + 1) for c in conditions]
     recs = []
     for c, r in jobs:
-        recs.append(simulate(rig, c, seconds=seconds, seed=seed, restart=r, fs=fs))
+        recs.append(simulate(rig, c, seconds=seconds, seed=seed, restart=r, fs=fs,
+                             variation=variation, physics=physics))
         if progress is not None:
             progress()
     n = len(conditions)

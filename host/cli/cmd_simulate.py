@@ -6,6 +6,14 @@
 ``--all-conditions`` writes ``<rig>_<condition>_r<k>.csv`` for every condition of the rig and
 restarts k = 0..N (0 is the training run, 1..N the recall runs, as in the paper's protocol).
 Written paths go to stdout, one per line; progress goes to stderr.
+
+``--variation paper`` (default) restarts the same machine: severity, speed and stiffness vary
+by a few percent.  ``--variation plant`` varies as machines of one design do: severity
+U(0.5, 1) per file; residual unbalance +-30 % at a random phase, speed +-2 %, support
+stiffness +-5 %, damping +-10 % per restart; per seed (one installation) probe sensitivity
++-3 % and a DC gap of 200-1000 um per probe in the recorded signal.  ``--physics ross``
+simulates a ROSS finite-element rotor instead of the Jeffcott rotor (the ``ross`` extra;
+constant speed only).
 """
 
 from __future__ import annotations
@@ -16,7 +24,7 @@ from pathlib import Path
 from host.cli.progress import progress
 from host.conditions import not_one_of
 from host.recording import write_recording
-from host.sim import CONDITIONS, PROFILES, RIGS, get_rig
+from host.sim import CONDITIONS, PHYSICS, PROFILES, RIGS, VARIATIONS, get_rig
 
 __all__ = ["add_parser", "run"]
 
@@ -47,6 +55,12 @@ def add_parser(sub) -> None:
                    help="acquisition rate (default 200 Hz)")
     p.add_argument("--profile", choices=PROFILES,
                    help="speed profile of a single file (default constant)")
+    p.add_argument("--variation", choices=VARIATIONS, default="paper",
+                   help="paper: the same machine restarted (default); plant: machines and "
+                        "installations of one design")
+    p.add_argument("--physics", choices=PHYSICS, default="jeffcott",
+                   help="jeffcott: the Jeffcott rotor (default); ross: a ROSS finite-element "
+                        "rotor (the ross extra)")
     p.add_argument("--out", required=True, type=Path, metavar="FILE_OR_DIR")
     p.set_defaults(run=run)
 
@@ -69,14 +83,16 @@ def run(args) -> int:
         bar = lambda runs: progress(runs, desc=f"simulate {rig.name}", unit="file")
         paths = simulate_protocol(rig, args.out, restarts=args.restarts,
                                   seconds=args.seconds, seed=args.seed, fs=args.rate,
-                                  progress=bar)
+                                  progress=bar, variation=args.variation,
+                                  physics=args.physics)
     else:
         if args.condition not in rig.conditions:
             return _usage("--condition " + not_one_of(args.condition, rig.conditions,
                                                       f"a condition of rig {rig.name}"))
         rec = simulate(rig, args.condition, seconds=args.seconds, seed=args.seed,
                        restart=args.restart, severity=args.severity, fs=args.rate,
-                       profile=SpeedProfile(kind=args.profile))
+                       profile=SpeedProfile(kind=args.profile), variation=args.variation,
+                       physics=args.physics)
         paths = [write_recording(rec, args.out)]
     for path in paths:
         print(path)

@@ -170,7 +170,7 @@ def _metadata(spec, condition, severity, seed, restart, profile, h, variation, p
     pr, adc = spec.probe, spec.adc
     source = ("rotorfdi host.sim (Jeffcott rotor, Bai et al. 2000 eqs. 17-23)"
               if physics == "jeffcott" else "rotorfdi host.sim (ROSS finite-element rotor)")
-    return {"source": source, "physics": physics, "variation": variation,
+    meta = {"source": source, "physics": physics, "variation": variation,
             "rig": spec.name, "condition": condition, "severity": f"{severity:g}",
             "seed": str(seed), "restart": str(restart),
             "speed_rpm": f"{spec.motor.speed_rpm:g}", "speed_profile": profile.kind,
@@ -182,6 +182,10 @@ def _metadata(spec, condition, severity, seed, restart, profile, h, variation, p
             "probe_gap_v": f"{pr.gap_v:g}", "probe_noise_um_rms": f"{pr.noise_um_rms:g}",
             "adc_bits": str(adc.bits), "adc_full_scale_v": f"{adc.full_scale_v:g}",
             "keyphasor_mark_rad": f"{pr.kp_mark_rad:g}"}
+    if install is not sensors.AS_BUILT:       # the truth of this installation, for analysis
+        meta["installed_probe_gap_um"] = " ".join(f"{g:.1f}" for g in install.gap_um)
+        meta["installed_sensitivity_factor"] = " ".join(f"{f:.4f}" for f in install.sensitivity)
+    return meta
 
 
 def protocol_runs(rig: str | RigSpec, restarts: int) -> list[tuple[str, int]]:
