@@ -8,7 +8,8 @@ a set is exactly 1.2 s (240 samples at 200 Hz).
 
 Seeds: a simulation seed fixes every random draw of the rigs, faults and sensors.  Design seeds
 (DESIGN_SEEDS, 1-5) may be looked at while choosing features and settings; evaluation seeds
-(EVALUATION_SEED and up, 101+) are only ever reported, never tuned on.  parse_seeds reads a
+(EVALUATION_SEEDS, 201-220) are only ever reported, once, never tuned on.  Seeds 101-110 were
+the evaluation set before and are spent: they were looked at while deciding.  parse_seeds reads a
 ``--seeds`` spec, seed_summary the mean, spread and worst seed of per-seed accuracies.
 
 PAPER_TABLES holds Tables II-V as printed (rows: inferred result, columns: true condition, in %);
@@ -29,13 +30,13 @@ from host.sim import simulate
 from host.sim.rigs import get_rig
 
 __all__ = ["PAPER_TABLES", "TABLE_I", "TABLE_I_COLUMNS", "protocol_recordings", "paper_config",
-           "table1_signs", "Table1", "DESIGN_SEEDS", "EVALUATION_SEED", "parse_seeds",
+           "table1_signs", "Table1", "DESIGN_SEEDS", "EVALUATION_SEEDS", "parse_seeds",
            "seed_summary"]
 
 RECORD_S, SETS, RESTARTS = 12.0, 10, 5
 SIGNIFICANT = 0.2      # Table I: a change of 20 % of the normal value counts (the DI threshold)
 DESIGN_SEEDS = (1, 2, 3, 4, 5)   # may be looked at while choosing features / settings
-EVALUATION_SEED = 101            # 101 and up: only ever reported
+EVALUATION_SEEDS = tuple(range(201, 221))   # only ever reported, once (101-110 are spent)
 
 _KIT = ("normal", "disturbance", "imbalance", "misalignment", "looseness", "faulty-bearing")
 _FAN = ("normal", "imbalance", "misalignment", "looseness", "faulty-bearing")
