@@ -46,3 +46,39 @@ def test_each_mode_still_takes_its_own_options(tmp_path, capsys):
     assert cli.main([*SET, "--out", str(tmp_path / "set")]) == 0
     assert all(p.name.endswith("_r0.csv") for p in (tmp_path / "set").iterdir())
     assert "error" not in capsys.readouterr().err
+
+
+def test_variation_plant_reaches_the_file(tmp_path, capsys):
+    """--variation plant writes a recording that says so and carries the installed DC gap."""
+    out = tmp_path / "p.csv"
+    assert cli.main([*SINGLE, "--variation", "plant", "--out", str(out)]) == 0
+    rec = read_recording(out)
+    gaps = [float(g) for g in rec.metadata["installed_probe_gap_um"].split()]
+    assert rec.metadata["variation"] == "plant"
+    assert all(200 <= g <= 1000 for g in gaps)
+    assert abs(rec.y1.mean() - gaps[0]) < 0.05 * gaps[0]       # sensitivity is within 3 %
+
+
+def test_ross_physics_without_ross_names_the_extra(tmp_path, capsys, monkeypatch):
+    """Where ROSS cannot be imported, one line names the extra and nothing is written."""
+    import builtins
+    real_import = builtins.__import__
+
+    def no_ross(name, *args, **kwargs):
+        if name == "ross" or name.startswith("ross."):
+            raise ImportError("No module named 'ross'")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_ross)
+    out = tmp_path / "r.csv"
+    code = cli.main([*SINGLE, "--physics", "ross", "--out", str(out)])
+    err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert code == 1 and not out.exists()
+    assert len(err) == 1 and "'ross' extra" in err[0] and "pip install" in err[0], err
+
+
+def test_ross_physics_refuses_a_speed_profile(tmp_path, capsys):
+    out = tmp_path / "r.csv"
+    code = cli.main([*SINGLE, "--physics", "ross", "--profile", "ramp", "--out", str(out)])
+    assert code == 1 and not out.exists()
+    assert "constant speed only" in capsys.readouterr().err

@@ -83,6 +83,9 @@ def simulate(rig: str | RigSpec, condition: str, *, seconds: float = 12.0, seed:
         raise ValueError(f"variation must be one of {', '.join(VARIATIONS)}, not {variation!r}")
     if physics not in PHYSICS:
         raise ValueError(f"physics must be one of {', '.join(PHYSICS)}, not {physics!r}")
+    if physics == "ross" and profile.kind != "constant":
+        raise ValueError(f"--physics ross simulates constant speed only, not the "
+                         f"{profile.kind} profile")
     rig_index = list(RIGS).index(spec.name) if spec.name in RIGS else 99
     ss = np.random.SeedSequence([seed, rig_index, _cond_index(spec, condition), restart])
     rng_draw, rng_kick, rng_sense = (np.random.default_rng(s) for s in ss.spawn(3))
@@ -99,9 +102,6 @@ def simulate(rig: str | RigSpec, condition: str, *, seconds: float = 12.0, seed:
         rel_um, phi = _jeffcott_motion(spec, condition, severity, draws, t, h, w_ref, gate,
                                        rng_kick)
     else:
-        if profile.kind != "constant":
-            raise ValueError(f"--physics ross simulates constant speed only, not the "
-                             f"{profile.kind} profile")
         rel_um, phi = _ross().motion(spec, condition, severity, draws, t, w_ref, rng_kick)
     meta = _metadata(spec, condition, severity, seed, restart, profile, h, variation, physics,
                      install)
