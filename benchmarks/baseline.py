@@ -1,55 +1,64 @@
 """`rotorfdi bench baseline [--rig R] [--seeds A:B|LIST] [--restarts N]`: the spectral baseline.
 
 The practitioner's method (host.baseline: order amplitudes at 0.5X-3X, non-synchronous, 55-100
-Hz band and overall RMS per probe, nearest centroid on z-scored features) trained on the paper
-protocol's training records and recalled on its recall sets (host.paper.protocol_recordings),
-for each seed: accuracy per seed, mean, sample standard deviation (ddof=1, null for one seed)
-and the worst seed.  No network is trained, so the model (CT / DT) does not enter; the sets are
-the protocol's (1.2 s, paper_config).  Default seeds: the design seeds 1-5 (evaluation seeds,
-101 and up, are only ever reported: pass them explicitly).
+Hz band and overall RMS and DC per probe; a nearest centroid on z-scored features and a random
+forest) trained on the paper protocol's training records and recalled on its recall sets
+(host.paper.protocol_recordings), for each seed and each classifier: accuracy per seed, mean,
+sample standard deviation (ddof=1, null for one seed) and the worst seed; ``best`` names the
+classifier of the higher mean (the one to compare against).  No network is trained, so the model
+(CT / DT) does not enter; the sets are the protocol's (1.2 s, paper_config).  Default seeds: the
+design seeds 1-5 (evaluation seeds, 101 and up, are only ever reported: pass them explicitly).
+
+JSON: ``rig``, ``seeds``, ``restarts``, ``window``, ``labels``, ``features``, ``best``, and per
+classifier (``centroid``, ``forest``) ``accuracy_per_seed``, ``accuracy_mean``, ``accuracy_sd``,
+``accuracy_min``, ``worst_seed``, ``confusion_per_seed`` ([true, predicted] counts).
 
 ``rotorfdi paper --baseline`` runs the same code on the very records of its own run.
 """
 
 from __future__ import annotations
 
-from host.baseline import run_baseline
-from host.paper import DESIGN_SEEDS, RESTARTS, paper_config, protocol_recordings, seed_summary
+from host.baseline import CLASSIFIERS, FEATURE_NAMES, run_baseline, summarise
+from host.paper import DESIGN_SEEDS, RESTARTS, paper_config, protocol_recordings
 
 __all__ = ["measure", "main"]
 
 
 def measure(rig: str = "rotor-kit", seeds=DESIGN_SEEDS, restarts: int = RESTARTS,
-            progress=None) -> dict:
-    """{rig, seeds, restarts, window, accuracy_per_seed, accuracy_mean, accuracy_sd,
-    accuracy_min, worst_seed, labels, confusion_per_seed}."""
+            progress=None, sim: dict | None = None) -> dict:
+    """The JSON object (module docstring).  ``sim``: keyword arguments forwarded to
+    host.paper.protocol_recordings; ``progress(seed, Baselines)`` after each seed."""
     window = paper_config("ct").window
-    acc, confusions, labels = [], [], None
+    runs, labels = [], None
     for seed in seeds:
-        training, recall = protocol_recordings(rig, seed=seed, restarts=restarts)
-        res = run_baseline(training, recall, window=window)
-        acc.append(res.accuracy)
-        confusions.append(res.confusion.tolist())
-        labels = list(res.labels)
+        training, recall = protocol_recordings(rig, seed=seed, restarts=restarts, **(sim or {}))
+        res = run_baseline(training, recall, window=window, seed=seed)
+        runs.append(res)
+        labels = list(res.centroid.labels)
         if progress is not None:
-            progress(seed, res.accuracy)
-    s = seed_summary(seeds, acc)
-    return {"rig": rig, "seeds": list(seeds), "restarts": restarts, "window": window,
-            "accuracy_per_seed": acc, "accuracy_mean": s["mean"], "accuracy_sd": s["sd"],
-            "accuracy_min": s["min"], "worst_seed": s["worst_seed"], "labels": labels,
-            "confusion_per_seed": confusions}
+            progress(seed, res)
+    out = {"rig": rig, "seeds": list(seeds), "restarts": restarts, "window": window,
+           "labels": labels, "features": list(FEATURE_NAMES), **summarise(seeds, runs)}
+    for name in CLASSIFIERS:
+        out[name]["confusion_per_seed"] = [getattr(r, name).confusion.tolist() for r in runs]
+    return out
 
 
 def main(json: bool = False, rig: str = "rotor-kit", seeds=DESIGN_SEEDS,
-         restarts: int = RESTARTS) -> dict:
+         restarts: int = RESTARTS, sim: dict | None = None) -> dict:
     """Run and print (or return the object for --json)."""
-    def line(seed, acc):
-        print(f"seed {seed:>4}: baseline accuracy {acc:6.1%}", flush=True)
-    res = measure(rig, tuple(seeds), restarts, progress=None if json else line)
+    def line(seed, res):
+        print(f"seed {seed:>4}: nearest centroid {res.centroid.accuracy:6.1%}   random forest "
+              f"{res.forest.accuracy:6.1%}", flush=True)
+    res = measure(rig, tuple(seeds), restarts, progress=None if json else line, sim=sim)
     if not json:
-        sd = "" if res["accuracy_sd"] is None else f" +/- {res['accuracy_sd']:.1%} (sample sd)"
         n = len(res["seeds"])
         print(f"{rig}, {n} seed{'s' * (n != 1)}, {restarts} recall restarts, sets of "
-              f"{res['window']} samples: accuracy {res['accuracy_mean']:.1%}{sd}, worst seed "
-              f"{res['worst_seed']}: {res['accuracy_min']:.1%}")
+              f"{res['window']} samples, {len(res['features'])} features:")
+        for name, text in CLASSIFIERS.items():
+            r = res[name]
+            sd = "" if r["accuracy_sd"] is None else f" +/- {r['accuracy_sd']:.1%} (sample sd)"
+            best = "   (best)" if name == res["best"] else ""
+            print(f"  {text:<16} accuracy {r['accuracy_mean']:.1%}{sd}, worst seed "
+                  f"{r['worst_seed']}: {r['accuracy_min']:.1%}{best}")
     return res

@@ -1,11 +1,12 @@
-"""The practitioner's spectral baseline: order amplitudes and band levels, nearest centroid.
+"""The practitioner's spectral baseline: order amplitudes, band levels and DC; nearest centroid
+and random forest.
 
 What a condition-monitoring engineer would pick instead of the model-based chain, measured on
 the very same recordings and decision sets as the protocol (host.paper).  It is written with
 plain numpy / scipy on purpose and uses none of the project's dsp kernels, so it is an
 independent, simple method -- not a second implementation of ours.
 
-Features, per decision set and per probe (y1, y2), 7 each, 14 in all (FEATURE_NAMES):
+Features, per decision set and per probe (y1, y2), 8 each, 16 in all (FEATURE_NAMES):
 
 * the order amplitudes at 0.5X, 1X, 2X and 3X: one joint least-squares fit of a constant and
   cos / sin at k * 2 pi f t (k = 0.5, 1, 2, 3) over the set, f the set's mean shaft speed from
@@ -18,7 +19,10 @@ Features, per decision set and per probe (y1, y2), 7 each, 14 in all (FEATURE_NA
 * the RMS in the 55-100 Hz band, from a Hann-windowed periodogram (scipy.signal.periodogram,
   mean removed), integrated over the band;
 * the overall RMS: the standard deviation of the set (the AC level; the probe's DC gap is left
-  out, as in an overall-vibration reading).
+  out, as in an overall-vibration reading);
+* the DC level: the set's mean (um), the probe's gap -- the shaft's centreline position, which an
+  eddy-current probe reads and a practitioner trends: misalignment and looseness move the shaft
+  in its clearance, the AC features above cannot see it.
 
 Decision sets (recall): after the settling time host.features.SETTLE_S, consecutive windows of
 ``window`` samples -- exactly the boundaries host.features.extract gives the protocol's recall
@@ -28,9 +32,16 @@ Training windows: exactly those the protocol's training takes, host.train.traini
 condition with R records takes ceil(128 / R) windows from each, spread through it; the protocol
 has one record per condition: its 128 windows, overlapping).
 
-Classifier: z-score each feature with the mean and standard deviation of the training windows
-only (a constant feature gets scale 1), one centroid per condition (the mean of its training
-windows in z units), each set diagnosed as the nearest centroid (Euclidean).
+Two classifiers on the same training windows and features, both reported (run_baseline):
+
+* nearest centroid: z-score each feature with the mean and standard deviation of the training
+  windows only (a constant feature gets scale 1), one centroid per condition (the mean of its
+  training windows in z units), each set diagnosed as the nearest centroid (Euclidean);
+* random forest (scikit-learn, the ``baseline`` extra): what a practitioner would run on these
+  features.  Hyper-parameters fixed a priori, not tuned on any seed (FOREST_PARAMS): 300 trees,
+  scikit-learn's defaults otherwise (unlimited depth, sqrt(16) = 4 features tried per split,
+  bootstrap samples), one job; no scaling (a tree splits on thresholds).  ``random_state``
+  comes from the run's seed, so a run is reproducible.
 """
 
 from __future__ import annotations
@@ -40,18 +51,23 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.signal import periodogram
 
+from host.errors import MissingExtra
 from host.features import SETTLE_S
 from host.recording import Recording
 from host.train import training_starts
 
-__all__ = ["ORDERS", "BAND_HZ", "FEATURE_NAMES", "BaselineModel", "BaselineResult",
-           "recall_starts", "order_fit", "window_features", "features",
-           "fit", "run_baseline"]
+__all__ = ["ORDERS", "BAND_HZ", "FEATURE_NAMES", "FOREST_PARAMS", "CLASSIFIERS",
+           "BaselineModel", "BaselineResult", "Baselines", "recall_starts", "order_fit",
+           "window_features", "features", "fit", "fit_forest", "run_baseline", "summarise"]
 
 ORDERS = (0.5, 1.0, 2.0, 3.0)
 BAND_HZ = (55.0, 100.0)
-_PER_PROBE = ("a0.5x", "a1x", "a2x", "a3x", "nonsync_rms", "band_rms", "overall_rms")
+_PER_PROBE = ("a0.5x", "a1x", "a2x", "a3x", "nonsync_rms", "band_rms", "overall_rms", "dc")
 FEATURE_NAMES = tuple(f"{name}({probe})" for probe in ("y1", "y2") for name in _PER_PROBE)
+FOREST_PARAMS = {"n_estimators": 300, "n_jobs": 1}
+"""The random forest's settings beside scikit-learn's defaults (module docstring)."""
+CLASSIFIERS = {"centroid": "nearest centroid", "forest": "random forest"}
+"""Baselines' fields: name -> what a report calls it."""
 
 
 def recall_starts(n: int, fs: float, window: int, settle_s: float = SETTLE_S) -> np.ndarray:
@@ -100,11 +116,12 @@ def _probe_features(y: np.ndarray, t: np.ndarray, shaft_hz: float, fs: float) ->
     f, pxx = periodogram(y, fs=fs, window="hann", detrend="constant", scaling="density")
     band = (f >= BAND_HZ[0]) & (f <= BAND_HZ[1])
     band_rms = np.sqrt(float(np.sum(pxx[band])) * (f[1] - f[0]))
-    return [*amps.tolist(), float(nonsync), float(band_rms), float(np.sqrt(var))]
+    return [*amps.tolist(), float(nonsync), float(band_rms), float(np.sqrt(var)),
+            float(np.mean(y))]
 
 
 def window_features(rec: Recording, starts, window: int) -> np.ndarray:
-    """(len(starts), 14) features (FEATURE_NAMES) of the windows rec[s : s + window]."""
+    """(len(starts), 16) features (FEATURE_NAMES) of the windows rec[s : s + window]."""
     t = rec.t
     rows = []
     for s in np.asarray(starts, dtype=np.int64):
@@ -120,7 +137,7 @@ def window_features(rec: Recording, starts, window: int) -> np.ndarray:
 
 def features(recs: list[Recording], window: int, *, training: bool = False,
              settle_s: float = SETTLE_S) -> tuple[np.ndarray, np.ndarray]:
-    """(x (N, 14), labels (N,)) of labelled recordings: the protocol's decision sets, or with
+    """(x (N, 16), labels (N,)) of labelled recordings: the protocol's decision sets, or with
     ``training`` the protocol's training windows (module docstring)."""
     if not recs:
         raise ValueError("no recordings given")
@@ -153,7 +170,7 @@ class BaselineModel:
     labels: tuple[str, ...]
     mean: np.ndarray
     scale: np.ndarray
-    centroids: np.ndarray          # (classes, 14), z units
+    centroids: np.ndarray          # (classes, 16), z units
 
     def predict(self, x: np.ndarray) -> np.ndarray:
         z = (np.asarray(x, dtype=float) - self.mean) / self.scale
@@ -174,6 +191,18 @@ def fit(x: np.ndarray, labels: np.ndarray) -> BaselineModel:
     return BaselineModel(classes, mean, scale, centroids)
 
 
+def fit_forest(x: np.ndarray, labels: np.ndarray, *, seed: int):
+    """The random forest (FOREST_PARAMS, ``random_state`` from ``seed``) of training features x
+    with their condition labels: a fitted sklearn RandomForestClassifier."""
+    try:
+        from sklearn.ensemble import RandomForestClassifier
+    except ImportError as exc:
+        raise MissingExtra("baseline", "the random-forest baseline") from exc
+    state = int(np.random.SeedSequence(seed).generate_state(1)[0])
+    forest = RandomForestClassifier(**FOREST_PARAMS, random_state=state)
+    return forest.fit(np.asarray(x, dtype=float), np.asarray(labels))
+
+
 @dataclass(frozen=True)
 class BaselineResult:
     """Per decision set: true and predicted condition; the confusion [true, predicted]."""
@@ -183,22 +212,61 @@ class BaselineResult:
     predicted: np.ndarray
     confusion: np.ndarray
 
+    @classmethod
+    def of(cls, labels: tuple[str, ...], true: np.ndarray,
+           predicted: np.ndarray) -> BaselineResult:
+        index = {c: i for i, c in enumerate(labels)}
+        confusion = np.zeros((len(labels),) * 2, dtype=np.int64)
+        for tr, pr in zip(true, predicted):
+            confusion[index[tr], index[pr]] += 1
+        return cls(labels, np.asarray(true), np.asarray(predicted), confusion)
+
     @property
     def accuracy(self) -> float:
         return float(np.trace(self.confusion) / max(1, self.confusion.sum()))
 
 
-def run_baseline(training: list[Recording], recall: list[Recording], *,
-                 window: int) -> BaselineResult:
-    """Train the baseline on the training records, diagnose every decision set of the recall
-    records."""
-    model = fit(*features(training, window, training=True))
+@dataclass(frozen=True)
+class Baselines:
+    """Both classifiers' results on the same decision sets (fields named as CLASSIFIERS)."""
+
+    centroid: BaselineResult
+    forest: BaselineResult
+
+    @property
+    def best(self) -> tuple[str, BaselineResult]:
+        """(name, result) of the higher accuracy; a tie goes to the nearest centroid."""
+        return max(((n, getattr(self, n)) for n in CLASSIFIERS), key=lambda nr: nr[1].accuracy)
+
+
+def run_baseline(training: list[Recording], recall: list[Recording], *, window: int,
+                 seed: int = 0) -> Baselines:
+    """Train both classifiers on the training records' training windows (the forest's
+    ``random_state`` from ``seed``), diagnose every decision set of the recall records."""
+    x_train, y_train = features(training, window, training=True)
     x, true = features(recall, window)
-    predicted = model.predict(x)
-    index = {c: i for i, c in enumerate(model.labels)}
-    confusion = np.zeros((len(model.labels),) * 2, dtype=np.int64)
-    for tr, pr in zip(true, predicted):
-        if tr not in index:
-            raise ValueError(f"condition '{tr}' was not in the baseline's training records")
-        confusion[index[tr], index[pr]] += 1
-    return BaselineResult(model.labels, true, predicted, confusion)
+    labels = tuple(dict.fromkeys(y_train.tolist()))
+    unknown = sorted(set(true.tolist()) - set(labels))
+    if unknown:
+        raise ValueError(f"condition '{unknown[0]}' was not in the baseline's training records")
+    centroid = fit(x_train, y_train)
+    forest = fit_forest(x_train, y_train, seed=seed)
+    return Baselines(BaselineResult.of(labels, true, centroid.predict(x)),
+                     BaselineResult.of(labels, true, forest.predict(x)))
+
+
+def summarise(seeds, runs: list[Baselines]) -> dict:
+    """Over the seeds' runs, per classifier (CLASSIFIERS): accuracy_per_seed, accuracy_mean,
+    accuracy_sd (ddof=1, None for one seed), accuracy_min, worst_seed; ``best``: the classifier
+    of the higher mean (a tie: the nearest centroid)."""
+    # imported here: the baseline itself needs no simulator (host.paper imports host.sim)
+    from host.paper import seed_summary
+    out = {}
+    for name in CLASSIFIERS:
+        acc = [getattr(r, name).accuracy for r in runs]
+        s = seed_summary(seeds, acc)
+        out[name] = {"accuracy_per_seed": acc, "accuracy_mean": s["mean"],
+                     "accuracy_sd": s["sd"], "accuracy_min": s["min"],
+                     "worst_seed": s["worst_seed"]}
+    out["best"] = max(CLASSIFIERS, key=lambda n: out[n]["accuracy_mean"])
+    return out

@@ -77,22 +77,33 @@ def test_paper_seeds_end_to_end_json_with_the_baseline_in_the_same_run(capsys):
     assert conf.shape == (6, 6) and np.allclose(conf.sum(axis=1), 100.0, atol=0.5)
     assert (out["rows"], out["columns"]) == ("true condition", "result")
     assert np.mean(np.diag(conf)) == pytest.approx(100 * out["accuracy"], abs=0.1)
-    bconf = np.array(out["baseline_confusion"])              # oriented as "confusion"
-    assert bconf.shape == (6, 6) and np.allclose(bconf.sum(axis=1), 100.0, atol=0.5)
-    base = np.array(out["baseline_accuracy_per_seed"])
-    assert base.shape == (2,) and np.all((0 <= base) & (base <= 1))
-    assert out["baseline_accuracy_mean"] == pytest.approx(base.mean())
-    assert out["baseline_accuracy_sd"] == pytest.approx(np.std(base, ddof=1))
-    assert out["baseline_accuracy_min"] == base.min()
+    base = out["baseline"]                                    # both classifiers, same sets
+    assert base["best"] == max(("centroid", "forest"),
+                               key=lambda n: base[n]["accuracy_mean"])
     # one baseline implementation: the bench suite on the same seeds' records gives the same
     bench = _json(capsys, ["bench", "baseline", "--seeds", "1:2", "--restarts", "1", "--json"])
     assert bench["suite"] == "baseline"
     res = bench["results"]
-    assert res["rig"] == "rotor-kit" and res["seeds"] == [1, 2]
-    assert res["accuracy_per_seed"] == out["baseline_accuracy_per_seed"]
-    assert res["accuracy_mean"] == pytest.approx(out["baseline_accuracy_mean"])
-    assert res["accuracy_sd"] == pytest.approx(out["baseline_accuracy_sd"])
-    assert res["accuracy_min"] == out["baseline_accuracy_min"]
+    assert res["rig"] == "rotor-kit" and res["seeds"] == [1, 2] and res["best"] == base["best"]
+    for name in ("centroid", "forest"):
+        b = base[name]
+        bconf = np.array(b["confusion"])                      # oriented as "confusion"
+        assert bconf.shape == (6, 6) and np.allclose(bconf.sum(axis=1), 100.0, atol=0.5)
+        acc = np.array(b["accuracy_per_seed"])
+        assert acc.shape == (2,) and np.all((0 <= acc) & (acc <= 1))
+        assert np.allclose(np.round(acc / per_set) * per_set, acc)
+        assert b["accuracy_mean"] == pytest.approx(acc.mean())
+        assert b["accuracy_sd"] == pytest.approx(np.std(acc, ddof=1))
+        assert b["accuracy_min"] == acc.min()
+        assert b["worst_seed"] == out["seeds"][int(np.argmin(acc))]
+        assert np.mean(np.diag(bconf)) == pytest.approx(100 * b["accuracy_mean"], abs=0.1)
+        r = res[name]
+        assert r["accuracy_per_seed"] == b["accuracy_per_seed"], name
+        assert r["accuracy_mean"] == pytest.approx(b["accuracy_mean"])
+        assert r["accuracy_sd"] == pytest.approx(b["accuracy_sd"])
+        assert r["accuracy_min"] == b["accuracy_min"]
+        assert np.trace(np.array(r["confusion_per_seed"]), axis1=1, axis2=2).tolist() == \
+            [round(60 * a) for a in acc]
 
 
 def test_paper_one_seed_keeps_the_single_seed_keys(capsys):
@@ -107,4 +118,4 @@ def test_paper_one_seed_keeps_the_single_seed_keys(capsys):
     assert out["agreement_c3x_tables_in_float64"] == table_agreement[0]
     assert 0 <= table_agreement[0] <= 1
     assert round(60 * table_agreement[0]) == pytest.approx(60 * table_agreement[0])
-    assert "baseline_accuracy_mean" not in out
+    assert "baseline" not in out

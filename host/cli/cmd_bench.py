@@ -21,8 +21,8 @@ SUITES = {
     "sim": ("benchmarks.sim", "simulator speed"),
     "firmware": ("benchmarks.firmware", "firmware model against real time"),
     "fast": ("benchmarks.fast", "the compiled CT chain"),
-    "baseline": ("benchmarks.baseline", "the practitioner's spectral baseline on the paper "
-                                        "protocol's records: accuracy per seed"),
+    "baseline": ("benchmarks.baseline", "the practitioner's spectral baseline (nearest "
+                                        "centroid, random forest): accuracy per seed"),
     "train": ("benchmarks.train", "the training stage's wall time"),
     "startup": ("benchmarks.startup", "command-line start-up: --help and an argument error "
                                       "in fresh processes"),

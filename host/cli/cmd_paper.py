@@ -16,9 +16,9 @@ seed gets one line (float64 accuracy, c3x accuracy, c3x = float64 agreement), th
 the sample standard deviation (ddof=1), the worst seed beside the paper's number, and the mean
 confusion table over the seeds.
 
-``--baseline``: the practitioner's spectral baseline (host.baseline: order amplitudes and band
-levels, nearest centroid), trained and recalled on the very same simulated records in the same
-run, reported beside ours.
+``--baseline``: the practitioner's spectral baseline (host.baseline: order amplitudes, band
+levels and DC per probe; a nearest centroid and a random forest), trained and recalled on the
+very same simulated records in the same run, both classifiers reported beside ours.
 
 ``--json``: one object on stdout.  ``accuracy`` is the seed's (one seed) or the mean over the
 seeds; ``seeds``, ``accuracy_per_seed``, ``accuracy_mean``, ``accuracy_sd`` (null for one
@@ -30,9 +30,10 @@ condition's sets with rows = true condition, columns = result (the keys ``rows``
 ``agreement_c3x_tables_in_float64`` is the mean over the seeds of the fraction of sets where the
 float64 recall on the c3x-rounded tables decides as on the float64 tables
 (``agreement_c3x_tables_in_float64_per_seed`` per seed).  One seed also keeps
-``selected_features`` and ``table1_agreement``.  ``--baseline`` adds
-``baseline_accuracy_per_seed``, ``baseline_accuracy_mean``, ``baseline_accuracy_sd``,
-``baseline_accuracy_min`` and ``baseline_confusion`` (mean, %, oriented as ``confusion``).
+``selected_features`` and ``table1_agreement``.  ``--baseline`` adds ``baseline``: ``best``
+(the classifier of the higher mean accuracy) and per classifier (``centroid``, ``forest``)
+``accuracy_per_seed``, ``accuracy_mean``, ``accuracy_sd``, ``accuracy_min``, ``worst_seed`` and
+``confusion`` (mean, %, oriented as ``confusion``).
 """
 
 from __future__ import annotations
@@ -128,7 +129,7 @@ def run(args) -> int:
         one = _seed_result(res, labels, seed)
         if args.baseline:
             one["baseline"] = run_baseline(res["training"], res["recall"],
-                                           window=res["trained"].config.window)
+                                           window=res["trained"].config.window, seed=seed)
         runs.append(one)
         if not args.json:
             if len(seeds) == 1:
@@ -160,7 +161,8 @@ def _seed_line(one: dict) -> str:
             f"{one['c3x_accuracy']:6.1%}   c3x = float64 in {one['agreement']:6.1%} of "
             f"{one['n_sets']} sets")
     if "baseline" in one:
-        line += f"   baseline {one['baseline'].accuracy:6.1%}"
+        b = one["baseline"]
+        line += f"   baseline: centroid {b.centroid.accuracy:6.1%}, forest {b.forest.accuracy:6.1%}"
     return line
 
 
@@ -176,8 +178,10 @@ def _print_one(args, one: dict, labels, paper) -> None:
     print(f"float64 recall on the c3x-rounded tables: decisions equal to the float64 tables in "
           f"{one['agreement_c3x_tables']:.1%} of {one['n_sets']} sets")
     if "baseline" in one:
-        print(f"spectral baseline (orders 0.5X-3X, non-synchronous, 55-100 Hz and overall RMS; "
-              f"nearest centroid), same records: accuracy {one['baseline'].accuracy:.1%}")
+        b = one["baseline"]
+        print(f"spectral baseline (orders 0.5X-3X, non-synchronous, 55-100 Hz and overall RMS, "
+              f"DC), same records: nearest centroid {b.centroid.accuracy:.1%}, random forest "
+              f"{b.forest.accuracy:.1%}")
     print(f"selected features ({len(one['selected'])}): " + ", ".join(one["selected"]))
     if one["table1"] is not None:
         print()
@@ -212,14 +216,17 @@ def _combined(args, seeds, runs: list[dict], labels, paper_avg) -> dict:
         out["table1_agreement"] = None if t1 is None else {"agreeing": t1.agreeing,
                                                            "cells": t1.cells}
     if args.baseline:
-        base = [r["baseline"] for r in runs]
-        bsum = seed_summary(seeds, [b.accuracy for b in base])
-        out.update({"baseline_accuracy_per_seed": [b.accuracy for b in base],
-                    "baseline_accuracy_mean": bsum["mean"], "baseline_accuracy_sd": bsum["sd"],
-                    "baseline_accuracy_min": bsum["min"],
-                    "baseline_worst_seed": bsum["worst_seed"],
-                    "baseline_confusion": np.mean([percent_table(_reorder(b, labels))
-                                                   for b in base], axis=0).T.round(1).tolist()})
+        out["baseline"] = _baseline_summary(seeds, [r["baseline"] for r in runs], labels)
+    return out
+
+
+def _baseline_summary(seeds, baselines: list, labels) -> dict:
+    """``baseline`` of the JSON object: host.baseline.summarise and each mean confusion."""
+    from host.baseline import CLASSIFIERS, summarise
+    out = summarise(seeds, baselines)
+    for name in CLASSIFIERS:
+        out[name]["confusion"] = np.mean([percent_table(_reorder(getattr(b, name), labels))
+                                          for b in baselines], axis=0).T.round(1).tolist()
     return out
 
 
@@ -234,11 +241,14 @@ def _print_summary(args, out: dict, labels, paper, paper_avg) -> None:
     print(f"  float64 on c3x-rounded tables: decisions equal to the float64 tables in "
           f"{out['agreement_c3x_tables_in_float64']:.1%} of the sets (mean), lowest seed "
           f"{min(out['agreement_c3x_tables_in_float64_per_seed']):.1%}")
-    if "baseline_accuracy_mean" in out:
-        spread = _mean_sd(out["baseline_accuracy_mean"], out["baseline_accuracy_sd"])
-        print(f"  baseline accuracy {spread}, worst seed {out['baseline_worst_seed']}: "
-              f"{out['baseline_accuracy_min']:.1%}   (spectral orders + band RMS, nearest "
-              "centroid, same records)")
+    if "baseline" in out:
+        from host.baseline import CLASSIFIERS
+        for name, text in CLASSIFIERS.items():
+            b = out["baseline"][name]
+            best = ", the better" if name == out["baseline"]["best"] else ""
+            print(f"  {name:<8} accuracy {_mean_sd(b['accuracy_mean'], b['accuracy_sd'])}, worst "
+                  f"seed {b['worst_seed']}: {b['accuracy_min']:.1%}   (spectral baseline: "
+                  f"orders, band RMS, DC; {text}{best}, same records)")
     print()
     print(confusion_text(labels, np.asarray(out["confusion"]).T, paper,
                          title=f"mean confusion over {n} seeds (ours/paper)"))
