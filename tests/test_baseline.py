@@ -302,9 +302,10 @@ def test_bench_baseline_reports_both_and_forwards_the_sim_settings(monkeypatch):
     from benchmarks import baseline as bench
     calls = []
     monkeypatch.setattr(bench, "protocol_recordings", _fake_protocol(calls))
-    res = bench.measure("fan", (1, 2), 2, sim={"variation": 0.2, "physics": "x"})
-    assert calls == [{"rig": "fan", "seed": s, "restarts": 2, "variation": 0.2, "physics": "x"}
-                     for s in (1, 2)]
+    res = bench.measure("fan", (1, 2), 2, variation="plant", physics="ross")
+    assert calls == [{"rig": "fan", "seed": s, "restarts": 2, "variation": "plant",
+                      "physics": "ross"} for s in (1, 2)]
+    assert (res["variation"], res["physics"]) == ("plant", "ross")
     assert res["labels"] == ["normal", "imbalance"] and res["features"] == list(bl.FEATURE_NAMES)
     for name in bl.CLASSIFIERS:
         r = res[name]

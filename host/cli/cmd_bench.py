@@ -1,6 +1,7 @@
 """`rotorfdi bench SUITE [--json]`: the benchmarks, ratios measured in one run.
 
-``--rig``, ``--seeds`` and ``--restarts`` apply to the baseline suite only.  The long-run memory
+``--rig``, ``--seeds``, ``--restarts``, ``--variation`` and ``--physics`` apply to the
+baseline suite only.  The long-run memory
 measurement runs on its own: ``python -m benchmarks.longrun``.
 """
 
@@ -29,7 +30,8 @@ SUITES = {
     "fleet": ("benchmarks.fleet", "rotorfdi fleet: throughput with 1 and 2 workers, worker RSS"),
 }
 """Every suite: name -> (module with main(json=...), what it measures)."""
-_OPTIONS = ("rig", "seeds", "restarts")      # suite settings, passed to suites that take them
+# suite settings, passed to the suites that take them
+_OPTIONS = ("rig", "seeds", "restarts", "variation", "physics")
 
 
 def add_parser(sub) -> None:
@@ -45,6 +47,10 @@ def add_parser(sub) -> None:
                    help="baseline: seeds A:B (inclusive) or 1,2,5 (default 1:5, the design seeds)")
     p.add_argument("--restarts", type=int, default=None,
                    help="baseline: recall restarts (default 5, the paper's)")
+    p.add_argument("--variation", choices=("paper", "plant"), default=None,
+                   help="baseline: the bench's variation (default paper; see rotorfdi paper)")
+    p.add_argument("--physics", choices=("jeffcott", "ross"), default=None,
+                   help="baseline: the rotor model (default jeffcott; ross needs the ross extra)")
     p.set_defaults(run=run)
 
 

@@ -1,5 +1,5 @@
 """`rotorfdi paper --rig rotor-kit|fan --model ct|dt [--seed N | --seeds A:B|1,2,5] [--baseline]
-[--json]`: the paper's protocol, Tables I-V.
+[--variation paper|plant] [--physics jeffcott|ross] [--json]`: the paper's protocol, Tables I-V.
 
 Simulates the training records (one per condition) and the five recall restarts, trains SONFIN
 on the training stage, diagnoses the 10 sets of every recall record with the host float64
@@ -10,31 +10,36 @@ how many of its decisions equal the float64-table run (what table rounding alone
 
 Seeds: ``--seed N`` runs one simulation seed (default 1); ``--seeds A:B`` runs seeds A..B
 inclusive, ``--seeds 1,2,5`` a list.  Design seeds 1-5 may be looked at while choosing features
-and settings; evaluation seeds 101 and up are only ever reported (an accuracy quoted as a
-result is a mean over evaluation seeds no design choice looked at).  With several seeds each
-seed gets one line (float64 accuracy, c3x accuracy, c3x = float64 agreement), then the mean,
-the sample standard deviation (ddof=1), the worst seed beside the paper's number, and the mean
-confusion table over the seeds.
+and settings; evaluation seeds 201-220 are only ever reported, once (an accuracy quoted as a
+result is a mean over evaluation seeds no design choice looked at; 101-110 are spent).  With
+several seeds each seed gets one line (float64 accuracy, c3x accuracy, c3x = float64 agreement),
+then the mean, the sample standard deviation (ddof=1), the worst seed beside the paper's number,
+and the mean confusion table over the seeds.
+
+The bench: ``--variation paper`` (default) restarts the same machine, as the paper did;
+``--variation plant`` varies machines and installations of the rig's design (host.sim: severity
+U(0.5, 1), residual unbalance, speed, stiffness, damping, probe sensitivity and DC gap).
+``--physics ross`` simulates a ROSS finite-element rotor instead of the Jeffcott rotor (the
+``ross`` extra).
 
 ``--baseline``: the practitioner's spectral baseline (host.baseline: order amplitudes, band
 levels and DC per probe; a nearest centroid and a random forest), trained and recalled on the
 very same simulated records in the same run, both classifiers reported beside ours.
 
-``--json``: one object on stdout.  ``accuracy`` is the seed's (one seed) or the mean over the
-seeds; ``seeds``, ``accuracy_per_seed``, ``accuracy_mean``, ``accuracy_sd`` (null for one
-seed), ``accuracy_min``, ``worst_seed``, ``c3x_accuracy_per_seed``, ``agreement_per_seed``,
-``selected_features_per_seed`` always; ``confusion`` is the mean over the seeds, % of each true
-condition's sets with rows = true condition, columns = result (the keys ``rows`` and
-``columns`` say so; the same orientation as ``evaluate --json``), ``c3x_accuracy`` and
-``agreement_with_float64`` the means.
+``--json``: one object on stdout (with ``variation`` and ``physics``).  ``accuracy`` is the
+seed's (one seed) or the mean over the seeds; ``seeds``, ``accuracy_per_seed``,
+``accuracy_mean``, ``accuracy_sd`` (null for one seed), ``accuracy_min``, ``worst_seed``,
+``c3x_accuracy_per_seed``, ``agreement_per_seed``, ``selected_features_per_seed`` always;
+``confusion`` is the mean over the seeds, % of each true condition's sets with rows = true
+condition, columns = result (the keys ``rows`` and ``columns`` say so; the same orientation as
+``evaluate --json``), ``c3x_accuracy`` and ``agreement_with_float64`` the means.
 ``agreement_c3x_tables_in_float64`` is the mean over the seeds of the fraction of sets where the
 float64 recall on the c3x-rounded tables decides as on the float64 tables
 (``agreement_c3x_tables_in_float64_per_seed`` per seed).  One seed also keeps
-``selected_features`` and ``table1_agreement``.  ``--baseline`` adds ``baseline``: ``best``
-(the classifier of the higher mean accuracy) and per classifier (``centroid``, ``forest``)
+``selected_features`` and ``table1_agreement``.  ``--baseline`` adds ``baseline``: ``best`` (the
+classifier of the higher mean accuracy) and per classifier (``centroid``, ``forest``)
 ``accuracy_per_seed``, ``accuracy_mean``, ``accuracy_sd``, ``accuracy_min``, ``worst_seed`` and
-``confusion`` (mean, %, oriented as ``confusion``).
-"""
+``confusion`` (mean, %, oriented as ``confusion``). """
 
 from __future__ import annotations
 
@@ -57,7 +62,7 @@ def add_parser(sub) -> None:
     p.add_argument("--seed", type=int, default=None, help="one simulation seed (default 1)")
     p.add_argument("--seeds", metavar="A:B|LIST", default=None,
                    help="several seeds: A:B (inclusive) or a comma list 1,2,5; design seeds "
-                        "1-5, evaluation seeds 101 and up")
+                        "1-5, evaluation seeds 201-220")
     p.add_argument("--baseline", action="store_true",
                    help="also run the practitioner's spectral baseline on the same records")
     p.add_argument("--restarts", type=int, default=5,
@@ -65,15 +70,23 @@ def add_parser(sub) -> None:
     p.add_argument("--paper-features", action="store_true",
                    help="the paper's features only (the coefficients' mean and std, without "
                         "the order-tracked 1X / 2X amplitudes)")
+    p.add_argument("--variation", choices=("paper", "plant"), default="paper",
+                   help="paper: the same machine restarted (default); plant: machines and "
+                        "installations of one design")
+    p.add_argument("--physics", choices=("jeffcott", "ross"), default="jeffcott",
+                   help="jeffcott: the Jeffcott rotor (default); ross: a ROSS finite-element "
+                        "rotor (the ross extra)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
     p.set_defaults(run=run)
 
 
 def run_protocol(rig: str, model: str, seed: int, *, restarts: int = 5, quiet: bool = False,
-                 orders: bool = True) -> dict:
+                 orders: bool = True, variation: str = "paper",
+                 physics: str = "jeffcott") -> dict:
     """Run the whole protocol; returns the result object: the float64 evaluation on float64
     tables, the c3x one on c3x tables, and the float64 one on the c3x tables
-    (``float64_c3x_tables``).  ``orders`` False: the paper's features only."""
+    (``float64_c3x_tables``).  ``orders`` False: the paper's features only; ``variation``,
+    ``physics``: the bench (host.paper.protocol_recordings)."""
     from firmware_model.loader import load_tables
     from host.evaluate import evaluate
     from host.features import extract
@@ -84,7 +97,8 @@ def run_protocol(rig: str, model: str, seed: int, *, restarts: int = 5, quiet: b
     with progress(total=(1 + restarts) * n_cond, desc="simulate", unit="rec",
                   quiet=quiet) as bar:
         training, recall = protocol_recordings(rig, seed=seed, restarts=restarts,
-                                               progress=bar.update)
+                                               progress=bar.update, variation=variation,
+                                               physics=physics)
     stages = progress(total=5, desc="train", quiet=quiet)
     trained = train(training, cfg, seed=seed)
     stages.update(); stages.set_description("export")
@@ -125,7 +139,8 @@ def run(args) -> int:
     runs = []
     for seed in seeds:
         res = run_protocol(args.rig, args.model, seed, restarts=args.restarts, quiet=args.json,
-                           orders=not args.paper_features)
+                           orders=not args.paper_features, variation=args.variation,
+                           physics=args.physics)
         one = _seed_result(res, labels, seed)
         if args.baseline:
             one["baseline"] = run_baseline(res["training"], res["recall"],
@@ -171,8 +186,9 @@ def _print_one(args, one: dict, labels, paper) -> None:
     table = {("rotor-kit", "ct"): "II", ("rotor-kit", "dt"): "III", ("fan", "ct"): "IV",
              ("fan", "dt"): "V"}[(args.rig, args.model)]
     print(confusion_text(labels, one["percent"], paper,
-                         title=f"Table {table}: {args.rig}, {args.model.upper()} model, "
-                               f"{one['n_sets']} experiments (ours/paper), seed {one['seed']}"))
+                         title=f"Table {table}: {args.rig}{_bench_text(args)}, "
+                               f"{args.model.upper()} model, {one['n_sets']} experiments "
+                               f"(ours/paper), seed {one['seed']}"))
     print(f"c3x firmware arithmetic: accuracy {one['c3x_accuracy']:.1%}, decisions equal to "
           f"float64 in {one['agreement']:.1%} of {one['n_sets']} sets")
     print(f"float64 recall on the c3x-rounded tables: decisions equal to the float64 tables in "
@@ -194,6 +210,7 @@ def _combined(args, seeds, runs: list[dict], labels, paper_avg) -> dict:
     acc = [r["accuracy"] for r in runs]
     summary = seed_summary(seeds, acc)
     out = {"rig": args.rig, "model": args.model, "restarts": args.restarts,
+           "variation": args.variation, "physics": args.physics,
            "accuracy": summary["mean"],
            "confusion": np.mean([r["percent"] for r in runs], axis=0).T.round(1).tolist(),
            "rows": "true condition", "columns": "result",
@@ -232,7 +249,8 @@ def _baseline_summary(seeds, baselines: list, labels) -> dict:
 
 def _print_summary(args, out: dict, labels, paper, paper_avg) -> None:
     n = len(out["seeds"])
-    print(f"\n{args.rig}, {args.model.upper()} model, {n} seeds ({_seed_text(out['seeds'])}):")
+    print(f"\n{args.rig}{_bench_text(args)}, {args.model.upper()} model, {n} seeds "
+          f"({_seed_text(out['seeds'])}):")
     print(f"  ours     accuracy {_mean_sd(out['accuracy_mean'], out['accuracy_sd'])}, worst seed "
           f"{out['worst_seed']}: {out['accuracy_min']:.1%}   (paper: {paper_avg:.1f}%)")
     print(f"  c3x      accuracy {out['c3x_accuracy']:.1%} mean, decisions equal to float64 in "
@@ -252,6 +270,13 @@ def _print_summary(args, out: dict, labels, paper, paper_avg) -> None:
     print()
     print(confusion_text(labels, np.asarray(out["confusion"]).T, paper,
                          title=f"mean confusion over {n} seeds (ours/paper)"))
+
+
+def _bench_text(args) -> str:
+    """`` (ROSS rotor, plant variation)`` and the like; nothing for the paper's own bench."""
+    parts = (["ROSS rotor"] if args.physics == "ross" else []) + (
+        ["plant variation"] if args.variation == "plant" else [])
+    return f" ({', '.join(parts)})" if parts else ""
 
 
 def _mean_sd(mean: float, sd) -> str:
