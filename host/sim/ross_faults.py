@@ -48,9 +48,8 @@ def severity_of(severity: float, draws: faults.Draws) -> float:
 def unbalance(spec: RigSpec, condition: str, s: float, draws: faults.Draws) -> complex:
     """Total unbalance U (kg m) as a complex number: magnitude and angle from the mark."""
     ro, fa = spec.rotor, spec.faults
-    scale = getattr(draws, "residual_scale", 1.0)
-    phase = getattr(draws, "residual_phase", 0.0)
-    ecc = ro.e_residual_m * scale * np.exp(1j * (ro.beta_residual_rad + phase))
+    ecc = ro.e_residual_m * draws.residual_scale * np.exp(
+        1j * (ro.beta_residual_rad + draws.residual_phase))
     if condition == "imbalance":
         ecc += s * fa.e_added_m * np.exp(1j * (fa.beta_added_rad + draws.angle))
     return complex(ro.mass_kg * ecc)
