@@ -1,7 +1,6 @@
 """The ROSS physics (host.sim.ross_physics): each fault signature against a closed form or
 ROSS's own steady-state solution, and the missing-extra error (docs/simulator-ross.md)."""
 
-import builtins
 import math
 
 import numpy as np
@@ -125,16 +124,7 @@ def test_same_arguments_same_bytes():
     assert run("disturbance", seed=5)[0].tobytes() != a[0].tobytes()
 
 
-def test_missing_ross_raises_missing_extra(monkeypatch):
-    real = builtins.__import__
-
-    def no_ross(name, *args, **kwargs):
-        if name == "ross" or name.startswith("ross."):
-            raise ImportError("No module named 'ross'")
-        return real(name, *args, **kwargs)
-
-    monkeypatch.setattr(builtins, "__import__", no_ross)
-    monkeypatch.delitem(__import__("sys").modules, "ross", raising=False)
+def test_missing_ross_raises_missing_extra(without_ross):
     t = np.arange(10) / ross_physics.INTERNAL_RATE_HZ
     with pytest.raises(MissingExtra, match="'ross' extra"):
         ross_physics.motion(ROTOR_KIT, "normal", 1.0, faults.NEUTRAL, t,

@@ -59,17 +59,8 @@ def test_variation_plant_reaches_the_file(tmp_path, capsys):
     assert abs(rec.y1.mean() - gaps[0]) < 0.05 * gaps[0]       # sensitivity is within 3 %
 
 
-def test_ross_physics_without_ross_names_the_extra(tmp_path, capsys, monkeypatch):
+def test_ross_physics_without_ross_names_the_extra(tmp_path, capsys, without_ross):
     """Where ROSS cannot be imported, one line names the extra and nothing is written."""
-    import builtins
-    real_import = builtins.__import__
-
-    def no_ross(name, *args, **kwargs):
-        if name == "ross" or name.startswith("ross."):
-            raise ImportError("No module named 'ross'")
-        return real_import(name, *args, **kwargs)
-
-    monkeypatch.setattr(builtins, "__import__", no_ross)
     out = tmp_path / "r.csv"
     code = cli.main([*SINGLE, "--physics", "ross", "--out", str(out)])
     err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
