@@ -14,6 +14,8 @@ import json
 import platform
 import sys
 
+from host.sim import PHYSICS, VARIATIONS
+
 __all__ = ["add_parser", "run", "main"]
 
 SUITES = {
@@ -47,9 +49,9 @@ def add_parser(sub) -> None:
                    help="baseline: seeds A:B (inclusive) or 1,2,5 (default 1:5, the design seeds)")
     p.add_argument("--restarts", type=int, default=None,
                    help="baseline: recall restarts (default 5, the paper's)")
-    p.add_argument("--variation", choices=("paper", "plant"), default=None,
+    p.add_argument("--variation", choices=VARIATIONS, default=None,
                    help="baseline: the bench's variation (default paper; see rotorfdi paper)")
-    p.add_argument("--physics", choices=("jeffcott", "ross"), default=None,
+    p.add_argument("--physics", choices=PHYSICS, default=None,
                    help="baseline: the rotor model (default jeffcott; ross needs the ross extra)")
     p.set_defaults(run=run)
 

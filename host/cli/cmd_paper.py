@@ -39,7 +39,8 @@ float64 recall on the c3x-rounded tables decides as on the float64 tables
 ``selected_features`` and ``table1_agreement``.  ``--baseline`` adds ``baseline``: ``best`` (the
 classifier of the higher mean accuracy) and per classifier (``centroid``, ``forest``)
 ``accuracy_per_seed``, ``accuracy_mean``, ``accuracy_sd``, ``accuracy_min``, ``worst_seed`` and
-``confusion`` (mean, %, oriented as ``confusion``). """
+``confusion`` (mean, %, oriented as ``confusion``).
+"""
 
 from __future__ import annotations
 
@@ -50,6 +51,7 @@ import numpy as np
 
 from host.cli.progress import progress
 from host.report import confusion_text, percent_table, table1_text
+from host.sim import PHYSICS, VARIATIONS
 
 __all__ = ["add_parser", "run", "run_protocol"]
 
@@ -70,10 +72,10 @@ def add_parser(sub) -> None:
     p.add_argument("--paper-features", action="store_true",
                    help="the paper's features only (the coefficients' mean and std, without "
                         "the order-tracked 1X / 2X amplitudes)")
-    p.add_argument("--variation", choices=("paper", "plant"), default="paper",
+    p.add_argument("--variation", choices=VARIATIONS, default="paper",
                    help="paper: the same machine restarted (default); plant: machines and "
                         "installations of one design")
-    p.add_argument("--physics", choices=("jeffcott", "ross"), default="jeffcott",
+    p.add_argument("--physics", choices=PHYSICS, default="jeffcott",
                    help="jeffcott: the Jeffcott rotor (default); ross: a ROSS finite-element "
                         "rotor (the ross extra)")
     p.add_argument("--json", action="store_true", help="print one JSON object on stdout")
