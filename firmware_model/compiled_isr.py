@@ -73,7 +73,7 @@ class CompiledIsr:
         self.inv = window_inverse(np.arange(1, fw.win.n_window + 1), ar=fw.ar)  # 1/n by count
         fw.ar.reset_counts()
         window_inverse(1, ar=fw.ar)
-        if fw.n_range:
+        if fw.n_range or fw.n_prod:
             window_first(1, ar=fw.ar)
         self.once = Counter(fw.ar.counts)   # the window's count, 1/n (first flag), per sample
 
@@ -172,6 +172,8 @@ class CompiledIsr:
             fw.prod_mean = fw.ar.encode(np.zeros((fw.n_prod, fw.batch)))
         if fw.n_range:
             fw.eps_hi, fw.eps_lo = np.stack(rows["win.hi"]), np.stack(rows["win.lo"])
+        if fw.n_prod:                                   # the DC references run on
+            fw.offsets = np.stack(rows["win.o"])
         if not len(ends):
             return []
         at = {name: np.stack([res.outputs[f"{name}{j}"][ends] for j in range(len(w))])

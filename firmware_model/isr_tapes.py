@@ -3,12 +3,12 @@ settling ISR (:func:`isr_tape`) and the window ends (:func:`ends_tape`).
 
 The ISR tape is traced once from the same kernels and program helpers :meth:`Firmware.sample`
 calls -- keyphasor (and the ½X angle), the keyphasor's words, the chain (its sin/cos of phi
-kept for the orders), the coefficients, the order products and every window lane (Welford for
-the coefficients and the signal lanes, the mean for the order products, max/min for the
-residuals); ``ar.section`` marks each kernel's part.  The window ends -- window_finish,
-amplitudes and the SONFIN recall -- are a second tape over a block's window ends.  Both serve
-every engine: firmware_model.compiled_isr runs them, firmware_model.modelled schedules their
-sections.
+kept for the orders), the coefficients, the order lanes and their DC references, and every
+window lane (Welford for the coefficients and the signal lanes, the mean for the order lanes,
+max/min for the residuals); ``ar.section`` marks each kernel's part. The window ends --
+window_finish, amplitudes and the SONFIN recall -- are a second tape over a block's window
+ends. Both serve every engine: firmware_model.compiled_isr runs them, firmware_model.modelled
+schedules their sections.
 
 Window ends inside the ISR tape: each sample outputs the lanes' accumulators, the host reads
 them at the samples that end a window; the window's first sample restarts them from the cleared
@@ -135,11 +135,13 @@ class _HostIndex:
 
 def lanes(fw: Firmware) -> dict:
     """The window's lane accumulators by tape name: Welford mean and S (``win.m``, ``win.s``:
-    C lanes), the order products' means (``win.p``), the range (``win.hi``, ``win.lo``)."""
+    C lanes), the order lanes' means (``win.p``), the orders' DC references (``win.o``), the
+    range (``win.hi``, ``win.lo``)."""
     c = fw.n_coef
     return {"win.m": np.broadcast_to(fw.win.mean, (c, fw.batch)),
             "win.s": np.broadcast_to(fw.win.s, (c, fw.batch)),
-            "win.p": fw.prod_mean, "win.hi": fw.eps_hi, "win.lo": fw.eps_lo}
+            "win.p": fw.prod_mean, "win.o": fw.offsets, "win.hi": fw.eps_hi,
+            "win.lo": fw.eps_lo}
 
 
 def isr_tape(fw: Firmware, settled: bool) -> CompiledKernel:
@@ -158,7 +160,8 @@ def _trace_isr(fw: Firmware, settled: bool) -> CompiledKernel:
     st0 = (ct_init if ct else dt_init)(fw.cfg, ar=make_arith(fw.fmt))
     zero = fw.ar.encode(0.0)
     lanes = {"win.m": fw.n_coef, "win.s": fw.n_coef, "win.p": fw.n_prod,
-             "win.hi": fw.n_range, "win.lo": fw.n_range} if settled else {}
+             "win.o": len(fw.offsets), "win.hi": fw.n_range, "win.lo": fw.n_range} \
+        if settled else {}
 
     def step(ar, s, x):
         ar.section("keyphasor")
@@ -177,13 +180,14 @@ def _trace_isr(fw: Firmware, settled: bool) -> CompiledKernel:
             coef = ct_coefficients([r.theta for r in st["rls"]], omega_s=fw.cfg.cutoff, ar=ar)
         if fw.fdi.signal:
             coef = coef + [x["y1"], x["y2"], *st["eps"]]
-        prods = []
+        first, inv = x["first"], x["inv_n"]
+        prods, new = [], {}
         if fw.n_prod:
             ar.section("orders")
-            prods = fw.order_words(words, st["sc"], ar=ar)
+            offsets, prods = fw.order_words(words, st["sc"], [s["win.o0"], s["win.o1"]], first,
+                                            ar=ar)
+            new["win.o0"], new["win.o1"] = offsets
         ar.section("window")
-        first, inv = x["first"], x["inv_n"]
-        new = {}
         for j, w in enumerate(coef):
             new[f"win.m{j}"], new[f"win.s{j}"] = welford_update(
                 ar.restart(first, s[f"win.m{j}"], zero), ar.restart(first, s[f"win.s{j}"], zero),

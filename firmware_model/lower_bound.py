@@ -55,7 +55,7 @@ from dataclasses import dataclass, field
 
 from dsp import rotor_models as rm
 from dsp.formats import elementary
-from dsp.orders import ORDERS, product_names
+from dsp.orders import harmonics, lane_names
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.accounting import bus_charges
 from firmware_model.cycles import cycles_of
@@ -428,42 +428,63 @@ def _window(c: int, p: int, r: int) -> Bound:
     # lane d = x - mean, mean += d/n, S += (d (x - mean) - S)/n: 3 MPYF, 5 ADDF/SUBF, 2 RND,
     # 2 STF; per mean-only lane (the P order products) 1 MPYF, 2 ADDF/SUBF, 1 RND, 1 STF; per
     # range lane (R: the residuals) max and min, each CMPF and two LDFcond (the first sample
-    # takes x), 2 STF, with the first-sample test (CMPI) once.
+    # takes x), 2 STF, with the first-sample test (CMPI) once (the order lanes' DC references
+    # need it too).
     mix = words(mpy=3 * c + p, add=5 * c + 2 * p, store=2 * c + p + 2 * r + 1,
                 alu={"ADDI": 1, "FLOAT": 1},
                 single={"RND": 2 * c + p, "CMPF": 2 * r, "LDFcond": 4 * r,
-                        "CMPI": 1 if r else 0}) + recip()
+                        "CMPI": 1 if r or p else 0}) + recip()
     return Bound("window", mix, f"C={c}, P={p}, R={r}: words(mpy 3C+P, add 5C+2P, store "
                  "2C+P+2R+1, alu ADDI FLOAT) + (2C+P) RND + 2R CMPF + 4R LDFcond + [CMPI] + "
                  "recip")
 
 
-def _orders(orders: tuple) -> Bound:
-    # sin and cos of phi restored from the chain (_SC_BACK); c2 = c^2 - s^2 (2 MPYF, 1 SUBF),
-    # s2 = 2 s c (2 MPYF); 8 products (8 MPYF) and their stores.  3X: c3 = c2 c - s2 s,
-    # s3 = s2 c + c2 s (4 MPYF, 2 ADDF/SUBF) and 4 products.  ½X: sin and cos of the half
-    # angle, 4 products.
-    mpy, add, store = (12, 1, 8) if orders == ORDERS else (20, 3, 12)
+def _orders(orders: tuple, residual: bool) -> Bound:
+    # sin and cos of phi restored from the chain (_SC_BACK); the DC references o_i = y_i +
+    # nudge at the window's first sample (ADDF, LDFcond, store per probe); with ½X sin and cos
+    # of the half angle; each harmonic not known by angle addition (4 MPYF, 2 ADDF/SUBF), every
+    # harmonic's cos and sin stored (2H); per probe y' = y - o (SUBF), y'^2 with ``residual``
+    # (MPYF), the 2K products y' cos, y' sin (MPYF), each stored [dsp.orders.order_lanes].
+    h, k, res = len(harmonics(orders)), len(orders), int(residual)
+    rot = h - (2 if 0.5 in orders else 1)              # harmonics by angle addition
+    mpy, add = 4 * rot + 2 * (res + 2 * k), 2 + 2 * rot + 2
+    store = 2 + 2 * h + 2 * (1 + res + 2 * k)
     mix, formula = _SC_BACK, "restore sin/cos"
     if 0.5 in orders:
-        mpy, store = mpy + 4, store + 4
         mix, formula = mix + sincos(), "restore sin/cos + sin/cos(half)"
-    return Bound("orders", words(mpy=mpy, add=add, store=store) + mix,
-                 f"words(mpy {mpy}, add {add}, store {store}) + {formula}")
+    return Bound("orders", words(mpy=mpy, add=add, store=store, single={"LDFcond": 2}) + mix,
+                 f"H={h}, K={k}: words(mpy {mpy}, add {add}, store {store}) + 2 LDFcond + "
+                 f"{formula}")
 
 
-def _amplitudes(p: int, signal: bool) -> Bound:
-    # Per amplitude (A = P / 2): Mc^2 + Ms^2 (2 MPYF, 1 ADDF), sqrt, x 2 (1 MPYF), store; then
-    # the P means cleared (P stores).  Signal, per probe: nonsync = sqrt(max(0, std^2 (N-1)/N
-    # - sum A^2/2)) (2 + A MPYF, A/2 ADDF, CMPF, LDFcond, sqrt, store); crest = max(hi - mu,
-    # mu - lo) / sigma guarded (2 SUBF, 2 CMPF, 3 LDFcond, recip, 1 MPYF, store).
-    a = p // 2
-    mix = words(mpy=3 * a, add=a, store=a + p) + Counter({m: n * a for m, n in sqrt().items()})
-    formula = f"A={a}, P={p}: words(mpy 3A, add A, store A+P) + A sqrt"
+def _amplitudes(orders: tuple, p: int, signal: bool) -> Bound:
+    # The joint least-squares fit of DC and K orders, D = 2K (dsp.orders.order_fit,
+    # dsp.cholesky).  The centred Gram's D(D+1)/2 entries: the harmonic pair's ADDF/SUBF (none
+    # for the K cos-sin entries of one order, whose difference harmonic is sin 0), the MPYF by
+    # 1/2, the centring MPYF and SUBF.  Cholesky: per pivot the j squares (MPYF, SUBF), the
+    # floor (CMPF, 2 LDFcond), rsqrt, store; per L_ij below it the j products (MPYF, SUBF), the
+    # MPYF by 1/L_jj, store.  Per probe: the right-hand side (D MPYF, D SUBF), forward and back
+    # substitution (D(D-1)/2 MPYF and SUBF, D MPYF by 1/L_jj, D stores each way), with
+    # ``signal`` the residual power (D + 1 MPYF, D + 1 SUBF, store).  Per amplitude (D of
+    # them) 2 MPYF + ADDF, the floor (CMPF, LDFcond), sqrt, store; then the P lane means
+    # cleared.  Signal, per probe: nonsync = sqrt(floor-clamped power) (CMPF, LDFcond, sqrt,
+    # store); crest = max(hi - mu, mu - lo) / sigma guarded (2 SUBF, 2 CMPF, 3 LDFcond, recip,
+    # 1 MPYF, store).
+    k = len(orders)
+    d, res = 2 * k, int(signal)
+    ent, tri, tet = d * (d + 1) // 2, d * (d - 1) // 2, d * (d - 1) * (d - 2) // 6
+    mpy = 2 * ent + (tri + tet + tri) + 2 * (d + 2 * tri + 2 * d + res * (d + 1)) + 2 * d
+    add = (ent - k) + ent + (tri + tet) + 2 * (d + 2 * tri + res * (d + 1)) + d
+    store = (tri + d) + 2 * (2 * d + res) + d + p
+    mix = words(mpy=mpy, add=add, store=store, single={"CMPF": 2 * d, "LDFcond": 3 * d})
+    for routine in [rsqrt()] * d + [sqrt()] * d:
+        mix += routine
+    formula = (f"K={k}, D={d}, P={p}: words(mpy {mpy}, add {add}, store {store}) + 2D CMPF + "
+               "3D LDFcond + D rsqrt + D sqrt")
     if signal:
-        mix += words(mpy=2 * a + 6, add=a + 4, store=4, single={"CMPF": 6, "LDFcond": 8})
+        mix += words(mpy=2, add=4, store=4, single={"CMPF": 6, "LDFcond": 8})
         mix += sqrt() + sqrt() + recip() + recip()
-        formula += " + words(mpy 2A+6, add A+4, store 4) + 6 CMPF + 8 LDFcond + 2 sqrt + 2 recip"
+        formula += " + words(mpy 2, add 4, store 4) + 6 CMPF + 8 LDFcond + 2 sqrt + 2 recip"
     return Bound("amplitudes", mix, formula)
 
 
@@ -616,10 +637,11 @@ def kernel_bounds(cfg: FdiConfig, network: SonfinNetwork | None = None, *,
     out += [_rails()] if frontend == "hardware" else []
     out += [_coefficients()] if cfg.model == "ct" else []
     orders = tracked_orders(cfg)
-    p = len(product_names(orders)) if orders else 0   # mean-only lanes: the order products
+    p = len(lane_names(orders, residual=cfg.signal)) if orders else 0   # mean-only lanes
     r = RANGE_LANES if cfg.signal else 0              # range lanes: the residuals
-    out += [_orders(orders)] if p else []
-    out += [_window(c, p, r), _window_finish(c)] + ([_amplitudes(p, cfg.signal)] if p else [])
+    out += [_orders(orders, cfg.signal)] if p else []
+    out += [_window(c, p, r), _window_finish(c)]
+    out += [_amplitudes(orders, p, cfg.signal)] if p else []
     if network is not None:
         out += [_sonfin(network, input_asinh, _external(placement, "sonfin_tables"),
                         _external(placement, "sonfin_scratch")),

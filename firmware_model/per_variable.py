@@ -81,7 +81,7 @@ class WordProbe:
     shifts charged to the kernel); with ``keep`` keeps their values, decoded to float64."""
 
     def __init__(self, fw, *, keep: bool = True) -> None:
-        from dsp.orders import amplitude_names, product_names
+        from dsp.orders import amplitude_names, lane_names
         from dsp.signal_stats import SIGNAL_NAMES
         from firmware_model.tables import SIGNAL_LANES, coefficient_names
         self.fw = fw
@@ -90,7 +90,7 @@ class WordProbe:
         self.coef = coef
         self.lanes = (coefficient_names(fw.fdi.model, fw.fdi.forcing_lags)
                       + (SIGNAL_LANES if fw.fdi.signal else ()))
-        self.products = product_names(fw.orders) if fw.n_prod else ()
+        self.products = lane_names(fw.orders, residual=fw.fdi.signal) if fw.n_prod else ()
         self.ends = ((amplitude_names(fw.orders) if fw.n_prod else ())
                      + (SIGNAL_NAMES if fw.fdi.signal else ()))
         self.keep = keep
@@ -144,7 +144,9 @@ class WordProbe:
         if kernel == "coefficients":
             return [(f"coefficients.{n}", w) for n, w in zip(self.coef, result)]
         if kernel == "orders":
-            return [(f"orders.{n}", w) for n, w in zip(self.products, result)]
+            offsets, words = result
+            return [(f"orders.offset{i}", w) for i, w in enumerate(offsets, start=1)] + \
+                [(f"orders.{n}", w) for n, w in zip(self.products, words)]
         if kernel == "window":
             out = _lanes("window.mean", self.lanes, fw.win.mean) + \
                 _lanes("window.s", self.lanes, fw.win.s)
@@ -179,6 +181,18 @@ def _rls_scratch(i: int, r) -> tuple:
     return f + tuple(f"chain.rls{i}.k{m}" for j in range(d) for m in range(j + 1))
 
 
+def _fit_scratch(fw) -> tuple:
+    """The order fit's stores before its amplitudes, in store order (dsp.orders.order_fit,
+    dsp.cholesky): per column j of the factor 1 / L_jj then L's entries below it, then per
+    probe i z, the residual power (with ``signal``) and x."""
+    d = 2 * len(fw.orders)
+    out = sum((("orders.fit.rdiag",) + ("orders.fit.L",) * (d - 1 - j) for j in range(d)), ())
+    for i in (1, 2):
+        out += (f"orders.fit.z{i}",) * d + ((f"orders.power{i}",) if fw.fdi.signal else ())
+        out += (f"orders.fit.x{i}",) * d
+    return out
+
+
 def _scratch(kernel: str, fw) -> tuple:
     """Names of ``kernel``'s stores not kept under a name, in store order (None: a cleared
     word, 0)."""
@@ -191,7 +205,7 @@ def _scratch(kernel: str, fw) -> tuple:
     if kernel == "window_finish":
         return (None,)
     if kernel == "amplitudes":
-        return (None,) * fw.n_prod
+        return _fit_scratch(fw) + (None,) * fw.n_prod
     if kernel == "sonfin":
         net = fw.net
         n = net.n_inputs

@@ -15,18 +15,22 @@ firmware's number format, for a batch of streams at once:
                         ``orders`` its sin phi, cos phi kept for them (SC_SAVE)
     -- from the end of the settling time on: --
     coefficients        omega01, omega02, xi1, xi2, e (dsp.rotor_models.ct_recover) -- CT only
-    orders              y_i cos(k phi), y_i sin(k phi), k = 1, 2 (dsp.orders) -- with ``orders``;
-                        k = 1, 2, 3 with ``signal``; from the chain's sin/cos (SC_RESTORE)
-    window              1/n once; Welford mean/std of every coefficient (and, with ``signal``,
-                        of y1, y2 and the RLS residuals eps1, eps2), the mean of every order
-                        product, the range (max, min) of eps1, eps2 (dsp.window_stats)
+    window              1/n once (and the window's first-sample flag); Welford mean/std of
+                        every coefficient (and, with ``signal``, of y1, y2 and the RLS
+                        residuals eps1, eps2), the mean of every order lane, the range (max,
+                        min) of eps1, eps2 (dsp.window_stats); inside it, before the lanes:
+    orders              the probes' DC references (y at the window's first sample), the
+                        harmonics of the shaft angle and the DC-free products y' cos(k phi),
+                        y' sin(k phi), k = 1, 2 (dsp.orders) -- with ``orders``; k = ½, 1, 2, 3
+                        and y'^2 with ``signal``; from the chain's sin/cos (SC_RESTORE)
     rails               per probe, samples whose code is at either ADC rail -- hardware
                         front end
     -- at a window end: --
     window_finish       mean, std -> the 2C window features
-    amplitudes          the 1X / 2X (3X) amplitudes from the product means -- with ``orders``;
-                        the non-synchronous RMS and the residual's crest factor -- with
-                        ``signal`` (dsp.signal_stats)
+    amplitudes          the joint least-squares fit of DC and orders from the lane means
+                        (dsp.orders.order_fit): the order amplitudes -- with ``orders``; the
+                        non-synchronous RMS (what the fit leaves) and the residual's crest
+                        factor -- with ``signal`` (dsp.signal_stats)
     sonfin              DI-selected features -> scaling -> SONFIN recall (dsp.sonfin)
     decision            the undecided rule (firmware_model.undecided: no valid angle for
                         features that need it, a clipped or flat probe -> decision
@@ -56,7 +60,14 @@ from dsp import rotor_models as rm
 from dsp.chain import CtConfig, DtConfig, ct_init, ct_step, dt_init, dt_step
 from dsp.formats import make_arith
 from dsp.keyphasor import half_angle, keyphasor_init, keyphasor_step
-from dsp.orders import amplitude_names, order_amplitudes, order_products, product_names
+from dsp.orders import (
+    amplitude_names,
+    fit_scratch_words,
+    lane_names,
+    order_fit,
+    order_lanes,
+    order_offsets,
+)
 from dsp.signal_stats import SIGNAL_NAMES, signal_window
 from dsp.sonfin import quantize_network, sonfin_recall
 from dsp.window_stats import (
@@ -107,7 +118,7 @@ no return address; an interrupt clears GIE, so the photo-switch ISR never nests 
 ISR, docs/reference/c3x.md §7.5; until 2026-12-18 a return-address word was reserved too)."""
 HOMES = {"isr": "stack", "acquire": "io", "photo_isr": "io", "keyphasor": "keyphasor",
          "chain": "chain", "coefficients": "coefficients", "window": "window",
-         "orders": "orders", "amplitudes": "orders",
+         "orders": "orders", "amplitudes": "orders_fit",
          "window_finish": "window", "sonfin": "sonfin_tables", "decision": "alarm",
          "rails": "window"}
 """Kernel -> the array its loads and stores are attributed to (adc, hostlink: IOSTRB)."""
@@ -186,18 +197,18 @@ RANGE_LANES = 2
 """Range (max, min) lanes of the window with ``signal``: the residuals eps1, eps2."""
 
 
-def window_signals(prod_means, means, stds, hi, lo, *, ar, signal: bool,
-                   n_window: int) -> list:
-    """The window-end features: the order amplitudes of the product means (dsp.orders), then
-    with ``signal`` the non-synchronous RMS and the residual's crest factor (dsp.signal_stats)
-    from the amplitudes and the signal lanes' words -- ``means``, ``stds``: y1, y2, eps1, eps2;
-    ``hi``, ``lo``: the range of eps1, eps2."""
-    amps = order_amplitudes(list(prod_means), ar=ar)
+def window_signals(prod_means, means, stds, hi, lo, *, ar, orders: tuple,
+                   signal: bool) -> list:
+    """The window-end features: the order amplitudes of the joint least-squares fit of the
+    order lanes' means (dsp.orders.order_fit), then with ``signal`` the non-synchronous RMS
+    (the fit's residual) and the residual's crest factor (dsp.signal_stats) from the signal
+    lanes' words -- ``means``, ``stds``: y1, y2, eps1, eps2; ``hi``, ``lo``: the range of
+    eps1, eps2."""
+    amps, powers = order_fit(list(prod_means), ar=ar, orders=orders, residual=signal)
     if not signal:
         return amps
-    return amps + signal_window([stds[0], stds[1]], amps, [means[2], means[3]],
-                                [stds[2], stds[3]], [hi[0], hi[1]], [lo[0], lo[1]], ar=ar,
-                                n_window=n_window)
+    return amps + signal_window(powers, [means[2], means[3]], [stds[2], stds[3]],
+                                [hi[0], hi[1]], [lo[0], lo[1]], ar=ar)
 
 
 @dataclass(frozen=True)
@@ -253,10 +264,11 @@ class Firmware:
         self.n_coef = n_window_lanes(fdi)          # ... and y1, y2, eps1, eps2 with ``signal``
         self.win = window_init(n_window=fdi.window, ar=ar, batch=(self.n_coef, batch))
         self.orders = tracked_orders(fdi)
-        self.n_prod = len(product_names(self.orders)) if fdi.orders else 0
+        self.n_prod = len(lane_names(self.orders, residual=fdi.signal)) if fdi.orders else 0
         self.n_range = RANGE_LANES if fdi.signal else 0
         self.eps_hi = self.eps_lo = ar.encode(np.zeros((self.n_range, batch)))
-        self.prod_mean = ar.encode(np.zeros((self.n_prod, batch)))   # order products' means
+        self.prod_mean = ar.encode(np.zeros((self.n_prod, batch)))   # order lanes' means
+        self.offsets = ar.encode(np.zeros((2 if self.n_prod else 0, batch)))  # DC references
         self.net = None if tables is None else quantize_network(
             ar, tables.network, offset=tables.scaling.offset, scale=tables.scaling.scale,
             asinh=tables.scaling.asinh)
@@ -293,11 +305,14 @@ class Firmware:
                ArraySpec("coefficients", (m if ct else 0) * v, 1.0),
                ArraySpec("window", 4 * c * v + 2 + 2 * (self.adc is not None), 1.0),
                ArraySpec("alarm", 3, once)]       # window: + count, flag, the rail counts
-        if self.n_prod:                 # products, their means, the range lanes, the features
+        if self.n_prod:      # lanes, their means, DC references, range lanes, the features
             ends = len(amplitude_names(self.orders)) + (len(SIGNAL_NAMES) if self.fdi.signal
                                                         else 0)
-            out.append(ArraySpec("orders", (2 * self.n_prod + 2 * self.n_range + ends) * v,
+            out.append(ArraySpec("orders", (2 * self.n_prod + 2 + 2 * self.n_range + ends) * v,
                                  1.0))
+            out.append(ArraySpec("orders_fit", fit_scratch_words(self.orders,
+                                                                 residual=self.fdi.signal) * v,
+                                 once))
         if self.tables is not None:
             tables, scratch = _sonfin_words(self.tables, self.fmt)
             out += [ArraySpec("sonfin_tables", tables, once),
@@ -345,9 +360,7 @@ class Firmware:
                 self._charge("rails", RAILS_MIX)
             signal = [x["y1"], x["y2"], *self.chain["eps"]] if self.fdi.signal else []
             coef = self._coefficients() + signal
-            prods = self._kernel("orders", self.order_words, x, self.chain["sc"],
-                                 ar=self.ar) if self.n_prod else []
-            self._window_step(np.stack(coef), prods, signal[2:])
+            self._window_step(np.stack(coef), x, signal[2:])
             if self.win.n == self.win.n_window:
                 out = self._window_end()
         self.k += 1
@@ -424,13 +437,17 @@ class Firmware:
                 ar.count(m, n)
         return st
 
-    def order_words(self, x: dict, sc, *, ar) -> list:
-        """The order products (dsp.orders) of the sample's words ``x`` from the chain's sin phi,
-        cos phi ``sc``, restored as 40-bit registers (:data:`SC_RESTORE`)."""
+    def order_words(self, x: dict, sc, offsets, first, *, ar) -> tuple:
+        """(DC references, order lanes) of the sample's words ``x`` (dsp.orders): the
+        references ``offsets`` updated at the window's ``first`` sample, then the lane words
+        from the chain's sin phi, cos phi ``sc``, restored as 40-bit registers
+        (:data:`SC_RESTORE`)."""
         for m, n in SC_RESTORE.items():
             ar.count(m, n)
-        return order_products(x["y1"], x["y2"], x["phi"], ar=ar, orders=self.orders,
-                              half=x.get("half"), sc=sc)
+        offsets = order_offsets(list(offsets), x["y1"], x["y2"], first, ar=ar)
+        return offsets, order_lanes(x["y1"], x["y2"], offsets, x["phi"], ar=ar,
+                                    orders=self.orders, residual=self.fdi.signal,
+                                    half=x.get("half"), sc=sc)
 
     def note_lost(self, lost, valid) -> np.ndarray:
         """The keyphasor's flags of one sample (B,) or of consecutive samples (K, B): count the
@@ -464,14 +481,20 @@ class Firmware:
         return self._kernel("coefficients", ct_coefficients, thetas, omega_s=self.cfg.cutoff,
                             ar=self.ar)
 
-    def _window_step(self, coef, prods, eps) -> None:
-        """The window's step: the count and 1/n once, Welford per coefficient lane, the mean
-        per order-product lane, max/min per range lane -- one 'window' charge."""
+    def _window_step(self, coef, x, eps) -> None:
+        """The window's step: the count, 1/n and the first-sample flag once, the order lanes
+        (the 'orders' kernel, which needs the flag), Welford per coefficient lane, the mean
+        per order lane, max/min per range lane -- one 'window' charge."""
         ar, win = self.ar, self.win
         ar.reset_counts()
         inv = window_advance(win, ar=ar)
-        first = window_first(win.n, ar=ar) if self.n_range else None
+        first = window_first(win.n, ar=ar) if self.n_range or self.n_prod else None
         mix = Counter(ar.counts)
+        prods = []
+        if self.n_prod:
+            self.offsets, prods = self._kernel("orders", self.order_words, x, self.chain["sc"],
+                                               self.offsets, first, ar=ar)
+            self.offsets = np.stack(self.offsets)
         ar.reset_counts()
         win.mean, win.s = welford_update(win.mean, win.s, coef, inv, ar=ar)
         mix += lanes(ar.counts, self.n_coef)
@@ -527,8 +550,8 @@ class Firmware:
         for the next window (the range lanes restart at their first sample); ``ar``: the
         arithmetic (default the firmware's; a traced one for the modelled schedule)."""
         ar = self.ar if ar is None else ar
-        amps = window_signals(prod_means, means, stds, hi, lo, ar=ar, signal=self.fdi.signal,
-                              n_window=self.fdi.window)
+        amps = window_signals(prod_means, means, stds, hi, lo, ar=ar, orders=self.orders,
+                              signal=self.fdi.signal)
         zero = ar.const(0.0)
         for _ in range(self.n_prod):
             ar.store(zero)

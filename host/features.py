@@ -32,11 +32,11 @@ import numpy as np
 
 from dsp import rotor_models as rm
 from dsp.formats.base import Arith
-from dsp.orders import ORDERS, ORDERS_SIGNAL, amplitude_names, order_products
+from dsp.orders import ORDERS, ORDERS_SIGNAL, amplitude_names
 from dsp.signal_stats import SIGNAL_NAMES
 from dsp.trace.compiled_chain import ct_run, dt_run, keyphasor_run
 from firmware_model.program import chain_config, ct_coefficients
-from firmware_model.tables import SIGNAL_LANES, FdiConfig, coefficient_names, tracked_orders
+from firmware_model.tables import SIGNAL_LANES, FdiConfig, coefficient_names
 from host.recording import Recording, pulse_rows
 
 if TYPE_CHECKING:
@@ -107,12 +107,13 @@ def keyphasor_inputs(rec: Recording) -> tuple[np.ndarray, np.ndarray]:
 
 
 def coefficients(recs: list[Recording], cfg: FdiConfig, ar: Arith) -> np.ndarray:
-    """Per-sample window lanes (K, B, L) of equal-length recordings, as ``ar`` computes them:
-    the coefficients (C), with ``cfg.signal`` y1, y2, eps1, eps2, then with ``cfg.orders``
-    the order products (dsp.orders)."""
+    """Per-sample Welford window lanes (K, B, L) of equal-length recordings, as ``ar`` computes
+    them: the coefficients (C), with ``cfg.signal`` y1, y2, eps1, eps2.  (The order lanes are
+    not per-sample quantities of their own: their DC reference restarts with each window,
+    dsp.orders.)"""
     kp = [keyphasor_inputs(r) for r in recs]
     pulse, delta = np.stack([p for p, _ in kp], 1), np.stack([d for _, d in kp], 1)
-    ang = keyphasor_run(pulse, delta, fs=cfg.fs, ar=ar, half=cfg.signal)
+    ang = keyphasor_run(pulse, delta, fs=cfg.fs, ar=ar)
     rec = {"y1": np.stack([r.y1 for r in recs], 1), "y2": np.stack([r.y2 for r in recs], 1),
            "phi": ang["phi"], "dphi": ang["dphi"], "ddphi": ang["ddphi"]}
     if cfg.model == "ct":
@@ -125,12 +126,7 @@ def coefficients(recs: list[Recording], cfg: FdiConfig, ar: Arith) -> np.ndarray
     if cfg.signal:
         coef = np.concatenate([coef, np.stack([rec["y1"], rec["y2"], eps[:, 0], eps[:, 1]],
                                               -1)], -1)
-    if not cfg.orders:
-        return coef
-    words = order_products(*(ar.encode(rec[k]) for k in ("y1", "y2", "phi")), ar=ar,
-                           orders=tracked_orders(cfg),
-                           half=ar.encode(ang["half"]) if cfg.signal else None)
-    return np.concatenate([coef, np.stack([ar.decode(w) for w in words], -1)], -1)
+    return coef
 
 
 def _ct_coefficients(theta: np.ndarray, cfg: FdiConfig, ar: Arith) -> np.ndarray:
