@@ -1,7 +1,8 @@
 """Signal features (dsp.signal_stats, dsp.window_stats.range_update) against numpy / scipy.
 
-Oracles: the non-synchronous RMS of a signal built from known orders plus white noise of known
-spread is the noise's RMS (Parseval; the noise is what the orders leave); the residual's crest
+Oracles: the non-synchronous RMS of a signal built from a DC, known orders and white noise of
+known spread (the noise projected off the DC and the orders) is the noise's RMS (what the joint
+least-squares fit of dsp.orders leaves); the residual's crest
 factor is numpy's max |e - mean| / std (ddof 1) of the same sequence; the range lanes are
 numpy's max and min (exact: comparisons and copies do not round); the chain's a-priori error is
 y(k) - psi(k)^T theta(k-1) recomputed with numpy from the chain's own regressors and the
@@ -21,39 +22,48 @@ import pytest
 
 from dsp.chain import CtConfig, ct_init, ct_step
 from dsp.formats import make_arith
-from dsp.orders import ORDERS_3X, order_amplitudes, order_products
+from dsp.orders import ORDERS_SIGNAL, lane_names, order_fit, order_lanes, order_offsets
 from dsp.signal_stats import SIGNAL_NAMES, signal_window
-from dsp.window_stats import range_run, window_run
+from dsp.window_stats import mean_update, range_run, window_inverse, window_run
 
 FS, N = 200.0, 200
 
 
-def _window_means(ar, words):
-    return [ar.encode(window_run(ar.decode(w), n_window=N, ar=ar)[0]) for w in words]
+def _powers(ar, y1, y2, phi):
+    """The order fit's residual powers (dsp.orders, ½X-3X) over the window."""
+    means = [ar.encode(0.0)] * len(lane_names(ORDERS_SIGNAL, residual=True))
+    offsets = [ar.encode(0.0)] * 2
+    turn = np.concatenate([[0], np.cumsum(np.diff(phi) < 0)])        # revolutions so far
+    for n in range(N):
+        w1, w2 = ar.encode(y1[n]), ar.encode(y2[n])
+        offsets = order_offsets(offsets, w1, w2, n == 0, ar=ar)
+        half = ar.encode(phi[n] / 2 + math.pi * (turn[n] % 2))
+        words = order_lanes(w1, w2, offsets, ar.encode(phi[n]), ar=ar, orders=ORDERS_SIGNAL,
+                            residual=True, half=half)
+        inv = window_inverse(n + 1, ar=ar)
+        means = [mean_update(m, w, inv, ar=ar) for m, w in zip(means, words)]
+    return order_fit(means, ar=ar, orders=ORDERS_SIGNAL, residual=True)[1]
 
 
 def _features(fmt, y1, y2, eps1, eps2, phi):
     ar = make_arith(fmt)
-    prods = order_products(ar.encode(y1), ar.encode(y2), ar.encode(phi), ar=ar, orders=ORDERS_3X)
-    amps = order_amplitudes(_window_means(ar, prods), ar=ar)
-    stats = [window_run(v, n_window=N, ar=ar) for v in (y1, y2, eps1, eps2)]
+    stats = [window_run(v, n_window=N, ar=ar) for v in (eps1, eps2)]
     ranges = [range_run(e, n_window=N, ar=ar) for e in (eps1, eps2)]
     enc = lambda v: ar.encode(v[0])                                     # noqa: E731
-    words = signal_window([enc(stats[0][1]), enc(stats[1][1])], amps,
-                          [enc(stats[2][0]), enc(stats[3][0])],
-                          [enc(stats[2][1]), enc(stats[3][1])],
-                          [enc(r[0]) for r in ranges], [enc(r[1]) for r in ranges], ar=ar,
-                          n_window=N)
+    words = signal_window(_powers(ar, y1, y2, phi), [enc(stats[0][0]), enc(stats[1][0])],
+                          [enc(stats[0][1]), enc(stats[1][1])],
+                          [enc(r[0]) for r in ranges], [enc(r[1]) for r in ranges], ar=ar)
     return dict(zip(SIGNAL_NAMES, (float(np.asarray(ar.decode(w)).ravel()[0]) for w in words)))
 
 
 def _case(seed=7):
     rng = np.random.default_rng(seed)
-    phi = np.mod(2 * math.pi * 25.0 * np.arange(N) / FS, 2 * math.pi)   # 25 whole turns
+    ang = 2 * math.pi * 25.0 * np.arange(N) / FS                        # 25 whole turns
+    phi = np.mod(ang, 2 * math.pi)
     noise = rng.normal(0.0, 0.8, (2, N))
     noise -= noise.mean(axis=1, keepdims=True)
-    # the noise must carry no order power for Parseval to leave exactly it: project it out
-    basis = np.stack([f(k * phi) for k in ORDERS_3X for f in (np.cos, np.sin)], 1)
+    # the noise must carry no DC or order power for the fit to leave exactly it: project it out
+    basis = _basis(ang)
     noise -= (basis @ np.linalg.lstsq(basis, noise.T, rcond=None)[0]).T
     y1 = 30 * np.cos(phi - 0.4) + 5 * np.cos(2 * phi + 1) + 2 * np.cos(3 * phi) + 4 + noise[0]
     y2 = 20 * np.sin(phi - 0.4) + 3 * np.cos(2 * phi - 0.3) + noise[1]
@@ -98,13 +108,22 @@ def test_pure_orders_leave_no_non_synchronous_power():
     y1, y2, eps1, eps2, phi, _ = _case()
     clean = _features("float64", _orders_only(y1, phi) + 4.0, _orders_only(y2, phi), eps1,
                       eps2, phi)
-    assert clean["nonsync(y1)"] < 1e-6 and clean["nonsync(y2)"] < 1e-6
+    # the residual power is var - the fitted power: a difference of ~var, rounded to a few
+    # N u var (the running means), so its sqrt is at rounding level, sqrt(10 N u var)
+    for name, y in (("nonsync(y1)", y1), ("nonsync(y2)", y2)):
+        assert clean[name] < math.sqrt(10 * N * 2.0 ** -53 * np.var(y)), (name, clean)
+
+
+def _basis(ang):
+    """[1, cos k ang, sin k ang], k = ½ .. 3, of the continuous angle."""
+    return np.stack([np.ones_like(ang)] + [f(k * ang) for k in ORDERS_SIGNAL
+                                           for f in (np.cos, np.sin)], 1)
 
 
 def _orders_only(y, phi):
-    basis = np.stack([f(k * phi) for k in ORDERS_3X for f in (np.cos, np.sin)], 1)
-    yc = y - y.mean()
-    return basis @ np.linalg.lstsq(basis, yc, rcond=None)[0]
+    ang = phi + 2 * math.pi * np.concatenate([[0], np.cumsum(np.diff(phi) < 0)])
+    basis = _basis(ang)
+    return basis @ np.linalg.lstsq(basis, y, rcond=None)[0]
 
 
 def test_silent_residual_gives_zero_crest_not_a_division_by_zero():
