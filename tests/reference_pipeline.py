@@ -29,9 +29,11 @@ its plain arrays t0, fs, y1, y2, keyphasor).  What it computes, and where it is 
   0, P(0) = p0 I; eps(k) = y(k) - psi(k)^T theta(k-1), the a-priori error;
 * windows (host/features.py, dsp/window_stats.py, dsp/orders.py, dsp/signal_stats.py):
   consecutive blocks of N samples from the end of the settling time; mean and sample std of
-  each coefficient and of y1, y2, eps1, eps2; order amplitudes 2 |mean(y exp(-j k phi))| for
-  k = 1/2 (half angle), 1, 2, 3; nonsync = sqrt(max(2^-100, var_pop(y) - sum A_k^2 / 2));
-  crest(eps) = max(max - mean, mean - min) / std (0 for std = 0).
+  each coefficient and of y1, y2, eps1, eps2; order amplitudes sqrt(a_k^2 + b_k^2) of the
+  joint least-squares fit of y on the sampled basis [1, cos k phi, sin k phi], k = 1/2 (the
+  half angle), 1, 2, 3, by numpy.linalg.lstsq (SVD) -- not the firmware's normal equations
+  from harmonic means and Cholesky (dsp/orders.py); nonsync = sqrt(max(2^-100, mean(e^2)))
+  of that fit's residual e; crest(eps) = max(max - mean, mean - min) / std (0 for std = 0).
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ import math
 import numpy as np
 import scipy.signal
 
-__all__ = ["keyphasor", "svf_states", "rls", "ct_lanes", "dt_lanes", "window_features",
+__all__ = ["keyphasor", "svf_states", "rls", "ct_lanes", "dt_lanes", "order_fit", "window_features",
            "features", "feature_names"]
 
 _ORDERS = (0.5, 1, 2, 3)
@@ -152,42 +154,57 @@ def _stacked(fits: list) -> dict:
     return {k: np.stack([f[k] for f in fits], axis=1) for k in ("theta", "eps", "cond", "scale")}
 
 
+def order_fit(y: np.ndarray, half: np.ndarray, phi: np.ndarray) -> dict:
+    """The window's joint least-squares fit of y on [1, cos k phi, sin k phi] (numpy lstsq):
+    amplitudes (K,), the residual RMS, and the scales its rounding is relative to -- ``ginv``
+    ||G~^-1||_2 of the centred Gram matrix (the basis' covariance), ``span`` max |y - y_0|
+    (the signal about its first sample), ``xnorm`` the coefficients' 2-norm."""
+    basis = np.column_stack([np.ones_like(phi)] + [f(half if k == 0.5 else k * phi)
+                                                   for k in _ORDERS for f in (np.cos, np.sin)])
+    x = np.linalg.lstsq(basis, y, rcond=None)[0]
+    e = y - basis @ x
+    gram = np.cov(basis[:, 1:].T, bias=True)
+    return {"amps": np.hypot(x[1::2], x[2::2]), "rms": math.sqrt(max(_POWER_FLOOR,
+                                                                      np.mean(e ** 2))),
+            "ginv": 1.0 / np.linalg.eigvalsh(gram).min(), "span": np.abs(y - y[0]).max(),
+            "xnorm": float(np.linalg.norm(x[1:]))}
+
+
 def window_features(coef, y1, y2, eps, half, phi, *, start: int, window: int,
-                    n_windows: int) -> np.ndarray:
-    """(W, F) features of ``n_windows`` consecutive windows from sample ``start``."""
+                    n_windows: int) -> tuple[np.ndarray, np.ndarray]:
+    """(W, F) features of ``n_windows`` consecutive windows from sample ``start``, and the
+    order fits' scales (W, 2 probes, 3: ginv, span, xnorm; :func:`order_fit`)."""
     lanes = np.column_stack([coef, y1, y2, eps])
-    rows = []
+    rows, scales = [], []
     for w in range(n_windows):
         sl = slice(start + w * window, start + (w + 1) * window)
         x = lanes[sl]
         stats = np.column_stack([x.mean(axis=0), x.std(axis=0, ddof=1)]).ravel()
-        amps = []
-        for k in _ORDERS:
-            ang = half[sl] if k == 0.5 else k * phi[sl]
-            amps += [2.0 * abs(np.mean(y[sl] * np.exp(-1j * ang))) for y in (y1, y2)]
-        amps = np.array(amps)
-        nonsync = [math.sqrt(max(_POWER_FLOOR, np.var(y[sl]) - 0.5 * np.sum(amps[i::2] ** 2)))
-                   for i, y in enumerate((y1, y2))]
+        fits = [order_fit(y[sl], half[sl], phi[sl]) for y in (y1, y2)]
+        amps = np.column_stack([f["amps"] for f in fits]).ravel()     # order-major, probe
+        nonsync = [f["rms"] for f in fits]
+        scales.append([[f["ginv"], f["span"], f["xnorm"]] for f in fits])
         crest = []
         for e in eps[sl].T:
             mu, sd = e.mean(), e.std(ddof=1)
             crest.append(max(e.max() - mu, mu - e.min()) / sd if sd > 0 else 0.0)
         rows.append(np.concatenate([stats, amps, nonsync, crest]))
-    return np.array(rows)
+    return np.array(rows), np.array(scales)
 
 
 def features(rec, model: str, *, window: int, settle: int, n_windows: int, cutoff: float,
              omega_ref: float, lam: float, p0: float) -> dict:
-    """Window features (W, F) of a recording, with the per-sample lanes and P's condition."""
+    """Window features (W, F) of a recording, with the per-sample lanes, P's condition and the
+    order fits' scales (``fits``)."""
     y1, y2 = np.asarray(rec.y1, dtype=np.float64), np.asarray(rec.y2, dtype=np.float64)
     kp = keyphasor(rec.t0, rec.fs, len(y1), np.asarray(rec.keyphasor, dtype=np.float64))
     if model == "ct":
         lanes = ct_lanes(y1, y2, kp, cutoff=cutoff, fs=rec.fs, lam=lam, p0=p0)
     else:
         lanes = dt_lanes(y1, y2, kp, omega_ref=omega_ref, lam=lam, p0=p0)
-    x = window_features(lanes["coef"], y1, y2, lanes["eps"], kp["half"], kp["phi"],
-                        start=settle, window=window, n_windows=n_windows)
-    return {"x": x, "kp": kp, **lanes}
+    x, fits = window_features(lanes["coef"], y1, y2, lanes["eps"], kp["half"], kp["phi"],
+                              start=settle, window=window, n_windows=n_windows)
+    return {"x": x, "fits": fits, "kp": kp, **lanes}
 
 
 def feature_names(model: str) -> tuple[str, ...]:

@@ -6,8 +6,9 @@ micrometres and pulse times, so the reference needs no ADC), are held, window
 by window and feature by feature, against tests/reference_pipeline.py -- written from the
 docs' definitions without dsp/, firmware_model/ or host/ code: transfer-function SVF (scipy
 lfilter), covariance-form RLS instead of the product's UD form, its own regressors,
-coefficient recovery, keyphasor from the pulse times, numpy window statistics and order
-demodulation by exp(-j k phi).  A shared bug in regressor
+coefficient recovery, keyphasor from the pulse times, numpy window statistics and the orders
+by numpy.linalg.lstsq on the sampled basis [1, cos k phi, sin k phi] per window (the product
+solves the normal equations from harmonic means by Cholesky).  A shared bug in regressor
 layout, window alignment, order amplitudes or feature order makes an O(1) difference.
 
 Bounds (first order, u = 2^-53; each group's error is measured relative to the scale its
@@ -36,13 +37,21 @@ rounding is relative to, so that a feature near zero is not judged by its own si
   ||theta||) <= sqrt(N / (N - 1)) (eps_theta + (d + 1) u) + 10 N u = eps_res; the crest
   max|eps - mu| / sigma moves by (2 + crest) max|d eps| / sigma: metric |d crest| sigma /
   ((2 + crest) max scale) <= eps_res.
-* order amplitudes A_k = 2 |mean(y exp(-j k phi))|: the product's phase accumulates the
-  sample period for up to m samples since the pulse ((m + 8) u relative with the speed's
-  reciprocal and the extrapolation), k <= 3 multiplies it, 3X by angle addition adds 6 k u,
-  the running mean 4 N u (tests/test_orders.py): metric |dA| / max|y| <= 2 sqrt(2) (k (m + 8)
-  phi_max + 6 k + 4 N) u = eps_ord.
-* nonsync = sqrt(var - sum A^2 / 2): the power moves by 2 sigma d sigma + sum A dA, so metric
-  2 nonsync |d nonsync| / ((2 sigma + sum A) max|y|) <= max(10 N u, eps_ord) + 4 u.
+* order amplitudes, the joint least-squares fit of [1, cos k phi, sin k phi] (k = ½..3, D = 8
+  basis functions besides the constant): the product's phase accumulates the sample period for
+  up to m samples since the pulse ((m + 8) u relative with the speed's reciprocal and the
+  extrapolation), k <= 3 multiplies it, sin/cos and at most 5 angle additions add 18 u: each
+  basis value is within eps_b = (3 (m + 8) phi_max + 18) u.  The window means round by W =
+  (N + 1) / 2 * 3 u of their scale (tests/test_orders.py), the Cholesky solve by D (D + 1) u
+  of G's: the centred Gram moves by eps_G = 2 eps_b + 3 W + D (D + 1) u per entry, the
+  right-hand side by 2 S (eps_b + W) (S = max |y - y_0| of the window, the DC-free signal's
+  span), so ||dx|| <= ||G~^-1|| (sqrt(D) 2 S (eps_b + W) + D eps_G ||x||) (a perturbed SPD
+  system); the reference's SVD solve is backward stable to the same order (a factor 2):
+  metric |dA| / (||G~^-1|| (S + ||x||)) <= 2 (2 sqrt(D) (eps_b + W) + D eps_G) = eps_ord,
+  ||G~^-1||, S, ||x|| the reference's (reference_pipeline.order_fit).
+* nonsync^2 = var(y') - ||L^-1 r~||^2 (the fit's residual power): var's lane moves by 3 W S^2,
+  the fitted power by 2 ||x|| ||dr~|| + ||x||^2 ||dG~||: metric |d nonsync^2| / ((1 +
+  ||G~^-1||) (S + ||x||)^2) <= eps_ord + 3 W.
 
 Measured (rotor kit, all six conditions, fan normal and looseness; printed with -s): see the
 REFPIPE lines and docs/bit_accuracy.md "End-to-end reference".
@@ -138,24 +147,27 @@ def _metrics(got: np.ndarray, r: dict, rec, run_: dict) -> tuple[dict, dict]:
     gaps = np.diff(np.flatnonzero(np.diff(kp["phi"]) < 0))                # samples per turn
     m_max = int(gaps.max()) + 1
     phi_max = float(np.abs(kp["phi"][settle:]).max())
-    eps_ord = 2 * math.sqrt(2) * (3 * (m_max + 8) * phi_max + 18 + 4 * n) * U
+    dim = 8                                       # cos, sin of ½X, 1X, 2X, 3X
+    eps_b = (3 * (m_max + 8) * phi_max + 18) * U
+    w_mean = (n + 1) / 2 * 3 * U
+    eps_g = 2 * eps_b + 3 * w_mean + dim * (dim + 1) * U
+    eps_ord = 2 * (2 * math.sqrt(dim) * (eps_b + w_mean) + dim * eps_g)
+    ginv, span, xnorm = (r["fits"][..., j] for j in range(3))          # (W, 2) each
     two = 2 * c                                   # first index after the coefficients' pairs
-    amps = x[:, two + 8:two + 16]
-    sigma = x[:, [two + 1, two + 3]]
-    amp_sum = np.column_stack([amps[:, i::2].sum(axis=1) for i in (0, 1)])
     ns, crest = x[:, two + 16:two + 18], x[:, two + 18:two + 20]
     eps_sd = x[:, [two + 5, two + 7]]
     err = {
         "coefficients": diff[:, :two] / np.repeat(coef_scale, 2, axis=1),
         "probe mean/std": diff[:, two:two + 4] / np.repeat(ymax, 2, axis=1),
         "residual mean/std": diff[:, two + 4:two + 8] / np.repeat(res_scale, 2, axis=1),
-        "order amplitudes": diff[:, two + 8:two + 16] / np.tile(ymax, 4),
-        "nonsync": diff[:, two + 16:two + 18] * 2 * ns / ((2 * sigma + amp_sum) * ymax),
+        "order amplitudes": diff[:, two + 8:two + 16] / np.tile(ginv * (span + xnorm), 4),
+        "nonsync": np.abs(got[:, two + 16:two + 18] ** 2 - ns ** 2)
+        / ((1 + ginv) * (span + xnorm) ** 2),
         "crest": diff[:, two + 18:two + 20] * eps_sd / ((2 + crest) * res_scale),
     }
     bound = {"coefficients": stretch * eps_theta + 10 * n * U, "probe mean/std": 10 * n * U,
              "residual mean/std": eps_res, "order amplitudes": eps_ord,
-             "nonsync": max(10 * n * U, eps_ord) + 4 * U, "crest": eps_res}
+             "nonsync": eps_ord + 3 * w_mean, "crest": eps_res}
     return err, bound
 
 
