@@ -1,4 +1,5 @@
-"""Signal features of a decision window: what the tracked orders leave, and the model residual.
+"""Signal features of a decision window: what the tracked orders leave, the model residual and
+the bearing band.
 
 Two kinds of fault are invisible to the rotor model's coefficients and to the 1X / 2X vectors
 at constant speed: broadband ones (a bearing defect rings the structure with impulses at the
@@ -27,26 +28,32 @@ window end, per probe:
       impulsiveness of a bearing defect).  About the mean, not about zero: the model has no
       DC term, so a shifted centreline (misalignment, looseness, a softer bearing) puts a bias
       into the residual that moments about zero would read as a low crest.
+  band_rms(y_i), kurt(y_i)
+      the RMS and the kurtosis of the probe's 55-95 Hz band (dsp.band.band_window, its eqs.
+      4-6, from the window's moment lanes of the band-pass output): where a rolling-element
+      defect's impulses ring, which neither the model residual (of SVF-filtered signals) nor
+      the window statistics see.
 
 Schedule of :func:`signal_window`, per probe: nonsync LDF, CMPF + LDFcond (clamp at 2**-100),
 sqrt, STF; crest
 3 LDF, 2 SUBF, CMPF + LDFcond (the larger excursion), CMPF + LDFcond (sigma > 0), recip, MPYF,
-LDFcond, STF.
+LDFcond, STF; then dsp.band.band_window's.
 """
 
 from __future__ import annotations
 
+from dsp.band import BAND_NAMES, band_window
 from dsp.orders import POWER_FLOOR
 
 __all__ = ["SIGNAL_NAMES", "signal_window"]
 
-SIGNAL_NAMES = ("nonsync(y1)", "nonsync(y2)", "crest(eps1)", "crest(eps2)")
+SIGNAL_NAMES = ("nonsync(y1)", "nonsync(y2)", "crest(eps1)", "crest(eps2)") + BAND_NAMES
 """The window-end features of :func:`signal_window`, in its order."""
 
 
 def signal_window(powers: list, eps_means: list, eps_stds: list, eps_hi: list, eps_lo: list,
-                  *, ar) -> list:
-    """The four words of :data:`SIGNAL_NAMES` at a window end.
+                  moments: list, *, ar) -> list:
+    """The eight words of :data:`SIGNAL_NAMES` at a window end.
 
     Parameters
     ----------
@@ -57,6 +64,8 @@ def signal_window(powers: list, eps_means: list, eps_stds: list, eps_hi: list, e
         The window's mean and sample std of the residuals eps1, eps2.
     eps_hi, eps_lo : lists of 2 words
         The window's maximum and minimum of eps1, eps2 (range lanes).
+    moments : list of 8 words
+        The band outputs' raw moments mean(b_i^j) (dsp.band.MOMENT_NAMES' order).
     ar : Arith
         The number format.
     """
@@ -75,4 +84,4 @@ def signal_window(powers: list, eps_means: list, eps_stds: list, eps_hi: list, e
         some = ar.gt(sigma, zero)
         sigma = ar.where(some, sigma, ar.const(1.0))
         crest.append(ar.store(ar.where(some, ar.mul(peak, ar.recip(sigma)), zero)))
-    return nonsync + crest
+    return nonsync + crest + band_window(moments, ar=ar)

@@ -21,7 +21,8 @@ Register / memory schedule of :func:`window_step` (C3x)
     memory: mean, S (words) per lane, n (integer word) shared by the lanes (a firmware's
     coefficients, a batch's streams); registers: x, d, 1/n, mean, S; no spills.  Per sample,
     once: ADDI, FLOAT, recip (:func:`window_inverse`); per lane (:func:`welford_update`): 3 LDF,
-    3 MPYF, 2 ADDF, 3 SUBF, 2 RND, 2 STF.  window_finish: MPYF, CMPF, LDFcond, sqrt, STF.
+    3 MPYF, 2 ADDF, 3 SUBF, 2 RND, 2 STF; per moment lane (:func:`moment_update`): 5 LDF, 7 MPYF,
+    4 ADDF, 4 SUBF, 4 RND, 4 STF.  window_finish: MPYF, CMPF, LDFcond, sqrt, STF.
 """
 
 from __future__ import annotations
@@ -33,8 +34,8 @@ import numpy as np
 from dsp.svf import check_words
 
 __all__ = ["WindowState", "window_init", "window_step", "window_advance", "window_inverse",
-           "welford_update", "mean_update", "window_first", "range_update", "window_finish",
-           "window_run", "range_run", "window_reference"]
+           "welford_update", "mean_update", "moment_update", "window_first", "range_update",
+           "window_finish", "window_run", "range_run", "window_reference"]
 
 
 @dataclass
@@ -109,6 +110,18 @@ def mean_update(mean_w, x, inv_n, *, ar):
     :func:`welford_update`'s mean, without S (for quantities whose spread is not a feature:
     the order products of dsp.orders)."""
     return ar.store(_mean_step(ar.load(x), ar.load(mean_w), inv_n, ar)[1])
+
+
+def moment_update(means: list, x, inv_n, *, ar) -> list:
+    """A moment lane: the words mean(x^j), j = 1..4, after sample ``x`` (dsp.band's raw
+    moments) -- x loaded once, x^2 = x x, x^3 = x^2 x, x^4 = x^2 x^2 in registers (3 MPYF), then
+    each mean as :func:`mean_update` updates it (the same bits for the first)."""
+    if len(means) != 4:
+        raise ValueError("a moment lane keeps four means")
+    xv = ar.load(x)
+    sq = ar.mul(xv, xv)
+    powers = (xv, sq, ar.mul(sq, xv), ar.mul(sq, sq))
+    return [ar.store(_mean_step(p, ar.load(m), inv_n, ar)[1]) for m, p in zip(means, powers)]
 
 
 def window_first(n, *, ar):

@@ -34,7 +34,7 @@ from dsp.trace.interp import AUTO_CODEGEN_SAMPLES, FORMATS, CompiledKernel
 from dsp.window_stats import WindowState, window_first, window_inverse
 from firmware_model.accounting import KernelStats
 from firmware_model.hostlink import record_words
-from firmware_model.isr_tapes import ends_tape, isr_tape, lanes
+from firmware_model.isr_tapes import band_names, ends_tape, isr_tape, lanes
 from firmware_model.program import ISR_CONTEXT, Firmware, WindowOut
 from firmware_model.undecided import RAILS_MIX
 
@@ -120,6 +120,8 @@ class CompiledIsr:
         if fw.fdi.signal:
             state["parity"] = fw.kp_parity
         state.update(chain_words(fw.chain))
+        band = band_names(fw)
+        state.update(zip(band, [w for pair in fw.band for w in pair]))
         for name, words in lanes(fw).items():
             state.update({f"{name}{j}": w for j, w in
                           enumerate(np.broadcast_to(words, (len(words), fw.batch)))
@@ -130,6 +132,8 @@ class CompiledIsr:
         if fw.fdi.signal:
             fw.kp_parity = res.state["parity"]
         fw.chain = chain_state(res.state, fw.chain)
+        fw.band = [[res.state[band[2 * i]], res.state[band[2 * i + 1]]]
+                   for i in range(len(fw.band))]
         leaf = res.leaf.reshape(len(cycles), -1)
         for name in tape.section_counts[0]:
             extra = self.once if name == "window" else Counter()
@@ -167,9 +171,12 @@ class CompiledIsr:
             win.mean, win.s = np.stack(rows["win.m"]), np.stack(rows["win.s"])
             if fw.n_prod:
                 fw.prod_mean = np.stack(rows["win.p"])
+            if fw.n_moment:
+                fw.moment_mean = fw.moments_from(np.stack(rows["win.b"]))
         else:
             win.mean = win.s = fw.ar.encode(0.0)
             fw.prod_mean = fw.ar.encode(np.zeros((fw.n_prod, fw.batch)))
+            fw.moment_mean = fw.moments_from(fw.ar.encode(np.zeros((fw.n_moment, fw.batch))))
         if fw.n_range:
             fw.eps_hi, fw.eps_lo = np.stack(rows["win.hi"]), np.stack(rows["win.lo"])
         if fw.n_prod:                                   # the DC references run on
@@ -183,7 +190,7 @@ class CompiledIsr:
             feats, scores, decision = fw.finish_windows(
                 WindowState(n_w, n_w, at["win.m"], at["win.s"]),
                 at["win.p"] if fw.n_prod else fw.prod_mean,
-                at.get("win.hi"), at.get("win.lo"), calls=len(ends))
+                at.get("win.hi"), at.get("win.lo"), at.get("win.b"), calls=len(ends))
         else:
             feats, scores, decision = self._finish(at)
         outs = fw.window_outs(feats, scores, decision, np.stack(flags))

@@ -33,10 +33,18 @@ from dsp.trace.compiled_chain import (
 )
 from dsp.trace.interp import CompiledKernel, compile_step
 from dsp.trace.tracer import Sym, trace_paths
-from dsp.window_stats import WindowState, mean_update, range_update, welford_update, window_finish
+from dsp.window_stats import (
+    WindowState,
+    mean_update,
+    moment_update,
+    range_update,
+    welford_update,
+    window_finish,
+)
 from firmware_model.program import Firmware, ct_coefficients
 
-__all__ = ["isr_tape", "ends_tape", "window_ends", "lanes", "net_key", "ENDS_FORMATS"]
+__all__ = ["isr_tape", "ends_tape", "window_ends", "lanes", "band_names", "net_key",
+           "ENDS_FORMATS"]
 
 _TAPES: dict = {}           # (tables' settings, format, settled) -> the traced ISR tape
 _ENDS: dict = {}            # the tables' key -> the window ends' traced tape (ends_tape)
@@ -65,7 +73,8 @@ def _ends_inputs(fw: Firmware) -> dict:
     """The window-end step's inputs: each lane's accumulator words at the window's end, named
     as the tape's lanes (lanes) without their ``win.`` prefix."""
     return {f"{k}{j}": "word" for k, n in (("m", fw.n_coef), ("s", fw.n_coef), ("p", fw.n_prod),
-                                           ("hi", fw.n_range), ("lo", fw.n_range))
+                                           ("hi", fw.n_range), ("lo", fw.n_range),
+                                           ("b", fw.n_moment))
             for j in range(n)}
 
 
@@ -83,7 +92,8 @@ def _ends_step(fw: Firmware):
             ar.section("amplitudes")
             prods = [x[f"p{j}"] for j in range(fw.n_prod)]
             rng = [[x[f"{e}{j}"] for j in range(fw.n_range)] for e in ("hi", "lo")]
-            words += fw._amplitudes(prods, means[m:], stds[m:], *rng, ar=ar)
+            moments = [x[f"b{j}"] for j in range(fw.n_moment)]
+            words += fw._amplitudes(prods, means[m:], stds[m:], *rng, moments, ar=ar)
         out = {f"f{i}": w for i, w in enumerate(words)}
         if fw.net is not None:
             ar.section("sonfin")
@@ -136,12 +146,19 @@ class _HostIndex:
 def lanes(fw: Firmware) -> dict:
     """The window's lane accumulators by tape name: Welford mean and S (``win.m``, ``win.s``:
     C lanes), the order lanes' means (``win.p``), the orders' DC references (``win.o``), the
-    range (``win.hi``, ``win.lo``)."""
+    range (``win.hi``, ``win.lo``), the band's moment lanes (``win.b``)."""
     c = fw.n_coef
     return {"win.m": np.broadcast_to(fw.win.mean, (c, fw.batch)),
             "win.s": np.broadcast_to(fw.win.s, (c, fw.batch)),
             "win.p": fw.prod_mean, "win.o": fw.offsets, "win.hi": fw.eps_hi,
-            "win.lo": fw.eps_lo}
+            "win.lo": fw.eps_lo,
+            "win.b": np.stack(fw.moment_rows()) if fw.n_moment else np.zeros((0, fw.batch))}
+
+
+def band_names(fw: Firmware) -> list:
+    """The band lane's state words by tape name, per probe i (0, 1) ``band{i}.z1``,
+    ``band{i}.z2`` (dsp.band.band_step's state), in the order of ``fw.band``'s words."""
+    return [f"band{i}.z{j}" for i in range(len(fw.band)) for j in (1, 2)]
 
 
 def isr_tape(fw: Firmware, settled: bool) -> CompiledKernel:
@@ -160,8 +177,9 @@ def _trace_isr(fw: Firmware, settled: bool) -> CompiledKernel:
     st0 = (ct_init if ct else dt_init)(fw.cfg, ar=make_arith(fw.fmt))
     zero = fw.ar.encode(0.0)
     lanes = {"win.m": fw.n_coef, "win.s": fw.n_coef, "win.p": fw.n_prod,
-             "win.o": len(fw.offsets), "win.hi": fw.n_range, "win.lo": fw.n_range} \
-        if settled else {}
+             "win.o": len(fw.offsets), "win.hi": fw.n_range, "win.lo": fw.n_range,
+             "win.b": fw.n_moment} if settled else {}
+    band = band_names(fw)
 
     def step(ar, s, x):
         ar.section("keyphasor")
@@ -171,6 +189,12 @@ def _trace_isr(fw: Firmware, settled: bool) -> CompiledKernel:
         ar.section("chain")
         st = fw.chain_step(chain_rebuild(s, st0), words, ar=ar)
         state.update(chain_words(st))
+        outs = []
+        if band:
+            ar.section("band")
+            pairs, outs = fw.band_words([[s[band[2 * i]], s[band[2 * i + 1]]]
+                                         for i in range(len(band) // 2)], words, ar=ar)
+            state.update(zip(band, [w for pair in pairs for w in pair]))
         out = {"valid": kp["valid"], "lost": kp["lost"]}
         if not settled:
             return state, out
@@ -198,10 +222,15 @@ def _trace_isr(fw: Firmware, settled: bool) -> CompiledKernel:
         for j, w in enumerate(st["eps"][:fw.n_range]):
             new[f"win.hi{j}"], new[f"win.lo{j}"] = range_update(s[f"win.hi{j}"], s[f"win.lo{j}"],
                                                                 w, first, ar=ar)
+        for i, b in enumerate(outs):
+            names = [f"win.b{4 * i + j}" for j in range(4)]
+            new.update(zip(names, moment_update([ar.restart(first, s[n], zero) for n in names],
+                                                b, inv, ar=ar)))
         state.update(new)
         return state, {**out, **new}
 
     spec = {**keyphasor_spec(fw.fmt, half), **chain_spec(st0)}
+    spec.update({name: ("word", zero) for name in band})
     spec.update({f"{name}{j}": ("word", zero) for name, n in lanes.items() for j in range(n)})
     inputs = {"pulse": "bool", "delta": "word", "y1": "word", "y2": "word"}
     if settled:

@@ -54,6 +54,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 from dsp import rotor_models as rm
+from dsp.band import MOMENT_NAMES
 from dsp.formats import elementary
 from dsp.orders import harmonics, lane_names
 from dsp.sonfin_tables import SonfinNetwork
@@ -67,7 +68,8 @@ from firmware_model.tables import FdiConfig, n_window_lanes, tracked_orders
 __all__ = ["Bound", "KERNELS", "words", "matvec", "recip", "rsqrt", "sqrt", "exp", "sincos",
            "kernel_bounds", "table_bounds"]
 
-KERNELS = ("isr", "adc", "acquire", "keyphasor", "chain", "coefficients", "orders", "rails",
+KERNELS = ("isr", "adc", "acquire", "keyphasor", "chain", "band", "coefficients", "orders",
+           "rails",
            "window", "window_finish", "amplitudes", "sonfin", "decision", "hostlink", "photo_isr")
 """The kernels of the firmware ISR, as firmware_model.program charges them."""
 
@@ -414,6 +416,14 @@ def _chain(cfg: FdiConfig) -> Bound:
     return Bound("chain", mix, formula)
 
 
+def _band() -> Bound:
+    # Per probe the biquad (dsp.band eq. 3): g x (MPYF, x a memory operand), b = g x + z1
+    # (ADDF), a1 b (MPYF), z1' = z2 - a1 b (SUBF), (-a2) b (MPYF), z2' = (-a2) b - g x (SUBF);
+    # z1', z2', b stored: 3 MPYF || ADDF/SUBF words, the stores in the others' slots.
+    mix = words(mpy=6, add=6, store=6)
+    return Bound("band", mix, "2 x words(mpy 3, add 3, store 3)")
+
+
 def _coefficients() -> Bound:
     # Per probe: A1 = |theta0| (ABSF), r = rsqrt(A1); omega0 = r ws (1 MPYF); xi = theta1 r
     # (-0.5) (2); B = b1^2 + b2^2 (2 MPYF, 1 ADDF); e = sqrt(B) r^2 (2 MPYF, sqrt); stores
@@ -423,20 +433,21 @@ def _coefficients() -> Bound:
                  "2 sqrt")
 
 
-def _window(c: int, p: int, r: int) -> Bound:
+def _window(c: int, p: int, r: int, b: int) -> Bound:
     # n += 1 (ADDI, STI), 1/n = recip(FLOAT n) once for all lanes (the same n); per Welford
     # lane d = x - mean, mean += d/n, S += (d (x - mean) - S)/n: 3 MPYF, 5 ADDF/SUBF, 2 RND,
     # 2 STF; per mean-only lane (the P order products) 1 MPYF, 2 ADDF/SUBF, 1 RND, 1 STF; per
     # range lane (R: the residuals) max and min, each CMPF and two LDFcond (the first sample
     # takes x), 2 STF, with the first-sample test (CMPI) once (the order lanes' DC references
-    # need it too).
-    mix = words(mpy=3 * c + p, add=5 * c + 2 * p, store=2 * c + p + 2 * r + 1,
-                alu={"ADDI": 1, "FLOAT": 1},
-                single={"RND": 2 * c + p, "CMPF": 2 * r, "LDFcond": 4 * r,
+    # need it too); per moment lane (B: the band outputs, dsp.window_stats.moment_update) the
+    # powers b^2, b^3, b^4 (3 MPYF) and four means as the mean-only lanes'.
+    mix = words(mpy=3 * c + p + 7 * b, add=5 * c + 2 * p + 8 * b,
+                store=2 * c + p + 2 * r + 4 * b + 1, alu={"ADDI": 1, "FLOAT": 1},
+                single={"RND": 2 * c + p + 4 * b, "CMPF": 2 * r, "LDFcond": 4 * r,
                         "CMPI": 1 if r or p else 0}) + recip()
-    return Bound("window", mix, f"C={c}, P={p}, R={r}: words(mpy 3C+P, add 5C+2P, store "
-                 "2C+P+2R+1, alu ADDI FLOAT) + (2C+P) RND + 2R CMPF + 4R LDFcond + [CMPI] + "
-                 "recip")
+    return Bound("window", mix, f"C={c}, P={p}, R={r}, B={b}: words(mpy 3C+P+7B, add "
+                 "5C+2P+8B, store 2C+P+2R+4B+1, alu ADDI FLOAT) + (2C+P+4B) RND + 2R CMPF + "
+                 "4R LDFcond + [CMPI] + recip")
 
 
 def _orders(orders: tuple, residual: bool) -> Bound:
@@ -469,7 +480,10 @@ def _amplitudes(orders: tuple, p: int, signal: bool) -> Bound:
     # them) 2 MPYF + ADDF, the floor (CMPF, LDFcond), sqrt, store; then the P lane means
     # cleared.  Signal, per probe: nonsync = sqrt(floor-clamped power) (CMPF, LDFcond, sqrt,
     # store); crest = max(hi - mu, mu - lo) / sigma guarded (2 SUBF, 2 CMPF, 3 LDFcond, recip,
-    # 1 MPYF, store).
+    # 1 MPYF, store); the band (dsp.band eqs. 4-6): band_rms = sqrt(floor-clamped m2) (CMPF,
+    # LDFcond, sqrt, store), var (MPYF, SUBF), mu4 (5 MPYF, 2 SUBF, ADDF), kurt = mu4 / var^2
+    # guarded (CMPF, 2 LDFcond, recip, 2 MPYF, store).  P counts every lane mean cleared: the
+    # order lanes' and, with ``signal``, the band's moment lanes'.
     k = len(orders)
     d, res = 2 * k, int(signal)
     ent, tri, tet = d * (d + 1) // 2, d * (d - 1) // 2, d * (d - 1) * (d - 2) // 6
@@ -482,9 +496,11 @@ def _amplitudes(orders: tuple, p: int, signal: bool) -> Bound:
     formula = (f"K={k}, D={d}, P={p}: words(mpy {mpy}, add {add}, store {store}) + 2D CMPF + "
                "3D LDFcond + D rsqrt + D sqrt")
     if signal:
-        mix += words(mpy=2, add=4, store=4, single={"CMPF": 6, "LDFcond": 8})
-        mix += sqrt() + sqrt() + recip() + recip()
-        formula += " + words(mpy 2, add 4, store 4) + 6 CMPF + 8 LDFcond + 2 sqrt + 2 recip"
+        mix += words(mpy=2 + 16, add=4 + 8, store=4 + 4, single={"CMPF": 6 + 4,
+                                                                 "LDFcond": 8 + 6})
+        mix += sqrt() + sqrt() + recip() + recip() + sqrt() + sqrt() + recip() + recip()
+        formula += (" + words(mpy 18, add 12, store 8) + 10 CMPF + 14 LDFcond + 4 sqrt + "
+                    "4 recip")
     return Bound("amplitudes", mix, formula)
 
 
@@ -633,15 +649,16 @@ def kernel_bounds(cfg: FdiConfig, network: SonfinNetwork | None = None, *,
     placement = dict(placement or {})
     c = n_window_lanes(cfg)                       # the window's lanes
     out = [_isr()] + ([_adc(iostrb_wait)] if frontend == "hardware" else [])
-    out += [_acquire(), _keyphasor(cfg), _chain(cfg)]
+    out += [_acquire(), _keyphasor(cfg), _chain(cfg)] + ([_band()] if cfg.signal else [])
     out += [_rails()] if frontend == "hardware" else []
     out += [_coefficients()] if cfg.model == "ct" else []
     orders = tracked_orders(cfg)
     p = len(lane_names(orders, residual=cfg.signal)) if orders else 0   # mean-only lanes
     r = RANGE_LANES if cfg.signal else 0              # range lanes: the residuals
+    b = len(MOMENT_NAMES) // 4 if cfg.signal else 0   # moment lanes: the band outputs
     out += [_orders(orders, cfg.signal)] if p else []
-    out += [_window(c, p, r), _window_finish(c)]
-    out += [_amplitudes(orders, p, cfg.signal)] if p else []
+    out += [_window(c, p, r, b), _window_finish(c)]
+    out += [_amplitudes(orders, p + len(MOMENT_NAMES) * (b > 0), cfg.signal)] if p else []
     if network is not None:
         out += [_sonfin(network, input_asinh, _external(placement, "sonfin_tables"),
                         _external(placement, "sonfin_scratch")),

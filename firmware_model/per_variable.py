@@ -81,10 +81,12 @@ class WordProbe:
     shifts charged to the kernel); with ``keep`` keeps their values, decoded to float64."""
 
     def __init__(self, fw, *, keep: bool = True) -> None:
+        from dsp.band import MOMENT_NAMES
         from dsp.orders import amplitude_names, lane_names
         from dsp.signal_stats import SIGNAL_NAMES
         from firmware_model.tables import SIGNAL_LANES, coefficient_names
         self.fw = fw
+        self.moments = MOMENT_NAMES
         coef = coefficient_names(fw.fdi.model, fw.fdi.forcing_lags) if fw.fdi.model == "ct" \
             else ()
         self.coef = coef
@@ -141,6 +143,11 @@ class WordProbe:
             out = [(f"chain.{k}", w) for k, w in chain_words(fw.chain).items()
                    if not k.endswith((".resets", ".bad"))]
             return out + [(f"chain.eps{i}", w) for i, w in enumerate(fw.chain["eps"])]
+        if kernel == "band":
+            states, outs = result
+            return [(f"band.y{i}.z{j}", w) for i, st in enumerate(states, start=1)
+                    for j, w in enumerate(st, start=1)] + \
+                [(f"band.b{i}", w) for i, w in enumerate(outs, start=1)]
         if kernel == "coefficients":
             return [(f"coefficients.{n}", w) for n, w in zip(self.coef, result)]
         if kernel == "orders":
@@ -155,6 +162,9 @@ class WordProbe:
             if fw.n_range:
                 out += _lanes("orders.hi", ("eps1", "eps2"), fw.eps_hi) + \
                     _lanes("orders.lo", ("eps1", "eps2"), fw.eps_lo)
+            if fw.n_moment:       # each power's word holds both probes: name its rows
+                out += [(f"band.mean.{self.moments[4 * i + j]}", m[i])
+                        for j, m in enumerate(fw.moment_mean) for i in range(len(m))]
             return out
         if kernel == "window_finish":
             return _lanes("window.std", self.lanes, result[1])
@@ -205,7 +215,7 @@ def _scratch(kernel: str, fw) -> tuple:
     if kernel == "window_finish":
         return (None,)
     if kernel == "amplitudes":
-        return _fit_scratch(fw) + (None,) * fw.n_prod
+        return _fit_scratch(fw) + (None,) * (fw.n_prod + fw.n_moment)
     if kernel == "sonfin":
         net = fw.net
         n = net.n_inputs
@@ -228,10 +238,14 @@ def _recips(kernel: str, fw) -> tuple:
                 out += tuple((f"chain.rls{i}.alpha{j}", f"chain.rls{i}.recip_alpha{j}")
                              for j in range(1, r.dim + 1))
         return out
-    if kernel == "window":
+    if kernel == "orders":        # the window's 1/n, computed before it (Firmware._window_step)
         return ((None, "window.inv_n"),)
+    if kernel == "window":
+        return () if fw.n_prod else ((None, "window.inv_n"),)
     if kernel == "amplitudes" and fw.fdi.signal:
-        return ((None, "orders.recip_std(eps1)"), (None, "orders.recip_std(eps2)"))
+        return ((None, "orders.recip_std(eps1)"), (None, "orders.recip_std(eps2)"),
+                ("orders.var(y1)", "orders.recip_var(y1)"),
+                ("orders.var(y2)", "orders.recip_var(y2)"))
     if kernel == "sonfin":
         return ((None, "sonfin.recip_sum"),)
     return ()

@@ -13,12 +13,15 @@ firmware's number format, for a batch of streams at once:
                         lost) ORed into the window's keyphasor flag
     chain               SVF + regressors + RLS x 2 (dsp.chain: case 1 CT or case 2 DT); with
                         ``orders`` its sin phi, cos phi kept for them (SC_SAVE)
+    band                with ``signal``, per probe the 55-95 Hz band-pass biquad (dsp.band),
+                        from the first sample on (its start-up transient dies while settling)
     -- from the end of the settling time on: --
     coefficients        omega01, omega02, xi1, xi2, e (dsp.rotor_models.ct_recover) -- CT only
     window              1/n once (and the window's first-sample flag); Welford mean/std of
                         every coefficient (and, with ``signal``, of y1, y2 and the RLS
                         residuals eps1, eps2), the mean of every order lane, the range (max,
-                        min) of eps1, eps2 (dsp.window_stats); inside it, before the lanes:
+                        min) of eps1, eps2, the band outputs' moments mean(b^j), j = 1..4
+                        (dsp.window_stats); inside it, before the lanes:
     orders              the probes' DC references (y at the window's first sample), the
                         harmonics of the shaft angle and the DC-free products y' cos(k phi),
                         y' sin(k phi), k = 1, 2 (dsp.orders) -- with ``orders``; k = ½, 1, 2, 3
@@ -29,8 +32,9 @@ firmware's number format, for a batch of streams at once:
     window_finish       mean, std -> the 2C window features
     amplitudes          the joint least-squares fit of DC and orders from the lane means
                         (dsp.orders.order_fit): the order amplitudes -- with ``orders``; the
-                        non-synchronous RMS (what the fit leaves) and the residual's crest
-                        factor -- with ``signal`` (dsp.signal_stats)
+                        non-synchronous RMS (what the fit leaves), the residual's crest
+                        factor, the band's RMS and kurtosis -- with ``signal``
+                        (dsp.signal_stats, dsp.band)
     sonfin              DI-selected features -> scaling -> SONFIN recall (dsp.sonfin)
     decision            the undecided rule (firmware_model.undecided: no valid angle for
                         features that need it, a clipped or flat probe -> decision
@@ -57,6 +61,7 @@ from functools import cached_property
 import numpy as np
 
 from dsp import rotor_models as rm
+from dsp.band import MOMENT_NAMES, band_coeffs, band_design, band_init, band_step
 from dsp.chain import CtConfig, DtConfig, ct_init, ct_step, dt_init, dt_step
 from dsp.formats import make_arith
 from dsp.keyphasor import half_angle, keyphasor_init, keyphasor_step
@@ -72,6 +77,7 @@ from dsp.signal_stats import SIGNAL_NAMES, signal_window
 from dsp.sonfin import quantize_network, sonfin_recall
 from dsp.window_stats import (
     mean_update,
+    moment_update,
     range_update,
     welford_update,
     window_advance,
@@ -117,7 +123,7 @@ STACK_WORDS = 34
 no return address; an interrupt clears GIE, so the photo-switch ISR never nests in the sample
 ISR, docs/reference/c3x.md §7.5; until 2026-12-18 a return-address word was reserved too)."""
 HOMES = {"isr": "stack", "acquire": "io", "photo_isr": "io", "keyphasor": "keyphasor",
-         "chain": "chain", "coefficients": "coefficients", "window": "window",
+         "chain": "chain", "band": "band", "coefficients": "coefficients", "window": "window",
          "orders": "orders", "amplitudes": "orders_fit",
          "window_finish": "window", "sonfin": "sonfin_tables", "decision": "alarm",
          "rails": "window"}
@@ -197,18 +203,19 @@ RANGE_LANES = 2
 """Range (max, min) lanes of the window with ``signal``: the residuals eps1, eps2."""
 
 
-def window_signals(prod_means, means, stds, hi, lo, *, ar, orders: tuple,
+def window_signals(prod_means, means, stds, hi, lo, moments, *, ar, orders: tuple,
                    signal: bool) -> list:
     """The window-end features: the order amplitudes of the joint least-squares fit of the
     order lanes' means (dsp.orders.order_fit), then with ``signal`` the non-synchronous RMS
-    (the fit's residual) and the residual's crest factor (dsp.signal_stats) from the signal
-    lanes' words -- ``means``, ``stds``: y1, y2, eps1, eps2; ``hi``, ``lo``: the range of
-    eps1, eps2."""
+    (the fit's residual), the residual's crest factor and the band's RMS and kurtosis
+    (dsp.signal_stats) from the signal lanes' words -- ``means``, ``stds``: y1, y2, eps1,
+    eps2; ``hi``, ``lo``: the range of eps1, eps2; ``moments``: the band's moment lanes
+    (dsp.band.MOMENT_NAMES)."""
     amps, powers = order_fit(list(prod_means), ar=ar, orders=orders, residual=signal)
     if not signal:
         return amps
     return amps + signal_window(powers, [means[2], means[3]], [stds[2], stds[3]],
-                                [hi[0], hi[1]], [lo[0], lo[1]], ar=ar)
+                                [hi[0], hi[1]], [lo[0], lo[1]], list(moments), ar=ar)
 
 
 @dataclass(frozen=True)
@@ -267,6 +274,13 @@ class Firmware:
         self.n_prod = len(lane_names(self.orders, residual=fdi.signal)) if fdi.orders else 0
         self.n_range = RANGE_LANES if fdi.signal else 0
         self.eps_hi = self.eps_lo = ar.encode(np.zeros((self.n_range, batch)))
+        # the band lane (dsp.band): coefficients from the tables' fs, per probe its biquad's
+        # state and output words, the window's moment lanes of both outputs
+        self.band_co = band_coeffs(band_design(fdi.fs), ar=ar) if fdi.signal else None
+        self.band = [band_init(ar=ar, batch=shape) for _ in range(2 if fdi.signal else 0)]
+        self.band_out: list = []
+        self.n_moment = len(MOMENT_NAMES) if fdi.signal else 0
+        self.moment_mean = self.moments_from(ar.encode(np.zeros((self.n_moment, batch))))
         self.prod_mean = ar.encode(np.zeros((self.n_prod, batch)))   # order lanes' means
         self.offsets = ar.encode(np.zeros((2 if self.n_prod else 0, batch)))  # DC references
         self.net = None if tables is None else quantize_network(
@@ -305,6 +319,8 @@ class Firmware:
                ArraySpec("coefficients", (m if ct else 0) * v, 1.0),
                ArraySpec("window", 4 * c * v + 2 + 2 * (self.adc is not None), 1.0),
                ArraySpec("alarm", 3, once)]       # window: + count, flag, the rail counts
+        if self.band:     # per probe z1, z2, the output b; g, a1, -a2; the moment lanes' means
+            out.append(ArraySpec("band", (3 * len(self.band) + 3 + self.n_moment) * v, 1.0))
         if self.n_prod:      # lanes, their means, DC references, range lanes, the features
             ends = len(amplitude_names(self.orders)) + (len(SIGNAL_NAMES) if self.fdi.signal
                                                         else 0)
@@ -353,6 +369,9 @@ class Firmware:
         x = self._acquire(y1, y2, timing)
         x.update(self._kernel("keyphasor", self._keyphasor, pulse, x.pop("delta")))
         self._kernel("chain", self.chain_step, self.chain, x, ar=self.ar)
+        if self.band:
+            self.band, self.band_out = self._kernel("band", self.band_words, self.band, x,
+                                                    ar=self.ar)
         out = None
         if self.k >= self.settle:
             self.win_marks += self.window_marks(self.no_angle, y1, y2)
@@ -437,6 +456,13 @@ class Firmware:
                 ar.count(m, n)
         return st
 
+    def band_words(self, band: list, x: dict, *, ar) -> tuple[list, list]:
+        """The band lane's step (dsp.band.band_step) of both probes' words in ``x``: (their
+        biquad states, their output words)."""
+        steps = [band_step(st, x[key], self.band_co, ar=ar)
+                 for st, key in zip(band, ("y1", "y2"))]
+        return [st for st, _ in steps], [b for _, b in steps]
+
     def order_words(self, x: dict, sc, offsets, first, *, ar) -> tuple:
         """(DC references, order lanes) of the sample's words ``x`` (dsp.orders): the
         references ``offsets`` updated at the window's ``first`` sample, then the lane words
@@ -507,21 +533,42 @@ class Firmware:
             self.eps_hi, self.eps_lo = range_update(self.eps_hi, self.eps_lo, np.stack(eps),
                                                     first, ar=ar)
             mix += lanes(ar.counts, self.n_range)
+        if self.n_moment:         # both probes' moment lanes at once: words (probe, B)
+            ar.reset_counts()
+            self.moment_mean = moment_update(self.moment_mean, np.stack(self.band_out), inv,
+                                             ar=ar)
+            mix += lanes(ar.counts, len(self.band_out))
         if self.probe is not None:
             self.probe("window", None)
         self._charge("window", mix)
 
     def _window_end(self) -> WindowOut:
         out = self.window_out(*self.finish_windows(self.win, self.prod_mean, self.eps_hi,
-                                                   self.eps_lo))
+                                                   self.eps_lo, self.moment_rows()))
         self.prod_mean = self.ar.encode(np.zeros((self.n_prod, self.batch)))
+        self.moment_mean = self.moments_from(self.ar.encode(np.zeros((self.n_moment,
+                                                                      self.batch))))
         return out
 
-    def finish_windows(self, win, prod_means, hi=None, lo=None, *, calls: int = 1) -> tuple:
+    def moment_rows(self) -> list:
+        """The moment lanes' words in dsp.band.MOMENT_NAMES' order (probe-major): row 4 i + j
+        is mean(b_i^(j+1)) -- ``moment_mean`` holds them power-major, one word (probe, B) per
+        power, as dsp.window_stats.moment_update stores both probes' lanes at once."""
+        return [m[i] for i in range(len(self.band)) for m in self.moment_mean]
+
+    def moments_from(self, rows) -> list:
+        """``moment_mean`` (power-major words (probe, B)) from rows in :meth:`moment_rows`'
+        order."""
+        rows = np.asarray(rows)
+        return [rows[j::4] for j in range(4)] if len(rows) else []
+
+    def finish_windows(self, win, prod_means, hi=None, lo=None, moments=None, *,
+                       calls: int = 1) -> tuple:
         """window_finish, the window-end features, the DI-selected features, SONFIN recall and
         the host-link record for ``calls`` window ends at once (the words of ``win``,
-        ``prod_means`` and the range lanes ``hi``, ``lo`` carry a windows axis after the lane
-        axis when ``calls`` > 1: one vectorized pass, each window charged).
+        ``prod_means``, the range lanes ``hi``, ``lo`` and the band's moment lanes
+        ``moments`` carry a windows axis after the lane axis when ``calls`` > 1: one
+        vectorized pass, each window charged).
 
         Returns (features (*windows, B, F), scores (*windows, B, O) or None, decisions or None).
         """
@@ -531,7 +578,7 @@ class Firmware:
         words = [w for c in range(self.n_coef) for w in (means[c], stds[c])]
         if self.n_prod:
             words += self._kernel("amplitudes", self._amplitudes, prod_means,
-                                  means[self.n_model:], stds[self.n_model:], hi, lo,
+                                  means[self.n_model:], stds[self.n_model:], hi, lo, moments,
                                   calls=calls)
         feats = np.stack([np.asarray(ar.decode(w), dtype=np.float64) for w in words], axis=-1)
         if self.net is None:
@@ -545,15 +592,15 @@ class Firmware:
                      calls=calls)
         return feats, scores, decision
 
-    def _amplitudes(self, prod_means, means, stds, hi, lo, *, ar=None) -> list:
-        """The window-end features (:func:`window_signals`), and the product means cleared
-        for the next window (the range lanes restart at their first sample); ``ar``: the
-        arithmetic (default the firmware's; a traced one for the modelled schedule)."""
+    def _amplitudes(self, prod_means, means, stds, hi, lo, moments, *, ar=None) -> list:
+        """The window-end features (:func:`window_signals`), and the product and moment means
+        cleared for the next window (the range lanes restart at their first sample); ``ar``:
+        the arithmetic (default the firmware's; a traced one for the modelled schedule)."""
         ar = self.ar if ar is None else ar
-        amps = window_signals(prod_means, means, stds, hi, lo, ar=ar, orders=self.orders,
-                              signal=self.fdi.signal)
+        amps = window_signals(prod_means, means, stds, hi, lo, moments, ar=ar,
+                              orders=self.orders, signal=self.fdi.signal)
         zero = ar.const(0.0)
-        for _ in range(self.n_prod):
+        for _ in range(self.n_prod + self.n_moment):
             ar.store(zero)
         return amps
 

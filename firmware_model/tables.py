@@ -27,6 +27,7 @@ from typing import Mapping
 import numpy as np
 
 from dsp import rotor_models as rm
+from dsp.band import BAND_HZ
 from dsp.formats.fixed import Normalised, QFormat
 from dsp.orders import ORDERS, ORDERS_SIGNAL, amplitude_names
 from dsp.rls import FORMS as RLS_FORMS
@@ -55,9 +56,10 @@ __all__ = [
 ]
 
 MAGIC = b"RFDI"
-VERSION = 6              # 2: rls_form (was reserved0), forcing_lags; 3: orders (was reserved1);
+VERSION = 7              # 2: rls_form (was reserved0), forcing_lags; 3: orders (was reserved1);
                          # 4: signal, input_asinh (were reserved2); 5: var_names, var_formats;
-                         # 6: var_formats' kind (bits 8-15 of q_word): normalised words
+                         # 6: var_formats' kind (bits 8-15 of q_word): normalised words;
+                         # 7: ``signal`` adds the band lane's band_rms, kurt per probe
 HEADER_BYTES = 104
 DIR_ENTRY_BYTES = 16
 CRC_OFFSET = 12          # the u32 CRC field; the CRC is computed with these 4 bytes zeroed
@@ -146,7 +148,8 @@ class FdiConfig:
     coefficients' mean/std features; ``signal`` (needs ``orders``) adds the signal features:
     mean and std of y1, y2 (the probes' DC position and spread) and of the model residuals
     eps1, eps2 (four more window lanes), the ½X and 3X amplitudes, and per probe the
-    non-synchronous RMS and the residual's crest factor (dsp.signal_stats).
+    non-synchronous RMS, the residual's crest factor and the 55-95 Hz band's RMS and
+    kurtosis (dsp.signal_stats, dsp.band: fs above 190 Hz).
     """
 
     model: str
@@ -550,6 +553,10 @@ def _check_numbers(c: FdiConfig) -> None:
             raise TableConfigError(name, f"{v!r}, expected finite, > {lo:g} and <= {hi:g}")
     if not (_is_real(c.trace_max) and np.isfinite(c.trace_max) and c.trace_max >= 0):
         raise TableConfigError("trace_max", f"{c.trace_max!r}, expected finite and >= 0")
+    if c.signal and not c.fs > 2 * BAND_HZ[1]:
+        raise TableConfigError("fs", f"{c.fs!r} Hz: the signal features' band lane "
+                               f"({BAND_HZ[0]:g}-{BAND_HZ[1]:g} Hz, dsp.band) needs a sample "
+                               f"rate above {2 * BAND_HZ[1]:g} Hz")
 
 
 def _is_real(v) -> bool:
@@ -596,6 +603,6 @@ def tracked_orders(fdi: FdiConfig) -> tuple:
 def n_window_features(fdi: FdiConfig) -> int:
     """Window features the firmware's pipeline gives for the configuration: mean and std of
     each window lane, then the order amplitudes when ``orders``, then with ``signal`` the four
-    dsp.signal_stats features (10 / 14 / 30 CT, 16 / 20 / 36 DT)."""
+    dsp.signal_stats features (10 / 14 / 34 CT, 16 / 20 / 40 DT)."""
     return (2 * n_window_lanes(fdi) + len(amplitude_names(tracked_orders(fdi)))
             + (len(SIGNAL_NAMES) if fdi.signal else 0))

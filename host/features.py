@@ -18,8 +18,8 @@ Features are the mean and standard deviation of each coefficient over consecutiv
 samples, after a settling time that lets the keyphasor and the RLS converge; with ``orders``
 the order amplitudes follow, and with ``signal`` (the default) the probes' DC position and
 spread (mean, std of y1, y2), the model residual's bias and RMS (mean, std of eps1, eps2), the
-3X amplitudes, the non-synchronous RMS and the residual's crest factor (dsp.signal_stats) --
-all by the firmware's own routines.
+3X amplitudes, the non-synchronous RMS, the residual's crest factor and the 55-95 Hz band's RMS
+and kurtosis (dsp.signal_stats, dsp.band) -- all by the firmware's own routines.
 """
 
 from __future__ import annotations
@@ -62,8 +62,9 @@ def default_config(model: str = "ct", **settings) -> FdiConfig:
     order-tracked amplitudes join the paper's features (dsp.orders; the paper's coefficients
     alone cannot tell imbalance at constant speed, docs/results.md).  ``signal`` (default: as
     ``orders``): mean and std of the probes (DC position, spread) and of the model residuals,
-    3X, the non-synchronous RMS and the residual's crest factor (dsp.signal_stats: what a
-    broadband fault such as a bearing defect changes).
+    3X, the non-synchronous RMS, the residual's crest factor and the RMS and kurtosis of the
+    probes' 55-95 Hz band (dsp.signal_stats, dsp.band: what a broadband fault such as a
+    bearing defect changes).
     """
     lags, orders = settings.get("forcing_lags", False), settings.get("orders", True)
     signal = settings.get("signal", orders)

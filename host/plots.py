@@ -131,9 +131,9 @@ def _di_why(di, feat: str) -> str:
 def feature_unit(name: str) -> str:
     """The unit of a window feature (host.features.feature_names): its lane's unit."""
     lane = name[name.index("(") + 1:name.rindex(")")] if "(" in name else name
-    if name.startswith(("amp(", "nonsync(")):
+    if name.startswith(("amp(", "nonsync(", "band_rms(")):
         return "µm"
-    if name.startswith("crest("):
+    if name.startswith(("crest(", "kurt(")):
         return "1"
     return _UNITS.get(lane.split("_")[0], "")
 

@@ -238,7 +238,7 @@ def replay_float64(recordings, tables) -> Replay:
 
 
 FEATURE_PREFIXES = ("window.mean.", "window.std.", "orders.amp", "orders.nonsync",
-                    "orders.crest")
+                    "orders.crest", "orders.band_rms", "orders.kurt")
 """The window-end feature words among the variables (what SONFIN's selection reads from)."""
 
 

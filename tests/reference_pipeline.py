@@ -33,7 +33,11 @@ its plain arrays t0, fs, y1, y2, keyphasor).  What it computes, and where it is 
   joint least-squares fit of y on the sampled basis [1, cos k phi, sin k phi], k = 1/2 (the
   half angle), 1, 2, 3, by numpy.linalg.lstsq (SVD) -- not the firmware's normal equations
   from harmonic means and Cholesky (dsp/orders.py); nonsync = sqrt(max(2^-100, mean(e^2)))
-  of that fit's residual e; crest(eps) = max(max - mean, mean - min) / std (0 for std = 0).
+  of that fit's residual e; crest(eps) = max(max - mean, mean - min) / std (0 for std = 0);
+* band (dsp/band.py's docstring): each probe through scipy.signal.butter(1, (55, 95) Hz,
+  'bandpass', fs) by scipy.signal.lfilter from the record's first sample, zero initial state;
+  per window band_rms = sqrt(mean(b^2)) (about zero) and kurt = scipy.stats.kurtosis(b,
+  fisher=False) (Pearson, population moments about the window mean; 0 for var <= 2^-40).
 """
 
 from __future__ import annotations
@@ -42,12 +46,21 @@ import math
 
 import numpy as np
 import scipy.signal
+import scipy.stats
 
-__all__ = ["keyphasor", "svf_states", "rls", "ct_lanes", "dt_lanes", "order_fit", "window_features",
-           "features", "feature_names"]
+__all__ = ["keyphasor", "svf_states", "rls", "ct_lanes", "dt_lanes", "order_fit", "band",
+           "window_features", "features", "feature_names", "BAND_HZ"]
 
 _ORDERS = (0.5, 1, 2, 3)
 _POWER_FLOOR = 2.0 ** -100
+BAND_HZ = (55.0, 95.0)
+_VAR_FLOOR = 2.0 ** -40
+
+
+def band(y: np.ndarray, fs: float) -> np.ndarray:
+    """The probe's band output b (K,): scipy's Butterworth band-pass by lfilter."""
+    num, den = scipy.signal.butter(1, BAND_HZ, btype="bandpass", fs=fs)
+    return scipy.signal.lfilter(num, den, y)
 
 
 def keyphasor(t0: float, fs: float, n: int, pulses: np.ndarray) -> dict:
@@ -170,10 +183,11 @@ def order_fit(y: np.ndarray, half: np.ndarray, phi: np.ndarray) -> dict:
             "xnorm": float(np.linalg.norm(x[1:]))}
 
 
-def window_features(coef, y1, y2, eps, half, phi, *, start: int, window: int,
+def window_features(coef, y1, y2, eps, half, phi, bands, *, start: int, window: int,
                     n_windows: int) -> tuple[np.ndarray, np.ndarray]:
     """(W, F) features of ``n_windows`` consecutive windows from sample ``start``, and the
-    order fits' scales (W, 2 probes, 3: ginv, span, xnorm; :func:`order_fit`)."""
+    order fits' scales (W, 2 probes, 3: ginv, span, xnorm; :func:`order_fit`); ``bands`` (K,
+    2) the probes' band outputs (:func:`band`)."""
     lanes = np.column_stack([coef, y1, y2, eps])
     rows, scales = [], []
     for w in range(n_windows):
@@ -188,7 +202,11 @@ def window_features(coef, y1, y2, eps, half, phi, *, start: int, window: int,
         for e in eps[sl].T:
             mu, sd = e.mean(), e.std(ddof=1)
             crest.append(max(e.max() - mu, mu - e.min()) / sd if sd > 0 else 0.0)
-        rows.append(np.concatenate([stats, amps, nonsync, crest]))
+        b = bands[sl]
+        rms = np.sqrt(np.mean(b ** 2, axis=0))
+        kurt = [scipy.stats.kurtosis(v, fisher=False) if np.var(v) > _VAR_FLOOR else 0.0
+                for v in b.T]
+        rows.append(np.concatenate([stats, amps, nonsync, crest, rms, kurt]))
     return np.array(rows), np.array(scales)
 
 
@@ -202,9 +220,11 @@ def features(rec, model: str, *, window: int, settle: int, n_windows: int, cutof
         lanes = ct_lanes(y1, y2, kp, cutoff=cutoff, fs=rec.fs, lam=lam, p0=p0)
     else:
         lanes = dt_lanes(y1, y2, kp, omega_ref=omega_ref, lam=lam, p0=p0)
-    x, fits = window_features(lanes["coef"], y1, y2, lanes["eps"], kp["half"], kp["phi"],
+    bands = np.column_stack([band(y, rec.fs) for y in (y1, y2)])
+    x, fits = window_features(lanes["coef"], y1, y2, lanes["eps"], kp["half"], kp["phi"], bands,
                               start=settle, window=window, n_windows=n_windows)
-    return {"x": x, "fits": fits, "kp": kp, **lanes}
+    return {"x": x, "fits": fits, "kp": kp, "band": bands, "y": np.column_stack([y1, y2]),
+            **lanes}
 
 
 def feature_names(model: str) -> tuple[str, ...]:
@@ -214,4 +234,5 @@ def feature_names(model: str) -> tuple[str, ...]:
     lanes = coef + ("y1", "y2", "eps1", "eps2")
     stats = tuple(f"{s}({c})" for c in lanes for s in ("mean", "std"))
     amps = tuple(f"amp(y{i},{k:g}X)" for k in _ORDERS for i in (1, 2))
-    return stats + amps + ("nonsync(y1)", "nonsync(y2)", "crest(eps1)", "crest(eps2)")
+    return stats + amps + ("nonsync(y1)", "nonsync(y2)", "crest(eps1)", "crest(eps2)",
+                           "band_rms(y1)", "band_rms(y2)", "kurt(y1)", "kurt(y2)")

@@ -53,6 +53,23 @@ rounding is relative to, so that a feature near zero is not judged by its own si
   the fitted power by 2 ||x|| ||dr~|| + ||x||^2 ||dG~||: metric |d nonsync^2| / ((1 +
   ||G~^-1||) (S + ||x||)^2) <= eps_ord + 3 W.
 
+* band (dsp.band: the firmware's closed-form design and direct form II transposed biquad;
+  the reference's scipy butter and lfilter, also transposed form II).  Per sample each side
+  rounds 6 times (g x, b, a1 b, z1', a2 b, z2') relative to at most M = max(|g y| + |b| (1 +
+  |a1| + |a2|) + |z1| + |z2|) over the record (the states carry the probe's DC image, g y), an
+  error injected into the state and amplified by its l1 gain G = sum_j ||A^j||_inf (A the
+  state matrix [[-a1, 1], [-a2, 0]]); the output adds 2 u (|g y| + |b|); and each side's
+  coefficients are within 8 u of the exact design (tan, products, a quotient), which moves b
+  by <= 16 u (1 + G (|a1| + |a2|)) max |b| (the numerator's zeros are exact on both sides:
+  taps g and -g, so the DC enters no coefficient error).  So |db| <= E = 2 (6 G u M + 2 u
+  max(|g y| + |b|)) + 16 u (1 + G (|a1| + |a2|)) max |b| per sample.  Per window (B = max|b|,
+  D = max|b - m1|, m_j the raw moments, W = (N + 1) / 2 * 3 u + N u: the firmware's running
+  means of b^j round by W B^j, numpy's sums by N u): band_rms^2 = m2 moves by 2 B E + W B^2,
+  band_rms by that / (2 band_rms) + 4 u band_rms (sqrt); mu4 by 8 D^3 E (b - m1 moves by <= 2
+  E) + W sum_j |d mu4 / d m_j| B^j + 8 u R4 (eq. 5's terms, R4 their magnitudes), var by 4 D E
+  + W (B^2 + 2 |m1| B) + 4 u (m2 + m1^2), kurt = mu4 / var^2 by kurt (d mu4 / mu4 + 2 d var /
+  var) + 4 u kurt: each metric is the error over its bound, <= 1.
+
 Measured (rotor kit, all six conditions, fan normal and looseness; printed with -s): see the
 REFPIPE lines and docs/bit_accuracy.md "End-to-end reference".
 """
@@ -155,6 +172,7 @@ def _metrics(got: np.ndarray, r: dict, rec, run_: dict) -> tuple[dict, dict]:
     ginv, span, xnorm = (r["fits"][..., j] for j in range(3))          # (W, 2) each
     two = 2 * c                                   # first index after the coefficients' pairs
     ns, crest = x[:, two + 16:two + 18], x[:, two + 18:two + 20]
+    rms_bound, kurt_bound = _band_bounds(r, rows, n, cfg.fs)
     eps_sd = x[:, [two + 5, two + 7]]
     err = {
         "coefficients": diff[:, :two] / np.repeat(coef_scale, 2, axis=1),
@@ -164,16 +182,53 @@ def _metrics(got: np.ndarray, r: dict, rec, run_: dict) -> tuple[dict, dict]:
         "nonsync": np.abs(got[:, two + 16:two + 18] ** 2 - ns ** 2)
         / ((1 + ginv) * (span + xnorm) ** 2),
         "crest": diff[:, two + 18:two + 20] * eps_sd / ((2 + crest) * res_scale),
+        "band_rms": diff[:, two + 20:two + 22] / rms_bound,
+        "kurt": diff[:, two + 22:two + 24] / kurt_bound,
     }
     bound = {"coefficients": stretch * eps_theta + 10 * n * U, "probe mean/std": 10 * n * U,
              "residual mean/std": eps_res, "order amplitudes": eps_ord,
-             "nonsync": eps_ord + 3 * w_mean, "crest": eps_res}
+             "nonsync": eps_ord + 3 * w_mean, "crest": eps_res, "band_rms": 1.0, "kurt": 1.0}
     return err, bound
+
+
+def _band_bounds(r: dict, rows: list, n: int, fs: float) -> tuple[np.ndarray, np.ndarray]:
+    """(W, 2) bounds of |d band_rms| and |d kurt| (the module docstring's "band")."""
+    num, den = scipy.signal.butter(1, ref.BAND_HZ, btype="bandpass", fs=fs)
+    g, a1, a2 = num[0], den[1], den[2]
+    b, y = r["band"], r["y"]
+    z1, z2 = b - g * y, -g * y - a2 * b
+    big_m = np.max(np.abs(g * y) + np.abs(b) * (1 + abs(a1) + abs(a2)) + np.abs(z1)
+                   + np.abs(z2), axis=0)
+    amat, p, gain = np.array([[-a1, 1.0], [-a2, 0.0]]), np.eye(2), 0.0
+    while np.abs(p).max() > 1e-20:
+        gain += np.abs(p).sum(axis=1).max()
+        p = amat @ p
+    bmax_all = np.abs(b).max(axis=0)
+    e = (2 * (6 * gain * U * big_m + 2 * U * np.max(np.abs(g * y) + np.abs(b), axis=0))
+         + 16 * U * (1 + gain * (abs(a1) + abs(a2))) * bmax_all)               # (2,)
+    w = (n + 1) / 2 * 3 * U + n * U
+    rms_b, kurt_b = [], []
+    for s in rows:
+        v = b[s]
+        m1, m2, m3, m4 = (np.mean(v ** j, axis=0) for j in (1, 2, 3, 4))
+        bb, dd = np.abs(v).max(axis=0), np.abs(v - m1).max(axis=0)
+        rms = np.sqrt(m2)
+        rms_b.append((2 * bb * e + w * bb ** 2) / (2 * rms) + 4 * U * rms)
+        var = m2 - m1 ** 2
+        mu4 = m4 - 4 * m1 * m3 + 6 * m1 ** 2 * m2 - 3 * m1 ** 4
+        grads = (np.abs(-4 * m3 + 12 * m1 * m2 - 12 * m1 ** 3) * bb
+                 + np.abs(6 * m1 ** 2) * bb ** 2 + np.abs(4 * m1) * bb ** 3 + bb ** 4)
+        r4 = m4 + np.abs(4 * m1 * m3) + 6 * m1 ** 2 * m2 + 3 * m1 ** 4
+        d_mu4 = 8 * dd ** 3 * e + w * grads + 8 * U * r4
+        d_var = 4 * dd * e + w * (bb ** 2 + 2 * np.abs(m1) * bb) + 4 * U * (m2 + m1 ** 2)
+        kurt = mu4 / var ** 2
+        kurt_b.append(kurt * (d_mu4 / mu4 + 2 * d_var / var) + 4 * U * kurt)
+    return np.array(rms_b), np.array(kurt_b)
 
 
 def test_feature_names_follow_the_documented_order(run):
     """docs/tables.md: mean/std per lane (coefficients, y1, y2, eps1, eps2), ½X..3X per probe,
-    nonsync, crest."""
+    nonsync, crest, band_rms, kurt."""
     assert run["host"].x.shape[1] == len(ref.feature_names(run["model"]))
     assert run["host"].names == ref.feature_names(run["model"])
 

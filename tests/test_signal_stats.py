@@ -20,6 +20,7 @@ import math
 import numpy as np
 import pytest
 
+from dsp.band import MOMENT_NAMES
 from dsp.chain import CtConfig, ct_init, ct_step
 from dsp.formats import make_arith
 from dsp.orders import ORDERS_SIGNAL, lane_names, order_fit, order_lanes, order_offsets
@@ -50,9 +51,11 @@ def _features(fmt, y1, y2, eps1, eps2, phi):
     stats = [window_run(v, n_window=N, ar=ar) for v in (eps1, eps2)]
     ranges = [range_run(e, n_window=N, ar=ar) for e in (eps1, eps2)]
     enc = lambda v: ar.encode(v[0])                                     # noqa: E731
+    moments = [ar.encode(0.0)] * len(MOMENT_NAMES)      # a silent band (tests/test_band.py)
     words = signal_window(_powers(ar, y1, y2, phi), [enc(stats[0][0]), enc(stats[1][0])],
                           [enc(stats[0][1]), enc(stats[1][1])],
-                          [enc(r[0]) for r in ranges], [enc(r[1]) for r in ranges], ar=ar)
+                          [enc(r[0]) for r in ranges], [enc(r[1]) for r in ranges], moments,
+                          ar=ar)
     return dict(zip(SIGNAL_NAMES, (float(np.asarray(ar.decode(w)).ravel()[0]) for w in words)))
 
 

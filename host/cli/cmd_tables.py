@@ -65,7 +65,8 @@ def run(args) -> int:
 
 
 _SIGNAL_TEXT = ("mean and std of y1, y2 (DC position, spread) and of the residuals eps1, eps2; "
-                "non-synchronous RMS and residual crest factor per probe")
+                "non-synchronous RMS, residual crest factor, 55-95 Hz band RMS and kurtosis per "
+                "probe")
 
 
 def _orders_text(c: dict) -> str:
