@@ -95,7 +95,7 @@ def test_tables_inspect_refuses_the_feature_count_boot_refuses(capsys):
     path = CORPUS / "tab_n_features.bin"
     image = path.read_bytes()
     config = load_tables(image).config
-    assert config.n_features == 36 != pipeline_features(config) == 30      # DT's count on CT
+    assert config.n_features == 40 != pipeline_features(config) == 34      # DT's count on CT
     status = boot(image, path=str(path))
     assert not status.loaded
     code = cli.main(["tables", "inspect", str(path)])

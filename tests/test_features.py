@@ -31,7 +31,7 @@ def recs():
 def test_features_shapes_names_and_labels(recs):
     fs = extract(recs, CFG, **SETTLE)
     n_win = (400 - 200) // 64
-    assert fs.x.shape == (2 * n_win, 30)
+    assert fs.x.shape == (2 * n_win, 34)
     assert fs.names == feature_names("ct", orders=True, signal=True)
     assert fs.names[10:18] == ("mean(y1)", "std(y1)", "mean(y2)", "std(y2)", "mean(eps1)",
                                "std(eps1)", "mean(eps2)", "std(eps2)")
@@ -77,6 +77,7 @@ C3X_MEASURED = {
     "mean(eps1)": 2.084e-04, "mean(eps2)": 1.084e-04, "amp(y1,0.5X)": 2.630e-05,
     "amp(y1,1X)": 1.913e-07, "amp(y1,2X)": 1.570e-05, "amp(y1,3X)": 2.159e-05,
     "nonsync(y1)": 1.235e-04, "crest(eps1)": 1.652e-05,
+    "band_rms(y1)": 1.584e-07, "kurt(y1)": 6.881e-07,         # measured 2027-01 (bearing lane)
 }
 
 
