@@ -12,7 +12,7 @@ memory, one RLS per probe (d = 4, or 6 with the lags: dsp.rotor_models).
 Each step leaves both RLS's a-priori errors eps_i(k) (dsp.rls.rls_step: the word the RLS
 stored for its update) in ``st["eps"]``: the model residual of dsp.signal_stats; and the
 registers (sin phi, cos phi) of the forcing in ``st["sc"]``, which the order products reuse
-(dsp.orders.order_products ``sc``: one sin/cos per sample period).
+(dsp.orders.order_lanes ``sc``: one sin/cos per sample period).
 
 Schedule: each stage is a kernel with its own documented schedule (dsp.svf, dsp.rls,
 dsp.rotor_models); between stages values pass as words in memory (the SVF outputs ARE the SVF
