@@ -487,14 +487,16 @@ class Firmware:
         per order lane, max/min per range lane -- one 'window' charge."""
         ar, win = self.ar, self.win
         ar.reset_counts()
-        inv = window_advance(win, ar=ar)
-        first = window_first(win.n, ar=ar) if self.n_range or self.n_prod else None
+        first = window_first(win.n + 1, ar=ar) if self.n_range or self.n_prod else None
         mix = Counter(ar.counts)
         prods = []
         if self.n_prod:
             self.offsets, prods = self._kernel("orders", self.order_words, x, self.chain["sc"],
                                                self.offsets, first, ar=ar)
             self.offsets = np.stack(self.offsets)
+        ar.reset_counts()
+        inv = window_advance(win, ar=ar)
+        mix += ar.counts
         ar.reset_counts()
         win.mean, win.s = welford_update(win.mean, win.s, coef, inv, ar=ar)
         mix += lanes(ar.counts, self.n_coef)

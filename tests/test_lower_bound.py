@@ -91,19 +91,28 @@ def test_small_configuration_by_hand():
     assert got["rails"] == 1 + 4 + 4 + 2 == 11
     # the bound's mixes are priced by the one cycle table
     assert all(set(v.mix) <= set(OP_COSTS) and v.cycles == cycles_of(v.mix) for v in b.values())
-    # with the order products (P = 8 mean-only lanes) and amplitudes:
+    # with the orders (1X, 2X: harmonics 1-4 of phi, P = 8 + 2 x 5 = 18 mean-only lanes) and
+    # the amplitudes' least-squares fit:
     o = {k: v.cycles for k, v in kernel_bounds(replace(cfg, orders=True, n_features=14)).items()}
-    # window: MPYF 15 + 8, ADDF 25 + 16, stores 10 + 8 + 1 -> 23 pairs + 18 ADDF||STF +
-    #   ADDI||STI + FLOAT = 43, + 18 RND + recip.
-    assert o["window"] == 43 + 18 + recip == 89
-    # orders: 12 MPYF, 1 SUBF, 8 stores -> 1 pair + 8 MPYF||STF + 3 MPYF = 12; sin/cos of phi
-    #   are the chain's, restored as 40-bit registers: LDF||LDF, LDI||LDI = 2 (no sin/cos).
-    assert o["orders"] == 12 + 2 == 14
+    # window: MPYF 15 + 18, ADDF 25 + 36, stores 10 + 18 + 1 -> 33 pairs + 28 ADDF||STF +
+    #   ADDI||STI + FLOAT = 63, + 28 RND + CMPI (the first-sample flag of the DC references) +
+    #   recip.
+    assert o["window"] == 63 + 28 + 1 + recip == 120
+    # orders: 3 harmonics by angle addition (12 MPYF, 6 ADDF/SUBF), per probe the DC reference
+    #   (ADDF, LDFcond, store), y' (SUBF), 4 products (MPYF): MPYF 20, ADDF 10, stores 2 + 8 + 10
+    #   -> 10 pairs + 10 MPYF||STF + 5 STF||STF = 25, + 2 LDFcond; sin/cos of phi are the
+    #   chain's, restored as 40-bit registers: LDF||LDF, LDI||LDI = 2 (no sin/cos).
+    assert o["orders"] == 25 + 2 + 2 == 29
     # the chain keeps them for the orders: STF||STF, STI||STI = 2 more words.
     assert o["chain"] == got["chain"] + 2
-    # amplitudes: 12 MPYF, 4 ADDF, 12 stores -> 4 pairs + 8 MPYF||STF + 4 stores (2 words)
-    #   = 14, + 4 sqrt.
-    assert o["amplitudes"] == 14 + 4 * sqrt == 170
+    # amplitudes, D = 4: the centred Gram's 10 entries (2 MPYF, 1 SUBF, a pair ADDF but for
+    #   the 2 cos-sin entries of one order: 20, 18); Cholesky: pivots 6 MPYF + 6 SUBF, L's 6
+    #   entries 4 + 4 and 6 MPYF by 1/L_jj, 10 stores; per probe the right-hand side 4 + 4,
+    #   forward and back 6 + 6 and 4 MPYF each way, 8 stores; 4 amplitudes 8 MPYF, 4 ADDF, 4
+    #   stores; 18 means cleared: MPYF 20 + 16 + 48 + 8 = 92, ADDF 18 + 10 + 32 + 4 = 64,
+    #   stores 10 + 16 + 4 + 18 = 48 -> 64 pairs + 28 MPYF||STF + 10 STF||STF = 102, + 8 CMPF
+    #   and 12 LDFcond (the pivot and amplitude floors), 4 rsqrt, 4 sqrt.
+    assert o["amplitudes"] == 102 + 8 + 12 + 4 * rsqrt + 4 * sqrt == 430
 
 
 

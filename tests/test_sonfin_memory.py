@@ -35,11 +35,12 @@ LITERALS_OUT = {"sonfin_tables": "STRB0", "sonfin_scratch": "RAM1",
 BOTH_OUT = {"sonfin_tables": "STRB0", "sonfin_scratch": "STRB0", "sonfin_constants": "STRB0"}
 # sonfin's modelled cycles per call before the change (315c77d), n=3, M=12, R=4, O=2, T=5
 # (DT with the linear transform): on chip, and tables and scratch in STRB0 at w = 1.  The
-# other kernels did not depend on the recall's placement and do not now.
+# other kernels did not depend on the recall's placement and do not now (orders and amplitudes
+# as the joint least-squares fit of the orders costs them, 2026-12-19: 90 -> 138, 577 -> 1460).
 BEFORE = {("ct", "onchip"): 291, ("dt", "onchip"): 315,
           ("ct", "both-out"): 713, ("dt", "both-out"): 780}
-OTHERS = {"acquire": 10, "adc": 4, "amplitudes": 577, "decision": 26, "hostlink": 27,
-          "isr": 73, "keyphasor": 103, "orders": 90, "photo_isr": 16, "rails": 14}
+OTHERS = {"acquire": 10, "adc": 4, "amplitudes": 1460, "decision": 26, "hostlink": 27,
+          "isr": 73, "keyphasor": 103, "orders": 138, "photo_isr": 16, "rails": 14}
 
 
 def _image(model):
