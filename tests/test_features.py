@@ -43,7 +43,10 @@ def test_features_shapes_names_and_labels(recs):
     np.testing.assert_array_equal(paper.x, fs.x[:, :10])        # the paper's ten, unchanged
     orders = extract(recs, default_config("ct", window=64, signal=False), **SETTLE)
     assert orders.names == feature_names("ct", orders=True)
-    np.testing.assert_array_equal(orders.x[:, 10:], fs.x[:, 20:24])   # 1X / 2X unchanged
+    # 1X / 2X: the same joint least-squares fit without ½X and 3X in the basis -- over a
+    # window of non-whole turns the orders are not orthogonal, so leaving two out moves the
+    # others by what those leak (here < 0.01 um, 1 % of a 1 um amplitude)
+    np.testing.assert_allclose(orders.x[:, 10:], fs.x[:, 20:24], rtol=0, atol=0.01)
 
 
 def test_order_amplitudes_see_the_imbalance(recs):
@@ -70,13 +73,17 @@ def test_features_keyphasor_inputs_one_pulse_per_revolution(recs):
 
 # c3x - float64 per window-mean column, max over the windows of both recordings, relative to the
 # column's float64 scale: measured 2026-12-17 (the line test_features_c3x_pipeline_tracks_float64
-# prints with -s); the regression bound is 10x each.
+# prints with -s); the regression bound is 10x each.  The order amplitudes and nonsync
+# re-measured 2026-12-19 for the joint least-squares fit of the orders (dsp.orders): nonsync
+# is the fit's residual power var(y') - ||z||^2, a difference of powers ~var(y) / nonsync^2
+# ~ 10^3 times larger than it, so single-precision rounding of the window means and of the
+# Cholesky factor shows there 30x more than before (1.2e-4 -> 3.7e-3 of the column's scale).
 C3X_MEASURED = {
     "mean(omega01)": 2.466e-07, "mean(omega02)": 3.029e-07, "mean(xi1)": 3.200e-06,
     "mean(xi2)": 9.095e-07, "mean(e)": 1.792e-06, "mean(y1)": 2.994e-05, "mean(y2)": 1.491e-05,
-    "mean(eps1)": 2.084e-04, "mean(eps2)": 1.084e-04, "amp(y1,0.5X)": 2.630e-05,
-    "amp(y1,1X)": 1.913e-07, "amp(y1,2X)": 1.570e-05, "amp(y1,3X)": 2.159e-05,
-    "nonsync(y1)": 1.235e-04, "crest(eps1)": 1.652e-05,
+    "mean(eps1)": 2.084e-04, "mean(eps2)": 1.084e-04, "amp(y1,0.5X)": 1.762e-04,
+    "amp(y1,1X)": 1.194e-07, "amp(y1,2X)": 8.065e-06, "amp(y1,3X)": 2.612e-05,
+    "nonsync(y1)": 3.688e-03, "crest(eps1)": 1.652e-05,
 }
 
 

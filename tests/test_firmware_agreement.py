@@ -21,7 +21,7 @@ legs' selected raw features x_j (the c3x leg's feature kernels ran in c3x), o, s
     scaling  |dz_j|  <= s (e_j + t |o| + u (|x_j| + |o|)) + (t + e_m) |z_j|,  z = (x - o) s
              |dx_s|  <= |dz| / sqrt(1 + z**2) + u (75 + 2 |x_s|) + u |x_s|   x_s = asinh z
     layer 2  |dd_k|  <= iw_k (|dx_s| + t |c_k| + u (|x_s| + |c_k|)) + (2t + e_m) |d_k|
-             |dq_k|  <= 2 |d_k| dd_k + (e_m + u) q_k
+             |dq_k|  <= 2 |d_k| dd_k + dd_k**2 + (e_m + u) q_k     (the square's exact change)
     layer 3  |dD_i|  <= sum_j |dq| + (n + 2) u s_i     (D_i = s_i - s_min; an error in s_min
              scales every F'_i alike and the normalization cancels it; the cap is 1-Lipschitz)
     exp      rF_i     = |dD_i| + (21 + D_i) u + u      relative error of the stored F'_i
@@ -135,7 +135,7 @@ def _noise(net, scaling, x, e_in, *, t, u, eps_asinh=0.0):
     xk = xs[:, net.mf_input]
     dd = iw * (dxs[:, net.mf_input] + t * np.abs(c) + u * (np.abs(xk) + np.abs(c))) \
         + (2 * t + em) * np.abs(d)
-    dq = 2 * np.abs(d) * dd + (em + u) * d * d
+    dq = 2 * np.abs(d) * dd + dd * dd + (em + u) * d * d     # (d + dd)^2 - d^2, exactly
     dbig_d = dq[:, net.rule_mf].sum(axis=2) + (n + 2) * u * s
     r_f = dbig_d + (21 + big_d) * u + u
     r_t = (phi * r_f).sum(axis=1) + r * u
