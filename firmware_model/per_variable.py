@@ -238,10 +238,8 @@ def _recips(kernel: str, fw) -> tuple:
                 out += tuple((f"chain.rls{i}.alpha{j}", f"chain.rls{i}.recip_alpha{j}")
                              for j in range(1, r.dim + 1))
         return out
-    if kernel == "orders":        # the window's 1/n, computed before it (Firmware._window_step)
-        return ((None, "window.inv_n"),)
     if kernel == "window":
-        return () if fw.n_prod else ((None, "window.inv_n"),)
+        return ((None, "window.inv_n"),)
     if kernel == "amplitudes" and fw.fdi.signal:
         return ((None, "orders.recip_std(eps1)"), (None, "orders.recip_std(eps2)"),
                 ("orders.var(y1)", "orders.recip_var(y1)"),
