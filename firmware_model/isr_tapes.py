@@ -3,12 +3,12 @@ settling ISR (:func:`isr_tape`) and the window ends (:func:`ends_tape`).
 
 The ISR tape is traced once from the same kernels and program helpers :meth:`Firmware.sample`
 calls -- keyphasor (and the ½X angle), the keyphasor's words, the chain (its sin/cos of phi
-kept for the orders), the coefficients, the order products and every window lane (Welford for
-the coefficients and the signal lanes, the mean for the order products, max/min for the
-residuals); ``ar.section`` marks each kernel's part.  The window ends -- window_finish,
-amplitudes and the SONFIN recall -- are a second tape over a block's window ends.  Both serve
-every engine: firmware_model.compiled_isr runs them, firmware_model.modelled schedules their
-sections.
+kept for the orders), the coefficients, the order lanes and their DC references, and every
+window lane (Welford for the coefficients and the signal lanes, the mean for the order lanes,
+max/min for the residuals); ``ar.section`` marks each kernel's part. The window ends --
+window_finish, amplitudes and the SONFIN recall -- are a second tape over a block's window
+ends. Both serve every engine: firmware_model.compiled_isr runs them, firmware_model.modelled
+schedules their sections.
 
 Window ends inside the ISR tape: each sample outputs the lanes' accumulators, the host reads
 them at the samples that end a window; the window's first sample restarts them from the cleared
@@ -33,10 +33,18 @@ from dsp.trace.compiled_chain import (
 )
 from dsp.trace.interp import CompiledKernel, compile_step
 from dsp.trace.tracer import Sym, trace_paths
-from dsp.window_stats import WindowState, mean_update, range_update, welford_update, window_finish
+from dsp.window_stats import (
+    WindowState,
+    mean_update,
+    moment_update,
+    range_update,
+    welford_update,
+    window_finish,
+)
 from firmware_model.program import Firmware, ct_coefficients
 
-__all__ = ["isr_tape", "ends_tape", "window_ends", "lanes", "net_key", "ENDS_FORMATS"]
+__all__ = ["isr_tape", "ends_tape", "window_ends", "lanes", "band_names", "net_key",
+           "ENDS_FORMATS"]
 
 _TAPES: dict = {}           # (tables' settings, format, settled) -> the traced ISR tape
 _ENDS: dict = {}            # the tables' key -> the window ends' traced tape (ends_tape)
@@ -65,7 +73,8 @@ def _ends_inputs(fw: Firmware) -> dict:
     """The window-end step's inputs: each lane's accumulator words at the window's end, named
     as the tape's lanes (lanes) without their ``win.`` prefix."""
     return {f"{k}{j}": "word" for k, n in (("m", fw.n_coef), ("s", fw.n_coef), ("p", fw.n_prod),
-                                           ("hi", fw.n_range), ("lo", fw.n_range))
+                                           ("hi", fw.n_range), ("lo", fw.n_range),
+                                           ("b", fw.n_moment))
             for j in range(n)}
 
 
@@ -83,7 +92,8 @@ def _ends_step(fw: Firmware):
             ar.section("amplitudes")
             prods = [x[f"p{j}"] for j in range(fw.n_prod)]
             rng = [[x[f"{e}{j}"] for j in range(fw.n_range)] for e in ("hi", "lo")]
-            words += fw._amplitudes(prods, means[m:], stds[m:], *rng, ar=ar)
+            moments = [x[f"b{j}"] for j in range(fw.n_moment)]
+            words += fw._amplitudes(prods, means[m:], stds[m:], *rng, moments, ar=ar)
         out = {f"f{i}": w for i, w in enumerate(words)}
         if fw.net is not None:
             ar.section("sonfin")
@@ -135,11 +145,20 @@ class _HostIndex:
 
 def lanes(fw: Firmware) -> dict:
     """The window's lane accumulators by tape name: Welford mean and S (``win.m``, ``win.s``:
-    C lanes), the order products' means (``win.p``), the range (``win.hi``, ``win.lo``)."""
+    C lanes), the order lanes' means (``win.p``), the orders' DC references (``win.o``), the
+    range (``win.hi``, ``win.lo``), the band's moment lanes (``win.b``)."""
     c = fw.n_coef
     return {"win.m": np.broadcast_to(fw.win.mean, (c, fw.batch)),
             "win.s": np.broadcast_to(fw.win.s, (c, fw.batch)),
-            "win.p": fw.prod_mean, "win.hi": fw.eps_hi, "win.lo": fw.eps_lo}
+            "win.p": fw.prod_mean, "win.o": fw.offsets, "win.hi": fw.eps_hi,
+            "win.lo": fw.eps_lo,
+            "win.b": np.stack(fw.moment_rows()) if fw.n_moment else np.zeros((0, fw.batch))}
+
+
+def band_names(fw: Firmware) -> list:
+    """The band lane's state words by tape name, per probe i (0, 1) ``band{i}.z1``,
+    ``band{i}.z2`` (dsp.band.band_step's state), in the order of ``fw.band``'s words."""
+    return [f"band{i}.z{j}" for i in range(len(fw.band)) for j in (1, 2)]
 
 
 def isr_tape(fw: Firmware, settled: bool) -> CompiledKernel:
@@ -158,7 +177,9 @@ def _trace_isr(fw: Firmware, settled: bool) -> CompiledKernel:
     st0 = (ct_init if ct else dt_init)(fw.cfg, ar=make_arith(fw.fmt))
     zero = fw.ar.encode(0.0)
     lanes = {"win.m": fw.n_coef, "win.s": fw.n_coef, "win.p": fw.n_prod,
-             "win.hi": fw.n_range, "win.lo": fw.n_range} if settled else {}
+             "win.o": len(fw.offsets), "win.hi": fw.n_range, "win.lo": fw.n_range,
+             "win.b": fw.n_moment} if settled else {}
+    band = band_names(fw)
 
     def step(ar, s, x):
         ar.section("keyphasor")
@@ -168,6 +189,12 @@ def _trace_isr(fw: Firmware, settled: bool) -> CompiledKernel:
         ar.section("chain")
         st = fw.chain_step(chain_rebuild(s, st0), words, ar=ar)
         state.update(chain_words(st))
+        outs = []
+        if band:
+            ar.section("band")
+            pairs, outs = fw.band_words([[s[band[2 * i]], s[band[2 * i + 1]]]
+                                         for i in range(len(band) // 2)], words, ar=ar)
+            state.update(zip(band, [w for pair in pairs for w in pair]))
         out = {"valid": kp["valid"], "lost": kp["lost"]}
         if not settled:
             return state, out
@@ -177,13 +204,14 @@ def _trace_isr(fw: Firmware, settled: bool) -> CompiledKernel:
             coef = ct_coefficients([r.theta for r in st["rls"]], omega_s=fw.cfg.cutoff, ar=ar)
         if fw.fdi.signal:
             coef = coef + [x["y1"], x["y2"], *st["eps"]]
-        prods = []
+        first, inv = x["first"], x["inv_n"]
+        prods, new = [], {}
         if fw.n_prod:
             ar.section("orders")
-            prods = fw.order_words(words, st["sc"], ar=ar)
+            offsets, prods = fw.order_words(words, st["sc"], [s["win.o0"], s["win.o1"]], first,
+                                            ar=ar)
+            new["win.o0"], new["win.o1"] = offsets
         ar.section("window")
-        first, inv = x["first"], x["inv_n"]
-        new = {}
         for j, w in enumerate(coef):
             new[f"win.m{j}"], new[f"win.s{j}"] = welford_update(
                 ar.restart(first, s[f"win.m{j}"], zero), ar.restart(first, s[f"win.s{j}"], zero),
@@ -194,10 +222,15 @@ def _trace_isr(fw: Firmware, settled: bool) -> CompiledKernel:
         for j, w in enumerate(st["eps"][:fw.n_range]):
             new[f"win.hi{j}"], new[f"win.lo{j}"] = range_update(s[f"win.hi{j}"], s[f"win.lo{j}"],
                                                                 w, first, ar=ar)
+        for i, b in enumerate(outs):
+            names = [f"win.b{4 * i + j}" for j in range(4)]
+            new.update(zip(names, moment_update([ar.restart(first, s[n], zero) for n in names],
+                                                b, inv, ar=ar)))
         state.update(new)
         return state, {**out, **new}
 
     spec = {**keyphasor_spec(fw.fmt, half), **chain_spec(st0)}
+    spec.update({name: ("word", zero) for name in band})
     spec.update({f"{name}{j}": ("word", zero) for name, n in lanes.items() for j in range(n)})
     inputs = {"pulse": "bool", "delta": "word", "y1": "word", "y2": "word"}
     if settled:

@@ -81,16 +81,18 @@ class WordProbe:
     shifts charged to the kernel); with ``keep`` keeps their values, decoded to float64."""
 
     def __init__(self, fw, *, keep: bool = True) -> None:
-        from dsp.orders import amplitude_names, product_names
+        from dsp.band import MOMENT_NAMES
+        from dsp.orders import amplitude_names, lane_names
         from dsp.signal_stats import SIGNAL_NAMES
         from firmware_model.tables import SIGNAL_LANES, coefficient_names
         self.fw = fw
+        self.moments = MOMENT_NAMES
         coef = coefficient_names(fw.fdi.model, fw.fdi.forcing_lags) if fw.fdi.model == "ct" \
             else ()
         self.coef = coef
         self.lanes = (coefficient_names(fw.fdi.model, fw.fdi.forcing_lags)
                       + (SIGNAL_LANES if fw.fdi.signal else ()))
-        self.products = product_names(fw.orders) if fw.n_prod else ()
+        self.products = lane_names(fw.orders, residual=fw.fdi.signal) if fw.n_prod else ()
         self.ends = ((amplitude_names(fw.orders) if fw.n_prod else ())
                      + (SIGNAL_NAMES if fw.fdi.signal else ()))
         self.keep = keep
@@ -141,10 +143,17 @@ class WordProbe:
             out = [(f"chain.{k}", w) for k, w in chain_words(fw.chain).items()
                    if not k.endswith((".resets", ".bad"))]
             return out + [(f"chain.eps{i}", w) for i, w in enumerate(fw.chain["eps"])]
+        if kernel == "band":
+            states, outs = result
+            return [(f"band.y{i}.z{j}", w) for i, st in enumerate(states, start=1)
+                    for j, w in enumerate(st, start=1)] + \
+                [(f"band.b{i}", w) for i, w in enumerate(outs, start=1)]
         if kernel == "coefficients":
             return [(f"coefficients.{n}", w) for n, w in zip(self.coef, result)]
         if kernel == "orders":
-            return [(f"orders.{n}", w) for n, w in zip(self.products, result)]
+            offsets, words = result
+            return [(f"orders.offset{i}", w) for i, w in enumerate(offsets, start=1)] + \
+                [(f"orders.{n}", w) for n, w in zip(self.products, words)]
         if kernel == "window":
             out = _lanes("window.mean", self.lanes, fw.win.mean) + \
                 _lanes("window.s", self.lanes, fw.win.s)
@@ -153,6 +162,9 @@ class WordProbe:
             if fw.n_range:
                 out += _lanes("orders.hi", ("eps1", "eps2"), fw.eps_hi) + \
                     _lanes("orders.lo", ("eps1", "eps2"), fw.eps_lo)
+            if fw.n_moment:       # each power's word holds both probes: name its rows
+                out += [(f"band.mean.{self.moments[4 * i + j]}", m[i])
+                        for j, m in enumerate(fw.moment_mean) for i in range(len(m))]
             return out
         if kernel == "window_finish":
             return _lanes("window.std", self.lanes, result[1])
@@ -179,6 +191,18 @@ def _rls_scratch(i: int, r) -> tuple:
     return f + tuple(f"chain.rls{i}.k{m}" for j in range(d) for m in range(j + 1))
 
 
+def _fit_scratch(fw) -> tuple:
+    """The order fit's stores before its amplitudes, in store order (dsp.orders.order_fit,
+    dsp.cholesky): per column j of the factor 1 / L_jj then L's entries below it, then per
+    probe i z, the residual power (with ``signal``) and x."""
+    d = 2 * len(fw.orders)
+    out = sum((("orders.fit.rdiag",) + ("orders.fit.L",) * (d - 1 - j) for j in range(d)), ())
+    for i in (1, 2):
+        out += (f"orders.fit.z{i}",) * d + ((f"orders.power{i}",) if fw.fdi.signal else ())
+        out += (f"orders.fit.x{i}",) * d
+    return out
+
+
 def _scratch(kernel: str, fw) -> tuple:
     """Names of ``kernel``'s stores not kept under a name, in store order (None: a cleared
     word, 0)."""
@@ -191,7 +215,7 @@ def _scratch(kernel: str, fw) -> tuple:
     if kernel == "window_finish":
         return (None,)
     if kernel == "amplitudes":
-        return (None,) * fw.n_prod
+        return _fit_scratch(fw) + (None,) * (fw.n_prod + fw.n_moment)
     if kernel == "sonfin":
         net = fw.net
         n = net.n_inputs
@@ -217,7 +241,9 @@ def _recips(kernel: str, fw) -> tuple:
     if kernel == "window":
         return ((None, "window.inv_n"),)
     if kernel == "amplitudes" and fw.fdi.signal:
-        return ((None, "orders.recip_std(eps1)"), (None, "orders.recip_std(eps2)"))
+        return ((None, "orders.recip_std(eps1)"), (None, "orders.recip_std(eps2)"),
+                ("orders.var(y1)", "orders.recip_var(y1)"),
+                ("orders.var(y2)", "orders.recip_var(y2)"))
     if kernel == "sonfin":
         return ((None, "sonfin.recip_sum"),)
     return ()

@@ -18,8 +18,8 @@ Features are the mean and standard deviation of each coefficient over consecutiv
 samples, after a settling time that lets the keyphasor and the RLS converge; with ``orders``
 the order amplitudes follow, and with ``signal`` (the default) the probes' DC position and
 spread (mean, std of y1, y2), the model residual's bias and RMS (mean, std of eps1, eps2), the
-3X amplitudes, the non-synchronous RMS and the residual's crest factor (dsp.signal_stats) --
-all by the firmware's own routines.
+3X amplitudes, the non-synchronous RMS, the residual's crest factor and the 55-95 Hz band's RMS
+and kurtosis (dsp.signal_stats, dsp.band) -- all by the firmware's own routines.
 """
 
 from __future__ import annotations
@@ -32,11 +32,11 @@ import numpy as np
 
 from dsp import rotor_models as rm
 from dsp.formats.base import Arith
-from dsp.orders import ORDERS, ORDERS_SIGNAL, amplitude_names, order_products
+from dsp.orders import ORDERS, ORDERS_SIGNAL, amplitude_names
 from dsp.signal_stats import SIGNAL_NAMES
 from dsp.trace.compiled_chain import ct_run, dt_run, keyphasor_run
 from firmware_model.program import chain_config, ct_coefficients
-from firmware_model.tables import SIGNAL_LANES, FdiConfig, coefficient_names, tracked_orders
+from firmware_model.tables import SIGNAL_LANES, FdiConfig, coefficient_names
 from host.recording import Recording, pulse_rows
 
 if TYPE_CHECKING:
@@ -62,8 +62,9 @@ def default_config(model: str = "ct", **settings) -> FdiConfig:
     order-tracked amplitudes join the paper's features (dsp.orders; the paper's coefficients
     alone cannot tell imbalance at constant speed, docs/results.md).  ``signal`` (default: as
     ``orders``): mean and std of the probes (DC position, spread) and of the model residuals,
-    3X, the non-synchronous RMS and the residual's crest factor (dsp.signal_stats: what a
-    broadband fault such as a bearing defect changes).
+    3X, the non-synchronous RMS, the residual's crest factor and the RMS and kurtosis of the
+    probes' 55-95 Hz band (dsp.signal_stats, dsp.band: what a broadband fault such as a
+    bearing defect changes).
     """
     lags, orders = settings.get("forcing_lags", False), settings.get("orders", True)
     signal = settings.get("signal", orders)
@@ -107,12 +108,13 @@ def keyphasor_inputs(rec: Recording) -> tuple[np.ndarray, np.ndarray]:
 
 
 def coefficients(recs: list[Recording], cfg: FdiConfig, ar: Arith) -> np.ndarray:
-    """Per-sample window lanes (K, B, L) of equal-length recordings, as ``ar`` computes them:
-    the coefficients (C), with ``cfg.signal`` y1, y2, eps1, eps2, then with ``cfg.orders``
-    the order products (dsp.orders)."""
+    """Per-sample Welford window lanes (K, B, L) of equal-length recordings, as ``ar`` computes
+    them: the coefficients (C), with ``cfg.signal`` y1, y2, eps1, eps2.  (The order lanes are
+    not per-sample quantities of their own: their DC reference restarts with each window,
+    dsp.orders.)"""
     kp = [keyphasor_inputs(r) for r in recs]
     pulse, delta = np.stack([p for p, _ in kp], 1), np.stack([d for _, d in kp], 1)
-    ang = keyphasor_run(pulse, delta, fs=cfg.fs, ar=ar, half=cfg.signal)
+    ang = keyphasor_run(pulse, delta, fs=cfg.fs, ar=ar)
     rec = {"y1": np.stack([r.y1 for r in recs], 1), "y2": np.stack([r.y2 for r in recs], 1),
            "phi": ang["phi"], "dphi": ang["dphi"], "ddphi": ang["ddphi"]}
     if cfg.model == "ct":
@@ -125,12 +127,7 @@ def coefficients(recs: list[Recording], cfg: FdiConfig, ar: Arith) -> np.ndarray
     if cfg.signal:
         coef = np.concatenate([coef, np.stack([rec["y1"], rec["y2"], eps[:, 0], eps[:, 1]],
                                               -1)], -1)
-    if not cfg.orders:
-        return coef
-    words = order_products(*(ar.encode(rec[k]) for k in ("y1", "y2", "phi")), ar=ar,
-                           orders=tracked_orders(cfg),
-                           half=ar.encode(ang["half"]) if cfg.signal else None)
-    return np.concatenate([coef, np.stack([ar.decode(w) for w in words], -1)], -1)
+    return coef
 
 
 def _ct_coefficients(theta: np.ndarray, cfg: FdiConfig, ar: Arith) -> np.ndarray:
