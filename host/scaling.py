@@ -32,12 +32,37 @@ import numpy as np
 
 from firmware_model.tables import InputScaling
 
-__all__ = ["fit_scaling", "METHODS"]
+__all__ = ["fit_scaling", "METHODS", "TOLERANCE", "tolerances"]
 
 METHODS = ("zscore", "minmax", "baseline")
+TOLERANCE = 0.25
+"""One unit of the baseline scale is at least this fraction of the normal level."""
+_POSITIONS = ("y1", "y2", "eps1", "eps2")
 
 
-def fit_scaling(X, feature_names, *, method: str = "zscore", labels=None) -> InputScaling:
+def tolerances(x_normal, names, selected, *, fraction: float = TOLERANCE) -> np.ndarray:
+    """Per selected feature, the change from normal running that counts as one unit.
+
+    A level (std, amplitude, non-synchronous RMS, crest, a coefficient's mean or spread) gets
+    ``fraction`` of its normal mean's magnitude; a position (the mean of a probe or of its
+    residual: a DC the probe's gap sets) gets ``fraction`` of that lane's normal std -- the
+    centreline moving by a quarter of the vibration's spread.  ``x_normal``: the normal
+    training windows of every feature ``names``.
+    """
+    mean = np.abs(np.asarray(x_normal, dtype=float).mean(axis=0))
+    out = []
+    for name in selected:
+        kind, lane = name.split("(", 1)
+        lane = lane.rstrip(")")
+        if kind == "mean" and lane in _POSITIONS:
+            out.append(fraction * mean[list(names).index(f"std({lane})")])
+        else:
+            out.append(fraction * mean[list(names).index(name)])
+    return np.array(out)
+
+
+def fit_scaling(X, feature_names, *, method: str = "zscore", labels=None,
+                floor=None) -> InputScaling:
     """Fit the scaling on training features X (N, n); ``labels`` (N,): each row's condition,
     needed by 'baseline' (its offset is the 'normal' rows' mean).
 
@@ -60,6 +85,8 @@ def fit_scaling(X, feature_names, *, method: str = "zscore", labels=None) -> Inp
         classes = [X[labels == c] for c in dict.fromkeys(labels.tolist())]
         offset, span = X[labels == "normal"].mean(axis=0), 1.0
         spread = np.sqrt(np.mean([c.var(axis=0) for c in classes], axis=0))
+        if floor is not None:
+            spread = np.maximum(spread, floor)
     elif method == "zscore":
         offset, spread, span = X.mean(axis=0), X.std(axis=0), 1.0
     else:

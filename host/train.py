@@ -32,7 +32,7 @@ from host.evaluate import confusion_matrix, recall_features
 from host.exporter import export_tables
 from host.features import SETTLE_S, FeatureSet, extract, window_offsets
 from host.recording import Recording, pulse_rows
-from host.scaling import fit_scaling
+from host.scaling import fit_scaling, tolerances
 from host.sim.rigs import CONDITIONS
 from host.sonfin.fit import TrainingReport, train_sonfin
 
@@ -42,7 +42,7 @@ __all__ = ["SAMPLES_PER_CONDITION", "RecordingWindows", "Trained", "training_hop
            "fold_training", "HeldOut", "heldout"]
 
 SAMPLES_PER_CONDITION = 128
-SONFIN_SETTINGS = dict(sigma_init=3.0, f_in=0.01, f_in_min=1e-4)
+SONFIN_SETTINGS = dict(sigma_init=3.0, f_in=0.01, f_in_min=1e-4, sigma_min=1.0)
 """SONFIN's first-rule width and rule-generation threshold (start, floor) on the baseline-scaled
 inputs (host.scaling 'baseline': asinh of the distance from normal in noise units), where
 z-scored inputs used 0.6 and 0.2 / 0.01.  Chosen on the design seeds 1-5 (docs/results.md
@@ -198,7 +198,9 @@ def train(recs: list[Recording], cfg: FdiConfig, *, seed: int = 0,
         raise ValueError("the DI method selected no feature: no fault differs from normal by "
                          f"{di_shift:.0%} with separated {di_sigma:g}-sigma regions")
     idx = tuple(feats.names.index(f) for f in di.selected)
-    fitted = fit_scaling(feats.x[:, idx], di.selected, method="baseline", labels=feats.labels)
+    floor = tolerances(feats.x[feats.labels == "normal"], feats.names, di.selected)
+    fitted = fit_scaling(feats.x[:, idx], di.selected, method="baseline", labels=feats.labels,
+                         floor=floor)
     x = fitted.apply(feats.x[:, idx])
     y = np.array([labels.index(c) for c in feats.labels])
     net, report = train_sonfin(x, y, labels=labels, rng=np.random.default_rng(seed),
