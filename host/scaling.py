@@ -11,9 +11,14 @@ z-scored inputs at 0.97-0.99 accuracy where [0, 1] min-max inputs collapsed to 2
 offered for bounded fixed-point inputs.
 
 ``baseline`` (the training stage's default): offset = the mean of the *normal* windows, scale =
-1 / the pooled within-condition std (the root mean of each condition's variance), then x_s =
-asinh((x - offset) * scale) -- the distance from normal running in noise units, on a log scale
-beyond a few units (asinh z ~ sign(z) ln 2|z|).  A vibration analyst reads levels the same way:
+1 / max(the pooled within-condition std (the root mean of each condition's variance), the
+feature's tolerance), then x_s = asinh((x - offset) * scale) -- the distance from normal
+running in units of the larger of noise and tolerance, on a log scale beyond a few units
+(asinh z ~ sign(z) ln 2|z|).  The tolerance (:func:`tolerances`, 25 % of the normal level) is
+what an alarm setpoint allows for between machines and restarts: a training run's windows
+spread by a fraction of a percent, while another restart of the same design moves the normal
+1X by tens of percent (residual unbalance, speed, support stiffness), so in noise units a new
+machine's normal running would read as a fault.  A vibration analyst reads levels the same way:
 in dB above the machine's baseline.  Why: z-scoring over all conditions lets one extreme
 condition set the unit (a loose pedestal moves the probe's DC by 20-90 um where every other
 condition stays within 2 um), which squeezes the others together; and a linear scale makes a

@@ -42,12 +42,13 @@ __all__ = ["SAMPLES_PER_CONDITION", "RecordingWindows", "Trained", "training_hop
            "fold_training", "HeldOut", "heldout"]
 
 SAMPLES_PER_CONDITION = 128
-SONFIN_SETTINGS = dict(sigma_init=3.0, f_in=0.01, f_in_min=1e-4, sigma_min=1.0)
-"""SONFIN's first-rule width and rule-generation threshold (start, floor) on the baseline-scaled
-inputs (host.scaling 'baseline': asinh of the distance from normal in noise units), where
-z-scored inputs used 0.6 and 0.2 / 0.01.  Chosen on the design seeds 1-5 (docs/results.md
-"Scaling and rules"): the same accuracy as width 1.5 and the default threshold with 4-11 rules
-instead of 35-200 -- the recall's cost and table size scale with the rules."""
+SONFIN_SETTINGS = dict(sigma_init=1.5, f_in=0.01, f_in_min=1e-4, sigma_min=1.0)
+"""SONFIN's first-rule width, width floor and rule-generation threshold (start, floor) on the
+baseline-scaled inputs (host.scaling 'baseline': asinh of the distance from normal, one unit at
+least 25 % of the normal level).  The floor keeps every rule at least one tolerance unit wide,
+so no rule hugs the one training recording; the first width 1.5 (3.0 before the tolerance
+floor) gives the rules room to grow one per condition on the tighter scale.  Chosen on the
+design seeds 1-5 under plant variation (docs/results.md "Calibrated decisions")."""
 
 
 @dataclass(frozen=True)

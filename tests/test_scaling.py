@@ -65,3 +65,34 @@ def test_scaling_baseline_is_asinh_of_the_distance_from_normal_in_noise_units():
         fit_scaling(X, ["a", "b"], method="baseline", labels=np.array(["x"] * 150))
     with pytest.raises(ValueError, match="'normal'"):
         fit_scaling(X, ["a", "b"], method="baseline")
+
+
+def test_tolerance_is_a_fraction_of_the_normal_level_and_positions_use_their_lanes_spread():
+    """Oracle: numpy by hand.  A level gets TOLERANCE x |its normal mean|; a probe's mean (its
+    DC, which the gap sets) gets TOLERANCE x the normal std of that probe."""
+    from host.scaling import TOLERANCE, tolerances
+    rng = np.random.default_rng(2)
+    names = ("mean(y1)", "std(y1)", "amp(y1,1X)", "mean(omega01)")
+    normal = rng.normal([640.0, 9.0, 13.0, 210.0], [0.5, 0.05, 0.06, 20.0], (128, 4))
+    got = tolerances(normal, names, ("amp(y1,1X)", "mean(y1)", "mean(omega01)"))
+    want = TOLERANCE * np.array([abs(normal[:, 2].mean()), normal[:, 1].mean(),
+                                 abs(normal[:, 3].mean())])
+    np.testing.assert_allclose(got, want, rtol=1e-14)
+
+
+def test_baseline_floor_sets_the_unit_where_the_within_spread_is_smaller():
+    """A new machine's normal 1X 25 % above the training run's is one unit (asinh 1 = 0.88)
+    with the floor; without it, 22 within-recording noise units (asinh 22 = 3.8, where the
+    training imbalance sits at asinh 182 = 5.9)."""
+    rng = np.random.default_rng(3)
+    normal = rng.normal([13.0, 5.0], [0.06, 2.0], (128, 2))
+    fault = rng.normal([40.0, 5.0], [0.2, 2.0], (128, 2))
+    X, labels = np.vstack([normal, fault]), np.array(["normal"] * 128 + ["imbalance"] * 128)
+    floor = np.array([0.25 * 13.0, 0.25 * 5.0])
+    s = fit_scaling(X, ["a", "b"], method="baseline", labels=labels, floor=floor)
+    unit = np.maximum(np.sqrt((normal.var(axis=0) + fault.var(axis=0)) / 2), floor)
+    np.testing.assert_allclose(s.scale, 1.0 / unit, rtol=1e-14)
+    new_machine = s.apply(np.array([[normal[:, 0].mean() * 1.25, 5.0]]))[0, 0]
+    assert 0.8 < new_machine < 0.95
+    unfloored = fit_scaling(X, ["a", "b"], method="baseline", labels=labels)
+    assert unfloored.apply(np.array([[normal[:, 0].mean() * 1.25, 5.0]]))[0, 0] > 3.5
