@@ -11,9 +11,14 @@ z-scored inputs at 0.97-0.99 accuracy where [0, 1] min-max inputs collapsed to 2
 offered for bounded fixed-point inputs.
 
 ``baseline`` (the training stage's default): offset = the mean of the *normal* windows, scale =
-1 / the pooled within-condition std (the root mean of each condition's variance), then x_s =
-asinh((x - offset) * scale) -- the distance from normal running in noise units, on a log scale
-beyond a few units (asinh z ~ sign(z) ln 2|z|).  A vibration analyst reads levels the same way:
+1 / max(the pooled within-condition std (the root mean of each condition's variance), the
+feature's tolerance), then x_s = asinh((x - offset) * scale) -- the distance from normal
+running in units of the larger of noise and tolerance, on a log scale beyond a few units
+(asinh z ~ sign(z) ln 2|z|).  The tolerance (:func:`tolerances`, 25 % of the normal level) is
+what an alarm setpoint allows for between machines and restarts: a training run's windows
+spread by a fraction of a percent, while another restart of the same design moves the normal
+1X by tens of percent (residual unbalance, speed, support stiffness), so in noise units a new
+machine's normal running would read as a fault.  A vibration analyst reads levels the same way:
 in dB above the machine's baseline.  Why: z-scoring over all conditions lets one extreme
 condition set the unit (a loose pedestal moves the probe's DC by 20-90 um where every other
 condition stays within 2 um), which squeezes the others together; and a linear scale makes a
@@ -32,12 +37,37 @@ import numpy as np
 
 from firmware_model.tables import InputScaling
 
-__all__ = ["fit_scaling", "METHODS"]
+__all__ = ["fit_scaling", "METHODS", "TOLERANCE", "tolerances"]
 
 METHODS = ("zscore", "minmax", "baseline")
+TOLERANCE = 0.25
+"""One unit of the baseline scale is at least this fraction of the normal level."""
+_POSITIONS = ("y1", "y2", "eps1", "eps2")
 
 
-def fit_scaling(X, feature_names, *, method: str = "zscore", labels=None) -> InputScaling:
+def tolerances(x_normal, names, selected, *, fraction: float = TOLERANCE) -> np.ndarray:
+    """Per selected feature, the change from normal running that counts as one unit.
+
+    A level (std, amplitude, non-synchronous RMS, crest, a coefficient's mean or spread) gets
+    ``fraction`` of its normal mean's magnitude; a position (the mean of a probe or of its
+    residual: a DC the probe's gap sets) gets ``fraction`` of that lane's normal std -- the
+    centreline moving by a quarter of the vibration's spread.  ``x_normal``: the normal
+    training windows of every feature ``names``.
+    """
+    mean = np.abs(np.asarray(x_normal, dtype=float).mean(axis=0))
+    out = []
+    for name in selected:
+        kind, lane = name.split("(", 1)
+        lane = lane.rstrip(")")
+        if kind == "mean" and lane in _POSITIONS:
+            out.append(fraction * mean[list(names).index(f"std({lane})")])
+        else:
+            out.append(fraction * mean[list(names).index(name)])
+    return np.array(out)
+
+
+def fit_scaling(X, feature_names, *, method: str = "zscore", labels=None,
+                floor=None) -> InputScaling:
     """Fit the scaling on training features X (N, n); ``labels`` (N,): each row's condition,
     needed by 'baseline' (its offset is the 'normal' rows' mean).
 
@@ -60,6 +90,8 @@ def fit_scaling(X, feature_names, *, method: str = "zscore", labels=None) -> Inp
         classes = [X[labels == c] for c in dict.fromkeys(labels.tolist())]
         offset, span = X[labels == "normal"].mean(axis=0), 1.0
         spread = np.sqrt(np.mean([c.var(axis=0) for c in classes], axis=0))
+        if floor is not None:
+            spread = np.maximum(spread, floor)
     elif method == "zscore":
         offset, spread, span = X.mean(axis=0), X.std(axis=0), 1.0
     else:
