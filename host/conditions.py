@@ -1,6 +1,9 @@
 """Condition labels: the known conditions and the one check `import`, `simulate` and `train` apply.
 
-The known conditions are the simulator's and the paper protocol's (host.sim.rigs.CONDITIONS).
+The known conditions are the simulator's and the paper protocol's (host.sim.rigs.CONDITIONS),
+then the classes of the public data sets the importers read (:data:`DATASET_CONDITIONS`: CWRU's
+bearing faults, MaFaulDa's folders), so ``import cwru`` / ``import mafaulda`` label a recording
+with its data set's own class and ``train`` / ``evaluate`` take it without ``--new-condition``.
 A label is checked as written: 'Normal' or 'imbalanse' is refused with the nearest known name
 suggested (difflib), never normalised silently.  A class of your own is accepted only when named
 with ``--new-condition NAME``; it must be lowercase letters, digits and hyphens like the known
@@ -12,15 +15,28 @@ from __future__ import annotations
 import difflib
 import re
 
-__all__ = ["known_conditions", "not_one_of", "check_new", "check_condition"]
+__all__ = ["DATASET_CONDITIONS", "known_conditions", "not_one_of", "check_new", "check_condition"]
 
 _NAME = re.compile(r"[a-z][a-z0-9-]*\Z")
 
 
+DATASET_CONDITIONS = {
+    "inner-race": "rolling-bearing inner-race defect (CWRU; MaFaulDa has none)",
+    "ball": "rolling-bearing ball (rolling-element) defect (CWRU, MaFaulDa)",
+    "outer-race": "rolling-bearing outer-race defect (CWRU, MaFaulDa)",
+    "cage": "rolling-bearing cage defect (MaFaulDa)",
+    "horizontal-misalignment": "shaft misaligned horizontally (MaFaulDa)",
+    "vertical-misalignment": "shaft misaligned vertically (MaFaulDa)",
+}
+"""The data sets' own classes beside the simulator's, name -> what it is; ``normal`` and
+``imbalance`` are the simulator's names already (docs/user-guide.md "Condition labels")."""
+
+
 def known_conditions() -> tuple[str, ...]:
-    """The simulator's conditions, in its order (host.sim.rigs, imported on first use)."""
+    """The simulator's conditions in its order (host.sim.rigs, imported on first use), then
+    :data:`DATASET_CONDITIONS`."""
     from host.sim.rigs import CONDITIONS
-    return CONDITIONS
+    return CONDITIONS + tuple(DATASET_CONDITIONS)
 
 
 def not_one_of(name, choices, what: str) -> str:

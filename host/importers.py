@@ -23,8 +23,9 @@ from pathlib import Path
 import numpy as np
 from scipy import io, signal
 
+from host.datasets import CWRU_LOAD_RPM, cwru_file, mafaulda_class
 from host.errors import RecordingError
-from host.recording import Recording
+from host.recording import SYNTHESISED_KEYPHASOR, Recording
 
 __all__ = ["decimate", "resample_recording", "detect_pulses", "accel_to_displacement",
            "read_numeric_csv", "import_mafaulda", "import_cwru", "import_generic_csv"]
@@ -163,7 +164,8 @@ def import_mafaulda(path: str | Path, *, fs: float = 200.0, fs_in: float = 50_00
     """MaFaulDa CSV: tach in column 1, accelerometers (V, ``volts_per_g``) as y1, y2.
 
     Default channels are the underhang radial and tangential accelerometers (columns 3, 4).
-    The condition comes from a known folder name; none is written for another folder.
+    The condition is the data set's class from its folders (host.datasets.mafaulda_class, with
+    ``bearing`` underhang / overhang for a bearing fault); none is written for another folder.
     """
     path = Path(path)
     data = read_numeric_csv(path, columns=8)
@@ -171,53 +173,80 @@ def import_mafaulda(path: str | Path, *, fs: float = 200.0, fs_in: float = 50_00
     acc = data[:, [c - 1 for c in channels]] / volts_per_g * G_M_S2
     acc_ds = decimate(acc, fs_in, fs)
     disp = accel_to_displacement(acc_ds, fs, f_hp)
-    meta = {"source": f"MaFaulDa {path.name}", "condition": _mafaulda_label(path),
+    meta = {"source": f"MaFaulDa {path.name}", "condition": None,
             "channels": f"y1, y2 = columns {channels[0]}, {channels[1]}: casing "
                         "acceleration integrated to displacement (not shaft motion)",
             "nominal_speed_hz": path.stem, "highpass_hz": f"{f_hp:g}"}
-    if meta["condition"] is None:
+    found = mafaulda_class(path)
+    if found is None:
         del meta["condition"]
+    else:
+        meta["condition"] = found[0]
+        if found[1]:
+            meta["bearing"] = found[1]
     return _recording(disp, fs, pulses, meta)
-
-
-def _mafaulda_label(path: Path) -> str | None:
-    names = [p.name for p in path.parents]
-    for folder, label in (("normal", "normal"), ("imbalance", "imbalance"),
-                          ("horizontal-misalignment", "misalignment"),
-                          ("vertical-misalignment", "misalignment"),
-                          ("underhang", "faulty-bearing"), ("overhang", "faulty-bearing")):
-        if folder in names:
-            return label
-    return None
 
 
 def import_cwru(path: str | Path, *, fs: float = 200.0, fs_in: float = 12_000.0,
                 rpm: float | None = None, f_hp: float = 5.0) -> Recording:
     """CWRU .mat: drive-end (y1) and fan-end (y2, or DE again) accelerometers in g.
 
-    There is no tachometer: the keyphasor is synthesised from the RPM scalar with an
-    arbitrary zero angle, and the metadata flags the 1X phase as meaningless.
+    The file's number (its variables' ``X###``; with several, the one the file name starts
+    with) gives the condition, fault diameter and load by the Data Center's 12 kHz drive-end
+    numbering (host.datasets); a number outside it gets no condition.  There is no tachometer:
+    the keyphasor is synthesised from the RPM scalar with an arbitrary zero angle, and the
+    metadata ``keyphasor`` says so (training leaves the phase features out, host.train).
     """
     path = Path(path)
     try:
         mat = io.loadmat(path)
     except (OSError, ValueError, NotImplementedError) as exc:
         raise RecordingError(path, f"not a readable .mat file: {exc}") from None
-    de = _mat_key(mat, r"X\d+_DE_time$", path)
-    fe = next((k for k in mat if re.search(r"X\d+_FE_time$", k)), de)
+    number = _cwru_number(mat, path)
+    de = _mat_key(mat, rf"X{number}_DE_time$", path)
+    fe = next((k for k in mat if re.search(rf"X{number}_FE_time$", k)), de)
     if rpm is None:
-        key = next((k for k in mat if re.search(r"X\d+RPM$", k)), None)
+        key = next((k for k in mat if re.search(rf"X{number}RPM$", k)), None)
         if key is None:
-            raise RecordingError(path, "no RPM scalar in the file; pass rpm=", field="RPM")
+            raise RecordingError(path, f"no RPM scalar X{number}RPM in the file; pass rpm= "
+                                       "(import --rpm)", field="RPM")
         rpm = float(np.ravel(mat[key])[0])
     acc = np.c_[np.ravel(mat[de]), np.ravel(mat[fe])] * G_M_S2
+    if not np.all(np.isfinite(acc)):
+        raise RecordingError(path, "non-finite sample", field=de)
     disp = accel_to_displacement(decimate(acc, fs_in, fs), fs, f_hp)
     period = 60.0 / rpm
     pulses = np.arange(0.0, disp.shape[0] / fs, period)
     meta = {"source": f"CWRU {path.name}", "channels": f"y1={de}, y2={fe}: casing "
             "acceleration integrated to displacement", "speed_rpm": f"{rpm:g}",
-            "keyphasor": "synthesised from RPM, arbitrary zero: 1X phase meaningless"}
+            "keyphasor": f"{SYNTHESISED_KEYPHASOR} from RPM, arbitrary zero: 1X phase "
+                         "meaningless", "highpass_hz": f"{f_hp:g}",
+            **_cwru_class(int(number))}
     return _recording(disp, fs, pulses, meta)
+
+
+def _cwru_number(mat: dict, path: Path) -> str:
+    """The X### number of the file's drive-end variable (the file name's, if it has several)."""
+    found = [m.group(1) for k in mat if (m := re.search(r"X(\d+)_DE_time$", k))]
+    if not found:
+        raise RecordingError(path, "no drive-end variable X###_DE_time", field="X###_DE_time")
+    lead = re.match(r"\d+", path.stem)
+    named = [n for n in found if lead and int(n) == int(lead.group())]
+    return (named or found)[0]
+
+
+def _cwru_class(number: int) -> dict:
+    """Metadata of a file number in the 12 kHz drive-end numbering (none outside it)."""
+    got = cwru_file(number)
+    if got is None:
+        return {"cwru_file": str(number)}
+    meta = {"condition": got.condition, "cwru_file": str(number), "load_hp": str(got.load_hp),
+            "nominal_rpm": str(CWRU_LOAD_RPM[got.load_hp])}
+    if got.diameter_in:
+        meta["fault_diameter_in"] = f"{got.diameter_in:g}"
+    if got.position:
+        meta["outer_race_position"] = got.position
+    return meta
 
 
 def _mat_key(mat: dict, pattern: str, path: Path) -> str:

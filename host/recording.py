@@ -20,13 +20,17 @@ from host.atomic_write import write_atomic
 from host.errors import RecordingError
 
 __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "COLUMNS", "Recording", "read_recording",
-           "read_chunks", "write_recording", "pulse_rows"]
+           "read_chunks", "write_recording", "pulse_rows", "span", "SYNTHESISED_KEYPHASOR",
+           "keyphasor_synthesised"]
 
 FORMAT_NAME = "rotorfdi-recording"
 FORMAT_VERSION = 1
 COLUMNS = ("t_s", "y1_um", "y2_um", "kp", "kp_t_s")
 _UNITS = {"um": 1.0, "µm": 1.0, "mm": 1000.0}
 _RESERVED = ("sample_rate_hz", "t0_s", "displacement_unit")
+SYNTHESISED_KEYPHASOR = "synthesised"
+"""How the metadata ``keyphasor`` starts when the pulses were made from a nominal speed, not
+measured (CWRU has no tachometer): the 1X phase means nothing."""
 
 
 @dataclass
@@ -60,6 +64,22 @@ class Recording:
     def t(self) -> np.ndarray:
         """Sample times t0 + k / fs (s)."""
         return self.t0 + np.arange(self.n) / self.fs
+
+
+def keyphasor_synthesised(rec: Recording) -> bool:
+    """Whether the recording's keyphasor pulses were synthesised, not measured (its metadata
+    ``keyphasor`` starts with :data:`SYNTHESISED_KEYPHASOR`)."""
+    return str(rec.metadata.get("keyphasor", "")).startswith(SYNTHESISED_KEYPHASOR)
+
+
+def span(rec: Recording, start: int, stop: int) -> Recording:
+    """Samples [start, stop) of a recording, its time base kept (t0 moves to the first kept
+    sample) with the keyphasor pulses of those samples' intervals; metadata copied."""
+    start, stop = max(0, start), min(rec.n, stop)
+    rows = pulse_rows(rec.keyphasor, rec.t0, rec.fs)
+    keep = (rows >= start) & (rows < stop)
+    return Recording(rec.t0 + start / rec.fs, rec.fs, rec.y1[start:stop], rec.y2[start:stop],
+                     rec.keyphasor[keep], dict(rec.metadata))
 
 
 def write_recording(rec: Recording, path: str | Path) -> Path:

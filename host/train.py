@@ -27,13 +27,13 @@ import numpy as np
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.loader import load_tables
 from firmware_model.tables import FdiConfig, FeatureSelection, InputScaling
+from host.conditions import known_conditions
 from host.di import DiReport, di_select
 from host.evaluate import confusion_matrix, recall_features
 from host.exporter import export_tables
 from host.features import SETTLE_S, FeatureSet, extract, window_offsets
-from host.recording import Recording, pulse_rows
+from host.recording import Recording, span
 from host.scaling import fit_scaling
-from host.sim.rigs import CONDITIONS
 from host.sonfin.fit import TrainingReport, train_sonfin
 
 __all__ = ["SAMPLES_PER_CONDITION", "RecordingWindows", "Trained", "training_hop",
@@ -95,14 +95,18 @@ def recording_name(rec: Recording, index: int) -> str:
 
 
 def condition_labels(recs: list[Recording]) -> tuple[str, ...]:
-    """The classes of labelled recordings, in the rig's condition order; needs 'normal' and a
-    fault."""
-    found = dict.fromkeys(_condition(r) for r in recs)
-    labels = tuple([c for c in CONDITIONS if c in found]
-                   + [c for c in found if c not in CONDITIONS])
+    """The classes of labelled recordings, in the known conditions' order (host.conditions),
+    then the others as found; needs 'normal' and a fault."""
+    labels = _ordered(dict.fromkeys(_condition(r) for r in recs))
     if "normal" not in labels or len(labels) < 2:
         raise ValueError(f"training needs 'normal' and at least one fault; got {list(labels)}")
     return labels
+
+
+def _ordered(found) -> tuple[str, ...]:
+    """Condition names in the known conditions' order, then the others as given."""
+    known = known_conditions()
+    return tuple([c for c in known if c in found] + [c for c in found if c not in known])
 
 
 def _plan(recs: list[Recording], cfg: FdiConfig, per_condition: int,
@@ -248,7 +252,7 @@ def heldout_split(recs: list[Recording]) -> HeldOutSplit:
     single = [i for i, c in enumerate(conds) if count[c] == 1]
     folds = [Fold(tuple((j, r.n) for j, r in enumerate(recs) if j != i), ((i, 0),))
              for i in multi]
-    order = [c for c in CONDITIONS if c in count] + [c for c in count if c not in CONDITIONS]
+    order = _ordered(count)
     parts = []
     if multi:
         many = [c for c in order if count[c] > 1]
@@ -286,19 +290,12 @@ class HeldOut:
         return float(np.trace(self.confusion) / max(1, self.confusion.sum()))
 
 
-def _head(rec: Recording, n: int) -> Recording:
-    """The first n samples of a recording (its keyphasor pulses inside them)."""
-    keep = pulse_rows(rec.keyphasor, rec.t0, rec.fs) < n
-    return Recording(rec.t0, rec.fs, rec.y1[:n], rec.y2[:n], rec.keyphasor[keep],
-                     dict(rec.metadata))
-
-
 def fold_training(recs: list[Recording], fold: Fold,
                   pieces: dict | None = None) -> list[Recording]:
     """A fold's training recordings: each its first n samples (``pieces`` keeps the cut
     recordings across folds, so they are cut, and their windows computed, once)."""
     pieces = {} if pieces is None else pieces
-    return [recs[i] if n >= recs[i].n else pieces.setdefault((i, n), _head(recs[i], n))
+    return [recs[i] if n >= recs[i].n else pieces.setdefault((i, n), span(recs[i], 0, n))
             for i, n in fold.train]
 
 

@@ -5,14 +5,21 @@ CSV into the
 rotorfdi recording format (docs/recording-format.md): anti-alias filtered and resampled to the
 acquisition rate, keyphasor pulses found on the tachometer waveform, condition label added.
 
-  mafaulda  MaFaulDa CSV, 50 kHz, tachometer in column 1 (accelerometers integrated twice)
-  cwru      CWRU .mat, drive-end accelerometer, keyphasor synthesised from the RPM (--rpm)
+  mafaulda  MaFaulDa CSV, 50 kHz, tachometer in column 1 (accelerometers integrated twice);
+            the class from its folders (imbalance/, vertical-misalignment/, overhang/cage_fault/)
+  cwru      CWRU .mat, drive-end accelerometer, keyphasor synthesised from the RPM (--rpm);
+            the class from the file's number (12 kHz drive-end set: 97 normal, 105 inner-race..)
   csv       generic probe CSV: --fs-in HZ --map y1=COL,y2=COL[,tach=COL] [--scale-to-um X]
             (columns counted from 1, as the metadata and error messages name them)
 
-The label is checked (host.conditions): a known condition as written, or a class of your own
-given with --new-condition NAME; a near-miss such as 'imbalanse' or 'Normal' is a usage error
-naming the known condition meant.
+The label is checked (host.conditions): a known condition as written (the simulator's and the
+data sets' own: inner-race, ball, outer-race, cage, horizontal-misalignment, ...), or a class of
+your own given with --new-condition NAME; a near-miss such as 'imbalanse' or 'Normal' is a usage
+error naming the known condition meant.  --condition overrides the class the file says.
+
+--span A:B keeps that part of the imported recording (fractions of its length, cut after the
+filtering, so two spans are two pieces of one signal): --span 0:0.5 and --span 0.5:1 give a
+training and a test half that share no sample.
 """
 
 from __future__ import annotations
@@ -23,7 +30,7 @@ from pathlib import Path
 
 from host.conditions import check_condition
 from host.errors import RecordingError
-from host.recording import write_recording
+from host.recording import span, write_recording
 
 __all__ = ["add_parser", "run"]
 
@@ -39,6 +46,8 @@ def add_parser(sub) -> None:
     label.add_argument("--new-condition", metavar="NAME",
                        help="a condition of your own (not a known one) written instead")
     p.add_argument("--rate", type=float, default=200.0, help="output sample rate, Hz (200)")
+    p.add_argument("--span", metavar="A:B",
+                   help="keep this part, fractions of the length: 0:0.5 the first half")
     p.add_argument("--fs-in", type=float, help="source sample rate, Hz (csv; mafaulda 50000)")
     p.add_argument("--rpm", type=float, help="shaft speed for cwru when the file has none")
     p.add_argument("--map", help="csv columns, counted from 1: y1=1,y2=2[,tach=3]")
@@ -51,12 +60,13 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     """Import and write; 2 on a bad --condition, 1 on a bad file."""
     label = args.new_condition or args.condition
-    if label is not None:
-        try:
+    try:
+        if label is not None:
             check_condition(label, new=[args.new_condition] if args.new_condition else [])
-        except ValueError as exc:
-            print(f"rotorfdi import: error: {exc}", file=sys.stderr)
-            return 2
+        part = None if args.span is None else _span(args.span)
+    except ValueError as exc:
+        print(f"rotorfdi import: error: {exc}", file=sys.stderr)
+        return 2
     from host.importers import import_cwru, import_generic_csv, import_mafaulda  # scipy
     if args.layout == "mafaulda":
         extra = {"fs_in": args.fs_in} if args.fs_in else {}
@@ -74,9 +84,27 @@ def run(args) -> int:
                                  skip_rows=args.skip_rows)
     if label is not None:
         rec.metadata["condition"] = label
+    if part is not None:
+        rec = span(rec, round(part[0] * rec.n), round(part[1] * rec.n))
+        rec.metadata["span"] = args.span
     write_recording(rec, args.out)
-    print(f"{args.out}: {rec.n} samples at {rec.fs:g} Hz, {len(rec.keyphasor)} keyphasor pulses")
+    cond = rec.metadata.get("condition")
+    print(f"{args.out}: {rec.n} samples at {rec.fs:g} Hz, {len(rec.keyphasor)} keyphasor pulses, "
+          + (f"condition {cond}" if cond else "no condition (give --condition to label it)"))
     return 0
+
+
+def _span(text: str) -> tuple[float, float]:
+    """--span A:B -> (A, B), fractions with 0 <= A < B <= 1."""
+    a, sep, b = text.partition(":")
+    try:
+        lo, hi = float(a), float(b)
+    except ValueError:
+        lo = hi = float("nan")
+    if not sep or not 0 <= lo < hi <= 1:
+        raise ValueError(f"--span '{text}': expected A:B, fractions of the recording with "
+                         "0 <= A < B <= 1 (0:0.5 the first half)")
+    return lo, hi
 
 
 def _mapping(path: Path, text: str) -> dict:
