@@ -14,11 +14,11 @@ gap voltage differs from the card's offset therefore reads with a DC bias, as on
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-__all__ = ["AdcConfig", "AdcReading", "adc_codes", "scale_codes"]
+__all__ = ["AdcConfig", "AdcReading", "card_for", "adc_codes", "scale_codes"]
 
 
 @dataclass(frozen=True)
@@ -54,9 +54,23 @@ class AdcConfig:
         return self.lsb_v / (self.sensitivity_v_per_mm * 1e-3)
 
     @property
+    def full_scale_um(self) -> float:
+        """The displacement that reads the full scale, um."""
+        return self.full_scale_v / (self.sensitivity_v_per_mm * 1e-3)
+
+    @property
     def code_range(self) -> tuple[int, int]:
         """Lowest and highest code."""
         return -(2 ** (self.bits - 1)), 2 ** (self.bits - 1) - 1
+
+
+def card_for(adc: AdcConfig, range_um: float) -> AdcConfig:
+    """The card with its input range set to a sensor: +-``full_scale_v`` reads +-``range_um``
+    (the gain between probe and converter; the tables' FdiConfig.adc_range_um); 0 leaves the
+    card as it is."""
+    if not range_um:
+        return adc
+    return replace(adc, sensitivity_v_per_mm=adc.full_scale_v / (range_um * 1e-3))
 
 
 @dataclass(frozen=True)

@@ -266,7 +266,8 @@ def _config(h: Header) -> FdiConfig:
                      signal=bool(h.signal), n_features=h.n_features,
                      window=h.window, fs=h.fs, svf_order=h.svf_order, svf_cutoff=h.svf_cutoff,
                      lam=h.lam, p0=h.p0, trace_max=h.trace_max, omega_ref=h.omega_ref,
-                     speed_unit=h.speed_unit, alarm_latch=h.alarm_latch)
+                     speed_unit=h.speed_unit, alarm_latch=h.alarm_latch,
+                     adc_range_um=h.adc_range_um)
 
 
 # ---- sections --------------------------------------------------------------------------------

@@ -55,10 +55,11 @@ __all__ = [
 ]
 
 MAGIC = b"RFDI"
-VERSION = 6              # 2: rls_form (was reserved0), forcing_lags; 3: orders (was reserved1);
+VERSION = 7              # 2: rls_form (was reserved0), forcing_lags; 3: orders (was reserved1);
                          # 4: signal, input_asinh (were reserved2); 5: var_names, var_formats;
-                         # 6: var_formats' kind (bits 8-15 of q_word): normalised words
-HEADER_BYTES = 104
+                         # 6: var_formats' kind (bits 8-15 of q_word): normalised words;
+                         # 7: adc_range_um (the probes' range at the ADC's full scale)
+HEADER_BYTES = 112
 DIR_ENTRY_BYTES = 16
 CRC_OFFSET = 12          # the u32 CRC field; the CRC is computed with these 4 bytes zeroed
 
@@ -110,7 +111,7 @@ HEADER_FIELDS = (
     ("n_sections", "H"), ("alarm_latch", "H"), ("window", "I"), ("forcing_lags", "B"),
     ("orders", "B"), ("signal", "B"), ("input_asinh", "B"),
     ("fs", "d"), ("svf_cutoff", "d"), ("lam", "d"), ("p0", "d"), ("trace_max", "d"),
-    ("omega_ref", "d"), ("speed_unit", "d"))
+    ("omega_ref", "d"), ("speed_unit", "d"), ("adc_range_um", "d"))
 """(name, struct code) of every header field, in byte order, little-endian, no padding."""
 
 _HEADER = struct.Struct("<" + "".join(code for _, code in HEADER_FIELDS))
@@ -118,7 +119,7 @@ _DIR = struct.Struct("<HBBIII")
 
 
 class Header(namedtuple("_HeaderFields", [name for name, _ in HEADER_FIELDS])):
-    """The 104-byte header, field for field (docs/tables.md)."""
+    """The 112-byte header, field for field (docs/tables.md)."""
 
     __slots__ = ()
 
@@ -147,6 +148,9 @@ class FdiConfig:
     mean and std of y1, y2 (the probes' DC position and spread) and of the model residuals
     eps1, eps2 (four more window lanes), the ½X and 3X amplitudes, and per probe the
     non-synchronous RMS and the residual's crest factor (dsp.signal_stats).
+    ``adc_range_um``: the probe displacement (um) that reads the ADC's full scale, the card's
+    input range set to the sensor the tables were trained on (firmware_model.adc.card_for);
+    0 keeps the card's own (+-10 V at 7.87 V/mm: +-1270.6 um).
     """
 
     model: str
@@ -167,6 +171,7 @@ class FdiConfig:
     forcing_lags: bool = False
     orders: bool = False
     signal: bool = False
+    adc_range_um: float = 0.0
 
     def __post_init__(self) -> None:
         _check_choices(self)
@@ -494,7 +499,8 @@ def _header_for(number_format: str, config: FdiConfig, network: SonfinNetwork) -
         network.n_outputs, int(network.lt is not None), RLS_FORMS.index(c.rls_form),
         len(SECTIONS), c.alarm_latch, c.window, int(c.forcing_lags), int(c.orders),
         int(c.signal), 0,
-        c.fs, c.svf_cutoff, c.lam, c.p0, c.trace_max, c.omega_ref, c.speed_unit)
+        c.fs, c.svf_cutoff, c.lam, c.p0, c.trace_max, c.omega_ref, c.speed_unit,
+        c.adc_range_um)
 
 
 def _check_name(s) -> bytes:
@@ -548,8 +554,10 @@ def _check_numbers(c: FdiConfig) -> None:
         v = getattr(c, name)
         if not (_is_real(v) and np.isfinite(v) and lo < v <= hi):
             raise TableConfigError(name, f"{v!r}, expected finite, > {lo:g} and <= {hi:g}")
-    if not (_is_real(c.trace_max) and np.isfinite(c.trace_max) and c.trace_max >= 0):
-        raise TableConfigError("trace_max", f"{c.trace_max!r}, expected finite and >= 0")
+    for name in ("trace_max", "adc_range_um"):
+        v = getattr(c, name)
+        if not (_is_real(v) and np.isfinite(v) and v >= 0):
+            raise TableConfigError(name, f"{v!r}, expected finite and >= 0")
 
 
 def _is_real(v) -> bool:

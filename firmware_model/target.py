@@ -22,7 +22,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from firmware_model.accounting import KernelStats, Ledger
-from firmware_model.adc import AdcConfig, adc_codes
+from firmware_model.adc import AdcConfig, adc_codes, card_for
 from firmware_model.compiled_isr import CompiledIsr, compiled_formats
 from firmware_model.engines import ENGINES
 from firmware_model.hostlink import DiagnosisRecord, HostLink
@@ -280,6 +280,7 @@ class TargetRun:
         self.cfg, self.fdi, self.tables = cfg, fdi, target.tables
         self.fmt = cfg.fmt or (self.tables.number_format if self.tables else "c3x")
         self.timer = timer0_setup(cfg.rate or fdi.fs, cfg.clock)
+        self.adc = card_for(cfg.adc, fdi.adc_range_um)    # the range the tables were trained at
         self.recs, self.names = recs, names
         self.on_record, self.progress = on_record, progress
         self.link = HostLink(cfg.fifo_depth)
@@ -315,7 +316,7 @@ class TargetRun:
         """A firmware for ``batch`` streams, linked, its ledger attached and scheduled."""
         hardware = self.cfg.frontend == "hardware"
         fw = Firmware(self.fdi, fmt=self.fmt, batch=batch, settle=self.settle,
-                      tables=self.tables, adc=self.cfg.adc if hardware else None,
+                      tables=self.tables, adc=self.adc if hardware else None,
                       tick_s=self.timer.tick_s if hardware else None)
         if self.tables is not None and self.tables.var_formats \
                 and self.fmt == self.tables.number_format:
@@ -400,7 +401,7 @@ class TargetRun:
         y = [np.stack([np.asarray(getattr(r, ch), dtype=np.float64) for r in recs], 1)
              for ch in ("y1", "y2")]
         if hardware:
-            readings = [adc_codes(v, cfg.adc) for v in y]
+            readings = [adc_codes(v, self.adc) for v in y]
             self.events["adc_clipped"] += int(sum(int(rd.clipped.sum()) for rd in readings))
             y = [rd.codes for rd in readings]
         caps = [capture_pulses(r.keyphasor, t0=r.t0, n=len(r.y1), setup=self.timer, fs=r.fs,

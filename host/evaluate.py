@@ -5,7 +5,8 @@ through dsp.sonfin quantized to the chosen format); ``fmt='float64'`` is the hos
 
 The firmware's undecided rule (firmware_model.undecided) is applied to the same windows: a
 window whose selected features need the shaft angle while the keyphasor was not valid or lost
-in some sample, or whose probe sat at an ADC rail (the default card, AdcConfig()) for more than
+in some sample, or whose probe sat at an ADC rail (the default card, AdcConfig(), at the tables'
+input range ``adc_range_um``) for more than
 half the window, or was flat (std below one ADC step), is predicted ``'undecided'``.  Undecided
 windows are not a class: they stay out of the confusion matrix, are counted per true condition
 in ``Evaluation.undecided``, and count as not correct in the accuracy.
@@ -20,7 +21,7 @@ import numpy as np
 from dsp.formats import make_arith
 from dsp.sonfin import quantize_network, recall_batch
 from dsp.trace.compiled_chain import keyphasor_run
-from firmware_model.adc import AdcConfig, adc_codes
+from firmware_model.adc import AdcConfig, adc_codes, card_for
 from firmware_model.loader import NetworkTables
 from firmware_model.undecided import (
     UNDECIDED_LABEL,
@@ -104,8 +105,10 @@ def undecided_reasons(tables: NetworkTables, recs: list[Recording], feats: Featu
     """The reason word (firmware_model.undecided) of every row of ``feats`` (the consecutive
     decision windows of ``recs``, as host.features.extract gives them): the keyphasor's
     valid/lost flags over each window (dsp.keyphasor in float64), the samples of each probe at a
-    rail of ``adc`` and, with the signal lanes, the window std of y1, y2 against one ADC step."""
+    rail of ``adc`` (its range set to the tables' ``adc_range_um``, firmware_model.adc.card_for)
+    and, with the signal lanes, the window std of y1, y2 against one ADC step."""
     cfg = tables.config
+    adc = card_for(adc, cfg.adc_range_um)
     need = needs_keyphasor(cfg, tables.selection.indices)
     flat = flat_features(cfg)
     settle, n_w = int(round(settle_s * cfg.fs)), cfg.window

@@ -27,19 +27,22 @@ import numpy as np
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.loader import load_tables
 from firmware_model.tables import FdiConfig, FeatureSelection, InputScaling
+from host.acquisition import flat_probes
 from host.conditions import known_conditions
 from host.di import DiReport, di_select
+from host.errors import RecordingError
 from host.evaluate import confusion_matrix, recall_features
 from host.exporter import export_tables
 from host.features import SETTLE_S, FeatureSet, extract, window_offsets
-from host.recording import Recording, span
+from host.phase_features import phase_features
+from host.recording import Recording, keyphasor_synthesised, span
 from host.scaling import fit_scaling
 from host.sonfin.fit import TrainingReport, train_sonfin
 
 __all__ = ["SAMPLES_PER_CONDITION", "RecordingWindows", "Trained", "training_hop",
            "condition_labels", "recording_name", "training_starts", "decision_starts",
-           "training_windows", "train", "export", "Fold", "HeldOutSplit", "heldout_split",
-           "fold_training", "HeldOut", "heldout"]
+           "training_windows", "train", "training_confusion", "export", "Fold", "HeldOutSplit",
+           "heldout_split", "fold_training", "HeldOut", "heldout"]
 
 SAMPLES_PER_CONDITION = 128
 SONFIN_SETTINGS = dict(sigma_init=3.0, f_in=0.01, f_in_min=1e-4)
@@ -73,6 +76,8 @@ class Trained:
     network: SonfinNetwork
     report: TrainingReport
     windows: tuple[RecordingWindows, ...] = ()
+    synthesised: tuple[str, ...] = ()      # recordings whose keyphasor was synthesised
+    excluded: tuple[str, ...] = ()         # features left out for it (host.phase_features)
 
 
 def training_hop(n_samples: int, cfg: FdiConfig, *, per_condition: int = SAMPLES_PER_CONDITION,
@@ -193,11 +198,20 @@ def train(recs: list[Recording], cfg: FdiConfig, *, seed: int = 0,
     """Run the training stage on labelled recordings (one or more per condition).
 
     ``cache``: a dict shared by calls on the same Recording objects (the held-out folds), so a
-    recording's windows are computed once per hop."""
+    recording's windows are computed once per hop.  A probe flat after the ADC in a training
+    window is refused (RecordingError naming the recording and probe, host.acquisition); with a
+    synthesised keyphasor in some recording the phase features are not offered to the DI
+    selection (host.phase_features)."""
     labels = condition_labels(recs)
     feats, counts = training_windows(recs, cfg, per_condition=per_condition, cache=cache)
-    samples = {c: feats.x[feats.labels == c] for c in labels}
-    di = di_select(samples, feats.names, shift=di_shift, n_sigma=di_sigma)
+    _refuse_flat(feats, counts, cfg)
+    synthesised = tuple(recording_name(r, i) for i, r in enumerate(recs)
+                        if keyphasor_synthesised(r))
+    excluded = phase_features(cfg) if synthesised else ()
+    offered = [i for i, n in enumerate(feats.names) if n not in excluded]
+    samples = {c: feats.x[feats.labels == c][:, offered] for c in labels}
+    di = di_select(samples, tuple(feats.names[i] for i in offered), shift=di_shift,
+                   n_sigma=di_sigma)
     if not di.selected:
         raise ValueError("the DI method selected no feature: no fault differs from normal by "
                          f"{di_shift:.0%} with separated {di_sigma:g}-sigma regions")
@@ -208,7 +222,25 @@ def train(recs: list[Recording], cfg: FdiConfig, *, seed: int = 0,
     net, report = train_sonfin(x, y, labels=labels, rng=np.random.default_rng(seed),
                                epochs=epochs, **SONFIN_SETTINGS)
     return Trained(cfg, labels, feats, di, FeatureSelection(idx, di.selected), fitted, net,
-                   report, counts)
+                   report, counts, synthesised, excluded)
+
+
+def _refuse_flat(feats: FeatureSet, counts, cfg: FdiConfig) -> None:
+    """RecordingError for the first probe that reads flat after the ADC (host.acquisition)."""
+    for f in flat_probes(feats.x, feats.recording, cfg)[:1]:
+        raise RecordingError(counts[f.recording].recording, f"probe {f.probe} is flat after the "
+                             f"ADC in {f.windows} of {f.of} training windows (median window std "
+                             f"{f.median_std_um:.3g} µm, one ADC step {f.step_um:.3g} µm): the "
+                             "firmware leaves such windows undecided; set the range nearer the "
+                             "signal (train --adc-full-scale-um)", field=f"{f.probe}_um")
+
+
+def training_confusion(trained: Trained) -> np.ndarray:
+    """[true, predicted] counts of the training windows recalled through the trained network's
+    float64 tables (what 'accuracy on its own training windows' counts)."""
+    tables = load_tables(export(trained, "float64"))
+    _, predicted = recall_features(tables, trained.features)
+    return confusion_matrix(trained.features.labels, predicted, trained.labels)
 
 
 def export(trained: Trained, number_format: str) -> bytes:

@@ -4,7 +4,7 @@ as written, a near-miss answered with the name meant, no far-fetched suggestion.
 import pytest
 
 from host.cli import main
-from host.conditions import check_condition, known_conditions
+from host.conditions import DATASET_CONDITIONS, check_condition, known_conditions
 from host.sim.rigs import CONDITIONS
 
 
@@ -29,7 +29,8 @@ def test_simulate_fan_has_no_disturbance_and_suggests_nothing_unrelated(tmp_path
 
 
 def test_known_conditions_are_the_simulators_and_new_ones_need_naming():
-    assert known_conditions() == CONDITIONS
+    assert known_conditions() == CONDITIONS + tuple(DATASET_CONDITIONS)
+    assert check_condition("inner-race") == "inner-race"       # a data set's own class
     assert check_condition("looseness") == "looseness"
     with pytest.raises(ValueError, match="--new-condition crack"):
         check_condition("crack")

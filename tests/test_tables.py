@@ -61,10 +61,10 @@ def _quantized(fmt, x):
 
 # ---- layout constants ------------------------------------------------------------------------
 
-def test_header_struct_is_104_bytes_and_sections_are_numbered_in_order():
+def test_header_struct_is_112_bytes_and_sections_are_numbered_in_order():
     codes = "".join(code for _, code in T.HEADER_FIELDS)
-    assert codes == "4sHHIIBBbBBBBBHHHHHBBHHIBBBB" + "d" * 7
-    assert struct.calcsize("<" + codes) == T.HEADER_BYTES == 104
+    assert codes == "4sHHIIBBbBBBBBHHHHHBBHHIBBBB" + "d" * 8
+    assert struct.calcsize("<" + codes) == T.HEADER_BYTES == 112
     assert [s.id for s in T.SECTIONS] == list(range(1, len(T.SECTIONS) + 1))
 
 

@@ -25,6 +25,18 @@ word-bit mantissa with its own exponent (block floating point with a block of on
 the command names each with the reason; any other variable whose integer and guard bits do not
 fit the word fails the export naming it and its range.
 
+The ADC range follows the sensor (host.acquisition): ``--adc-full-scale-um UM``, else the
+sensor chain the recordings name (the simulator's: the card's own +-1270.6 um), else the
+smallest 1-2-5 value over twice the training signals' peak (a displacement integrated from an
+accelerometer is a few micrometres); the tables carry it, so recall reads through the same ADC.
+A probe flat after that ADC in a training window (window std below one step: the firmware
+leaves such windows undecided) is refused, naming the recording and probe.  Recordings whose
+keyphasor was synthesised from a nominal RPM (``import cwru``) are trained without the features
+that carry its phase (host.phase_features: DT's forcing coefficients), and the command says so.
+
+A SONFIN whose accuracy on its own training windows is below 90 % is a failed training: one
+line naming the classes it confuses, exit 1, no tables written.
+
 ``--report DIR`` adds a held-out accuracy (host.train.heldout): leave one recording out where a
 condition has several recordings, the last third of the recording held out where it has one;
 each fold retrains everything (features, DI, scaling, SONFIN) without its held-out windows.
@@ -37,6 +49,7 @@ from pathlib import Path
 
 import numpy as np
 
+from host.acquisition import choose_range
 from host.cli.inputs import read_recordings
 from host.cli.progress import progress
 from host.conditions import check_condition, check_new
@@ -47,9 +60,19 @@ from host.features import default_config
 from host.ranges import DEFAULT_GUARD, FIXED_FORMATS, check_word
 from host.report import confusion_text, percent_table
 from host.sonfin.fit import TrainingError, render_training_report
-from host.train import export, heldout, heldout_split, recording_name, train
+from host.train import (
+    export,
+    heldout,
+    heldout_split,
+    recording_name,
+    train,
+    training_confusion,
+)
 
-__all__ = ["add_parser", "run"]
+__all__ = ["add_parser", "run", "ACCURACY_FLOOR"]
+
+ACCURACY_FLOOR = 0.9
+"""Training accuracy (on its own training windows) below which a training has failed."""
 
 
 def add_parser(sub) -> None:
@@ -69,6 +92,9 @@ def add_parser(sub) -> None:
     win.add_argument("--window-s", type=float, default=1.2, metavar="S",
                      help="decision window, seconds (1.2; a whole number of samples)")
     win.add_argument("--window", type=int, metavar="N", help="decision window, samples")
+    p.add_argument("--adc-full-scale-um", type=float, metavar="UM",
+                   help="probe displacement at the ADC's full scale (default: from the "
+                        "recordings' sensor chain or their peak)")
     p.add_argument("--new-condition", action="append", default=[], metavar="NAME",
                    help="accept NAME, not a known condition, as a class (repeatable)")
     p.add_argument("--seed", type=int, default=0)
@@ -82,6 +108,7 @@ def run(args) -> int:
     try:
         window = _window_samples(args, recs[0].fs)
         check_new(args.new_condition)
+        adc = choose_range(recs, args.adc_full_scale_um)
     except ValueError as exc:
         print(f"rotorfdi train: error: {exc}", file=sys.stderr)
         return 2
@@ -93,9 +120,13 @@ def run(args) -> int:
             print(f"rotorfdi train: error: {exc}", file=sys.stderr)
             return 2
     _check_recordings(recs, args.new_condition)
-    cfg = default_config(args.model, window=window, fs=recs[0].fs)
+    cfg = default_config(args.model, window=window, fs=recs[0].fs, adc_range_um=adc.range_um)
     with progress(total=2, desc="train") as bar:
         trained = train(recs, cfg, seed=args.seed, epochs=args.epochs)
+        failed = _failure(training_confusion(trained), trained.labels)
+        if failed:
+            print(f"rotorfdi train: error: {failed}", file=sys.stderr)
+            return 1
         bar.update(); bar.set_description("export")
         design = None if word is None else _fixed_design(trained, recs, word, args.guard)
         image = export(trained, args.fmt) if design is None else export_tables(
@@ -109,6 +140,9 @@ def run(args) -> int:
           f"{cfg.window} samples, classes: {', '.join(trained.labels)}")
     for w in trained.windows:
         print(f"  {w.windows:4d} windows from {w.recording} ({w.condition})")
+    print(adc.text())
+    if trained.synthesised:
+        print(_synthesised_text(trained))
     print(f"DI selected {len(trained.selection.names)} of {len(trained.features.names)} features: "
           + ", ".join(trained.selection.names))
     print(f"SONFIN: {trained.network.n_rules} rules, training accuracy {rep.accuracy[-1]:.1%}, "
@@ -120,6 +154,32 @@ def run(args) -> int:
     if args.report:
         _report(args.report, trained, recs, args)
     return 0
+
+
+def _failure(confusion: np.ndarray, labels) -> str | None:
+    """The one-line reason of a failed training (accuracy below ACCURACY_FLOOR on its own
+    training windows: the classes it confuses, most windows first), or None."""
+    accuracy = np.trace(confusion) / max(1, confusion.sum())
+    if accuracy >= ACCURACY_FLOOR:
+        return None
+    wrong = sorted(((int(confusion[t, p]), t, p) for t in range(len(labels))
+                    for p in range(len(labels)) if t != p and confusion[t, p]), reverse=True)
+    said = "; ".join(f"{labels[t]} called {labels[p]} in {n} of {int(confusion[t].sum())}"
+                     for n, t, p in wrong[:3])
+    return (f"training failed: SONFIN's accuracy on its own training windows is "
+            f"{accuracy:.1%}, below {ACCURACY_FLOOR:.0%}: {said}; no tables written")
+
+
+def _synthesised_text(trained) -> str:
+    """What training did about recordings with a synthesised keyphasor."""
+    n = len(trained.synthesised)
+    head = (f"keyphasor synthesised from the nominal RPM in {n} of {len(trained.windows)} "
+            "recordings (its zero is arbitrary): ")
+    if not trained.excluded:
+        return head + (f"no {trained.config.model.upper()} feature carries its phase "
+                       "(host.phase_features), none left out")
+    return head + ("trained without the features that carry its phase: "
+                   + ", ".join(trained.excluded))
 
 
 def _fixed_design(trained, recs, word: int, guard: int):
