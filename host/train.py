@@ -227,7 +227,9 @@ def train(recs: list[Recording], cfg: FdiConfig, *, seed: int = 0,
 
 def _refuse_flat(feats: FeatureSet, counts, cfg: FdiConfig) -> None:
     """RecordingError for the first probe that reads flat after the ADC (host.acquisition)."""
-    for f in flat_probes(feats.x, feats.recording, cfg)[:1]:
+    flat = flat_probes(feats.x, feats.recording, cfg)
+    if flat:
+        f = flat[0]
         raise RecordingError(counts[f.recording].recording, f"probe {f.probe} is flat after the "
                              f"ADC in {f.windows} of {f.of} training windows (median window std "
                              f"{f.median_std_um:.3g} µm, one ADC step {f.step_um:.3g} µm): the "

@@ -123,7 +123,8 @@ def run(args) -> int:
     cfg = default_config(args.model, window=window, fs=recs[0].fs, adc_range_um=adc.range_um)
     with progress(total=2, desc="train") as bar:
         trained = train(recs, cfg, seed=args.seed, epochs=args.epochs)
-        failed = _failure(training_confusion(trained), trained.labels)
+        own = training_confusion(trained)
+        failed = _failure(own, trained.labels)
         if failed:
             print(f"rotorfdi train: error: {failed}", file=sys.stderr)
             return 1
@@ -135,7 +136,6 @@ def run(args) -> int:
             var_formats=design.formats)
         bar.update()
     write_image(args.out, image)
-    rep = trained.report
     print(f"trained on {len(recs)} recordings, {len(trained.features.x)} windows of "
           f"{cfg.window} samples, classes: {', '.join(trained.labels)}")
     for w in trained.windows:
@@ -145,8 +145,9 @@ def run(args) -> int:
         print(_synthesised_text(trained))
     print(f"DI selected {len(trained.selection.names)} of {len(trained.features.names)} features: "
           + ", ".join(trained.selection.names))
-    print(f"SONFIN: {trained.network.n_rules} rules, training accuracy {rep.accuracy[-1]:.1%}, "
-          f"{rep.elapsed_s:.1f} s")
+    print(f"SONFIN: {trained.network.n_rules} rules, training accuracy "
+          f"{np.trace(own) / own.sum():.1%} (its own windows, recalled), "
+          f"{trained.report.elapsed_s:.1f} s")
     print(f"wrote {args.out} ({len(image)} bytes, {args.fmt})")
     if design is not None:
         print(_design_text(design, word, args.guard))
