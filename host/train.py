@@ -27,19 +27,23 @@ import numpy as np
 from dsp.sonfin_tables import SonfinNetwork
 from firmware_model.loader import load_tables
 from firmware_model.tables import FdiConfig, FeatureSelection, InputScaling
+from host.acquisition import flat_probes
+from host.conditions import known_conditions
 from host.di import DiReport, di_select
+from host.errors import RecordingError
 from host.evaluate import confusion_matrix, recall_features
 from host.exporter import export_tables
 from host.features import SETTLE_S, FeatureSet, extract, window_offsets
-from host.recording import Recording, pulse_rows
+from host.phase_features import phase_features
+from host.recording import Recording, keyphasor_synthesised, pulse_rows, span
 from host.scaling import fit_scaling, tolerances
 from host.sim.rigs import CONDITIONS
 from host.sonfin.fit import TrainingReport, train_sonfin
 
 __all__ = ["SAMPLES_PER_CONDITION", "RecordingWindows", "Trained", "training_hop",
            "condition_labels", "recording_name", "training_starts", "decision_starts",
-           "training_windows", "train", "export", "Fold", "HeldOutSplit", "heldout_split",
-           "fold_training", "HeldOut", "heldout"]
+           "training_windows", "train", "training_confusion", "export", "Fold", "HeldOutSplit",
+           "heldout_split", "fold_training", "HeldOut", "heldout"]
 
 SAMPLES_PER_CONDITION = 128
 SONFIN_SETTINGS = dict(sigma_init=1.5, f_in=0.01, f_in_min=1e-4, sigma_min=1.0)
@@ -74,6 +78,8 @@ class Trained:
     network: SonfinNetwork
     report: TrainingReport
     windows: tuple[RecordingWindows, ...] = ()
+    synthesised: tuple[str, ...] = ()      # recordings whose keyphasor was synthesised
+    excluded: tuple[str, ...] = ()         # features left out for it (host.phase_features)
 
 
 def training_hop(n_samples: int, cfg: FdiConfig, *, per_condition: int = SAMPLES_PER_CONDITION,
@@ -96,14 +102,18 @@ def recording_name(rec: Recording, index: int) -> str:
 
 
 def condition_labels(recs: list[Recording]) -> tuple[str, ...]:
-    """The classes of labelled recordings, in the rig's condition order; needs 'normal' and a
-    fault."""
-    found = dict.fromkeys(_condition(r) for r in recs)
-    labels = tuple([c for c in CONDITIONS if c in found]
-                   + [c for c in found if c not in CONDITIONS])
+    """The classes of labelled recordings, in the known conditions' order (host.conditions),
+    then the others as found; needs 'normal' and a fault."""
+    labels = _ordered(dict.fromkeys(_condition(r) for r in recs))
     if "normal" not in labels or len(labels) < 2:
         raise ValueError(f"training needs 'normal' and at least one fault; got {list(labels)}")
     return labels
+
+
+def _ordered(found) -> tuple[str, ...]:
+    """Condition names in the known conditions' order, then the others as given."""
+    known = known_conditions()
+    return tuple([c for c in known if c in found] + [c for c in found if c not in known])
 
 
 def _plan(recs: list[Recording], cfg: FdiConfig, per_condition: int,
@@ -190,11 +200,20 @@ def train(recs: list[Recording], cfg: FdiConfig, *, seed: int = 0,
     """Run the training stage on labelled recordings (one or more per condition).
 
     ``cache``: a dict shared by calls on the same Recording objects (the held-out folds), so a
-    recording's windows are computed once per hop."""
+    recording's windows are computed once per hop.  A probe flat after the ADC in a training
+    window is refused (RecordingError naming the recording and probe, host.acquisition); with a
+    synthesised keyphasor in some recording the phase features are not offered to the DI
+    selection (host.phase_features)."""
     labels = condition_labels(recs)
     feats, counts = training_windows(recs, cfg, per_condition=per_condition, cache=cache)
-    samples = {c: feats.x[feats.labels == c] for c in labels}
-    di = di_select(samples, feats.names, shift=di_shift, n_sigma=di_sigma)
+    _refuse_flat(feats, counts, cfg)
+    synthesised = tuple(recording_name(r, i) for i, r in enumerate(recs)
+                        if keyphasor_synthesised(r))
+    excluded = phase_features(cfg) if synthesised else ()
+    offered = [i for i, n in enumerate(feats.names) if n not in excluded]
+    samples = {c: feats.x[feats.labels == c][:, offered] for c in labels}
+    di = di_select(samples, tuple(feats.names[i] for i in offered), shift=di_shift,
+                   n_sigma=di_sigma)
     if not di.selected:
         raise ValueError("the DI method selected no feature: no fault differs from normal by "
                          f"{di_shift:.0%} with separated {di_sigma:g}-sigma regions")
@@ -207,7 +226,27 @@ def train(recs: list[Recording], cfg: FdiConfig, *, seed: int = 0,
     net, report = train_sonfin(x, y, labels=labels, rng=np.random.default_rng(seed),
                                epochs=epochs, **SONFIN_SETTINGS)
     return Trained(cfg, labels, feats, di, FeatureSelection(idx, di.selected), fitted, net,
-                   report, counts)
+                   report, counts, synthesised, excluded)
+
+
+def _refuse_flat(feats: FeatureSet, counts, cfg: FdiConfig) -> None:
+    """RecordingError for the first probe that reads flat after the ADC (host.acquisition)."""
+    flat = flat_probes(feats.x, feats.recording, cfg)
+    if flat:
+        f = flat[0]
+        raise RecordingError(counts[f.recording].recording, f"probe {f.probe} is flat after the "
+                             f"ADC in {f.windows} of {f.of} training windows (median window std "
+                             f"{f.median_std_um:.3g} µm, one ADC step {f.step_um:.3g} µm): the "
+                             "firmware leaves such windows undecided; set the range nearer the "
+                             "signal (train --adc-full-scale-um)", field=f"{f.probe}_um")
+
+
+def training_confusion(trained: Trained) -> np.ndarray:
+    """[true, predicted] counts of the training windows recalled through the trained network's
+    float64 tables (what 'accuracy on its own training windows' counts)."""
+    tables = load_tables(export(trained, "float64"))
+    _, predicted = recall_features(tables, trained.features)
+    return confusion_matrix(trained.features.labels, predicted, trained.labels)
 
 
 def export(trained: Trained, number_format: str) -> bytes:
@@ -251,7 +290,7 @@ def heldout_split(recs: list[Recording]) -> HeldOutSplit:
     single = [i for i, c in enumerate(conds) if count[c] == 1]
     folds = [Fold(tuple((j, r.n) for j, r in enumerate(recs) if j != i), ((i, 0),))
              for i in multi]
-    order = [c for c in CONDITIONS if c in count] + [c for c in count if c not in CONDITIONS]
+    order = _ordered(count)
     parts = []
     if multi:
         many = [c for c in order if count[c] > 1]
@@ -289,19 +328,12 @@ class HeldOut:
         return float(np.trace(self.confusion) / max(1, self.confusion.sum()))
 
 
-def _head(rec: Recording, n: int) -> Recording:
-    """The first n samples of a recording (its keyphasor pulses inside them)."""
-    keep = pulse_rows(rec.keyphasor, rec.t0, rec.fs) < n
-    return Recording(rec.t0, rec.fs, rec.y1[:n], rec.y2[:n], rec.keyphasor[keep],
-                     dict(rec.metadata))
-
-
 def fold_training(recs: list[Recording], fold: Fold,
                   pieces: dict | None = None) -> list[Recording]:
     """A fold's training recordings: each its first n samples (``pieces`` keeps the cut
     recordings across folds, so they are cut, and their windows computed, once)."""
     pieces = {} if pieces is None else pieces
-    return [recs[i] if n >= recs[i].n else pieces.setdefault((i, n), _head(recs[i], n))
+    return [recs[i] if n >= recs[i].n else pieces.setdefault((i, n), span(recs[i], 0, n))
             for i, n in fold.train]
 
 
