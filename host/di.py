@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["DiVerdict", "DiReport", "di_select", "render_di_table"]
+__all__ = ["DiVerdict", "DiReport", "di_select", "strongest", "render_di_table"]
 
 
 @dataclass(frozen=True)
@@ -114,6 +114,33 @@ def di_select(samples, feature_names, *, normal: str = "normal", shift: float = 
                 for k, f in enumerate(names) for c in faults}
     selected = tuple(f for f in names if any(verdicts[f, c].keep for c in faults))
     return DiReport(names, faults, verdicts, selected, float(shift), float(n_sigma))
+
+
+def strongest(report: DiReport, units, n: int) -> tuple[str, ...]:
+    """At most ``n`` of the selected features, every fault keeping its strongest symptoms.
+
+    A kept cell's strength is |mu_c - mu_n| / units[feature], the fault's shift in the units the
+    inputs are scaled by (host.scaling: the larger of noise and the restart tolerance), so a
+    feature that moves by many within-recording sigmas but less than what varies between
+    restarts ranks low.  The features are taken round-robin over the faults, each fault's next
+    strongest not yet taken, so no fault loses its symptoms to another's; the result is in
+    input order.  [C] (docs/di.md): a cap the recall's cycle budget sets, not the paper's.
+    """
+    if n < 1:
+        raise ValueError(f"n = {n}: at least one input is needed")
+    if len(report.selected) <= n:
+        return report.selected
+    ranked = [sorted((v for (f, c), v in report.verdicts.items() if c == fault and v.keep),
+                     key=lambda v: -abs(v.mean_fault - v.mean_normal) / units[v.feature])
+              for fault in report.faults]
+    taken: list[str] = []
+    while len(taken) < n and any(ranked):
+        for cells in ranked:
+            while cells and cells[0].feature in taken:
+                cells.pop(0)
+            if cells and len(taken) < n:
+                taken.append(cells.pop(0).feature)
+    return tuple(f for f in report.selected if f in taken)
 
 
 def _verdict(feature, fault, xn, xc, shift, n_sigma, ddof, zero_tol) -> DiVerdict:

@@ -14,16 +14,26 @@ offered for bounded fixed-point inputs.
 1 / max(the pooled within-condition std (the root mean of each condition's variance), the
 feature's tolerance), then x_s = asinh((x - offset) * scale) -- the distance from normal
 running in units of the larger of noise and tolerance, on a log scale beyond a few units
-(asinh z ~ sign(z) ln 2|z|).  The tolerance (:func:`tolerances`, 25 % of the normal level) is
-what an alarm setpoint allows for between machines and restarts: a training run's windows
-spread by a fraction of a percent, while another restart of the same design moves the normal
-1X by tens of percent (residual unbalance, speed, support stiffness), so in noise units a new
-machine's normal running would read as a fault.  A vibration analyst reads levels the same way:
-in dB above the machine's baseline.  Why: z-scoring over all conditions lets one extreme
-condition set the unit (a loose pedestal moves the probe's DC by 20-90 um where every other
-condition stays within 2 um), which squeezes the others together; and a linear scale makes a
-fault seen at a higher severity in recall than in training land far from every rule, while on
-a log scale it stays next to its own (design seeds, docs/results.md "Scaling").
+(asinh z ~ sign(z) ln 2|z|).  The tolerance (:func:`tolerances`) is what an alarm setpoint
+allows for between machines and restarts: a training run's windows spread by a fraction of a
+percent, while another restart of the same design moves its normal running by far more, so in
+noise units a new machine's normal running would read as a fault.  How much depends on what
+the feature measures (:func:`feature_family`): what a restart changes most is the residual
+unbalance -- its size by tens of percent (re-assembly, a thermal bow, a balance weight) and its
+angle to the keyphasor completely -- so the synchronous response's levels get 25 % of their
+normal level, and the 1X phasor's in-phase and quadrature parts (the DT forcing coefficients'
+means) the phasor's whole magnitude; everything else (the dynamics' coefficients, the residuals,
+the non-synchronous content, the shape factors) changes with support stiffness, damping and
+temperature by a few percent and gets 10 %.  A vibration analyst reads levels the same way: in
+dB above the machine's baseline, with a wider band on 1X than on the noise floor.  Why not one
+fraction for all: at 25 % everywhere a faulty bearing's non-synchronous RMS, 35 % above normal
+against 1-2 % between restarts, was 1.4 units from normal, while one restart's 1X phasor parts
+swung by 3 units (design seeds, docs/results.md "Calibrated decisions").  Why the asinh and the
+normal offset: z-scoring over all conditions lets one extreme condition set the unit (a loose
+pedestal moves the probe's DC by 20-90 um where every other condition stays within 2 um), which
+squeezes the others together; and a linear scale makes a fault seen at a higher severity in
+recall than in training land far from every rule, while on a log scale it stays next to its own
+(design seeds, docs/results.md "Scaling").
 
 Either way the target computes x_s = (x - offset) * scale with ``scale`` precomputed here, so no
 division runs on the DSP (and asinh by dsp.formats.elementary for ``baseline``); (offset, scale)
@@ -37,32 +47,69 @@ import numpy as np
 
 from firmware_model.tables import InputScaling
 
-__all__ = ["fit_scaling", "METHODS", "TOLERANCE", "tolerances"]
+__all__ = ["fit_scaling", "METHODS", "SYNC_TOLERANCE", "TOLERANCE", "feature_family",
+           "tolerances"]
 
 METHODS = ("zscore", "minmax", "baseline")
-TOLERANCE = 0.25
-"""One unit of the baseline scale is at least this fraction of the normal level."""
+SYNC_TOLERANCE = 0.25
+"""One unit of a synchronous level (and of a position: of its lane's normal spread)."""
+TOLERANCE = 0.10
+"""One unit of every other level: a fraction of its normal mean."""
 _POSITIONS = ("y1", "y2", "eps1", "eps2")
+_SYNC_LEVELS = ("std(y1)", "std(y2)", "amp(y1,1X)", "amp(y2,1X)", "band_rms(y1)",
+                "band_rms(y2)", "mean(e)")
 
 
-def tolerances(x_normal, names, selected, *, fraction: float = TOLERANCE) -> np.ndarray:
+def feature_family(name: str) -> str:
+    """What a restart does to the feature ``name`` (module docstring):
+
+    'position'  the mean of a probe or of its residual: a DC the probe's gap sets;
+    'phasor'    the mean of a DT forcing coefficient b_j of probe p: the in-phase or quadrature
+                part of that probe's 1X response against the keyphasor (dsp.rotor_models;
+                b1, b2 a pair, and b3, b4 with eq. 45's lags);
+    'sync'      a level of the synchronous response: the probe's AC spread (1X dominates it),
+                its 1X amplitude, the CT unbalance estimate e, the 55-95 Hz band's RMS (a
+                second-order band-pass still passes 0.31 of a 25 Hz 1X, dsp.band);
+    'level'     everything else."""
+    kind, lane = name.split("(", 1)
+    lane = lane.rstrip(")")
+    if kind == "mean" and lane in _POSITIONS:
+        return "position"
+    if kind == "mean" and lane[:1] == "b" and "_" in lane:
+        return "phasor"
+    return "sync" if name in _SYNC_LEVELS else "level"
+
+
+def tolerances(x_normal, names, selected, *, sync: float = SYNC_TOLERANCE,
+               level: float = TOLERANCE) -> np.ndarray:
     """Per selected feature, the change from normal running that counts as one unit.
 
-    A level (std, amplitude, non-synchronous RMS, crest, a coefficient's mean or spread) gets
-    ``fraction`` of its normal mean's magnitude; a position (the mean of a probe or of its
-    residual: a DC the probe's gap sets) gets ``fraction`` of that lane's normal std -- the
-    centreline moving by a quarter of the vibration's spread.  ``x_normal``: the normal
-    training windows of every feature ``names``.
+    By :func:`feature_family`: a position gets ``sync`` of its lane's normal std (the
+    centreline moving by a quarter of the vibration's spread); a phasor part the magnitude of
+    its probe's normal phasor, |(mean b1_p, mean b2_p)| (a restart turns the residual
+    unbalance to any angle; the pair b3, b4 for b3 and b4); a synchronous level ``sync`` of its normal mean's magnitude; any
+    other level ``level`` of it.  ``x_normal``: the normal training windows of every feature
+    ``names``.
     """
+    names = list(names)
     mean = np.abs(np.asarray(x_normal, dtype=float).mean(axis=0))
+
+    def normal(feature):
+        return mean[names.index(feature)]
+
     out = []
     for name in selected:
-        kind, lane = name.split("(", 1)
-        lane = lane.rstrip(")")
-        if kind == "mean" and lane in _POSITIONS:
-            out.append(fraction * mean[list(names).index(f"std({lane})")])
+        family = feature_family(name)
+        lane = name.split("(", 1)[1].rstrip(")")
+        if family == "position":
+            out.append(sync * normal(f"std({lane})"))
+        elif family == "phasor":
+            term, probe = lane.split("_", 1)
+            j = int(term[1:]) - (int(term[1:]) + 1) % 2        # b1, b2 -> 1; b3, b4 -> 3
+            out.append(float(np.hypot(normal(f"mean(b{j}_{probe})"),
+                                      normal(f"mean(b{j + 1}_{probe})"))))
         else:
-            out.append(fraction * mean[list(names).index(name)])
+            out.append((sync if family == "sync" else level) * normal(name))
     return np.array(out)
 
 

@@ -29,7 +29,7 @@ from firmware_model.loader import load_tables
 from firmware_model.tables import FdiConfig, FeatureSelection, InputScaling
 from host.acquisition import flat_probes
 from host.conditions import known_conditions
-from host.di import DiReport, di_select
+from host.di import DiReport, di_select, strongest
 from host.errors import RecordingError
 from host.evaluate import confusion_matrix, recall_features
 from host.exporter import export_tables
@@ -46,6 +46,9 @@ __all__ = ["SAMPLES_PER_CONDITION", "RecordingWindows", "Trained", "training_hop
            "heldout_split", "fold_training", "HeldOut", "heldout"]
 
 SAMPLES_PER_CONDITION = 128
+MAX_INPUTS = 20
+"""The most DI-selected features the network reads (host.di.strongest): the recall's cost
+grows with inputs x rules, and the window end runs inside the sample ISR (docs/firmware.md)."""
 SONFIN_SETTINGS = dict(sigma_init=1.5, f_in=0.01, f_in_min=1e-4, sigma_min=1.0)
 """SONFIN's first-rule width, width floor and rule-generation threshold (start, floor) on the
 baseline-scaled inputs (host.scaling 'baseline': asinh of the distance from normal, one unit at
@@ -196,7 +199,8 @@ def training_windows(recs: list[Recording], cfg: FdiConfig, *,
 
 def train(recs: list[Recording], cfg: FdiConfig, *, seed: int = 0,
           per_condition: int = SAMPLES_PER_CONDITION, epochs: int = 10,
-          di_shift: float = 0.2, di_sigma: float = 2.0, cache: dict | None = None) -> Trained:
+          di_shift: float = 0.2, di_sigma: float = 2.0, max_inputs: int = MAX_INPUTS,
+          cache: dict | None = None) -> Trained:
     """Run the training stage on labelled recordings (one or more per condition).
 
     ``cache``: a dict shared by calls on the same Recording objects (the held-out folds), so a
@@ -217,15 +221,18 @@ def train(recs: list[Recording], cfg: FdiConfig, *, seed: int = 0,
     if not di.selected:
         raise ValueError("the DI method selected no feature: no fault differs from normal by "
                          f"{di_shift:.0%} with separated {di_sigma:g}-sigma regions")
-    idx = tuple(feats.names.index(f) for f in di.selected)
     floor = tolerances(feats.x[feats.labels == "normal"], feats.names, di.selected)
-    fitted = fit_scaling(feats.x[:, idx], di.selected, method="baseline", labels=feats.labels,
-                         floor=floor)
+    scaling = fit_scaling(feats.x[:, [feats.names.index(f) for f in di.selected]], di.selected,
+                          method="baseline", labels=feats.labels, floor=floor)
+    selected = strongest(di, dict(zip(di.selected, 1.0 / scaling.scale)), max_inputs)
+    keep = [di.selected.index(f) for f in selected]
+    idx = tuple(feats.names.index(f) for f in selected)
+    fitted = InputScaling(scaling.offset[keep], scaling.scale[keep], asinh=scaling.asinh)
     x = fitted.apply(feats.x[:, idx])
     y = np.array([labels.index(c) for c in feats.labels])
     net, report = train_sonfin(x, y, labels=labels, rng=np.random.default_rng(seed),
                                epochs=epochs, **SONFIN_SETTINGS)
-    return Trained(cfg, labels, feats, di, FeatureSelection(idx, di.selected), fitted, net,
+    return Trained(cfg, labels, feats, di, FeatureSelection(idx, selected), fitted, net,
                    report, counts, synthesised, excluded)
 
 

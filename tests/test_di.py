@@ -102,3 +102,27 @@ def test_di_table_shows_each_verdict():
 def test_di_bad_input_names_condition_or_feature(samples, match):
     with pytest.raises(ValueError, match=match):
         di_select(samples, ["e"])
+
+
+def test_strongest_keeps_each_faults_best_symptoms_round_robin():
+    """Four features, two faults, normal at 10 (sigma 0.05, so test B passes any shift > 0.2).
+    Kept cells and their shifts: imbalance a 40, b 30, c 3; looseness a 2 (the 20 % edge),
+    d 10; looseness's b (10 %) is not kept.  Units all 1: round-robin by strength takes
+    imbalance's a, looseness's d, then imbalance's b, so n = 3 leaves c out; the result keeps
+    input order.  With c's unit 0.01 its shift is 300 units, imbalance's strongest."""
+    from host.di import strongest
+    normal = [_col(10.0, 0.05)] * 4
+    imb = [_col(50.0, 0.05), _col(40.0, 0.05), _col(13.0, 0.05), _col(10.0, 0.05)]
+    loose = [_col(12.0, 0.05), _col(11.0, 0.05), _col(10.0, 0.05), _col(20.0, 0.05)]
+    samples = {"normal": np.column_stack(normal), "imbalance": np.column_stack(imb),
+               "looseness": np.column_stack(loose)}
+    rep = di_select(samples, ["a", "b", "c", "d"])
+    assert rep.selected == ("a", "b", "c", "d")
+    assert not rep.verdicts["b", "looseness"].keep
+    units = {"a": 1.0, "b": 1.0, "c": 1.0, "d": 1.0}
+    assert strongest(rep, units, 3) == ("a", "b", "d")
+    assert strongest(rep, units, 2) == ("a", "d")
+    assert strongest(rep, units, 4) == rep.selected
+    assert strongest(rep, dict(units, c=0.01), 2) == ("c", "d")
+    with pytest.raises(ValueError, match="at least one"):
+        strongest(rep, units, 0)

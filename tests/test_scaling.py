@@ -67,16 +67,28 @@ def test_scaling_baseline_is_asinh_of_the_distance_from_normal_in_noise_units():
         fit_scaling(X, ["a", "b"], method="baseline")
 
 
-def test_tolerance_is_a_fraction_of_the_normal_level_and_positions_use_their_lanes_spread():
-    """Oracle: numpy by hand.  A level gets TOLERANCE x |its normal mean|; a probe's mean (its
-    DC, which the gap sets) gets TOLERANCE x the normal std of that probe."""
-    from host.scaling import TOLERANCE, tolerances
+def test_tolerance_per_feature_family():
+    """Oracle: numpy by hand, one feature of each family (host.scaling.feature_family).  A
+    synchronous level (1X amplitude, the probe's spread, the band RMS, CT's e) gets
+    SYNC_TOLERANCE x |its normal mean|; a probe's mean (its DC, which the gap sets)
+    SYNC_TOLERANCE x the normal std of that probe; a DT forcing coefficient's mean the
+    magnitude of its probe's normal 1X phasor (b1, b2 paired; b3, b4 paired); any other level
+    TOLERANCE x |its normal mean|."""
+    from host.scaling import SYNC_TOLERANCE, TOLERANCE, feature_family, tolerances
     rng = np.random.default_rng(2)
-    names = ("mean(y1)", "std(y1)", "amp(y1,1X)", "mean(omega01)")
-    normal = rng.normal([640.0, 9.0, 13.0, 210.0], [0.5, 0.05, 0.06, 20.0], (128, 4))
-    got = tolerances(normal, names, ("amp(y1,1X)", "mean(y1)", "mean(omega01)"))
-    want = TOLERANCE * np.array([abs(normal[:, 2].mean()), normal[:, 1].mean(),
-                                 abs(normal[:, 3].mean())])
+    names = ("mean(y1)", "std(y1)", "amp(y1,1X)", "mean(omega01)", "mean(b1_2)", "mean(b2_2)",
+             "nonsync(y2)", "band_rms(y2)", "mean(b3_2)", "mean(b4_2)")
+    normal = rng.normal([640.0, 9.0, 13.0, 210.0, -3.0, 4.0, 0.34, 4.1, 1.0, -2.0],
+                        [0.5, 0.05, 0.06, 20.0, 0.1, 0.1, 0.01, 0.02, 0.1, 0.1], (128, 10))
+    m = normal.mean(axis=0)
+    assert [feature_family(n) for n in names] == [
+        "position", "sync", "sync", "level", "phasor", "phasor", "level", "sync", "phasor",
+        "phasor"]
+    got = tolerances(normal, names, ("amp(y1,1X)", "mean(y1)", "mean(omega01)", "mean(b2_2)",
+                                     "nonsync(y2)", "band_rms(y2)", "mean(b3_2)"))
+    want = [SYNC_TOLERANCE * abs(m[2]), SYNC_TOLERANCE * m[1], TOLERANCE * abs(m[3]),
+            np.sqrt(m[4] ** 2 + m[5] ** 2), TOLERANCE * abs(m[6]), SYNC_TOLERANCE * abs(m[7]),
+            np.sqrt(m[8] ** 2 + m[9] ** 2)]
     np.testing.assert_allclose(got, want, rtol=1e-14)
 
 
