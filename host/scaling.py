@@ -87,9 +87,9 @@ def tolerances(x_normal, names, selected, *, sync: float = SYNC_TOLERANCE,
     By :func:`feature_family`: a position gets ``sync`` of its lane's normal std (the
     centreline moving by a quarter of the vibration's spread); a phasor part the magnitude of
     its probe's normal phasor, |(mean b1_p, mean b2_p)| (a restart turns the residual
-    unbalance to any angle; the pair b3, b4 for b3 and b4); a synchronous level ``sync`` of its normal mean's magnitude; any
-    other level ``level`` of it.  ``x_normal``: the normal training windows of every feature
-    ``names``.
+    unbalance to any angle; the pair b3, b4 for b3 and b4); a synchronous level ``sync`` of
+    its normal mean's magnitude; any other level ``level`` of it.  ``x_normal``: the normal
+    training windows of every feature ``names``.
     """
     names = list(names)
     mean = np.abs(np.asarray(x_normal, dtype=float).mean(axis=0))

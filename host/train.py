@@ -35,9 +35,8 @@ from host.evaluate import confusion_matrix, recall_features
 from host.exporter import export_tables
 from host.features import SETTLE_S, FeatureSet, extract, window_offsets
 from host.phase_features import phase_features
-from host.recording import Recording, keyphasor_synthesised, pulse_rows, span
+from host.recording import Recording, keyphasor_synthesised, span
 from host.scaling import fit_scaling, tolerances
-from host.sim.rigs import CONDITIONS
 from host.sonfin.fit import TrainingReport, train_sonfin
 
 __all__ = ["SAMPLES_PER_CONDITION", "RecordingWindows", "Trained", "training_hop",
