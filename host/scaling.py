@@ -47,13 +47,13 @@ import numpy as np
 
 from firmware_model.tables import InputScaling
 
-__all__ = ["fit_scaling", "METHODS", "SYNC_TOLERANCE", "TOLERANCE", "feature_family",
+__all__ = ["fit_scaling", "METHODS", "SYNC_TOLERANCE", "LEVEL_TOLERANCE", "feature_family",
            "tolerances"]
 
 METHODS = ("zscore", "minmax", "baseline")
 SYNC_TOLERANCE = 0.25
 """One unit of a synchronous level (and of a position: of its lane's normal spread)."""
-TOLERANCE = 0.10
+LEVEL_TOLERANCE = 0.10
 """One unit of every other level: a fraction of its normal mean."""
 _POSITIONS = ("y1", "y2", "eps1", "eps2")
 _SYNC_LEVELS = ("std(y1)", "std(y2)", "amp(y1,1X)", "amp(y2,1X)", "band_rms(y1)",
@@ -81,7 +81,7 @@ def feature_family(name: str) -> str:
 
 
 def tolerances(x_normal, names, selected, *, sync: float = SYNC_TOLERANCE,
-               level: float = TOLERANCE) -> np.ndarray:
+               level: float = LEVEL_TOLERANCE) -> np.ndarray:
     """Per selected feature, the change from normal running that counts as one unit.
 
     By :func:`feature_family`: a position gets ``sync`` of its lane's normal std (the
@@ -105,7 +105,7 @@ def tolerances(x_normal, names, selected, *, sync: float = SYNC_TOLERANCE,
             out.append(sync * normal(f"std({lane})"))
         elif family == "phasor":
             term, probe = lane.split("_", 1)
-            j = int(term[1:]) - (int(term[1:]) + 1) % 2        # b1, b2 -> 1; b3, b4 -> 3
+            j = 2 * ((int(term[1:]) - 1) // 2) + 1        # b1, b2 -> 1; b3, b4 -> 3
             out.append(float(np.hypot(normal(f"mean(b{j}_{probe})"),
                                       normal(f"mean(b{j + 1}_{probe})"))))
         else:

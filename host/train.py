@@ -51,10 +51,10 @@ grows with inputs x rules, and the window end runs inside the sample ISR (docs/f
 SONFIN_SETTINGS = dict(sigma_init=1.5, f_in=0.01, f_in_min=1e-4, sigma_min=1.0)
 """SONFIN's first-rule width, width floor and rule-generation threshold (start, floor) on the
 baseline-scaled inputs (host.scaling 'baseline': asinh of the distance from normal, one unit at
-least 25 % of the normal level).  The floor keeps every rule at least one tolerance unit wide,
-so no rule hugs the one training recording; the first width 1.5 (3.0 before the tolerance
-floor) gives the rules room to grow one per condition on the tighter scale.  Chosen on the
-design seeds 1-5 under plant variation (docs/results.md "Calibrated decisions")."""
+least the feature's restart tolerance, host.scaling.tolerances).  The floor keeps every rule at
+least one tolerance unit wide, so no rule hugs the one training recording; the first width 1.5
+(3.0 before the tolerance) gives the rules room to grow one per condition on the tighter scale.
+Chosen on the design seeds 1-5 under plant variation (docs/results.md "Calibrated decisions")."""
 
 
 @dataclass(frozen=True)

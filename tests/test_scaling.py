@@ -73,8 +73,8 @@ def test_tolerance_per_feature_family():
     SYNC_TOLERANCE x |its normal mean|; a probe's mean (its DC, which the gap sets)
     SYNC_TOLERANCE x the normal std of that probe; a DT forcing coefficient's mean the
     magnitude of its probe's normal 1X phasor (b1, b2 paired; b3, b4 paired); any other level
-    TOLERANCE x |its normal mean|."""
-    from host.scaling import SYNC_TOLERANCE, TOLERANCE, feature_family, tolerances
+    LEVEL_TOLERANCE x |its normal mean|."""
+    from host.scaling import LEVEL_TOLERANCE, SYNC_TOLERANCE, feature_family, tolerances
     rng = np.random.default_rng(2)
     names = ("mean(y1)", "std(y1)", "amp(y1,1X)", "mean(omega01)", "mean(b1_2)", "mean(b2_2)",
              "nonsync(y2)", "band_rms(y2)", "mean(b3_2)", "mean(b4_2)")
@@ -86,8 +86,9 @@ def test_tolerance_per_feature_family():
         "phasor"]
     got = tolerances(normal, names, ("amp(y1,1X)", "mean(y1)", "mean(omega01)", "mean(b2_2)",
                                      "nonsync(y2)", "band_rms(y2)", "mean(b3_2)"))
-    want = [SYNC_TOLERANCE * abs(m[2]), SYNC_TOLERANCE * m[1], TOLERANCE * abs(m[3]),
-            np.sqrt(m[4] ** 2 + m[5] ** 2), TOLERANCE * abs(m[6]), SYNC_TOLERANCE * abs(m[7]),
+    sync, level = SYNC_TOLERANCE, LEVEL_TOLERANCE
+    want = [sync * abs(m[2]), sync * m[1], level * abs(m[3]),
+            np.sqrt(m[4] ** 2 + m[5] ** 2), level * abs(m[6]), sync * abs(m[7]),
             np.sqrt(m[8] ** 2 + m[9] ** 2)]
     np.testing.assert_allclose(got, want, rtol=1e-14)
 
