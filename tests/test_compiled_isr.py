@@ -6,9 +6,12 @@ RLS resets, a keyphasor dropout and window ends inside and across blocks.
 Exact equality is the right tolerance: both run the same kernels on the same words in the same
 format (the compiled tapes are traced from the kernels' own code, dsp/trace/tracer.py), and the
 cycle counts are the same instruction mixes priced by the same Ledger.  Small blocks make windows,
-the settling time and a keyphasor dropout straddle block boundaries.
+the settling time and a keyphasor dropout straddle block boundaries.  Two c3x machine-code
+cases, DT and the conventional RLS's safeguard path, take numba about two minutes each to
+compile: `rotorfdi bench engines` holds them (with every other format) on the paper's pipeline.
 """
 
+import functools
 from dataclasses import replace
 
 import numpy as np
@@ -28,11 +31,16 @@ from host.train import export, train
 CONDITIONS = ("normal", "imbalance", "misalignment", "looseness", "disturbance", "faulty-bearing")
 
 
+@functools.cache
+def _tables(model: str):
+    recs = [simulate("rotor-kit", c, seconds=4.0, seed=8) for c in CONDITIONS]
+    cfg = default_config(model, window=100)
+    return load_tables(export(train(recs, cfg, seed=0, epochs=2), "c3x"))
+
+
 @pytest.fixture(scope="module", params=["ct", "dt"])
 def tables(request):
-    recs = [simulate("rotor-kit", c, seconds=4.0, seed=8) for c in CONDITIONS]
-    cfg = default_config(request.param, window=100)
-    return load_tables(export(train(recs, cfg, seed=0, epochs=2), "c3x"))
+    return _tables(request.param)
 
 
 @pytest.fixture(scope="module")
@@ -51,9 +59,15 @@ def _run(tables, rec, fmt, engine, block=None, monkeypatch=None):
     return target.run([rec])
 
 
-@pytest.mark.parametrize("engine", ["interp", "codegen"])
-@pytest.mark.parametrize("fmt", ["c3x", "float64", "ieee32"])
-def test_compiled_run_equals_counting_run(tables, recording, fmt, engine, monkeypatch):
+# every model, format and engine but DT's c3x machine code (~2 min of numba compile on 2 cores),
+# which `rotorfdi bench engines` holds to the counting path
+EQUIVALENCE = [(m, f, e) for m in ("ct", "dt") for f in ("c3x", "float64", "ieee32")
+               for e in ("interp", "codegen") if (m, f, e) != ("dt", "c3x", "codegen")]
+
+
+@pytest.mark.parametrize("model,fmt,engine", EQUIVALENCE)
+def test_compiled_run_equals_counting_run(model, recording, fmt, engine, monkeypatch):
+    tables = _tables(model)
     want = _run(tables, recording, fmt, "counting")
     got = _run(tables, recording, fmt, engine, block=137, monkeypatch=monkeypatch)
     assert len(got.windows) == len(want.windows) == (900 - 146) // 100
@@ -88,8 +102,9 @@ def bouncing(recording):
     return replace(recording, keyphasor=kp)
 
 
-@pytest.mark.parametrize("engine", ["interp", "codegen"])
-@pytest.mark.parametrize("fmt", ["c3x", "ieee32"])
+# the safeguard in c3x machine code (~2 min of numba compile): `rotorfdi bench engines`
+@pytest.mark.parametrize("fmt,engine", [("c3x", "interp"), ("ieee32", "interp"),
+                                        ("ieee32", "codegen")])
 def test_a_guard_path_is_priced_as_its_own(conventional_dt, bouncing, fmt, engine,
                                            monkeypatch):
     """An RLS safeguard (den <= 0) is a path of its own on the tape: the chain's max cycles

@@ -30,6 +30,8 @@ SUITES = {
     "startup": ("benchmarks.startup", "command-line start-up: --help and an argument error "
                                       "in fresh processes"),
     "fleet": ("benchmarks.fleet", "rotorfdi fleet: throughput with 1 and 2 workers, worker RSS"),
+    "engines": ("benchmarks.engines", "the compiled ISR = the counting path on the paper's "
+                                      "pipeline, every format, and its first compile"),
 }
 """Every suite: name -> (module with main(json=...), what it measures)."""
 # suite settings, passed to the suites that take them
@@ -79,7 +81,7 @@ def run(args) -> int:
     if args.json:
         json.dump({"suite": args.suite, "machine": _machine(), "results": result}, sys.stdout)
         sys.stdout.write("\n")
-    return 0
+    return 1 if isinstance(result, dict) and result.get("passed") is False else 0
 
 
 def _machine() -> dict:
