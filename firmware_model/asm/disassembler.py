@@ -1,0 +1,184 @@
+"""Instruction word -> TI-syntax text that assembles back to the same word.
+
+Each format of SPRU031 ch. 10 is decoded by its fields; the text is then re-assembled and, if
+it does not give the word back (an unassigned opcode, a reserved field that is not zero, a
+short float that is not canonical), the word is printed as ``.word 0x...`` instead.
+"""
+
+from __future__ import annotations
+
+from .assembler import assemble_statement
+from .encoding import (
+    CONDITION_NAMES, DOUBLE_LOAD, DOUBLE_STORE, G_DIRECT, G_IMMEDIATE, G_INDIRECT, G_REG,
+    GENERAL, MPY_PARALLEL, REGISTER_NAMES, ROTATES, STORE_PARALLEL, STORES, THREE_OP,
+    short_float_value,
+)
+from .errors import AsmError
+from .operands import indirect_text
+
+__all__ = ["disassemble"]
+
+_GENERAL_BY_OPCODE = {spec.opcode: name for name, spec in GENERAL.items()}
+_THREE_BY_OPCODE = {v[0]: name for name, v in THREE_OP.items()}
+_STORE_PAR_BY_OPCODE = {spec.opcode: name for name, spec in STORE_PARALLEL.items()}
+_DOUBLE_BY_OPCODE = {v: k for k, v in {**DOUBLE_STORE, **DOUBLE_LOAD}.items()}
+_MPY_BY_OPCODE = {v: k for k, v in MPY_PARALLEL.items()}
+
+
+def _sext16(v: int) -> int:
+    return v - 0x10000 if v & 0x8000 else v
+
+
+def _ind16(field: int) -> str:
+    return indirect_text(field >> 11, (field >> 8) & 7, field & 0xFF)
+
+
+def _ind8(field: int) -> str:
+    return indirect_text(field >> 3, field & 7, 1)
+
+
+def _op8(field: int, indirect: int) -> str:
+    return _ind8(field) if indirect else REGISTER_NAMES[field] if field < 28 else "?"
+
+
+def _cond(code: int) -> str:
+    return CONDITION_NAMES.get(code, "?")
+
+
+def _number(x: float) -> str:
+    return repr(float(x))
+
+
+def _src(spec, g: int, src: int) -> str:
+    if g == G_REG:
+        return REGISTER_NAMES[src & 0x1F] if src < 28 else "?"
+    if g == G_DIRECT:
+        return f"@0x{src:04X}"
+    if g == G_INDIRECT:
+        return _ind16(src)
+    if spec.imm == "float":
+        return _number(short_float_value(src))
+    return str(_sext16(src) if spec.imm == "int" else src)
+
+
+def _general(w: int) -> str:
+    name = _GENERAL_BY_OPCODE.get((w >> 23) & 0x3F)
+    if name is None:
+        raise AsmError("unassigned opcode")
+    spec = GENERAL[name]
+    g, dst, src = (w >> 21) & 3, (w >> 16) & 0x1F, w & 0xFFFF
+    if not spec.modes:
+        return name
+    if name in ("POP", "POPF", "PUSH", "PUSHF") or name in ROTATES:
+        return f"{name} {REGISTER_NAMES[dst]}"
+    if name == "NOP" and g == G_REG and src == 0:
+        return "NOP"
+    if name in ("NOP", "IACK", "RPTS"):
+        return f"{name} {_src(spec, g, src)}"
+    if name in STORES:
+        return f"{name} {REGISTER_NAMES[dst]}, {_src(spec, g, src)}"
+    return f"{name} {_src(spec, g, src)}, {REGISTER_NAMES[dst]}"
+
+
+def _three(w: int) -> str:
+    name = _THREE_BY_OPCODE.get((w >> 23) & 0x3F)
+    if name is None:
+        raise AsmError("unassigned opcode")
+    t = (w >> 21) & 3
+    ops = [_op8(w & 0xFF, t & 2), _op8((w >> 8) & 0xFF, t & 1)]
+    if THREE_OP[name][2]:
+        ops.append(REGISTER_NAMES[(w >> 16) & 0x1F])
+    return f"{name} {', '.join(ops)}"
+
+
+def _control(w: int, pc: int) -> str:
+    cond = (w >> 16) & 0x1F
+
+    def target(delayed: int) -> str:
+        if not w & (1 << 25):
+            return REGISTER_NAMES[w & 0x1F]
+        return f"0x{pc + (3 if delayed else 1) + _sext16(w & 0xFFFF):X}"
+
+    top = w >> 24
+    if top in (0x60, 0x61, 0x62, 0x64):
+        name = {0x60: "BR", 0x61: "BRD", 0x62: "CALL", 0x64: "RPTB"}[top]
+        return f"{name} 0x{w & 0xFFFFFF:06X}"
+    if w == 0x66000000:
+        return "SWI"
+    kind = w >> 26
+    d = (w >> 21) & 1
+    if kind == 0x1A:
+        return f"B{_cond(cond)}{'D' if d else ''} {target(d)}"
+    if kind == 0x1B:
+        return f"DB{_cond(cond)}{'D' if d else ''} AR{(w >> 22) & 7}, {target(d)}"
+    if kind == 0x1C:
+        return f"CALL{_cond(cond)} {target(0)}"
+    if kind == 0x1D:
+        return f"TRAP{_cond(cond)} {w & 0x1F}"
+    if kind == 0x1E:
+        return f"{'RETS' if w & (1 << 23) else 'RETI'}{_cond(cond)}"
+    raise AsmError("unassigned control word")
+
+
+def _conditional_load(w: int) -> str:
+    name = "LDI" if w & (1 << 28) else "LDF"
+    cond, g, dst, src = (w >> 23) & 0x1F, (w >> 21) & 3, (w >> 16) & 0x1F, w & 0xFFFF
+    if name == "LDI" and cond == 0 and g == G_IMMEDIATE and dst == 0x10 and src <= 0xFF:
+        return f"LDP 0x{src << 16:06X}"
+    return f"{name}{_cond(cond)} {_src(GENERAL[name], g, src)}, {REGISTER_NAMES[dst]}"
+
+
+def _parallel_store(w: int) -> str:
+    op = (w >> 25) & 0x1F
+    r1, r2, r3 = (w >> 22) & 7, (w >> 19) & 7, (w >> 16) & 7
+    hi, lo = _ind8((w >> 8) & 0xFF), _ind8(w & 0xFF)
+    if op in _DOUBLE_BY_OPCODE:
+        name = _DOUBLE_BY_OPCODE[op]
+        if name in DOUBLE_STORE:
+            return f"{name} R{r1}, {lo} || {name} R{r3}, {hi}"
+        return f"{name} {lo}, R{r1} || {name} {hi}, R{r2}"
+    name = _STORE_PAR_BY_OPCODE.get(op)
+    if name is None:
+        raise AsmError("unassigned opcode")
+    spec = STORE_PARALLEL[name]
+    first = (f"{name} {lo}, R{r1}" if spec.kind == "unary"
+             else f"{name} R{r2}, {lo}, R{r1}")
+    return f"{first} || {spec.store} R{r3}, {hi}"
+
+
+def _parallel_mpy(w: int) -> str:
+    mpy, add = _MPY_BY_OPCODE[(w >> 26) & 0xF]
+    p, d1, d2 = (w >> 24) & 3, (w >> 23) & 1, 2 + ((w >> 22) & 1)
+    s1, s2 = f"R{(w >> 19) & 7}", f"R{(w >> 16) & 7}"
+    s3, s4 = _ind8((w >> 8) & 0xFF), _ind8(w & 0xFF)
+    m_ops, a_ops = {0: ((s4, s3), (s2, s1)), 1: ((s3, s1), (s2, s4)),
+                    2: ((s2, s1), (s4, s3)), 3: ((s3, s1), (s4, s2))}[p]
+    return (f"{mpy} {m_ops[0]}, {m_ops[1]}, R{d1} || "
+            f"{add} {a_ops[0]}, {a_ops[1]}, R{d2}")
+
+
+def _decode(w: int, pc: int) -> str:
+    top = w >> 29
+    if top == 0:
+        return _general(w)
+    if top == 1:
+        return _three(w)
+    if top == 2:
+        return _conditional_load(w)
+    if top == 3:
+        return _control(w, pc)
+    if w >> 30 == 2:
+        return _parallel_mpy(w)
+    return _parallel_store(w)
+
+
+def disassemble(word: int, address: int = 0) -> str:
+    """TI text for ``word`` at ``address`` (PC-relative targets are printed absolute)."""
+    word &= 0xFFFFFFFF
+    try:
+        text = _decode(word, address)
+        if assemble_statement(text, address) == word:
+            return text
+    except (AsmError, IndexError, KeyError):
+        pass
+    return f".word 0x{word:08X}"
