@@ -124,7 +124,7 @@ def _conditional_load(w: int) -> str:
     name = "LDI" if w & (1 << 28) else "LDF"
     cond, g, dst, src = (w >> 23) & 0x1F, (w >> 21) & 3, (w >> 16) & 0x1F, w & 0xFFFF
     if name == "LDI" and cond == 0 and g == G_IMMEDIATE and dst == 0x10 and src <= 0xFF:
-        return f"LDP 0x{src << 16:06X}"
+        return f"LDP @0x{src << 16:06X}"
     return f"{name}{_cond(cond)} {_src(GENERAL[name], g, src)}, {REGISTER_NAMES[dst]}"
 
 

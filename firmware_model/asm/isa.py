@@ -192,6 +192,20 @@ def _three(insn: Insn, name: str) -> Plan:
     return Plan("3-operand", None, emit)
 
 
+def _page(op: Operand, ev: Evaluator) -> int:
+    """LDP's source: "the 8 LSBs of src go to DP" (SPRU031 ch. 13), so a constant is the page.
+
+    ``@expr``, or an expression naming a symbol, is an address: its bits 23-16 are the page.
+    """
+    if isinstance(op, Direct) or op.expr.symbols():
+        return _address(op, ev) >> 16
+    page = ev.int(op.expr)
+    if not 0 <= page <= 0xFF:
+        raise AsmError(f"LDP page {page} out of range 0..255 (write @{op.expr.text} for an "
+                       "address)")
+    return page
+
+
 def _split_cond(name: str, prefix: str, delayed: bool = False) -> tuple[int, int] | None:
     """(condition code, delayed bit) if ``name`` is ``prefix`` + condition (+ ``D``)."""
     if not name.startswith(prefix):
@@ -235,9 +249,9 @@ def _control(insn: Insn) -> Plan | None:
     if name == "LDP":
         _count(insn, 1)
         if not isinstance(ops[0], (Immediate, Direct)):
-            raise AsmError("LDP takes an address")
+            raise AsmError("LDP takes a page number or an address")
         return Plan("conditional load", None, lambda pc, ev: CONTROL["LDIcond"] | G_IMMEDIATE << 21
-                    | DP << 16 | _address(ops[0], ev) >> 16)
+                    | DP << 16 | _page(ops[0], ev))
     for prefix in ("RETI", "RETS"):
         cond = _split_cond(name, prefix)
         if cond:
