@@ -9,8 +9,20 @@ from __future__ import annotations
 
 from .assembler import assemble_statement
 from .encoding import (
-    CONDITION_NAMES, DOUBLE_LOAD, DOUBLE_STORE, G_DIRECT, G_IMMEDIATE, G_INDIRECT, G_REG,
-    GENERAL, MPY_PARALLEL, REGISTER_NAMES, ROTATES, STORE_PARALLEL, STORES, THREE_OP,
+    CONDITION_NAMES,
+    DOUBLE_LOAD,
+    DOUBLE_STORE,
+    G_DIRECT,
+    G_IMMEDIATE,
+    G_INDIRECT,
+    G_REG,
+    GENERAL,
+    MPY_PARALLEL,
+    REGISTER_NAMES,
+    ROTATES,
+    STORE_PARALLEL,
+    STORES,
+    THREE_OP,
     short_float_value,
 )
 from .errors import AsmError

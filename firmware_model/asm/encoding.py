@@ -18,7 +18,7 @@ from dataclasses import dataclass
 __all__ = [
     "REGISTERS", "REGISTER_NAMES", "CONDITIONS", "CONDITION_NAMES", "G_REG", "G_DIRECT",
     "G_INDIRECT", "G_IMMEDIATE", "INDIRECT_IR0", "INDIRECT_IR1", "INDIRECT_PLAIN",
-    "INDIRECT_BITREV", "GeneralOp", "GENERAL", "THREE_OP", "THREE_OP_BASE", "StoreParallel",
+    "INDIRECT_BITREV", "GeneralOp", "GENERAL", "THREE_OP", "StoreParallel",
     "STORE_PARALLEL", "MPY_PARALLEL", "CONTROL", "short_float", "short_float_value",
 ]
 
@@ -122,8 +122,6 @@ THREE_OP = {
     "SUBB3": (0x0C, "A", True), "SUBF3": (0x0D, "F", True), "SUBI3": (0x0E, "A", True),
     "TSTB3": (0x0F, "A", False), "XOR3": (0x10, "A", True),
 }
-# the 2-operand spelling of each 3-operand instruction ("ADDF a,b,c" is ADDF3)
-THREE_OP_BASE = {name[:-1]: name for name in THREE_OP}
 
 
 @dataclass(frozen=True)
@@ -142,7 +140,8 @@ class StoreParallel:
 # parallel-with-store format ``11 op5 ...``; op 0-3 are the double stores and loads
 STORE_PARALLEL = {
     "ABSF": StoreParallel(4, "unary", "STF"), "ABSI": StoreParallel(5, "unary", "STI"),
-    "ADDF3": StoreParallel(6, "commutative", "STF"), "ADDI3": StoreParallel(7, "commutative", "STI"),
+    "ADDF3": StoreParallel(6, "commutative", "STF"),
+    "ADDI3": StoreParallel(7, "commutative", "STI"),
     "AND3": StoreParallel(8, "commutative", "STI"), "ASH3": StoreParallel(9, "ordered", "STI"),
     "FIX": StoreParallel(10, "unary", "STI"), "FLOAT": StoreParallel(11, "unary", "STF"),
     "LDF": StoreParallel(12, "unary", "STF"), "LDI": StoreParallel(13, "unary", "STI"),

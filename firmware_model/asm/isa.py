@@ -12,9 +12,25 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from .encoding import (
-    CONDITIONS, CONTROL, DOUBLE_LOAD, DOUBLE_STORE, DP, EXTENDED, G_DIRECT, G_IMMEDIATE,
-    G_INDIRECT, G_REG, GENERAL, MPY_PARALLEL, RC, REGISTER_NAMES, ROTATES, STORE_PARALLEL,
-    STORES, THREE_OP, THREE_OP_BASE, short_float,
+    CONDITIONS,
+    CONTROL,
+    DOUBLE_LOAD,
+    DOUBLE_STORE,
+    DP,
+    EXTENDED,
+    G_DIRECT,
+    G_IMMEDIATE,
+    G_INDIRECT,
+    G_REG,
+    GENERAL,
+    MPY_PARALLEL,
+    RC,
+    REGISTER_NAMES,
+    ROTATES,
+    STORE_PARALLEL,
+    STORES,
+    THREE_OP,
+    short_float,
 )
 from .errors import AsmError
 from .expr import Expr
@@ -305,25 +321,25 @@ def _control(insn: Insn) -> Plan | None:
     return None
 
 
-def _three_name(insn: Insn) -> str:
-    """The 3-operand mnemonic an instruction stands for (``ADDF a,b,c`` is ``ADDF3``)."""
-    name = insn.mnemonic
-    if name in THREE_OP_BASE and len(insn.operands) == 3:
-        return THREE_OP_BASE[name]
-    return name
+def _missing_three(insn: Insn) -> None:
+    """Refuse ``ADDF a, b, c``: the 3-operand form is spelled ``ADDF3`` (SPRU031 ch. 13)."""
+    three = insn.mnemonic + "3"
+    if three in THREE_OP and len(insn.operands) == (3 if THREE_OP[three][2] else 2) and (
+            len(insn.operands) == 3 or isinstance(insn.operands[1], Indirect)):
+        raise AsmError(f"{insn.mnemonic} takes 2 operands, a register destination; the "
+                       f"3-operand form is {three}")
 
 
 def plan(insns: tuple[Insn, ...]) -> Plan:
     """Choose the format of one statement (one instruction or a ``||`` pair)."""
+    for insn in insns:
+        _missing_three(insn)
     if len(insns) == 2:
         return _parallel(*insns)
     insn = insns[0]
-    name = _three_name(insn)
+    name = insn.mnemonic
     if name in THREE_OP:
         return _three(insn, name)
-    ops = insn.operands
-    if name in ("CMPF", "CMPI", "TSTB") and len(ops) == 2 and isinstance(ops[1], Indirect):
-        return _three(insn, name + "3")
     if name in GENERAL:
         return _general(insn)
     found = _control(insn)
@@ -334,21 +350,18 @@ def plan(insns: tuple[Insn, ...]) -> Plan:
 
 def _parallel(a: Insn, b: Insn) -> Plan:
     """The parallel formats (SPRU031 §10, ``||`` pages of ch. 13)."""
-    na, nb = _three_name(a), _three_name(b)
-    pair = f"{a.mnemonic} || {b.mnemonic}"
+    na, nb = a.mnemonic, b.mnemonic
     if na == nb and na in DOUBLE_STORE:
         return _double(a, b, DOUBLE_STORE[na], store=True)
     if na == nb and na in DOUBLE_LOAD:
         return _double(a, b, DOUBLE_LOAD[na], store=False)
     for op, st in ((a, b), (b, a)):
-        name = _three_name(op)
-        if name in STORE_PARALLEL and st.mnemonic == STORE_PARALLEL[name].store:
-            return _with_store(op, name, st)
+        if op.mnemonic in STORE_PARALLEL and st.mnemonic == STORE_PARALLEL[op.mnemonic].store:
+            return _with_store(op, op.mnemonic, st)
     for m, s in ((a, b), (b, a)):
-        key = (_three_name(m), _three_name(s))
-        if key in MPY_PARALLEL:
-            return _mpy_add(m, s, MPY_PARALLEL[key])
-    raise AsmError(f"illegal parallel pair {pair}")
+        if (m.mnemonic, s.mnemonic) in MPY_PARALLEL:
+            return _mpy_add(m, s, MPY_PARALLEL[m.mnemonic, s.mnemonic])
+    raise AsmError(f"illegal parallel pair {na} || {nb}")
 
 
 def _ext(op: Operand, what: str) -> int:

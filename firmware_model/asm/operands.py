@@ -10,7 +10,12 @@ import re
 from dataclasses import dataclass
 
 from .encoding import (
-    INDIRECT_BITREV, INDIRECT_IR0, INDIRECT_IR1, INDIRECT_PLAIN, REGISTER_NAMES, REGISTERS,
+    INDIRECT_BITREV,
+    INDIRECT_IR0,
+    INDIRECT_IR1,
+    INDIRECT_PLAIN,
+    REGISTER_NAMES,
+    REGISTERS,
 )
 from .errors import AsmError
 from .expr import Expr, parse_expr
