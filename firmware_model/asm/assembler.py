@@ -51,6 +51,14 @@ class Program:
             out.update(words)
         return out
 
+    def map_text(self) -> str:
+        """The symbol map as text, by value: value, ``g`` for a .global, name."""
+        rows = []
+        for name, value in sorted(self.symbols.items(), key=lambda kv: (kv[1], kv[0])):
+            shown = f"{value:06X}" if isinstance(value, int) else repr(value)
+            rows.append(f"{shown:>8}  {'g' if name in self.globals else ' '}  {name}")
+        return "\n".join(rows) + "\n"
+
     def listing_text(self) -> str:
         """The listing as text: line, address, word, source."""
         rows = []
