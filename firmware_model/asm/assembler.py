@@ -72,12 +72,11 @@ class Program:
 @dataclass
 class _Statement:
     line: int
-    text: str
     section: str
     address: int
     kind: str                     # "insn", "word", "float"
     plan: Plan | None = None
-    exprs: tuple[Expr, ...] = ()
+    expr: Expr | None = None
     word: int | None = None
 
 
@@ -136,7 +135,7 @@ class _Assembler:
         self.globals: dict[str, int] = {}
         self.statements: list[_Statement] = []
         self.listing: list[tuple[int, str, int | None, int]] = []   # line, text, first, n
-        self.slots: dict[str, tuple[int, int, str]] = {}   # section -> (left, line, branch)
+        self.slots: dict[str, tuple[int, int]] = {}   # section -> (slots left, branch line)
 
     def err(self, message: str, line: int) -> AsmError:
         return AsmError(message, path=self.path, line=line)
@@ -277,8 +276,8 @@ class _Assembler:
 
     def emit_data(self, num: int, kind: str, expr: Expr) -> None:
         self.delay_slot(num, None)
-        self.statements.append(_Statement(num, "", self.section, self.here(line=num), kind,
-                                          exprs=(expr,)))
+        self.statements.append(_Statement(num, self.section, self.here(line=num), kind,
+                                          expr=expr))
         self.counters[self.section] += 1
 
     def instruction(self, num: int, body: str) -> None:
@@ -288,7 +287,7 @@ class _Assembler:
         insns = tuple(_parse_insn(h) for h in halves)
         p = plan(insns)
         self.delay_slot(num, p.control)
-        self.statements.append(_Statement(num, body, self.section, self.here(line=num), "insn",
+        self.statements.append(_Statement(num, self.section, self.here(line=num), "insn",
                                           plan=p))
         self.counters[self.section] += 1
 
@@ -299,9 +298,9 @@ class _Assembler:
             if control in FLOW_CONTROL:
                 raise AsmError(f"{control} instruction in the delay slot of the delayed branch "
                                f"on line {left[1]}")
-            self.slots[self.section] = (left[0] - 1, left[1], left[2])
+            self.slots[self.section] = (left[0] - 1, left[1])
         if control == "delayed":
-            self.slots[self.section] = (DELAY_SLOTS, num, "")
+            self.slots[self.section] = (DELAY_SLOTS, num)
 
     # ---------------------------------------------------------------- pass 2
     def pass2(self) -> Program:
@@ -312,9 +311,9 @@ class _Assembler:
                 if s.kind == "insn":
                     word = s.plan.emit(s.address, ev)
                 elif s.kind == "float":
-                    word = int(c3x.encode(ev.float(s.exprs[0]), mode="rnd"))
+                    word = int(c3x.encode(ev.float(s.expr), mode="rnd"))
                 else:
-                    v = ev.int(s.exprs[0])
+                    v = ev.int(s.expr)
                     if not -0x80000000 <= v <= 0xFFFFFFFF:
                         raise AsmError(f".word value {v} does not fit 32 bits")
                     word = v & 0xFFFFFFFF

@@ -7,34 +7,18 @@ short float that is not canonical), the word is printed as ``.word 0x...`` inste
 
 from __future__ import annotations
 
+from . import encoding as enc
 from .assembler import assemble_statement
-from .encoding import (
-    CONDITION_NAMES,
-    DOUBLE_LOAD,
-    DOUBLE_STORE,
-    G_DIRECT,
-    G_IMMEDIATE,
-    G_INDIRECT,
-    G_REG,
-    GENERAL,
-    MPY_PARALLEL,
-    REGISTER_NAMES,
-    ROTATES,
-    STORE_PARALLEL,
-    STORES,
-    THREE_OP,
-    short_float_value,
-)
 from .errors import AsmError
 from .operands import indirect_text
 
 __all__ = ["disassemble"]
 
-_GENERAL_BY_OPCODE = {spec.opcode: name for name, spec in GENERAL.items()}
-_THREE_BY_OPCODE = {v[0]: name for name, v in THREE_OP.items()}
-_STORE_PAR_BY_OPCODE = {spec.opcode: name for name, spec in STORE_PARALLEL.items()}
-_DOUBLE_BY_OPCODE = {v: k for k, v in {**DOUBLE_STORE, **DOUBLE_LOAD}.items()}
-_MPY_BY_OPCODE = {v: k for k, v in MPY_PARALLEL.items()}
+_GENERAL_BY_OPCODE = {spec.opcode: name for name, spec in enc.GENERAL.items()}
+_THREE_BY_OPCODE = {v[0]: name for name, v in enc.THREE_OP.items()}
+_STORE_PAR_BY_OPCODE = {spec.opcode: name for name, spec in enc.STORE_PARALLEL.items()}
+_DOUBLE_BY_OPCODE = {v: k for k, v in {**enc.DOUBLE_STORE, **enc.DOUBLE_LOAD}.items()}
+_MPY_BY_OPCODE = {v: k for k, v in enc.MPY_PARALLEL.items()}
 
 
 def _sext16(v: int) -> int:
@@ -50,11 +34,11 @@ def _ind8(field: int) -> str:
 
 
 def _op8(field: int, indirect: int) -> str:
-    return _ind8(field) if indirect else REGISTER_NAMES[field] if field < 28 else "?"
+    return _ind8(field) if indirect else enc.REGISTER_NAMES[field] if field < 28 else "?"
 
 
 def _cond(code: int) -> str:
-    return CONDITION_NAMES.get(code, "?")
+    return enc.CONDITION_NAMES.get(code, "?")
 
 
 def _number(x: float) -> str:
@@ -62,14 +46,14 @@ def _number(x: float) -> str:
 
 
 def _src(spec, g: int, src: int) -> str:
-    if g == G_REG:
-        return REGISTER_NAMES[src & 0x1F] if src < 28 else "?"
-    if g == G_DIRECT:
+    if g == enc.G_REG:
+        return enc.REGISTER_NAMES[src & 0x1F] if src < 28 else "?"
+    if g == enc.G_DIRECT:
         return f"@0x{src:04X}"
-    if g == G_INDIRECT:
+    if g == enc.G_INDIRECT:
         return _ind16(src)
     if spec.imm == "float":
-        return _number(short_float_value(src))
+        return _number(enc.short_float_value(src))
     return str(_sext16(src) if spec.imm == "int" else src)
 
 
@@ -77,19 +61,19 @@ def _general(w: int) -> str:
     name = _GENERAL_BY_OPCODE.get((w >> 23) & 0x3F)
     if name is None:
         raise AsmError("unassigned opcode")
-    spec = GENERAL[name]
+    spec = enc.GENERAL[name]
     g, dst, src = (w >> 21) & 3, (w >> 16) & 0x1F, w & 0xFFFF
     if not spec.modes:
         return name
-    if name in ("POP", "POPF", "PUSH", "PUSHF") or name in ROTATES:
-        return f"{name} {REGISTER_NAMES[dst]}"
-    if name == "NOP" and g == G_REG and src == 0:
+    if name in ("POP", "POPF", "PUSH", "PUSHF") or name in enc.ROTATES:
+        return f"{name} {enc.REGISTER_NAMES[dst]}"
+    if name == "NOP" and g == enc.G_REG and src == 0:
         return "NOP"
     if name in ("NOP", "IACK", "RPTS"):
         return f"{name} {_src(spec, g, src)}"
-    if name in STORES:
-        return f"{name} {REGISTER_NAMES[dst]}, {_src(spec, g, src)}"
-    return f"{name} {_src(spec, g, src)}, {REGISTER_NAMES[dst]}"
+    if name in enc.STORES:
+        return f"{name} {enc.REGISTER_NAMES[dst]}, {_src(spec, g, src)}"
+    return f"{name} {_src(spec, g, src)}, {enc.REGISTER_NAMES[dst]}"
 
 
 def _three(w: int) -> str:
@@ -98,8 +82,8 @@ def _three(w: int) -> str:
         raise AsmError("unassigned opcode")
     t = (w >> 21) & 3
     ops = [_op8(w & 0xFF, t & 2), _op8((w >> 8) & 0xFF, t & 1)]
-    if THREE_OP[name][2]:
-        ops.append(REGISTER_NAMES[(w >> 16) & 0x1F])
+    if enc.THREE_OP[name][2]:
+        ops.append(enc.REGISTER_NAMES[(w >> 16) & 0x1F])
     return f"{name} {', '.join(ops)}"
 
 
@@ -108,7 +92,7 @@ def _control(w: int, pc: int) -> str:
 
     def target(delayed: int) -> str:
         if not w & (1 << 25):
-            return REGISTER_NAMES[w & 0x1F]
+            return enc.REGISTER_NAMES[w & 0x1F]
         return f"0x{pc + (3 if delayed else 1) + _sext16(w & 0xFFFF):X}"
 
     top = w >> 24
@@ -135,9 +119,9 @@ def _control(w: int, pc: int) -> str:
 def _conditional_load(w: int) -> str:
     name = "LDI" if w & (1 << 28) else "LDF"
     cond, g, dst, src = (w >> 23) & 0x1F, (w >> 21) & 3, (w >> 16) & 0x1F, w & 0xFFFF
-    if name == "LDI" and cond == 0 and g == G_IMMEDIATE and dst == 0x10 and src <= 0xFF:
+    if name == "LDI" and cond == 0 and g == enc.G_IMMEDIATE and dst == 0x10 and src <= 0xFF:
         return f"LDP @0x{src << 16:06X}"
-    return f"{name}{_cond(cond)} {_src(GENERAL[name], g, src)}, {REGISTER_NAMES[dst]}"
+    return f"{name}{_cond(cond)} {_src(enc.GENERAL[name], g, src)}, {enc.REGISTER_NAMES[dst]}"
 
 
 def _parallel_store(w: int) -> str:
@@ -146,13 +130,13 @@ def _parallel_store(w: int) -> str:
     hi, lo = _ind8((w >> 8) & 0xFF), _ind8(w & 0xFF)
     if op in _DOUBLE_BY_OPCODE:
         name = _DOUBLE_BY_OPCODE[op]
-        if name in DOUBLE_STORE:
+        if name in enc.DOUBLE_STORE:
             return f"{name} R{r1}, {lo} || {name} R{r3}, {hi}"
         return f"{name} {lo}, R{r1} || {name} {hi}, R{r2}"
     name = _STORE_PAR_BY_OPCODE.get(op)
     if name is None:
         raise AsmError("unassigned opcode")
-    spec = STORE_PARALLEL[name]
+    spec = enc.STORE_PARALLEL[name]
     first = (f"{name} {lo}, R{r1}" if spec.kind == "unary"
              else f"{name} R{r2}, {lo}, R{r1}")
     return f"{first} || {spec.store} R{r3}, {hi}"

@@ -14,14 +14,13 @@ from .encoding import (
     INDIRECT_IR0,
     INDIRECT_IR1,
     INDIRECT_PLAIN,
-    REGISTER_NAMES,
     REGISTERS,
 )
 from .errors import AsmError
 from .expr import Expr, parse_expr
 
 __all__ = ["Reg", "Direct", "Indirect", "Immediate", "Operand", "parse_operand",
-           "indirect_text", "register_name"]
+           "indirect_text"]
 
 
 @dataclass(frozen=True)
@@ -119,7 +118,3 @@ def indirect_text(mod: int, ar: int, disp: int | None) -> str:
         return f"*{('+', '-', '++', '--')[kind]}AR{ar}({index})"
     return f"*AR{ar}{('++', '--')[kind % 2]}({index}){'%' if kind >= 6 else ''}"
 
-
-def register_name(num: int) -> str:
-    """The printed name of register ``num``."""
-    return REGISTER_NAMES[num]
