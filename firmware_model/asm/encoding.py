@@ -1,14 +1,7 @@
 """TMS320C3x instruction words: registers, conditions, addressing-mode codes, opcode tables.
 
-Facts from TI SPRU031 (TMS320C3x User's Guide) ch. 10 (instruction formats) and ch. 13
-(per-instruction encodings), written down in docs/assembler.md.  Field layouts, bit 31 first:
-
-* general 2-operand (§10 "general addressing"): ``000 op6 G2 dst5 src16``;
-* 3-operand: ``001 op6 T2 dst5 src1(8) src2(8)``;
-* parallel with a store: ``11 op5 dst1(3) src1(3) src3(3) dst2(8) src2(8)``;
-* parallel multiply with add/subtract: ``10 op4 P2 D1 D2 src1(3) src2(3) src3(8) src4(8)``;
-* conditional load: ``010 F cond5 G2 dst5 src16`` (F = 0 LDFcond, 1 LDIcond);
-* branches, calls, returns, traps, repeats: see ``CONTROL``.
+Facts from TI SPRU031 ch. 10 (formats) and ch. 13 (encodings); the field layouts are in
+docs/assembler.md.
 """
 
 from __future__ import annotations
