@@ -40,10 +40,6 @@ _TWO_OPERAND = {name for name, spec in enc.GENERAL.items()
                 if spec.src and spec.dst and name not in enc.STORES}
 
 
-def _ampersand(mnemonic, ops, paired):
-    return mnemonic.lstrip("&"), ops
-
-
 def _float_register(mnemonic, ops, paired):
     return mnemonic, [re.sub(r"^F([0-7])$", r"R\1", op, flags=re.I) for op in ops]
 
@@ -75,7 +71,6 @@ def _two_operand_three(mnemonic, ops, paired):
 
 # (name, why, rewrite of one instruction: (mnemonic, operands, in a || pair) -> same)
 RULES = (
-    ("ampersand", "binutils writes a parallel pair a &|| b; TI writes a || b", _ampersand),
     ("float register", "binutils takes the C4x names F0-F7 for R0-R7 (PUSHF F0)",
      _float_register),
     ("L condition", "binutils takes L for LT (ldil); TI's condition names are LT and N",
@@ -99,6 +94,7 @@ def _split(insn):
 def normalise(source):
     """binutils' statement -> TI syntax, by ``RULES`` in order, and binutils' numbered halves.
 
+    A pair is split at ``||`` or binutils' ``&||`` and joined again with ``||``.
     ``ldf2 a || ldf1 b`` (``ldf1/ldf2``, ``ldi``, ``stf``, ``sti``) names the half written
     first in TI syntax with the 2: it is reordered that way and the numbers dropped.
     """
