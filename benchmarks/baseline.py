@@ -8,7 +8,7 @@ forest) trained on the paper protocol's training records and recalled on its rec
 sample standard deviation (ddof=1, null for one seed) and the worst seed; ``best`` names the
 classifier of the higher mean (the one to compare against).  No network is trained, so the model
 (CT / DT) does not enter; the sets are the protocol's (1.2 s, paper_config).  Default seeds: the
-design seeds 1-5 (evaluation seeds 201-220 are only ever reported, once: pass them explicitly).
+design seeds 1-5 (evaluation seeds 221-240 are only ever reported, once: pass them explicitly).
 ``--variation`` and ``--physics`` choose the bench as for ``rotorfdi paper``.
 
 JSON: ``rig``, ``variation``, ``physics``, ``seeds``, ``restarts``, ``window``, ``labels``,

@@ -8,8 +8,9 @@ a set is exactly 1.2 s (240 samples at 200 Hz).
 
 Seeds: a simulation seed fixes every random draw of the rigs, faults and sensors.  Design seeds
 (DESIGN_SEEDS, 1-5) may be looked at while choosing features and settings; evaluation seeds
-(EVALUATION_SEEDS, 201-220) are only ever reported, once, never tuned on.  Seeds 101-110 were
-the evaluation set before and are spent: they were looked at while deciding.  parse_seeds reads a
+(EVALUATION_SEEDS, 221-240) are only ever reported, once, never tuned on.  Seeds 101-110 and
+201-220 were the evaluation sets before and are spent: 101-110 were looked at while deciding,
+201-220 reported once at the end of issue 26 (docs/results.md).  parse_seeds reads a
 ``--seeds`` spec, seed_summary the mean, spread and worst seed of per-seed accuracies.
 
 PAPER_TABLES holds Tables II-V as printed (rows: inferred result, columns: true condition, in %);
@@ -36,7 +37,7 @@ __all__ = ["PAPER_TABLES", "TABLE_I", "TABLE_I_COLUMNS", "protocol_recordings", 
 RECORD_S, SETS, RESTARTS = 12.0, 10, 5
 SIGNIFICANT = 0.2      # Table I: a change of 20 % of the normal value counts (the DI threshold)
 DESIGN_SEEDS = (1, 2, 3, 4, 5)   # may be looked at while choosing features / settings
-EVALUATION_SEEDS = tuple(range(201, 221))   # only ever reported, once (101-110 are spent)
+EVALUATION_SEEDS = tuple(range(221, 241))   # only ever reported, once (101-110, 201-220 spent)
 
 _KIT = ("normal", "disturbance", "imbalance", "misalignment", "looseness", "faulty-bearing")
 _FAN = ("normal", "imbalance", "misalignment", "looseness", "faulty-bearing")

@@ -10,8 +10,9 @@ how many of its decisions equal the float64-table run (what table rounding alone
 
 Seeds: ``--seed N`` runs one simulation seed (default 1); ``--seeds A:B`` runs seeds A..B
 inclusive, ``--seeds 1,2,5`` a list.  Design seeds 1-5 may be looked at while choosing features
-and settings; evaluation seeds 201-220 are only ever reported, once (an accuracy quoted as a
-result is a mean over evaluation seeds no design choice looked at; 101-110 are spent).  With
+and settings; evaluation seeds 221-240 are only ever reported, once (an accuracy quoted as a
+result is a mean over evaluation seeds no design choice looked at; 101-110 and 201-220 are
+spent).  With
 several seeds each seed gets one line (float64 accuracy, c3x accuracy, c3x = float64 agreement),
 then the mean, the sample standard deviation (ddof=1), the worst seed beside the paper's number,
 and the mean confusion table over the seeds.
@@ -64,7 +65,7 @@ def add_parser(sub) -> None:
     p.add_argument("--seed", type=int, default=None, help="one simulation seed (default 1)")
     p.add_argument("--seeds", metavar="A:B|LIST", default=None,
                    help="several seeds: A:B (inclusive) or a comma list 1,2,5; design seeds "
-                        "1-5, evaluation seeds 201-220")
+                        "1-5, evaluation seeds 221-240")
     p.add_argument("--baseline", action="store_true",
                    help="also run the practitioner's spectral baseline on the same records")
     p.add_argument("--restarts", type=int, default=5,
