@@ -14,13 +14,6 @@ from .operands import indirect_text
 
 __all__ = ["disassemble"]
 
-_GENERAL_BY_OPCODE = {spec.opcode: name for name, spec in enc.GENERAL.items()}
-_THREE_BY_OPCODE = {v[0]: name for name, v in enc.THREE_OP.items()}
-_STORE_PAR_BY_OPCODE = {spec.opcode: name for name, spec in enc.STORE_PARALLEL.items()}
-_DOUBLE_BY_OPCODE = {v: k for k, v in {**enc.DOUBLE_STORE, **enc.DOUBLE_LOAD}.items()}
-_MPY_BY_OPCODE = {v: k for k, v in enc.MPY_PARALLEL.items()}
-
-
 def _sext16(v: int) -> int:
     return v - 0x10000 if v & 0x8000 else v
 
@@ -58,7 +51,7 @@ def _src(spec, g: int, src: int) -> str:
 
 
 def _general(w: int) -> str:
-    name = _GENERAL_BY_OPCODE.get((w >> 23) & 0x3F)
+    name = enc.GENERAL_BY_OPCODE.get((w >> 23) & 0x3F)
     if name is None:
         raise AsmError("unassigned opcode")
     spec = enc.GENERAL[name]
@@ -77,7 +70,7 @@ def _general(w: int) -> str:
 
 
 def _three(w: int) -> str:
-    name = _THREE_BY_OPCODE.get((w >> 23) & 0x3F)
+    name = enc.THREE_BY_OPCODE.get((w >> 23) & 0x3F)
     if name is None:
         raise AsmError("unassigned opcode")
     t = (w >> 21) & 3
@@ -128,12 +121,12 @@ def _parallel_store(w: int) -> str:
     op = (w >> 25) & 0x1F
     r1, r2, r3 = (w >> 22) & 7, (w >> 19) & 7, (w >> 16) & 7
     hi, lo = _ind8((w >> 8) & 0xFF), _ind8(w & 0xFF)
-    if op in _DOUBLE_BY_OPCODE:
-        name = _DOUBLE_BY_OPCODE[op]
+    if op in enc.DOUBLE_BY_OPCODE:
+        name = enc.DOUBLE_BY_OPCODE[op]
         if name in enc.DOUBLE_STORE:
             return f"{name} R{r1}, {lo} || {name} R{r3}, {hi}"
         return f"{name} {lo}, R{r1} || {name} {hi}, R{r2}"
-    name = _STORE_PAR_BY_OPCODE.get(op)
+    name = enc.STORE_PARALLEL_BY_OPCODE.get(op)
     if name is None:
         raise AsmError("unassigned opcode")
     spec = enc.STORE_PARALLEL[name]
@@ -143,12 +136,11 @@ def _parallel_store(w: int) -> str:
 
 
 def _parallel_mpy(w: int) -> str:
-    mpy, add = _MPY_BY_OPCODE[(w >> 26) & 0xF]
+    mpy, add = enc.MPY_BY_OPCODE[(w >> 26) & 0xF]
     p, d1, d2 = (w >> 24) & 3, (w >> 23) & 1, 2 + ((w >> 22) & 1)
-    s1, s2 = f"R{(w >> 19) & 7}", f"R{(w >> 16) & 7}"
-    s3, s4 = _ind8((w >> 8) & 0xFF), _ind8(w & 0xFF)
-    m_ops, a_ops = {0: ((s4, s3), (s2, s1)), 1: ((s3, s1), (s2, s4)),
-                    2: ((s2, s1), (s4, s3)), 3: ((s3, s1), (s4, s2))}[p]
+    src = {1: f"R{(w >> 19) & 7}", 2: f"R{(w >> 16) & 7}",
+           3: _ind8((w >> 8) & 0xFF), 4: _ind8(w & 0xFF)}
+    m_ops, a_ops = ([src[i] for i in pair] for pair in enc.MPY_PARALLEL_OPERANDS[p])
     return (f"{mpy} {m_ops[0]}, {m_ops[1]}, R{d1} || "
             f"{add} {a_ops[0]}, {a_ops[1]}, R{d2}")
 

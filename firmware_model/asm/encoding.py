@@ -12,7 +12,9 @@ __all__ = [
     "REGISTERS", "REGISTER_NAMES", "CONDITIONS", "CONDITION_NAMES", "G_REG", "G_DIRECT",
     "G_INDIRECT", "G_IMMEDIATE", "INDIRECT_IR0", "INDIRECT_IR1", "INDIRECT_PLAIN",
     "INDIRECT_BITREV", "GeneralOp", "GENERAL", "THREE_OP", "StoreParallel",
-    "STORE_PARALLEL", "MPY_PARALLEL", "CONTROL", "short_float", "short_float_value",
+    "STORE_PARALLEL", "MPY_PARALLEL", "MPY_PARALLEL_OPERANDS", "CONTROL", "GENERAL_BY_OPCODE",
+    "THREE_BY_OPCODE", "STORE_PARALLEL_BY_OPCODE", "DOUBLE_BY_OPCODE", "MPY_BY_OPCODE",
+    "short_float", "short_float_value",
 ]
 
 # §3.1 register file, numbered as the 5-bit register fields hold them
@@ -151,6 +153,10 @@ DOUBLE_LOAD = {"LDF": 2, "LDI": 3}
 MPY_PARALLEL = {
     ("MPYF3", "ADDF3"): 0, ("MPYF3", "SUBF3"): 1, ("MPYI3", "ADDI3"): 2, ("MPYI3", "SUBI3"): 3,
 }
+# the P field's routing of src1..src4 (1..4: src1, src2 registers; src3, src4 indirect) to the
+# two halves, each pair as written (multiply a, b || add/sub c, d; the subtraction is d - c)
+MPY_PARALLEL_OPERANDS = {0: ((4, 3), (2, 1)), 1: ((3, 1), (2, 4)),
+                         2: ((2, 1), (4, 3)), 3: ((3, 1), (4, 2))}
 
 # control words (SPRU031 ch. 13): base word with every variable field zero
 CONTROL = {
@@ -165,6 +171,14 @@ CONTROL = {
     "LDFcond": 0x40000000,      # | cond<<23 | G<<21 | dst<<16 | src16
     "LDIcond": 0x50000000,
 }
+
+
+# opcode -> mnemonic, for the disassembler and the simulator's decoder
+GENERAL_BY_OPCODE = {spec.opcode: name for name, spec in GENERAL.items()}
+THREE_BY_OPCODE = {v[0]: name for name, v in THREE_OP.items()}
+STORE_PARALLEL_BY_OPCODE = {spec.opcode: name for name, spec in STORE_PARALLEL.items()}
+DOUBLE_BY_OPCODE = {v: k for k, v in {**DOUBLE_STORE, **DOUBLE_LOAD}.items()}
+MPY_BY_OPCODE = {v: k for k, v in MPY_PARALLEL.items()}
 
 
 def short_float(x: float) -> int | None:
