@@ -1,0 +1,13 @@
+"""Instruction-set simulator of the TMS320C32 (docs/iss.md): the firmware's assembly, run.
+
+``Machine().load(image)`` then ``run(n)``; registers by name, memory by address.  Words are
+decoded once into an int64 table (decode.py, layout.py) and executed by one compiled loop
+(core.py) whose floating point is ``dsp.formats.c3x``'s.  Instructions are counted; cycles,
+the pipeline, the cache, interrupts and devices are not modelled yet.
+"""
+
+from .decode import DecodeError, decode_program, decode_word
+from .machine import Machine, RunResult, SimulationError
+
+__all__ = ["DecodeError", "Machine", "RunResult", "SimulationError", "decode_program",
+           "decode_word"]

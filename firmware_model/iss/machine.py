@@ -1,0 +1,108 @@
+"""The simulator as a Python object: load a program, run it, read registers and memory.
+
+>>> m = Machine()
+>>> m.load(assemble(source, {".text": 0x000400}).image())     # {address: word}
+>>> result = m.run(10_000)          # RunResult(status, instructions)
+>>> m["R0"], m.float("R0"), m.read(0x87FE00)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from dsp.formats import c3x
+
+from ..asm.encoding import REGISTERS
+from ..memmap import C32_MAP
+from . import layout as L
+from .conditions import condition_table
+from .core import empty_state, run_table
+from .decode import DecodeError, decode_program, decode_word
+from .memory import Memory
+
+__all__ = ["Machine", "RunResult", "SimulationError"]
+
+
+class SimulationError(RuntimeError):
+    """The run stopped on a word it cannot execute or a memory access it cannot serve."""
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """Why a run stopped (``status``: one of layout.STATUS_NAMES) and the words it executed.
+
+    ``instructions`` counts executed words (a repeated one each time); it is not a cycle count.
+    """
+
+    status: str
+    instructions: int
+
+
+class Machine:
+    """A TMS320C32 at the instruction level (docs/iss.md): registers, memory, decoded code."""
+
+    def __init__(self, regions=C32_MAP, sram_words: int = 0x10000):
+        self.memory = Memory(regions, sram_words)
+        self.regs, self.ctl = empty_state()
+        self.table, self.code_pages = decode_program({})
+        self.image: dict[int, int] = {}
+        self.conditions = condition_table()
+        self.instructions = 0
+
+    def load(self, image: dict[int, int], entry: int | None = None) -> None:
+        """Put ``image`` {address: word} in memory, decode it, and set PC (default: lowest)."""
+        self.memory.back(image)
+        for a, w in image.items():
+            self.memory.write(a, w)
+        self.image = {**self.image, **{a: w & 0xFFFFFFFF for a, w in image.items()}}
+        self.table, self.code_pages = decode_program(self.image)
+        self.pc = min(image) if entry is None else entry
+
+    @property
+    def pc(self) -> int:
+        return int(self.ctl[L.K_PC])
+
+    @pc.setter
+    def pc(self, address: int) -> None:
+        self.ctl[L.K_PC] = address & 0xFFFFFF
+        self.ctl[L.K_DELAY] = 0
+
+    def run(self, max_instructions: int) -> RunResult:
+        """Execute until IDLE, a branch to itself, or ``max_instructions`` words."""
+        status, n = run_table(self.table, self.code_pages, self.regs, self.memory.data,
+                              self.memory.pages, self.ctl, self.conditions, max_instructions)
+        self.instructions += n
+        if status == L.RUN_INVALID:
+            pc = self.pc
+            try:
+                decode_word(self.image[pc], pc)
+            except DecodeError as e:
+                raise SimulationError(str(e)) from None
+        if status == L.RUN_NOCODE:
+            raise SimulationError(f"0x{self.pc:06X}: no program word loaded there")
+        if status == L.RUN_FAULT:
+            address = int(self.ctl[L.K_FAULT])
+            self.ctl[L.K_FAULT] = -1
+            raise SimulationError(f"0x{self.pc:06X}: access to 0x{address:06X}, which the "
+                                  f"simulator does not back (no device model yet)")
+        return RunResult(L.STATUS_NAMES[status], int(n))
+
+    def __getitem__(self, name: str) -> int:
+        """Register by name: R0-R7 as 40-bit images, the others as 32-bit words."""
+        return int(self.regs[REGISTERS[name.upper()]])
+
+    def __setitem__(self, name: str, value: int) -> None:
+        num = REGISTERS[name.upper()]
+        self.regs[num] = value & (0xFF_FFFFFFFF if num < 8 else 0xFFFFFFFF)
+
+    def float(self, name: str) -> float:
+        """R0-R7 as a value (``dsp.formats.c3x.decode_reg``)."""
+        return float(c3x.decode_reg(self[name]))
+
+    def read(self, address: int) -> int:
+        """The memory word at ``address``."""
+        return self.memory.read(address)
+
+    def write(self, address: int, word: int) -> None:
+        """Store a word (code already decoded is not re-decoded: load() does that)."""
+        self.memory.write(address, word)
