@@ -10,13 +10,13 @@ BASES = {".text": TEXT, ".data": RAM0, "ram1": RAM1}
 M32 = 0xFFFFFFFF
 
 
-def run(source, *, regs=None, budget=10_000):
+def run(source, *, regs=None, budget=10_000, **machine):
     """(machine, RunResult, Program) after running ``source`` from .text's first word.
 
     ``source`` is dedented: its labels start in column 1, its instructions are indented.
     """
     prog = assemble(textwrap.dedent(source), BASES)
-    m = Machine()
+    m = Machine(**machine)
     m.load(prog.image(), entry=TEXT)
     for name, value in (regs or {}).items():
         m[name] = value

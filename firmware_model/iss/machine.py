@@ -8,7 +8,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from dsp.formats import c3x
 
@@ -27,8 +27,7 @@ class SimulationError(RuntimeError):
     """The run stopped on a word it cannot execute or a memory access it cannot serve."""
 
 
-@dataclass(frozen=True)
-class RunResult:
+class RunResult(NamedTuple):
     """Why a run stopped (``status``: one of layout.STATUS_NAMES) and the words it executed.
 
     ``instructions`` counts executed words (a repeated one each time); it is not a cycle count.
@@ -41,7 +40,11 @@ class RunResult:
 class Machine:
     """A TMS320C32 at the instruction level (docs/iss.md): registers, memory, decoded code."""
 
-    def __init__(self, regions=C32_MAP, sram_words: int = 0x10000):
+    def __init__(self, regions=C32_MAP, sram_words: int = 0x10000, *, loop=run_table):
+        """``loop``: the compiled loop; its pure-Python original ``run_table.py_func`` runs
+        the same code with module names looked up at run time (a debugger can step it, and a
+        test can plant a fault in it)."""
+        self.loop = loop
         self.memory = Memory(regions, sram_words)
         self.regs, self.ctl = empty_state()
         self.table, self.code_pages = decode_program({})
@@ -69,7 +72,7 @@ class Machine:
 
     def run(self, max_instructions: int) -> RunResult:
         """Execute until IDLE, a branch to itself, or ``max_instructions`` words."""
-        status, n = run_table(self.table, self.code_pages, self.regs, self.memory.data,
+        status, n = self.loop(self.table, self.code_pages, self.regs, self.memory.data,
                               self.memory.pages, self.ctl, self.conditions, max_instructions)
         self.instructions += n
         if status == L.RUN_INVALID:
