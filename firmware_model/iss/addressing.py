@@ -46,7 +46,7 @@ def bit_reversed(ar, ir0):
     return (ar & ~M24 & M32) | s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def effective_address(mode, arn, disp, regs):
     """(address, new ARn) of a memory operand; ``mode`` is the 5-bit mod field or direct."""
     if mode == 0x20:                                    # direct: DP page, 16-bit offset

@@ -11,6 +11,12 @@ Memory is one flat int64 array of 256-word pages and a 64 K-entry page map (addr
 page, -1 where nothing is backed): one shift, one load and one add per access, with no hashing,
 and the 16 M-word address space costs only the pages a program uses.  An access to an unbacked
 page stops the run with the address (``K_FAULT``).
+
+Speed: the helpers are inlined into the loop at numba's IR level (``inline="always"``) and the
+loop is compiled without reference counting (``_nrt=False``: it allocates nothing, and numba
+otherwise increfs and decrefs every array handed to a helper, atomically, on every word).
+Measured on the 2-core test machine: a word of ADDI 75 M/s, NOP ~120 M/s, MPYF3 || ADDF3 with
+circular operands 30 M/s; with reference counting and calls, 3-8 M/s.
 """
 
 import numpy as np
@@ -34,7 +40,7 @@ _FLAG_MASK = L.FLAG_MASK
 _STICKY = L.ST_LV | L.ST_LUF
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _read(mem, mpages, a, ctl):
     p = mpages[a >> 8]
     if p < 0:
@@ -44,7 +50,7 @@ def _read(mem, mpages, a, ctl):
     return mem[p * 256 + (a & 255)]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _write(mem, mpages, a, v, ctl):
     p = mpages[a >> 8]
     if p < 0:
@@ -54,9 +60,12 @@ def _write(mem, mpages, a, v, ctl):
     mem[p * 256 + (a & 255)] = v
 
 
-@njit(cache=True)
-def _source(kind, v, as_float, ea0, ea1, regs, mem, mpages, ctl):
-    """A source slot's value: a 40-bit image for a float operation, else 32 bits."""
+@njit(cache=True, inline="always")
+def _source(table, ri, col, as_float, ea0, ea1, regs, mem, mpages, ctl):
+    """Source slot ``col`` (its kind column; the value follows): a 40-bit image for a float
+    operation, else 32 bits."""
+    kind = table[ri, col]
+    v = table[ri, col + 1]
     if kind == L.SK_REG:
         return regs[v] if as_float else regs[v] & M32
     if kind == L.SK_IMM:
@@ -69,14 +78,14 @@ def _source(kind, v, as_float, ea0, ea1, regs, mem, mpages, ctl):
     return w
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _set_flags(regs, op, fl):
     mask = _FLAG_MASK[op]
     if mask:
         regs[_ST] = (regs[_ST] & ~mask) | (fl & (mask | _STICKY))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _set_reg(regs, d, v, whole):
     """A result to register d: a float's 40 bits, or an integer's 32 (R0-R7 keep 39-32)."""
     if whole or d >= 8:
@@ -85,7 +94,7 @@ def _set_reg(regs, d, v, whole):
         regs[d] = (regs[d] & 0xFF00000000) | v
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _commit(op, r, fl, dst, store_kind, ea0, ea1, regs, mem, mpages, ctl):
     """Write one operation's result: a store to memory, a register, the flags."""
     if op == L.OP_STF or op == L.OP_STI:
@@ -99,20 +108,20 @@ def _commit(op, r, fl, dst, store_kind, ea0, ea1, regs, mem, mpages, ctl):
         _set_flags(regs, op, fl)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _push(regs, mem, mpages, v, ctl):
     regs[_SP] = (regs[_SP] + 1) & M32
     _write(mem, mpages, regs[_SP] & M24, v, ctl)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _pop(regs, mem, mpages, ctl):
     v = _read(mem, mpages, regs[_SP] & M24, ctl)
     regs[_SP] = (regs[_SP] - 1) & M32
     return v
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def run_table(table, cpages, regs, mem, mpages, ctl, cond, budget):
     """Run from ``ctl[K_PC]`` for at most ``budget`` words -> (status, words executed)."""
     pc = ctl[L.K_PC]
@@ -125,46 +134,45 @@ def run_table(table, cpages, regs, mem, mpages, ctl, cond, budget):
         if cp < 0:
             status = L.RUN_NOCODE
             break
-        row = table[cp * 256 + (pc & 255)]
-        op = row[L.C_OP]
+        ri = cp * 256 + (pc & 255)
+        op = table[ri, L.C_OP]
         if op == L.OP_INVALID:
             status = L.RUN_INVALID
             break
         npc = pc + 1
         st = regs[_ST]
         ea0 = ea1 = ar0 = ar1 = 0
-        m0 = row[L.C_M0]
-        m1 = row[L.C_M1]
+        m0 = table[ri, L.C_M0]
+        m1 = table[ri, L.C_M1]
         if m0 >= 0:
-            ea0, ar0 = effective_address(m0, row[L.C_M0AR], row[L.C_M0D], regs)
+            ea0, ar0 = effective_address(m0, table[ri, L.C_M0AR], table[ri, L.C_M0D], regs)
         if m1 >= 0:
-            ea1, ar1 = effective_address(m1, row[L.C_M1AR], row[L.C_M1D], regs)
+            ea1, ar1 = effective_address(m1, table[ri, L.C_M1AR], table[ri, L.C_M1D], regs)
         if m0 >= 0 and m0 != L.M_DIRECT:
-            regs[8 + row[L.C_M0AR]] = ar0
+            regs[8 + table[ri, L.C_M0AR]] = ar0
         if m1 >= 0:
-            regs[8 + row[L.C_M1AR]] = ar1
+            regs[8 + table[ri, L.C_M1AR]] = ar1
 
         if op < L.CONTROL_START:
-            op2 = row[L.C_OP2]
+            op2 = table[ri, L.C_OP2]
             r2 = fl2 = 0
             f = _SRC_FLOAT[op]
             store = op == L.OP_STF or op == L.OP_STI
-            a = _source(row[L.C_S1K], row[L.C_S1V], f, ea0, ea1, regs, mem, mpages, ctl)
+            a = _source(table, ri, L.C_S1K, f, ea0, ea1, regs, mem, mpages, ctl)
             b = 0
             if not store:
-                b = _source(row[L.C_S2K], row[L.C_S2V], f, ea0, ea1, regs, mem, mpages, ctl)
+                b = _source(table, ri, L.C_S2K, f, ea0, ea1, regs, mem, mpages, ctl)
             if store:
                 r, fl = alu(op, 0, a, st)
             else:
                 r, fl = alu(op, a, b, st)
             if op2 != 0:
                 f2 = _SRC_FLOAT[op2]
-                c = _source(row[L.C_S3K], row[L.C_S3V], f2, ea0, ea1, regs, mem, mpages, ctl)
+                c = _source(table, ri, L.C_S3K, f2, ea0, ea1, regs, mem, mpages, ctl)
                 if op2 == L.OP_STF or op2 == L.OP_STI:
                     r2, fl2 = alu(op2, 0, c, st)
                 else:
-                    d = _source(row[L.C_S4K], row[L.C_S4V], f2, ea0, ea1, regs, mem, mpages,
-                                ctl)
+                    d = _source(table, ri, L.C_S4K, f2, ea0, ea1, regs, mem, mpages, ctl)
                     r2, fl2 = alu(op2, c, d, st)
             if op == L.OP_RPTS:
                 regs[_RC] = b
@@ -172,25 +180,25 @@ def run_table(table, cpages, regs, mem, mpages, ctl, cond, budget):
                 regs[_RE] = npc
                 regs[_ST] |= L.ST_RM
             elif op == L.OP_LDFC or op == L.OP_LDIC:
-                if cond[row[L.C_COND], st & 0x7F]:
-                    _set_reg(regs, row[L.C_DST], r, op == L.OP_LDFC)
+                if cond[table[ri, L.C_COND], st & 0x7F]:
+                    _set_reg(regs, table[ri, L.C_DST], r, op == L.OP_LDFC)
             else:
-                _commit(op, r, fl, row[L.C_DST], row[L.C_S2K], ea0, ea1, regs, mem, mpages,
-                        ctl)
+                _commit(op, r, fl, table[ri, L.C_DST], table[ri, L.C_S2K], ea0, ea1, regs,
+                        mem, mpages, ctl)
                 if op2 != 0:
-                    _commit(op2, r2, fl2, row[L.C_DST2], row[L.C_S4K], ea0, ea1, regs, mem,
-                            mpages, ctl)
+                    _commit(op2, r2, fl2, table[ri, L.C_DST2], table[ri, L.C_S4K], ea0, ea1,
+                            regs, mem, mpages, ctl)
         elif op == L.OP_PUSH:
-            _push(regs, mem, mpages, regs[row[L.C_DST]] & M32, ctl)
+            _push(regs, mem, mpages, regs[table[ri, L.C_DST]] & M32, ctl)
         elif op == L.OP_PUSHF:
-            _push(regs, mem, mpages, c3x.stf_k(regs[row[L.C_DST]]), ctl)
+            _push(regs, mem, mpages, c3x.stf_k(regs[table[ri, L.C_DST]]), ctl)
         elif op == L.OP_POP:
             v = _pop(regs, mem, mpages, ctl)
-            _commit(op, v, alu(op, 0, v, st)[1], row[L.C_DST], 0, 0, 0, regs, mem, mpages,
+            _commit(op, v, alu(op, 0, v, st)[1], table[ri, L.C_DST], 0, 0, 0, regs, mem, mpages,
                     ctl)
         elif op == L.OP_POPF:
             v = c3x.ldf_st(_pop(regs, mem, mpages, ctl))[0]
-            _commit(op, v, image_flags(v), row[L.C_DST], 0, 0, 0, regs, mem, mpages, ctl)
+            _commit(op, v, image_flags(v), table[ri, L.C_DST], 0, 0, 0, regs, mem, mpages, ctl)
         elif op == L.OP_NOP:
             pass
         elif op == L.OP_IDLE:
@@ -200,31 +208,31 @@ def run_table(table, cpages, regs, mem, mpages, ctl, cond, budget):
             break
         elif op == L.OP_RPTB:
             regs[_RS] = npc
-            regs[_RE] = row[L.C_TARGET]
+            regs[_RE] = table[ri, L.C_TARGET]
             regs[_ST] |= L.ST_RM
         else:
             # branches, calls, returns
             taken = True
             if op == L.OP_BCOND or op == L.OP_CALLCOND or op == L.OP_RETS \
                     or op == L.OP_RETI:
-                taken = cond[row[L.C_COND], st & 0x7F] != 0
+                taken = cond[table[ri, L.C_COND], st & 0x7F] != 0
             elif op == L.OP_DBCOND:
-                r_ar = row[L.C_DST]
+                r_ar = table[ri, L.C_DST]
                 low = (regs[r_ar] - 1) & M24          # 24-bit signed, MSBs kept [13-95]
                 regs[r_ar] = (regs[r_ar] & ~M24 & M32) | low
-                taken = cond[row[L.C_COND], st & 0x7F] != 0 and low < 0x800000
+                taken = cond[table[ri, L.C_COND], st & 0x7F] != 0 and low < 0x800000
             if taken:
                 if op == L.OP_RETS or op == L.OP_RETI:
                     target = _pop(regs, mem, mpages, ctl) & M24
                     if op == L.OP_RETI:
                         regs[_ST] |= L.ST_GIE
                 else:
-                    target = row[L.C_TARGET]
+                    target = table[ri, L.C_TARGET]
                     if target < 0:
-                        target = regs[row[L.C_S2V]] & M24
+                        target = regs[table[ri, L.C_S2V]] & M24
                     if op == L.OP_CALL or op == L.OP_CALLCOND:
                         _push(regs, mem, mpages, npc, ctl)
-                if row[L.C_DELAYED]:
+                if table[ri, L.C_DELAYED]:
                     dn = 4
                     dt = target
                 else:
