@@ -5,6 +5,8 @@ Expected values come from the rules of SPRU031 (ch. 6, §7.1-7.3, ch. 13) worked
 from the simulator's code.
 """
 
+import random
+
 import pytest
 
 from dsp.formats import c3x
@@ -426,3 +428,28 @@ def test_planted_faults_are_caught(monkeypatch):
         mp.setitem(conditions.CONDITION_RULES, "LO", conditions.CONDITION_RULES["HS"])
         with pytest.raises(AssertionError, match="LO"):
             check_conditions()
+
+
+def test_random_words_decode_or_are_refused_and_run_safely():
+    """Any 32-bit word either decodes or raises DecodeError naming it; a decoded one runs one
+    step from a random state without crashing (a memory fault is a SimulationError)."""
+    rng = random.Random(11)
+    decoded = 0
+    for _ in range(1500):
+        w = rng.getrandbits(32)
+        try:
+            decode_word(w, 0x400)
+        except DecodeError as e:
+            assert f"0x{w:08X}" in str(e)
+            continue
+        decoded += 1
+        m = Machine()
+        m.load({0x400: w, 0x401: 0x0C800000})              # the word, then IDLE
+        for k in range(28):
+            m.regs[k] = rng.choice([RAM0 + rng.randrange(256), rng.getrandbits(32)])
+        m["SP"] = STACK
+        try:
+            m.run(2)
+        except SimulationError as e:
+            assert "0x" in str(e)
+    assert decoded > 250
