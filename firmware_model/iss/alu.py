@@ -5,7 +5,8 @@ construction).  The integer rules are written from SPRU031 ch. 13's status-bit l
 two's complement; C is the carry out of bit 31 for additions and the borrow for subtractions;
 V the signed overflow (LV latches it); UF = 0; with ST.OVM an overflowing ADDI/SUBI/NEGI/ABSI/
 MPYI saturates to 7FFFFFFF / 80000000 (§3.1.7).  Shift counts are the 7 LSBs of the count,
-signed (positive: left); C is the last bit shifted out, 0 for a zero count (LSH/ASH pages).
+signed (positive: left); C is the last bit shifted out, 0 for a zero count; V = 0 (LSH/ASH
+pages).
 """
 
 from numba import njit

@@ -38,7 +38,7 @@ _NAMES = (
 )
 OPS = {name: i for i, name in enumerate(_NAMES)}
 OP_NAMES = _NAMES
-globals().update({f"OP_{name}": i for name, i in OPS.items()})
+globals().update({f"OP_{name}": i for name, i in OPS.items()})   # OP_LDF ... for the loop
 _FLOAT_SOURCE_END = OPS["LDI"]
 CONTROL_START = OPS["PUSH"]
 """Operations from here on are executed by the loop itself, not by the ALU."""
