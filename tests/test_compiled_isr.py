@@ -121,7 +121,10 @@ def test_a_guard_path_is_priced_as_its_own(conventional_dt, bouncing, fmt, engin
     assert got.kernels == want.kernels and got.isr == want.isr
 
 
-@pytest.mark.parametrize("engine", ["interp", "codegen"])
+# DT's c3x machine code (~2 min of numba compile) is `rotorfdi bench engines`'s; the batching
+# does not depend on the model
+@pytest.mark.parametrize("tables,engine", [("ct", "interp"), ("ct", "codegen"), ("dt", "interp")],
+                         indirect=["tables"])
 def test_a_batch_decides_as_its_streams_alone(tables, recording, engine):
     """Streams in one compiled batch give the records each gives alone (a period's cycles are
     the costliest stream's) -- with c3x's batch cut into one share of the streams per core
