@@ -49,17 +49,19 @@ def _where_words(lay, c_at: str, a: int, b: int, o: int) -> list[str]:
 
 def _scale2(lay, o: int, x: int, n: int) -> list[str]:
     """scale2_c3x: MPYF by the word (clamped n) << 24; n > 127 on a nonzero x saturates to
-    the extreme of x's sign (the rule's fix-up, done on the words by LDIcond)."""
+    the extreme of x's sign (the rule's fix-up, done on the words by LDIcond).  n is compared
+    as FLOAT(n) by CMPF (exact): CMPI 127 of n near -2**31 overflows, and the C3x's GT and LT
+    read N and Z only."""
     ni, sp, sn = at(lay.i(n)), lay.const_at["satp"], lay.const_at["satn"]
-    return [f"LDI {ni}, R0", "CMPI 127, R0", "LDIGT 127, R0", "CMPI -127, R0",
-            "LDILT -128, R0", "LSH 24, R0", f"STI R0, {at(lay.tmp_at)}",
+    return [f"LDI {ni}, R0", f"FLOAT {ni}, R5", "CMPF 127.0, R5", "LDIGT 127, R0",
+            "CMPF -127.0, R5", "LDILT -128, R0", "LSH 24, R0", f"STI R0, {at(lay.tmp_at)}",
             f"LDF {at(lay.tmp_at)}, R1", *load_v(lay, x, "R2"), "MPYF3 R1, R2, R3",
             *store_v(lay, "R3", o),
             f"LDI {at(sp)}, R0", f"LDI {at(sp + 1)}, R1",
             f"LDI {at(lay.lo(x))}, R2", f"LDILT {at(sn)}, R0", f"LDILT {at(sn + 1)}, R1",
             f"LDF {at(lay.hi(x))}, R2", f"LDIZ {at(lay.hi(o))}, R0", f"LDIZ {at(lay.lo(o))}, R1",
-            f"LDI {at(lay.hi(o))}, R2", f"LDI {at(lay.lo(o))}, R3", f"LDI {ni}, R4",
-            "CMPI 127, R4", "LDIGT R0, R2", "LDIGT R1, R3",
+            f"LDI {at(lay.hi(o))}, R2", f"LDI {at(lay.lo(o))}, R3", "CMPF 127.0, R5",
+            "LDIGT R0, R2", "LDIGT R1, R3",
             f"STI R2, {at(lay.hi(o))}", f"STI R3, {at(lay.lo(o))}"]
 
 
