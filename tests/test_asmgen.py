@@ -11,12 +11,18 @@ import numpy as np
 import pytest
 from test_trace import _keyphasor_case, _rls_case, _svf_case, _zoo_case
 
+from dsp.band import band_coeffs, band_design, band_step
 from dsp.formats import c3x, make_arith
+from dsp.orders import ORDERS_SIGNAL, order_lanes
+from dsp.sonfin import quantize_network, sonfin_recall
 from dsp.trace import semantics as sem
 from dsp.trace.interp import compile_step
 from dsp.trace.tracer import SIGNATURES
 from firmware_model.asmgen import IssKernel, generate, runner
 from firmware_model.asmgen.ops import REFUSED
+from firmware_model.isr_tapes import _HostIndex
+
+from small_network import small_net
 
 AR = make_arith("c3x")
 M32 = 0xFFFFFFFF
@@ -90,6 +96,52 @@ def test_elementary_routines_run_bit_identically():
     assert _mismatches(ck, ins) == []
     a = rng.normal(size=(150, 4)) * np.array([1e-30, 1e-3, 3.0, 1e30])
     assert _mismatches(ck, {"a": AR.encode(a)}) == []
+
+
+def test_band_lane_runs_bit_identically():
+    co, rng = band_coeffs(band_design(200.0), ar=AR), np.random.default_rng(15)
+
+    def step(ar, s, x):
+        (z1, z2), b = band_step([s["z1"], s["z2"]], x["x"], co, ar=ar)
+        return {"z1": z1, "z2": z2}, {"b": b}
+    ck = compile_step(step, "c3x", {n: ("word", AR.encode(0.0)) for n in ("z1", "z2")},
+                      {"x": "word"})
+    b = 8
+    state = {n: AR.encode(rng.normal(size=b) * _scales(rng, b)) for n in ("z1", "z2")}
+    assert _mismatches(ck, {"x": _batch_words(rng, 200, b, _scales(rng, b))}, state) == []
+
+
+def test_order_lanes_run_bit_identically():
+    """The signal model's order lanes (sin/cos of the keyphasor angle, the half order)."""
+    names = ("y1", "y2", "o1", "o2", "phi", "half")
+
+    def step(ar, s, x):
+        w = order_lanes(x["y1"], x["y2"], [x["o1"], x["o2"]], x["phi"], ar=ar,
+                        orders=ORDERS_SIGNAL, residual=True, half=x["half"])
+        return s, {f"l{j}": v for j, v in enumerate(w)}
+    ck, rng = compile_step(step, "c3x", {}, {n: "word" for n in names}), np.random.default_rng(16)
+    k, b = 100, 4
+    ins = {n: _batch_words(rng, k, b, _scales(rng, b) ** 0.2) for n in names}
+    ins["phi"] = AR.encode(rng.uniform(0, 2 * np.pi, (k, b)))
+    ins["half"] = AR.encode(rng.uniform(0, 2 * np.pi, (k, b)))
+    assert _mismatches(ck, ins) == []
+
+
+@pytest.mark.parametrize("n, r, lt", [(3, 4, True), (5, 2, False)])
+def test_sonfin_recall_runs_bit_identically(n, r, lt):
+    """The recall's scores (asinh input scaling, exp memberships, the firing normalisation);
+    its class index is host-side (firmware_model.isr_tapes)."""
+    rng = np.random.default_rng(17 + n)
+    tab = quantize_network(AR, small_net(n, r, terms=5, lt=lt, seed=n), offset=rng.normal(size=n),
+                           scale=1.0 + rng.random(n), asinh=True)
+
+    def step(ar, s, x):
+        out = sonfin_recall(_HostIndex(ar), tab, [x[f"x{j}"] for j in range(n)])
+        return s, {f"s{o}": v for o, v in enumerate(out.scores)}
+    ck = compile_step(step, "c3x", {}, {f"x{j}": "word" for j in range(n)})
+    b = 3
+    assert _mismatches(ck, {f"x{j}": _batch_words(rng, 60, b, _scales(rng, b) ** 0.3)
+                            for j in range(n)}) == []
 
 
 # ---- each operation alone, against its c3x rule ---------------------------------------------
