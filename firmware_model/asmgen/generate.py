@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dsp.trace.tracer import OPS
 
-from .layout import DataLayout
+from .layout import DataLayout, spec_kind
 from .ops import REFUSED, at, emit
 
 __all__ = ["AsmKernel", "GenerateError", "generate"]
@@ -46,7 +46,7 @@ def _hi_needed(kernel, lay) -> set:
     sv = [int(s) for s in kernel._state[1][0]]
     kinds = kernel.state_spec
     names = kernel.state_names[0]
-    need.update(s for s, n in zip(sv, names) if _kind(kinds[n]) == "reg")
+    need.update(s for s, n in zip(sv, names) if spec_kind(kinds[n]) == "reg")
     for row in tape:
         name = NAMES[row[0]]
         if name in ("ADD", "SUB", "MUL", "LT"):
@@ -62,10 +62,6 @@ def _hi_needed(kernel, lay) -> set:
             need.update(int(o) for o, s in zip(leaf, sv) if s in need)
         if len(need) == before:
             return need
-
-
-def _kind(k):
-    return k[0] if isinstance(k, tuple) else k
 
 
 def _copy(words_from, words_to) -> list[str]:

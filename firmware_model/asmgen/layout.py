@@ -13,10 +13,15 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["DataLayout", "M32", "hi_lo", "image"]
+__all__ = ["DataLayout", "M32", "hi_lo", "image", "spec_kind"]
 
 M32 = 0xFFFFFFFF
 SAT_POS, SAT_NEG = 0x7F_7FFFFFFF, 0x7F_80000000     # dsp.formats.c3x's saturated images
+
+
+def spec_kind(k) -> str:
+    """The kind of a state or input spec entry: ``'word'``, ``('word', init)`` -> 'word'."""
+    return k[0] if isinstance(k, tuple) else k
 
 
 def hi_lo(r: int) -> tuple[int, int]:

@@ -1,6 +1,6 @@
 """Each tape operation as chip instructions computing its c3x rule (dsp.trace.semantics and
 the interpreter's c3x branch, dsp.trace.interp): naive code, operands loaded from their slots
-into R0-R4, the result stored back to its slot.
+into R0-R5, the result stored back to its slot.
 
 ``emit(name, row, lay, hi_needed)`` -> lines of assembly.  ``row`` is the flat tape's row
 ``(op, out, a, b, c, out2)`` (global slot numbers), ``lay`` the :class:`DataLayout`,

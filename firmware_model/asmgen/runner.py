@@ -13,7 +13,7 @@ import numpy as np
 from ..asm import assemble
 from ..iss import Machine
 from .generate import generate
-from .layout import M32, hi_lo, image
+from .layout import M32, hi_lo, image, spec_kind
 
 __all__ = ["IssKernel", "TEXT", "ONCHIP", "EXTERNAL"]
 
@@ -93,7 +93,7 @@ class IssKernel:
                   for names, slots in zip(ker.state_names, ker._state[1]))
         iv, ii = (dict(zip(names, (int(x) for x in slots)))
                   for names, slots in zip(ker.input_names, ker._inputs[1]))
-        words = {n for n, k in ker.state_spec.items() if _kind(k) == "word"}
+        words = {n for n, k in ker.state_spec.items() if spec_kind(k) == "word"}
         for j in range(b):
             for n, s in sv.items():
                 self._wv(s, init[n][j])
@@ -117,7 +117,3 @@ class IssKernel:
                    .reshape((k_len,) + batch) for n, a in outs.items()}
         final = {n: a.reshape(batch) if batch else int(a[0]) for n, a in final.items()}
         return outputs, final, leaf.reshape((k_len,) + batch)
-
-
-def _kind(k):
-    return k[0] if isinstance(k, tuple) else k
