@@ -70,7 +70,7 @@ def test_fir_matches_the_multiply_add_sequence():
     for k in range(1, 8):                       # the pair reads R0 and R2 before writing
         r0, r2 = c3x.mpyf(c[k], x[order[k]]), c3x.addf(r2, r0)
     r2 = c3x.addf(r2, r0)
-    assert result == ("idle", 17) and m.instructions == 17
+    assert result[:2] == ("idle", 17) and m.instructions == 17
     assert m["R2"] == int(r2) and m.read(prog.symbols["result"]) == int(c3x.stf(r2))
     assert m["AR1"] == prog.symbols["xbuf"] + 3            # 8 steps round an 8-word buffer
     assert not m["ST"] & RM                                 # the repeat is over
@@ -196,8 +196,8 @@ def test_budget_stops_and_resumes():
         BR loop
     """
     m, result, _ = run(source, budget=101)
-    assert result == ("budget", 101) and m["R0"] == 51
-    assert m.run(99) == ("budget", 99) and m["R0"] == 100 and m.instructions == 200
+    assert result[:2] == ("budget", 101) and m["R0"] == 51
+    assert m.run(99)[:2] == ("budget", 99) and m["R0"] == 100 and m.instructions == 200
 
 
 def test_branch_to_self_halts():
@@ -206,7 +206,7 @@ def test_branch_to_self_halts():
         LDI 1, R0
     here B here
     """)
-    assert result == ("branch-to-self", 2) and m.pc == prog.symbols["here"]
+    assert result[:2] == ("branch-to-self", 2) and m.pc == prog.symbols["here"]
 
 
 def test_branch_through_register():

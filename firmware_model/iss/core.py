@@ -5,7 +5,7 @@ one kept when both name one ARn [SPRU031 §13.4.2]), then every source is read, 
 are written (so a parallel word's halves see the old registers and memory [§13.4]), then the
 delayed-branch countdown (three slots, §7.2) and the repeat check (RPTS/RPTB, §7.1: at the
 end of the word at RE, RC - 1 -> RC, and while RC >= 0 back to RS).  Instructions are counted,
-not cycles.
+and with ``timed`` cycles too (pipeline.py, charged before the word runs).
 
 Memory is one flat int64 array of 256-word pages and a 64 K-entry page map (address >> 8 ->
 page, -1 where nothing is backed): one shift, one load and one add per access, with no hashing,
@@ -27,6 +27,7 @@ from dsp.formats import c3x
 from . import layout as L
 from .addressing import effective_address
 from .alu import alu, image_flags
+from .pipeline import charge
 
 __all__ = ["run_table"]
 
@@ -122,8 +123,12 @@ def _pop(regs, mem, mpages, ctl):
 
 
 @njit(cache=True, _nrt=False)
-def run_table(table, cpages, regs, mem, mpages, ctl, cond, budget):
-    """Run from ``ctl[K_PC]`` for at most ``budget`` words -> (status, words executed)."""
+def run_table(table, cpages, regs, mem, mpages, ctl, cond, budget, timed, pcost, cache, prof):
+    """Run from ``ctl[K_PC]`` for at most ``budget`` words -> (status, words executed).
+
+    With ``timed`` each word's cycles (pipeline.charge) are added to ``ctl[K_CYCLES]`` and to
+    ``prof`` at the word's table row; ``pcost`` is the page cost map, ``cache`` the cache.
+    """
     pc = ctl[L.K_PC]
     dn = ctl[L.K_DELAY]
     dt = ctl[L.K_DTARGET]
@@ -152,6 +157,8 @@ def run_table(table, cpages, regs, mem, mpages, ctl, cond, budget):
             regs[8 + table[ri, L.C_M0AR]] = ar0
         if m1 >= 0:
             regs[8 + table[ri, L.C_M1AR]] = ar1
+        if timed:
+            prof[ri] += charge(table, ri, pc, ea0, ea1, regs, ctl, pcost, cache, cond, st)
 
         if op < L.CONTROL_START:
             op2 = table[ri, L.C_OP2]
@@ -175,6 +182,7 @@ def run_table(table, cpages, regs, mem, mpages, ctl, cond, budget):
                     d = _source(table, ri, L.C_S4K, f2, ea0, ea1, regs, mem, mpages, ctl)
                     r2, fl2 = alu(op2, c, d, st)
             if op == L.OP_RPTS:
+                ctl[L.K_RPTS] = 1
                 regs[_RC] = b
                 regs[_RS] = npc
                 regs[_RE] = npc
@@ -207,6 +215,7 @@ def run_table(table, cpages, regs, mem, mpages, ctl, cond, budget):
             status = L.RUN_IDLE
             break
         elif op == L.OP_RPTB:
+            ctl[L.K_RPTS] = 0
             regs[_RS] = npc
             regs[_RE] = table[ri, L.C_TARGET]
             regs[_ST] |= L.ST_RM
@@ -254,6 +263,7 @@ def run_table(table, cpages, regs, mem, mpages, ctl, cond, budget):
             regs[_RC] = rc
             if rc < 0x80000000:
                 npc = regs[_RS] & M24
+                ctl[L.K_NOFETCH] = ctl[L.K_RPTS]      # an RPTS word is fetched once [§7.1]
             else:
                 regs[_ST] &= ~L.ST_RM
         pc = npc & M24

@@ -16,6 +16,7 @@ from dsp.formats import c3x
 from ..asm import disassemble
 from ..asm import encoding as enc
 from . import layout as L
+from .pipeline import annotate
 
 __all__ = ["DecodeError", "decode_word", "decode_program"]
 
@@ -220,6 +221,7 @@ def _decode(w: int, pc: int) -> np.ndarray:
         _parallel_mpy(row, w)
     else:
         _parallel_store(row, w)
+    annotate(row.v)
     return row.v
 
 

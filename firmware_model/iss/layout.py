@@ -15,8 +15,15 @@ import numpy as np
 # table columns
 (C_OP, C_OP2, C_DST, C_DST2, C_COND, C_TARGET, C_DELAYED,
  C_M0, C_M0AR, C_M0D, C_M1, C_M1AR, C_M1D,
- C_S1K, C_S1V, C_S2K, C_S2V, C_S3K, C_S3V, C_S4K, C_S4V, C_WORD) = range(22)
-NCOLS = 22
+ C_S1K, C_S1V, C_S2K, C_S2V, C_S3K, C_S3V, C_S4K, C_S4V, C_WORD,
+ C_BASE, C_GUSE, C_GWRITE, C_ACC0, C_ACC1, C_STACK) = range(28)
+NCOLS = 28
+# the cycle model's columns (pipeline.annotate): base cycles, the register groups the word uses
+# in decode and writes in execute (bits G_AR, G_DP, G_SP), the access each memory operand makes
+# (ACC_*), and the stack access (STACK_*)
+G_AR, G_DP, G_SP = 1, 2, 4
+ACC_NONE, ACC_READ, ACC_WRITE = 0, 1, 2
+STACK_NONE, STACK_POP, STACK_PUSH = 0, 1, 2
 
 # source slot kinds
 SK_NONE, SK_REG, SK_IMM, SK_MEM0, SK_MEM1 = 0, 1, 2, 3, 4
@@ -59,6 +66,7 @@ COMPARES = _flags("CMPF", "CMPI", "TSTB")
 # ST bits (SPRU031 §3.1.7)
 ST_C, ST_V, ST_Z, ST_N, ST_UF, ST_LV, ST_LUF = 0x01, 0x02, 0x04, 0x08, 0x10, 0x20, 0x40
 ST_OVM, ST_RM, ST_GIE = 0x80, 0x100, 0x2000
+ST_CF, ST_CE, ST_CC = 0x400, 0x800, 0x1000       # cache freeze, enable, clear
 ARITH, LOGIC, FLOATING = 0x1F, 0x1E, 0x1E       # bits an operation writes (LV/LUF: ORed only)
 FLAG_MASK = np.zeros(len(_NAMES), dtype=np.int64)
 """Status bits each operation rewrites when its flags are written (SPRU031 ch. 13 pages)."""
@@ -78,9 +86,17 @@ RUN_BUDGET, RUN_IDLE, RUN_SELF, RUN_FAULT, RUN_INVALID, RUN_NOCODE = range(6)
 STATUS_NAMES = ("budget", "idle", "branch-to-self", "memory fault", "invalid instruction",
                 "no code")
 
-# the loop's control vector: pc, pending delayed-branch count and target, fault address
-K_PC, K_DELAY, K_DTARGET, K_FAULT = range(4)
-NCTL = 4
+# the loop's control vector: pc, pending delayed-branch count and target, fault address; the
+# cycle model's state: cycles so far (the next word's earliest decode cycle), each register
+# group's ready cycle, whether the next word is a repeated RPTS word (not fetched again) and
+# whether the repeat running is an RPTS
+K_PC, K_DELAY, K_DTARGET, K_FAULT, K_CYCLES, K_READY_AR, K_READY_DP, K_READY_SP, \
+    K_NOFETCH, K_RPTS = range(10)
+NCTL = 10
+
+# memory resources a page belongs to (pipeline.page_costs): the on-chip blocks, the external
+# bus, the peripheral bus; a page's cost word is resource | wait states << 4
+R_RAM0, R_RAM1, R_BUS, R_PERIPH = 0, 1, 2, 3
 
 PAGE_BITS = 8
 PAGE = 1 << PAGE_BITS
