@@ -10,14 +10,14 @@ BASES = {".text": TEXT, ".data": RAM0, "ram1": RAM1}
 M32 = 0xFFFFFFFF
 
 
-def run(source, *, regs=None, budget=10_000, **machine):
+def run(source, *, regs=None, budget=10_000, bases=BASES, **machine):
     """(machine, RunResult, Program) after running ``source`` from .text's first word.
 
     ``source`` is dedented: its labels start in column 1, its instructions are indented.
     """
-    prog = assemble(textwrap.dedent(source), BASES)
+    prog = assemble(textwrap.dedent(source), bases)
     m = Machine(**machine)
-    m.load(prog.image(), entry=TEXT)
+    m.load(prog.image(), entry=bases[".text"])
     for name, value in (regs or {}).items():
         m[name] = value
     result = m.run(budget)
