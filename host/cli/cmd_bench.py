@@ -32,6 +32,8 @@ SUITES = {
     "fleet": ("benchmarks.fleet", "rotorfdi fleet: throughput with 1 and 2 workers, worker RSS"),
     "engines": ("benchmarks.engines", "the compiled ISR = the counting path on the paper's "
                                       "pipeline, every format, and its first compile"),
+    "iss": ("benchmarks.iss", "the instruction-set simulator: instructions/s on one core, "
+                              "with and without its cycle model"),
 }
 """Every suite: name -> (module with main(json=...), what it measures)."""
 # suite settings, passed to the suites that take them
