@@ -140,34 +140,14 @@ def test_rptb_has_no_overhead_per_trip():
 
 # ---- register-group interlocks (SPRU031 §8.2.2) ----------------------------------------------
 
-def test_ar_written_then_used_for_addressing():
-    # LDI R1, AR0 writes AR0 in execute; LDI *AR0 next decodes 2 cycles late: 1 + (2 + 1) + 1
-    m, result, _ = cycles("""
-    start
-        LDI R1, AR0
-        LDI *AR0, R0
-        IDLE
-    """, regs={"R1": BUF0})
-    assert result.cycles == 5 and m.profile()[TEXT + 1] == 3
-    # one word between: it fills one of the two cycles, the user waits 1: 1 + 1 + (1 + 1) + 1
-    m, result, _ = cycles("""
-    start
-        LDI R1, AR0
-        NOP
-        LDI *AR0, R0
-        IDLE
-    """, regs={"R1": BUF0})
-    assert result.cycles == 5 and m.profile()[TEXT + 2] == 2
-    # two words between: no stall, 5 x 1
-    m, result, _ = cycles("""
-    start
-        LDI R1, AR0
-        NOP
-        NOP
-        LDI *AR0, R0
-        IDLE
-    """, regs={"R1": BUF0})
-    assert result.cycles == 5 and set(m.profile().values()) == {1}
+@pytest.mark.parametrize("between, wait", [(0, 2), (1, 1), (2, 0)])
+def test_ar_written_then_used_for_addressing(between, wait):
+    # LDI R1, AR0 writes AR0 in execute; LDI *AR0 decodes 3 cycles after it at the earliest:
+    # next in line it waits 2, after one NOP 1 (the NOP fills a cycle), after two NOPs 0.
+    # The total is 5 every time: 1 + between x 1 + (wait + 1) + 1 for IDLE
+    m, result, _ = cycles("start\n    LDI R1, AR0\n" + "    NOP\n" * between
+                          + "    LDI *AR0, R0\n    IDLE\n", regs={"R1": BUF0})
+    assert result.cycles == 5 and m.profile()[TEXT + 1 + between] == 1 + wait
 
 
 def test_group_not_register_and_no_stall_from_address_updates():

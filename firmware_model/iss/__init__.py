@@ -2,8 +2,10 @@
 
 ``Machine().load(image)`` then ``run(n)``; registers by name, memory by address.  Words are
 decoded once into an int64 table (decode.py, layout.py) and executed by one compiled loop
-(core.py) whose floating point is ``dsp.formats.c3x``'s.  Instructions are counted; cycles,
-the pipeline, the cache, interrupts and devices are not modelled yet.
+(core.py) whose floating point is ``dsp.formats.c3x``'s.  Instructions and cycles are counted:
+the cycle model (pipeline.py, cache.py) is a scoreboard over the register groups, the on-chip
+RAM blocks, the external bus with the map's wait states and the 64-word cache.  Interrupts and
+devices are not modelled yet.
 """
 
 from .decode import DecodeError, decode_program, decode_word

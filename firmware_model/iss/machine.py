@@ -89,6 +89,7 @@ class Machine:
     def pc(self, address: int) -> None:
         self.ctl[L.K_PC] = address & 0xFFFFFF
         self.ctl[L.K_DELAY] = 0
+        self.ctl[L.K_NOFETCH] = 0
 
     def run(self, max_instructions: int) -> RunResult:
         """Execute until IDLE, a branch to itself, or ``max_instructions`` words."""

@@ -147,7 +147,7 @@ def charge(table, ri, pc, ea0, ea1, regs, ctl, pcost, cache, cond, st):
                 r0, r1, bus, per = _access(pcost, regs[_SP] & M24, 0, r0, r1, bus, per)
             else:
                 r0, r1, bus, per = _access(pcost, (regs[_SP] + 1) & M24, 1, r0, r1, bus, per)
-    extra = max((r0 + 1) // 2, (r1 + 1) // 2, bus, per, 1) - 1
+    extra = max((r0 + 1) >> 1, (r1 + 1) >> 1, bus, per, 1) - 1
     busy = table[ri, L.C_BASE] + extra
     write = table[ri, L.C_GWRITE]
     if write:
