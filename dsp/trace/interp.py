@@ -122,6 +122,21 @@ class CompiledKernel:
         self.state_names, self.input_names = self._state[2], self._inputs[2]
         self.output_slots = self._leaf_out
 
+    @property
+    def state_slots(self):
+        """Per file (v, i): the slots a step reads the state from, in ``state_names`` order."""
+        return self._state[1]
+
+    @property
+    def input_slots(self):
+        """Per file (v, i): the slots a step reads the inputs from, in ``input_names`` order."""
+        return self._inputs[1]
+
+    @property
+    def leaf_state_slots(self):
+        """Per file (v, i): (paths, state) the slot each path leaves each state value in."""
+        return self._leaf_state
+
     # ---- running ------------------------------------------------------------------------------
     @property
     def v_dtype(self):

@@ -43,7 +43,7 @@ def _hi_needed(kernel, lay) -> set:
     need = set()
     (_, lov), _ = kernel.output_slots
     need.update(int(s) for s in lov.ravel())
-    sv = [int(s) for s in kernel._state[1][0]]
+    sv = [int(s) for s in kernel.state_slots[0]]
     kinds = kernel.state_spec
     names = kernel.state_names[0]
     need.update(s for s, n in zip(sv, names) if spec_kind(kinds[n]) == "reg")
@@ -58,7 +58,7 @@ def _hi_needed(kernel, lay) -> set:
         for row in tape:
             if NAMES[row[0]] == "WHERE" and int(row[1]) in need:
                 need.update((int(row[3]), int(row[4])))
-        for leaf in kernel._leaf_state[0]:
+        for leaf in kernel.leaf_state_slots[0]:
             need.update(int(o) for o, s in zip(leaf, sv) if s in need)
         if len(need) == before:
             return need
@@ -80,15 +80,15 @@ def _end(kernel, lay, leaf: int, need) -> list[str]:
     for j, name in enumerate(oi):
         out += _copy((lay.i(int(loi[leaf, j])),), (lay.out_at[name],))
     src, dst = [], []
-    for j, s in enumerate(int(x) for x in kernel._state[1][0]):
-        o = int(kernel._leaf_state[0][leaf, j])
+    for j, s in enumerate(int(x) for x in kernel.state_slots[0]):
+        o = int(kernel.leaf_state_slots[0][leaf, j])
         if o != s:
             pairs = [(lay.hi(o), lay.hi(s))] if s in need else []
             pairs.append((lay.lo(o), lay.lo(s)))
             src += [p[0] for p in pairs]
             dst += [p[1] for p in pairs]
-    for j, s in enumerate(int(x) for x in kernel._state[1][1]):
-        o = int(kernel._leaf_state[1][leaf, j])
+    for j, s in enumerate(int(x) for x in kernel.state_slots[1]):
+        o = int(kernel.leaf_state_slots[1][leaf, j])
         if o != s:
             src.append(lay.i(o))
             dst.append(lay.i(s))

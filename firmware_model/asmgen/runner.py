@@ -90,9 +90,9 @@ class IssKernel:
         final = {n: np.zeros(b, np.int64) for n in ker.state_spec}
         leaf = np.zeros((k_len, b), np.int64)
         sv, si = (dict(zip(names, (int(x) for x in slots)))
-                  for names, slots in zip(ker.state_names, ker._state[1]))
+                  for names, slots in zip(ker.state_names, ker.state_slots))
         iv, ii = (dict(zip(names, (int(x) for x in slots)))
-                  for names, slots in zip(ker.input_names, ker._inputs[1]))
+                  for names, slots in zip(ker.input_names, ker.input_slots))
         words = {n for n, k in ker.state_spec.items() if spec_kind(k) == "word"}
         for j in range(b):
             for n, s in sv.items():
