@@ -98,33 +98,55 @@ def test_elementary_routines_run_bit_identically():
     assert _mismatches(ck, {"a": AR.encode(a)}) == []
 
 
-def test_band_lane_runs_bit_identically():
-    co, rng = band_coeffs(band_design(200.0), ar=AR), np.random.default_rng(15)
+def _band_kernel():
+    co = band_coeffs(band_design(200.0), ar=AR)
 
     def step(ar, s, x):
         (z1, z2), b = band_step([s["z1"], s["z2"]], x["x"], co, ar=ar)
         return {"z1": z1, "z2": z2}, {"b": b}
-    ck = compile_step(step, "c3x", {n: ("word", AR.encode(0.0)) for n in ("z1", "z2")},
-                      {"x": "word"})
+    return compile_step(step, "c3x", {n: ("word", AR.encode(0.0)) for n in ("z1", "z2")},
+                        {"x": "word"})
+
+
+def test_band_lane_runs_bit_identically():
+    ck, rng = _band_kernel(), np.random.default_rng(15)
     b = 8
     state = {n: AR.encode(rng.normal(size=b) * _scales(rng, b)) for n in ("z1", "z2")}
     assert _mismatches(ck, {"x": _batch_words(rng, 200, b, _scales(rng, b))}, state) == []
 
 
-def test_order_lanes_run_bit_identically():
-    """The signal model's order lanes (sin/cos of the keyphasor angle, the half order)."""
-    names = ("y1", "y2", "o1", "o2", "phi", "half")
+ORDER_NAMES = ("y1", "y2", "o1", "o2", "phi", "half")
 
+
+def _order_kernel():
     def step(ar, s, x):
         w = order_lanes(x["y1"], x["y2"], [x["o1"], x["o2"]], x["phi"], ar=ar,
                         orders=ORDERS_SIGNAL, residual=True, half=x["half"])
         return s, {f"l{j}": v for j, v in enumerate(w)}
-    ck, rng = compile_step(step, "c3x", {}, {n: "word" for n in names}), np.random.default_rng(16)
-    k, b = 100, 4
-    ins = {n: _batch_words(rng, k, b, _scales(rng, b) ** 0.2) for n in names}
+    return compile_step(step, "c3x", {}, {n: "word" for n in ORDER_NAMES})
+
+
+def _order_inputs(rng, k, b):
+    ins = {n: _batch_words(rng, k, b, _scales(rng, b) ** 0.2) for n in ORDER_NAMES}
     ins["phi"] = AR.encode(rng.uniform(0, 2 * np.pi, (k, b)))
     ins["half"] = AR.encode(rng.uniform(0, 2 * np.pi, (k, b)))
-    assert _mismatches(ck, ins) == []
+    return ins
+
+
+def test_order_lanes_run_bit_identically():
+    """The signal model's order lanes (sin/cos of the keyphasor angle, the half order)."""
+    ck, rng = _order_kernel(), np.random.default_rng(16)
+    assert _mismatches(ck, _order_inputs(rng, 100, 4)) == []
+
+
+def _sonfin_kernel(n, r, lt, rng):
+    tab = quantize_network(AR, small_net(n, r, terms=5, lt=lt, seed=n), offset=rng.normal(size=n),
+                           scale=1.0 + rng.random(n), asinh=True)
+
+    def step(ar, s, x):
+        out = sonfin_recall(_HostIndex(ar), tab, [x[f"x{j}"] for j in range(n)])
+        return s, {f"s{o}": v for o, v in enumerate(out.scores)}
+    return compile_step(step, "c3x", {}, {f"x{j}": "word" for j in range(n)})
 
 
 @pytest.mark.parametrize("n, r, lt", [(3, 4, True), (5, 2, False)])
@@ -132,14 +154,7 @@ def test_sonfin_recall_runs_bit_identically(n, r, lt):
     """The recall's scores (asinh input scaling, exp memberships, the firing normalisation);
     its class index is host-side (firmware_model.isr_tapes)."""
     rng = np.random.default_rng(17 + n)
-    tab = quantize_network(AR, small_net(n, r, terms=5, lt=lt, seed=n), offset=rng.normal(size=n),
-                           scale=1.0 + rng.random(n), asinh=True)
-
-    def step(ar, s, x):
-        out = sonfin_recall(_HostIndex(ar), tab, [x[f"x{j}"] for j in range(n)])
-        return s, {f"s{o}": v for o, v in enumerate(out.scores)}
-    ck = compile_step(step, "c3x", {}, {f"x{j}": "word" for j in range(n)})
-    b = 3
+    ck, b = _sonfin_kernel(n, r, lt, rng), 3
     assert _mismatches(ck, {f"x{j}": _batch_words(rng, 60, b, _scales(rng, b) ** 0.3)
                             for j in range(n)}) == []
 

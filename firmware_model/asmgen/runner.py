@@ -47,6 +47,7 @@ class IssKernel:
         self.machine = Machine()
         self.machine.load(self.program.image(), entry=TEXT)
         self.instructions: list[int] = []
+        self.cycles: list[int] = []         # the cycle model's count of each run (docs/iss.md)
 
     # ---- slots -----------------------------------------------------------------------------
     def _wv(self, s: int, r: int) -> None:
@@ -71,6 +72,7 @@ class IssKernel:
         if res.status != "idle":
             raise RuntimeError(f"the generated kernel stopped with {res.status}")
         self.instructions.append(res.instructions)
+        self.cycles.append(res.cycles)
         return self._ri(self.asm.layout.leaf_at)
 
     def run(self, inputs: dict, state: dict | None = None):
