@@ -6,6 +6,7 @@ values, and planted faults in the generated code caught."""
 from __future__ import annotations
 
 import itertools
+import re
 
 import numpy as np
 import pytest
@@ -18,7 +19,7 @@ from dsp.sonfin import quantize_network, sonfin_recall
 from dsp.trace import semantics as sem
 from dsp.trace.interp import compile_step
 from dsp.trace.tracer import SIGNATURES
-from firmware_model.asmgen import IssKernel, generate, runner
+from firmware_model.asmgen import IssKernel, generate, regs, runner
 from firmware_model.asmgen.ops import REFUSED
 from firmware_model.isr_tapes import _HostIndex
 
@@ -58,6 +59,13 @@ def test_svf_runs_bit_identically(method):
     assert _mismatches(ck, {"u": _batch_words(rng, 200, b, _scales(rng, b))}, state) == []
 
 
+def _rls_random(rng, spec, ispec, b=12, k=60):
+    """RLS inputs and states that take the reset paths: (inputs, state)."""
+    state = {n: AR.encode(rng.normal(size=b) * (30.0 if n.startswith("p") else 2.0))
+             for n in spec if n not in ("resets", "bad")}
+    return {n: _batch_words(rng, k, b, _scales(rng, b) ** 0.3) for n in ispec}, state
+
+
 @pytest.mark.parametrize("form", ["conventional", "ud"])
 def test_rls_runs_bit_identically_on_every_path(form):
     """Random psi, y and states (P not positive definite in some streams: bad denominators),
@@ -66,10 +74,7 @@ def test_rls_runs_bit_identically_on_every_path(form):
     ck, rng = compile_step(step, "c3x", spec, ispec), np.random.default_rng(12)
     iss = IssKernel(ck)
     assert _mismatches(ck, ins, iss=iss) == []
-    b, k = 12, 60
-    state = {n: AR.encode(rng.normal(size=b) * (30.0 if n.startswith("p") else 2.0))
-             for n in spec if n not in ("resets", "bad")}
-    inputs = {n: _batch_words(rng, k, b, _scales(rng, b) ** 0.3) for n in ispec}
+    inputs, state = _rls_random(rng, spec, ispec)
     assert _mismatches(ck, inputs, state, iss) == []
     leaves = set(ck.run(inputs, state, engine="interp").leaf.ravel()) | \
         set(ck.run(ins, engine="interp").leaf.ravel())
@@ -283,11 +288,11 @@ def test_an_elementary_opcode_is_refused_and_float64_too():
 
 
 # ---- planted faults ---------------------------------------------------------------------------
-FAULTS = {
-    "SUBF3 operands swapped": ("SUBF3 R1, R0, R2", "SUBF3 R0, R1, R2"),
-    "RND dropped": ("RND R0, R1", "LDF R0, R1"),
-    "STORE's hi word left stale": ("LSH -8, R1", "NOP"),
-    "SCALE2 saturation dropped": ("LDIGT R0, R2", "NOP"),
+FAULTS = {                                  # (pattern, replacement) of re.sub, every match
+    "SUBF3 operands swapped": (r"SUBF3 (R\d), (R\d), ", r"SUBF3 \2, \1, "),
+    "RND dropped": (r"\bRND (R\d), ", r"LDF \1, "),
+    "STORE's hi word left stale": (r"LSH -8, R\d", "NOP"),
+    "SCALE2 saturation dropped": (r"LDIGT R\d, R\d", "NOP"),
 }
 
 
@@ -297,8 +302,8 @@ def test_a_planted_fault_is_caught(fault, monkeypatch):
 
     def planted(kernel):
         asm = generate(kernel)
-        assert old in asm.source
-        asm.source = asm.source.replace(old, new)
+        assert re.search(old, asm.source)
+        asm.source = re.sub(old, new, asm.source)
         return asm
     monkeypatch.setattr(runner, "generate", planted)
     step, spec, ispec, ins = _rls_case("c3x", 0, 45.0)
@@ -310,3 +315,19 @@ def test_a_planted_fault_is_caught(fault, monkeypatch):
         ck = compile_step(step, "c3x", {}, ispec)
         bad = _mismatches(ck, {n: np.array(v, np.int64) for n, v in ins.items()})
     assert bad, fault
+
+
+ALLOCATOR_FAULTS = {
+    # a live value evicted without its STF/STI: the allocator believes it is in its words
+    "eviction without the store": ("_store", lambda self, s, r: self.stale.discard(s) or []),
+}
+
+
+@pytest.mark.parametrize("fault", ALLOCATOR_FAULTS)
+def test_a_planted_allocator_fault_is_caught(fault, monkeypatch):
+    """Faults in the register allocation, caught by the kernels' bit-identity checks."""
+    name, planted = ALLOCATOR_FAULTS[fault]
+    monkeypatch.setattr(regs.Registers, name, planted)
+    step, spec, ispec, _ = _rls_case("c3x", 0, 45.0)
+    inputs, state = _rls_random(np.random.default_rng(12), spec, ispec)
+    assert _mismatches(compile_step(step, "c3x", spec, ispec), inputs, state), fault

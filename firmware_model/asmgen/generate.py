@@ -11,7 +11,8 @@ from __future__ import annotations
 from dsp.trace.tracer import OPS
 
 from .layout import DataLayout, spec_kind
-from .ops import REFUSED, at, emit
+from .ops import REFUSED, Emitter, at
+from .regs import Registers
 
 __all__ = ["AsmKernel", "GenerateError", "generate"]
 
@@ -64,40 +65,90 @@ def _hi_needed(kernel, lay) -> set:
             return need
 
 
-def _copy(words_from, words_to) -> list[str]:
+# the value slots each row reads, by field of the row (op, out, a, b, c, out2)
+VALUE_READS = {"ADD": (2, 3), "SUB": (2, 3), "MUL": (2, 3), "LT": (2, 3), "NEG": (2,),
+               "ABS": (2,), "RND": (2,), "ISZERO": (2,), "FIX": (2,), "SPLIT": (2,),
+               "STORE": (2,), "LOAD": (2,), "SCALE2": (2,), "WHERE": (3, 4)}
+VALUE_WRITES = {"ADD", "SUB", "MUL", "NEG", "ABS", "RND", "FLOAT", "SPLIT", "STORE", "LOAD",
+                "SCALE2", "WHERE"}
+
+
+def _leaf_values(kernel, leaf: int):
+    """(outputs [(slot, O word)], state [(new slot, state slot)]) of a path's value file."""
+    (ov, lov), _ = kernel.output_slots
+    lay_out = [(int(lov[leaf, j]), name) for j, name in enumerate(ov)]
+    state = [(int(kernel.leaf_state_slots[0][leaf, j]), s)
+             for j, s in enumerate(int(x) for x in kernel.state_slots[0])]
+    return lay_out, state
+
+
+def _liveness(kernel, lay):
+    """({value slot: sorted rows reading it}, {slot: word}: the constants a direct operand
+    reads exactly, their image's 8 LSBs zero)."""
+    uses: dict[int, list[int]] = {}
+    written = set()
+    for k, row in enumerate(kernel.tape):
+        name = NAMES[row[0]]
+        reads = [int(row[f]) for f in VALUE_READS.get(name, ())]
+        if name == "END":
+            outs, state = _leaf_values(kernel, int(row[2]))
+            reads = [s for s, _ in outs] + [o for o, _ in state]
+        if name in VALUE_WRITES:
+            written.add(int(row[1]))
+        for s in reads:
+            uses.setdefault(s, []).append(k)
+    fixed = set(written) | {int(s) for s in kernel.state_slots[0]} | \
+        {int(s) for s in kernel.input_slots[0]}
+    shorts = {s: lay.hi(s) for s, r in enumerate(kernel.v0)
+              if s not in fixed and int(r) & 0xFF == 0}
+    return uses, shorts
+
+
+def _copy(words_from, words_to, r: str) -> list[str]:
     return [line for f, t in zip(words_from, words_to)
-            for line in (f"LDI {at(f)}, R0", f"STI R0, {at(t)}")]
+            for line in (f"LDI {at(f)}, {r}", f"STI {r}, {at(t)}")]
 
 
-def _end(kernel, lay, leaf: int, need) -> list[str]:
-    """A path's END: its outputs to the O words, its new state into the state slots (through
-    scratch words when a new state slot is another state's old one), the leaf, IDLE."""
-    (ov, lov), (oi, loi) = kernel.output_slots
-    out = [f"; END of path {leaf}"]
-    for j, name in enumerate(ov):
-        s = int(lov[leaf, j])
-        out += _copy((lay.hi(s), lay.lo(s)), (lay.out_at[name], lay.out_at[name] + 1))
-    for j, name in enumerate(oi):
-        out += _copy((lay.i(int(loi[leaf, j])),), (lay.out_at[name],))
-    src, dst = [], []
-    for j, s in enumerate(int(x) for x in kernel.state_slots[0]):
-        o = int(kernel.leaf_state_slots[0][leaf, j])
-        if o != s:
-            pairs = [(lay.hi(o), lay.hi(s))] if s in need else []
-            pairs.append((lay.lo(o), lay.lo(s)))
-            src += [p[0] for p in pairs]
-            dst += [p[1] for p in pairs]
+def _end(kernel, lay, regs, k: int, leaf: int, need) -> list[str]:
+    """A path's END: its outputs to the O words, its new state into the state slots (words
+    through scratch words when a new state slot is another state's old one; registers last),
+    the leaf, IDLE."""
+    (_, _), (oi, loi) = kernel.output_slots
+    code = []
+    r = regs.scratch(k, code)
+    outs, state = _leaf_values(kernel, leaf)
+    pairs = [(o, (lay.out_at[n], lay.out_at[n] + 1)) for o, n in outs]
+    pairs += [(o, (lay.hi(s), lay.lo(s)) if s in need else (None, lay.lo(s)))
+              for o, s in state if o != s]
+    for o, s in state:
+        if o == s:
+            code += regs.to_memory(k, s)
+    for o, _ in pairs:                     # a value only in a word: into a register
+        if regs.where(o) is None and o in regs.stale:
+            code += regs.acquire(k, o)[0]
+    src, dst, stores = [], [], []
+    for o, (hi, lo) in pairs:
+        ro = regs.where(o)
+        if ro is not None:
+            stores += ([f"STF {ro}, {at(hi)}"] if hi is not None else []) + \
+                [f"STI {ro}, {at(lo)}"]
+        else:
+            src += ([lay.hi(o)] if hi is not None else []) + [lay.lo(o)]
+            dst += ([hi] if hi is not None else []) + [lo]
     for j, s in enumerate(int(x) for x in kernel.state_slots[1]):
         o = int(kernel.leaf_state_slots[1][leaf, j])
         if o != s:
             src.append(lay.i(o))
             dst.append(lay.i(s))
+    int_out = [(lay.i(int(loi[leaf, j])), lay.out_at[name]) for j, name in enumerate(oi)]
+    code += _copy([f for f, _ in int_out], [t for _, t in int_out], r)
     if set(src) & set(dst):
         tmp = list(range(lay.scratch_at, lay.scratch_at + len(src)))
-        out += _copy(src, tmp) + _copy(tmp, dst)
+        code += _copy(src, tmp, r) + _copy(tmp, dst, r)
     else:
-        out += _copy(src, dst)
-    return out + [f"LDI {leaf}, R0", f"STI R0, {at(lay.leaf_at)}", "IDLE"]
+        code += _copy(src, dst, r)
+    return [f"; END of path {leaf}", *code, *stores, f"LDI {leaf}, {r}",
+            f"STI {r}, {at(lay.leaf_at)}", "IDLE"]
 
 
 def generate(kernel) -> AsmKernel:
@@ -107,19 +158,40 @@ def generate(kernel) -> AsmKernel:
         raise GenerateError(f"a {kernel.target.name} tape: the generator emits c3x code only")
     lay = DataLayout(kernel)
     need = _hi_needed(kernel, lay)
-    targets = {int(r[3]) for r in kernel.tape if NAMES[r[0]] == "GUARD"}
-    body = ["\tLDP D"]
-    for k, row in enumerate(kernel.tape):
+    tape = kernel.tape
+    targets = {}
+    for k, r in enumerate(tape):
+        if NAMES[r[0]] == "GUARD":
+            t = int(r[3])
+            if t <= k or t in targets or NAMES[tape[t - 1][0]] != "END":
+                raise GenerateError(f"row {k}: a GUARD to row {t}, not a path after an END")
+            targets[t] = None
+    regs = Registers(lay, *_liveness(kernel, lay))
+    emitter = Emitter(lay, regs, need)
+    body, label = ["\tLDP D"], ""
+    for k, row in enumerate(tape):
         name = NAMES[row[0]]
         if name in REFUSED:
             raise GenerateError(f"row {k}: {name} is not a c3x primitive (the c3x tracer expands "
                                 "the elementary routines into them)")
-        code = ([f"LDI {at(lay.i(int(row[2])))}, R0", f"BNZ T{int(row[3])}"]
-                if name == "GUARD" else _end(kernel, lay, int(row[2]), need)
-                if name == "END" else emit(name, row, lay, need))
-        label = f"T{k}" if k in targets else ""
+        if k in targets:                       # the registers as the GUARD left them
+            regs.restore(targets[k])
+        if name == "GUARD":
+            code = []
+            r = regs.scratch(k, code)
+            code += [f"LDI {at(lay.i(int(row[2])))}, {r}", f"BNZ T{int(row[3])}"]
+            regs.end_row(k)
+            targets[int(row[3])] = regs.snapshot()
+        elif name == "END":
+            code = _end(kernel, lay, regs, k, int(row[2]), need)
+        else:
+            code = emitter.row(k, name, row)
+        regs.end_row(k)
+        label = f"T{k}" if k in targets else label      # a LOAD has no code: the next row's
         body.append(f"; {k} {name} {' '.join(str(int(x)) for x in row[1:])}")
-        body += [f"{label if j == 0 else ''}\t{line}" for j, line in enumerate(code)]
+        for line in code:
+            body.append(f"{label}\t{line}" if not line.startswith(";") else f"\t{line}")
+            label = label if line.startswith(";") else ""
     code_words = sum(1 for line in body if not line.lstrip().startswith(";"))
     words = lay.initial_words()
     data = [f"D\t.word {', '.join(f'0x{w:X}' for w in words[:8])}"]

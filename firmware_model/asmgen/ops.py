@@ -1,17 +1,24 @@
 """Each tape operation as chip instructions computing its c3x rule (dsp.trace.semantics and
-the interpreter's c3x branch, dsp.trace.interp): naive code, operands loaded from their slots
-into R0-R5, the result stored back to its slot.
+the interpreter's c3x branch, dsp.trace.interp), with value slots held in R0-R7 between rows
+(:class:`firmware_model.asmgen.regs.Registers`: where each value is, what an eviction stores).
 
-``emit(name, row, lay, hi_needed)`` -> lines of assembly.  ``row`` is the flat tape's row
-``(op, out, a, b, c, out2)`` (global slot numbers), ``lay`` the :class:`DataLayout`,
-``hi_needed`` the value slots some operation reads as a register.
+The arithmetic rows (ADD, SUB, MUL, NEG, ABS, RND, LT, ISZERO, FIX, FLOAT, STORE) read their
+operands from registers, or straight from memory where the operand is a single-precision word
+(a constant whose image has 8 zero LSBs, a LOAD's word) and the form takes a direct operand,
+and leave a value result in a register.  The rows that work on the words (LOAD's word,
+WHERE, SPLIT, SCALE2) and the integer rows read and write memory, through scratch registers.
+
+``Emitter(lay, regs, hi_needed).row(k, name, row)`` -> lines of assembly.  ``row`` is the flat
+tape's row ``(op, out, a, b, c, out2)`` (global slot numbers), ``lay`` the
+:class:`DataLayout`, ``hi_needed`` the value slots some operation reads as a register.
 """
 
 from __future__ import annotations
 
-__all__ = ["emit", "at", "load_v", "store_v", "FLOAT3", "UNARY", "REFUSED"]
+__all__ = ["Emitter", "at", "FLOAT3", "UNARY", "REFUSED"]
 
 FLOAT3 = {"ADD": "ADDF3", "SUB": "SUBF3", "MUL": "MPYF3"}
+FLOAT2 = {"ADD": "ADDF", "SUB": "SUBF", "MUL": "MPYF"}       # Rn op= @x; SUBRF: Rn = @x - Rn
 UNARY = {"NEG": "NEGF", "ABS": "ABSF", "RND": "RND"}
 INT2 = {"ISUB": "SUBI", "IADD": "ADDI"}
 # c3x traces the elementary routines through into primitives (dsp.trace.tracer: a target
@@ -24,102 +31,187 @@ def at(offset: int) -> str:
     return f"@D+{offset}"
 
 
-def load_v(lay, s: int, reg: str) -> list[str]:
-    """A value slot's register image into ``reg``: LDF its hi word, LDI its lo word."""
-    return [f"LDF {at(lay.hi(s))}, {reg}", f"LDI {at(lay.lo(s))}, {reg}"]
+def _flag(setup: list[str], cond: str, out: str, r: str) -> list[str]:
+    """An integer slot set to 1 where ``cond`` holds after ``setup``, else 0 (in ``r``)."""
+    return [f"LDI 0, {r}", *setup, f"LDI{cond} 1, {r}", f"STI {r}, {out}"]
 
 
-def store_v(lay, reg: str, s: int) -> list[str]:
-    """``reg``'s 40 bits to a value slot: STF (hi) and STI (lo)."""
-    return [f"STF {reg}, {at(lay.hi(s))}", f"STI {reg}, {at(lay.lo(s))}"]
-
-
-def _flag(setup: list[str], cond: str, out: str) -> list[str]:
-    """An integer slot set to 1 where ``cond`` holds after ``setup``, else 0."""
-    return ["LDI 0, R3", *setup, f"LDI{cond} 1, R3", f"STI R3, {out}"]
-
-
-def _where_words(lay, c_at: str, a: int, b: int, o: int) -> list[str]:
+def _where_words(lay, c_at: str, a: int, b: int, o: int, r) -> list[str]:
     """o = a where the word at ``c_at`` is nonzero else b: both words copied by LDIcond, so the
     40 bits pass unchanged (sel, LDFcond's rule)."""
-    return [f"LDI {at(lay.hi(b))}, R0", f"LDI {at(lay.lo(b))}, R1", f"LDI {c_at}, R2",
-            f"LDINZ {at(lay.hi(a))}, R0", f"LDINZ {at(lay.lo(a))}, R1",
-            f"STI R0, {at(lay.hi(o))}", f"STI R1, {at(lay.lo(o))}"]
+    return [f"LDI {at(lay.hi(b))}, {r[0]}", f"LDI {at(lay.lo(b))}, {r[1]}",
+            f"LDI {c_at}, {r[2]}", f"LDINZ {at(lay.hi(a))}, {r[0]}",
+            f"LDINZ {at(lay.lo(a))}, {r[1]}",
+            f"STI {r[0]}, {at(lay.hi(o))}", f"STI {r[1]}, {at(lay.lo(o))}"]
 
 
-def _scale2(lay, o: int, x: int, n: int) -> list[str]:
+def _scale2(lay, o: int, x: int, n: int, r) -> list[str]:
     """scale2_c3x: MPYF by the word (clamped n) << 24; n > 127 on a nonzero x saturates to
     the extreme of x's sign (the rule's fix-up, done on the words by LDIcond).  n is compared
     as FLOAT(n) by CMPF (exact): CMPI 127 of n near -2**31 overflows, and the C3x's GT and LT
-    read N and Z only."""
+    read N and Z only.  ``r``: five scratch registers."""
     ni, sp, sn = at(lay.i(n)), lay.const_at["satp"], lay.const_at["satn"]
-    return [f"LDI {ni}, R0", f"FLOAT {ni}, R5", "CMPF 127.0, R5", "LDIGT 127, R0",
-            "CMPF -127.0, R5", "LDILT -128, R0", "LSH 24, R0", f"STI R0, {at(lay.tmp_at)}",
-            f"LDF {at(lay.tmp_at)}, R1", *load_v(lay, x, "R2"), "MPYF3 R1, R2, R3",
-            *store_v(lay, "R3", o),
-            f"LDI {at(sp)}, R0", f"LDI {at(sp + 1)}, R1",
-            f"LDI {at(lay.lo(x))}, R2", f"LDILT {at(sn)}, R0", f"LDILT {at(sn + 1)}, R1",
-            f"LDF {at(lay.hi(x))}, R2", f"LDIZ {at(lay.hi(o))}, R0", f"LDIZ {at(lay.lo(o))}, R1",
-            f"LDI {at(lay.hi(o))}, R2", f"LDI {at(lay.lo(o))}, R3", "CMPF 127.0, R5",
-            "LDIGT R0, R2", "LDIGT R1, R3",
-            f"STI R2, {at(lay.hi(o))}", f"STI R3, {at(lay.lo(o))}"]
+    r0, r1, r2, r3, r5 = r
+    return [f"LDI {ni}, {r0}", f"FLOAT {ni}, {r5}", f"CMPF 127.0, {r5}", f"LDIGT 127, {r0}",
+            f"CMPF -127.0, {r5}", f"LDILT -128, {r0}", f"LSH 24, {r0}",
+            f"STI {r0}, {at(lay.tmp_at)}", f"LDF {at(lay.tmp_at)}, {r1}",
+            f"LDF {at(lay.hi(x))}, {r2}", f"LDI {at(lay.lo(x))}, {r2}", f"MPYF3 {r1}, {r2}, {r3}",
+            f"STF {r3}, {at(lay.hi(o))}", f"STI {r3}, {at(lay.lo(o))}",
+            f"LDI {at(sp)}, {r0}", f"LDI {at(sp + 1)}, {r1}",
+            f"LDI {at(lay.lo(x))}, {r2}", f"LDILT {at(sn)}, {r0}", f"LDILT {at(sn + 1)}, {r1}",
+            f"LDF {at(lay.hi(x))}, {r2}", f"LDIZ {at(lay.hi(o))}, {r0}",
+            f"LDIZ {at(lay.lo(o))}, {r1}", f"LDI {at(lay.hi(o))}, {r2}",
+            f"LDI {at(lay.lo(o))}, {r3}", f"CMPF 127.0, {r5}",
+            f"LDIGT {r0}, {r2}", f"LDIGT {r1}, {r3}",
+            f"STI {r2}, {at(lay.hi(o))}", f"STI {r3}, {at(lay.lo(o))}"]
 
 
-def emit(name: str, row, lay, hi_needed) -> list[str]:
-    """The instructions of one tape row (not GUARD or END: the generator branches)."""
-    _, o, a, b, c, o2 = (int(x) for x in row)
-    def ii(s):
-        return at(lay.i(s))
+class Emitter:
+    """The rows' instructions, keeping value slots in registers (``regs``) between them."""
 
-    if name in FLOAT3:
-        return [*load_v(lay, a, "R0"), *load_v(lay, b, "R1"), f"{FLOAT3[name]} R1, R0, R2",
-                *store_v(lay, "R2", o)]
-    if name in UNARY:
-        return [*load_v(lay, a, "R0"), f"{UNARY[name]} R0, R1", *store_v(lay, "R1", o)]
-    if name == "LOAD":                         # LDF of the word: its lo
-        return [f"LDF {at(lay.lo(a))}, R0", *store_v(lay, "R0", o)]
-    if name == "STORE":
-        out = [*load_v(lay, a, "R0"), f"STF R0, {at(lay.lo(o))}"]
-        if o in hi_needed:                     # the word read as a register: lo >> 8
-            out += [f"LDI {at(lay.lo(o))}, R1", "LSH -8, R1", f"STI R1, {at(lay.hi(o))}"]
-        return out
-    if name == "LT":                           # CMPF sets N from a - b
-        return _flag([*load_v(lay, a, "R0"), *load_v(lay, b, "R1"), "CMPF R1, R0"], "LT",
-                     ii(o))
-    if name == "ISZERO":                       # LDF's Z: the exponent is -128
-        return _flag([f"LDF {at(lay.hi(a))}, R0"], "Z", ii(o))
-    if name == "WHERE":
-        return _where_words(lay, ii(a), b, c, o)
-    if name == "FIX":
-        return [*load_v(lay, a, "R0"), "FIX R0, R1", f"STI R1, {ii(o)}"]
-    if name == "FLOAT":
-        return [f"FLOAT {ii(a)}, R0", *store_v(lay, "R0", o)]
-    if name == "SPLIT":                        # e: ASH of the stored word; m: its 24 LSBs
-        return [f"LDI {at(lay.hi(a))}, R0", "ASH -24, R0", f"STI R0, {ii(o2)}",
-                f"LDI {at(lay.hi(a))}, R0", "LSH 8, R0", "LSH -8, R0",
-                f"STI R0, {at(lay.hi(o))}", f"LDF {at(lay.hi(o))}, R1",
-                f"STI R1, {at(lay.lo(o))}"]
-    if name == "SCALE2":
-        return _scale2(lay, o, a, b)
-    if name == "IAND":
-        mask = b & 0xFFFFFFFF
-        if mask > 0xFFFF:
-            raise ValueError(f"IAND mask 0x{mask:X} is not an unsigned 16-bit immediate")
-        return [f"LDI {ii(a)}, R0", f"AND {mask}, R0", f"STI R0, {ii(o)}"]
-    if name == "ASH":
-        if not -31 <= b <= 31:
-            raise ValueError(f"ASH count {b} outside -31..31")
-        return [f"LDI {ii(a)}, R0", f"ASH {b}, R0", f"STI R0, {ii(o)}"]
-    if name in INT2:
-        return [f"LDI {ii(a)}, R0", f"{INT2[name]} {ii(b)}, R0", f"STI R0, {ii(o)}"]
-    if name == "INEG":
-        return [f"NEGI {ii(a)}, R0", f"STI R0, {ii(o)}"]
-    if name == "BNOT":
-        return _flag([f"LDI {ii(a)}, R0"], "Z", ii(o))
-    if name == "BAND":
-        return ["LDI 0, R3", f"LDI {ii(a)}, R0", "LDINZ 1, R3", f"LDI {ii(b)}, R0",
-                "LDIZ 0, R3", f"STI R3, {ii(o)}"]
-    if name == "BOR":
-        return ["LDI 0, R3", f"LDI {ii(a)}, R0", "LDINZ 1, R3", f"LDI {ii(b)}, R0",
-                "LDINZ 1, R3", f"STI R3, {ii(o)}"]
-    raise ValueError(f"no chip code for the tape op {name}")
+    def __init__(self, lay, regs, hi_needed):
+        self.lay, self.regs, self.need = lay, regs, hi_needed
+
+    def ii(self, s: int) -> str:
+        return at(self.lay.i(s))
+
+    def _memory_op(self, k: int, reads, writes, n: int):
+        """Value slots ``reads`` in their words, ``writes`` about to be written there, ``n``
+        scratch registers: (code, registers)."""
+        rg = self.regs
+        code = [line for s in writes for line in rg.before_write(k, s)]
+        code += [line for s in reads for line in rg.to_memory(k, s)]
+        scratch = [rg.scratch(k, code) for _ in range(n)]
+        return code, scratch
+
+    def _written(self, writes):
+        for s in writes:
+            self.regs.in_memory(s)
+
+    def row(self, k: int, name: str, row) -> list[str]:
+        """The instructions of one tape row (not GUARD or END: the generator branches)."""
+        _, o, a, b, c, o2 = (int(x) for x in row)
+        rg, lay, ii = self.regs, self.lay, self.ii
+        if name in FLOAT3:
+            return self._binary(k, name, o, a, b)
+        if name in UNARY:
+            code, src = rg.source(k, a)
+            rg.release_dead(k)
+            rd = rg.result(k, o, code)
+            return [*code, f"{UNARY[name]} {src}, {rd}"]
+        if name == "FLOAT":
+            code = []
+            rd = rg.result(k, o, code)
+            return [*code, f"FLOAT {ii(a)}, {rd}"]
+        if name == "LOAD":                     # the word, read where it is used (LDF's image)
+            code = rg.to_memory(k, a) + rg.before_write(k, o)
+            rg.alias(o, lay.lo(a))
+            return code
+        if name == "LT":                       # CMPF sets N from a - b
+            code, ra = rg.acquire(k, a)
+            code2, src = rg.source(k, b)
+            rt = rg.scratch(k, code2)
+            return [*code, *code2, *_flag([f"CMPF {src}, {ra}"], "LT", ii(o), rt)]
+        if name == "ISZERO":                   # LDF's Z: the exponent is -128
+            code, ra = [], rg.where(a)
+            if ra is None:
+                ra = rg.scratch(k, code)
+                test = f"LDF {at(rg.hi_word(a))}, {ra}"
+            else:
+                test = f"LDF {ra}, {ra}"
+            rt = rg.scratch(k, code)
+            return [*code, *_flag([test], "Z", ii(o), rt)]
+        if name == "FIX":
+            code, src = rg.source(k, a)
+            rt = rg.scratch(k, code)
+            return [*code, f"FIX {src}, {rt}", f"STI {rt}, {ii(o)}"]
+        if name == "STORE":
+            code, ra = rg.acquire(k, a)
+            code += rg.before_write(k, o)
+            out = [*code, f"STF {ra}, {at(lay.lo(o))}"]
+            if o in self.need:                 # the word read as a register: lo >> 8
+                rt = rg.scratch(k, out)
+                out += [f"LDI {at(lay.lo(o))}, {rt}", f"LSH -8, {rt}",
+                        f"STI {rt}, {at(lay.hi(o))}"]
+            self._written((o,))
+            return out
+        if name == "WHERE":
+            code, r = self._memory_op(k, (b, c), (o,), 3)
+            self._written((o,))
+            return code + _where_words(lay, ii(a), b, c, o, r)
+        if name == "SPLIT":                    # e: ASH of the stored word; m: its 24 LSBs
+            code, (r0, r1) = self._memory_op(k, (a,), (o,), 2)
+            self._written((o,))
+            return code + [f"LDI {at(lay.hi(a))}, {r0}", f"ASH -24, {r0}", f"STI {r0}, {ii(o2)}",
+                           f"LDI {at(lay.hi(a))}, {r0}", f"LSH 8, {r0}", f"LSH -8, {r0}",
+                           f"STI {r0}, {at(lay.hi(o))}", f"LDF {at(lay.hi(o))}, {r1}",
+                           f"STI {r1}, {at(lay.lo(o))}"]
+        if name == "SCALE2":
+            code, r = self._memory_op(k, (a,), (o,), 5)
+            self._written((o,))
+            return code + _scale2(lay, o, a, b, r)
+        return self._integer(k, name, o, a, b)
+
+    def _binary(self, k: int, name: str, o: int, a: int, b: int) -> list[str]:
+        """ADD, SUB, MUL: the 3-operand form on registers, or the 2-operand form on a
+        register that dies here and a single-precision word (ADDF and MPYF commute)."""
+        rg = self.regs
+        code = []
+        ra, rb = rg.where(a), rg.where(b)
+        wa, wb = rg.short(a), rg.short(b)
+        if ra is None and rb is None:          # one into a register: one without a word
+            if a == b or wb is not None or wa is None:
+                code, ra = rg.acquire(k, a)
+                rb = ra if a == b else None
+            else:
+                code, rb = rg.acquire(k, b)
+        if ra is not None and rb is not None:
+            rg.release_dead(k)
+            rd = rg.result(k, o, code)
+            return [*code, f"{FLOAT3[name]} {rb}, {ra}, {rd}"]
+        reg, other, word = (ra, b, wb) if ra is not None else (rb, a, wa)
+        if word is None:                       # the other one's two words: into a register
+            more, r = rg.acquire(k, other)
+            ra, rb = (reg, r) if other == b else (r, reg)
+            code += more
+            rg.release_dead(k)
+            rd = rg.result(k, o, code)
+            return [*code, f"{FLOAT3[name]} {rb}, {ra}, {rd}"]
+        if rg.dies(k, a if reg == ra else b):
+            rg.release_dead(k)
+            rg.result(k, o, code, reg)
+            op = FLOAT2[name] if name != "SUB" or reg == ra else "SUBRF"
+            return [*code, f"{op} {at(word)}, {reg}"]
+        more, r = rg.acquire(k, other)
+        ra, rb = (reg, r) if other == b else (r, reg)
+        code += more
+        rg.release_dead(k)
+        rd = rg.result(k, o, code)
+        return [*code, f"{FLOAT3[name]} {rb}, {ra}, {rd}"]
+
+    def _integer(self, k: int, name: str, o: int, a: int, b: int) -> list[str]:
+        """The integer rows: words in memory, through scratch registers."""
+        ii, code = self.ii, []
+        r0 = self.regs.scratch(k, code)
+        if name == "IAND":
+            mask = b & 0xFFFFFFFF
+            if mask > 0xFFFF:
+                raise ValueError(f"IAND mask 0x{mask:X} is not an unsigned 16-bit immediate")
+            return code + [f"LDI {ii(a)}, {r0}", f"AND {mask}, {r0}", f"STI {r0}, {ii(o)}"]
+        if name == "ASH":
+            if not -31 <= b <= 31:
+                raise ValueError(f"ASH count {b} outside -31..31")
+            return code + [f"LDI {ii(a)}, {r0}", f"ASH {b}, {r0}", f"STI {r0}, {ii(o)}"]
+        if name in INT2:
+            return code + [f"LDI {ii(a)}, {r0}", f"{INT2[name]} {ii(b)}, {r0}",
+                           f"STI {r0}, {ii(o)}"]
+        if name == "INEG":
+            return code + [f"NEGI {ii(a)}, {r0}", f"STI {r0}, {ii(o)}"]
+        if name not in ("BNOT", "BAND", "BOR"):
+            raise ValueError(f"no chip code for the tape op {name}")
+        r3 = self.regs.scratch(k, code)
+        if name == "BNOT":
+            return code + _flag([f"LDI {ii(a)}, {r0}"], "Z", ii(o), r3)
+        second = "LDIZ 0" if name == "BAND" else "LDINZ 1"
+        return code + [f"LDI 0, {r3}", f"LDI {ii(a)}, {r0}", f"LDINZ 1, {r3}",
+                       f"LDI {ii(b)}, {r0}", f"{second}, {r3}", f"STI {r3}, {ii(o)}"]
