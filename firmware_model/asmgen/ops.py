@@ -36,15 +36,6 @@ def _flag(setup: list[str], cond: str, out: str, r: str) -> list[str]:
     return [f"LDI 0, {r}", *setup, f"LDI{cond} 1, {r}", f"STI {r}, {out}"]
 
 
-def _where_words(lay, c_at: str, a: int, b: int, o: int, r) -> list[str]:
-    """o = a where the word at ``c_at`` is nonzero else b: both words copied by LDIcond, so the
-    40 bits pass unchanged (sel, LDFcond's rule)."""
-    return [f"LDI {at(lay.hi(b))}, {r[0]}", f"LDI {at(lay.lo(b))}, {r[1]}",
-            f"LDI {c_at}, {r[2]}", f"LDINZ {at(lay.hi(a))}, {r[0]}",
-            f"LDINZ {at(lay.lo(a))}, {r[1]}",
-            f"STI {r[0]}, {at(lay.hi(o))}", f"STI {r[1]}, {at(lay.lo(o))}"]
-
-
 def _scale2(lay, o: int, x: int, n: int, r) -> list[str]:
     """scale2_c3x: MPYF by the word (clamped n) << 24; n > 127 on a nonzero x saturates to
     the extreme of x's sign (the rule's fix-up, done on the words by LDIcond).  n is compared
@@ -135,10 +126,8 @@ class Emitter:
                         f"STI {rt}, {at(lay.hi(o))}"]
             self._written((o,))
             return out
-        if name == "WHERE":
-            code, r = self._memory_op(k, (b, c), (o,), 3)
-            self._written((o,))
-            return code + _where_words(lay, ii(a), b, c, o, r)
+        if name == "WHERE":                    # LDFcond copies the 40 bits (sel)
+            return self._where(k, o, a, b, c)
         if name == "SPLIT":                    # e: ASH of the stored word; m: its 24 LSBs
             code, (r0, r1) = self._memory_op(k, (a,), (o,), 2)
             self._written((o,))
@@ -151,6 +140,22 @@ class Emitter:
             self._written((o,))
             return code + _scale2(lay, o, a, b, r)
         return self._integer(k, name, o, a, b)
+
+    def _where(self, k: int, o: int, cond: int, a: int, b: int) -> list[str]:
+        """o = a where cond else b: b's value into o's register (b's own when it dies here),
+        then LDFNZ of a after LDI of cond."""
+        rg = self.regs
+        code, sa = rg.source(k, a)
+        more, sb = rg.source(k, b)
+        code += more
+        rt = rg.scratch(k, code)
+        rb = rg.where(b)
+        if rb is not None and a != b and rg.dies(k, b) and rb != rg.where(a):
+            rd, copy = rg.result(k, o, code, rb), []
+        else:
+            rd = rg.result(k, o, code)
+            copy = [f"LDF {sb}, {rd}"]
+        return [*code, *copy, f"LDI {self.ii(cond)}, {rt}", f"LDFNZ {sa}, {rd}"]
 
     def _binary(self, k: int, name: str, o: int, a: int, b: int) -> list[str]:
         """ADD, SUB, MUL: the 3-operand form on registers, or the 2-operand form on a
