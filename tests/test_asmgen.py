@@ -292,7 +292,7 @@ FAULTS = {                                  # (pattern, replacement) of re.sub, 
     "SUBF3 operands swapped": (r"SUBF3 (R\d), (R\d), ", r"SUBF3 \2, \1, "),
     "RND dropped": (r"\bRND (R\d), ", r"LDF \1, "),
     "STORE's hi word left stale": (r"LSH -8, R\d", "NOP"),
-    "SCALE2 saturation dropped": (r"LDIGT R\d, R\d", "NOP"),
+    "SCALE2 saturation dropped": (r"LDFGT R\d, R\d", "NOP"),
 }
 
 
@@ -319,15 +319,15 @@ def test_a_planted_fault_is_caught(fault, monkeypatch):
 
 ALLOCATOR_FAULTS = {
     # a live value evicted without its STF/STI: the allocator believes it is in its words
-    "eviction without the store": ("_store", lambda self, s, r: self.stale.discard(s) or []),
+    "eviction without the store": ("_evict", lambda self, k, r: self.stale.discard(
+        self.held[r]) or self._unbind(self.held[r]) or []),
 }
 
 
 @pytest.mark.parametrize("fault", ALLOCATOR_FAULTS)
 def test_a_planted_allocator_fault_is_caught(fault, monkeypatch):
-    """Faults in the register allocation, caught by the kernels' bit-identity checks."""
+    """A fault in the register allocation, caught by a kernel's bit-identity check."""
     name, planted = ALLOCATOR_FAULTS[fault]
     monkeypatch.setattr(regs.Registers, name, planted)
-    step, spec, ispec, _ = _rls_case("c3x", 0, 45.0)
-    inputs, state = _rls_random(np.random.default_rng(12), spec, ispec)
-    assert _mismatches(compile_step(step, "c3x", spec, ispec), inputs, state), fault
+    step, spec, ispec, ins = _keyphasor_case("c3x", 0)     # it evicts live values
+    assert _mismatches(compile_step(step, "c3x", spec, ispec), ins), fault

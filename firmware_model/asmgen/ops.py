@@ -36,27 +36,6 @@ def _flag(setup: list[str], cond: str, out: str, r: str) -> list[str]:
     return [f"LDI 0, {r}", *setup, f"LDI{cond} 1, {r}", f"STI {r}, {out}"]
 
 
-def _scale2(lay, o: int, x: int, n: int, r) -> list[str]:
-    """scale2_c3x: MPYF by the word (clamped n) << 24; n > 127 on a nonzero x saturates to
-    the extreme of x's sign (the rule's fix-up, done on the words by LDIcond).  n is compared
-    as FLOAT(n) by CMPF (exact): CMPI 127 of n near -2**31 overflows, and the C3x's GT and LT
-    read N and Z only.  ``r``: five scratch registers."""
-    ni, sp, sn = at(lay.i(n)), lay.const_at["satp"], lay.const_at["satn"]
-    r0, r1, r2, r3, r5 = r
-    return [f"LDI {ni}, {r0}", f"FLOAT {ni}, {r5}", f"CMPF 127.0, {r5}", f"LDIGT 127, {r0}",
-            f"CMPF -127.0, {r5}", f"LDILT -128, {r0}", f"LSH 24, {r0}",
-            f"STI {r0}, {at(lay.tmp_at)}", f"LDF {at(lay.tmp_at)}, {r1}",
-            f"LDF {at(lay.hi(x))}, {r2}", f"LDI {at(lay.lo(x))}, {r2}", f"MPYF3 {r1}, {r2}, {r3}",
-            f"STF {r3}, {at(lay.hi(o))}", f"STI {r3}, {at(lay.lo(o))}",
-            f"LDI {at(sp)}, {r0}", f"LDI {at(sp + 1)}, {r1}",
-            f"LDI {at(lay.lo(x))}, {r2}", f"LDILT {at(sn)}, {r0}", f"LDILT {at(sn + 1)}, {r1}",
-            f"LDF {at(lay.hi(x))}, {r2}", f"LDIZ {at(lay.hi(o))}, {r0}",
-            f"LDIZ {at(lay.lo(o))}, {r1}", f"LDI {at(lay.hi(o))}, {r2}",
-            f"LDI {at(lay.lo(o))}, {r3}", f"CMPF 127.0, {r5}",
-            f"LDIGT {r0}, {r2}", f"LDIGT {r1}, {r3}",
-            f"STI {r2}, {at(lay.hi(o))}", f"STI {r3}, {at(lay.lo(o))}"]
-
-
 class Emitter:
     """The rows' instructions, keeping value slots in registers (``regs``) between them."""
 
@@ -129,17 +108,48 @@ class Emitter:
         if name == "WHERE":                    # LDFcond copies the 40 bits (sel)
             return self._where(k, o, a, b, c)
         if name == "SPLIT":                    # e: ASH of the stored word; m: its 24 LSBs
-            code, (r0, r1) = self._memory_op(k, (a,), (o,), 2)
-            self._written((o,))
-            return code + [f"LDI {at(lay.hi(a))}, {r0}", f"ASH -24, {r0}", f"STI {r0}, {ii(o2)}",
-                           f"LDI {at(lay.hi(a))}, {r0}", f"LSH 8, {r0}", f"LSH -8, {r0}",
-                           f"STI {r0}, {at(lay.hi(o))}", f"LDF {at(lay.hi(o))}, {r1}",
-                           f"STI {r1}, {at(lay.lo(o))}"]
+            return self._split(k, o, o2, a)
         if name == "SCALE2":
-            code, r = self._memory_op(k, (a,), (o,), 5)
-            self._written((o,))
-            return code + _scale2(lay, o, a, b, r)
+            return self._scale2(k, o, a, b)
         return self._integer(k, name, o, a, b)
+
+    def _split(self, k: int, o: int, e: int, a: int) -> list[str]:
+        """split_c3x from a's stored word (its hi word, or STF of its register): e by ASH,
+        m = LDF of its 24 LSBs, left in o's hi word and read from there."""
+        rg, lay = self.regs, self.lay
+        code = rg.before_write(k, o)
+        ra = rg.where(a)
+        if ra is None and a in rg.stale:
+            more, ra = rg.acquire(k, a)
+            code += more
+        r = rg.scratch(k, code)
+        word = at(lay.hi(a))
+        if ra is not None:
+            word = at(lay.tmp_at)
+            code.append(f"STF {ra}, {word}")
+        rg.alias(o, lay.hi(o))
+        return code + [f"LDI {word}, {r}", f"ASH -24, {r}", f"STI {r}, {self.ii(e)}",
+                       f"LDI {word}, {r}", f"LSH 8, {r}", f"LSH -8, {r}",
+                       f"STI {r}, {at(lay.hi(o))}"]
+
+    def _scale2(self, k: int, o: int, x: int, n: int) -> list[str]:
+        """scale2_c3x: MPYF by the word (clamped n) << 24; n > 127 on a nonzero x saturates to
+        the extreme of x's sign (the rule's fix-up, by LDFcond on registers).  n is compared
+        as FLOAT(n) by CMPF (exact): CMPI 127 of n near -2**31 overflows, and the C3x's GT and
+        LT read N and Z only."""
+        rg, lay = self.regs, self.lay
+        code, rx = rg.acquire(k, x)
+        r0, r1, r2, r5 = (rg.scratch(k, code) for _ in range(4))
+        rd = rg.result(k, o, code)
+        ni, tmp, sp, sn = self.ii(n), at(lay.tmp_at), lay.const_at["satp"], lay.const_at["satn"]
+        return [*code, f"LDI {ni}, {r0}", f"FLOAT {ni}, {r5}", f"CMPF 127.0, {r5}",
+                f"LDIGT 127, {r0}", f"CMPF -127.0, {r5}", f"LDILT -128, {r0}", f"LSH 24, {r0}",
+                f"STI {r0}, {tmp}", f"LDF {tmp}, {r1}", f"MPYF3 {r1}, {rx}, {rd}",
+                f"LDF {at(sp)}, {r0}", f"LDI {at(sp + 1)}, {r0}",
+                f"LDF {at(sn)}, {r1}", f"LDI {at(sn + 1)}, {r1}",
+                f"LDI {rx}, {r2}", f"LDFLT {r1}, {r0}",          # N: x's sign
+                f"LDF {rx}, {r2}", f"LDFZ {rd}, {r0}",           # Z: x is zero
+                f"CMPF 127.0, {r5}", f"LDFGT {r0}, {rd}"]
 
     def _where(self, k: int, o: int, cond: int, a: int, b: int) -> list[str]:
         """o = a where cond else b: b's value into o's register (b's own when it dies here),

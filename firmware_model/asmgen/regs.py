@@ -92,6 +92,13 @@ class Registers:
     def _needs_store(self, k: int, s: int) -> bool:
         return s in self.stale and s not in self.words and self.next_use(k, s) < NEVER
 
+    def _evict(self, k: int, r: str) -> list[str]:
+        """``r`` freed: its value stored first while live and in no word."""
+        s = self.held[r]
+        code = self._store(s, r) if self._needs_store(k, s) else []
+        self._unbind(s)
+        return code
+
     def _free(self, k: int, code: list) -> str:
         """A register for this row: a free one, else the furthest-used value's (stored first
         while live and in no word)."""
@@ -104,10 +111,7 @@ class Registers:
                 raise RuntimeError("every register is pinned by one row")
             r = max(cand, key=lambda r: (self.next_use(k, self.held[r]),
                                          not self._needs_store(k, self.held[r])))
-            s = self.held[r]
-            if self._needs_store(k, s):
-                code += self._store(s, r)
-            self._unbind(s)
+            code += self._evict(k, r)
         self.pinned.add(r)
         return r
 
