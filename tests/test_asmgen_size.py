@@ -45,8 +45,19 @@ KERNELS = {
 }
 
 
+# code words of the naive generator (every row loading its operands and storing its result:
+# docs/asmgen.md "Sizes", before the register allocation)
+NAIVE_WORDS = {"svf zoh": 363, "svf foh": 667, "rls conventional": 2602, "rls ud": 1936,
+               "keyphasor": 663, "elementary zoo": 1351, "band lane": 75, "order lanes": 1732,
+               "sonfin 3x4": 3492, "sonfin 5x2": 3755}
+# measured: 70, 76, 58, 68, 57, 68, 63, 62, 74, 73 % smaller (keyphasor the least, 56.9 %)
+SMALLER = 0.54
+
+
 @pytest.mark.parametrize("name", KERNELS)
 def test_code_size_and_cycles(name, capsys):
+    """The allocated code at least SMALLER below the naive code's words; the cycles a sample
+    (the first SAMPLES of the kernel's inputs, the data on chip when it fits) reported."""
     ck, inputs = KERNELS[name]()
     iss = IssKernel(ck)
     iss.run(inputs)
@@ -55,3 +66,4 @@ def test_code_size_and_cycles(name, capsys):
         print(f"\n{name}: {iss.asm.code_words} code words, {iss.asm.data_words} data words, "
               f"{cycles:.0f} cycles a sample ({np.mean(iss.instructions):.0f} instructions)")
     assert cycles > 0
+    assert iss.asm.code_words <= (1 - SMALLER) * NAIVE_WORDS[name], name

@@ -110,9 +110,9 @@ def _copy(words_from, words_to, r: str) -> list[str]:
 
 
 def _end(kernel, lay, regs, k: int, leaf: int, need) -> list[str]:
-    """A path's END: its outputs to the O words, its new state into the state slots (words
-    through scratch words when a new state slot is another state's old one; registers last),
-    the leaf, IDLE."""
+    """A path's END: its outputs to the O words, its new state into the state slots (a word
+    once no other copy still reads it, cycles through scratch words; registers last), the
+    leaf, IDLE."""
     (_, _), (oi, loi) = kernel.output_slots
     code = []
     r = regs.scratch(k, code)
@@ -142,11 +142,17 @@ def _end(kernel, lay, regs, k: int, leaf: int, need) -> list[str]:
             dst.append(lay.i(s))
     int_out = [(lay.i(int(loi[leaf, j])), lay.out_at[name]) for j, name in enumerate(oi)]
     code += _copy([f for f, _ in int_out], [t for _, t in int_out], r)
-    if set(src) & set(dst):
-        tmp = list(range(lay.scratch_at, lay.scratch_at + len(src)))
-        code += _copy(src, tmp, r) + _copy(tmp, dst, r)
-    else:
-        code += _copy(src, dst, r)
+    pending = list(zip(src, dst))
+    while pending:                         # a word copied once no other copy reads its target
+        reads = {f for f, _ in pending}
+        ready = [p for p in pending if p[1] not in reads]
+        if not ready:                      # the rest is cycles: through the scratch words
+            tmp = list(range(lay.scratch_at, lay.scratch_at + len(pending)))
+            code += _copy([f for f, _ in pending], tmp, r) + \
+                _copy(tmp, [t for _, t in pending], r)
+            break
+        code += _copy([f for f, _ in ready], [t for _, t in ready], r)
+        pending = [p for p in pending if p not in ready]
     return [f"; END of path {leaf}", *code, *stores, f"LDI {leaf}, {r}",
             f"STI {r}, {at(lay.leaf_at)}", "IDLE"]
 
