@@ -2,11 +2,12 @@
 the interpreter's c3x branch, dsp.trace.interp), with value slots held in R0-R7 between rows
 (:class:`firmware_model.asmgen.regs.Registers`: where each value is, what an eviction stores).
 
-The arithmetic rows (ADD, SUB, MUL, NEG, ABS, RND, LT, ISZERO, FIX, FLOAT, STORE) read their
-operands from registers, or straight from memory where the operand is a single-precision word
-(a constant whose image has 8 zero LSBs, a LOAD's word) and the form takes a direct operand,
-and leave a value result in a register.  The rows that work on the words (LOAD's word,
-WHERE, SPLIT, SCALE2) and the integer rows read and write memory, through scratch registers.
+The value rows (ADD, SUB, MUL, NEG, ABS, RND, LT, ISZERO, FIX, FLOAT, WHERE, SCALE2, SPLIT)
+read their operands from registers, or straight from memory where the operand is a
+single-precision word (a constant whose image has 8 zero LSBs, a LOAD's word) and the form
+takes a direct operand, and leave a value result in a register (SPLIT's m in its hi word).
+LOAD emits nothing (its result is read from the word); STORE writes the word from a register;
+the integer rows work on their words through scratch registers.
 
 ``Emitter(lay, regs, hi_needed).row(k, name, row)`` -> lines of assembly.  ``row`` is the flat
 tape's row ``(op, out, a, b, c, out2)`` (global slot numbers), ``lay`` the
@@ -44,19 +45,6 @@ class Emitter:
 
     def ii(self, s: int) -> str:
         return at(self.lay.i(s))
-
-    def _memory_op(self, k: int, reads, writes, n: int):
-        """Value slots ``reads`` in their words, ``writes`` about to be written there, ``n``
-        scratch registers: (code, registers)."""
-        rg = self.regs
-        code = [line for s in writes for line in rg.before_write(k, s)]
-        code += [line for s in reads for line in rg.to_memory(k, s)]
-        scratch = [rg.scratch(k, code) for _ in range(n)]
-        return code, scratch
-
-    def _written(self, writes):
-        for s in writes:
-            self.regs.in_memory(s)
 
     def row(self, k: int, name: str, row) -> list[str]:
         """The instructions of one tape row (not GUARD or END: the generator branches)."""
@@ -103,7 +91,7 @@ class Emitter:
                 rt = rg.scratch(k, out)
                 out += [f"LDI {at(lay.lo(o))}, {rt}", f"LSH -8, {rt}",
                         f"STI {rt}, {at(lay.hi(o))}"]
-            self._written((o,))
+            rg.in_memory(o)
             return out
         if name == "WHERE":                    # LDFcond copies the 40 bits (sel)
             return self._where(k, o, a, b, c)
@@ -180,26 +168,16 @@ class Emitter:
                 rb = ra if a == b else None
             else:
                 code, rb = rg.acquire(k, b)
-        if ra is not None and rb is not None:
-            rg.release_dead(k)
-            rd = rg.result(k, o, code)
-            return [*code, f"{FLOAT3[name]} {rb}, {ra}, {rd}"]
-        reg, other, word = (ra, b, wb) if ra is not None else (rb, a, wa)
-        if word is None:                       # the other one's two words: into a register
-            more, r = rg.acquire(k, other)
+        if ra is None or rb is None:
+            reg, other, word = (ra, b, wb) if ra is not None else (rb, a, wa)
+            if word is not None and rg.dies(k, a if reg == ra else b):
+                rg.release_dead(k)
+                rg.result(k, o, code, reg)
+                op = FLOAT2[name] if name != "SUB" or reg == ra else "SUBRF"
+                return [*code, f"{op} {at(word)}, {reg}"]
+            more, r = rg.acquire(k, other)     # its word or its two words into a register
             ra, rb = (reg, r) if other == b else (r, reg)
             code += more
-            rg.release_dead(k)
-            rd = rg.result(k, o, code)
-            return [*code, f"{FLOAT3[name]} {rb}, {ra}, {rd}"]
-        if rg.dies(k, a if reg == ra else b):
-            rg.release_dead(k)
-            rg.result(k, o, code, reg)
-            op = FLOAT2[name] if name != "SUB" or reg == ra else "SUBRF"
-            return [*code, f"{op} {at(word)}, {reg}"]
-        more, r = rg.acquire(k, other)
-        ra, rb = (reg, r) if other == b else (r, reg)
-        code += more
         rg.release_dead(k)
         rd = rg.result(k, o, code)
         return [*code, f"{FLOAT3[name]} {rb}, {ra}, {rd}"]
