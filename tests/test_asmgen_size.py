@@ -50,7 +50,7 @@ KERNELS = {
 NAIVE_WORDS = {"svf zoh": 363, "svf foh": 667, "rls conventional": 2602, "rls ud": 1936,
                "keyphasor": 663, "elementary zoo": 1351, "band lane": 75, "order lanes": 1732,
                "sonfin 3x4": 3492, "sonfin 5x2": 3755}
-# measured: 70, 76, 58, 68, 57, 68, 63, 62, 74, 73 % smaller (keyphasor the least, 56.9 %)
+# measured: 70, 76, 66, 68, 57, 68, 63, 62, 74, 73 % smaller (keyphasor the least, 56.9 %)
 SMALLER = 0.54
 
 

@@ -104,6 +104,27 @@ def _liveness(kernel, lay):
     return uses, shorts
 
 
+def _reach(tape):
+    """reach(k, after=False): the spans (first, last row) of the rows that can run from row k
+    on (after it, with ``after``): to its path's END, and from each GUARD's target there."""
+    end, ends = len(tape) - 1, [0] * len(tape)
+    for k in range(len(tape) - 1, -1, -1):
+        end = k if NAMES[tape[k][0]] == "END" else end
+        ends[k] = end
+    memo = {}
+
+    def reach(k: int, after: bool = False):
+        key = (k, after)
+        if key not in memo:
+            spans = [(k + after, ends[k])]
+            for g in range(k, ends[k] + 1):
+                if NAMES[tape[g][0]] == "GUARD":
+                    spans += reach(int(tape[g][3]))
+            memo[key] = spans
+        return memo[key]
+    return reach
+
+
 def _copy(words_from, words_to, r: str) -> list[str]:
     return [line for f, t in zip(words_from, words_to)
             for line in (f"LDI {at(f)}, {r}", f"STI {r}, {at(t)}")]
@@ -172,7 +193,7 @@ def generate(kernel) -> AsmKernel:
             if t <= k or t in targets or NAMES[tape[t - 1][0]] != "END":
                 raise GenerateError(f"row {k}: a GUARD to row {t}, not a path after an END")
             targets[t] = None
-    regs = Registers(lay, *_liveness(kernel, lay))
+    regs = Registers(lay, *_liveness(kernel, lay), _reach(tape))
     emitter = Emitter(lay, regs, need)
     body, label = ["\tLDP D"], ""
     for k, row in enumerate(tape):

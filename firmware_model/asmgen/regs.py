@@ -4,11 +4,11 @@ LSBs: its hi word; a LOAD's result: the word it loaded).  A local greedy allocat
 flat tape in its order: a register goes to a free one, else to the one whose value is used
 furthest ahead; an evicted value is stored only while still live and not in memory.
 
-Liveness is by the flat tape's order: a slot is live at row k while some row at k or after
-reads it (an END reads its path's outputs and state).  The tape's GUARDs branch forward to a
-path that follows an END, so every row that can run after row k comes after it: the rule is
-safe, and at most keeps a value of one path live into another.  A GUARD's target starts with the
-registers as they are at the GUARD (the generator's snapshot): the branch keeps them.
+Liveness is by the paths: a slot is live at row k while a row that can run at k or after it
+reads it — the rows from k to its path's END and, for each GUARD among them, the rows from its
+target on (``reach``: spans of rows; an END reads its path's outputs and state).  A GUARD's
+target starts with the registers as they are at the GUARD (the generator's snapshot): the
+branch keeps them.
 """
 
 from __future__ import annotations
@@ -26,8 +26,8 @@ class Registers:
     values.  ``uses[s]``: sorted rows reading value slot ``s``; ``shorts``: {slot: word} of the
     values a direct operand reads exactly."""
 
-    def __init__(self, lay, uses: dict, shorts: dict):
-        self.lay, self.uses = lay, uses
+    def __init__(self, lay, uses: dict, shorts: dict, reach):
+        self.lay, self.uses, self.reach = lay, uses, reach
         self.held: dict[str, int | None] = dict.fromkeys(REGISTERS)   # register -> slot
         self.reg: dict[int, str] = {}                                 # slot -> register
         self.stale: set[int] = set()          # slots whose words do not hold their value
@@ -35,14 +35,21 @@ class Registers:
         self.pinned: set[str] = set()
 
     # ---- liveness ---------------------------------------------------------------------------
+    def _first(self, spans, s: int) -> int:
+        u, best = self.uses.get(s, ()), NEVER
+        for lo, hi in spans:
+            j = bisect.bisect_left(u, lo)
+            if j < len(u) and u[j] <= hi:
+                best = min(best, u[j])
+        return best
+
     def next_use(self, k: int, s: int) -> int:
-        u = self.uses.get(s, ())
-        j = bisect.bisect_left(u, k)
-        return u[j] if j < len(u) else NEVER
+        """The first row at ``k`` or after, on a path from ``k``, that reads ``s``."""
+        return self._first(self.reach(k), s)
 
     def dies(self, k: int, s: int) -> bool:
-        """No row after ``k`` reads ``s``."""
-        return self.next_use(k + 1, s) == NEVER
+        """No row that can run after ``k`` reads ``s``."""
+        return self._first(self.reach(k, after=True), s) == NEVER
 
     # ---- state ------------------------------------------------------------------------------
     def snapshot(self):
