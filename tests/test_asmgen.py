@@ -6,6 +6,7 @@ values, and planted faults in the generated code caught."""
 from __future__ import annotations
 
 import itertools
+import re
 
 import numpy as np
 import pytest
@@ -18,7 +19,7 @@ from dsp.sonfin import quantize_network, sonfin_recall
 from dsp.trace import semantics as sem
 from dsp.trace.interp import compile_step
 from dsp.trace.tracer import SIGNATURES
-from firmware_model.asmgen import IssKernel, generate, runner
+from firmware_model.asmgen import IssKernel, generate, regs, runner
 from firmware_model.asmgen.ops import REFUSED
 from firmware_model.isr_tapes import _HostIndex
 
@@ -58,6 +59,13 @@ def test_svf_runs_bit_identically(method):
     assert _mismatches(ck, {"u": _batch_words(rng, 200, b, _scales(rng, b))}, state) == []
 
 
+def _rls_random(rng, spec, ispec, b=12, k=60):
+    """RLS inputs and states that take the reset paths: (inputs, state)."""
+    state = {n: AR.encode(rng.normal(size=b) * (30.0 if n.startswith("p") else 2.0))
+             for n in spec if n not in ("resets", "bad")}
+    return {n: _batch_words(rng, k, b, _scales(rng, b) ** 0.3) for n in ispec}, state
+
+
 @pytest.mark.parametrize("form", ["conventional", "ud"])
 def test_rls_runs_bit_identically_on_every_path(form):
     """Random psi, y and states (P not positive definite in some streams: bad denominators),
@@ -66,10 +74,7 @@ def test_rls_runs_bit_identically_on_every_path(form):
     ck, rng = compile_step(step, "c3x", spec, ispec), np.random.default_rng(12)
     iss = IssKernel(ck)
     assert _mismatches(ck, ins, iss=iss) == []
-    b, k = 12, 60
-    state = {n: AR.encode(rng.normal(size=b) * (30.0 if n.startswith("p") else 2.0))
-             for n in spec if n not in ("resets", "bad")}
-    inputs = {n: _batch_words(rng, k, b, _scales(rng, b) ** 0.3) for n in ispec}
+    inputs, state = _rls_random(rng, spec, ispec)
     assert _mismatches(ck, inputs, state, iss) == []
     leaves = set(ck.run(inputs, state, engine="interp").leaf.ravel()) | \
         set(ck.run(ins, engine="interp").leaf.ravel())
@@ -98,33 +103,55 @@ def test_elementary_routines_run_bit_identically():
     assert _mismatches(ck, {"a": AR.encode(a)}) == []
 
 
-def test_band_lane_runs_bit_identically():
-    co, rng = band_coeffs(band_design(200.0), ar=AR), np.random.default_rng(15)
+def _band_kernel():
+    co = band_coeffs(band_design(200.0), ar=AR)
 
     def step(ar, s, x):
         (z1, z2), b = band_step([s["z1"], s["z2"]], x["x"], co, ar=ar)
         return {"z1": z1, "z2": z2}, {"b": b}
-    ck = compile_step(step, "c3x", {n: ("word", AR.encode(0.0)) for n in ("z1", "z2")},
-                      {"x": "word"})
+    return compile_step(step, "c3x", {n: ("word", AR.encode(0.0)) for n in ("z1", "z2")},
+                        {"x": "word"})
+
+
+def test_band_lane_runs_bit_identically():
+    ck, rng = _band_kernel(), np.random.default_rng(15)
     b = 8
     state = {n: AR.encode(rng.normal(size=b) * _scales(rng, b)) for n in ("z1", "z2")}
     assert _mismatches(ck, {"x": _batch_words(rng, 200, b, _scales(rng, b))}, state) == []
 
 
-def test_order_lanes_run_bit_identically():
-    """The signal model's order lanes (sin/cos of the keyphasor angle, the half order)."""
-    names = ("y1", "y2", "o1", "o2", "phi", "half")
+ORDER_NAMES = ("y1", "y2", "o1", "o2", "phi", "half")
 
+
+def _order_kernel():
     def step(ar, s, x):
         w = order_lanes(x["y1"], x["y2"], [x["o1"], x["o2"]], x["phi"], ar=ar,
                         orders=ORDERS_SIGNAL, residual=True, half=x["half"])
         return s, {f"l{j}": v for j, v in enumerate(w)}
-    ck, rng = compile_step(step, "c3x", {}, {n: "word" for n in names}), np.random.default_rng(16)
-    k, b = 100, 4
-    ins = {n: _batch_words(rng, k, b, _scales(rng, b) ** 0.2) for n in names}
+    return compile_step(step, "c3x", {}, {n: "word" for n in ORDER_NAMES})
+
+
+def _order_inputs(rng, k, b):
+    ins = {n: _batch_words(rng, k, b, _scales(rng, b) ** 0.2) for n in ORDER_NAMES}
     ins["phi"] = AR.encode(rng.uniform(0, 2 * np.pi, (k, b)))
     ins["half"] = AR.encode(rng.uniform(0, 2 * np.pi, (k, b)))
-    assert _mismatches(ck, ins) == []
+    return ins
+
+
+def test_order_lanes_run_bit_identically():
+    """The signal model's order lanes (sin/cos of the keyphasor angle, the half order)."""
+    ck, rng = _order_kernel(), np.random.default_rng(16)
+    assert _mismatches(ck, _order_inputs(rng, 100, 4)) == []
+
+
+def _sonfin_kernel(n, r, lt, rng):
+    tab = quantize_network(AR, small_net(n, r, terms=5, lt=lt, seed=n), offset=rng.normal(size=n),
+                           scale=1.0 + rng.random(n), asinh=True)
+
+    def step(ar, s, x):
+        out = sonfin_recall(_HostIndex(ar), tab, [x[f"x{j}"] for j in range(n)])
+        return s, {f"s{o}": v for o, v in enumerate(out.scores)}
+    return compile_step(step, "c3x", {}, {f"x{j}": "word" for j in range(n)})
 
 
 @pytest.mark.parametrize("n, r, lt", [(3, 4, True), (5, 2, False)])
@@ -132,14 +159,7 @@ def test_sonfin_recall_runs_bit_identically(n, r, lt):
     """The recall's scores (asinh input scaling, exp memberships, the firing normalisation);
     its class index is host-side (firmware_model.isr_tapes)."""
     rng = np.random.default_rng(17 + n)
-    tab = quantize_network(AR, small_net(n, r, terms=5, lt=lt, seed=n), offset=rng.normal(size=n),
-                           scale=1.0 + rng.random(n), asinh=True)
-
-    def step(ar, s, x):
-        out = sonfin_recall(_HostIndex(ar), tab, [x[f"x{j}"] for j in range(n)])
-        return s, {f"s{o}": v for o, v in enumerate(out.scores)}
-    ck = compile_step(step, "c3x", {}, {f"x{j}": "word" for j in range(n)})
-    b = 3
+    ck, b = _sonfin_kernel(n, r, lt, rng), 3
     assert _mismatches(ck, {f"x{j}": _batch_words(rng, 60, b, _scales(rng, b) ** 0.3)
                             for j in range(n)}) == []
 
@@ -268,11 +288,11 @@ def test_an_elementary_opcode_is_refused_and_float64_too():
 
 
 # ---- planted faults ---------------------------------------------------------------------------
-FAULTS = {
-    "SUBF3 operands swapped": ("SUBF3 R1, R0, R2", "SUBF3 R0, R1, R2"),
-    "RND dropped": ("RND R0, R1", "LDF R0, R1"),
-    "STORE's hi word left stale": ("LSH -8, R1", "NOP"),
-    "SCALE2 saturation dropped": ("LDIGT R0, R2", "NOP"),
+FAULTS = {                                  # (pattern, replacement) of re.sub, every match
+    "SUBF3 operands swapped": (r"SUBF3 (R\d), (R\d), ", r"SUBF3 \2, \1, "),
+    "RND dropped": (r"\bRND (R\d), ", r"LDF \1, "),
+    "STORE's hi word left stale": (r"LSH -8, R\d", "NOP"),
+    "SCALE2 saturation dropped": (r"LDFGT R\d, R\d", "NOP"),
 }
 
 
@@ -282,8 +302,8 @@ def test_a_planted_fault_is_caught(fault, monkeypatch):
 
     def planted(kernel):
         asm = generate(kernel)
-        assert old in asm.source
-        asm.source = asm.source.replace(old, new)
+        assert re.search(old, asm.source)
+        asm.source = re.sub(old, new, asm.source)
         return asm
     monkeypatch.setattr(runner, "generate", planted)
     step, spec, ispec, ins = _rls_case("c3x", 0, 45.0)
@@ -295,3 +315,19 @@ def test_a_planted_fault_is_caught(fault, monkeypatch):
         ck = compile_step(step, "c3x", {}, ispec)
         bad = _mismatches(ck, {n: np.array(v, np.int64) for n, v in ins.items()})
     assert bad, fault
+
+
+ALLOCATOR_FAULTS = {
+    # a live value evicted without its STF/STI: the allocator believes it is in its words
+    "eviction without the store": ("_evict", lambda self, k, r: self.stale.discard(
+        self.held[r]) or self._unbind(self.held[r]) or []),
+}
+
+
+@pytest.mark.parametrize("fault", ALLOCATOR_FAULTS)
+def test_a_planted_allocator_fault_is_caught(fault, monkeypatch):
+    """A fault in the register allocation, caught by a kernel's bit-identity check."""
+    name, planted = ALLOCATOR_FAULTS[fault]
+    monkeypatch.setattr(regs.Registers, name, planted)
+    step, spec, ispec, ins = _keyphasor_case("c3x", 0)     # it evicts live values
+    assert _mismatches(compile_step(step, "c3x", spec, ispec), ins), fault

@@ -1,17 +1,25 @@
 """Each tape operation as chip instructions computing its c3x rule (dsp.trace.semantics and
-the interpreter's c3x branch, dsp.trace.interp): naive code, operands loaded from their slots
-into R0-R5, the result stored back to its slot.
+the interpreter's c3x branch, dsp.trace.interp), with value slots held in R0-R7 between rows
+(:class:`firmware_model.asmgen.regs.Registers`: where each value is, what an eviction stores).
 
-``emit(name, row, lay, hi_needed)`` -> lines of assembly.  ``row`` is the flat tape's row
-``(op, out, a, b, c, out2)`` (global slot numbers), ``lay`` the :class:`DataLayout`,
-``hi_needed`` the value slots some operation reads as a register.
+The value rows (ADD, SUB, MUL, NEG, ABS, RND, LT, ISZERO, FIX, FLOAT, WHERE, SCALE2, SPLIT)
+read their operands from registers, or straight from memory where the operand is a
+single-precision word (a constant whose image has 8 zero LSBs, a LOAD's word) and the form
+takes a direct operand, and leave a value result in a register (SPLIT's m in its hi word).
+LOAD emits nothing (its result is read from the word); STORE writes the word from a register;
+the integer rows work on their words through scratch registers.
+
+``Emitter(lay, regs, hi_needed).row(k, name, row)`` -> lines of assembly.  ``row`` is the flat
+tape's row ``(op, out, a, b, c, out2)`` (global slot numbers), ``lay`` the
+:class:`DataLayout`, ``hi_needed`` the value slots some operation reads as a register.
 """
 
 from __future__ import annotations
 
-__all__ = ["emit", "at", "load_v", "store_v", "FLOAT3", "UNARY", "REFUSED"]
+__all__ = ["Emitter", "at", "FLOAT3", "UNARY", "REFUSED"]
 
 FLOAT3 = {"ADD": "ADDF3", "SUB": "SUBF3", "MUL": "MPYF3"}
+FLOAT2 = {"ADD": "ADDF", "SUB": "SUBF", "MUL": "MPYF"}       # Rn op= @x; SUBRF: Rn = @x - Rn
 UNARY = {"NEG": "NEGF", "ABS": "ABSF", "RND": "RND"}
 INT2 = {"ISUB": "SUBI", "IADD": "ADDI"}
 # c3x traces the elementary routines through into primitives (dsp.trace.tracer: a target
@@ -24,102 +32,179 @@ def at(offset: int) -> str:
     return f"@D+{offset}"
 
 
-def load_v(lay, s: int, reg: str) -> list[str]:
-    """A value slot's register image into ``reg``: LDF its hi word, LDI its lo word."""
-    return [f"LDF {at(lay.hi(s))}, {reg}", f"LDI {at(lay.lo(s))}, {reg}"]
+def _flag(setup: list[str], cond: str, out: str, r: str) -> list[str]:
+    """An integer slot set to 1 where ``cond`` holds after ``setup``, else 0 (in ``r``)."""
+    return [f"LDI 0, {r}", *setup, f"LDI{cond} 1, {r}", f"STI {r}, {out}"]
 
 
-def store_v(lay, reg: str, s: int) -> list[str]:
-    """``reg``'s 40 bits to a value slot: STF (hi) and STI (lo)."""
-    return [f"STF {reg}, {at(lay.hi(s))}", f"STI {reg}, {at(lay.lo(s))}"]
+class Emitter:
+    """The rows' instructions, keeping value slots in registers (``regs``) between them."""
 
+    def __init__(self, lay, regs, hi_needed):
+        self.lay, self.regs, self.need = lay, regs, hi_needed
 
-def _flag(setup: list[str], cond: str, out: str) -> list[str]:
-    """An integer slot set to 1 where ``cond`` holds after ``setup``, else 0."""
-    return ["LDI 0, R3", *setup, f"LDI{cond} 1, R3", f"STI R3, {out}"]
+    def ii(self, s: int) -> str:
+        return at(self.lay.i(s))
 
+    def row(self, k: int, name: str, row) -> list[str]:
+        """The instructions of one tape row (not GUARD or END: the generator branches)."""
+        _, o, a, b, c, o2 = (int(x) for x in row)
+        rg, lay, ii = self.regs, self.lay, self.ii
+        if name in FLOAT3:
+            return self._binary(k, name, o, a, b)
+        if name in UNARY:
+            code, src = rg.source(k, a)
+            rg.release_dead(k)
+            rd = rg.result(k, o, code)
+            return [*code, f"{UNARY[name]} {src}, {rd}"]
+        if name == "FLOAT":
+            code = []
+            rd = rg.result(k, o, code)
+            return [*code, f"FLOAT {ii(a)}, {rd}"]
+        if name == "LOAD":                     # the word, read where it is used (LDF's image)
+            code = rg.to_memory(k, a) + rg.before_write(k, o)
+            rg.alias(o, lay.lo(a))
+            return code
+        if name == "LT":                       # CMPF sets N from a - b
+            code, ra = rg.acquire(k, a)
+            code2, src = rg.source(k, b)
+            rt = rg.scratch(k, code2)
+            return [*code, *code2, *_flag([f"CMPF {src}, {ra}"], "LT", ii(o), rt)]
+        if name == "ISZERO":                   # LDF's Z: the exponent is -128
+            code, ra = [], rg.where(a)
+            if ra is None:
+                ra = rg.scratch(k, code)
+                test = f"LDF {at(rg.hi_word(a))}, {ra}"
+            else:
+                test = f"LDF {ra}, {ra}"
+            rt = rg.scratch(k, code)
+            return [*code, *_flag([test], "Z", ii(o), rt)]
+        if name == "FIX":
+            code, src = rg.source(k, a)
+            rt = rg.scratch(k, code)
+            return [*code, f"FIX {src}, {rt}", f"STI {rt}, {ii(o)}"]
+        if name == "STORE":
+            code, ra = rg.acquire(k, a)
+            code += rg.before_write(k, o)
+            out = [*code, f"STF {ra}, {at(lay.lo(o))}"]
+            if o in self.need:                 # the word read as a register: lo >> 8
+                rt = rg.scratch(k, out)
+                out += [f"LDI {at(lay.lo(o))}, {rt}", f"LSH -8, {rt}",
+                        f"STI {rt}, {at(lay.hi(o))}"]
+            rg.in_memory(o)
+            return out
+        if name == "WHERE":                    # LDFcond copies the 40 bits (sel)
+            return self._where(k, o, a, b, c)
+        if name == "SPLIT":                    # e: ASH of the stored word; m: its 24 LSBs
+            return self._split(k, o, o2, a)
+        if name == "SCALE2":
+            return self._scale2(k, o, a, b)
+        return self._integer(k, name, o, a, b)
 
-def _where_words(lay, c_at: str, a: int, b: int, o: int) -> list[str]:
-    """o = a where the word at ``c_at`` is nonzero else b: both words copied by LDIcond, so the
-    40 bits pass unchanged (sel, LDFcond's rule)."""
-    return [f"LDI {at(lay.hi(b))}, R0", f"LDI {at(lay.lo(b))}, R1", f"LDI {c_at}, R2",
-            f"LDINZ {at(lay.hi(a))}, R0", f"LDINZ {at(lay.lo(a))}, R1",
-            f"STI R0, {at(lay.hi(o))}", f"STI R1, {at(lay.lo(o))}"]
+    def _split(self, k: int, o: int, e: int, a: int) -> list[str]:
+        """split_c3x from a's stored word (its hi word, or STF of its register): e by ASH,
+        m = LDF of its 24 LSBs, left in o's hi word and read from there."""
+        rg, lay = self.regs, self.lay
+        code = rg.before_write(k, o)
+        ra = rg.where(a)
+        if ra is None and a in rg.stale:
+            more, ra = rg.acquire(k, a)
+            code += more
+        r = rg.scratch(k, code)
+        word = at(lay.hi(a))
+        if ra is not None:
+            word = at(lay.tmp_at)
+            code.append(f"STF {ra}, {word}")
+        rg.alias(o, lay.hi(o))
+        return code + [f"LDI {word}, {r}", f"ASH -24, {r}", f"STI {r}, {self.ii(e)}",
+                       f"LDI {word}, {r}", f"LSH 8, {r}", f"LSH -8, {r}",
+                       f"STI {r}, {at(lay.hi(o))}"]
 
+    def _scale2(self, k: int, o: int, x: int, n: int) -> list[str]:
+        """scale2_c3x: MPYF by the word (clamped n) << 24; n > 127 on a nonzero x saturates to
+        the extreme of x's sign (the rule's fix-up, by LDFcond on registers).  n is compared
+        as FLOAT(n) by CMPF (exact): CMPI 127 of n near -2**31 overflows, and the C3x's GT and
+        LT read N and Z only."""
+        rg, lay = self.regs, self.lay
+        code, rx = rg.acquire(k, x)
+        r0, r1, r2, r5 = (rg.scratch(k, code) for _ in range(4))
+        rd = rg.result(k, o, code)
+        ni, tmp, sp, sn = self.ii(n), at(lay.tmp_at), lay.const_at["satp"], lay.const_at["satn"]
+        return [*code, f"LDI {ni}, {r0}", f"FLOAT {ni}, {r5}", f"CMPF 127.0, {r5}",
+                f"LDIGT 127, {r0}", f"CMPF -127.0, {r5}", f"LDILT -128, {r0}", f"LSH 24, {r0}",
+                f"STI {r0}, {tmp}", f"LDF {tmp}, {r1}", f"MPYF3 {r1}, {rx}, {rd}",
+                f"LDF {at(sp)}, {r0}", f"LDI {at(sp + 1)}, {r0}",
+                f"LDF {at(sn)}, {r1}", f"LDI {at(sn + 1)}, {r1}",
+                f"LDI {rx}, {r2}", f"LDFLT {r1}, {r0}",          # N: x's sign
+                f"LDF {rx}, {r2}", f"LDFZ {rd}, {r0}",           # Z: x is zero
+                f"CMPF 127.0, {r5}", f"LDFGT {r0}, {rd}"]
 
-def _scale2(lay, o: int, x: int, n: int) -> list[str]:
-    """scale2_c3x: MPYF by the word (clamped n) << 24; n > 127 on a nonzero x saturates to
-    the extreme of x's sign (the rule's fix-up, done on the words by LDIcond).  n is compared
-    as FLOAT(n) by CMPF (exact): CMPI 127 of n near -2**31 overflows, and the C3x's GT and LT
-    read N and Z only."""
-    ni, sp, sn = at(lay.i(n)), lay.const_at["satp"], lay.const_at["satn"]
-    return [f"LDI {ni}, R0", f"FLOAT {ni}, R5", "CMPF 127.0, R5", "LDIGT 127, R0",
-            "CMPF -127.0, R5", "LDILT -128, R0", "LSH 24, R0", f"STI R0, {at(lay.tmp_at)}",
-            f"LDF {at(lay.tmp_at)}, R1", *load_v(lay, x, "R2"), "MPYF3 R1, R2, R3",
-            *store_v(lay, "R3", o),
-            f"LDI {at(sp)}, R0", f"LDI {at(sp + 1)}, R1",
-            f"LDI {at(lay.lo(x))}, R2", f"LDILT {at(sn)}, R0", f"LDILT {at(sn + 1)}, R1",
-            f"LDF {at(lay.hi(x))}, R2", f"LDIZ {at(lay.hi(o))}, R0", f"LDIZ {at(lay.lo(o))}, R1",
-            f"LDI {at(lay.hi(o))}, R2", f"LDI {at(lay.lo(o))}, R3", "CMPF 127.0, R5",
-            "LDIGT R0, R2", "LDIGT R1, R3",
-            f"STI R2, {at(lay.hi(o))}", f"STI R3, {at(lay.lo(o))}"]
+    def _where(self, k: int, o: int, cond: int, a: int, b: int) -> list[str]:
+        """o = a where cond else b: b's value into o's register (b's own when it dies here),
+        then LDFNZ of a after LDI of cond."""
+        rg = self.regs
+        code, sa = rg.source(k, a)
+        more, sb = rg.source(k, b)
+        code += more
+        rt = rg.scratch(k, code)
+        rb = rg.where(b)
+        if rb is not None and a != b and rg.dies(k, b) and rb != rg.where(a):
+            rd, copy = rg.result(k, o, code, rb), []
+        else:
+            rd = rg.result(k, o, code)
+            copy = [f"LDF {sb}, {rd}"]
+        return [*code, *copy, f"LDI {self.ii(cond)}, {rt}", f"LDFNZ {sa}, {rd}"]
 
+    def _binary(self, k: int, name: str, o: int, a: int, b: int) -> list[str]:
+        """ADD, SUB, MUL: the 3-operand form on registers, or the 2-operand form on a
+        register that dies here and a single-precision word (ADDF and MPYF commute)."""
+        rg = self.regs
+        code = []
+        ra, rb = rg.where(a), rg.where(b)
+        wa, wb = rg.short(a), rg.short(b)
+        if ra is None and rb is None:          # one into a register: one without a word
+            if a == b or wb is not None or wa is None:
+                code, ra = rg.acquire(k, a)
+                rb = ra if a == b else None
+            else:
+                code, rb = rg.acquire(k, b)
+        if ra is None or rb is None:
+            reg, other, word = (ra, b, wb) if ra is not None else (rb, a, wa)
+            if word is not None and rg.dies(k, a if reg == ra else b):
+                rg.release_dead(k)
+                rg.result(k, o, code, reg)
+                op = FLOAT2[name] if name != "SUB" or reg == ra else "SUBRF"
+                return [*code, f"{op} {at(word)}, {reg}"]
+            more, r = rg.acquire(k, other)     # its word or its two words into a register
+            ra, rb = (reg, r) if other == b else (r, reg)
+            code += more
+        rg.release_dead(k)
+        rd = rg.result(k, o, code)
+        return [*code, f"{FLOAT3[name]} {rb}, {ra}, {rd}"]
 
-def emit(name: str, row, lay, hi_needed) -> list[str]:
-    """The instructions of one tape row (not GUARD or END: the generator branches)."""
-    _, o, a, b, c, o2 = (int(x) for x in row)
-    def ii(s):
-        return at(lay.i(s))
-
-    if name in FLOAT3:
-        return [*load_v(lay, a, "R0"), *load_v(lay, b, "R1"), f"{FLOAT3[name]} R1, R0, R2",
-                *store_v(lay, "R2", o)]
-    if name in UNARY:
-        return [*load_v(lay, a, "R0"), f"{UNARY[name]} R0, R1", *store_v(lay, "R1", o)]
-    if name == "LOAD":                         # LDF of the word: its lo
-        return [f"LDF {at(lay.lo(a))}, R0", *store_v(lay, "R0", o)]
-    if name == "STORE":
-        out = [*load_v(lay, a, "R0"), f"STF R0, {at(lay.lo(o))}"]
-        if o in hi_needed:                     # the word read as a register: lo >> 8
-            out += [f"LDI {at(lay.lo(o))}, R1", "LSH -8, R1", f"STI R1, {at(lay.hi(o))}"]
-        return out
-    if name == "LT":                           # CMPF sets N from a - b
-        return _flag([*load_v(lay, a, "R0"), *load_v(lay, b, "R1"), "CMPF R1, R0"], "LT",
-                     ii(o))
-    if name == "ISZERO":                       # LDF's Z: the exponent is -128
-        return _flag([f"LDF {at(lay.hi(a))}, R0"], "Z", ii(o))
-    if name == "WHERE":
-        return _where_words(lay, ii(a), b, c, o)
-    if name == "FIX":
-        return [*load_v(lay, a, "R0"), "FIX R0, R1", f"STI R1, {ii(o)}"]
-    if name == "FLOAT":
-        return [f"FLOAT {ii(a)}, R0", *store_v(lay, "R0", o)]
-    if name == "SPLIT":                        # e: ASH of the stored word; m: its 24 LSBs
-        return [f"LDI {at(lay.hi(a))}, R0", "ASH -24, R0", f"STI R0, {ii(o2)}",
-                f"LDI {at(lay.hi(a))}, R0", "LSH 8, R0", "LSH -8, R0",
-                f"STI R0, {at(lay.hi(o))}", f"LDF {at(lay.hi(o))}, R1",
-                f"STI R1, {at(lay.lo(o))}"]
-    if name == "SCALE2":
-        return _scale2(lay, o, a, b)
-    if name == "IAND":
-        mask = b & 0xFFFFFFFF
-        if mask > 0xFFFF:
-            raise ValueError(f"IAND mask 0x{mask:X} is not an unsigned 16-bit immediate")
-        return [f"LDI {ii(a)}, R0", f"AND {mask}, R0", f"STI R0, {ii(o)}"]
-    if name == "ASH":
-        if not -31 <= b <= 31:
-            raise ValueError(f"ASH count {b} outside -31..31")
-        return [f"LDI {ii(a)}, R0", f"ASH {b}, R0", f"STI R0, {ii(o)}"]
-    if name in INT2:
-        return [f"LDI {ii(a)}, R0", f"{INT2[name]} {ii(b)}, R0", f"STI R0, {ii(o)}"]
-    if name == "INEG":
-        return [f"NEGI {ii(a)}, R0", f"STI R0, {ii(o)}"]
-    if name == "BNOT":
-        return _flag([f"LDI {ii(a)}, R0"], "Z", ii(o))
-    if name == "BAND":
-        return ["LDI 0, R3", f"LDI {ii(a)}, R0", "LDINZ 1, R3", f"LDI {ii(b)}, R0",
-                "LDIZ 0, R3", f"STI R3, {ii(o)}"]
-    if name == "BOR":
-        return ["LDI 0, R3", f"LDI {ii(a)}, R0", "LDINZ 1, R3", f"LDI {ii(b)}, R0",
-                "LDINZ 1, R3", f"STI R3, {ii(o)}"]
-    raise ValueError(f"no chip code for the tape op {name}")
+    def _integer(self, k: int, name: str, o: int, a: int, b: int) -> list[str]:
+        """The integer rows: words in memory, through scratch registers."""
+        ii, code = self.ii, []
+        r0 = self.regs.scratch(k, code)
+        if name == "IAND":
+            mask = b & 0xFFFFFFFF
+            if mask > 0xFFFF:
+                raise ValueError(f"IAND mask 0x{mask:X} is not an unsigned 16-bit immediate")
+            return code + [f"LDI {ii(a)}, {r0}", f"AND {mask}, {r0}", f"STI {r0}, {ii(o)}"]
+        if name == "ASH":
+            if not -31 <= b <= 31:
+                raise ValueError(f"ASH count {b} outside -31..31")
+            return code + [f"LDI {ii(a)}, {r0}", f"ASH {b}, {r0}", f"STI {r0}, {ii(o)}"]
+        if name in INT2:
+            return code + [f"LDI {ii(a)}, {r0}", f"{INT2[name]} {ii(b)}, {r0}",
+                           f"STI {r0}, {ii(o)}"]
+        if name == "INEG":
+            return code + [f"NEGI {ii(a)}, {r0}", f"STI {r0}, {ii(o)}"]
+        if name not in ("BNOT", "BAND", "BOR"):
+            raise ValueError(f"no chip code for the tape op {name}")
+        r3 = self.regs.scratch(k, code)
+        if name == "BNOT":
+            return code + _flag([f"LDI {ii(a)}, {r0}"], "Z", ii(o), r3)
+        second = "LDIZ 0" if name == "BAND" else "LDINZ 1"
+        return code + [f"LDI 0, {r3}", f"LDI {ii(a)}, {r0}", f"LDINZ 1, {r3}",
+                       f"LDI {ii(b)}, {r0}", f"{second}, {r3}", f"STI {r3}, {ii(o)}"]
