@@ -28,3 +28,8 @@ def signed(x, bits=32):
     """Two's-complement value of the low ``bits`` of x."""
     x &= (1 << bits) - 1
     return x - (1 << bits) if x >> (bits - 1) else x
+
+
+def flags(m):
+    """ST without GIE: the IDLE that ends a test program sets GIE (SPRU031 ch. 13, IDLE)."""
+    return m["ST"] & ~0x2000

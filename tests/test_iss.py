@@ -23,7 +23,7 @@ from firmware_model.iss import (
     decode_word,
 )
 
-from iss_helpers import M32, RAM0, RAM1, TEXT, run, signed
+from iss_helpers import M32, RAM0, RAM1, TEXT, flags, run, signed
 
 C, V, Z, N, UF, LV, LUF, RM = 0x01, 0x02, 0x04, 0x08, 0x10, 0x20, 0x40, 0x100
 STACK = RAM1 + 0x80
@@ -343,7 +343,7 @@ def test_push_pushf_pop_popf_save_all_40_bits():
         POP R1
         IDLE
     """, regs={"R0": v, "SP": STACK, "ST": C | LUF})
-    assert m["R1"] == v and m["SP"] == STACK and m["ST"] == C | LUF
+    assert m["R1"] == v and m["SP"] == STACK and flags(m) == C | LUF
     assert m.read(STACK + 1) == v & M32 and m.read(STACK + 2) == int(c3x.stf(v))
 
 
@@ -357,7 +357,7 @@ def test_registers_by_name_and_memory_by_address():
     assert m["R3"] == fimg(2.0) and m.float("R3") == 2.0 and m["AR0"] == M32
     assert m.read(RAM0) == 0x1234
     with pytest.raises(KeyError):
-        m.read(0x810000)                    # IOSTRB: no device model yet
+        m.read(0x810100)                    # IOSTRB beyond the device page: not backed
 
 
 def test_unknown_and_unsupported_words_are_named():
@@ -400,9 +400,9 @@ def check_circular(**machine):
 def check_carry(**machine):
     prog = "start\n    ADDI R1, R0\n    IDLE\n"
     m, _, _ = run(prog, regs={"R0": M32, "R1": 1}, **machine)
-    assert m["R0"] == 0 and m["ST"] == C | Z
+    assert m["R0"] == 0 and flags(m) == C | Z
     m, _, _ = run(prog, regs={"R0": 0x7FFFFFFF, "R1": 1}, **machine)
-    assert m["R0"] == 0x80000000 and m["ST"] == N | V | LV
+    assert m["R0"] == 0x80000000 and flags(m) == N | V | LV
 
 
 def test_planted_faults_are_caught(monkeypatch):

@@ -13,7 +13,7 @@ import pytest
 
 from dsp.formats import c3x
 
-from iss_helpers import M32, TEXT, run, signed
+from iss_helpers import M32, TEXT, flags, run, signed
 
 C, V, Z, N, UF, LV, LUF, OVM = 0x01, 0x02, 0x04, 0x08, 0x10, 0x20, 0x40, 0x80
 EDGES = [0, 1, 2, 0x7FFFFFFF, 0x80000000, 0x80000001, 0xFFFFFFFF, 0xFFFFFFFE, 0x12345678,
@@ -111,20 +111,20 @@ def test_integer_results_and_flags(text):
         if three:
             regs = {"R0": TOP, "R1": b, "R2": a, "ST": st0}
         m = prog(**regs)
-        r, flags = rule(a, b, st0)
+        r, want = rule(a, b, st0)
         assert m["R0"] == TOP | r, (text, hex(a), hex(b))
-        assert m["ST"] == (st0 & ~mask) | flags, (text, hex(a), hex(b), hex(st0))
+        assert flags(m) == (st0 & ~mask) | want, (text, hex(a), hex(b), hex(st0))
 
 
 def test_compares_set_flags_only():
     prog = Rerun("    CMPI R1, R0\n    IDLE\n")
     for a, b in PAIRS:
         m = prog(R0=a, R1=b, ST=0)                 # flags of R0 - R1
-        assert m["R0"] == a and m["ST"] == sub_rule(a, b)[1]
+        assert m["R0"] == a and flags(m) == sub_rule(a, b)[1]
     prog = Rerun("    TSTB3 R1, R0\n    IDLE\n")
     for a, b in PAIRS:
         m = prog(R0=a, R1=b, ST=C)
-        assert m["ST"] == C | _nz(a & b)
+        assert flags(m) == C | _nz(a & b)
 
 
 def test_absi_and_overflow_mode():
@@ -133,7 +133,7 @@ def test_absi_and_overflow_mode():
         m = absi(R0=0, R1=b, ST=C)
         r = abs(signed(b)) & M32
         assert m["R0"] == r
-        assert m["ST"] == C | _nz(r) | (V | LV if b == 0x80000000 else 0)
+        assert flags(m) == C | _nz(r) | (V | LV if b == 0x80000000 else 0)
     # OVM: an overflowing ADDI saturates toward the true sum's sign (SPRU031 §3.1.7)
     add = Rerun("    ADDI R1, R0\n    IDLE\n")
     assert add(R0=0x7FFFFFFF, R1=1, ST=OVM)["R0"] == 0x7FFFFFFF
@@ -144,7 +144,7 @@ def test_absi_and_overflow_mode():
 def test_flags_follow_only_extended_register_destinations():
     prog = Rerun("    SUBI R1, AR0\n    LDI 0, IR0\n    IDLE\n")
     m = prog(AR0=5, R1=5, ST=N)
-    assert m["AR0"] == 0 and m["IR0"] == 0 and m["ST"] == N
+    assert m["AR0"] == 0 and m["IR0"] == 0 and flags(m) == N
 
 
 def test_immediates_sign_and_zero_extend():
@@ -207,7 +207,7 @@ def test_float_operations_route_operands_and_flags(text):
         else:
             r, st = FLOAT_UNARY[text](b)
         assert m["R0"] == int(r), (text, hex(a), hex(b))
-        assert m["ST"] == _merge(st0, int(st), keep_z=text.startswith("RND")), text
+        assert flags(m) == _merge(st0, int(st), keep_z=text.startswith("RND")), text
 
 
 def test_cmpf_fix_float_and_memory_operands():
@@ -219,7 +219,7 @@ def test_cmpf_fix_float_and_memory_operands():
     """)
     for a, b in itertools.product(_images(7, 30), _images(8, 10)):
         m = prog(R0=a, R1=b, R3=TOP, ST=0, budget=1, status="budget")
-        assert m["R0"] == a and m["ST"] == c3x.cmpf(a, b)
+        assert m["R0"] == a and flags(m) == c3x.cmpf(a, b)
         m = prog(R0=a, R3=TOP, ST=0)
         i = int(c3x.fix(a))
         assert m["R3"] == TOP | (i & M32)            # FIX leaves bits 39-32 [TI 13-99]

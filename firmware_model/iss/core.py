@@ -27,6 +27,8 @@ from dsp.formats import c3x
 from . import layout as L
 from .addressing import effective_address
 from .alu import alu, image_flags
+from .devices import device_read, device_write, empty_devices
+from .interrupts import idle_wait, service
 from .pipeline import charge
 
 __all__ = ["run_table"]
@@ -45,6 +47,8 @@ _STICKY = L.ST_LV | L.ST_LUF
 def _read(mem, mpages, a, ctl):
     p = mpages[a >> 8]
     if p < 0:
+        if p < -1:                                  # a device page (devices.py)
+            return device_read(mem, -2 - p, a, ctl)
         if ctl[L.K_FAULT] < 0:
             ctl[L.K_FAULT] = a
         return 0
@@ -55,7 +59,9 @@ def _read(mem, mpages, a, ctl):
 def _write(mem, mpages, a, v, ctl):
     p = mpages[a >> 8]
     if p < 0:
-        if ctl[L.K_FAULT] < 0:
+        if p < -1:
+            device_write(mem, -2 - p, a, v, ctl)
+        elif ctl[L.K_FAULT] < 0:
             ctl[L.K_FAULT] = a
         return
     mem[p * 256 + (a & 255)] = v
@@ -87,10 +93,13 @@ def _set_flags(regs, op, fl):
 
 
 @njit(cache=True, inline="always")
-def _set_reg(regs, d, v, whole):
-    """A result to register d: a float's 40 bits, or an integer's 32 (R0-R7 keep 39-32)."""
+def _set_reg(regs, d, v, whole, ctl):
+    """A result to register d: a float's 40 bits, or an integer's 32 (R0-R7 keep 39-32).
+    A write to ST, IE, IF or above makes the loop look at the interrupts after this word."""
     if whole or d >= 8:
         regs[d] = v
+        if d >= _ST:
+            ctl[L.K_NEXT] = 0
     else:
         regs[d] = (regs[d] & 0xFF00000000) | v
 
@@ -104,7 +113,7 @@ def _commit(op, r, fl, dst, store_kind, ea0, ea1, regs, mem, mpages, ctl):
     if _COMPARES[op]:
         _set_flags(regs, op, fl)
         return
-    _set_reg(regs, dst, r, _DST_FLOAT[op])
+    _set_reg(regs, dst, r, _DST_FLOAT[op], ctl)
     if dst < 8:                     # flags follow R0-R7 destinations only [§13, Bcond page]
         _set_flags(regs, op, fl)
 
@@ -128,12 +137,22 @@ def run_table(table, cpages, regs, mem, mpages, ctl, cond, budget, timed, pcost,
 
     With ``timed`` each word's cycles (pipeline.charge) are added to ``ctl[K_CYCLES]`` and to
     ``prof`` at the word's table row; ``pcost`` is the page cost map, ``cache`` the cache.
+    After each word one compare with ``ctl[K_NEXT]`` decides whether the interrupts and
+    events are looked at (interrupts.service).
     """
     pc = ctl[L.K_PC]
     dn = ctl[L.K_DELAY]
     dt = ctl[L.K_DTARGET]
     n = 0
     status = L.RUN_BUDGET
+    if ctl[L.K_IDLING]:                     # an earlier run stopped in IDLE's wait
+        s = idle_wait(regs, ctl)
+        if s >= 0:
+            return s, 0
+        pc, stop = service(regs, mem, mpages, ctl, pc, False)
+        if stop:
+            ctl[L.K_PC] = pc
+            return L.RUN_LIMIT, 0
     while n < budget:
         cp = cpages[pc >> 8]
         if cp < 0:
@@ -189,7 +208,7 @@ def run_table(table, cpages, regs, mem, mpages, ctl, cond, budget, timed, pcost,
                 regs[_ST] |= L.ST_RM
             elif op == L.OP_LDFC or op == L.OP_LDIC:
                 if cond[table[ri, L.C_COND], st & 0x7F]:
-                    _set_reg(regs, table[ri, L.C_DST], r, op == L.OP_LDFC)
+                    _set_reg(regs, table[ri, L.C_DST], r, op == L.OP_LDFC, ctl)
             else:
                 _commit(op, r, fl, table[ri, L.C_DST], table[ri, L.C_S2K], ea0, ea1, regs,
                         mem, mpages, ctl)
@@ -210,10 +229,15 @@ def run_table(table, cpages, regs, mem, mpages, ctl, cond, budget, timed, pcost,
         elif op == L.OP_NOP:
             pass
         elif op == L.OP_IDLE:
-            n += 1
-            pc = npc
-            status = L.RUN_IDLE
-            break
+            regs[_ST] |= L.ST_GIE           # 1 -> GIE, then wait for an interrupt [13, IDLE]
+            s = idle_wait(regs, ctl) if timed else L.RUN_IDLE
+            if s >= 0:
+                n += 1
+                pc = npc
+                status = s
+                break
+        elif op == L.OP_IACK:
+            _read(mem, mpages, ea0, ctl)    # a dummy read (the IACK pin's cycle)
         elif op == L.OP_RPTB:
             ctl[L.K_RPTS] = 0
             regs[_RS] = npc
@@ -235,6 +259,7 @@ def run_table(table, cpages, regs, mem, mpages, ctl, cond, budget, timed, pcost,
                     target = _pop(regs, mem, mpages, ctl) & M24
                     if op == L.OP_RETI:
                         regs[_ST] |= L.ST_GIE
+                        ctl[L.K_NEXT] = 0
                 else:
                     target = table[ri, L.C_TARGET]
                     if target < 0:
@@ -266,6 +291,16 @@ def run_table(table, cpages, regs, mem, mpages, ctl, cond, budget, timed, pcost,
                 ctl[L.K_NOFETCH] = ctl[L.K_RPTS]      # an RPTS word is fetched once [§7.1]
             else:
                 regs[_ST] &= ~L.ST_RM
+        if ctl[L.K_CYCLES] >= ctl[L.K_NEXT]:
+            blocked = dn > 0 or (regs[_ST] & L.ST_RM != 0 and ctl[L.K_RPTS] != 0)
+            npc, stop = service(regs, mem, mpages, ctl, npc & M24, blocked)
+            if ctl[L.K_FAULT] >= 0:
+                status = L.RUN_FAULT
+                break
+            if stop:
+                pc = npc & M24
+                status = L.RUN_LIMIT
+                break
         pc = npc & M24
     ctl[L.K_PC] = pc
     ctl[L.K_DELAY] = dn
@@ -275,6 +310,6 @@ def run_table(table, cpages, regs, mem, mpages, ctl, cond, budget, timed, pcost,
 
 def empty_state():
     """Registers (int64[28]) and the control vector, as at reset (all zero, no fault)."""
-    ctl = np.zeros(L.NCTL, dtype=np.int64)
+    ctl = empty_devices()
     ctl[L.K_FAULT] = -1
     return np.zeros(28, dtype=np.int64), ctl

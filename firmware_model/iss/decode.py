@@ -90,6 +90,10 @@ def _general(row: _Row, w: int) -> None:
     if name in _STACK:
         row.set(OP=L.OPS[name], DST=dst)
         return
+    if name == "IACK":                               # a dummy read of its operand
+        row.set(OP=L.OP_IACK)
+        _general_source(row, spec, g, src)
+        return
     kind, value = _general_source(row, spec, g, src)
     if name == "RPTS":
         row.set(OP=L.OP_RPTS)

@@ -41,7 +41,7 @@ _NAMES = (
     "NOT", "NEGI", "NEGB", "ABSI", "LSH", "ASH", "TSTB", "FLOAT", "STI", "LDIC", "RPTS",
     # no source operand conversion
     "PUSH", "PUSHF", "POP", "POPF", "NOP", "IDLE", "RPTB", "BR", "BCOND", "DBCOND", "CALL",
-    "CALLCOND", "RETS", "RETI",
+    "CALLCOND", "RETS", "RETI", "IACK",
 )
 OPS = {name: i for i, name in enumerate(_NAMES)}
 OP_NAMES = _NAMES
@@ -82,9 +82,9 @@ for _name in ("LDF", "ADDF", "SUBF", "MPYF", "CMPF", "NEGF", "ABSF", "FIX", "NOR
 FLAG_MASK[OPS["RND"]] = FLOATING & ~ST_Z           # RND leaves Z [TI 13-202]
 
 # run status
-RUN_BUDGET, RUN_IDLE, RUN_SELF, RUN_FAULT, RUN_INVALID, RUN_NOCODE = range(6)
+RUN_BUDGET, RUN_IDLE, RUN_SELF, RUN_FAULT, RUN_INVALID, RUN_NOCODE, RUN_LIMIT = range(7)
 STATUS_NAMES = ("budget", "idle", "branch-to-self", "memory fault", "invalid instruction",
-                "no code")
+                "no code", "cycle limit")
 
 # the loop's control vector: pc, pending delayed-branch count and target, fault address; the
 # cycle model's state: cycles so far (the next word's earliest decode cycle), each register
@@ -92,7 +92,32 @@ STATUS_NAMES = ("budget", "idle", "branch-to-self", "memory fault", "invalid ins
 # whether the repeat running is an RPTS
 K_PC, K_DELAY, K_DTARGET, K_FAULT, K_CYCLES, K_READY_AR, K_READY_DP, K_READY_SP, \
     K_NOFETCH, K_RPTS = range(10)
-NCTL = 10
+# interrupts and devices (interrupts.py, devices.py): the cycle at which the loop next looks at
+# them (its one compare a word), the decode cycle of the word running (a device access's
+# time), the run's cycle limit, whether the CPU waits in IDLE, the cycles spent waiting there,
+# the entry cost, interrupts taken per IF bit (12), events that found their IF bit still set
+K_NEXT, K_NOW, K_LIMIT, K_IDLING, K_IDLE_CYCLES, K_ENTRY = range(10, 16)
+K_TAKEN = 16
+IF_BITS = 12
+K_MISSED = K_TAKEN + IF_BITS
+# timers 0 and 1, TIMER_SLOTS each from K_TIMER: global control (as written), the count at the
+# last rebase and the cycle of that tick, period, running, the cycle of the next TINT
+K_TIMER = K_MISSED + 1
+T_CTRL, T_BASE, T_BASE_CYCLE, T_PERIOD, T_RUNNING, T_NEXT = range(6)
+TIMER_SLOTS = 6
+# the photo switch: its IF bit, the cycle its times count from (-1 until timer 1 starts), the
+# next edge's index, the edge count and where its offsets start in ctl; the ADC: codes per
+# channel, each channel's next code, where the codes start (channel-major); the host link:
+# capacity, words written, words dropped, where its words start
+K_PULSE_BIT = K_TIMER + 2 * TIMER_SLOTS
+K_PULSE_ORIGIN, K_PULSE_NEXT, K_PULSE_N, K_PULSE_AT = range(K_PULSE_BIT + 1, K_PULSE_BIT + 5)
+K_ADC_N, K_ADC_NEXT0, K_ADC_NEXT1, K_ADC_AT = range(K_PULSE_AT + 1, K_PULSE_AT + 5)
+K_HOST_CAP, K_HOST_N, K_HOST_DROPPED, K_HOST_AT = range(K_ADC_AT + 1, K_ADC_AT + 5)
+NCTL = K_HOST_AT + 1
+"""Slots before the devices' variable parts (pulse offsets, ADC codes, host-link words), which
+follow in the same vector."""
+NEVER = 1 << 62
+"""A cycle no run reaches: an event that will not come."""
 
 # memory resources a page belongs to (pipeline.page_costs): the on-chip blocks, the external
 # bus, the peripheral bus; a page's cost word is resource | wait states << 4

@@ -5,6 +5,9 @@
 >>> result = m.run(10_000)          # RunResult(status, instructions, cycles)
 >>> m["R0"], m.float("R0"), m.read(0x87FE00)
 >>> m.cycles, m.cycles_in(0x400, 0x4FF)           # totals, and those charged to an address range
+>>> m.devices(adc=codes, pulses=pulse_edges(times, f_h1=30e6))   # interrupts and devices
+>>> m.run(10**7, until=m.cycles + 300_000)         # stop at a cycle count
+>>> m.host_link(), m.interrupts()                 # words written to the host link, ISRs taken
 """
 
 from __future__ import annotations
@@ -16,12 +19,13 @@ import numpy as np
 from dsp.formats import c3x
 
 from ..asm.encoding import REGISTERS
-from ..memmap import C32_MAP
+from ..memmap import C32_MAP, DEVICE_ADDRESSES
 from . import layout as L
 from .cache import empty_cache
 from .conditions import condition_table
 from .core import empty_state, run_table
 from .decode import DecodeError, decode_program, decode_word
+from .interrupts import ENTRY_CYCLES, IF_NAMES, PHOTO_SWITCH_INT
 from .memory import Memory
 from .pipeline import page_costs
 
@@ -49,18 +53,20 @@ class Machine:
     """A TMS320C32 at the instruction level (docs/iss.md): registers, memory, decoded code."""
 
     def __init__(self, regions=C32_MAP, sram_words: int = 0x10000, *, loop=run_table,
-                 cycles: bool = True):
+                 cycles: bool = True, interrupt_entry: int = ENTRY_CYCLES):
         """``regions``: the memory map (``memmap.c32_map``: its wait states time the accesses).
         ``cycles``: run the cycle model (docs/iss.md "Cycles"); without it only instructions
         are counted.  ``loop``: the compiled loop; its pure-Python original
         ``run_table.py_func`` runs the same code with module names looked up at run time (a
-        debugger can step it, and a test can plant a fault in it)."""
+        debugger can step it, and a test can plant a fault in it).  ``interrupt_entry``: the
+        cycles of an interrupt's entry (interrupts.ENTRY_CYCLES: a TRAP's 5 + 2)."""
         self.loop = loop
         self.timed = cycles
         self.memory = Memory(regions, sram_words)
         self.page_costs = page_costs(self.memory.regions)
         self.cache = empty_cache()
         self.regs, self.ctl = empty_state()
+        self.ctl[L.K_ENTRY] = interrupt_entry
         self.table, self.code_pages = decode_program({})
         self.profile_rows = np.zeros(len(self.table), dtype=np.int64)
         self.image: dict[int, int] = {}
@@ -90,10 +96,77 @@ class Machine:
         self.ctl[L.K_PC] = address & 0xFFFFFF
         self.ctl[L.K_DELAY] = 0
         self.ctl[L.K_NOFETCH] = 0
+        self.ctl[L.K_IDLING] = 0
 
-    def run(self, max_instructions: int) -> RunResult:
-        """Execute until IDLE, a branch to itself, or ``max_instructions`` words."""
+    def devices(self, *, adc=None, pulses=None, host_words: int = 1 << 16,
+                photo_int: int = PHOTO_SWITCH_INT) -> None:
+        """Give the devices their inputs (docs/iss.md "Interrupts and devices").
+
+        ``adc``: codes, shape (samples, 2): what successive reads of ``adc_y1`` and
+        ``adc_y2`` return.  ``pulses``: photo-switch edges in cycles from the start of timer 1
+        (``interrupts.pulse_edges``), increasing; each sets IF bit ``photo_int`` (INT0..3).
+        ``host_words``: words the host link keeps (later ones are dropped, and counted).
+        The counts so far (codes read, edges seen, words written) start again.
+        """
+        codes = np.zeros((0, 2), dtype=np.int64) if adc is None else np.asarray(adc)
+        if codes.ndim != 2 or codes.shape[1] != 2:
+            raise ValueError(f"ADC codes must have shape (samples, 2), got {codes.shape}")
+        edges = np.zeros(0, dtype=np.int64) if pulses is None else np.asarray(pulses)
+        if edges.ndim != 1 or np.any(edges < 0) or np.any(np.diff(edges) < 0):
+            raise ValueError("pulse edges must be a 1-D increasing array of cycles >= 0")
+        if photo_int not in range(4):
+            raise ValueError(f"photo_int must be 0..3 (INT0..INT3), got {photo_int!r}")
+        if isinstance(host_words, bool) or not isinstance(host_words, int) or host_words < 0:
+            raise ValueError(f"host_words must be an integer >= 0, got {host_words!r}")
+        head = self.ctl[:L.NCTL].copy()
+        head[[L.K_PULSE_BIT, L.K_PULSE_NEXT, L.K_PULSE_N, L.K_PULSE_AT]] = (
+            photo_int, 0, len(edges), L.NCTL)
+        head[[L.K_ADC_N, L.K_ADC_NEXT0, L.K_ADC_NEXT1, L.K_ADC_AT]] = (
+            len(codes), 0, 0, L.NCTL + len(edges))
+        head[[L.K_HOST_CAP, L.K_HOST_N, L.K_HOST_DROPPED, L.K_HOST_AT]] = (
+            host_words, 0, 0, L.NCTL + len(edges) + codes.size)
+        self.ctl = np.concatenate([head, edges.astype(np.int64),
+                                   codes.T.reshape(-1).astype(np.int64),
+                                   np.zeros(host_words, dtype=np.int64)])
+
+    def host_link(self) -> np.ndarray:
+        """The words written to the host-link port so far (as 32-bit words)."""
+        at = int(self.ctl[L.K_HOST_AT])
+        return self.ctl[at:at + int(self.ctl[L.K_HOST_N])].copy()
+
+    @property
+    def host_dropped(self) -> int:
+        """Host-link words dropped because the buffer was full."""
+        return int(self.ctl[L.K_HOST_DROPPED])
+
+    def interrupts(self) -> dict[str, int]:
+        """{IF bit name: interrupts taken} for every source taken at least once."""
+        taken = self.ctl[L.K_TAKEN:L.K_TAKEN + L.IF_BITS]
+        return {IF_NAMES[i]: int(n) for i, n in enumerate(taken) if n}
+
+    @property
+    def missed_events(self) -> int:
+        """Events (TINT, photo-switch edges) that found their IF bit still set: lost."""
+        return int(self.ctl[L.K_MISSED])
+
+    @property
+    def idle_cycles(self) -> int:
+        """Cycles spent waiting in IDLE (in ``cycles``, charged to no word)."""
+        return int(self.ctl[L.K_IDLE_CYCLES])
+
+    @property
+    def interrupt_entry(self) -> int:
+        """Cycles of one interrupt entry (in ``cycles``, charged to no word): an ISR's cost
+        is ``cycles_in`` its range + its ``interrupts()`` count times this."""
+        return int(self.ctl[L.K_ENTRY])
+
+    def run(self, max_instructions: int, *, until: int | None = None) -> RunResult:
+        """Execute until IDLE with nothing left to wake it, a branch to itself,
+        ``max_instructions`` words, or (``until``) the cycle count reaching that cycle at an
+        event check (status ``cycle limit``; a run stopped inside IDLE's wait waits on)."""
         before = self.cycles
+        self.ctl[L.K_LIMIT] = L.NEVER if until is None else until
+        self.ctl[L.K_NEXT] = 0
         status, n = self.loop(self.table, self.code_pages, self.regs, self.memory.data,
                               self.memory.pages, self.ctl, self.conditions, max_instructions,
                               self.timed, self.page_costs, self.cache, self.profile_rows)
@@ -109,8 +182,11 @@ class Machine:
         if status == L.RUN_FAULT:
             address = int(self.ctl[L.K_FAULT])
             self.ctl[L.K_FAULT] = -1
+            if address in (DEVICE_ADDRESSES["adc_y1"], DEVICE_ADDRESSES["adc_y2"]):
+                raise SimulationError(f"0x{self.pc:06X}: ADC read at 0x{address:06X} past the "
+                                      f"last of its {int(self.ctl[L.K_ADC_N])} codes")
             raise SimulationError(f"0x{self.pc:06X}: access to 0x{address:06X}, which the "
-                                  f"simulator does not back (no device model yet)")
+                                  f"simulator does not back")
         return RunResult(L.STATUS_NAMES[status], int(n), self.cycles - before)
 
     @property

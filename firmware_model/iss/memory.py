@@ -3,7 +3,9 @@
 Which pages exist follows ``firmware_model.memmap``: RAM0, RAM1 and the peripheral block
 always, ``sram_words`` of external SRAM at the bottom of STRB0, and any page a loaded program
 touches; a reserved address raises :class:`~firmware_model.memmap.UnmappedAddress`.  Words are
-held as 0 .. 2**32 - 1.
+held as 0 .. 2**32 - 1.  A device page (devices.py: the timers' and the IOSTRB devices') is
+backed too, and marked in the map as ``-2 - page``, so the loop sends its accesses to the
+device model; from Python, ``read`` and ``write`` see its backing words.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ import numpy as np
 
 from ..memmap import C32_MAP, DATA_SRAM, region_of
 from . import layout as L
+from .devices import DEVICE_PAGES
 
 __all__ = ["Memory"]
 
@@ -30,10 +33,11 @@ class Memory:
             elif r.name == DATA_SRAM and sram_words:
                 wanted += range(r.start >> L.PAGE_BITS,
                                 (r.start + sram_words - 1 >> L.PAGE_BITS) + 1)
-        self._back(wanted)
+        self._back(wanted + list(DEVICE_PAGES))
+        self.pages[list(DEVICE_PAGES)] = -2 - self.pages[list(DEVICE_PAGES)]
 
     def _back(self, pages) -> None:
-        new = [p for p in dict.fromkeys(pages) if self.pages[p] < 0]
+        new = [p for p in dict.fromkeys(pages) if self.pages[p] == -1]
         if not new:
             return
         first = len(self.data) // L.PAGE
@@ -49,7 +53,9 @@ class Memory:
     def _index(self, address: int) -> int:
         region = region_of(address, self.regions)    # UnmappedAddress if reserved
         p = self.pages[address >> L.PAGE_BITS]
-        if p < 0:
+        if p < -1:
+            p = -2 - p
+        elif p < 0:
             raise KeyError(f"0x{address:06X} ({region.name}) is not backed by the simulator")
         return int(p) * L.PAGE + (address & (L.PAGE - 1))
 

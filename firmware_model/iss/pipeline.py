@@ -124,6 +124,7 @@ def charge(table, ri, pc, ea0, ea1, regs, ctl, pcost, cache, cond, st):
             t = ctl[L.K_READY_DP]
         if use & L.G_SP and ctl[L.K_READY_SP] > t:
             t = ctl[L.K_READY_SP]
+    ctl[L.K_NOW] = t                     # a device access's time (devices.py)
     if st & L.ST_CC:
         cache_clear(cache)
         regs[_ST] &= ~L.ST_CC
