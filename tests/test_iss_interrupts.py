@@ -118,7 +118,9 @@ T0_AFTER_T1 = 1                       # timer 0 is started by the word after tim
 def _machine(codes, times, source=FIRMWARE, **kw):
     prog = assemble(source, BASES)
     m = Machine(**kw)
-    m.load(prog.image(), entry=prog.symbols["start"])
+    m.load(prog.image())
+    m.reset()                             # PC from the reset vector
+    assert m.pc == prog.symbols["start"]
     m.devices(adc=codes, pulses=pulse_edges(times, f_h1=F_H1))
     return m, prog
 
@@ -333,3 +335,40 @@ def test_planted_fault_entry_inside_delay_slots_is_caught(monkeypatch):
                         real(regs, mem, mpages, ctl, npc, False))
     m, _, _ = _delayed(loop=core.run_table.py_func)
     assert (m["R5"], m["R6"]) != (1, 1)            # taken in the middle of the slots
+
+
+def test_timer_registers_read_back_and_hold():
+    prog = assemble(textwrap.dedent("""
+        .data
+    t0      .word 0x808020
+        .text
+    start   LDI   0x87, DP
+            LDI   @t0, AR1
+            LDI   7, R0
+            STI   R0, *+AR1(8)      ; period 7
+            LDI   2C0h, R0
+            STI   R0, *AR1          ; GO: counting from this word's cycle
+            RPTS  39
+            NOP
+            LDI   *+AR1(4), R1      ; counter
+            LDI   *AR1, R2          ; control: GO reads 0
+            LDI   200h, R0
+            STI   R0, *AR1          ; HLD_ = 0: hold
+            RPTS  19
+            NOP
+            LDI   *+AR1(4), R3      ; held
+            LDI   *+AR1(8), R4      ; period
+            IACK  *AR1              ; a dummy read of the control register: 1 cycle
+            IDLE
+    """), BASES)
+    m = Machine()
+    m.load(prog.image(), entry=TEXT)
+    m.run(1000)
+    s = prog.symbols["start"]
+    go = m.profile()
+    start = sum(go[a] for a in range(s, s + 5))           # cycles before the GO word
+    read = start + 1 + 4 + 40                             # the counter read's cycle
+    assert m["R1"] == ((read - start) // 2) % 7 and m["R2"] == 0x280
+    hold = read + 1 + 1 + 1                               # the HLD_ = 0 write's cycle
+    assert m["R3"] == ((hold - start) // 2) % 7 and m["R4"] == 7
+    assert go[s + 16] == 1 and m.timer_count(0) == m["R3"]

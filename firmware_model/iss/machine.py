@@ -25,6 +25,7 @@ from .cache import empty_cache
 from .conditions import condition_table
 from .core import empty_state, run_table
 from .decode import DecodeError, decode_program, decode_word
+from .devices import timer_count
 from .interrupts import ENTRY_CYCLES, IF_NAMES, PHOTO_SWITCH_INT
 from .memory import Memory
 from .pipeline import page_costs
@@ -97,6 +98,20 @@ class Machine:
         self.ctl[L.K_DELAY] = 0
         self.ctl[L.K_NOFETCH] = 0
         self.ctl[L.K_IDLING] = 0
+
+    def reset(self) -> None:
+        """The reset interrupt: ST, IE, IF, IOF cleared, PC loaded from the reset vector at
+        address 0 [SPRU031 §7.6; the C32's table base ITTP is 0 after reset]; the other
+        registers, memory, the counts and the devices' inputs are kept."""
+        for name in ("ST", "IE", "IF", "IOF"):
+            self[name] = 0
+        self.pc = self.read(0) & 0xFFFFFF
+
+    def timer_count(self, timer: int) -> int:
+        """Timer 0's or 1's counter now (at the cycle count), as a read would see it."""
+        if timer not in (0, 1):
+            raise ValueError(f"timer must be 0 or 1, got {timer!r}")
+        return int(timer_count(self.ctl, L.K_TIMER + timer * L.TIMER_SLOTS, self.cycles))
 
     def devices(self, *, adc=None, pulses=None, host_words: int = 1 << 16,
                 photo_int: int = PHOTO_SWITCH_INT) -> None:
