@@ -372,3 +372,53 @@ def test_timer_registers_read_back_and_hold():
     hold = read + 1 + 1 + 1                               # the HLD_ = 0 write's cycle
     assert m["R3"] == ((hold - start) // 2) % 7 and m["R4"] == 7
     assert go[s + 16] == 1 and m.timer_count(0) == m["R3"]
+
+
+TIMER_ONLY = textwrap.dedent("""
+        .sect "vectors"
+        .word 0
+        .word 0, 0, 0, 0, 0, 0, 0, 0
+        .word isr               ; 9 TINT0
+        .data
+    t0      .word 0x808020
+        .text
+    start   LDI   0x87, DP
+            LDI   @t0, AR1
+            LDI   {period}, R0
+            STI   R0, *+AR1(8)
+            LDI   100h, IE
+            LDI   {ctrl}, R0
+            STI   R0, *AR1
+    loop    IDLE
+            BR    loop
+    isr     RPTS  {busy}
+            NOP
+            RETI
+    """)
+
+
+def _timer_only(period, ctrl, busy, until):
+    prog = assemble(TIMER_ONLY.format(period=period, ctrl=ctrl, busy=busy), BASES)
+    m = Machine()
+    m.load(prog.image(), entry=TEXT)
+    m["SP"] = STACK
+    m.run(10**6, until=until)
+    return m
+
+
+def test_clock_mode_interrupts_every_second_period():
+    # the GO word is the 7th; TINT0 at its cycle + 2 * period * k (pulse mode), at the first
+    # reset (TSTAT 0 -> 1) and every second one after it in clock mode
+    pulse = _timer_only(50, "2C0h", 0, 10_000)
+    clock = _timer_only(50, "3C0h", 0, 10_000)
+    go = sum(pulse.profile()[a] for a in range(TEXT, TEXT + 6))
+    assert pulse.interrupts()["TINT0"] == (10_000 - go) // 100
+    assert clock.interrupts()["TINT0"] == (10_000 - go - 100) // 200 + 1
+
+
+def test_an_isr_longer_than_the_period_misses_interrupts():
+    # period 20 ticks = 40 cycles; the ISR takes entry + 4 + 100 + 4 cycles
+    m = _timer_only(20, "2C0h", 99, 10_000)
+    assert m.missed_events > 0
+    ok = _timer_only(20, "2C0h", 9, 10_000)
+    assert ok.missed_events == 0
