@@ -374,8 +374,8 @@ def test_unknown_and_unsupported_words_are_named():
 
 
 def test_memory_fault_and_missing_code_stop_the_run():
-    with pytest.raises(SimulationError, match="0x000401: access to 0x810000"):
-        run("start\n    LDP @0x810000\n    LDI @0x810000, R0\n    IDLE\n")
+    with pytest.raises(SimulationError, match="0x000401: access to 0x810100"):
+        run("start\n    LDP @0x810100\n    LDI @0x810100, R0\n    IDLE\n")
     with pytest.raises(SimulationError, match="0x002000: no program word"):
         run("start\n    BR 0x2000\n")
 
