@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from firmware_model.asm import assemble
-from firmware_model.iss import Machine, core, interrupts
+from firmware_model.iss import Machine, SimulationError, core, interrupts
 from firmware_model.iss.interrupts import ENTRY_CYCLES, pulse_edges
 from firmware_model.timer import capture_pulses, timer0_setup
 
@@ -255,8 +255,10 @@ def test_entry_waits_for_a_delayed_branchs_slots_and_pushes_its_target():
     assert m.interrupts() == {"INT0": 1}
 
 
-def test_an_rpts_repeat_is_not_interrupted():
-    prog = assemble(textwrap.dedent("""
+def _timer0(period, body):
+    """A program that sets timer 0's period, enables TINT0 and goes on with ``body``; its ISR
+    at label isr is vector 9's."""
+    return textwrap.dedent("""
         .sect "vectors"
         .word 0
         .word 0, 0, 0, 0, 0, 0, 0, 0
@@ -266,9 +268,15 @@ def test_an_rpts_repeat_is_not_interrupted():
         .text
     start   LDI   0x87, DP
             LDI   @t0, AR1
-            LDI   10, R0
-            STI   R0, *+AR1(8)  ; period 10 ticks: TINT0 20 cycles after the start
+            LDI   {period}, R0
+            STI   R0, *+AR1(8)
             LDI   100h, IE
+    """).format(period=period) + textwrap.dedent(body)
+
+
+def test_an_rpts_repeat_is_not_interrupted():
+    # period 10 ticks: TINT0 20 cycles after the start
+    prog = assemble(_timer0(10, """
             OR    2000h, ST
             LDI   2C0h, R0
             STI   R0, *AR1
@@ -280,7 +288,7 @@ def test_an_rpts_repeat_is_not_interrupted():
             IDLE
     """), BASES)
     m = Machine()
-    m.load(prog.image(), entry=prog.symbols["start"])
+    m.load(prog.image(), entry=TEXT)
     m["SP"] = STACK
     assert m.run(1000).status == "idle"
     assert m["R7"] == 100 and m["R6"] == 0        # the whole repeat, then the entry
@@ -296,7 +304,7 @@ def test_idle_with_nothing_enabled_stops_and_gie_is_set():
 
 def test_reading_past_the_adc_codes_is_an_error():
     m, _ = _machine(_codes(2), [])
-    with pytest.raises(Exception, match="past the last of its 2 codes"):
+    with pytest.raises(SimulationError, match="past the last of its 2 codes"):
         m.run(10**5, until=10 * P)
 
 
@@ -374,19 +382,7 @@ def test_timer_registers_read_back_and_hold():
     assert go[s + 16] == 1 and m.timer_count(0) == m["R3"]
 
 
-TIMER_ONLY = textwrap.dedent("""
-        .sect "vectors"
-        .word 0
-        .word 0, 0, 0, 0, 0, 0, 0, 0
-        .word isr               ; 9 TINT0
-        .data
-    t0      .word 0x808020
-        .text
-    start   LDI   0x87, DP
-            LDI   @t0, AR1
-            LDI   {period}, R0
-            STI   R0, *+AR1(8)
-            LDI   100h, IE
+TIMER_ONLY = """
             LDI   {ctrl}, R0
             STI   R0, *AR1
     loop    IDLE
@@ -394,11 +390,11 @@ TIMER_ONLY = textwrap.dedent("""
     isr     RPTS  {busy}
             NOP
             RETI
-    """)
+    """
 
 
 def _timer_only(period, ctrl, busy, until):
-    prog = assemble(TIMER_ONLY.format(period=period, ctrl=ctrl, busy=busy), BASES)
+    prog = assemble(_timer0(period, TIMER_ONLY.format(ctrl=ctrl, busy=busy)), BASES)
     m = Machine()
     m.load(prog.image(), entry=TEXT)
     m["SP"] = STACK
