@@ -418,3 +418,29 @@ def test_an_isr_longer_than_the_period_misses_interrupts():
     assert m.missed_events > 0
     ok = _timer_only(20, "2C0h", 9, 10_000)
     assert ok.missed_events == 0
+
+
+def test_the_vector_table_follows_ittp():
+    # ITTP = IF bits 31-16: the table at ITTP << 8; INT0's vector is its word 1
+    prog = assemble(textwrap.dedent("""
+        .sect "vectors"
+        .word 0, wrong
+        .sect "table"
+        .word 0, right
+        .text
+    start   LDI   1, IE
+            LDI   10h, R0
+            LSH   16, R0
+            OR    1, R0         ; ITTP 0x10, INT0 requested
+            LDI   R0, IF
+            OR    2000h, ST
+            NOP
+    wrong   LDI   1, R1
+            IDLE
+    right   LDI   2, R1
+            IDLE
+    """), {**BASES, "table": 0x1000})
+    m = Machine()
+    m.load(prog.image(), entry=prog.symbols["start"])
+    m["SP"] = STACK
+    assert m.run(100).status == "idle" and m["R1"] == 2 and m["IF"] == 0x100000
