@@ -1,6 +1,6 @@
 """The 64-word instruction cache: 2 segments x 32 words, LRU, a present bit per word.
 
-SPRU031 §4.5 (iss.md §2, UNISIM ``Fetch``): each segment holds a 19-bit segment start address
+SPRU031 §4.5 (docs/iss.md "Cycles"): each segment holds a 19-bit segment start address
 (the word address >> 5) and 32 present bits.  A fetch whose segment is held and whose word is
 present is a hit; a held segment without the word loads that word (a word miss); an address
 in neither segment replaces the least recently used one, clearing its present bits (a segment
