@@ -1,11 +1,12 @@
 """The simulator's cycle model (firmware_model/iss/pipeline.py, docs/iss.md "Cycles").
 
 Every expected count is worked out here by hand from the rules (docs/iss.md "Cycles",
-docs/reference/c3x.md §7-8), word by word in the comments: base 1 a word, 4 a standard branch / call / return / RPTS / RPTB, 5
-CALLcond, 1 a delayed branch; a register group written in execute stalls a decode use by the
-next word 2 cycles, by the one after 1; each on-chip RAM block serves 2 accesses a cycle, the
-external bus one of 1 + w cycles (a write 2 + w); the fetch is an access unless it hits the
-cache or repeats an RPTS word.  No number is taken from firmware_model/cycles.py.
+docs/reference/c3x.md §7-8), word by word in the comments: base 1 a word, 4 a standard branch /
+call / return / RPTS / RPTB, 5 CALLcond, 1 a delayed branch; a register group written in
+execute stalls a decode use by the next word 2 cycles, by the one after 1; each on-chip RAM
+block serves 2 accesses a cycle, the external bus one of 1 + w cycles (a write 2 + w); the
+fetch is an access unless it hits the cache or repeats an RPTS word. No number is taken from
+firmware_model/cycles.py.
 """
 
 import pytest
