@@ -61,14 +61,25 @@ class CompiledIsr:
         Samples x streams the caller expects to run (a hint for 'auto').
     """
 
-    def __init__(self, fw: Firmware, *, engine: str = "auto", expected: int = 0) -> None:
+    def __init__(self, fw: Firmware, *, engine: str = "auto", expected: int = 0,
+                 regions=None) -> None:
         if fw.fmt not in FORMATS:
             raise ValueError(f"no compiled ISR for format {fw.fmt!r} (compiled: {FORMATS})")
-        if engine not in ("auto", "codegen", "interp"):
-            raise ValueError(f"engine {engine!r}; expected 'auto', 'codegen' or 'interp'")
+        if engine not in ("auto", "codegen", "interp", "iss"):
+            raise ValueError(f"engine {engine!r}; expected 'auto', 'codegen', 'interp' or 'iss'")
+        if engine == "iss" and fw.fmt != "c3x":
+            raise ValueError(f"the iss engine runs C3x machine code: format c3x, not {fw.fmt!r}")
         self.fw, self.streamed, self.choice = fw, expected, engine
         self.head, self.tape = (isr_tape(fw, settled) for settled in (False, True))
         self.ends = ends_tape(fw)
+        self.on_iss = engine == "iss"
+        if self.on_iss:
+            from firmware_model.iss_engine import IssTape  # the assembler and the ISS
+            self.head, self.tape, self.ends = (IssTape(t, regions)
+                                               for t in (self.head, self.tape, self.ends))
+        self.iss_delta: np.ndarray | None = None
+        """With the iss engine, per period of the last block: the ISS's cycles for the tapes'
+        code minus the modelled schedule's for the same kernels."""
         fw.ar.reset_counts()
         self.inv = window_inverse(np.arange(1, fw.win.n_window + 1), ar=fw.ar)  # 1/n by count
         fw.ar.reset_counts()
@@ -85,6 +96,7 @@ class CompiledIsr:
             "codegen" if self.streamed >= AUTO_CODEGEN_SAMPLES else "auto"
         self.streamed += n * fw.batch
         cycles = np.zeros(n, np.int64)
+        self.iss_delta = np.zeros(n, np.int64) if self.on_iss else None
         self._vector(cycles, "isr", None, ISR_CONTEXT)
         if fw.adc is not None:
             self._vector(cycles, "adc", None, {"LDI": 2})
@@ -93,7 +105,7 @@ class CompiledIsr:
         start = min(max(fw.settle - fw.k, 0), n)
         if start:                                      # the settling time: no window yet
             self._run(self.head, {k: v[:start] for k, v in inputs.items()}, cycles[:start],
-                      "interp")
+                      "interp", None if self.iss_delta is None else self.iss_delta[:start])
         outs = []
         if start < n:
             count = (fw.win.n + np.arange(n - start)) % fw.win.n_window + 1
@@ -101,7 +113,8 @@ class CompiledIsr:
             inputs = {k: v[start:] for k, v in inputs.items()}
             inputs["inv_n"] = np.broadcast_to(self.inv[count - 1][:, None], shape)
             inputs["first"] = np.broadcast_to((count == 1)[:, None], shape)
-            no_angle, res = self._run(self.tape, inputs, cycles[start:], engine)
+            no_angle, res = self._run(self.tape, inputs, cycles[start:], engine,
+                                      None if self.iss_delta is None else self.iss_delta[start:])
             if fw.adc is not None:              # the rail counts, every sample in a window
                 price = fw.ledger.price("rails", RAILS_MIX)
                 fw.ledger.kernels.setdefault("rails", KernelStats()).add(price, n - start)
@@ -111,10 +124,10 @@ class CompiledIsr:
         fw.k += n
         return cycles, outs
 
-    def _run(self, tape: CompiledKernel, inputs: dict, cycles, engine: str):
+    def _run(self, tape: CompiledKernel, inputs: dict, cycles, engine: str, delta=None):
         """The ISR tape over ``inputs`` from the firmware's state, which it leaves updated:
-        each period charged its kernels' cycles; returns (no-valid-angle flags (K, B), the
-        run)."""
+        each period charged its kernels' cycles (on the ISS, ``delta`` gets the ISS's count
+        minus that); returns (no-valid-angle flags (K, B), the run)."""
         fw, ledger = self.fw, self.fw.ledger
         state = {f: getattr(fw.kp, f) for f in KEYPHASOR_WORDS}
         if fw.fdi.signal:
@@ -135,6 +148,7 @@ class CompiledIsr:
         fw.band = [[res.state[band[2 * i]], res.state[band[2 * i + 1]]]
                    for i in range(len(fw.band))]
         leaf = res.leaf.reshape(len(cycles), -1)
+        modelled = np.zeros(len(cycles), np.int64)
         for name in tape.section_counts[0]:
             extra = self.once if name == "window" else Counter()
             price = np.array([ledger.price(name, Counter(sec[name]) + extra)
@@ -143,7 +157,10 @@ class CompiledIsr:
             stats = ledger.kernels.setdefault(name, KernelStats())
             for v, c in zip(*np.unique(per, return_counts=True)):
                 stats.add(int(v), int(c))
-            cycles += per
+            modelled += per
+        cycles += modelled
+        if delta is not None:
+            delta += res.cycles.reshape(len(cycles), -1).max(axis=1) - modelled
         fw.ar.events.update(res.events)
         flags = [np.asarray(res.outputs[f], dtype=bool).reshape(len(cycles), fw.batch)
                  for f in ("lost", "valid")]
@@ -192,23 +209,27 @@ class CompiledIsr:
                 at["win.p"] if fw.n_prod else fw.prod_mean,
                 at.get("win.hi"), at.get("win.lo"), at.get("win.b"), calls=len(ends))
         else:
-            feats, scores, decision = self._finish(at)
+            feats, scores, decision = self._finish(at, start + ends)
         outs = fw.window_outs(feats, scores, decision, np.stack(flags))
         cycles[start + ends] += fw._cycles          # a window end: one call of each end kernel
         return [(start + int(k), out) for k, out in zip(ends, outs)]
 
-    def _finish(self, at: dict) -> tuple:
+    def _finish(self, at: dict, periods) -> tuple:
         """Firmware.finish_windows of the W window ends in ``at`` (lane -> (L, W, B) words) by
         the window-end tape: each end kernel charged its section's counts as W calls, the host
-        link as there; the class index by dsp.sonfin's argmax (the chip's compares) on the
-        score words, uncharged (the recall's section holds its CMPF, LDFcond, LDIcond)."""
+        link as there (on the ISS, the block's ``periods`` that end them get the ISS's count
+        minus that in ``iss_delta``); the class index by dsp.sonfin's argmax (the chip's
+        compares) on the score words, uncharged (the recall's section holds its CMPF, LDFcond,
+        LDIcond)."""
         fw, tape = self.fw, self.ends
         inputs = {f"{lane.removeprefix('win.')}{j}": words[j] for lane, words in at.items()
                   for j in range(len(words))}
         res = tape.run({k: inputs[k] for k in tape.input_spec}, {}, engine="interp")
         calls = len(at["win.m"][0])
-        for name, counts in tape.section_counts[0].items():
-            fw._charge(name, counts, calls=calls)
+        modelled = sum(fw._charge(name, counts, calls=calls)
+                       for name, counts in tape.section_counts[0].items())
+        if self.iss_delta is not None:
+            self.iss_delta[periods] += res.cycles.reshape(calls, -1).max(axis=1) - modelled
         fw.ar.events.update(res.events)
         ar, out = fw.ar, res.outputs
         feats = np.stack([np.asarray(ar.decode(out[f"f{i}"]), dtype=np.float64)

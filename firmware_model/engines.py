@@ -3,4 +3,4 @@
 A module of its own, so the command line lists the engines without loading the firmware.
 """
 
-ENGINES = ("auto", "codegen", "interp", "counting")
+ENGINES = ("auto", "codegen", "interp", "counting", "iss")

@@ -61,6 +61,9 @@ class TargetConfig:
     machine code (its first compile takes tens of seconds, then it is cached on disk); 'auto'
     takes the counting path for the fixed-point formats and otherwise the tapes, as machine
     code when it is cached or the run is long (dsp.trace.interp.AUTO_CODEGEN_SAMPLES).
+    'iss' (c3x only) runs the same tapes as C3x programs on the instruction-set simulator
+    (firmware_model.iss_engine): the same words, and the ISS's cycle counts beside the
+    modelled ones (RunTrace.iss, RunTrace.iss_kernels).
     """
 
     clock: int = 60
@@ -129,6 +132,13 @@ class RunTrace:
     samples: int
     mnemonics: tuple[str, ...] = ()
     var_overflows: dict = field(default_factory=dict)
+    iss: IsrStats | None = None
+    """The iss engine's sample periods: the ISS's cycles for the tapes' code in place of the
+    modelled schedule's, the rest of the period (context, acquisition, rails, host link,
+    photo-switch ISR) as modelled."""
+    iss_kernels: dict = field(default_factory=dict)
+    """The iss engine's cycles per kernel: {kernel: (runs, ISS cycles per run)} over every
+    stream's runs of the tapes holding it."""
 
 
 class Target:
@@ -291,6 +301,8 @@ class TargetRun:
         self.keep = True                       # False when streaming: records are handed out
         self.periods = KernelStats()           # sample-period cycles, kept as running stats
         self.overruns = 0
+        self.iss_periods = KernelStats()       # the same, counted by the ISS (engine 'iss')
+        self.iss_overruns = 0
         self.regions = target.regions
         self.image: MemoryImage | None = None
         self.ledger: Ledger | None = None
@@ -310,7 +322,9 @@ class TargetRun:
                         self.records, dict(self.ledger.kernels), self._isr_stats(),
                         self.image.words_used(), self.image.placements,
                         dict(self.events), self.samples, tuple(sorted(self.ledger.seen)),
-                        dict(self.var_overflows))
+                        dict(self.var_overflows),
+                        self._isr_stats(self.iss_periods, self.iss_overruns)
+                        if self.iss_periods.calls else None, self._iss_kernels())
 
     def firmware(self, batch: int) -> Firmware:
         """A firmware for ``batch`` streams, linked, its ledger attached and scheduled."""
@@ -361,7 +375,8 @@ class TargetRun:
         if engine == "counting" or (engine == "auto" and fw.fmt not in compiled_formats()):
             return None
         if id(fw) not in self.isrs:
-            self.isrs[id(fw)] = CompiledIsr(fw, engine=engine, expected=samples)
+            self.isrs[id(fw)] = CompiledIsr(fw, engine=engine, expected=samples,
+                                            regions=self.regions)
         return self.isrs[id(fw)]
 
     def _replay_blocks(self, isr: CompiledIsr, idx, recs, photo: int, inputs) -> None:
@@ -374,6 +389,11 @@ class TargetRun:
             for v, c in zip(*np.unique(cycles, return_counts=True)):
                 self.periods.add(int(v), int(c))
             self.overruns += int(np.count_nonzero(cycles > budget))
+            if isr.iss_delta is not None:
+                iss = cycles + isr.iss_delta
+                for v, c in zip(*np.unique(iss, return_counts=True)):
+                    self.iss_periods.add(int(v), int(c))
+                self.iss_overruns += int(np.count_nonzero(iss > budget))
             for k, out in outs:
                 self._emit(out, idx, a + k, cycles[k], recs)
             if self.progress is not None:
@@ -446,10 +466,25 @@ class TargetRun:
             ev["rls_bad_denominators"] += int(np.sum(r.bad_denominators))
         ev["hostlink_dropped"] = self.link.dropped
 
-    def _isr_stats(self) -> IsrStats:
-        p, budget = self.periods, self.timer.budget_cycles
-        return IsrStats(p.calls, p.min, p.mean, p.max, budget, int(self.overruns),
+    def _isr_stats(self, p: KernelStats | None = None, overruns: int | None = None) -> IsrStats:
+        """The sample periods' stats (default: the modelled ones)."""
+        p = self.periods if p is None else p
+        overruns = self.overruns if overruns is None else overruns
+        budget = self.timer.budget_cycles
+        return IsrStats(p.calls, p.min, p.mean, p.max, budget, int(overruns),
                         100.0 * p.mean / budget, 100.0 * p.max / budget)
+
+    def _iss_kernels(self) -> dict:
+        """{kernel: (runs, ISS cycles per run)} over the iss engine's tapes (none otherwise)."""
+        total, runs = Counter(), Counter()
+        for isr in self.isrs.values():
+            if not isr.on_iss:
+                continue
+            for tape in (isr.head, isr.tape, isr.ends):
+                for name, c in tape.section_cycles().items():
+                    total[name] += c
+                    runs[name] += tape.runs
+        return {name: (runs[name], total[name] / runs[name]) for name in total if runs[name]}
 
 
 def _check_rates(recs, fdi: FdiConfig) -> None:

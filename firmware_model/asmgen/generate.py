@@ -8,6 +8,8 @@ again: the END copies each path's new state into them, as the interpreter does).
 
 from __future__ import annotations
 
+import bisect
+
 from dsp.trace.tracer import OPS
 
 from .layout import DataLayout, spec_kind
@@ -26,10 +28,14 @@ class GenerateError(ValueError):
 class AsmKernel:
     """The generated program: ``source``, its word counts and the layout the runner reads."""
 
-    def __init__(self, kernel, source: str, layout: DataLayout, code_words: int):
+    def __init__(self, kernel, source: str, layout: DataLayout, code_words: int,
+                 sections: list[tuple[str, str]]):
         self.kernel, self.source, self.layout = kernel, source, layout
         self.code_words, self.data_words = code_words, layout.words
         self.paths = len(kernel.paths)
+        self.sections = sections
+        """[(label, section)] in address order: the code from each label to the next (the
+        last: to the end of ``.text``) is the named kernel's (``ar.section`` of the trace)."""
 
     @property
     def words(self) -> int:
@@ -111,18 +117,32 @@ def _reach(tape):
     for k in range(len(tape) - 1, -1, -1):
         end = k if NAMES[tape[k][0]] == "END" else end
         ends[k] = end
+    guards = [g for g in range(len(tape)) if NAMES[tape[g][0]] == "GUARD"]
     memo = {}
 
     def reach(k: int, after: bool = False):
         key = (k, after)
         if key not in memo:
             spans = [(k + after, ends[k])]
-            for g in range(k, ends[k] + 1):
-                if NAMES[tape[g][0]] == "GUARD":
-                    spans += reach(int(tape[g][3]))
+            for g in guards[bisect.bisect_left(guards, k):bisect.bisect_right(guards, ends[k])]:
+                spans += reach(int(tape[g][3]))
             memo[key] = spans
         return memo[key]
     return reach
+
+
+def _row_sections(kernel) -> list[str]:
+    """The ``ar.section`` each tape row belongs to ('' before the first mark), the rows laid
+    out as CompiledKernel lays the paths: each path's ops from where it leaves its parent, then
+    its END (which stays in the path's last section)."""
+    out = []
+    for path, start, _ in kernel.tree:
+        name = [""] * len(path.ops)
+        for sec, spans in path.section_ops().items():
+            for a, b in spans:
+                name[a:b] = [sec] * (b - a)
+        out += name[start:] + [name[-1] if name else ""]
+    return out
 
 
 def _copy(words_from, words_to, r: str) -> list[str]:
@@ -196,8 +216,12 @@ def generate(kernel) -> AsmKernel:
     regs = Registers(lay, *_liveness(kernel, lay), _reach(tape))
     emitter = Emitter(lay, regs, need)
     body, label = ["\tLDP D"], ""
+    row_section, sections = _row_sections(kernel), []
     for k, row in enumerate(tape):
         name = NAMES[row[0]]
+        if k == 0 or row_section[k] != row_section[k - 1]:
+            sections.append((f"S{k}", row_section[k]))
+            body.append(f"S{k}")
         if name in REFUSED:
             raise GenerateError(f"row {k}: {name} is not a c3x primitive (the c3x tracer expands "
                                 "the elementary routines into them)")
@@ -219,13 +243,14 @@ def generate(kernel) -> AsmKernel:
         for line in code:
             body.append(f"{label}\t{line}" if not line.startswith(";") else f"\t{line}")
             label = label if line.startswith(";") else ""
-    code_words = sum(1 for line in body if not line.lstrip().startswith(";"))
+    code_words = sum(1 for line in body if not line.lstrip().startswith(";")
+                     and not line.startswith("S"))
     words = lay.initial_words()
     data = [f"D\t.word {', '.join(f'0x{w:X}' for w in words[:8])}"]
     data += [f"\t.word {', '.join(f'0x{w:X}' for w in words[j:j + 8])}"
              for j in range(8, len(words), 8)]
     text = ["\t.text", f"start{body[0]}", *body[1:], "", "\t.data", *data, ""]
-    return AsmKernel(kernel, "\n".join(_tab(t) for t in text), lay, code_words)
+    return AsmKernel(kernel, "\n".join(_tab(t) for t in text), lay, code_words, sections)
 
 
 def _tab(line: str) -> str:

@@ -8,10 +8,13 @@ run one after another.
 
 from __future__ import annotations
 
+from collections import Counter
+
 import numpy as np
 
 from ..asm import assemble
 from ..iss import Machine
+from ..iss.layout import ST_LUF, ST_LV
 from .generate import generate
 from .layout import M32, hi_lo, image, spec_kind
 
@@ -34,7 +37,8 @@ class IssKernel:
     of RAM0 and RAM1, else right after the code in external SRAM.
     """
 
-    def __init__(self, kernel, data: int | None = None, budget: int = 1_000_000):
+    def __init__(self, kernel, data: int | None = None, budget: int = 1_000_000, *,
+                 regions=None):
         self.kernel, self.asm = kernel, generate(kernel)
         lay = self.asm.layout
         if data is None:
@@ -44,10 +48,23 @@ class IssKernel:
             raise ValueError("the data section crosses a 64K-word page (DP holds one)")
         self.base, self.budget = data, budget
         self.program = assemble(self.asm.source, {".text": TEXT, ".data": data})
-        self.machine = Machine()
+        self.machine = Machine() if regions is None else Machine(regions)
         self.machine.load(self.program.image(), entry=TEXT)
         self.instructions: list[int] = []
         self.cycles: list[int] = []         # the cycle model's count of each run (docs/iss.md)
+        self.latched = Counter()            # runs that latched ST.LV / ST.LUF (docs/asmgen.md)
+        starts = [self.program.symbols[label] for label, _ in self.asm.sections]
+        ends = starts[1:] + [TEXT + self.asm.code_words]
+        self.section_ranges = [(name, a, b - 1) for (_, name), a, b in
+                               zip(self.asm.sections, starts, ends)]
+        """[(section, first address, last address)] of the code, in address order."""
+
+    def section_cycles(self) -> Counter:
+        """{section: cycles} charged to each kernel's code over every run so far."""
+        out, profile = Counter(), self.machine.profile()
+        for name, a, b in self.section_ranges:
+            out[name] += sum(c for addr, c in profile.items() if a <= addr <= b)
+        return out
 
     # ---- slots -----------------------------------------------------------------------------
     def _wv(self, s: int, r: int) -> None:
@@ -71,6 +88,11 @@ class IssKernel:
         res = self.machine.run(self.budget)
         if res.status != "idle":
             raise RuntimeError(f"the generated kernel stopped with {res.status}")
+        st = self.machine["ST"]
+        for mask, event in ((ST_LV, "overflow"), (ST_LUF, "underflow")):
+            if st & mask:
+                self.latched[event] += 1
+        self.machine["ST"] = st & ~(ST_LV | ST_LUF)
         self.instructions.append(res.instructions)
         self.cycles.append(res.cycles)
         return self._ri(self.asm.layout.leaf_at)
