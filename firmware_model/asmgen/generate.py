@@ -150,15 +150,34 @@ def _copy(words_from, words_to, r: str) -> list[str]:
             for line in (f"LDI {at(f)}, {r}", f"STI {r}, {at(t)}")]
 
 
-def _end(kernel, lay, regs, k: int, leaf: int, need) -> list[str]:
-    """A path's END: its outputs to the O words, its new state into the state slots (a word
-    once no other copy still reads it, cycles through scratch words; registers last), the
-    leaf, IDLE."""
+def _state_outputs(kernel, need) -> dict[str, int]:
+    """{output: state slot} for each value output that every path leaves in the same new-state
+    value, whose state slot keeps both words (``need``) or is a memory word (its hi word's
+    exponent byte is 0 whatever the code leaves there, so the two words read as the word): it
+    is read from the state's words, with no copy of its own (the ISR's window lanes:
+    accumulators output every sample)."""
+    (ov, lov), _ = kernel.output_slots
+    new, sv = kernel.leaf_state_slots[0], [int(x) for x in kernel.state_slots[0]]
+    word = [spec_kind(kernel.state_spec[n]) == "word" for n in kernel.state_names[0]]
+    out = {}
+    for j, name in enumerate(ov):
+        same = [{i for i in range(len(sv)) if new[leaf, i] == lov[leaf, j]}
+                for leaf in range(len(kernel.paths))]
+        common = sorted(set.intersection(*same)) if same else []
+        if common and (sv[common[0]] in need or word[common[0]]):
+            out[name] = sv[common[0]]
+    return out
+
+
+def _end(kernel, lay, regs, k: int, leaf: int, need, aliased) -> list[str]:
+    """A path's END: its outputs to the O words (but the ``aliased``, which its state words
+    hold), its new state into the state slots (a word once no other copy still reads it,
+    cycles through scratch words; registers last), the leaf, IDLE."""
     (_, _), (oi, loi) = kernel.output_slots
     code = []
     r = regs.scratch(k, code)
     outs, state = _leaf_values(kernel, leaf)
-    pairs = [(o, (lay.out_at[n], lay.out_at[n] + 1)) for o, n in outs]
+    pairs = [(o, (lay.out_at[n], lay.out_at[n] + 1)) for o, n in outs if n not in aliased]
     pairs += [(o, (lay.hi(s), lay.lo(s)) if s in need else (None, lay.lo(s)))
               for o, s in state if o != s]
     for o, s in state:
@@ -205,6 +224,9 @@ def generate(kernel) -> AsmKernel:
         raise GenerateError(f"a {kernel.target.name} tape: the generator emits c3x code only")
     lay = DataLayout(kernel)
     need = _hi_needed(kernel, lay)
+    aliased = _state_outputs(kernel, need)
+    for name, slot in aliased.items():          # read from the state's words
+        lay.out_at[name] = lay.hi(slot)
     tape = kernel.tape
     targets = {}
     for k, r in enumerate(tape):
@@ -234,7 +256,7 @@ def generate(kernel) -> AsmKernel:
             regs.end_row(k)
             targets[int(row[3])] = regs.snapshot()
         elif name == "END":
-            code = _end(kernel, lay, regs, k, int(row[2]), need)
+            code = _end(kernel, lay, regs, k, int(row[2]), need, aliased)
         else:
             code = emitter.row(k, name, row)
         regs.end_row(k)

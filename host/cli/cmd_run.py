@@ -114,7 +114,9 @@ def add_target_options(p) -> None:
     p.add_argument("--engine", choices=ENGINES, default="auto",
                    help="how the firmware model executes: compiled tapes as machine code "
                         "(codegen) or interpreted (interp), or the sample-by-sample counting "
-                        "path; auto picks (default; all give the same words and cycles)")
+                        "path; auto picks (default; all give the same words and cycles); iss "
+                        "runs them as C3x programs on the instruction-set simulator (c3x: the "
+                        "same words, and the ISS's cycles beside the modelled ones)")
 
 
 def option_error(args) -> str | None:
@@ -254,7 +256,7 @@ def summary(trace, windows: Windows, bounds=None) -> dict:
         alarms[trace.streams[r.stream]] |= r.alarm
         undecided[trace.streams[r.stream]] += r.decision == UNDECIDED
         counted[trace.streams[r.stream]] += 1
-    return {
+    out = {
         "format": trace.fmt, "model": trace.model, "clock": trace.timer.clock,
         "rate_hz": trace.timer.rate_requested, "rate_achieved_hz": trace.timer.rate_achieved,
         "timer_period": trace.timer.period, "windows": len(trace.windows),
@@ -274,6 +276,17 @@ def summary(trace, windows: Windows, bounds=None) -> dict:
                    "placements": {p.name: p.region for p in trace.placements}},
         "events": trace.events,
     }
+    if trace.iss is not None:
+        iss = trace.iss
+        out["cycles_iss"] = {
+            "kind": "counted by the instruction-set simulator (the tapes' code; the rest of the "
+                    "period as modelled)",
+            "isr_worst": iss.max, "isr_mean": iss.mean, "isr_min": iss.min,
+            "load_percent": iss.load_percent, "worst_percent": iss.worst_percent,
+            "overruns": iss.overruns,
+            "per_kernel": {k: {"runs": runs, "mean": per}
+                           for k, (runs, per) in trace.iss_kernels.items()}}
+    return out
 
 
 def _kernel(stats, bound) -> dict:
@@ -352,6 +365,18 @@ def _print_per_variable(pv: dict) -> None:
               f"SQNR worst {worst[0]} {worst[1]} dB" if worst else "  feature SQNR: exact")
 
 
+def _print_iss(iss: dict, modelled: dict) -> None:
+    """The iss engine's counts beside the modelled ones."""
+    print(f"sample period (ISS): worst {iss['isr_worst']} / budget {modelled['budget']} cycles "
+          f"({iss['worst_percent']:.2f} %), mean load {iss['load_percent']:.2f} %, "
+          f"overruns {iss['overruns']}")
+    print("ISS cycles per run beside the modelled mean (ISS / modelled):")
+    for k, s in iss["per_kernel"].items():
+        m = modelled["per_kernel"].get(k)
+        beside = f"   modelled {m['mean']:10.1f} ({s['mean'] / m['mean']:4.2f}x)" if m else ""
+        print(f"  {k:14s} {s['mean']:10.1f}   x{s['runs']:<8d}{beside}")
+
+
 def _print_text(out: dict) -> None:
     from host.report import verdict_text, verdicts
 
@@ -375,6 +400,8 @@ def _print_text(out: dict) -> None:
         beside = (f"   bound {bound:6d} ({s['mean'] / bound:4.2f}x)" if bound else "")
         print(f"  {k:14s} {s['min']:7d} {s['mean']:10.1f} {s['max']:7d}   x{s['calls']:<8d}"
               f"{beside}")
+    if "cycles_iss" in out:
+        _print_iss(out["cycles_iss"], c)
     m = out["memory"]
     print(f"memory words: RAM0 {m['ram0_words']}/256, RAM1 {m['ram1_words']}/256, "
           f"external {m['external_words']}")

@@ -1,0 +1,85 @@
+"""`rotorfdi bench iss-firmware [--json]`: the firmware's tapes as C3x programs on the
+instruction-set simulator against the c3x model, on the demo's recall records and a second
+design seed's, CT and DT, and the ISS's cycles beside the modelled ones.
+
+Per case (seed 1: what `rotorfdi demo` runs -- its training, its tables, its 12 recall records;
+seed 2: the paper's protocol with five recall restarts, 30 records), the c3x tables replayed on
+the ISS (TargetConfig engine 'iss', firmware_model.iss_engine) and by the tape interpreter:
+``equal`` is every window record the same (features, scores, decision: the host-link words;
+the cycles are each engine's own and set aside), ``windows`` their number; then the sample
+period's worst and mean as the ISS counts the tapes' code and as the schedule models it
+(percent of a C32-60's 150 000 cycles at 200 Hz), and per kernel the ISS's cycles per run
+against the modelled mean.  ``passed`` is every case equal; the command exits 1 otherwise.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import replace
+
+from firmware_model.loader import load_tables
+from firmware_model.target import Target, TargetConfig
+from host.features import SETTLE_S
+from host.paper import paper_config, protocol_recordings
+from host.train import export, train
+
+__all__ = ["measure", "main"]
+
+CASES = ((1, 2), (2, 5))          # (seed, recall restarts): the demo's, then the paper's protocol
+
+
+def _trace(tables, recall, engine: str):
+    target = Target(TargetConfig(clock=60, fmt="c3x", settle_s=SETTLE_S, engine=engine))
+    target.boot(tables)
+    start = time.perf_counter()
+    trace = target.run(recall)
+    return trace, time.perf_counter() - start
+
+
+def _case(seed: int, restarts: int, model: str, training, recall) -> dict:
+    tables = load_tables(export(train(training, paper_config(model), seed=seed), "c3x"))
+    want, model_s = _trace(tables, recall, "interp")
+    got, iss_s = _trace(tables, recall, "iss")
+    uncycled = [[replace(w, cycles=0) for w in t.windows] for t in (got, want)]
+    kernels = {k: {"iss": per, "modelled": want.kernels[k].mean, "runs": runs}
+               for k, (runs, per) in got.iss_kernels.items() if k in want.kernels}
+    return {"seed": seed, "restarts": restarts, "model": model, "records": len(recall),
+            "windows": len(got.windows), "equal": uncycled[0] == uncycled[1],
+            "iss_worst_percent": got.iss.worst_percent, "iss_mean": got.iss.mean,
+            "iss_overruns": got.iss.overruns,
+            "modelled_worst_percent": want.isr.worst_percent, "modelled_mean": want.isr.mean,
+            "kernels": kernels, "iss_run_s": iss_s, "interp_run_s": model_s}
+
+
+def measure() -> dict:
+    """The benchmark object (see the module docstring)."""
+    load = os.getloadavg()[0]
+    cases = []
+    for seed, restarts in CASES:
+        training, recall = protocol_recordings("rotor-kit", seed=seed, restarts=restarts)
+        cases += [_case(seed, restarts, m, training, recall) for m in ("ct", "dt")]
+    return {"cases": cases, "load_before": load, "load_after": os.getloadavg()[0],
+            "passed": all(c["equal"] for c in cases)}
+
+
+def main(json: bool = False) -> dict:
+    """Run and print (or return the object for --json)."""
+    res = measure()
+    if not json:
+        print("the firmware's tapes on the ISS against the c3x model, rotor kit, C32-60, 200 Hz")
+        print(f"{'seed':>4} {'model':<5} {'records':>7} {'windows':>7} {'equal':>6} "
+              f"{'ISS worst %':>11} {'modelled worst %':>16} {'ISS mean':>9} {'modelled':>9} "
+              f"{'ISS run s':>9}")
+        for c in res["cases"]:
+            print(f"{c['seed']:>4} {c['model']:<5} {c['records']:>7} {c['windows']:>7} "
+                  f"{'yes' if c['equal'] else 'NO':>6} {c['iss_worst_percent']:>11.2f} "
+                  f"{c['modelled_worst_percent']:>16.2f} {c['iss_mean']:>9.0f} "
+                  f"{c['modelled_mean']:>9.0f} {c['iss_run_s']:>9.1f}")
+        for c in res["cases"]:
+            print(f"seed {c['seed']} {c['model']}: ISS cycles per run / modelled mean: "
+                  + ", ".join(f"{k} {v['iss']:.0f}/{v['modelled']:.0f}"
+                              for k, v in c["kernels"].items()))
+        print(f"load average {res['load_before']:.2f} before, {res['load_after']:.2f} after")
+        print("passed" if res["passed"] else "FAILED")
+    return res
