@@ -18,7 +18,7 @@ __all__ = ["main", "build_parser", "command_names"]
 # Subcommand modules, each with add_parser(subparsers) and run(args) -> int.
 SUBCOMMANDS = tuple(f"host.cli.cmd_{name}" for name in (
     "demo", "simulate", "import", "train", "evaluate", "report", "resample", "fleet", "run",
-    "paper", "bench", "tables", "ranges"))
+    "paper", "bench", "tables", "ranges", "firmware"))
 
 EXAMPLES = """examples:
   rotorfdi demo                       the main job on the built-in simulated rotor kit
