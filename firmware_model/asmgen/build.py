@@ -183,15 +183,14 @@ class FirmwareBuild:
         total_data = sum(p.data_words for p in self.programs.values())
         rows.append(f"{'total':<13} {total_code:>6} {total_data:>6}  "
                     f"{total_code + total_data} words")
-        rows += ["", "region   used words of    size  (%)"]
+        rows += ["", f"{'region':<8} {'used':>8} {'size':>10}"]
         by_name = {r.name: r for r in self.regions}
         for name in (DATA_SRAM, *ONCHIP):
             n, size = used.get(name, 0), by_name[name].words
-            rows.append(f"{name:<8} {n:>10} {size:>10}  ({100 * n / size:.2f} %)")
+            rows.append(f"{name:<8} {n:>8} {size:>10}  {100 * n / size:5.2f} %")
         last = max(self.image())
-        rows.append(f"highest address used 0x{last:06X}; the card's populated SRAM "
-                    f"(TargetConfig.sram_words) {self.sram_words} words, "
-                    f"000000-{self.sram_words - 1:06X}: "
+        rows.append(f"highest address 0x{last:06X}; populated SRAM (TargetConfig.sram_words) "
+                    f"000000-{self.sram_words - 1:06X}, {self.sram_words} words: "
                     + ("the image fits" if last < self.sram_words else
                        f"the image ends {last + 1 - self.sram_words} words past it"))
         rows += ["", "kernel sections (code words):"]
