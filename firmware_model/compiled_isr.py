@@ -80,6 +80,9 @@ class CompiledIsr:
         self.iss_delta: np.ndarray | None = None
         """With the iss engine, per period of the last block: the ISS's cycles for the tapes'
         code minus the modelled schedule's for the same kernels."""
+        self.iss_window_end: np.ndarray | None = None
+        """With the iss engine, per period of the last block: the window end's cycles (its tape
+        as the ISS counts it, the host link and decision as modelled), 0 where none ends."""
         fw.ar.reset_counts()
         self.inv = window_inverse(np.arange(1, fw.win.n_window + 1), ar=fw.ar)  # 1/n by count
         fw.ar.reset_counts()
@@ -96,7 +99,8 @@ class CompiledIsr:
             "codegen" if self.streamed >= AUTO_CODEGEN_SAMPLES else "auto"
         self.streamed += n * fw.batch
         cycles = np.zeros(n, np.int64)
-        self.iss_delta = np.zeros(n, np.int64) if self.on_iss else None
+        self.iss_delta, self.iss_window_end = (np.zeros(n, np.int64) if self.on_iss else None
+                                               for _ in range(2))
         self._vector(cycles, "isr", None, ISR_CONTEXT)
         if fw.adc is not None:
             self._vector(cycles, "adc", None, {"LDI": 2})
@@ -212,6 +216,8 @@ class CompiledIsr:
             feats, scores, decision = self._finish(at, start + ends)
         outs = fw.window_outs(feats, scores, decision, np.stack(flags))
         cycles[start + ends] += fw._cycles          # a window end: one call of each end kernel
+        if self.iss_window_end is not None:
+            self.iss_window_end[start + ends] += fw._cycles
         return [(start + int(k), out) for k, out in zip(ends, outs)]
 
     def _finish(self, at: dict, periods) -> tuple:
@@ -229,7 +235,9 @@ class CompiledIsr:
         modelled = sum(fw._charge(name, counts, calls=calls)
                        for name, counts in tape.section_counts[0].items())
         if self.iss_delta is not None:
-            self.iss_delta[periods] += res.cycles.reshape(calls, -1).max(axis=1) - modelled
+            counted = res.cycles.reshape(calls, -1).max(axis=1) - modelled
+            self.iss_delta[periods] += counted
+            self.iss_window_end[periods] += counted
         fw.ar.events.update(res.events)
         ar, out = fw.ar, res.outputs
         feats = np.stack([np.asarray(ar.decode(out[f"f{i}"]), dtype=np.float64)

@@ -104,6 +104,26 @@ class IsrStats:
     worst_percent: float
 
 
+@dataclass(frozen=True)
+class IssSplit:
+    """The ISS's counts with the window end deferred to a background loop: the sample ISR
+    without it (``isr``), the window end's cycles (``background_max``, ``background_mean``
+    over ``windows``), and a floor on the cycles the background has in one window:
+    ``window_periods`` x (budget - the ISR's worst)."""
+
+    isr: IsrStats
+    windows: int
+    background_max: int
+    background_mean: float
+    window_periods: int
+    background_floor: int
+
+    @property
+    def background_fits(self) -> bool:
+        """Does the costliest window end fit in the time the ISR leaves in one window?"""
+        return self.background_max <= self.background_floor
+
+
 @dataclass
 class RunTrace:
     """What a run produced: per-window records, cycles, memory, events.
@@ -139,6 +159,8 @@ class RunTrace:
     iss_kernels: dict = field(default_factory=dict)
     """The iss engine's cycles per kernel: {kernel: (runs, ISS cycles per run)} over every
     stream's runs of the tapes holding it."""
+    iss_split: IssSplit | None = None
+    """The iss engine's periods with the window end moved to a background loop."""
 
 
 class Target:
@@ -303,6 +325,9 @@ class TargetRun:
         self.overruns = 0
         self.iss_periods = KernelStats()       # the same, counted by the ISS (engine 'iss')
         self.iss_overruns = 0
+        self.iss_isr = KernelStats()           # ISS: the sample ISR without the window end
+        self.iss_isr_overruns = 0
+        self.iss_background = KernelStats()    # ISS: each window end, run in the background
         self.regions = target.regions
         self.image: MemoryImage | None = None
         self.ledger: Ledger | None = None
@@ -324,7 +349,8 @@ class TargetRun:
                         dict(self.events), self.samples, tuple(sorted(self.ledger.seen)),
                         dict(self.var_overflows),
                         self._isr_stats(self.iss_periods, self.iss_overruns)
-                        if self.iss_periods.calls else None, self._iss_kernels())
+                        if self.iss_periods.calls else None, self._iss_kernels(),
+                        self._iss_split())
 
     def firmware(self, batch: int) -> Firmware:
         """A firmware for ``batch`` streams, linked, its ledger attached and scheduled."""
@@ -394,6 +420,12 @@ class TargetRun:
                 for v, c in zip(*np.unique(iss, return_counts=True)):
                     self.iss_periods.add(int(v), int(c))
                 self.iss_overruns += int(np.count_nonzero(iss > budget))
+                alone = iss - isr.iss_window_end
+                for v, c in zip(*np.unique(alone, return_counts=True)):
+                    self.iss_isr.add(int(v), int(c))
+                self.iss_isr_overruns += int(np.count_nonzero(alone > budget))
+                for k, _ in outs:
+                    self.iss_background.add(int(isr.iss_window_end[k]), 1)
             for k, out in outs:
                 self._emit(out, idx, a + k, cycles[k], recs)
             if self.progress is not None:
@@ -473,6 +505,15 @@ class TargetRun:
         budget = self.timer.budget_cycles
         return IsrStats(p.calls, p.min, p.mean, p.max, budget, int(overruns),
                         100.0 * p.mean / budget, 100.0 * p.max / budget)
+
+    def _iss_split(self) -> IssSplit | None:
+        """The iss engine's counts with the window end in a background loop (None without)."""
+        if not self.iss_isr.calls:
+            return None
+        isr, bg = self._isr_stats(self.iss_isr, self.iss_isr_overruns), self.iss_background
+        n = int(self.fdi.window)
+        return IssSplit(isr, bg.calls, bg.max if bg.calls else 0, bg.mean if bg.calls else 0.0,
+                        n, n * (isr.budget - isr.max))
 
     def _iss_kernels(self) -> dict:
         """{kernel: (runs, ISS cycles per run)} over the iss engine's tapes (none otherwise)."""

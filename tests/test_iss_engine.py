@@ -55,6 +55,9 @@ def test_iss_engine_equals_the_c3x_model(model, recording):  # noqa: F811
     assert got.iss is not None and want.iss is None
     assert got.iss.periods == got.isr.periods == want.isr.periods
     assert got.isr == want.isr                        # the model's count is unchanged
+    split = got.iss_split                             # the window end in a background loop
+    assert split.windows == 7 and split.isr.periods == got.iss.periods
+    assert split.isr.max < got.iss.max and split.background_max > 0 and split.background_fits
     assert {"chain", "window", "sonfin"} <= set(got.iss_kernels)
     assert all(runs > 0 and per > 0 for runs, per in got.iss_kernels.values())
 

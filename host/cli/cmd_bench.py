@@ -34,9 +34,9 @@ SUITES = {
                                       "pipeline, every format, and its first compile"),
     "iss": ("benchmarks.iss", "the instruction-set simulator: instructions/s on one core, "
                               "with and without its cycle model"),
-    "iss-firmware": ("benchmarks.iss_firmware", "the firmware's tapes as C3x programs on the "
-                                                "ISS = the c3x model (demo and a design seed), "
-                                                "ISS cycles beside the modelled"),
+    "issmodel": ("benchmarks.issmodel", "the firmware's tapes as C3x programs on the ISS = "
+                                        "the c3x model (demo and a design seed), ISS cycles "
+                                        "beside the modelled"),
 }
 """Every suite: name -> (module with main(json=...), what it measures)."""
 # suite settings, passed to the suites that take them

@@ -286,6 +286,13 @@ def summary(trace, windows: Windows, bounds=None) -> dict:
             "overruns": iss.overruns,
             "per_kernel": {k: {"runs": runs, "mean": per}
                            for k, (runs, per) in trace.iss_kernels.items()}}
+        split = trace.iss_split
+        out["cycles_iss"]["window_end_in_background"] = {
+            "isr_worst": split.isr.max, "isr_mean": split.isr.mean,
+            "isr_worst_percent": split.isr.worst_percent, "isr_overruns": split.isr.overruns,
+            "background_worst": split.background_max, "background_mean": split.background_mean,
+            "windows": split.windows, "background_floor_per_window": split.background_floor,
+            "background_fits": split.background_fits}
     return out
 
 
@@ -370,6 +377,11 @@ def _print_iss(iss: dict, modelled: dict) -> None:
     print(f"sample period (ISS): worst {iss['isr_worst']} / budget {modelled['budget']} cycles "
           f"({iss['worst_percent']:.2f} %), mean load {iss['load_percent']:.2f} %, "
           f"overruns {iss['overruns']}")
+    bg = iss["window_end_in_background"]
+    print(f"  with the window end in a background loop: sample ISR worst {bg['isr_worst']} "
+          f"({bg['isr_worst_percent']:.2f} %), overruns {bg['isr_overruns']}; window end worst "
+          f"{bg['background_worst']} cycles of at least {bg['background_floor_per_window']} "
+          f"free per window ({'fits' if bg['background_fits'] else 'does NOT fit'})")
     print("ISS cycles per run beside the modelled mean (ISS / modelled):")
     for k, s in iss["per_kernel"].items():
         m = modelled["per_kernel"].get(k)

@@ -1,4 +1,4 @@
-"""`rotorfdi bench iss-firmware [--json]`: the firmware's tapes as C3x programs on the
+"""`rotorfdi bench issmodel [--json]`: the firmware's tapes as C3x programs on the
 instruction-set simulator against the c3x model, on the demo's recall records and a second
 design seed's, CT and DT, and the ISS's cycles beside the modelled ones.
 
@@ -8,7 +8,8 @@ the ISS (TargetConfig engine 'iss', firmware_model.iss_engine) and by the tape i
 ``equal`` is every window record the same (features, scores, decision: the host-link words;
 the cycles are each engine's own and set aside), ``windows`` their number; then the sample
 period's worst and mean as the ISS counts the tapes' code and as the schedule models it
-(percent of a C32-60's 150 000 cycles at 200 Hz), and per kernel the ISS's cycles per run
+(percent of a C32-60's 150 000 cycles at 200 Hz), the ISR's worst with the window end moved to
+a background loop and the window end's worst cycles, and per kernel the ISS's cycles per run
 against the modelled mean.  ``passed`` is every case equal; the command exits 1 otherwise.
 """
 
@@ -49,6 +50,9 @@ def _case(seed: int, restarts: int, model: str, training, recall) -> dict:
             "iss_worst_percent": got.iss.worst_percent, "iss_mean": got.iss.mean,
             "iss_overruns": got.iss.overruns,
             "modelled_worst_percent": want.isr.worst_percent, "modelled_mean": want.isr.mean,
+            "isr_alone_worst_percent": got.iss_split.isr.worst_percent,
+            "window_end_worst": got.iss_split.background_max,
+            "background_fits": got.iss_split.background_fits,
             "kernels": kernels, "iss_run_s": iss_s, "interp_run_s": model_s}
 
 
@@ -70,12 +74,15 @@ def main(json: bool = False) -> dict:
         print("the firmware's tapes on the ISS against the c3x model, rotor kit, C32-60, 200 Hz")
         print(f"{'seed':>4} {'model':<5} {'records':>7} {'windows':>7} {'equal':>6} "
               f"{'ISS worst %':>11} {'modelled worst %':>16} {'ISS mean':>9} {'modelled':>9} "
-              f"{'ISS run s':>9}")
+              f"{'ISR alone %':>11} {'window end':>10} {'ISS run s':>9}")
         for c in res["cases"]:
             print(f"{c['seed']:>4} {c['model']:<5} {c['records']:>7} {c['windows']:>7} "
                   f"{'yes' if c['equal'] else 'NO':>6} {c['iss_worst_percent']:>11.2f} "
                   f"{c['modelled_worst_percent']:>16.2f} {c['iss_mean']:>9.0f} "
-                  f"{c['modelled_mean']:>9.0f} {c['iss_run_s']:>9.1f}")
+                  f"{c['modelled_mean']:>9.0f} {c['isr_alone_worst_percent']:>11.2f} "
+                  f"{c['window_end_worst']:>10d} {c['iss_run_s']:>9.1f}")
+        print("ISR alone: the sample ISR's worst with the window end in a background loop; "
+              "window end: its worst cycles")
         for c in res["cases"]:
             print(f"seed {c['seed']} {c['model']}: ISS cycles per run / modelled mean: "
                   + ", ".join(f"{k} {v['iss']:.0f}/{v['modelled']:.0f}"
