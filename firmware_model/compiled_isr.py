@@ -75,7 +75,7 @@ class CompiledIsr:
         self.on_iss = engine == "iss"
         if self.on_iss:
             from firmware_model.iss_engine import IssTape  # the assembler and the ISS
-            self.head, self.tape, self.ends = (IssTape(t, regions)
+            self.head, self.tape, self.ends = (IssTape(t, regions, onchip=t is self.tape)
                                                for t in (self.head, self.tape, self.ends))
         self.iss_delta: np.ndarray | None = None
         """With the iss engine, per period of the last block: the ISS's cycles for the tapes'

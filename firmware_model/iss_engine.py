@@ -2,7 +2,9 @@
 
 Each tape the compiled ISR runs -- the settling and the settled sample ISR, the window ends
 (firmware_model.isr_tapes) -- is generated as a C3x program (firmware_model.asmgen), assembled
-and loaded on a :class:`firmware_model.iss.Machine` of the card's memory map, and run once per
+and loaded on a :class:`firmware_model.iss.Machine` of the card's memory map (code in the
+external SRAM; the settled ISR's data in RAM0 and RAM1 when it fits, as `rotorfdi firmware
+build` places it: one program can have them; the others' data after their code), and run once per
 sample (per window end) and stream: the firmware's words in, the program run from its start to
 IDLE, the words out.  :class:`IssTape` stands where the compiled ISR calls ``tape.run``; what it
 returns has the interpreter's outputs, state and paths, bit for bit, plus each run's cycles as
@@ -21,6 +23,7 @@ from collections import Counter
 import numpy as np
 
 from firmware_model.asmgen import IssKernel
+from firmware_model.asmgen.runner import EXTERNAL
 
 __all__ = ["IssRun", "IssTape"]
 
@@ -38,15 +41,15 @@ class IssTape:
     """A CompiledKernel (traced for c3x) as a program on the ISS, run as ``CompiledKernel.run``.
 
     ``regions``: the card's memory map (firmware_model.memmap), whose wait states the ISS
-    charges; the code sits in the external SRAM, the data on chip when it fits in RAM0 and
-    RAM1, else after the code (firmware_model.asmgen.runner).
+    charges; the code sits in the external SRAM, the data on chip (RAM0 and RAM1) with
+    ``onchip`` when it fits there, else after the code (firmware_model.asmgen.runner).
     """
 
-    def __init__(self, tape, regions) -> None:
+    def __init__(self, tape, regions, *, onchip: bool = False) -> None:
         self.tape = tape
         self.state_spec, self.input_spec = tape.state_spec, tape.input_spec
         self.section_counts = tape.section_counts
-        self.iss = IssKernel(tape, regions=regions)
+        self.iss = IssKernel(tape, None if onchip else EXTERNAL, regions=regions)
         self.runs = 0
 
     def run(self, inputs: dict, state: dict | None = None, *, engine: str = "iss") -> IssRun:

@@ -65,8 +65,8 @@ def test_the_programs_sit_apart_in_the_regions_claimed(built):
         for (a, b), n in ((p.text_range, p.code_words), (p.data_range, p.data_words)):
             assert n > 0 and b - a + 1 == n
             assert a % 0x100 == 0 or a == ONCHIP_DATA
-            assert region_of(a, built.regions) == region_of(b, built.regions)
-            assert region_of(a).name == "STRB0"         # no program's data fits on chip
+            ends = {region_of(x, built.regions).name for x in (a, b)}
+            assert len(ends) == 1 or ends == {"RAM0", "RAM1"}      # on chip: one 512-word block
             spans.append((a, b, p.name))
         assert p.data_base >> 16 == p.data_range[1] >> 16      # one DP page
         words = p.program.sections
@@ -79,11 +79,16 @@ def test_the_programs_sit_apart_in_the_regions_claimed(built):
     for (_, b, _), (a, _, _) in zip(spans, spans[1:]):
         assert a > b, spans                               # consecutive, no overlap
     report = built.memory_report()
+    external = 0
     for p in built.programs.values():
         assert f"STRB0  {p.text_base:06X}-{p.text_range[1]:06X}" in report
-        assert f"STRB0  {p.data_base:06X}-{p.data_range[1]:06X}" in report
-    total = sum(p.code_words + p.data_words for p in built.programs.values())
-    assert re.search(rf"STRB0\s+{total}\s+8388608", report), report
+        chip = p.data_base == ONCHIP_DATA
+        where = "RAM0+RAM1" if chip else "STRB0"
+        assert f"{where} {' ' if not chip else ''}{p.data_base:06X}-{p.data_range[1]:06X}" \
+            in report
+        external += p.code_words + (0 if chip else p.data_words)
+    assert re.search(rf"STRB0\s+{external}\s+8388608", report), report
+    assert sum(p.data_base == ONCHIP_DATA for p in built.programs.values()) == 1
     assert {s.kernel for s in built.programs["window_end"].sections} == \
         {"(start)", "window_finish", "amplitudes", "sonfin"}
 

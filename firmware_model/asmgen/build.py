@@ -188,8 +188,8 @@ class FirmwareBuild:
         for name in (DATA_SRAM, *ONCHIP):
             n, size = used.get(name, 0), by_name[name].words
             rows.append(f"{name:<8} {n:>8} {size:>10}  {100 * n / size:5.2f} %")
-        last = max(self.image())
-        rows.append(f"highest address 0x{last:06X}; populated SRAM (TargetConfig.sram_words) "
+        last = max(a for a in self.image() if region_of(a, self.regions).name == DATA_SRAM)
+        rows.append(f"highest SRAM address 0x{last:06X}; populated SRAM (TargetConfig.sram_words) "
                     f"000000-{self.sram_words - 1:06X}, {self.sram_words} words: "
                     + ("the image fits" if last < self.sram_words else
                        f"the image ends {last + 1 - self.sram_words} words past it"))

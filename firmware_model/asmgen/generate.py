@@ -12,6 +12,7 @@ import bisect
 
 from dsp.trace.tracer import OPS
 
+from .compact import compact, mnemonic
 from .layout import DataLayout, spec_kind
 from .ops import REFUSED, Emitter, at
 from .regs import Registers
@@ -265,9 +266,8 @@ def generate(kernel) -> AsmKernel:
         for line in code:
             body.append(f"{label}\t{line}" if not line.startswith(";") else f"\t{line}")
             label = label if line.startswith(";") else ""
-    code_words = sum(1 for line in body if not line.lstrip().startswith(";")
-                     and not line.startswith("S"))
-    words = lay.initial_words()
+    body, words = compact(kernel, lay, body)
+    code_words = sum(1 for line in body if mnemonic(line))
     data = [f"D\t.word {', '.join(f'0x{w:X}' for w in words[:8])}"]
     data += [f"\t.word {', '.join(f'0x{w:X}' for w in words[j:j + 8])}"
              for j in range(8, len(words), 8)]

@@ -55,6 +55,12 @@ class DataLayout:
         self.scratch_words = 2 * len(kernel.state_names[0]) + len(kernel.state_names[1])
         self.words = at + self.scratch_words
         self.v0, self.i0 = kernel.v0, kernel.i0
+        self.remap: dict[int, int] | None = None
+        """{offset: word in the packed section} once compact.compact has run."""
+
+    def word(self, offset: int) -> int:
+        """Where the word at ``offset`` of this layout is in the section as emitted."""
+        return offset if self.remap is None else self.remap[offset]
 
     def hi(self, s: int) -> int:
         return 2 * s

@@ -22,7 +22,7 @@ __all__ = ["IssKernel", "TEXT", "ONCHIP", "EXTERNAL"]
 
 TEXT = 0x000100          # code at the bottom of the external SRAM
 ONCHIP = 0x87FE00        # RAM0 (RAM1 follows): 512 words
-EXTERNAL = None          # data after the code, page aligned
+EXTERNAL = "external"    # data after the code, page aligned
 
 
 def _signed(w: int) -> int:
@@ -33,8 +33,9 @@ def _signed(w: int) -> int:
 class IssKernel:
     """A generated kernel assembled and loaded: :meth:`run` as ``CompiledKernel.run``.
 
-    ``data``: the data section's base; :data:`ONCHIP` by default when it fits in the 512 words
-    of RAM0 and RAM1, else right after the code in external SRAM.
+    ``data``: the data section's base, or :data:`EXTERNAL` (right after the code in the
+    external SRAM); by default :data:`ONCHIP` when it fits in the 512 words of RAM0 and RAM1,
+    else external.
     """
 
     def __init__(self, kernel, data: int | None = None, budget: int = 1_000_000, *,
@@ -42,8 +43,9 @@ class IssKernel:
         self.kernel, self.asm = kernel, generate(kernel)
         lay = self.asm.layout
         if data is None:
-            data = ONCHIP if lay.words <= 512 else \
-                (TEXT + self.asm.code_words + 0xFF) & ~0xFF
+            data = ONCHIP if lay.words <= 512 else EXTERNAL
+        if data == EXTERNAL:
+            data = (TEXT + self.asm.code_words + 0xFF) & ~0xFF
         if (data >> 16) != ((data + lay.words - 1) >> 16):
             raise ValueError("the data section crosses a 64K-word page (DP holds one)")
         self.base, self.budget = data, budget
@@ -69,18 +71,22 @@ class IssKernel:
     # ---- slots -----------------------------------------------------------------------------
     def _wv(self, s: int, r: int) -> None:
         hi, lo = hi_lo(r)
-        self.machine.write(self.base + self.asm.layout.hi(s), hi)
-        self.machine.write(self.base + self.asm.layout.lo(s), lo)
+        lay = self.asm.layout
+        self.machine.write(self.base + lay.word(lay.hi(s)), hi)
+        self.machine.write(self.base + lay.word(lay.lo(s)), lo)
 
     def _rv(self, offset: int, word_only: bool = False) -> int:
-        lo = self.machine.read(self.base + offset + 1)
-        return lo if word_only else image(self.machine.read(self.base + offset), lo)
+        """The value whose hi word is at layout ``offset`` (its lo follows)."""
+        lay = self.asm.layout
+        lo = self.machine.read(self.base + lay.word(offset + 1))
+        return lo if word_only else image(self.machine.read(self.base + lay.word(offset)), lo)
 
     def _wi(self, s: int, x: int) -> None:
-        self.machine.write(self.base + self.asm.layout.i(s), int(x) & M32)
+        lay = self.asm.layout
+        self.machine.write(self.base + lay.word(lay.i(s)), int(x) & M32)
 
     def _ri(self, offset: int) -> int:
-        return _signed(self.machine.read(self.base + offset))
+        return _signed(self.machine.read(self.base + self.asm.layout.word(offset)))
 
     def step(self) -> int:
         """One run of the program from ``start`` to IDLE; the path (leaf) it took."""
