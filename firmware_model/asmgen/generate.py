@@ -50,7 +50,8 @@ def _hi_needed(kernel, lay) -> set:
     tape = kernel.tape
     need = set()
     (_, lov), _ = kernel.output_slots
-    need.update(int(s) for s in lov.ravel())
+    stored = {int(row[1]) for row in tape if NAMES[row[0]] == "STORE"}
+    need.update(int(s) for s in lov.ravel() if int(s) not in stored)   # a word reads as lo
     sv = [int(s) for s in kernel.state_slots[0]]
     kinds = kernel.state_spec
     names = kernel.state_names[0]
@@ -109,6 +110,30 @@ def _liveness(kernel, lay):
     shorts = {s: lay.hi(s) for s, r in enumerate(kernel.v0)
               if s not in fixed and int(r) & 0xFF == 0}
     return uses, shorts
+
+
+def _coalesce(kernel, uses, reach) -> dict[int, int]:
+    """{STORE result: state slot} for each STORE whose result every path leaves as a state's
+    new value while nothing after the STORE reads the state's old value (no row, no copy at an
+    END): the STORE writes the state's words, and the END has nothing to copy."""
+    tape, news = kernel.tape, kernel.leaf_state_slots[0]
+    sv = [int(x) for x in kernel.state_slots[0]]
+    out = {}
+    for k, row in enumerate(tape):
+        if NAMES[row[0]] != "STORE" or int(row[2]) in sv:
+            continue
+        o = int(row[1])
+        js = [j for j in range(len(sv)) if all(int(news[leaf, j]) == o
+                                               for leaf in range(len(news)))]
+        if len(js) != 1 or sv[js[0]] == o:
+            continue
+        s = sv[js[0]]
+        read = uses.get(s, [])
+        if any(bisect.bisect_left(read, a) < bisect.bisect_right(read, b)
+               for a, b in reach(k, after=True)):
+            continue
+        out[o] = s
+    return out
 
 
 def _reach(tape):
@@ -178,7 +203,8 @@ def _end(kernel, lay, regs, k: int, leaf: int, need, aliased) -> list[str]:
     code = []
     r = regs.scratch(k, code)
     outs, state = _leaf_values(kernel, leaf)
-    pairs = [(o, (lay.out_at[n], lay.out_at[n] + 1)) for o, n in outs if n not in aliased]
+    pairs = [(o, (lay.out_at[n] if o in need else None, lay.out_at[n] + 1))
+             for o, n in outs if n not in aliased]
     pairs += [(o, (lay.hi(s), lay.lo(s)) if s in need else (None, lay.lo(s)))
               for o, s in state if o != s]
     for o, s in state:
@@ -201,6 +227,8 @@ def _end(kernel, lay, regs, k: int, leaf: int, need, aliased) -> list[str]:
         if o != s:
             src.append(lay.i(o))
             dst.append(lay.i(s))
+    keep = [(f, t) for f, t in zip(src, dst) if f != t]      # a coalesced STORE: in place
+    src, dst = [f for f, _ in keep], [t for _, t in keep]
     int_out = [(lay.i(int(loi[leaf, j])), lay.out_at[name]) for j, name in enumerate(oi)]
     code += _copy([f for f, _ in int_out], [t for _, t in int_out], r)
     pending = list(zip(src, dst))
@@ -236,7 +264,10 @@ def generate(kernel) -> AsmKernel:
             if t <= k or t in targets or NAMES[tape[t - 1][0]] != "END":
                 raise GenerateError(f"row {k}: a GUARD to row {t}, not a path after an END")
             targets[t] = None
-    regs = Registers(lay, *_liveness(kernel, lay), _reach(tape))
+    uses, shorts = _liveness(kernel, lay)
+    reach = _reach(tape)
+    lay.share = _coalesce(kernel, uses, reach)
+    regs = Registers(lay, uses, shorts, reach)
     emitter = Emitter(lay, regs, need)
     body, label = ["\tLDP D"], ""
     row_section, sections = _row_sections(kernel), []

@@ -55,6 +55,9 @@ class DataLayout:
         self.scratch_words = 2 * len(kernel.state_names[0]) + len(kernel.state_names[1])
         self.words = at + self.scratch_words
         self.v0, self.i0 = kernel.v0, kernel.i0
+        self.share: dict[int, int] = {}
+        """{slot: state slot}: a STORE's result written straight into the state words it
+        becomes (generate._coalesce)."""
         self.remap: dict[int, int] | None = None
         """{offset: word in the packed section} once compact.compact has run."""
 
@@ -63,10 +66,10 @@ class DataLayout:
         return offset if self.remap is None else self.remap[offset]
 
     def hi(self, s: int) -> int:
-        return 2 * s
+        return 2 * self.share.get(s, s)
 
     def lo(self, s: int) -> int:
-        return 2 * s + 1
+        return 2 * self.share.get(s, s) + 1
 
     def i(self, s: int) -> int:
         return 2 * self.nv + s
