@@ -136,6 +136,25 @@ def _coalesce(kernel, uses, reach) -> dict[int, int]:
     return out
 
 
+def _fused_selects(kernel, uses) -> dict[int, tuple[int, int, int, int]]:
+    """{LOAD row: (WHERE row, cond, a, b)} for a WHERE whose result only that LOAD reads,
+    with no store, GUARD or END between them: the LOAD is then LDFZ of b's word and LDFNZ of
+    a's (a select of two words, then LDF of the one selected, is LDF of the selected word),
+    and the WHERE emits nothing.  ``uses`` gets the LOAD as a reader of a and b."""
+    tape, out = kernel.tape, {}
+    for k1, row in enumerate(tape):
+        if NAMES[row[0]] != "WHERE" or len(uses.get(int(row[1]), [])) != 1:
+            continue
+        k2 = uses[int(row[1])][0]
+        between = {NAMES[r[0]] for r in tape[k1 + 1:k2]}
+        if k2 > k1 and NAMES[tape[k2][0]] == "LOAD" and \
+                not between & {"STORE", "GUARD", "END"}:
+            out[k2] = (k1, int(row[2]), int(row[3]), int(row[4]))
+            for s in (int(row[3]), int(row[4])):           # a and b live to the LOAD
+                bisect.insort(uses.setdefault(s, []), k2)
+    return out
+
+
 def _reach(tape):
     """reach(k, after=False): the spans (first, last row) of the rows that can run from row k
     on (after it, with ``after``): to its path's END, and from each GUARD's target there."""
@@ -266,9 +285,12 @@ def generate(kernel) -> AsmKernel:
             targets[t] = None
     uses, shorts = _liveness(kernel, lay)
     reach = _reach(tape)
+    fused = _fused_selects(kernel, uses)
     lay.share = _coalesce(kernel, uses, reach)
     regs = Registers(lay, uses, shorts, reach)
     emitter = Emitter(lay, regs, need)
+    emitter.fused = fused
+    deferred = {k1 for k1, _, _, _ in emitter.fused.values()}
     body, label = ["\tLDP D"], ""
     row_section, sections = _row_sections(kernel), []
     for k, row in enumerate(tape):
@@ -281,6 +303,8 @@ def generate(kernel) -> AsmKernel:
                                 "the elementary routines into them)")
         if k in targets:                       # the registers as the GUARD left them
             regs.restore(targets[k])
+        if k in targets or name in ("GUARD", "END"):
+            emitter.flags = None
         if name == "GUARD":
             code = []
             r = regs.scratch(k, code)
@@ -289,6 +313,8 @@ def generate(kernel) -> AsmKernel:
             targets[int(row[3])] = regs.snapshot()
         elif name == "END":
             code = _end(kernel, lay, regs, k, int(row[2]), need, aliased)
+        elif k in deferred:                    # a select its LOAD makes (_fused_selects)
+            code = []
         else:
             code = emitter.row(k, name, row)
         regs.end_row(k)

@@ -16,6 +16,8 @@ tape's row ``(op, out, a, b, c, out2)`` (global slot numbers), ``lay`` the
 
 from __future__ import annotations
 
+from ..asm.encoding import CONDITIONS
+
 __all__ = ["Emitter", "at", "FLOAT3", "UNARY", "REFUSED"]
 
 FLOAT3 = {"ADD": "ADDF3", "SUB": "SUBF3", "MUL": "MPYF3"}
@@ -25,6 +27,8 @@ INT2 = {"ISUB": "SUBI", "IADD": "ADDI"}
 # c3x traces the elementary routines through into primitives (dsp.trace.tracer: a target
 # without its own routine); an opcode of one would be another format's (float64's libm call)
 REFUSED = ("RECIP", "RSQRT", "SQRT", "EXP", "SIN", "COS", "LOG", "ASINH")
+# instructions that leave ST's flags: stores and conditional loads [SPRU031 ch. 13]
+FLAG_KEEPERS = {"STF", "STI"} | {f"LD{t}{c}" for t in "FI" for c in CONDITIONS}
 
 
 def at(offset: int) -> str:
@@ -42,12 +46,40 @@ class Emitter:
 
     def __init__(self, lay, regs, hi_needed):
         self.lay, self.regs, self.need = lay, regs, hi_needed
+        self.fused: dict = {}
+        """{LOAD row: (WHERE row, cond, a, b)}: selects made by their LOAD (generate)."""
+        self.flags: int | None = None
+        """The integer slot whose value ST's flags hold (an ``LDI`` of its word and nothing
+        since that sets flags), or None."""
 
     def ii(self, s: int) -> str:
         return at(self.lay.i(s))
 
     def row(self, k: int, name: str, row) -> list[str]:
-        """The instructions of one tape row (not GUARD or END: the generator branches)."""
+        """The instructions of one tape row (not GUARD or END: the generator branches, and
+        sets :attr:`flags` to None)."""
+        code = self._row(k, name, row)
+        for line in code:
+            self.flags = self._flags_after(line, self.flags)
+        return code
+
+    def _flags_after(self, line: str, flags: int | None) -> int | None:
+        """What the flags hold after ``line``: a store or a conditional load keeps them, an
+        ``LDI`` of an integer slot's word sets them to that slot, anything else to None."""
+        op = line.split()[0]
+        if op in FLAG_KEEPERS:
+            return flags
+        if op == "LDI" and line.split()[1].startswith("@"):
+            return self._int_slots.get(line.split()[1].rstrip(","))
+        return None
+
+    @property
+    def _int_slots(self) -> dict[str, int]:
+        if not hasattr(self, "_slot_of"):
+            self._slot_of = {at(self.lay.i(s)): s for s in range(self.lay.ni)}
+        return self._slot_of
+
+    def _row(self, k: int, name: str, row) -> list[str]:
         _, o, a, b, c, o2 = (int(x) for x in row)
         rg, lay, ii = self.regs, self.lay, self.ii
         if name in FLOAT3:
@@ -61,6 +93,8 @@ class Emitter:
             code = []
             rd = rg.result(k, o, code)
             return [*code, f"FLOAT {ii(a)}, {rd}"]
+        if name == "LOAD" and k in self.fused:
+            return self._load_select(k, o, *self.fused[k][1:])
         if name == "LOAD":                     # the word, read where it is used (LDF's image)
             code = rg.to_memory(k, a) + rg.before_write(k, o)
             rg.alias(o, lay.lo(a))
@@ -140,20 +174,46 @@ class Emitter:
                 f"CMPF 127.0, {r5}", f"LDFGT {r0}, {rd}"]
 
     def _where(self, k: int, o: int, cond: int, a: int, b: int) -> list[str]:
-        """o = a where cond else b: b's value into o's register (b's own when it dies here),
-        then LDFNZ of a after LDI of cond."""
-        rg = self.regs
+        """o = a where cond else b: LDI of cond (none when the flags hold it already), then
+        LDFZ of b into o's register (b's own register when it dies here; LDFZ, LDIZ of its
+        two words when it is in no register) and LDFNZ of a.  Conditional loads leave the
+        flags, so a run of selects on one condition tests it once."""
+        rg, lay = self.regs, self.lay
         code, sa = rg.source(k, a)
-        more, sb = rg.source(k, b)
-        code += more
-        rt = rg.scratch(k, code)
         rb = rg.where(b)
+        if rb is None and b in rg.stale and b not in rg.words:
+            raise RuntimeError(f"slot {b} is read before any row computes it")
         if rb is not None and a != b and rg.dies(k, b) and rb != rg.where(a):
             rd, copy = rg.result(k, o, code, rb), []
         else:
+            word = rg.words.get(b)
             rd = rg.result(k, o, code)
-            copy = [f"LDF {sb}, {rd}"]
-        return [*code, *copy, f"LDI {self.ii(cond)}, {rt}", f"LDFNZ {sa}, {rd}"]
+            copy = [f"LDFZ {rb}, {rd}"] if rb is not None else \
+                [f"LDFZ {at(word)}, {rd}"] if word is not None else \
+                [f"LDFZ {at(lay.hi(b))}, {rd}", f"LDIZ {at(lay.lo(b))}, {rd}"]
+        test = []
+        if self._flags_after_all(code) != cond:
+            rt = rg.scratch(k, test)
+            test.append(f"LDI {self.ii(cond)}, {rt}")
+        return [*code, *test, *copy, f"LDFNZ {sa}, {rd}"]
+
+    def _load_select(self, k: int, o: int, cond: int, a: int, b: int) -> list[str]:
+        """o = LDF of a's word where cond else of b's (a LOAD of a WHERE): both into their
+        words, LDI of cond (unless the flags hold it), LDFZ of b's word, LDFNZ of a's."""
+        rg, lay = self.regs, self.lay
+        code = rg.to_memory(k, a) + rg.to_memory(k, b)
+        rd = rg.result(k, o, code)
+        test = []
+        if self._flags_after_all(code) != cond:
+            rt = rg.scratch(k, test)
+            test.append(f"LDI {self.ii(cond)}, {rt}")
+        return [*code, *test, f"LDFZ {at(lay.lo(b))}, {rd}", f"LDFNZ {at(lay.lo(a))}, {rd}"]
+
+    def _flags_after_all(self, code: list[str]) -> int | None:
+        flags = self.flags
+        for line in code:
+            flags = self._flags_after(line, flags)
+        return flags
 
     def _binary(self, k: int, name: str, o: int, a: int, b: int) -> list[str]:
         """ADD, SUB, MUL: the 3-operand form on registers, or the 2-operand form on a
