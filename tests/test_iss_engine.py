@@ -2,13 +2,15 @@
 instruction-set simulator give the c3x model's words bit for bit -- every window record (features,
 scores, decision: the host-link words), the firmware's state words after the run, the paths taken
 -- for CT and DT tables, through a keyphasor dropout and window ends; and a planted fault in one
-instruction's encoding or one condition rule fails the comparison.
+instruction's encoding, one condition rule or one of the generator's data and flag passes
+(docs/asmgen.md) fails the comparison.
 
 Exact equality is the tolerance: the generated code computes each tape row by the c3x rule the
 interpreter applies (docs/asmgen.md), on the same words.  The ISS's cycles are its own count
 (docs/iss.md); only that they are counted, and cover every period, is asserted here.
 """
 
+import importlib
 from dataclasses import replace
 
 import numpy as np
@@ -17,6 +19,7 @@ from test_compiled_isr import _tables, recording  # noqa: F401  (the fixture)
 
 from dsp.trace.compiled_chain import KEYPHASOR_WORDS, chain_words
 from firmware_model.asm import encoding
+from firmware_model.asmgen import compact, ops
 from firmware_model.compiled_isr import CompiledIsr
 from firmware_model.isr_tapes import isr_tape, lanes
 from firmware_model.iss import conditions
@@ -81,8 +84,24 @@ def test_iss_engine_leaves_the_firmware_words_of_the_model(recording):  # noqa: 
 
 # ---- planted faults ---------------------------------------------------------------------------
 
+generator = importlib.import_module("firmware_model.asmgen.generate")   # the package's
+# ``generate`` attribute is the function
+
+
+def _all_keep_flags(self, line, flags):      # every instruction taken to leave ST's flags
+    op = line.split()
+    return self._int_slots.get(op[1].rstrip(","), flags) if op[0] == "LDI" else flags
+
+
 FAULTS = {
     "none": lambda mp: None,
+    "temporaries packed into one word": lambda mp: mp.setattr(
+        compact, "_share", lambda spans: {w: 0 for w in spans}),
+    "a STORE into its state while the old value is read": lambda mp: mp.setattr(
+        generator, "_coalesce", lambda kernel, uses, reach, f=generator._coalesce: f(
+            kernel, {}, reach)),
+    "the flags taken to survive every instruction": lambda mp: mp.setattr(
+        ops.Emitter, "_flags_after", _all_keep_flags),
     "SUBF3 encoded as ADDF3": lambda mp: mp.setitem(encoding.THREE_OP, "SUBF3",
                                                     encoding.THREE_OP["ADDF3"]),
     "LT read as GT": lambda mp: mp.setitem(conditions.CONDITION_RULES, "LT",

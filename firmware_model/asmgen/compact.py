@@ -68,6 +68,22 @@ def _dead_stores(lines: list[str], pinned: set[int]) -> list[str]:
     return out
 
 
+def _share(spans: dict[int, tuple[int, int]]) -> dict[int, int]:
+    """{temporary: shared word} by a linear scan in order of first reference: the first word
+    whose last temporary's span ended before this one's begins."""
+    free_at: list[int] = []              # per shared word: the line after which it is free
+    out = {}
+    for w in sorted(spans, key=lambda w: spans[w][0]):
+        a, b = spans[w]
+        j = next((j for j, end in enumerate(free_at) if end < a), None)
+        if j is None:
+            j = len(free_at)
+            free_at.append(0)
+        free_at[j] = b
+        out[w] = j
+    return out
+
+
 def compact(kernel, lay, lines: list[str]) -> tuple[list[str], list[int]]:
     """(the code lines without dead stores, their ``@D+n`` operands renumbered; the packed
     section's initial words); sets ``lay.remap`` {old offset: new offset} for the runner."""
@@ -86,16 +102,10 @@ def compact(kernel, lay, lines: list[str]) -> tuple[list[str], list[int]]:
     for w in sorted(pinned):
         remap[w] = len(remap)
     base = len(remap)
-    free_at: list[int] = []              # per shared word: the line after which it is free
-    for w in sorted((w for w in first if w not in pinned), key=lambda w: first[w]):
-        j = next((j for j, end in enumerate(free_at) if end < first[w]), None)
-        if j is None:
-            j = len(free_at)
-            free_at.append(0)
-        free_at[j] = last[w]
-        remap[w] = base + j
+    shared = _share({w: (first[w], last[w]) for w in first if w not in pinned})
+    remap.update({w: base + j for w, j in shared.items()})
     words = lay.initial_words()
-    data = [0] * (base + len(free_at))
+    data = [0] * (base + max(shared.values(), default=-1) + 1)
     for w in pinned:
         data[remap[w]] = words[w]
     lay.remap = remap
