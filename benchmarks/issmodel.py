@@ -74,13 +74,13 @@ def main(json: bool = False) -> dict:
         print("the firmware's tapes on the ISS against the c3x model, rotor kit, C32-60, 200 Hz")
         print(f"{'seed':>4} {'model':<5} {'records':>7} {'windows':>7} {'equal':>6} "
               f"{'ISS worst %':>11} {'modelled worst %':>16} {'ISS mean':>9} {'modelled':>9} "
-              f"{'ISR alone %':>11} {'window end':>10} {'ISS run s':>9}")
+              f"{'ISR alone %':>11} {'window end':>10} {'ISS run s':>9} {'interp s':>8}")
         for c in res["cases"]:
             print(f"{c['seed']:>4} {c['model']:<5} {c['records']:>7} {c['windows']:>7} "
                   f"{'yes' if c['equal'] else 'NO':>6} {c['iss_worst_percent']:>11.2f} "
                   f"{c['modelled_worst_percent']:>16.2f} {c['iss_mean']:>9.0f} "
                   f"{c['modelled_mean']:>9.0f} {c['isr_alone_worst_percent']:>11.2f} "
-                  f"{c['window_end_worst']:>10d} {c['iss_run_s']:>9.1f}")
+                  f"{c['window_end_worst']:>10d} {c['iss_run_s']:>9.1f} {c['interp_run_s']:>8.1f}")
         print("ISR alone: the sample ISR's worst with the window end in a background loop; "
               "window end: its worst cycles")
         for c in res["cases"]:
