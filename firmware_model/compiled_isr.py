@@ -38,12 +38,27 @@ from firmware_model.isr_tapes import band_names, ends_tape, isr_tape, lanes
 from firmware_model.program import ISR_CONTEXT, Firmware, WindowOut
 from firmware_model.undecided import RAILS_MIX
 
-__all__ = ["CompiledIsr", "compiled_formats"]
+__all__ = ["CompiledIsr", "compiled_formats", "tape_state"]
 
 
 def compiled_formats() -> tuple[str, ...]:
     """Number formats the compiled ISR runs (the others step the counting path)."""
     return tuple(FORMATS)
+
+
+def tape_state(fw: Firmware, tape) -> dict:
+    """The firmware's state words as ``tape``'s state inputs: keyphasor, chain, band lanes,
+    window lanes (those the tape takes)."""
+    state = {f: getattr(fw.kp, f) for f in KEYPHASOR_WORDS}
+    if fw.fdi.signal:
+        state["parity"] = fw.kp_parity
+    state.update(chain_words(fw.chain))
+    state.update(zip(band_names(fw), [w for pair in fw.band for w in pair]))
+    for name, words in lanes(fw).items():
+        state.update({f"{name}{j}": w for j, w in
+                      enumerate(np.broadcast_to(words, (len(words), fw.batch)))
+                      } if len(words) else {})
+    return {k: v for k, v in state.items() if k in tape.state_spec}
 
 
 class CompiledIsr:
@@ -133,18 +148,8 @@ class CompiledIsr:
         each period charged its kernels' cycles (on the ISS, ``delta`` gets the ISS's count
         minus that); returns (no-valid-angle flags (K, B), the run)."""
         fw, ledger = self.fw, self.fw.ledger
-        state = {f: getattr(fw.kp, f) for f in KEYPHASOR_WORDS}
-        if fw.fdi.signal:
-            state["parity"] = fw.kp_parity
-        state.update(chain_words(fw.chain))
         band = band_names(fw)
-        state.update(zip(band, [w for pair in fw.band for w in pair]))
-        for name, words in lanes(fw).items():
-            state.update({f"{name}{j}": w for j, w in
-                          enumerate(np.broadcast_to(words, (len(words), fw.batch)))
-                          } if len(words) else {})
-        res = tape.run(inputs, {k: v for k, v in state.items() if k in tape.state_spec},
-                       engine=engine)
+        res = tape.run(inputs, tape_state(fw, tape), engine=engine)
         fw.kp = KeyphasorState(*(res.state[f] for f in KEYPHASOR_WORDS))
         if fw.fdi.signal:
             fw.kp_parity = res.state["parity"]

@@ -97,12 +97,13 @@ class BuiltProgram:
                 f"0x{self.data_base:06X}\n{self.source}")
 
 
-def place(sizes: dict[str, tuple[int, int]], *, onchip: bool = True) -> dict[str, tuple[int, int]]:
-    """{name: (text base, data base)} for {name: (code words, data words)} in order: see the
-    module notes."""
+def place(sizes: dict[str, tuple[int, int]], *, onchip: bool = True,
+          start: int = TEXT) -> dict[str, tuple[int, int]]:
+    """{name: (text base, data base)} for {name: (code words, data words)} in order, the
+    first code at ``start``: see the module notes."""
     chip = next((n for n in ONCHIP_PRIORITY if n in sizes and sizes[n][1] <= ONCHIP_WORDS),
                 None) if onchip else None
-    out, at = {}, TEXT
+    out, at = {}, start
     for name, (code, data) in sizes.items():
         text, at = at, _align(at + code)
         if name == chip:

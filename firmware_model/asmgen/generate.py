@@ -214,10 +214,10 @@ def _state_outputs(kernel, need) -> dict[str, int]:
     return out
 
 
-def _end(kernel, lay, regs, k: int, leaf: int, need, aliased) -> list[str]:
+def _end(kernel, lay, regs, k: int, leaf: int, need, aliased, stop: str) -> list[str]:
     """A path's END: its outputs to the O words (but the ``aliased``, which its state words
     hold), its new state into the state slots (a word once no other copy still reads it,
-    cycles through scratch words; registers last), the leaf, IDLE."""
+    cycles through scratch words; registers last), the leaf, ``stop``."""
     (_, _), (oi, loi) = kernel.output_slots
     code = []
     r = regs.scratch(k, code)
@@ -262,12 +262,14 @@ def _end(kernel, lay, regs, k: int, leaf: int, need, aliased) -> list[str]:
         code += _copy([f for f, _ in ready], [t for _, t in ready], r)
         pending = [p for p in pending if p not in ready]
     return [f"; END of path {leaf}", *code, *stores, f"LDI {leaf}, {r}",
-            f"STI {r}, {at(lay.leaf_at)}", "IDLE"]
+            f"STI {r}, {at(lay.leaf_at)}", stop]
 
 
-def generate(kernel) -> AsmKernel:
+def generate(kernel, *, stop: str = "IDLE") -> AsmKernel:
     """TI-syntax source of ``kernel`` (a :class:`dsp.trace.interp.CompiledKernel` traced for
-    c3x): sections ``.text`` (from label ``start``) and ``.data`` (label ``D``)."""
+    c3x): sections ``.text`` (from label ``start``) and ``.data`` (label ``D``).  ``stop``
+    ends every path: ``IDLE`` for a program run alone, ``RETS`` for one called as a
+    subroutine (firmware_model.asmgen.image)."""
     if kernel.target.name != "c3x":
         raise GenerateError(f"a {kernel.target.name} tape: the generator emits c3x code only")
     lay = DataLayout(kernel)
@@ -312,7 +314,7 @@ def generate(kernel) -> AsmKernel:
             regs.end_row(k)
             targets[int(row[3])] = regs.snapshot()
         elif name == "END":
-            code = _end(kernel, lay, regs, k, int(row[2]), need, aliased)
+            code = _end(kernel, lay, regs, k, int(row[2]), need, aliased, stop)
         elif k in deferred:                    # a select its LOAD makes (_fused_selects)
             code = []
         else:
