@@ -10,7 +10,11 @@ the cycles are each engine's own and set aside), ``windows`` their number; then 
 period's worst and mean as the ISS counts the tapes' code and as the schedule models it
 (percent of a C32-60's 150 000 cycles at 200 Hz), the ISR's worst with the window end moved to
 a background loop and the window end's worst cycles, and per kernel the ISS's cycles per run
-against the modelled mean.  ``passed`` is every case equal; the command exits 1 otherwise.
+against the modelled mean.  Then the interrupt-driven image (firmware_model.asmgen.image) on
+each record: its host-link windows against the interpreter's (features, scores, and the
+decision wherever the model decides), the sample ISR's worst and the window end's worst as the
+ISS counts them under timer 0, and TINT0s missed.  ``passed`` is every case equal on both; the
+command exits 1 otherwise.
 """
 
 from __future__ import annotations
@@ -19,8 +23,15 @@ import os
 import time
 from dataclasses import replace
 
+import numpy as np
+
+from dsp.formats import make_arith
+from dsp.sonfin import class_index
+from firmware_model.asmgen.image import build_image, run_image, stage_inputs
+from firmware_model.compiled_isr import tape_state
+from firmware_model.isr_tapes import isr_tape
 from firmware_model.loader import load_tables
-from firmware_model.target import Target, TargetConfig
+from firmware_model.target import Target, TargetConfig, TargetRun
 from host.features import SETTLE_S
 from host.paper import paper_config, protocol_recordings
 from host.train import export, train
@@ -38,10 +49,39 @@ def _trace(tables, recall, engine: str):
     return trace, time.perf_counter() - start
 
 
+def _image(tables, recall, want) -> dict:
+    """The interrupt-driven image (firmware_model.asmgen.image) on each recall record: its
+    windows against ``want``'s (the interpreter's trace of the same records)."""
+    target = Target(TargetConfig(clock=60, fmt="c3x", settle_s=SETTLE_S))
+    target.boot(tables)
+    run = TargetRun(target, tables.config, recall, tuple(range(len(recall))), None, None)
+    fw = run.firmware(1)
+    img = build_image(fw, tables, period=run.timer.period)
+    state = {name: tape_state(fw, isr_tape(fw, settled))
+             for name, settled in (("isr_settling", False), ("isr", True))}
+    c3x, equal, isr, ends, missed = make_arith("c3x"), True, 0, 0, 0
+    start = time.perf_counter()
+    for i, rec in enumerate(recall):
+        got = run_image(img, stage_inputs(fw, run, rec), regions=target.regions, state=state)
+        mine = [w for w in want.windows if w.stream == i]
+        equal &= len(got.windows) == len(mine) and all(
+            np.array_equal(np.asarray(fw.ar.decode(f), float), np.array(w.features))
+            and np.array_equal(np.asarray(fw.ar.decode(s), float), np.array(w.scores))
+            and (w.reason is not None or int(class_index(c3x, list(s))) == w.decision)
+            for w, (f, s) in zip(mine, got.windows))
+        isr = max(isr, int(got.isr_cycles.max()))
+        ends = max(ends, max(got.background_cycles))
+        missed += got.missed
+    budget = run.timer.budget_cycles
+    return {"equal": bool(equal), "isr_worst": isr, "isr_worst_percent": 100.0 * isr / budget,
+            "background_worst": ends, "missed": missed, "run_s": time.perf_counter() - start}
+
+
 def _case(seed: int, restarts: int, model: str, training, recall) -> dict:
     tables = load_tables(export(train(training, paper_config(model), seed=seed), "c3x"))
     want, model_s = _trace(tables, recall, "interp")
     got, iss_s = _trace(tables, recall, "iss")
+    image = _image(tables, recall, want)
     uncycled = [[replace(w, cycles=0) for w in t.windows] for t in (got, want)]
     kernels = {k: {"iss": per, "modelled": want.kernels[k].mean, "runs": runs}
                for k, (runs, per) in got.iss_kernels.items() if k in want.kernels}
@@ -53,7 +93,7 @@ def _case(seed: int, restarts: int, model: str, training, recall) -> dict:
             "isr_alone_worst_percent": got.iss_split.isr.worst_percent,
             "window_end_worst": got.iss_split.background_max,
             "background_fits": got.iss_split.background_fits,
-            "kernels": kernels, "iss_run_s": iss_s, "interp_run_s": model_s}
+            "kernels": kernels, "iss_run_s": iss_s, "interp_run_s": model_s, "image": image}
 
 
 def measure() -> dict:
@@ -64,7 +104,7 @@ def measure() -> dict:
         training, recall = protocol_recordings("rotor-kit", seed=seed, restarts=restarts)
         cases += [_case(seed, restarts, m, training, recall) for m in ("ct", "dt")]
     return {"cases": cases, "load_before": load, "load_after": os.getloadavg()[0],
-            "passed": all(c["equal"] for c in cases)}
+            "passed": all(c["equal"] and c["image"]["equal"] for c in cases)}
 
 
 def main(json: bool = False) -> dict:
@@ -87,6 +127,14 @@ def main(json: bool = False) -> dict:
             print(f"seed {c['seed']} {c['model']}: ISS cycles per run / modelled mean: "
                   + ", ".join(f"{k} {v['iss']:.0f}/{v['modelled']:.0f}"
                               for k, v in c["kernels"].items()))
+        print("the interrupt-driven image (timer 0, sample ISR, background loop), per case: "
+              "windows equal, sample ISR worst (ISS, entry and context included), window end "
+              "worst, TINT0s missed")
+        for c in res["cases"]:
+            im = c["image"]
+            print(f"  seed {c['seed']} {c['model']}: {'yes' if im['equal'] else 'NO'}, "
+                  f"{im['isr_worst']} cycles ({im['isr_worst_percent']:.2f} %), "
+                  f"{im['background_worst']} cycles, {im['missed']} missed, {im['run_s']:.1f} s")
         print(f"load average {res['load_before']:.2f} before, {res['load_after']:.2f} after")
         print("passed" if res["passed"] else "FAILED")
     return res
