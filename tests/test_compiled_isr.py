@@ -6,9 +6,10 @@ RLS resets, a keyphasor dropout and window ends inside and across blocks.
 Exact equality is the right tolerance: both run the same kernels on the same words in the same
 format (the compiled tapes are traced from the kernels' own code, dsp/trace/tracer.py), and the
 cycle counts are the same instruction mixes priced by the same Ledger.  Small blocks make windows,
-the settling time and a keyphasor dropout straddle block boundaries.  Two c3x machine-code
-cases, DT and the conventional RLS's safeguard path, take numba about two minutes each to
-compile: `rotorfdi bench engines` holds them (with every other format) on the paper's pipeline.
+the settling time and a keyphasor dropout straddle block boundaries.  The c3x machine code of
+the ISR tapes (CT, DT, the conventional RLS's safeguard path) takes numba two to four minutes a
+tape to compile: `rotorfdi bench engines` holds it (with every other format) on the paper's
+pipeline.
 """
 
 import functools
@@ -59,10 +60,11 @@ def _run(tables, rec, fmt, engine, block=None, monkeypatch=None):
     return target.run([rec])
 
 
-# every model, format and engine but DT's c3x machine code (~2 min of numba compile on 2 cores),
-# which `rotorfdi bench engines` holds to the counting path
+# every model, format and engine but the c3x machine code (2-3.5 min of numba compile a model
+# on 2 cores), which `rotorfdi bench engines` holds to the counting path; the c3x generated code
+# itself is tests/test_trace.py's (on the kernels' tapes)
 EQUIVALENCE = [(m, f, e) for m in ("ct", "dt") for f in ("c3x", "float64", "ieee32")
-               for e in ("interp", "codegen") if (m, f, e) != ("dt", "c3x", "codegen")]
+               for e in ("interp", "codegen") if (f, e) != ("c3x", "codegen")]
 
 
 @pytest.mark.parametrize("model,fmt,engine", EQUIVALENCE)
@@ -121,9 +123,9 @@ def test_a_guard_path_is_priced_as_its_own(conventional_dt, bouncing, fmt, engin
     assert got.kernels == want.kernels and got.isr == want.isr
 
 
-# DT's c3x machine code (~2 min of numba compile) is `rotorfdi bench engines`'s; the batching
-# does not depend on the model
-@pytest.mark.parametrize("tables,engine", [("ct", "interp"), ("ct", "codegen"), ("dt", "interp")],
+# the c3x machine code (2-3.5 min of numba compile) is `rotorfdi bench engines`'s; the batch's
+# split over the cores (dsp.trace.interp._by_streams) is the same call in either engine
+@pytest.mark.parametrize("tables,engine", [("ct", "interp"), ("dt", "interp")],
                          indirect=["tables"])
 def test_a_batch_decides_as_its_streams_alone(tables, recording, engine):
     """Streams in one compiled batch give the records each gives alone (a period's cycles are
