@@ -56,7 +56,7 @@ def _image(tables, recall, want) -> dict:
     target.boot(tables)
     run = TargetRun(target, tables.config, recall, tuple(range(len(recall))), None, None)
     fw = run.firmware(1)
-    img = build_image(fw, tables, period=run.timer.period)
+    img = build_image(fw, period=run.timer.period)
     state = {name: tape_state(fw, isr_tape(fw, settled))
              for name, settled in (("isr_settling", False), ("isr", True))}
     c3x, equal, isr, ends, missed = make_arith("c3x"), True, 0, 0, 0

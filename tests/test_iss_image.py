@@ -33,7 +33,7 @@ def _model_and_image(model, rec, period=None):
     want = target.run([rec])
     run = TargetRun(target, target.tables.config, [rec], ("r",), None, None)
     fw = run.firmware(1)
-    img = build_image(fw, target.tables, period=period or run.timer.period)
+    img = build_image(fw, period=period or run.timer.period)
     state = {name: tape_state(fw, isr_tape(fw, settled))
              for name, settled in (("isr_settling", False), ("isr", True))}
     got = run_image(img, stage_inputs(fw, run, rec), regions=target.regions, state=state)

@@ -53,6 +53,7 @@ STAGED = ("pulse", "delta", "y1", "y2")
 STAGE_WORDS = 7
 REGISTERS = tuple(f"R{i}" for i in range(8))
 VARS = ("count", "k", "flag", "ring", "inv")     # the wrapper's words
+STACK_WORDS = 48        # deepest use: the ISR's 18 saved words over the background's CALL, 20
 
 
 @dataclass
@@ -127,8 +128,8 @@ def _copies(pairs: list[tuple[int, tuple[int, ...], bool]]) -> list[str]:
     return code
 
 
-def build_image(fw, tables, *, period: int) -> FirmwareImage:
-    """The image of firmware ``fw`` (a c3x Firmware of ``tables``, as a run makes it: its
+def build_image(fw, *, period: int) -> FirmwareImage:
+    """The image of firmware ``fw`` (a c3x Firmware with its tables, as a run makes it: its
     settling time and window), timer 0's ``period`` register for the sample rate."""
     from ..isr_tapes import ends_tape, isr_tape
     tapes = {"isr_settling": isr_tape(fw, False), "isr": isr_tape(fw, True),
@@ -141,12 +142,11 @@ def build_image(fw, tables, *, period: int) -> FirmwareImage:
     end = max(a for _, p in programs.values() for a in p.image() if a < ONCHIP_DATA)
     ring = (end + 0x100) & ~0xFF
     chip_used = kernels["isr"].data_words if bases["isr"][1] == ONCHIP_DATA else 0
-    free = ONCHIP_WORDS - chip_used
-    if free >= len(VARS) + 48:          # the wrapper's words and the stack on chip
-        var_at = ONCHIP_DATA + chip_used
-    else:
+    free, need = ONCHIP_WORDS - chip_used, len(VARS) + STACK_WORDS
+    if free < need:                     # the wrapper's words and the stack on chip
         raise ValueError(f"{free} words of RAM0/RAM1 left beside the sample ISR's data: the "
-                         "wrapper's words and stack need 53")
+                         f"wrapper's words and stack need {need}")
+    var_at = ONCHIP_DATA + chip_used
     vars_ = {v: var_at + j for j, v in enumerate(VARS)}
     stack = var_at + len(VARS)
     inv_table, ring = ring, (ring + 2 * fw.win.n_window + 0xFF) & ~0xFF
@@ -384,9 +384,8 @@ def run_image(img: FirmwareImage, staged: np.ndarray, *, regions, state: dict) -
             bg.append(b - bg_before)
         bg_before = b
     host = m.host_link()
-    _, ends = img.programs["window_end"]
-    per = 2 * len(img.programs["window_end"][0].kernel.output_slots[0][0])
     names = img.programs["window_end"][0].kernel.output_slots[0][0]
+    per = 2 * len(names)
     windows = []
     for j in range(len(host) // per):
         w = host[j * per:(j + 1) * per].astype(np.int64)
