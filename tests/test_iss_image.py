@@ -12,12 +12,17 @@ change, which holds the ISR's context save -- a planted fault (one register left
 breaks them.  The cycle counts asserted are the ISS's own and bounded by the period only.
 """
 
+import re
+
 import numpy as np
 import pytest
+from test_asm_encoding import ROWS, SKIPPED
 from test_compiled_isr import _tables, recording  # noqa: F401  (the fixture)
 
 from dsp.formats import make_arith
 from dsp.sonfin import class_index
+from firmware_model.asm import assemble_statement, disassemble
+from firmware_model.asm.encoding import CONDITIONS
 from firmware_model.asmgen import image as image_module
 from firmware_model.asmgen.image import build_image, run_image, stage_inputs
 from firmware_model.compiled_isr import tape_state
@@ -78,3 +83,51 @@ def test_a_register_left_unsaved_changes_the_windows(recording, monkeypatch):  #
     monkeypatch.setattr(image_module, "REGISTERS", tuple(f"R{i}" for i in range(1, 8)))  # no R0
     want, got, fw, _ = _model_and_image("ct", recording, period=4000)
     assert not _same(want, got, fw)
+
+
+# ---- the image's instruction forms against the independent vectors ------------------------------
+
+_REGISTER = re.compile(r"(R[0-7]|AR[0-7]|DP|SP|ST|IE|IF|IOF|BK|IR[01]|RC|RS|RE)", re.I)
+_COND = re.compile(r"LD([FI])(%s)" % "|".join(sorted(CONDITIONS, key=len, reverse=True)))
+
+
+def _form(text: str) -> tuple:
+    """An instruction's form from its disassembly: the mnemonic (a conditional load as LDFcond
+    or LDIcond: the condition is a field), and per operand its addressing class -- register,
+    direct, indirect, immediate (the register number, the address and the indirect mode are
+    field values; the modes are compared on their own)."""
+    mnemonic, _, rest = text.partition(" ")
+    m = _COND.fullmatch(mnemonic.upper())
+    name = f"LD{m.group(1)}cond" if m and m.group(2) != "U" else mnemonic.upper()
+    ops = [o.strip() for o in rest.split(",")] if rest.strip() else []
+    return (name, tuple("reg" if _REGISTER.fullmatch(o) else "@" if o.startswith("@") else
+                        "*" if o.startswith("*") else "imm" for o in ops))
+
+
+def _mode(operand: str) -> str:
+    return re.sub(r"AR[0-7]", "AR", re.sub(r"\((\d+|IR[01])\)", "(.)", operand.upper()))
+
+
+def test_every_instruction_form_of_the_image_is_among_the_binutils_vectors():
+    """The image's code words (three programs, the wrapper) in forms that GNU binutils' tic4x
+    vectors exercise -- each vector compared to the assembler's word by tests/test_asm_encoding.py
+    -- and every indirect mode among theirs; each word disassembles and assembles back."""
+    vectors = [r for r in ROWS if (r["source_file"], r["source"]) not in SKIPPED]
+    texts = [disassemble(r["w"], r["pc"]) for r in vectors]
+    known = {_form(t) for t in texts}
+    modes = {_mode(o) for t in texts for o in re.findall(r"\*[^,|]*", t)}
+    target = Target(TargetConfig(fmt="c3x", settle_s=SETTLE_S))
+    target.boot(_tables("ct"))
+    run = TargetRun(target, target.tables.config, [], (), None, None)
+    img = build_image(run.firmware(1), period=run.timer.period)
+    code = dict(img.wrapper.sections[".text"])
+    for _, prog in img.programs.values():
+        code.update(prog.sections[".text"])
+    used, used_modes = set(), set()
+    for address, word in code.items():
+        text = disassemble(word, address)
+        assert assemble_statement(text, address) == word, (hex(address), text)
+        used.add(_form(text))
+        used_modes |= {_mode(o) for o in re.findall(r"\*[^,|]*", text)}
+    assert len(used) > 40 and used <= known, sorted(used - known)
+    assert used_modes <= modes, sorted(used_modes - modes)

@@ -43,8 +43,7 @@ from .layout import M32, hi_lo, image
 __all__ = ["FirmwareImage", "ImageRun", "build_image", "run_image", "STAGED"]
 
 VECTORS = 0x000000
-WRAPPER = 0x000040               # the wrapper's code, after the vector table
-PROGRAMS_AT = 0x000400           # the three programs from here (build.place)
+PROGRAMS_AT = 0x000100           # the three programs from here (build.place), the wrapper after
 GIE = 0x2000                     # ST bit 13
 TINT0_IE = 0x100                 # IE bit 8
 TIMER_GO = 0x2C0                 # CLKSRC | HLD_ | GO, pulse mode (tests/test_iss_interrupts.py)
@@ -140,7 +139,7 @@ def build_image(fw, *, period: int) -> FirmwareImage:
     programs = {n: (k, assemble(k.source, {".text": bases[n][0], ".data": bases[n][1]},
                                 path=f"{n}.asm")) for n, k in kernels.items()}
     end = max(a for _, p in programs.values() for a in p.image() if a < ONCHIP_DATA)
-    ring = (end + 0x100) & ~0xFF
+    wrapper_at = (end + 0x100) & ~0xFF
     chip_used = kernels["isr"].data_words if bases["isr"][1] == ONCHIP_DATA else 0
     free, need = ONCHIP_WORDS - chip_used, len(VARS) + STACK_WORDS
     if free < need:                     # the wrapper's words and the stack on chip
@@ -149,14 +148,24 @@ def build_image(fw, *, period: int) -> FirmwareImage:
     var_at = ONCHIP_DATA + chip_used
     vars_ = {v: var_at + j for j, v in enumerate(VARS)}
     stack = var_at + len(VARS)
-    inv_table, ring = ring, (ring + 2 * fw.win.n_window + 0xFF) & ~0xFF
     at = lambda n, off: bases[n][1] + kernels[n].layout.word(off)       # noqa: E731
     source = _wrapper(fw, kernels, programs, at, vars_, stack, period)
-    wrapper = assemble(source, {".text": WRAPPER, "vectors": VECTORS}, path="wrapper.asm")
+    code = len(assemble(source, {".text": wrapper_at, ".data": 0, "vectors": VECTORS},
+                        path="wrapper.asm").sections[".text"])           # its size, then its place
+    wrapper_data = (wrapper_at + code + 0xFF) & ~0xFF
+    if wrapper_data + 0x100 > 0x10000:       # reset reads its constants with DP = 0
+        raise ValueError(f"the wrapper's constants at 0x{wrapper_data:06X}: past DP page 0")
+    wrapper = assemble(source, {".text": wrapper_at, ".data": wrapper_data, "vectors": VECTORS},
+                       path="wrapper.asm")
+    inv_table = wrapper_data + 0x100
+    ring = (inv_table + 2 * fw.win.n_window + 0xFF) & ~0xFF
     words = {}
-    for _, prog in programs.values():
-        words.update(prog.image())
-    words.update(wrapper.image())
+    for part in (*(p for _, p in programs.values()), wrapper):
+        image_words = part.image()
+        clash = words.keys() & image_words.keys()
+        if clash:
+            raise ValueError(f"the image's parts overlap at 0x{min(clash):06X}")
+        words.update(image_words)
     inv = window_inverse(np.arange(1, fw.win.n_window + 1), ar=fw.ar)     # 1/n, as the ISR's
     for j, r in enumerate(np.asarray(inv).ravel()):
         words[inv_table + 2 * j], words[inv_table + 2 * j + 1] = hi_lo(int(r))
@@ -307,6 +316,7 @@ def _wrapper(fw, kernels, programs, at, vars_, stack, period) -> str:
         "\tPOP DP", "\tPOP ST",
         "\tRETI",
         "tint0_end",
+        "\t.data",
         f"k_stack\t.word 0x{stack:06X}",
         f"k_timer\t.word 0x{t0:06X}",
         f"k_host\t.word 0x{host:06X}",
