@@ -214,10 +214,9 @@ def _wrapper(fw, kernels, programs, at, vars_, stack, period) -> str:
         src_lo = at("isr", lay_isr.out_at[src] + 1)
         hi, lo = _words_of(ends, name)
         lane_copies.append((src_lo, (at("window_end", hi), at("window_end", lo)), True))
-    results = [n for n in ends.kernel.output_slots[0][0]]
     host = DEVICE_ADDRESSES["hostlink_fifo"]
     send = []
-    for n in results:
+    for n in ends.kernel.output_slots[0][0]:             # features, scores: (hi, lo) each
         off = ends.layout.out_at[n]
         for w in (at("window_end", off), at("window_end", off + 1)):
             send += [_page(w), f"\tLDI @0x{w:06X}, R0", "\tSTI R0, *AR2"]
