@@ -1,10 +1,11 @@
-"""`rotorfdi firmware build` (firmware_model.asmgen.build): the three programs of small CT c3x
-tables -- the settling and the settled ISR, the window ends -- sit in the external SRAM where
-the build says, apart from each other, each data section inside one 64K-word page; the hex
-image holds exactly their words; the written .asm assembles again to the same words; every
-code word's disassembly assembles back to it, and a planted fault in the disassembler is
-caught; the command writes the files, and refuses a missing, a corrupt and a non-c3x tables
-file with one line naming it (exit 1, no traceback).
+"""`rotorfdi firmware build` (firmware_model.asmgen.build): the interrupt-driven image of small
+CT c3x tables -- the settling and the settled ISR, the window ends, the wrapper -- the programs
+where the build says, apart from each other, each data section inside one 64K-word page; the
+hex image holds exactly the programs', the wrapper's, the 1/n table's and the on-chip words';
+the written .asm files assemble again to the same words; every code word's disassembly
+assembles back to it, and a planted fault in the disassembler is caught; the command writes
+the files, and refuses a missing, a corrupt and a non-c3x tables file with one line naming it
+(exit 1, no traceback).  That the image runs as the model is tests/test_iss_image.py's.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from firmware_model.memmap import c32_map, region_of
 from host import cli
 from host.exporter import export_tables
 
-FILES = [f"{n}.{ext}" for n in PROGRAMS for ext in ("asm", "lst", "map")] + \
+FILES = [f"{n}.{ext}" for n in (*PROGRAMS, "wrapper") for ext in ("asm", "lst", "map")] + \
     ["firmware.hex", "memory.txt"]
 
 
@@ -87,7 +88,10 @@ def test_the_programs_sit_apart_in_the_regions_claimed(built):
         assert f"{where} {' ' if not chip else ''}{p.data_base:06X}-{p.data_range[1]:06X}" \
             in report
         external += p.code_words + (0 if chip else p.data_words)
+    img = built.img                   # vectors, the wrapper's code and words, the 1/n table
+    external += len(built.wrapper.image()) + 2 * img.window
     assert re.search(rf"STRB0\s+{external}\s+8388608", report), report
+    assert re.search(r"vars, stack\s+0\s+53\s+-\s+RAM1", report), report
     assert sum(p.data_base == ONCHIP_DATA for p in built.programs.values()) == 1
     assert {s.kernel for s in built.programs["window_end"].sections} == \
         {"(start)", "window_finish", "amplitudes", "sonfin"}
@@ -117,11 +121,16 @@ def test_the_files_hold_the_programs(built, tmp_path):
     assert not list(tmp_path.glob(".*.tmp"))
     image = _read_hex(tmp_path / "firmware.hex")
     assert list(image) == sorted(image)
-    want = {}
+    want = dict(built.wrapper.image())
     for p in built.programs.values():
         want.update(p.program.image())
+    img = built.img
+    for j in range(2 * img.window):                    # the 1/n table
+        want[img.inv_table + j] = img.words[img.inv_table + j]
+    want.update({a: img.words[a] for a in img.vars.values()})
     assert image == want == built.image()
-    assert len(image) == sum(p.code_words + p.data_words for p in built.programs.values())
+    assert len(image) == sum(p.code_words + p.data_words for p in built.programs.values()) + \
+        len(built.wrapper.image()) + 2 * img.window + len(img.vars)
     for p in built.programs.values():
         src = (tmp_path / f"{p.name}.asm").read_text()
         text, data = (int(x, 16) for x in re.search(
@@ -134,6 +143,13 @@ def test_the_files_hold_the_programs(built, tmp_path):
         symbols = (tmp_path / f"{p.name}.map").read_text()
         assert f"{p.text_base:06X}     start" in symbols
         assert f"{p.data_base:06X}     D" in symbols
+    src = (tmp_path / "wrapper.asm").read_text()
+    text, data = (int(x, 16) for x in re.search(
+        r"\.text at 0x([0-9A-F]+), \.data at 0x([0-9A-F]+)", src).groups())
+    again = assemble(src, {".text": text, ".data": data, "vectors": 0})
+    assert again.image() == built.wrapper.image()
+    assert image[9] == built.wrapper.symbols["tint0"] and image[0] == \
+        built.wrapper.symbols["reset"]                    # the vectors: reset, TINT0
     assert (tmp_path / "memory.txt").read_text() == built.memory_report()
 
 

@@ -21,10 +21,10 @@ import secrets
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..asm import Program, assemble, assemble_statement, disassembler
+from ..asm import Program, assemble_statement, disassembler
 from ..asm.errors import AsmError
 from ..memmap import DATA_SRAM, ONCHIP, Region, UnmappedAddress, region_of
-from .generate import AsmKernel, generate
+from .generate import AsmKernel
 
 __all__ = ["PROGRAMS", "TEXT", "ONCHIP_DATA", "FirmwareBuild", "BuiltProgram", "RoundTripError",
            "KernelSection", "build", "place", "spans", "check_round_trip",
@@ -35,6 +35,8 @@ TEXT = 0x000100                 # the first program's code
 ONCHIP_DATA = 0x87FE00          # RAM0, RAM1 after it: 512 words
 ONCHIP_WORDS = 512
 ONCHIP_PRIORITY = ("isr", "isr_settling", "window_end")
+STACK_WORDS = 48                # the image's stack: the sample ISR's 18 saved words over the
+#                                 background's CALL (firmware_model.asmgen.image) need 20
 PAGE = 0x100                    # section alignment
 DP_PAGE = 0x10000               # the words one DP value reaches
 
@@ -138,23 +140,20 @@ def _align(address: int, to: int = PAGE) -> int:
 
 
 class FirmwareBuild:
-    """The three programs of one tables image: :attr:`programs` {name: BuiltProgram},
-    :meth:`image` (every word), :meth:`memory_report`, :meth:`write`."""
+    """The firmware image of one tables image: :attr:`programs` {name: BuiltProgram}, the
+    :attr:`wrapper` (vectors, reset, sample ISR, background loop: a Program), :meth:`image`
+    (every word: programs, wrapper, the 1/n table, the wrapper's words), :meth:`memory_report`,
+    :meth:`write`."""
 
-    def __init__(self, programs: dict[str, BuiltProgram], regions: tuple[Region, ...],
+    def __init__(self, programs: dict[str, BuiltProgram], img, regions: tuple[Region, ...],
                  *, wait_states: int = 0, label: str = "", sram_words: int = 32768) -> None:
-        self.programs, self.regions = programs, regions
+        self.programs, self.regions, self.img = programs, regions, img
+        self.wrapper: Program = img.wrapper
         self.wait_states, self.label, self.sram_words = wait_states, label, sram_words
 
     def image(self) -> dict[int, int]:
-        """{address: word} of every program, address-sorted; a word placed twice raises."""
-        out: dict[int, int] = {}
-        for p in self.programs.values():
-            for address, word in p.program.image().items():
-                if address in out:
-                    raise ValueError(f"{p.name}: address 0x{address:06X} already holds a word")
-                out[address] = word
-        return dict(sorted(out.items()))
+        """{address: word} of the whole image, address-sorted (the staging ring is empty)."""
+        return dict(sorted(self.img.words.items()))
 
     def hex_text(self) -> str:
         """``AAAAAA WWWWWWWW`` per word, address-sorted."""
@@ -167,7 +166,8 @@ class FirmwareBuild:
         """Per program its words, regions and ranges; the totals per region against the
         region's size (firmware_model.memmap); per kernel section its code words."""
         rows = [f"firmware build{' of ' + self.label if self.label else ''}: "
-                f"{len(self.programs)} programs, STRB0 wait states {self.wait_states}",
+                f"{len(self.programs)} programs and the wrapper, STRB0 wait states "
+                f"{self.wait_states}",
                 "",
                 f"{'program':<13} {'code':>6} {'data':>6}  code at               data at"]
         used: dict[str, int] = {}
@@ -180,10 +180,32 @@ class FirmwareBuild:
                 where.append(f"{'+'.join(inside):<6} {a:06X}-{b:06X}")
             rows.append(f"{p.name:<13} {p.code_words:>6} {p.data_words:>6}  "
                         f"{where[0]:<21} {where[1]}")
-        total_code = sum(p.code_words for p in self.programs.values())
-        total_data = sum(p.data_words for p in self.programs.values())
+        img, wrap = self.img, self.wrapper
+        code, data = (sorted(wrap.sections.get(k, {})) for k in (".text", ".data"))
+        n_inv = 2 * img.window
+        vectors = sorted(wrap.sections.get("vectors", {}))
+        extra = [("vectors", 0, len(vectors), None, (vectors[0], vectors[-1])),
+                 ("wrapper", len(code), len(data), (code[0], code[-1]), (data[0], data[-1])),
+                 ("1/n table", 0, n_inv, None, (img.inv_table, img.inv_table + n_inv - 1)),
+                 ("vars, stack", 0, len(img.vars) + STACK_WORDS, None,
+                  (min(img.vars.values()), img.stack + STACK_WORDS - 1))]
+        for name, n_code, n_data, text, where in extra:
+            cells = []
+            for span in (text, where):
+                if span is None:
+                    cells.append("-")
+                    continue
+                inside = spans(*span, self.regions)
+                for r, n in inside.items():
+                    used[r] = used.get(r, 0) + n
+                cells.append(f"{'+'.join(inside):<6} {span[0]:06X}-{span[1]:06X}")
+            rows.append(f"{name:<13} {n_code:>6} {n_data:>6}  {cells[0]:<21} {cells[1]}")
+        total_code = sum(p.code_words for p in self.programs.values()) + len(code)
+        total_data = sum(p.data_words for p in self.programs.values()) + \
+            sum(n for _, _, n, _, _ in extra)
         rows.append(f"{'total':<13} {total_code:>6} {total_data:>6}  "
-                    f"{total_code + total_data} words")
+                    f"{total_code + total_data} words; the staging ring from "
+                    f"0x{img.ring:06X} (the host's: 7 words a sample)")
         rows += ["", f"{'region':<8} {'used':>8} {'size':>10}"]
         by_name = {r.name: r for r in self.regions}
         for name in (DATA_SRAM, *ONCHIP):
@@ -209,9 +231,20 @@ class FirmwareBuild:
             out[f"{p.name}.asm"] = p.asm_text()
             out[f"{p.name}.lst"] = p.program.listing_text()
             out[f"{p.name}.map"] = p.program.map_text()
+        out["wrapper.asm"] = self.wrapper_asm_text()
+        out["wrapper.lst"] = self.wrapper.listing_text()
+        out["wrapper.map"] = self.wrapper.map_text()
         out["firmware.hex"] = self.hex_text()
         out["memory.txt"] = self.memory_report()
         return out
+
+    def wrapper_asm_text(self) -> str:
+        """The wrapper's source with a header naming its bases."""
+        wrap = self.wrapper
+        text, data = min(wrap.sections[".text"]), min(wrap.sections[".data"])
+        return (f"; wrapper: rotorfdi firmware build (firmware_model.asmgen.image)\n"
+                f"; assemble with .text at 0x{text:06X}, .data at 0x{data:06X}, "
+                f'"vectors" at 0x000000\n{self.img.wrapper_source}')
 
     def write(self, out_dir: str | Path) -> list[Path]:
         """Every file into ``out_dir`` (made if missing), each written whole or not at all;
@@ -239,71 +272,75 @@ def _write_atomic(path: Path, data: bytes) -> Path:
     return path
 
 
-def check_round_trip(p: BuiltProgram) -> int:
-    """Every code word of ``p`` disassembled and assembled again at its address; the words
-    checked.  RoundTripError names the first that does not come back."""
-    words = p.program.sections.get(".text", {})
+def check_round_trip(name: str, program: Program) -> int:
+    """Every code word of ``program`` disassembled and assembled again at its address; the
+    words checked.  RoundTripError names the first that does not come back."""
+    words = program.sections.get(".text", {})
     for address, word in sorted(words.items()):
         text = disassembler.disassemble(word, address)
         try:
             again = None if text.startswith(".word") else assemble_statement(text, address)
         except AsmError as exc:
-            raise RoundTripError(f"{p.name}: 0x{address:06X} {word:08X} disassembles to "
+            raise RoundTripError(f"{name}: 0x{address:06X} {word:08X} disassembles to "
                                  f"{text!r}, which does not assemble: {exc}") from None
         if again != word:
             got = "no instruction" if again is None else f"{again:08X}"
-            raise RoundTripError(f"{p.name}: 0x{address:06X} {word:08X} disassembles to "
+            raise RoundTripError(f"{name}: 0x{address:06X} {word:08X} disassembles to "
                                  f"{text!r}, which assembles to {got}")
     return len(words)
 
 
 def firmware_for(tables, wait_states: int = 0):
-    """A :class:`firmware_model.program.Firmware` of ``tables`` (one stream), as a run's."""
+    """(a :class:`firmware_model.program.Firmware` of ``tables`` for one stream, the card's
+    memory map, timer 0's setup), as a run on a C32-60 at the tables' rate makes them."""
     from ..target import Target, TargetConfig, TargetRun
     target = Target(TargetConfig(fmt="c3x", wait_states=wait_states))
     status = target.boot(tables)
     if not status.loaded:
         raise ValueError(status.reason)
-    return TargetRun(target, tables.config, [], (), None, None).firmware(1), target.regions
+    run = TargetRun(target, tables.config, [], (), None, None)
+    return run.firmware(1), target.regions, run.timer
+
+
+def _sections(name: str, asm: AsmKernel, prog: Program, text: int) -> tuple[KernelSection, ...]:
+    """The kernel sections of a program assembled with its code at ``text``."""
+    starts = [prog.symbols[mark] for mark, _ in asm.sections]
+    ends = starts[1:] + [text + asm.code_words]
+    sections = [KernelSection(kernel or "(none)", mark, a, b - 1)
+                for (mark, kernel), a, b in zip(asm.sections, starts, ends) if b > a]
+    if starts[0] > text:                        # LDP D before the first kernel's code
+        sections.insert(0, KernelSection("(start)", "start", text, starts[0] - 1))
+    return tuple(sections)
 
 
 def build(tables, *, wait_states: int = 0, onchip: bool = True,
           label: str | None = None) -> FirmwareBuild:
-    """The firmware's programs for ``tables`` (a c3x :class:`NetworkTables`), placed,
-    assembled and round-trip checked (module notes).  ``wait_states``: STRB0's, for the map
-    the report names (the code does not depend on them); ``onchip`` False keeps every data
-    section in the SRAM; ``label`` names the tables in the report."""
+    """The firmware image for ``tables`` (a c3x :class:`NetworkTables`): the three programs
+    and the wrapper of :func:`firmware_model.asmgen.image.build_image` (vectors, reset, the
+    sample ISR, the background loop) for a C32-60 at the tables' rate and the default
+    settling time, placed, assembled and round-trip checked (module notes).  ``wait_states``:
+    STRB0's, for the map the report names (the code does not depend on them); ``onchip`` False
+    keeps every program's data in the SRAM; ``label`` names the tables in the report."""
     if tables.number_format != "c3x":
         raise ValueError(f"{tables.number_format} tables: the firmware build generates c3x "
                          "code only")
-    from ..isr_tapes import ends_tape, isr_tape
-    fw, regions = firmware_for(tables, wait_states)
-    tapes = {"isr_settling": isr_tape(fw, False), "isr": isr_tape(fw, True),
-             "window_end": ends_tape(fw)}
-    kernels = {name: generate(tape) for name, tape in tapes.items()}
-    bases = place({n: (k.code_words, k.data_words) for n, k in kernels.items()}, onchip=onchip)
+    from .image import build_image
+    fw, regions, timer = firmware_for(tables, wait_states)
+    img = build_image(fw, period=timer.period, onchip=onchip)
     programs = {}
-    for name, asm in kernels.items():
-        text, data = bases[name]
-        prog = assemble(asm.source, {".text": text, ".data": data}, path=f"{name}.asm")
-        code = prog.sections.get(".text", {})
-        if sorted(code) != list(range(text, text + asm.code_words)):
+    for name in PROGRAMS:
+        asm, prog = img.programs[name]
+        text, data = min(prog.sections[".text"]), prog.symbols["D"]
+        if sorted(prog.sections[".text"]) != list(range(text, text + asm.code_words)):
             raise ValueError(f"{name}: the code is not {asm.code_words} words from 0x{text:06X}")
-        starts = [prog.symbols[mark] for mark, _ in asm.sections]
-        ends = starts[1:] + [text + asm.code_words]
-        sections = [KernelSection(kernel or "(none)", mark, a, b - 1)
-                    for (mark, kernel), a, b in zip(asm.sections, starts, ends) if b > a]
-        if starts[0] > text:                    # LDP D before the first kernel's code
-            sections.insert(0, KernelSection("(start)", "start", text, starts[0] - 1))
-        sections = tuple(sections)
-        programs[name] = BuiltProgram(name, asm, prog, text, data, sections)
+        programs[name] = BuiltProgram(name, asm, prog, text, data,
+                                      _sections(name, asm, prog, text))
     for p in programs.values():
         for a, b in (p.text_range, p.data_range):
             spans(a, b, regions)                # in one region (or RAM0 and RAM1), or raise
-        check_round_trip(p)
+        check_round_trip(p.name, p.program)
+    check_round_trip("wrapper", img.wrapper)
     from ..target import TargetConfig
     label = f"{label or 'tables'} ({tables.config.model.upper()}, {tables.number_format})"
-    out = FirmwareBuild(programs, regions, wait_states=wait_states, label=label,
-                        sram_words=TargetConfig().sram_words)
-    out.image()                                  # no word placed twice
-    return out
+    return FirmwareBuild(programs, img, regions, wait_states=wait_states, label=label,
+                         sram_words=TargetConfig().sram_words)

@@ -36,7 +36,7 @@ from dsp.window_stats import window_inverse
 
 from ..asm import Program, assemble
 from ..memmap import DEVICE_ADDRESSES, PERIPHERAL_REGISTERS
-from .build import ONCHIP_DATA, ONCHIP_WORDS, place
+from .build import ONCHIP_DATA, ONCHIP_WORDS, STACK_WORDS, place
 from .generate import AsmKernel, generate
 from .layout import M32, hi_lo, image
 
@@ -52,7 +52,6 @@ STAGED = ("pulse", "delta", "y1", "y2")
 STAGE_WORDS = 7
 REGISTERS = tuple(f"R{i}" for i in range(8))
 VARS = ("count", "k", "flag", "ring", "inv")     # the wrapper's words
-STACK_WORDS = 48        # deepest use: the ISR's 18 saved words over the background's CALL, 20
 
 
 @dataclass
@@ -60,7 +59,8 @@ class FirmwareImage:
     """The image: ``words`` {address: word}; ``programs`` {name: (AsmKernel, Program)};
     ``wrapper`` its Program; ``vars`` the wrapper's words' addresses; ``ring`` the staging
     ring's base; ``isr_code`` the address ranges of the sample ISR's code; ``period`` timer 0's
-    period register; ``settle`` samples; ``window`` samples."""
+    period register; ``settle`` samples; ``window`` samples; ``inv_table`` the 1/n table's
+    base (two words an entry); ``stack`` the stack's first word (STACK_WORDS of them)."""
 
     words: dict[int, int]
     programs: dict[str, tuple[AsmKernel, Program]]
@@ -72,6 +72,9 @@ class FirmwareImage:
     period: int
     settle: int
     window: int
+    inv_table: int
+    stack: int
+    wrapper_source: str
 
     def data_word(self, name: str, offset: int) -> int:
         """The address of layout word ``offset`` of program ``name``'s data."""
@@ -127,15 +130,16 @@ def _copies(pairs: list[tuple[int, tuple[int, ...], bool]]) -> list[str]:
     return code
 
 
-def build_image(fw, *, period: int) -> FirmwareImage:
+def build_image(fw, *, period: int, onchip: bool = True) -> FirmwareImage:
     """The image of firmware ``fw`` (a c3x Firmware with its tables, as a run makes it: its
-    settling time and window), timer 0's ``period`` register for the sample rate."""
+    settling time and window), timer 0's ``period`` register for the sample rate; ``onchip``
+    False keeps every program's data in STRB0 (the wrapper's words and stack stay on chip)."""
     from ..isr_tapes import ends_tape, isr_tape
     tapes = {"isr_settling": isr_tape(fw, False), "isr": isr_tape(fw, True),
              "window_end": ends_tape(fw)}
     kernels = {n: generate(t, stop="RETS") for n, t in tapes.items()}
     bases = place({n: (k.code_words, k.data_words) for n, k in kernels.items()},
-                  start=PROGRAMS_AT)
+                  start=PROGRAMS_AT, onchip=onchip)
     programs = {n: (k, assemble(k.source, {".text": bases[n][0], ".data": bases[n][1]},
                                 path=f"{n}.asm")) for n, k in kernels.items()}
     end = max(a for _, p in programs.values() for a in p.image() if a < ONCHIP_DATA)
@@ -180,7 +184,7 @@ def build_image(fw, *, period: int) -> FirmwareImage:
     bg = ((sym["background"], sym["background_end"] - 1),
           (bases["window_end"][0], bases["window_end"][0] + kernels["window_end"].code_words - 1))
     return FirmwareImage(words, programs, wrapper, vars_, ring, isr_code, bg, period,
-                         fw.settle, fw.win.n_window)
+                         fw.settle, fw.win.n_window, inv_table, stack, source)
 
 
 def _wrapper(fw, kernels, programs, at, vars_, stack, period) -> str:

@@ -1,15 +1,17 @@
-"""``rotorfdi firmware build --tables T --out DIR [--wait-states N]``: the firmware's C3x programs
-for a tables image, as files.
+"""``rotorfdi firmware build --tables T --out DIR [--wait-states N]``: the firmware as a C3x
+image for a tables image, as files.
 
-The image is loaded by the firmware's own loader (a bad one: one line on stderr naming the
-file, exit 1); its number format must be c3x (the generator emits c3x code only; another is
-refused, exit 1).  The three programs -- the settling and the settled sample ISR and the window
-ends, each generated from its traced tape -- are placed in the external SRAM from 0x000100,
-assembled, and every code word checked to disassemble and assemble back to itself.  DIR gets,
-per program, NAME.asm (the source), NAME.lst (the listing) and NAME.map (its symbols), and
-firmware.hex (``AAAAAA WWWWWWWW``, every word, address-sorted) and memory.txt (the memory
-report, also printed), each file written whole or not at all (docs/asmgen.md "Building the
-firmware image").
+The tables are loaded by the firmware's own loader (a bad file: one line on stderr naming it,
+exit 1); their number format must be c3x (the generator emits c3x code only; another is
+refused, exit 1).  The image: the three programs -- the settling and the settled sample ISR
+and the window ends, each generated from its traced tape -- placed in the external SRAM from
+0x000100 (the settled ISR's data on chip), and the wrapper -- the vectors, reset, the timer-0
+sample ISR that calls them, the background loop that runs the window end -- for a C32-60 at
+the tables' rate; every code word checked to disassemble and assemble back to itself.  DIR
+gets, per program and for the wrapper, NAME.asm (the source), NAME.lst (the listing) and
+NAME.map (its symbols), and firmware.hex (``AAAAAA WWWWWWWW``, every word, address-sorted) and
+memory.txt (the memory report, also printed), each file written whole or not at all
+(docs/asmgen.md "Building the firmware image", "The interrupt-driven image").
 """
 
 from __future__ import annotations
@@ -22,10 +24,10 @@ __all__ = ["add_parser", "run"]
 
 def add_parser(sub) -> None:
     """Add the ``firmware`` subcommand (``firmware build``) to the ``rotorfdi`` subparsers."""
-    p = sub.add_parser("firmware", help="the firmware's C3x programs", description=__doc__)
+    p = sub.add_parser("firmware", help="the firmware as a C3x image", description=__doc__)
     fsub = p.add_subparsers(dest="firmware_command", metavar="ACTION")
     fsub.required = True
-    q = fsub.add_parser("build", help="generate, assemble and write the firmware's programs")
+    q = fsub.add_parser("build", help="generate, assemble and write the firmware image")
     q.add_argument("--tables", required=True, type=Path, metavar="T",
                    help="network-tables image (c3x)")
     q.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
