@@ -90,7 +90,7 @@ generator = importlib.import_module("firmware_model.asmgen.generate")   # the pa
 
 def _all_keep_flags(self, line, flags):      # every instruction taken to leave ST's flags
     op = line.split()
-    return self._int_slots.get(op[1].rstrip(","), flags) if op[0] == "LDI" else flags
+    return self._slot_of.get(op[1].rstrip(","), flags) if op[0] == "LDI" else flags
 
 
 FAULTS = {

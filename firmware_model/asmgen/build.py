@@ -302,7 +302,7 @@ def firmware_for(tables, wait_states: int = 0):
     return run.firmware(1), target.regions, run.timer
 
 
-def _sections(name: str, asm: AsmKernel, prog: Program, text: int) -> tuple[KernelSection, ...]:
+def _sections(asm: AsmKernel, prog: Program, text: int) -> tuple[KernelSection, ...]:
     """The kernel sections of a program assembled with its code at ``text``."""
     starts = [prog.symbols[mark] for mark, _ in asm.sections]
     ends = starts[1:] + [text + asm.code_words]
@@ -334,7 +334,7 @@ def build(tables, *, wait_states: int = 0, onchip: bool = True,
         if sorted(prog.sections[".text"]) != list(range(text, text + asm.code_words)):
             raise ValueError(f"{name}: the code is not {asm.code_words} words from 0x{text:06X}")
         programs[name] = BuiltProgram(name, asm, prog, text, data,
-                                      _sections(name, asm, prog, text))
+                                      _sections(asm, prog, text))
     for p in programs.values():
         for a, b in (p.text_range, p.data_range):
             spans(a, b, regions)                # in one region (or RAM0 and RAM1), or raise

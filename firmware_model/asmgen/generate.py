@@ -290,9 +290,8 @@ def generate(kernel, *, stop: str = "IDLE") -> AsmKernel:
     fused = _fused_selects(kernel, uses)
     lay.share = _coalesce(kernel, uses, reach)
     regs = Registers(lay, uses, shorts, reach)
-    emitter = Emitter(lay, regs, need)
-    emitter.fused = fused
-    deferred = {k1 for k1, _, _, _ in emitter.fused.values()}
+    emitter = Emitter(lay, regs, need, fused)
+    deferred = {k1 for k1, _, _, _ in fused.values()}
     body, label = ["\tLDP D"], ""
     row_section, sections = _row_sections(kernel), []
     for k, row in enumerate(tape):

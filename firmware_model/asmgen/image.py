@@ -383,8 +383,7 @@ def run_image(img: FirmwareImage, staged: np.ndarray, *, regions, state: dict) -
     m.devices(host_words=1 << 20)
     m.reset()
     n = len(staged)
-    rows = _rows(m, img.isr_code)
-    bg_rows = _rows(m, img.background_code)
+    rows, bg_rows = m.profile_index(img.isr_code), m.profile_index(img.background_code)
     two_p = 2 * img.period
     isr, bg, last, bg_before = np.zeros(n, np.int64), [], 0, 0
     for k in range(n):          # TINT0 k at 2 P (k + 1) after the start: stop half a period on
@@ -408,14 +407,3 @@ def run_image(img: FirmwareImage, staged: np.ndarray, *, regions, state: dict) -
         windows.append((feats, scores))
     return ImageRun(windows, isr, bg, m.interrupts().get("TINT0", 0), m.missed_events, host, m)
 
-
-def _rows(m, ranges) -> np.ndarray:
-    """The profile rows of the words in ``ranges`` (machine.profile's layout)."""
-    from ..iss import layout as L
-    out = []
-    for a, b in ranges:
-        for addr in range(a, b + 1):
-            page = m.code_pages[addr >> L.PAGE_BITS]
-            if page >= 0:
-                out.append(page * L.PAGE + (addr & (L.PAGE - 1)))
-    return np.array(out, np.int64)

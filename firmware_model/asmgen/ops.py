@@ -44,13 +44,14 @@ def _flag(setup: list[str], cond: str, out: str, r: str) -> list[str]:
 class Emitter:
     """The rows' instructions, keeping value slots in registers (``regs``) between them."""
 
-    def __init__(self, lay, regs, hi_needed):
+    def __init__(self, lay, regs, hi_needed, fused: dict | None = None):
         self.lay, self.regs, self.need = lay, regs, hi_needed
-        self.fused: dict = {}
+        self.fused = fused or {}
         """{LOAD row: (WHERE row, cond, a, b)}: selects made by their LOAD (generate)."""
         self.flags: int | None = None
         """The integer slot whose value ST's flags hold (an ``LDI`` of its word and nothing
         since that sets flags), or None."""
+        self._slot_of = {at(lay.i(s)): s for s in range(lay.ni)}     # operand -> integer slot
 
     def ii(self, s: int) -> str:
         return at(self.lay.i(s))
@@ -59,25 +60,33 @@ class Emitter:
         """The instructions of one tape row (not GUARD or END: the generator branches, and
         sets :attr:`flags` to None)."""
         code = self._row(k, name, row)
-        for line in code:
-            self.flags = self._flags_after(line, self.flags)
+        self.flags = self._flags_after_all(code)
         return code
 
     def _flags_after(self, line: str, flags: int | None) -> int | None:
         """What the flags hold after ``line``: a store or a conditional load keeps them, an
         ``LDI`` of an integer slot's word sets them to that slot, anything else to None."""
-        op = line.split()[0]
+        op, *operands = line.split()
         if op in FLAG_KEEPERS:
             return flags
-        if op == "LDI" and line.split()[1].startswith("@"):
-            return self._int_slots.get(line.split()[1].rstrip(","))
+        if op == "LDI":
+            return self._slot_of.get(operands[0].rstrip(","))
         return None
 
-    @property
-    def _int_slots(self) -> dict[str, int]:
-        if not hasattr(self, "_slot_of"):
-            self._slot_of = {at(self.lay.i(s)): s for s in range(self.lay.ni)}
-        return self._slot_of
+    def _flags_after_all(self, code: list[str]) -> int | None:
+        flags = self.flags
+        for line in code:
+            flags = self._flags_after(line, flags)
+        return flags
+
+    def _test(self, k: int, code: list[str], cond: int) -> list[str]:
+        """``LDI`` of ``cond`` into a scratch register, unless the flags hold it after
+        ``code``."""
+        if self._flags_after_all(code) == cond:
+            return []
+        test = []
+        rt = self.regs.scratch(k, test)
+        return [*test, f"LDI {self.ii(cond)}, {rt}"]
 
     def _row(self, k: int, name: str, row) -> list[str]:
         _, o, a, b, c, o2 = (int(x) for x in row)
@@ -191,11 +200,7 @@ class Emitter:
             copy = [f"LDFZ {rb}, {rd}"] if rb is not None else \
                 [f"LDFZ {at(word)}, {rd}"] if word is not None else \
                 [f"LDFZ {at(lay.hi(b))}, {rd}", f"LDIZ {at(lay.lo(b))}, {rd}"]
-        test = []
-        if self._flags_after_all(code) != cond:
-            rt = rg.scratch(k, test)
-            test.append(f"LDI {self.ii(cond)}, {rt}")
-        return [*code, *test, *copy, f"LDFNZ {sa}, {rd}"]
+        return [*code, *self._test(k, code, cond), *copy, f"LDFNZ {sa}, {rd}"]
 
     def _load_select(self, k: int, o: int, cond: int, a: int, b: int) -> list[str]:
         """o = LDF of a's word where cond else of b's (a LOAD of a WHERE): both into their
@@ -203,17 +208,8 @@ class Emitter:
         rg, lay = self.regs, self.lay
         code = rg.to_memory(k, a) + rg.to_memory(k, b)
         rd = rg.result(k, o, code)
-        test = []
-        if self._flags_after_all(code) != cond:
-            rt = rg.scratch(k, test)
-            test.append(f"LDI {self.ii(cond)}, {rt}")
-        return [*code, *test, f"LDFZ {at(lay.lo(b))}, {rd}", f"LDFNZ {at(lay.lo(a))}, {rd}"]
-
-    def _flags_after_all(self, code: list[str]) -> int | None:
-        flags = self.flags
-        for line in code:
-            flags = self._flags_after(line, flags)
-        return flags
+        return [*code, *self._test(k, code, cond), f"LDFZ {at(lay.lo(b))}, {rd}",
+                f"LDFNZ {at(lay.lo(a))}, {rd}"]
 
     def _binary(self, k: int, name: str, o: int, a: int, b: int) -> list[str]:
         """ADD, SUB, MUL: the 3-operand form on registers, or the 2-operand form on a

@@ -63,9 +63,9 @@ class IssKernel:
 
     def section_cycles(self) -> Counter:
         """{section: cycles} charged to each kernel's code over every run so far."""
-        out, profile = Counter(), self.machine.profile()
+        out = Counter()
         for name, a, b in self.section_ranges:
-            out[name] += sum(c for addr, c in profile.items() if a <= addr <= b)
+            out[name] += self.machine.cycles_in(a, b)
         return out
 
     # ---- slots -----------------------------------------------------------------------------

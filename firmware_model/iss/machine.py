@@ -221,7 +221,19 @@ class Machine:
     def cycles_in(self, start: int, end: int) -> int:
         """Cycles charged to the words at ``start``..``end`` (inclusive): a routine's cost,
         stalls and wait states included, when its code occupies that range."""
-        return sum(c for a, c in self.profile().items() if start <= a <= end)
+        return int(self.profile_rows[self.profile_index([(start, end)])].sum())
+
+    def profile_index(self, ranges) -> np.ndarray:
+        """The rows of ``profile_rows`` that count the loaded words in ``ranges`` [(start,
+        end)] (inclusive): ``profile_rows[index].sum()`` is their cycles so far, cheap enough
+        to read after every period of a run."""
+        out = []
+        for start, end in ranges:
+            addr = np.arange(start, end + 1)
+            page = self.code_pages[addr >> L.PAGE_BITS]
+            keep = page >= 0
+            out.append(page[keep] * L.PAGE + (addr[keep] & (L.PAGE - 1)))
+        return np.concatenate(out) if out else np.zeros(0, np.int64)
 
     def __getitem__(self, name: str) -> int:
         """Register by name: R0-R7 as 40-bit images, the others as 32-bit words."""
