@@ -13,8 +13,9 @@ a background loop and the window end's worst cycles, and per kernel the ISS's cy
 against the modelled mean.  Then the interrupt-driven image (firmware_model.asmgen.image) on
 each record: its host-link windows against the interpreter's (features, scores, and the
 decision wherever the model decides), the sample ISR's worst and the window end's worst as the
-ISS counts them under timer 0, and TINT0s missed.  ``passed`` is every case equal on both; the
-command exits 1 otherwise.
+ISS counts them under timer 0, and TINT0s missed; for seed 1's CT tables the image once more
+on the first record with STRB0 at 1 and 2 wait states.  ``passed`` is every case equal on
+both; the command exits 1 otherwise.
 """
 
 from __future__ import annotations
@@ -39,6 +40,7 @@ from host.train import export, train
 __all__ = ["measure", "main"]
 
 CASES = ((1, 2), (2, 5))          # (seed, recall restarts): the demo's, then the paper's protocol
+WAIT_STATES = (1, 2)              # STRB0 wait states the image also runs at (seed 1, CT)
 
 
 def _trace(tables, recall, engine: str):
@@ -49,10 +51,12 @@ def _trace(tables, recall, engine: str):
     return trace, time.perf_counter() - start
 
 
-def _image(tables, recall, want) -> dict:
-    """The interrupt-driven image (firmware_model.asmgen.image) on each recall record: its
-    windows against ``want``'s (the interpreter's trace of the same records)."""
-    target = Target(TargetConfig(clock=60, fmt="c3x", settle_s=SETTLE_S))
+def _image(tables, recall, want, wait_states: int = 0) -> dict:
+    """The interrupt-driven image (firmware_model.asmgen.image) on each recall record, STRB0
+    at ``wait_states``: its windows against ``want``'s (the interpreter's trace of the same
+    records, at 0 wait states: the words do not depend on them)."""
+    target = Target(TargetConfig(clock=60, fmt="c3x", settle_s=SETTLE_S,
+                                 wait_states=wait_states))
     target.boot(tables)
     run = TargetRun(target, tables.config, recall, tuple(range(len(recall))), None, None)
     fw = run.firmware(1)
@@ -82,6 +86,8 @@ def _case(seed: int, restarts: int, model: str, training, recall) -> dict:
     want, model_s = _trace(tables, recall, "interp")
     got, iss_s = _trace(tables, recall, "iss")
     image = _image(tables, recall, want)
+    slow = {w: _image(tables, recall[:1], want, w) for w in WAIT_STATES} \
+        if (seed, model) == (1, "ct") else {}
     uncycled = [[replace(w, cycles=0) for w in t.windows] for t in (got, want)]
     kernels = {k: {"iss": per, "modelled": want.kernels[k].mean, "runs": runs}
                for k, (runs, per) in got.iss_kernels.items() if k in want.kernels}
@@ -93,7 +99,8 @@ def _case(seed: int, restarts: int, model: str, training, recall) -> dict:
             "isr_alone_worst_percent": got.iss_split.isr.worst_percent,
             "window_end_worst": got.iss_split.background_max,
             "background_fits": got.iss_split.background_fits,
-            "kernels": kernels, "iss_run_s": iss_s, "interp_run_s": model_s, "image": image}
+            "kernels": kernels, "iss_run_s": iss_s, "interp_run_s": model_s, "image": image,
+            "image_wait_states": slow}
 
 
 def measure() -> dict:
@@ -104,7 +111,9 @@ def measure() -> dict:
         training, recall = protocol_recordings("rotor-kit", seed=seed, restarts=restarts)
         cases += [_case(seed, restarts, m, training, recall) for m in ("ct", "dt")]
     return {"cases": cases, "load_before": load, "load_after": os.getloadavg()[0],
-            "passed": all(c["equal"] and c["image"]["equal"] for c in cases)}
+            "passed": all(c["equal"] and c["image"]["equal"]
+                          and all(w["equal"] for w in c["image_wait_states"].values())
+                          for c in cases)}
 
 
 def main(json: bool = False) -> dict:
@@ -135,6 +144,12 @@ def main(json: bool = False) -> dict:
             print(f"  seed {c['seed']} {c['model']}: {'yes' if im['equal'] else 'NO'}, "
                   f"{im['isr_worst']} cycles ({im['isr_worst_percent']:.2f} %), "
                   f"{im['background_worst']} cycles, {im['missed']} missed, {im['run_s']:.1f} s")
+        for c in res["cases"]:
+            for w, im in c["image_wait_states"].items():
+                print(f"  seed {c['seed']} {c['model']}, first record, STRB0 at {w} wait "
+                      f"state{'s' if w > 1 else ''}: {'yes' if im['equal'] else 'NO'}, "
+                      f"{im['isr_worst']} cycles ({im['isr_worst_percent']:.2f} %), "
+                      f"{im['background_worst']} cycles, {im['missed']} missed")
         print(f"load average {res['load_before']:.2f} before, {res['load_after']:.2f} after")
         print("passed" if res["passed"] else "FAILED")
     return res
