@@ -40,7 +40,7 @@ from .build import ONCHIP_DATA, ONCHIP_WORDS, STACK_WORDS, place
 from .generate import AsmKernel, generate
 from .layout import M32, hi_lo, image
 
-__all__ = ["FirmwareImage", "ImageRun", "build_image", "run_image", "STAGED"]
+__all__ = ["FirmwareImage", "ImageRun", "build_image", "run_image", "stage_inputs", "STAGED"]
 
 VECTORS = 0x000000
 PROGRAMS_AT = 0x000100           # the three programs from here (build.place), the wrapper after
@@ -341,7 +341,6 @@ class ImageRun:
     interrupts: int
     missed: int
     host: np.ndarray
-    machine: object = None
 
 
 def stage_inputs(fw, run, rec) -> np.ndarray:
@@ -362,7 +361,9 @@ def stage_inputs(fw, run, rec) -> np.ndarray:
 def run_image(img: FirmwareImage, staged: np.ndarray, *, regions, state: dict) -> ImageRun:
     """Load the image (with ``state``: {program: {state name: words}} written into its state
     words, as the loader's initial data), stage the ring, reset, and run one timer-0 period at a
-    time until every staged sample has had its TINT0 and the last window end is sent."""
+    time, each to half a period past its TINT0, for every staged sample; a window end still in
+    the background after the last sample's half period is not sent (the windows are those the
+    host link holds)."""
     from ..iss import Machine
     m = Machine(regions)
     words = dict(img.words)
@@ -405,5 +406,5 @@ def run_image(img: FirmwareImage, staged: np.ndarray, *, regions, state: dict) -
         feats = np.array([vals[i] for i, nm in enumerate(names) if nm.startswith("f")])
         scores = np.array([vals[i] for i, nm in enumerate(names) if nm.startswith("score")])
         windows.append((feats, scores))
-    return ImageRun(windows, isr, bg, m.interrupts().get("TINT0", 0), m.missed_events, host, m)
+    return ImageRun(windows, isr, bg, m.interrupts().get("TINT0", 0), m.missed_events, host)
 
