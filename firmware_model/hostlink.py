@@ -1,9 +1,18 @@
 """The host link: a FIFO of diagnosis records the firmware writes and the PC drains.
 
 One record per decision window per stream.  On the card the FIFO is a word buffer on IOSTRB
-(``memmap.DEVICE_ADDRESSES['hostlink_fifo']``); a record is ``record_words`` words (header:
-window index, time, class, alarm; then the scores and the selected features).  A full FIFO
-drops the record and counts it -- the firmware never blocks in the ISR.
+(``memmap.DEVICE_ADDRESSES['hostlink_fifo']``); a record is ``record_words`` words, as
+:func:`encode_record` gives them and the firmware image writes them (firmware_model.asmgen):
+
+    0   the window index (0, 1, ... since boot)
+    1   the sample index of the window's last sample (the host's time t0 + k / fs)
+    2   the class word: the class index, or minus the reason word when undecided
+        (firmware_model.undecided)
+    3   the alarm: 1 latched, 0 not
+    4-  each score, then each DI-selected feature, as a single word: RND then STF (TI's
+        rounding to nearest, ties toward +inf: ``dsp.formats.c3x.encode``)
+
+A full FIFO drops the record and counts it -- the firmware never blocks in the ISR.
 """
 
 from __future__ import annotations
@@ -11,7 +20,9 @@ from __future__ import annotations
 from collections import deque
 from dataclasses import dataclass
 
-__all__ = ["DiagnosisRecord", "HostLink", "record_words"]
+import numpy as np
+
+__all__ = ["DiagnosisRecord", "HostLink", "record_words", "encode_record"]
 
 _HEADER_WORDS = 4
 
@@ -23,7 +34,7 @@ class DiagnosisRecord:
     ``stream`` is the index of the recording in the batch, ``window`` the window number,
     ``decision`` the class index (None when no network is loaded; -1,
     firmware_model.undecided.UNDECIDED, with ``label`` 'undecided' when the window's inputs
-    cannot carry a diagnosis), ``alarm`` whether the fault alarm is latched after this window,
+    cannot carry a diagnosis; ``reason_word`` its reason bits), ``alarm`` whether the fault alarm is latched after this window,
     ``cycles`` the window-end ISR's cycles, ``keyphasor_lost`` whether some sample of the
     window had no valid shaft angle: the keyphasor not yet valid (fewer than three pulses) or
     lost (no pulse for 1.5 periods); ``reason`` why an undecided window is undecided (e.g.
@@ -42,11 +53,27 @@ class DiagnosisRecord:
     cycles: int
     keyphasor_lost: bool = False
     reason: str | None = None
+    reason_word: int = 0
 
 
 def record_words(n_scores: int, n_features: int) -> int:
     """Words one record takes in the FIFO."""
     return _HEADER_WORDS + n_scores + n_features
+
+
+def encode_record(record: DiagnosisRecord, *, sample: int, selection) -> np.ndarray:
+    """The FIFO words of ``record`` (module notes): ``sample`` the index of the window's last
+    sample, ``selection`` the DI-selected features' indices into ``record.features``."""
+    from dsp.formats import c3x
+    from firmware_model.undecided import UNDECIDED
+    if record.decision is None:
+        raise ValueError("a record without a decision (no network loaded) has no FIFO words")
+    word = -record.reason_word if record.decision == UNDECIDED else record.decision
+    head = [record.window, sample, word, int(record.alarm)]
+    values = [*record.scores, *(record.features[int(i)] for i in selection)]
+    body = [int(w) for w in np.atleast_1d(c3x.encode(np.array(values, dtype=np.float64)))] \
+        if values else []
+    return np.array([int(w) & 0xFFFFFFFF for w in head] + body, dtype=np.int64)
 
 
 class HostLink:

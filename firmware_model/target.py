@@ -475,7 +475,8 @@ class TargetRun:
                 label=label, scores=() if out.scores is None else tuple(out.scores[j].tolist()),
                 features=tuple(out.features[j].tolist()), alarm=bool(out.alarm[j]),
                 cycles=int(cycles), keyphasor_lost=bool(out.keyphasor_lost[j]),
-                reason=reason_text(out.reason[j]) if dec == UNDECIDED else None)
+                reason=reason_text(out.reason[j]) if dec == UNDECIDED else None,
+                reason_word=int(out.reason[j]) if dec == UNDECIDED else 0)
             self.link.push(rec)                # each stream is one card: the PC drains
             for got in self.link.drain():      # its FIFO after every window
                 if self.keep:

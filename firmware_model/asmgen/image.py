@@ -1,72 +1,56 @@
-"""The firmware as one interrupt-driven image on the ISS: the sample ISR under timer 0 at the
-sample rate, the window end in a background loop, the results on the host link
-(docs/asmgen.md "The interrupt-driven image").
+"""The firmware as one interrupt-driven image on the ISS: the photo-switch ISR under INT0, the
+sample ISR under timer 0 at the sample rate, the window end and the decision in a background
+loop, the diagnosis records on the host link (docs/asmgen.md "The interrupt-driven image").
 
 The image holds the three programs of :func:`firmware_model.asmgen.build.build` -- each path
-ending in ``RETS`` instead of ``IDLE``, so each is a subroutine -- and a wrapper written here:
-
-* **reset**: stack, DP, timer 0's period for the sample rate, TINT0 enabled, timer 0 started;
-  then the background loop.
-* **TINT0, the sample ISR**: ST, DP, AR0-AR2 and R0-R7 (40 bits: PUSH and PUSHF) saved; the
-  sample's input words copied from the staging ring (``*AR0++``) into the program's input
-  slots; during the settling time ``CALL isr_settling``, after it the window count advanced
-  (1/n from a table, the first-sample flag) and ``CALL isr``; at a window's last sample the
-  handover flag set; the context restored, ``RETI``.
-* **background**: ``IDLE`` until a flag is set.  At the end of the settling time it copies the
-  state words the settled ISR takes over from the settling ISR's; at a window end it copies the
-  window lanes' accumulators into the window-end program's input words -- with interrupts
-  held off, one sample period's time at most, before the next sample restarts them -- then,
-  interrupts on again, ``CALL window_end`` and writes each feature's and score's two words to
-  the host link.
-
-What the image does not yet do on the chip (the host stages it): the acquisition (the ADC
-codes as micrometre words), the photo switch's latch and the keyphasor's pulse and delta words
-are the c3x model's, written per sample into the staging ring; the decision (the argmax of the
-scores) and the window flags are the host's.  The comparison is
-tests/test_iss_image.py; the counts are docs/firmware.md "The interrupt-driven image".
+ending in ``RETS`` instead of ``IDLE``, so each is a subroutine -- and the wrapper of
+:mod:`firmware_model.asmgen.wrapper` (vectors, reset, the two ISRs, the background loop).  On
+the chip: the acquisition (ADC codes on IOSTRB to micrometre words, the photo switch's timer-1
+latch to the keyphasor's delta), the rail counts and the keyphasor flag of the window, the
+decision (the first largest score, the undecided rule, the alarm) and the record in
+firmware_model.hostlink's words.  The host gives the ISS the ADC codes and the photo-switch
+edges, nothing else.  The comparison is tests/test_iss_image.py; the counts are
+docs/firmware.md "The interrupt-driven image".
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
+from dsp.formats import c3x
 from dsp.window_stats import window_inverse
 
 from ..asm import Program, assemble
-from ..memmap import DEVICE_ADDRESSES, PERIPHERAL_REGISTERS
 from .build import ONCHIP_DATA, ONCHIP_WORDS, STACK_WORDS, place
 from .generate import AsmKernel, generate
-from .layout import M32, hi_lo, image
+from .layout import M32, hi_lo
+from .wrapper import VARS, wrapper_source
 
-__all__ = ["FirmwareImage", "ImageRun", "build_image", "run_image", "stage_inputs", "STAGED"]
+__all__ = ["FirmwareImage", "ImageRun", "build_image", "run_image", "image_inputs",
+           "model_on_latches"]
 
 VECTORS = 0x000000
 PROGRAMS_AT = 0x000100           # the three programs from here (build.place), the wrapper after
-GIE = 0x2000                     # ST bit 13
-TINT0_IE = 0x100                 # IE bit 8
-TIMER_GO = 0x2C0                 # CLKSRC | HLD_ | GO, pulse mode (tests/test_iss_interrupts.py)
-STAGED = ("pulse", "delta", "y1", "y2")
-"""The inputs the host stages per sample, in ring order (pulse: 1 word; the others: hi, lo)."""
-STAGE_WORDS = 7
-REGISTERS = tuple(f"R{i}" for i in range(8))
-VARS = ("count", "k", "flag", "ring", "inv")     # the wrapper's words
+HEADER_WORDS = 4                 # firmware_model.hostlink: window, sample, class, alarm
 
 
 @dataclass
 class FirmwareImage:
     """The image: ``words`` {address: word}; ``programs`` {name: (AsmKernel, Program)};
-    ``wrapper`` its Program; ``vars`` the wrapper's words' addresses; ``ring`` the staging
-    ring's base; ``isr_code`` the address ranges of the sample ISR's code; ``period`` timer 0's
-    period register; ``settle`` samples; ``window`` samples; ``inv_table`` the 1/n table's
-    base (two words an entry); ``stack`` the stack's first word (STACK_WORDS of them)."""
+    ``wrapper`` its Program; ``vars`` the sample ISR's words' addresses; ``isr_code`` the
+    address ranges of the sample ISR's code (``background_code`` the background's);
+    ``period`` timer 0's period register; ``settle`` samples; ``window`` samples;
+    ``inv_table`` the 1/n table's base (two words an entry); ``stack`` the stack's first word
+    (STACK_WORDS of them); ``pulse_word`` {program: its pulse input's address};
+    ``record_words`` a record's host-link words."""
 
     words: dict[int, int]
     programs: dict[str, tuple[AsmKernel, Program]]
     wrapper: Program
     vars: dict[str, int]
-    ring: int
     isr_code: tuple[tuple[int, int], ...]
     background_code: tuple[tuple[int, int], ...]
     period: int
@@ -75,6 +59,8 @@ class FirmwareImage:
     inv_table: int
     stack: int
     wrapper_source: str
+    pulse_word: dict[str, int]
+    record_words: int
 
     def data_word(self, name: str, offset: int) -> int:
         """The address of layout word ``offset`` of program ``name``'s data."""
@@ -101,40 +87,15 @@ def _state_words(asm: AsmKernel) -> dict[str, list[int]]:
     return out
 
 
-def _page(address: int) -> str:
-    return f"\tLDI {address >> 16}, DP"
-
-
-def _copies(pairs: list[tuple[int, tuple[int, ...], bool]]) -> list[str]:
-    """Word copies ``(from, to words, hi)`` eight at a time through R0-R7, DP set at each page
-    change: the word to the last of ``to``, and with ``hi`` its ``>> 8`` to the first (a word
-    input's hi, the image it has read as a register: docs/asmgen.md "Memory layout")."""
-    code, page = [], None
-
-    def on(address):
-        nonlocal page
-        if address >> 16 != page:
-            page = address >> 16
-            code.append(_page(address))
-
-    for j in range(0, len(pairs), 8):
-        chunk = pairs[j:j + 8]
-        for r, (src, _, _) in enumerate(chunk):
-            on(src)
-            code.append(f"\tLDI @0x{src:06X}, R{r}")
-        for r, (_, dst, hi) in enumerate(chunk):
-            on(dst[-1])
-            code.append(f"\tSTI R{r}, @0x{dst[-1]:06X}")
-            if hi:
-                code += [f"\tLSH -8, R{r}", f"\tSTI R{r}, @0x{dst[0]:06X}"]
-    return code
-
-
 def build_image(fw, *, period: int, onchip: bool = True) -> FirmwareImage:
-    """The image of firmware ``fw`` (a c3x Firmware with its tables, as a run makes it: its
-    settling time and window), timer 0's ``period`` register for the sample rate; ``onchip``
-    False keeps every program's data in STRB0 (the wrapper's words and stack stay on chip)."""
+    """The image of firmware ``fw`` (a c3x Firmware with its tables and the hardware front
+    end, as a run makes it: its settling time and window), timer 0's ``period`` register for
+    the sample rate; ``onchip`` False keeps every program's data in STRB0 (the sample ISR's
+    words and the stack stay on chip)."""
     from ..isr_tapes import ends_tape, isr_tape
+    if fw.adc is None or fw.tick_s is None or fw.net is None:
+        raise ValueError("the image needs the hardware front end (ADC and timer latch) and "
+                         "a network")
     tapes = {"isr_settling": isr_tape(fw, False), "isr": isr_tape(fw, True),
              "window_end": ends_tape(fw)}
     kernels = {n: generate(t, stop="RETS") for n, t in tapes.items()}
@@ -146,23 +107,22 @@ def build_image(fw, *, period: int, onchip: bool = True) -> FirmwareImage:
     wrapper_at = (end + 0x100) & ~0xFF
     chip_used = kernels["isr"].data_words if bases["isr"][1] == ONCHIP_DATA else 0
     free, need = ONCHIP_WORDS - chip_used, len(VARS) + STACK_WORDS
-    if free < need:                     # the wrapper's words and the stack on chip
-        raise ValueError(f"{free} words of RAM0/RAM1 left beside the sample ISR's data: the "
-                         f"wrapper's words and stack need {need}")
+    if free < need:                     # the sample ISR's words and the stack on chip
+        raise ValueError(f"{free} words of RAM0/RAM1 left beside the sample ISR's data: its "
+                         f"words and the stack need {need}")
     var_at = ONCHIP_DATA + chip_used
     vars_ = {v: var_at + j for j, v in enumerate(VARS)}
     stack = var_at + len(VARS)
-    at = lambda n, off: bases[n][1] + kernels[n].layout.word(off)       # noqa: E731
-    source = _wrapper(fw, kernels, programs, at, vars_, stack, period)
+    ctx = _context(fw, kernels, programs, bases, vars_, stack, period)
+    source = wrapper_source(ctx)
     code = len(assemble(source, {".text": wrapper_at, ".data": 0, "vectors": VECTORS},
                         path="wrapper.asm").sections[".text"])           # its size, then its place
     wrapper_data = (wrapper_at + code + 0xFF) & ~0xFF
-    if wrapper_data + 0x100 > 0x10000:       # reset reads its constants with DP = 0
-        raise ValueError(f"the wrapper's constants at 0x{wrapper_data:06X}: past DP page 0")
+    if wrapper_data + 0x100 > 0x10000:       # its words are read with DP = 0
+        raise ValueError(f"the wrapper's words at 0x{wrapper_data:06X}: past DP page 0")
     wrapper = assemble(source, {".text": wrapper_at, ".data": wrapper_data, "vectors": VECTORS},
                        path="wrapper.asm")
     inv_table = wrapper_data + 0x100
-    ring = (inv_table + 2 * fw.win.n_window + 0xFF) & ~0xFF
     words = {}
     for part in (*(p for _, p in programs.values()), wrapper):
         image_words = part.image()
@@ -173,202 +133,96 @@ def build_image(fw, *, period: int, onchip: bool = True) -> FirmwareImage:
     inv = window_inverse(np.arange(1, fw.win.n_window + 1), ar=fw.ar)     # 1/n, as the ISR's
     for j, r in enumerate(np.asarray(inv).ravel()):
         words[inv_table + 2 * j], words[inv_table + 2 * j + 1] = hi_lo(int(r))
-    words[vars_["ring"]] = ring
-    words[vars_["inv"]] = inv_table
-    for n in ("count", "k", "flag"):
-        words[vars_[n]] = 0
+    lo, hi = fw.adc.code_range
+    initial = {"inv": inv_table, "per": period, "um": int(c3x.encode(fw.adc.um_per_code)),
+               "tk": int(c3x.encode(fw.tick_s)), "rlo": lo, "rhi": hi}
+    for n, a in vars_.items():
+        words[a] = int(initial.get(n, 0)) & M32
     sym = wrapper.symbols
     isr_code = ((sym["tint0"], sym["tint0_end"] - 1),
                 *((bases[n][0], bases[n][0] + kernels[n].code_words - 1)
                   for n in ("isr_settling", "isr")))
     bg = ((sym["background"], sym["background_end"] - 1),
           (bases["window_end"][0], bases["window_end"][0] + kernels["window_end"].code_words - 1))
-    return FirmwareImage(words, programs, wrapper, vars_, ring, isr_code, bg, period,
-                         fw.settle, fw.win.n_window, inv_table, stack, source)
+    pulse = {n: ctx.inputs[n]["pulse"][0] for n in ("isr_settling", "isr")}
+    record = HEADER_WORDS + len(ctx.score_words) + len(fw.tables.selection.indices)
+    return FirmwareImage(words, programs, wrapper, vars_, isr_code, bg, period, fw.settle,
+                         fw.win.n_window, inv_table, stack, source, pulse, record)
 
 
-def _wrapper(fw, kernels, programs, at, vars_, stack, period) -> str:
-    """The wrapper's source: vectors, reset, the TINT0 ISR, the background loop."""
-    v = {n: f"@0x{a:06X}" for n, a in vars_.items()}
-    vpage = _page(next(iter(vars_.values())))
-    t0 = PERIPHERAL_REGISTERS["timer0_ctrl"]
-    ent = {n: f"0x{p.symbols['start']:06X}" for n, (_, p) in programs.items()}
-
-    def stage(name):                      # the staged inputs into program ``name``'s slots
-        slots = [at(name, off) for inp in STAGED for off in _words_of(kernels[name], inp)]
-        pages = {a >> 16 for a in slots}
-        if len(pages) != 1:
-            raise ValueError(f"{name}: its input words span pages {sorted(pages)}")
-        return [_page(slots[0])] + [line for a in slots for line in
-                                    ("\tLDI *AR0++, R0", f"\tSTI R0, @0x{a:06X}")]
-
-    inv_hi, inv_lo = (at("isr", o) for o in _words_of(kernels["isr"], "inv_n"))
-    (first,) = (at("isr", o) for o in _words_of(kernels["isr"], "first"))
+def _context(fw, kernels, programs, bases, vars_, stack, period) -> SimpleNamespace:
+    """What the wrapper's source needs: the programs' entries, input and output words, the
+    copies at the handover and at a window end, the sample ISR's words."""
+    at = lambda n, off: bases[n][1] + kernels[n].layout.word(off)       # noqa: E731
+    inputs = {n: {inp: [at(n, o) for o in _words_of(kernels[n], inp)]
+                  for inp in (("pulse", "delta", "y1", "y2") +
+                              (("inv_n", "first") if n == "isr" else ()))}
+              for n in ("isr_settling", "isr")}
+    lay_isr, ends = kernels["isr"].layout, kernels["window_end"]
     head_state = _state_words(kernels["isr_settling"])
     handover = [(at("isr_settling", f), (at("isr", t),), False)
                 for n, offs in _state_words(kernels["isr"]).items() if n in head_state
                 for f, t in zip(head_state[n], offs)]
-    lay_isr, ends = kernels["isr"].layout, kernels["window_end"]
     outs = set(kernels["isr"].kernel.output_slots[0][0])
     lane_copies = []
     for name in ends.kernel.input_spec:
         src = f"win.{name}"
         if src not in outs:
             raise ValueError(f"the window end's input {name} is not an output of the ISR")
-        src_lo = at("isr", lay_isr.out_at[src] + 1)
         hi, lo = _words_of(ends, name)
-        lane_copies.append((src_lo, (at("window_end", hi), at("window_end", lo)), True))
-    host = DEVICE_ADDRESSES["hostlink_fifo"]
-    send = []
-    for n in ends.kernel.output_slots[0][0]:             # features, scores: (hi, lo) each
-        off = ends.layout.out_at[n]
-        for w in (at("window_end", off), at("window_end", off + 1)):
-            send += [_page(w), f"\tLDI @0x{w:06X}, R0", "\tSTI R0, *AR2"]
-    # SP, the timer's address and period, the host link's address: 24-bit values, from words
-    lines = [
-        '\t.sect "vectors"',
-        "\t.word reset",
-        *["\t.word 0"] * 8,
-        "\t.word tint0",
-        "\t.text",
-        "reset\tLDI 0, DP",
-        "\tLDI @k_stack, SP",
-        "\tLDI @k_timer, AR1",
-        "\tLDI @k_host, AR2",
-        "\tLDI @k_period, R0",
-        "\tSTI R0, *+AR1(8)",
-        f"\tLDI {TINT0_IE}, IE",
-        "\tLDI @k_go, R0",
-        "\tSTI R0, *AR1",
-        "background",
-        "\tIDLE",
-        vpage,
-        f"\tLDI {v['flag']}, R0",
-        "\tBZ background",
-        f"\tANDN {GIE}, ST",
-        "\tCMPI 2, R0",
-        "\tBEQ handover",
-        *_copies(lane_copies),
-        vpage,
-        "\tLDI 0, R0",
-        f"\tSTI R0, {v['flag']}",
-        f"\tOR {GIE}, ST",
-        f"\tCALL {ent['window_end']}",
-        *send,
-        "\tBR background",
-        "handover",
-        *_copies(handover),
-        vpage,
-        "\tLDI 0, R0",
-        f"\tSTI R0, {v['flag']}",
-        f"\tOR {GIE}, ST",
-        "\tBR background",
-        "background_end",
-        "tint0",
-        "\tPUSH ST", "\tPUSH DP",             # AR0, AR1: the background does not use them
-        *[f"\t{op} {r}" for r in REGISTERS for op in ("PUSH", "PUSHF")],
-        vpage,
-        f"\tLDI {v['ring']}, AR0",
-        f"\tLDI {v['k']}, R0",
-        "\tADDI 1, R0",
-        f"\tSTI R0, {v['k']}",
-        f"\tCMPI {fw.settle}, R0",
-        "\tBGT settled",
-        *stage("isr_settling"),
-        vpage,
-        f"\tSTI AR0, {v['ring']}",
-        f"\tCALL {ent['isr_settling']}",
-        vpage,
-        f"\tLDI {v['k']}, R0",
-        f"\tCMPI {fw.settle}, R0",
-        "\tBNE leave",
-        "\tLDI 2, R0",
-        f"\tSTI R0, {v['flag']}",
-        "\tBR leave",
-        "settled",
-        *stage("isr"),
-        vpage,
-        f"\tSTI AR0, {v['ring']}",
-        f"\tLDI {v['count']}, R0",
-        f"\tCMPI {fw.win.n_window}, R0",
-        "\tLDIEQ 0, R0",
-        "\tADDI 1, R0",
-        f"\tSTI R0, {v['count']}",
-        f"\tLDI {v['inv']}, AR1",
-        "\tADDI R0, AR1",
-        "\tADDI R0, AR1",
-        "\tLDI 0, R1",
-        "\tCMPI 1, R0",
-        "\tLDIEQ 1, R1",
-        _page(first),
-        f"\tSTI R1, @0x{first:06X}",
-        "\tLDI *-AR1(2), R1",
-        "\tLDI *-AR1(1), R2",
-        _page(inv_hi),
-        f"\tSTI R1, @0x{inv_hi:06X}",
-        f"\tSTI R2, @0x{inv_lo:06X}",
-        f"\tCALL {ent['isr']}",
-        vpage,
-        f"\tLDI {v['count']}, R0",
-        f"\tCMPI {fw.win.n_window}, R0",
-        "\tBNE leave",
-        "\tLDI 1, R0",
-        f"\tSTI R0, {v['flag']}",
-        "leave",
-        *[f"\t{op} {r}" for r in reversed(REGISTERS) for op in ("POPF", "POP")],
-        "\tPOP DP", "\tPOP ST",
-        "\tRETI",
-        "tint0_end",
-        "\t.data",
-        f"k_stack\t.word 0x{stack:06X}",
-        f"k_timer\t.word 0x{t0:06X}",
-        f"k_host\t.word 0x{host:06X}",
-        f"k_period\t.word {period}",
-        f"k_go\t.word 0x{TIMER_GO:X}",
-    ]
-    return "\n".join(lines) + "\n"
+        lane_copies.append((at("isr", lay_isr.out_at[src] + 1),
+                            (at("window_end", hi), at("window_end", lo)), True))
+    value = lambda n: at("window_end", ends.layout.out_at[n] + 1)     # noqa: E731  (its word)
+    names = ends.kernel.output_slots[0][0]
+    n_feat = sum(nm.startswith("f") for nm in names)
+    return SimpleNamespace(
+        fw=fw, stack=stack, period=period, var=vars_, inputs=inputs,
+        entry={n: f"0x{p.symbols['start']:06X}" for n, (_, p) in programs.items()},
+        outputs={n: at("isr", lay_isr.out_at[n]) for n in ("valid", "lost")},
+        handover=handover, lane_copies=lane_copies,
+        score_words=[value(f"score{o}") for o in range(sum(nm.startswith("score")
+                                                           for nm in names))],
+        feature_words=[value(f"f{i}") for i in range(n_feat)],
+        flat_word=int(c3x.encode(fw.flat)))
 
 
 @dataclass
 class ImageRun:
-    """What the image did over a recording: per window end (features, scores) as values;
-    per sample period the sample ISR's cycles (entry included); the background's cycles per
-    window end; TINT0s taken and missed; the host-link words."""
+    """What the image did over a recording: the host-link records (one row of words each);
+    per sample period the sample ISR's cycles (entry included), the pulse flag and the ticks
+    the sample ISR took from the photo switch's latch; the background's cycles per window end;
+    TINT0s taken and missed; timer 0's start in cycles after timer 1's (``timer_offset``)."""
 
-    windows: list[tuple[np.ndarray, np.ndarray]]
+    records: np.ndarray
     isr_cycles: np.ndarray
+    pulse: np.ndarray
+    ticks: np.ndarray
     background_cycles: list[int]
     interrupts: int
     missed: int
-    host: np.ndarray
+    timer_offset: int
 
 
-def stage_inputs(fw, run, rec) -> np.ndarray:
-    """The staging ring's words for ``rec`` (one stream): per sample the pulse flag, then the
-    delta, y1 and y2 words as (hi, lo), as the c3x model's acquisition makes them."""
-    y1, y2, pulse, timing = run.inputs([rec])
-    x = fw._acquire_words(y1, y2, timing)
-    n = len(y1)
-    out = np.zeros((n, STAGE_WORDS), np.int64)
-    out[:, 0] = np.asarray(pulse, np.int64).reshape(n)
-    for j, name in enumerate(("delta", "y1", "y2")):
-        w = np.asarray(x[name], np.int64).reshape(n)
-        out[:, 1 + 2 * j] = (w >> 8) & M32
-        out[:, 2 + 2 * j] = w & M32
-    return out
+def image_inputs(run, rec) -> tuple[np.ndarray, np.ndarray]:
+    """What the ISS's devices get for ``rec`` (one stream): the ADC codes (samples, 2), as the
+    card reads them, and the photo switch's pulse times (s, on the recording's time base)."""
+    y1, y2, _, _ = run.inputs([rec])
+    codes = np.stack([np.asarray(y1).reshape(-1), np.asarray(y2).reshape(-1)], axis=1)
+    return codes, np.asarray(rec.keyphasor, np.float64)
 
 
-def run_image(img: FirmwareImage, staged: np.ndarray, *, regions, state: dict) -> ImageRun:
+def run_image(img: FirmwareImage, codes: np.ndarray, pulse_times: np.ndarray, *, t0: float,
+              regions, state: dict, f_h1: float) -> ImageRun:
     """Load the image (with ``state``: {program: {state name: words}} written into its state
-    words, as the loader's initial data), stage the ring, reset, and run one timer-0 period at a
-    time, each to half a period past its TINT0, for every staged sample; a window end still in
-    the background after the last sample's half period is not sent (the windows are those the
-    host link holds)."""
+    words, as the loader's initial data), reset, and run the ADC ``codes`` and the photo
+    switch's pulses at ``pulse_times`` (s; the first sample's instant is ``t0``; f(H1)
+    ``f_h1``): one timer-0 period at a time, each to half a period past its TINT0; a window
+    end still in the background after the last sample's half period is not sent."""
     from ..iss import Machine
+    from ..iss import layout as L
+    from ..iss.interrupts import pulse_edges
     m = Machine(regions)
     words = dict(img.words)
-    for j, w in enumerate(staged.ravel()):
-        words[img.ring + j] = int(w) & M32
     for name, values in state.items():
         asm, _ = img.programs[name]
         slots = _state_words(asm)
@@ -383,12 +237,20 @@ def run_image(img: FirmwareImage, staged: np.ndarray, *, regions, state: dict) -
     m.load(words)
     m.devices(host_words=1 << 20)
     m.reset()
-    n = len(staged)
-    rows, bg_rows = m.profile_index(img.isr_code), m.profile_index(img.background_code)
     two_p = 2 * img.period
+    m.run(10**5, until=two_p // 2)              # reset: both timers started, the loop idles
+    go0, go1 = (int(m.ctl[L.K_TIMER + t * L.TIMER_SLOTS + L.T_BASE_CYCLE]) for t in (0, 1))
+    offset = go0 - go1                           # sample k's instant: 2 P (k + 1) after timer 0
+    start = t0 - two_p / f_h1                   # timer 0's start: a period before sample 0
+    times = np.asarray(pulse_times, np.float64)
+    edges = pulse_edges(times[times >= start], f_h1=f_h1, t0=start) + offset
+    m.devices(adc=codes, pulses=edges, host_words=1 << 20)
+    n = len(codes)
+    rows, bg_rows = m.profile_index(img.isr_code), m.profile_index(img.background_code)
     isr, bg, last, bg_before = np.zeros(n, np.int64), [], 0, 0
-    for k in range(n):          # TINT0 k at 2 P (k + 1) after the start: stop half a period on
-        m.run(10**7, until=two_p * (k + 1) + two_p // 2)
+    pulse, ticks = np.zeros(n, bool), np.zeros(n, np.int64)
+    for k in range(n):          # TINT0 k at 2 P (k + 1) after timer 0: stop half a period on
+        m.run(10**7, until=go0 + two_p * (k + 1) + two_p // 2)
         done = int(m.profile_rows[rows].sum())
         isr[k] = done - last + m.interrupt_entry
         last = done
@@ -396,15 +258,25 @@ def run_image(img: FirmwareImage, staged: np.ndarray, *, regions, state: dict) -
         if b - bg_before > 0:
             bg.append(b - bg_before)
         bg_before = b
-    host = m.host_link()
-    names = img.programs["window_end"][0].kernel.output_slots[0][0]
-    per = 2 * len(names)
-    windows = []
-    for j in range(len(host) // per):
-        w = host[j * per:(j + 1) * per].astype(np.int64)
-        vals = [image(w[2 * i], w[2 * i + 1]) for i in range(len(names))]
-        feats = np.array([vals[i] for i, nm in enumerate(names) if nm.startswith("f")])
-        scores = np.array([vals[i] for i, nm in enumerate(names) if nm.startswith("score")])
-        windows.append((feats, scores))
-    return ImageRun(windows, isr, bg, m.interrupts().get("TINT0", 0), m.missed_events, host)
+        prog = "isr_settling" if k < img.settle else "isr"
+        pulse[k] = m.read(img.pulse_word[prog]) != 0
+        ticks[k] = np.int64(np.int32(np.uint32(m.read(img.vars["ticks"]))))
+    host = m.host_link().astype(np.int64)
+    records = host[:len(host) // img.record_words * img.record_words].reshape(
+        -1, img.record_words)
+    return ImageRun(records, isr, pulse, ticks, bg, m.interrupts().get("TINT0", 0),
+                    m.missed_events, offset)
 
+
+def model_on_latches(target, rec, pulse: np.ndarray, ticks: np.ndarray):
+    """The c3x model's run of ``rec`` (its ADC codes) with the photo switch's pulse flags and
+    ticks as the image took them: the model's latch has a constant latency
+    (firmware_model.timer), the chip's varies with what the CPU is doing when the edge comes."""
+    from ..target import TargetRun
+
+    class _Latched(TargetRun):
+        def inputs(self, recs):
+            y1, y2, _, _ = super().inputs(recs)
+            return y1, y2, pulse.reshape(-1, 1), ticks.reshape(-1, 1)
+
+    return _Latched(target, target.tables.config, [rec], ("r",), None, None).trace()

@@ -1,0 +1,252 @@
+"""The image's own code around the three programs: vectors, reset, the photo-switch ISR, the
+sample ISR and the background loop (docs/asmgen.md "The interrupt-driven image").
+
+* **reset**: stack, timer 1 started free-running (the photo switch's time base), then timer 0
+  at the sample rate, INT0 and TINT0 enabled, the background loop.
+* **INT0, the photo-switch ISR**: timer 1's counter into the latch word, the pulse flag set
+  (ST, DP, AR0 saved).  INT0 is the highest-priority interrupt and the sample ISR lets it in
+  (GIE set after saving ST), so a pulse is latched within a few cycles of its edge.
+* **TINT0, the sample ISR**: ST, DP, R0-R7 (40 bits: PUSH and PUSHF) saved; both ADC codes
+  read on IOSTRB; the software timer-1 count of this sample's instant advanced by the period;
+  the latch and its flag taken together (INT0 held off for four words): a pulse latched at or
+  before this instant is this sample's, one latched after it (between the TINT0 and the read)
+  waits for the next, as firmware_model/timer.py's row rule; ticks = count - latch; then the
+  acquisition -- y = STF(FLOAT(code) * um_per_code), delta = STF(FLOAT(ticks) * tick_s)
+  (firmware_model.adc.scale_codes, program.Firmware._acquire_words) -- into the program's input
+  words.  During the settling time ``CALL isr_settling``; after it the rail counts
+  (undecided.RAILS_MIX), the window count (1/n from a table, the first-sample flag), ``CALL
+  isr``, the keyphasor's no-valid-angle flag ORed into the window's (program._LOST_FLAG); at a
+  window's last sample the window's flags and sample index handed to the background's words
+  and cleared, the handover flag set.
+* **background**: ``IDLE`` until a flag is set.  At the end of the settling time it copies the
+  state words the settled ISR takes over; at a window end it copies the window lanes into the
+  window-end program's input words with TINT0 masked (INT0 stays enabled), ``CALL
+  window_end``, then the decision -- the first largest score (dsp.sonfin.class_index), the
+  undecided rule (firmware_model.undecided), the alarm run (program.Firmware._decide) -- and
+  the record to the host link (firmware_model.hostlink.encode_record's words).
+"""
+
+from __future__ import annotations
+
+import re
+
+from ..memmap import DEVICE_ADDRESSES, PERIPHERAL_REGISTERS
+from ..undecided import CLIPPED, FLAT, KEYPHASOR, flat_features
+
+__all__ = ["wrapper_source", "VARS", "WRAPPER_WORDS", "GIE", "REGISTERS"]
+
+GIE = 0x2000                     # ST bit 13
+INT0_IE, TINT0_IE = 0x1, 0x100   # IE bits 0 and 8
+TIMER_GO = 0x2C0                 # CLKSRC | HLD_ | GO, pulse mode (tests/test_iss_interrupts.py)
+REGISTERS = tuple(f"R{i}" for i in range(8))
+VARS = ("count", "k", "flag", "inv", "pflag", "latch", "tick", "ticks", "noang", "rail1",
+        "rail2", "per", "um", "tk", "rlo", "rhi")
+"""The sample ISR's words, on chip beside its program's data: window count, sample count,
+background flag, the 1/n table's base, the photo switch's flag and latch, the software
+timer-1 count and the last ticks, the window's flags so far, the period, the scale constants
+(single words, as the model's ``ar.const``) and the ADC rail codes."""
+WRAPPER_WORDS = ("noang_w", "rail1_w", "rail2_w", "k_w", "windex", "runlen", "alarm", "flat")
+"""The background's words (in the wrapper's data): the ended window's flags and last sample
+count, the window index, the alarm run and latch, the flat threshold (a single word, as the
+model's table constant)."""
+
+
+class _Code:
+    """Lines of assembly with DP kept: an operand written ``c.at(address)`` becomes
+    ``@address``, with ``LDI page, DP`` emitted before its line when the address is on another
+    page than the last one set (a name is a wrapper data word, on page 0)."""
+
+    _OPERAND = re.compile(r"\x00([^\x00]+)\x00")
+
+    def __init__(self) -> None:
+        self.lines: list[str] = []
+        self.page: int | None = None
+
+    @staticmethod
+    def at(address: int | str) -> str:
+        return f"\x00{address}\x00"
+
+    def __call__(self, *lines: str) -> None:
+        for line in lines:
+            for operand in self._OPERAND.findall(line):
+                page = 0 if not operand.isdigit() else int(operand) >> 16
+                if page != self.page:
+                    self.page = page
+                    self.lines.append(f"\tLDI {page}, DP")
+            self.lines.append("\t" + self._OPERAND.sub(
+                lambda m: "@" + (f"0x{int(m[1]):06X}" if m[1].isdigit() else m[1]), line))
+
+    def label(self, name: str) -> None:
+        """A label: control may arrive with any DP."""
+        self.lines.append(name)
+        self.page = None
+
+
+def wrapper_source(ctx) -> str:
+    """The wrapper's source for build context ``ctx`` (image._Context: the firmware, the
+    programs' slot addresses, the words' addresses)."""
+    c = _Code()
+    _vectors_and_reset(c, ctx)
+    _background(c, ctx)
+    _photo_isr(c, ctx)
+    _sample_isr(c, ctx)
+    c.lines += ["\t.data",
+                f"k_stack\t.word 0x{ctx.stack:06X}",
+                f"k_timer\t.word 0x{PERIPHERAL_REGISTERS['timer0_ctrl']:06X}",
+                f"k_host\t.word 0x{DEVICE_ADDRESSES['hostlink_fifo']:06X}",
+                f"k_period\t.word {ctx.period}",
+                f"k_go\t.word 0x{TIMER_GO:X}",
+                "k_free\t.word 0xFFFFFFFF"]
+    c.lines += [f"{n}\t.word 0" for n in WRAPPER_WORDS[:-1]]
+    c.lines.append(f"flat\t.word 0x{ctx.flat_word:08X}")
+    return "\n".join(c.lines) + "\n"
+
+
+def _vectors_and_reset(c: _Code, ctx) -> None:
+    c.lines += ['\t.sect "vectors"', "\t.word reset", "\t.word int0", *["\t.word 0"] * 7,
+                "\t.word tint0", "\t.text"]
+    c.label("reset")
+    c("LDI 0, DP")
+    c.page = 0
+    c("LDI @k_stack, SP", "LDI @k_timer, AR1", "LDI @k_host, AR2",
+      "LDI @k_free, R0", "STI R0, *+AR1(24)",          # timer 1: period 2**32 - 1
+      "LDI @k_period, R0", "STI R0, *+AR1(8)",
+      f"LDI {INT0_IE | TINT0_IE}, IE",
+      "LDI @k_go, R0", "STI R0, *+AR1(16)", "STI R0, *AR1")   # timer 1, then timer 0
+
+
+def _background(c: _Code, ctx) -> None:
+    c.label("background")
+    c("IDLE")
+    c(f"LDI {c.at(ctx.var['flag'])}, R0", "BZ background", f"ANDN {TINT0_IE}, IE",
+      "CMPI 2, R0", "BEQ handover")
+    _copies(c, ctx.lane_copies)
+    c("LDI 0, R0", f"STI R0, {c.at(ctx.var['flag'])}", f"OR {TINT0_IE}, IE",
+      f"CALL {ctx.entry['window_end']}")
+    c.page = None
+    _decide(c, ctx)
+    c("BR background")
+    c.label("handover")
+    _copies(c, ctx.handover)
+    c("LDI 0, R0", f"STI R0, {c.at(ctx.var['flag'])}", f"OR {TINT0_IE}, IE", "BR background")
+    c.label("background_end")
+
+
+def _copies(c: _Code, pairs) -> None:
+    """Word copies ``(from, to words, hi)`` eight at a time through R0-R7: the word to the last
+    of ``to``, and with ``hi`` its ``>> 8`` to the first (a word input's hi, the image it has
+    read as a register: docs/asmgen.md "Memory layout")."""
+    for j in range(0, len(pairs), 8):
+        chunk = pairs[j:j + 8]
+        for r, (src, _, _) in enumerate(chunk):
+            c(f"LDI {c.at(src)}, R{r}")
+        for r, (_, dst, hi) in enumerate(chunk):
+            c(f"STI R{r}, {c.at(dst[-1])}")
+            if hi:
+                c(f"LSH -8, R{r}", f"STI R{r}, {c.at(dst[0])}")
+
+
+def _decide(c: _Code, ctx) -> None:
+    """The window's decision and record: R2 the class word, R3 the reason, R7 the alarm."""
+    fw, w = ctx.fw, {n: n for n in WRAPPER_WORDS}
+    scores = ctx.score_words
+    c(f"LDF {c.at(scores[0])}, R0", "LDI 0, R2")
+    for o, word in enumerate(scores[1:], start=1):            # dsp.sonfin.class_index
+        c(f"LDF {c.at(word)}, R1", "CMPF R0, R1", "LDFGT R1, R0", f"LDIGT {o}, R2")
+    c("LDI 0, R3")
+    if fw.needs_angle:
+        c(f"LDI {c.at(w['noang_w'])}, R0", f"LDINZ {KEYPHASOR}, R3")
+    if fw.adc is not None:
+        for bit, name in zip(CLIPPED, ("rail1_w", "rail2_w")):
+            c(f"LDI {c.at(w[name])}, R0", "LDI 0, R5", f"CMPI {fw.fdi.window // 2}, R0",
+              f"LDIGT {bit}, R5", "OR R5, R3")
+    flat = flat_features(fw.fdi)
+    if flat is not None:
+        for bit, i in zip(FLAT, flat):
+            c("LDI 0, R5", f"LDF {c.at(ctx.feature_words[i])}, R0",
+              f"LDF {c.at(w['flat'])}, R1", "CMPF R1, R0", f"LDILT {bit}, R5", "OR R5, R3")
+    c("NEGI R3, R4", "CMPI 0, R3", "LDINE R4, R2")             # undecided: minus the reason
+    c(f"LDI {c.at(w['runlen'])}, R5", "LDI R5, R6", "ADDI 1, R6", f"CMPI {fw.normal}, R2",
+      "LDIEQ 0, R6", "CMPI 0, R3", "LDINE R5, R6", f"STI R6, {c.at(w['runlen'])}",
+      f"LDI {c.at(w['alarm'])}, R7", f"CMPI {fw.fdi.alarm_latch}, R6", "LDIGE 1, R7",
+      f"STI R7, {c.at(w['alarm'])}")
+    c(f"LDI {c.at(w['windex'])}, R0", "STI R0, *AR2", "ADDI 1, R0",
+      f"STI R0, {c.at(w['windex'])}", f"LDI {c.at(w['k_w'])}, R0", "SUBI 1, R0",
+      "STI R0, *AR2", "STI R2, *AR2", "STI R7, *AR2")
+    for word in (*scores, *(ctx.feature_words[int(i)] for i in fw.tables.selection.indices)):
+        c(f"LDI {c.at(word)}, R0", "STI R0, *AR2")
+
+
+def _photo_isr(c: _Code, ctx) -> None:
+    c.label("int0")
+    c("PUSH ST", "PUSH DP", "PUSH AR0")
+    c(f"LDI {c.at(PERIPHERAL_REGISTERS['timer1_count'])}, AR0",
+      f"STI AR0, {c.at(ctx.var['latch'])}", "LDI 1, AR0", f"STI AR0, {c.at(ctx.var['pflag'])}",
+      "POP AR0", "POP DP", "POP ST", "RETI")
+
+
+def _acquire_into(c: _Code, ctx, name: str) -> None:
+    """The sample's input words into program ``name``'s slots: the pulse (R2), and as memory
+    words (the word, and its ``>> 8`` as the hi the program reads) delta (R3), y1 (R6), y2 (R7)."""
+    slots = ctx.inputs[name]
+    (pulse,) = slots["pulse"]
+    c(f"STI R2, {c.at(pulse)}")
+    for reg, inp in (("R3", "delta"), ("R6", "y1"), ("R7", "y2")):
+        hi, lo = slots[inp]
+        c(f"STF {reg}, {c.at(lo)}", f"LDI {c.at(lo)}, R0", "LSH -8, R0",
+          f"STI R0, {c.at(hi)}")
+
+
+def _sample_isr(c: _Code, ctx) -> None:
+    fw, v = ctx.fw, ctx.var
+    n = fw.win.n_window
+    c.label("tint0")
+    c("PUSH ST", f"OR {GIE}, ST", "PUSH DP")        # the photo switch may interrupt from here
+    c(*[f"{op} {r}" for r in REGISTERS for op in ("PUSH", "PUSHF")])
+    c(f"LDI {c.at(DEVICE_ADDRESSES['adc_y1'])}, R4",
+      f"LDI {c.at(DEVICE_ADDRESSES['adc_y2'])}, R5")
+    c(f"LDI {c.at(v['tick'])}, R1", f"ADDI {c.at(v['per'])}, R1", f"STI R1, {c.at(v['tick'])}",
+      f"ANDN {GIE}, ST",                             # the latch and its flag together
+      f"LDI {c.at(v['pflag'])}, R2", f"LDI {c.at(v['latch'])}, R3",
+      "SUBI3 R3, R1, R3", "LDILT 0, R2",            # latched after this instant: next sample's
+      f"LDI {c.at(v['pflag'])}, R0", "SUBI R2, R0", f"STI R0, {c.at(v['pflag'])}",
+      f"OR {GIE}, ST",
+      "CMPI 0, R2", "LDIEQ 0, R3", f"STI R3, {c.at(v['ticks'])}",
+      "FLOAT R3, R3", f"MPYF {c.at(v['tk'])}, R3",
+      "FLOAT R4, R6", f"MPYF {c.at(v['um'])}, R6", "FLOAT R5, R7", f"MPYF {c.at(v['um'])}, R7",
+      f"LDI {c.at(v['k'])}, R0", "ADDI 1, R0", f"STI R0, {c.at(v['k'])}",
+      f"CMPI {fw.settle}, R0", "BGT settled")
+    _acquire_into(c, ctx, "isr_settling")
+    c(f"CALL {ctx.entry['isr_settling']}")
+    c.page = None
+    c(f"LDI {c.at(v['k'])}, R0", f"CMPI {fw.settle}, R0", "BNE leave", "LDI 2, R0",
+      f"STI R0, {c.at(v['flag'])}", "BR leave")
+    c.label("settled")
+    c.page = v["k"] >> 16
+    for reg, rail in (("R4", "rail1"), ("R5", "rail2")):        # undecided.RAILS_MIX
+        c("LDI 0, R0", f"CMPI {c.at(v['rlo'])}, {reg}", "LDIEQ 1, R0",
+          f"CMPI {c.at(v['rhi'])}, {reg}", "LDIEQ 1, R0", f"ADDI {c.at(v[rail])}, R0",
+          f"STI R0, {c.at(v[rail])}")
+    _acquire_into(c, ctx, "isr")
+    first, (inv_hi, inv_lo) = ctx.inputs["isr"]["first"][0], ctx.inputs["isr"]["inv_n"]
+    c(f"LDI {c.at(v['count'])}, R0", f"CMPI {n}, R0", "LDIEQ 0, R0", "ADDI 1, R0",
+      f"STI R0, {c.at(v['count'])}", f"LDI {c.at(v['inv'])}, AR1", "ADDI R0, AR1",
+      "ADDI R0, AR1", "LDI 0, R1", "CMPI 1, R0", "LDIEQ 1, R1",
+      f"STI R1, {c.at(first)}", "LDI *-AR1(2), R1", "LDI *-AR1(1), R2",
+      f"STI R1, {c.at(inv_hi)}", f"STI R2, {c.at(inv_lo)}", f"CALL {ctx.entry['isr']}")
+    c.page = None
+    c(f"LDI {c.at(ctx.outputs['valid'])}, R0", "XOR 1, R0",        # program._LOST_FLAG
+      f"OR {c.at(ctx.outputs['lost'])}, R0", f"OR {c.at(v['noang'])}, R0",
+      f"STI R0, {c.at(v['noang'])}", f"LDI {c.at(v['count'])}, R1", f"CMPI {n}, R1",
+      "BNE leave")
+    w = {n: n for n in WRAPPER_WORDS}    # the window's last sample: its flags to the background
+    c(f"LDI {c.at(v['rail1'])}, R1", f"LDI {c.at(v['rail2'])}, R2", f"LDI {c.at(v['k'])}, R3",
+      "LDI 0, R4", f"STI R4, {c.at(v['noang'])}", f"STI R4, {c.at(v['rail1'])}",
+      f"STI R4, {c.at(v['rail2'])}", "LDI 1, R5", f"STI R5, {c.at(v['flag'])}",
+      f"STI R0, {c.at(w['noang_w'])}", f"STI R1, {c.at(w['rail1_w'])}",
+      f"STI R2, {c.at(w['rail2_w'])}", f"STI R3, {c.at(w['k_w'])}")
+    c.label("leave")
+    c(*[f"{op} {r}" for r in reversed(REGISTERS) for op in ("POPF", "POP")],
+      "POP DP", "POP ST", "RETI")
+    c.label("tint0_end")
+
