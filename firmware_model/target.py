@@ -71,7 +71,7 @@ class TargetConfig:
     iostrb_wait_states: int = 1
     rate: float | None = None
     fmt: str | None = None
-    latency_cycles: int = 6
+    latency_cycles: int = 14
     frontend: str = "hardware"
     adc: AdcConfig = field(default_factory=AdcConfig)
     placement: str = "onchip"

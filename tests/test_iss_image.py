@@ -1,15 +1,18 @@
-"""The firmware as one interrupt-driven image on the ISS (firmware_model.asmgen.image): under
-timer 0 the sample ISR runs the settling and the settled ISR programs, the background loop
-hands the state over after the settling time and runs the window end; the host link carries
-every window's features and scores, bit for bit the c3x model's, and the decision taken from
-them is the model's wherever the model decides (the windows it flags -- keyphasor lost -- are
-flagged by the host, not yet by the image).  CT and DT tables, through a keyphasor dropout.
+"""The firmware as one interrupt-driven image on the ISS (firmware_model.asmgen.image): the
+ISS's devices get the ADC codes and the photo switch's edges, nothing else; on the chip the
+acquisition, the photo-switch latch, the settling and the settled ISR programs under timer 0,
+the background's state handover, window end, decision (class, undecided rule, alarm) and the
+records on the host link.  Those words must be the c3x model's records (firmware_model.hostlink
+.encode_record) word for word, and the photo switch's latches the model's constant-latency
+ones (TargetConfig.latency_cycles) on every pulse.  CT and DT tables, through a keyphasor
+dropout (undecided windows: the class word carries the reason).
 
-Exact equality is the tolerance: the programs compute the tapes' c3x rules (docs/asmgen.md) on
-the model's own input words (the host stages the acquisition).  At a timer period shorter
-than the window end, TINT0 preempts the background mid-computation: the results must not
-change, which holds the ISR's context save -- a planted fault (one register left unsaved)
-breaks them.  The cycle counts asserted are the ISS's own and bounded by the period only.
+Exact equality is the tolerance: the programs compute the tapes' c3x rules (docs/asmgen.md);
+the wrapper's acquisition is the model's FLOAT, MPYF, STF of the same constants.  At a timer
+period shorter than the window end, TINT0 preempts the background mid-computation: the
+records must not change, which holds the ISR's context save -- a planted fault (one register
+left unsaved) breaks them, as does a wrong reason bit.  The cycle counts asserted are the ISS's
+own and bounded by the period only.
 """
 
 import re
@@ -19,50 +22,49 @@ import pytest
 from test_asm_encoding import ROWS, SKIPPED
 from test_compiled_isr import _tables, recording  # noqa: F401  (the fixture)
 
-from dsp.formats import make_arith
-from dsp.sonfin import class_index
 from firmware_model.asm import assemble_statement, disassemble
 from firmware_model.asm.encoding import CONDITIONS
-from firmware_model.asmgen import image as image_module
-from firmware_model.asmgen.image import build_image, run_image, stage_inputs
+from firmware_model.asmgen import wrapper as wrapper_module
+from firmware_model.asmgen.image import build_image, image_inputs, model_on_latches, run_image
 from firmware_model.compiled_isr import tape_state
+from firmware_model.hostlink import encode_record
 from firmware_model.isr_tapes import isr_tape
 from firmware_model.target import Target, TargetConfig, TargetRun
 
 SETTLE_S = 0.73
 
 
-def _model_and_image(model, rec, period=None):
+def _image_run(model, rec, period=None):
     target = Target(TargetConfig(fmt="c3x", settle_s=SETTLE_S, engine="interp"))
     target.boot(_tables(model))
-    want = target.run([rec])
     run = TargetRun(target, target.tables.config, [rec], ("r",), None, None)
     fw = run.firmware(1)
     img = build_image(fw, period=period or run.timer.period)
     state = {name: tape_state(fw, isr_tape(fw, settled))
              for name, settled in (("isr_settling", False), ("isr", True))}
-    got = run_image(img, stage_inputs(fw, run, rec), regions=target.regions, state=state)
-    return want, got, fw, run
+    codes, times = image_inputs(run, rec)
+    got = run_image(img, codes, times, t0=rec.t0, regions=target.regions, state=state,
+                    f_h1=2 * run.timer.f_timer)
+    return target, run, got
 
 
-def _same(want, got, fw) -> bool:
-    if len(got.windows) != len(want.windows):
-        return False
-    c3x = make_arith("c3x")
-    for w, (feats, scores) in zip(want.windows, got.windows):
-        decided = w.reason is None           # the window flags (keyphasor lost) are the host's
-        if not (np.array_equal(np.asarray(fw.ar.decode(feats), float), np.array(w.features))
-                and np.array_equal(np.asarray(fw.ar.decode(scores), float), np.array(w.scores))
-                and (not decided or int(class_index(c3x, list(scores))) == w.decision)):
-            return False
-    return True
+def _words(target, trace, rec) -> np.ndarray:
+    sel = target.tables.selection.indices
+    return np.array([encode_record(w, sample=int(round((w.t - rec.t0) * rec.fs)),
+                                   selection=sel) for w in trace.windows])
 
 
 @pytest.mark.parametrize("model", ["ct", "dt"])
-def test_the_image_sends_the_models_windows(model, recording):  # noqa: F811
-    want, got, fw, run = _model_and_image(model, recording)
-    assert len(want.windows) == 7 and _same(want, got, fw)
-    assert sum(w.reason is None for w in want.windows) >= 4       # decisions compared
+def test_the_image_sends_the_models_records(model, recording):  # noqa: F811
+    target, run, got = _image_run(model, recording)
+    _, _, pulse, ticks = run.inputs([recording])
+    assert got.pulse.sum() > 50 and np.array_equal(got.pulse, pulse.ravel())
+    assert np.array_equal(got.ticks[got.pulse], ticks.ravel()[got.pulse])   # the latches
+    want = target.run([recording])
+    assert len(want.windows) == 7
+    assert {w.decision for w in want.windows} >= {-1}                  # the dropout's
+    assert sum(w.reason is None for w in want.windows) >= 4
+    assert np.array_equal(got.records, _words(target, want, recording))
     samples = len(recording.y1)
     assert got.interrupts == samples and got.missed == 0
     budget = run.timer.budget_cycles
@@ -71,34 +73,52 @@ def test_the_image_sends_the_models_windows(model, recording):  # noqa: F811
     assert len(ends) == len(want.windows) and max(ends) < budget
 
 
-def test_a_preempted_background_gives_the_same_windows(recording):  # noqa: F811
+def _same_as_model(target, got, rec) -> bool:
+    want = model_on_latches(target, rec, got.pulse, got.ticks)
+    words = _words(target, want, rec)
+    return words.shape == got.records.shape and bool(np.array_equal(words, got.records))
+
+
+def test_a_preempted_background_gives_the_same_records(recording):  # noqa: F811
     """Timer 0 at 4000 ticks (8000 cycles a sample): the window end (~16 000 cycles) is
-    interrupted twice or more, the ISR (~3000) still fits its period."""
-    want, got, fw, _ = _model_and_image("ct", recording, period=4000)
+    interrupted twice or more, the ISR (~3000) still fits its period.  The pulses fall on other
+    samples at that rate: the model is given the latches the image took."""
+    target, _, got = _image_run("ct", recording, period=4000)
     assert got.missed == 0 and got.isr_cycles.max() < 8000
-    assert _same(want, got, fw)
+    assert _same_as_model(target, got, recording)
 
 
-def test_a_register_left_unsaved_changes_the_windows(recording, monkeypatch):  # noqa: F811
-    monkeypatch.setattr(image_module, "REGISTERS", tuple(f"R{i}" for i in range(1, 8)))  # no R0
-    want, got, fw, _ = _model_and_image("ct", recording, period=4000)
-    assert not _same(want, got, fw)
+def test_a_register_left_unsaved_changes_the_records(recording, monkeypatch):  # noqa: F811
+    monkeypatch.setattr(wrapper_module, "REGISTERS", tuple(f"R{i}" for i in range(1, 8)))
+    target, _, got = _image_run("ct", recording, period=4000)
+    assert not _same_as_model(target, got, recording)
+
+
+def test_a_wrong_reason_bit_changes_the_records(recording, monkeypatch):  # noqa: F811
+    monkeypatch.setattr(wrapper_module, "KEYPHASOR", 2)
+    target, _, got = _image_run("ct", recording)
+    assert not _same_as_model(target, got, recording)
 
 
 # ---- the image's instruction forms against the independent vectors ------------------------------
 
 _REGISTER = re.compile(r"(R[0-7]|AR[0-7]|DP|SP|ST|IE|IF|IOF|BK|IR[01]|RC|RS|RE)", re.I)
-_COND = re.compile(r"LD([FI])(%s)" % "|".join(sorted(CONDITIONS, key=len, reverse=True)))
+_CONDS = "|".join(sorted(CONDITIONS, key=len, reverse=True))
+_COND = re.compile(r"LD([FI])(%s)" % _CONDS)
+_BRANCH = re.compile(r"B(%s)(D?)" % _CONDS)
 
 
 def _form(text: str) -> tuple:
     """An instruction's form from its disassembly: the mnemonic (a conditional load as LDFcond
-    or LDIcond: the condition is a field), and per operand its addressing class -- register,
+    or LDIcond, a conditional branch as Bcond or BcondD: the condition is a field -- the
+    vectors hold every condition's branch, and the delayed one's bit), and per operand its addressing class -- register,
     direct, indirect, immediate (the register number, the address and the indirect mode are
     field values; the modes are compared on their own)."""
     mnemonic, _, rest = text.partition(" ")
     m = _COND.fullmatch(mnemonic.upper())
     name = f"LD{m.group(1)}cond" if m and m.group(2) != "U" else mnemonic.upper()
+    b = _BRANCH.fullmatch(name)
+    name = f"Bcond{b.group(2)}" if b and b.group(1) not in ("U", "") else name
     ops = [o.strip() for o in rest.split(",")] if rest.strip() else []
     return (name, tuple("reg" if _REGISTER.fullmatch(o) else "@" if o.startswith("@") else
                         "*" if o.startswith("*") else "imm" for o in ops))

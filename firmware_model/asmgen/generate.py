@@ -30,8 +30,11 @@ class AsmKernel:
     """The generated program: ``source``, its word counts and the layout the runner reads."""
 
     def __init__(self, kernel, source: str, layout: DataLayout, code_words: int,
-                 sections: list[tuple[str, str]]):
+                 sections: list[tuple[str, str]], hi_read: frozenset = frozenset()):
         self.kernel, self.source, self.layout = kernel, source, layout
+        self.hi_read = hi_read
+        """Value slots whose hi word the program reads (:func:`_hi_needed`): a caller writing
+        a memory word into an input need not write the hi of one outside it."""
         self.code_words, self.data_words = code_words, layout.words
         self.paths = len(kernel.paths)
         self.sections = sections
@@ -330,7 +333,8 @@ def generate(kernel, *, stop: str = "IDLE") -> AsmKernel:
     data += [f"\t.word {', '.join(f'0x{w:X}' for w in words[j:j + 8])}"
              for j in range(8, len(words), 8)]
     text = ["\t.text", f"start{body[0]}", *body[1:], "", "\t.data", *data, ""]
-    return AsmKernel(kernel, "\n".join(_tab(t) for t in text), lay, code_words, sections)
+    return AsmKernel(kernel, "\n".join(_tab(t) for t in text), lay, code_words, sections,
+                     frozenset(need))
 
 
 def _tab(line: str) -> str:

@@ -158,6 +158,12 @@ def _context(fw, kernels, programs, bases, vars_, stack, period) -> SimpleNamesp
                   for inp in (("pulse", "delta", "y1", "y2") +
                               (("inv_n", "first") if n == "isr" else ()))}
               for n in ("isr_settling", "isr")}
+    for n in inputs:                   # a memory word's hi, where the program reads it
+        ker = kernels[n].kernel
+        slot = dict(zip(ker.input_names[0], (int(s) for s in ker.input_slots[0])))
+        for inp in ("delta", "y1", "y2"):
+            if slot[inp] not in kernels[n].hi_read:
+                inputs[n][inp][0] = None
     lay_isr, ends = kernels["isr"].layout, kernels["window_end"]
     head_state = _state_words(kernels["isr_settling"])
     handover = [(at("isr_settling", f), (at("isr", t),), False)

@@ -120,6 +120,12 @@ def _background(c: _Code, ctx) -> None:
     c("IDLE")
     c(f"LDI {c.at(ctx.var['flag'])}, R0", "BZ background", f"ANDN {TINT0_IE}, IE",
       "CMPI 2, R0", "BEQ handover")
+    v, w = ctx.var, {n: n for n in WRAPPER_WORDS}     # the window's flags, cleared for the next
+    c(f"LDI {c.at(v['noang'])}, R0", f"LDI {c.at(v['rail1'])}, R1", f"LDI {c.at(v['rail2'])}, R2",
+      f"LDI {c.at(v['k'])}, R3", "LDI 0, R4", f"STI R4, {c.at(v['noang'])}",
+      f"STI R4, {c.at(v['rail1'])}", f"STI R4, {c.at(v['rail2'])}",
+      f"STI R0, {c.at(w['noang_w'])}", f"STI R1, {c.at(w['rail1_w'])}",
+      f"STI R2, {c.at(w['rail2_w'])}", f"STI R3, {c.at(w['k_w'])}")
     _copies(c, ctx.lane_copies)
     c("LDI 0, R0", f"STI R0, {c.at(ctx.var['flag'])}", f"OR {TINT0_IE}, IE",
       f"CALL {ctx.entry['window_end']}")
@@ -187,14 +193,16 @@ def _photo_isr(c: _Code, ctx) -> None:
 
 def _acquire_into(c: _Code, ctx, name: str) -> None:
     """The sample's input words into program ``name``'s slots: the pulse (R2), and as memory
-    words (the word, and its ``>> 8`` as the hi the program reads) delta (R3), y1 (R6), y2 (R7)."""
+    words delta (R3), y1 (R6), y2 (R7) -- with the word's ``>> 8`` as its hi where the program
+    reads that (docs/asmgen.md "Memory layout")."""
     slots = ctx.inputs[name]
     (pulse,) = slots["pulse"]
     c(f"STI R2, {c.at(pulse)}")
     for reg, inp in (("R3", "delta"), ("R6", "y1"), ("R7", "y2")):
         hi, lo = slots[inp]
-        c(f"STF {reg}, {c.at(lo)}", f"LDI {c.at(lo)}, R0", "LSH -8, R0",
-          f"STI R0, {c.at(hi)}")
+        c(f"STF {reg}, {c.at(lo)}")
+        if hi is not None:
+            c(f"LDI {c.at(lo)}, R0", "LSH -8, R0", f"STI R0, {c.at(hi)}")
 
 
 def _sample_isr(c: _Code, ctx) -> None:
@@ -213,16 +221,21 @@ def _sample_isr(c: _Code, ctx) -> None:
       f"OR {GIE}, ST",
       "CMPI 0, R2", "LDIEQ 0, R3", f"STI R3, {c.at(v['ticks'])}",
       "FLOAT R3, R3", f"MPYF {c.at(v['tk'])}, R3",
-      "FLOAT R4, R6", f"MPYF {c.at(v['um'])}, R6", "FLOAT R5, R7", f"MPYF {c.at(v['um'])}, R7",
       f"LDI {c.at(v['k'])}, R0", "ADDI 1, R0", f"STI R0, {c.at(v['k'])}",
-      f"CMPI {fw.settle}, R0", "BGT settled")
+      f"CMPI {fw.settle}, R0", "BGTD settled",
+      "FLOAT R4, R6", f"MPYF {c.at(v['um'])}, R6", "FLOAT R5, R7",     # the delay slots
+      f"MPYF {c.at(v['um'])}, R7")
     _acquire_into(c, ctx, "isr_settling")
     c(f"CALL {ctx.entry['isr_settling']}")
     c.page = None
+    pops = [f"{op} {r}" for r in reversed(REGISTERS) for op in ("POPF", "POP")]
     c(f"LDI {c.at(v['k'])}, R0", f"CMPI {fw.settle}, R0", "BNE leave", "LDI 2, R0",
-      f"STI R0, {c.at(v['flag'])}", "BR leave")
+      f"STI R0, {c.at(v['flag'])}")
+    c.label("leave")
+    c(*pops[:3], "BR popped")
     c.label("settled")
     c.page = v["k"] >> 16
+    c(f"MPYF {c.at(v['um'])}, R7")
     for reg, rail in (("R4", "rail1"), ("R5", "rail2")):        # undecided.RAILS_MIX
         c("LDI 0, R0", f"CMPI {c.at(v['rlo'])}, {reg}", "LDIEQ 1, R0",
           f"CMPI {c.at(v['rhi'])}, {reg}", "LDIEQ 1, R0", f"ADDI {c.at(v[rail])}, R0",
@@ -230,23 +243,16 @@ def _sample_isr(c: _Code, ctx) -> None:
     _acquire_into(c, ctx, "isr")
     first, (inv_hi, inv_lo) = ctx.inputs["isr"]["first"][0], ctx.inputs["isr"]["inv_n"]
     c(f"LDI {c.at(v['count'])}, R0", f"CMPI {n}, R0", "LDIEQ 0, R0", "ADDI 1, R0",
-      f"STI R0, {c.at(v['count'])}", f"LDI {c.at(v['inv'])}, AR1", "ADDI R0, AR1",
-      "ADDI R0, AR1", "LDI 0, R1", "CMPI 1, R0", "LDIEQ 1, R1",
-      f"STI R1, {c.at(first)}", "LDI *-AR1(2), R1", "LDI *-AR1(1), R2",
+      f"STI R0, {c.at(v['count'])}", "LDI 0, R1", "CMPI 1, R0", "LDIEQ 1, R1",
+      f"LDIEQ {c.at(v['inv'])}, AR1",              # AR1 walks the 1/n table (kept between ISRs)
+      f"STI R1, {c.at(first)}", "LDI *AR1++, R1", "LDI *AR1++, R2",
       f"STI R1, {c.at(inv_hi)}", f"STI R2, {c.at(inv_lo)}", f"CALL {ctx.entry['isr']}")
     c.page = None
     c(f"LDI {c.at(ctx.outputs['valid'])}, R0", "XOR 1, R0",        # program._LOST_FLAG
       f"OR {c.at(ctx.outputs['lost'])}, R0", f"OR {c.at(v['noang'])}, R0",
       f"STI R0, {c.at(v['noang'])}", f"LDI {c.at(v['count'])}, R1", f"CMPI {n}, R1",
-      "BNE leave")
-    w = {n: n for n in WRAPPER_WORDS}    # the window's last sample: its flags to the background
-    c(f"LDI {c.at(v['rail1'])}, R1", f"LDI {c.at(v['rail2'])}, R2", f"LDI {c.at(v['k'])}, R3",
-      "LDI 0, R4", f"STI R4, {c.at(v['noang'])}", f"STI R4, {c.at(v['rail1'])}",
-      f"STI R4, {c.at(v['rail2'])}", "LDI 1, R5", f"STI R5, {c.at(v['flag'])}",
-      f"STI R0, {c.at(w['noang_w'])}", f"STI R1, {c.at(w['rail1_w'])}",
-      f"STI R2, {c.at(w['rail2_w'])}", f"STI R3, {c.at(w['k_w'])}")
-    c.label("leave")
-    c(*[f"{op} {r}" for r in reversed(REGISTERS) for op in ("POPF", "POP")],
-      "POP DP", "POP ST", "RETI")
+      "BNED popped", *pops[:3],                     # the delay slots: the first restores
+      "LDI 1, R5", f"STI R5, {c.at(v['flag'])}")  # the window's last sample
+    c.label("popped")
+    c(*pops[3:], "POP DP", "POP ST", "RETI")
     c.label("tint0_end")
-
