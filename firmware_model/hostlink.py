@@ -34,7 +34,8 @@ class DiagnosisRecord:
     ``stream`` is the index of the recording in the batch, ``window`` the window number,
     ``decision`` the class index (None when no network is loaded; -1,
     firmware_model.undecided.UNDECIDED, with ``label`` 'undecided' when the window's inputs
-    cannot carry a diagnosis; ``reason_word`` its reason bits), ``alarm`` whether the fault alarm is latched after this window,
+    cannot carry a diagnosis; ``reason_word`` its reason bits), ``alarm`` whether the fault
+    alarm is latched after this window,
     ``cycles`` the window-end ISR's cycles, ``keyphasor_lost`` whether some sample of the
     window had no valid shaft angle: the keyphasor not yet valid (fewer than three pulses) or
     lost (no pulse for 1.5 periods); ``reason`` why an undecided window is undecided (e.g.

@@ -111,9 +111,9 @@ _BRANCH = re.compile(r"B(%s)(D?)" % _CONDS)
 def _form(text: str) -> tuple:
     """An instruction's form from its disassembly: the mnemonic (a conditional load as LDFcond
     or LDIcond, a conditional branch as Bcond or BcondD: the condition is a field -- the
-    vectors hold every condition's branch, and the delayed one's bit), and per operand its addressing class -- register,
-    direct, indirect, immediate (the register number, the address and the indirect mode are
-    field values; the modes are compared on their own)."""
+    vectors hold every condition's branch, and the delayed one's bit), and per operand its
+    addressing class -- register, direct, indirect, immediate (the register number, the
+    address and the indirect mode are field values; the modes are compared on their own)."""
     mnemonic, _, rest = text.partition(" ")
     m = _COND.fullmatch(mnemonic.upper())
     name = f"LD{m.group(1)}cond" if m and m.group(2) != "U" else mnemonic.upper()
