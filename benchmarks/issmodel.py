@@ -11,11 +11,15 @@ period's worst and mean as the ISS counts the tapes' code and as the schedule mo
 (percent of a C32-60's 150 000 cycles at 200 Hz), the ISR's worst with the window end moved to
 a background loop and the window end's worst cycles, and per kernel the ISS's cycles per run
 against the modelled mean.  Then the interrupt-driven image (firmware_model.asmgen.image) on
-each record: its host-link windows against the interpreter's (features, scores, and the
-decision wherever the model decides), the sample ISR's worst and the window end's worst as the
-ISS counts them under timer 0, and TINT0s missed; for seed 1's CT tables the image once more
-on the first record with STRB0 at 1 and 2 wait states.  ``passed`` is every case equal on
-both; the command exits 1 otherwise.
+each record, given only the ADC codes and the photo switch's edges: its host-link records
+against the interpreter's (firmware_model.hostlink.encode_record: header, class word, alarm,
+scores, selected features); the pulses whose latch on the chip differs from the model's
+constant-latency one (TargetConfig.latency_cycles) -- where any does, the records are compared
+once more with the model given the chip's latches; the sample ISR's worst and the window
+end's worst as the ISS counts them under timer 0, and TINT0s missed; for seed 1's CT tables the
+image once more on the first record with STRB0 at 1 and 2 wait states.  ``passed`` is every
+case equal on the tapes and on the image (given the chip's latches); the command exits 1
+otherwise.
 """
 
 from __future__ import annotations
@@ -26,10 +30,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from dsp.formats import make_arith
-from dsp.sonfin import class_index
-from firmware_model.asmgen.image import build_image, run_image, stage_inputs
+from firmware_model.asmgen.image import build_image, image_inputs, model_on_latches, run_image
 from firmware_model.compiled_isr import tape_state
+from firmware_model.hostlink import encode_record
 from firmware_model.isr_tapes import isr_tape
 from firmware_model.loader import load_tables
 from firmware_model.target import Target, TargetConfig, TargetRun
@@ -51,9 +54,14 @@ def _trace(tables, recall, engine: str):
     return trace, time.perf_counter() - start
 
 
+def _words(windows, rec, selection) -> np.ndarray:
+    return np.array([encode_record(w, sample=int(round((w.t - rec.t0) * rec.fs)),
+                                   selection=selection) for w in windows])
+
+
 def _image(tables, recall, want, wait_states: int = 0) -> dict:
     """The interrupt-driven image (firmware_model.asmgen.image) on each recall record, STRB0
-    at ``wait_states``: its windows against ``want``'s (the interpreter's trace of the same
+    at ``wait_states``: its records against ``want``'s (the interpreter's trace of the same
     records, at 0 wait states: the words do not depend on them)."""
     target = Target(TargetConfig(clock=60, fmt="c3x", settle_s=SETTLE_S,
                                  wait_states=wait_states))
@@ -63,21 +71,30 @@ def _image(tables, recall, want, wait_states: int = 0) -> dict:
     img = build_image(fw, period=run.timer.period)
     state = {name: tape_state(fw, isr_tape(fw, settled))
              for name, settled in (("isr_settling", False), ("isr", True))}
-    c3x, equal, isr, ends, missed = make_arith("c3x"), True, 0, 0, 0
+    sel = tables.selection.indices
+    equal, given, isr, ends, missed, pulses, late = True, True, 0, 0, 0, 0, 0
     start = time.perf_counter()
     for i, rec in enumerate(recall):
-        got = run_image(img, stage_inputs(fw, run, rec), regions=target.regions, state=state)
-        mine = [w for w in want.windows if w.stream == i]
-        equal &= len(got.windows) == len(mine) and all(
-            np.array_equal(np.asarray(fw.ar.decode(f), float), np.array(w.features))
-            and np.array_equal(np.asarray(fw.ar.decode(s), float), np.array(w.scores))
-            and (w.reason is not None or int(class_index(c3x, list(s))) == w.decision)
-            for w, (f, s) in zip(mine, got.windows))
+        codes, times = image_inputs(run, rec)
+        got = run_image(img, codes, times, t0=rec.t0, regions=target.regions, state=state,
+                        f_h1=2 * run.timer.f_timer)
+        _, _, pulse, ticks = run.inputs([rec])
+        pulse, ticks = pulse.ravel(), ticks.ravel()
+        differ = int(np.count_nonzero((got.pulse != pulse) | (got.ticks != ticks)))
+        pulses, late = pulses + int(got.pulse.sum()), late + differ
+        mine = _words([w for w in want.windows if w.stream == i], rec, sel)
+        same = mine.shape == got.records.shape and bool(np.array_equal(mine, got.records))
+        equal &= same
+        if not same:
+            chip = _words(model_on_latches(target, rec, got.pulse, got.ticks).windows, rec, sel)
+            same = chip.shape == got.records.shape and bool(np.array_equal(chip, got.records))
+        given &= same
         isr = max(isr, int(got.isr_cycles.max()))
         ends = max(ends, max(got.background_cycles))
         missed += got.missed
     budget = run.timer.budget_cycles
-    return {"equal": bool(equal), "isr_worst": isr, "isr_worst_percent": 100.0 * isr / budget,
+    return {"equal": bool(equal), "equal_given_latches": bool(given), "pulses": pulses,
+            "latches_differ": late, "isr_worst": isr, "isr_worst_percent": 100.0 * isr / budget,
             "background_worst": ends, "missed": missed, "run_s": time.perf_counter() - start}
 
 
@@ -111,8 +128,9 @@ def measure() -> dict:
         training, recall = protocol_recordings("rotor-kit", seed=seed, restarts=restarts)
         cases += [_case(seed, restarts, m, training, recall) for m in ("ct", "dt")]
     return {"cases": cases, "load_before": load, "load_after": os.getloadavg()[0],
-            "passed": all(c["equal"] and c["image"]["equal"]
-                          and all(w["equal"] for w in c["image_wait_states"].values())
+            "passed": all(c["equal"] and c["image"]["equal_given_latches"]
+                          and all(w["equal_given_latches"]
+                                  for w in c["image_wait_states"].values())
                           for c in cases)}
 
 
@@ -136,18 +154,23 @@ def main(json: bool = False) -> dict:
             print(f"seed {c['seed']} {c['model']}: ISS cycles per run / modelled mean: "
                   + ", ".join(f"{k} {v['iss']:.0f}/{v['modelled']:.0f}"
                               for k, v in c["kernels"].items()))
-        print("the interrupt-driven image (timer 0, sample ISR, background loop), per case: "
-              "windows equal, sample ISR worst (ISS, entry and context included), window end "
-              "worst, TINT0s missed")
+        print("the interrupt-driven image (ADC and photo switch in, records out), per case: "
+              "records equal to the model's, pulses latched otherwise than the model's / "
+              "pulses (records equal given the chip's latches), sample ISR worst (ISS, entry "
+              "and context included), window end worst, TINT0s missed")
+        yes = lambda b: "yes" if b else "NO"            # noqa: E731
         for c in res["cases"]:
             im = c["image"]
-            print(f"  seed {c['seed']} {c['model']}: {'yes' if im['equal'] else 'NO'}, "
+            print(f"  seed {c['seed']} {c['model']}: {yes(im['equal'])}, "
+                  f"{im['latches_differ']}/{im['pulses']} ({yes(im['equal_given_latches'])}), "
                   f"{im['isr_worst']} cycles ({im['isr_worst_percent']:.2f} %), "
                   f"{im['background_worst']} cycles, {im['missed']} missed, {im['run_s']:.1f} s")
         for c in res["cases"]:
             for w, im in c["image_wait_states"].items():
                 print(f"  seed {c['seed']} {c['model']}, first record, STRB0 at {w} wait "
-                      f"state{'s' if w > 1 else ''}: {'yes' if im['equal'] else 'NO'}, "
+                      f"state{'s' if w > 1 else ''}: {yes(im['equal'])}, "
+                      f"{im['latches_differ']}/{im['pulses']} "
+                      f"({yes(im['equal_given_latches'])}), "
                       f"{im['isr_worst']} cycles ({im['isr_worst_percent']:.2f} %), "
                       f"{im['background_worst']} cycles, {im['missed']} missed")
         print(f"load average {res['load_before']:.2f} before, {res['load_after']:.2f} after")

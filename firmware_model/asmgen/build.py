@@ -152,7 +152,7 @@ class FirmwareBuild:
         self.wait_states, self.label, self.sram_words = wait_states, label, sram_words
 
     def image(self) -> dict[int, int]:
-        """{address: word} of the whole image, address-sorted (the staging ring is empty)."""
+        """{address: word} of the whole image, address-sorted."""
         return dict(sorted(self.img.words.items()))
 
     def hex_text(self) -> str:
@@ -204,8 +204,7 @@ class FirmwareBuild:
         total_data = sum(p.data_words for p in self.programs.values()) + \
             sum(n for _, _, n, _, _ in extra)
         rows.append(f"{'total':<13} {total_code:>6} {total_data:>6}  "
-                    f"{total_code + total_data} words; the staging ring from "
-                    f"0x{img.ring:06X} (the host's: 7 words a sample)")
+                    f"{total_code + total_data} words")
         rows += ["", f"{'region':<8} {'used':>8} {'size':>10}"]
         by_name = {r.name: r for r in self.regions}
         for name in (DATA_SRAM, *ONCHIP):
