@@ -163,7 +163,7 @@ def main(json: bool = False) -> dict:
             im = c["image"]
             print(f"  seed {c['seed']} {c['model']}: {yes(im['equal'])}, "
                   f"{im['latches_differ']}/{im['pulses']} ({yes(im['equal_given_latches'])}), "
-                  f"{im['isr_worst']} cycles ({im['isr_worst_percent']:.2f} %), "
+                  f"{im['isr_worst']} cycles ({im['isr_worst_percent']:.3f} %), "
                   f"{im['background_worst']} cycles, {im['missed']} missed, {im['run_s']:.1f} s")
         for c in res["cases"]:
             for w, im in c["image_wait_states"].items():
@@ -171,7 +171,7 @@ def main(json: bool = False) -> dict:
                       f"state{'s' if w > 1 else ''}: {yes(im['equal'])}, "
                       f"{im['latches_differ']}/{im['pulses']} "
                       f"({yes(im['equal_given_latches'])}), "
-                      f"{im['isr_worst']} cycles ({im['isr_worst_percent']:.2f} %), "
+                      f"{im['isr_worst']} cycles ({im['isr_worst_percent']:.3f} %), "
                       f"{im['background_worst']} cycles, {im['missed']} missed")
         print(f"load average {res['load_before']:.2f} before, {res['load_after']:.2f} after")
         print("passed" if res["passed"] else "FAILED")

@@ -21,12 +21,14 @@ from firmware_model.asm import assemble, disassembler
 from firmware_model.asmgen.build import (
     ONCHIP_DATA,
     PROGRAMS,
+    STACK_WORDS,
     TEXT,
     RoundTripError,
     build,
     place,
     spans,
 )
+from firmware_model.asmgen.wrapper import VARS
 from firmware_model.memmap import c32_map, region_of
 from host import cli
 from host.exporter import export_tables
@@ -91,7 +93,7 @@ def test_the_programs_sit_apart_in_the_regions_claimed(built):
     img = built.img                   # vectors, the wrapper's code and words, the 1/n table
     external += len(built.wrapper.image()) + 2 * img.window
     assert re.search(rf"STRB0\s+{external}\s+8388608", report), report
-    assert re.search(r"vars, stack\s+0\s+53\s+-\s+RAM1", report), report
+    assert re.search(rf"vars, stack\s+0\s+{len(VARS) + STACK_WORDS}\s+-\s+RAM1", report), report
     assert sum(p.data_base == ONCHIP_DATA for p in built.programs.values()) == 1
     assert {s.kernel for s in built.programs["window_end"].sections} == \
         {"(start)", "window_finish", "amplitudes", "sonfin"}
@@ -149,7 +151,8 @@ def test_the_files_hold_the_programs(built, tmp_path):
     again = assemble(src, {".text": text, ".data": data, "vectors": 0})
     assert again.image() == built.wrapper.image()
     assert image[9] == built.wrapper.symbols["tint0"] and image[0] == \
-        built.wrapper.symbols["reset"]                    # the vectors: reset, TINT0
+        built.wrapper.symbols["reset"]                    # the vectors: reset, INT0, TINT0
+    assert image[1] == built.wrapper.symbols["int0"]
     assert (tmp_path / "memory.txt").read_text() == built.memory_report()
 
 

@@ -286,3 +286,75 @@ def model_on_latches(target, rec, pulse: np.ndarray, ticks: np.ndarray):
             return y1, y2, pulse.reshape(-1, 1), ticks.reshape(-1, 1)
 
     return _Latched(target, target.tables.config, [rec], ("r",), None, None).trace()
+
+
+@dataclass(frozen=True)
+class ImageCheck:
+    """The interrupt-driven image run beside a run's records (``rotorfdi run --engine iss``):
+    ``streams`` recordings, ``windows`` records; ``equal`` every host-link word the run's
+    record (hostlink.encode_record) -- else ``equal_given_latches``, the model run once more on
+    the chip's latches (:func:`model_on_latches`); ``pulses`` taken and ``latches_differ``
+    samples whose pulse or ticks the chip took otherwise than the model's constant-latency
+    latch; the sample ISR's worst, total cycles over ``samples`` periods, the window end's
+    worst in the background, TINT0s missed."""
+
+    streams: int
+    windows: int
+    equal: bool
+    equal_given_latches: bool
+    pulses: int
+    latches_differ: int
+    isr_max: int
+    isr_total: int
+    samples: int
+    background_max: int
+    missed: int
+
+    def __add__(self, other: ImageCheck) -> ImageCheck:
+        return ImageCheck(self.streams + other.streams, self.windows + other.windows,
+                          self.equal and other.equal,
+                          self.equal_given_latches and other.equal_given_latches,
+                          self.pulses + other.pulses, self.latches_differ + other.latches_differ,
+                          max(self.isr_max, other.isr_max), self.isr_total + other.isr_total,
+                          self.samples + other.samples,
+                          max(self.background_max, other.background_max),
+                          self.missed + other.missed)
+
+
+def check_streams(run, recs, records) -> ImageCheck:
+    """Each recording of ``recs`` (a TargetRun's group, c3x tables) through the image, its
+    host-link words against ``records[i]`` (the run's records of stream i)."""
+    fw = run.firmware(1)
+    img = build_image(fw, period=run.timer.period)
+    state = _initial_state(fw)
+    sel = run.tables.selection.indices
+    total = None
+    for rec, mine in zip(recs, records):
+        codes, times = image_inputs(run, rec)
+        got = run_image(img, codes, times, t0=rec.t0, regions=run.regions, state=state,
+                        f_h1=2 * run.timer.f_timer)
+        _, _, pulse, ticks = run.inputs([rec])
+        pulse, ticks = pulse.ravel(), ticks.ravel()
+        equal = _same(got.records, mine, rec, sel)
+        given = equal or _same(got.records, model_on_latches(
+            _Booted(run), rec, got.pulse, got.ticks).windows, rec, sel)
+        one = ImageCheck(1, len(got.records), equal, given, int(got.pulse.sum()),
+                         int(np.count_nonzero((got.pulse != pulse) | (got.ticks != ticks))),
+                         int(got.isr_cycles.max()), int(got.isr_cycles.sum()),
+                         len(got.isr_cycles), max(got.background_cycles, default=0), got.missed)
+        total = one if total is None else total + one
+    return total
+
+
+def _initial_state(fw) -> dict:
+    from ..compiled_isr import tape_state
+    from ..isr_tapes import isr_tape
+    return {name: tape_state(fw, isr_tape(fw, settled))
+            for name, settled in (("isr_settling", False), ("isr", True))}
+
+
+def _same(words: np.ndarray, records, rec, selection) -> bool:
+    from ..hostlink import encode_record
+    want = np.array([encode_record(w, sample=int(round((w.t - rec.t0) * rec.fs)),
+                                   selection=selection) for w in records])
+    return want.shape == words.shape and bool(np.array_equal(want, words))
