@@ -28,12 +28,7 @@ import os
 import time
 from dataclasses import replace
 
-import numpy as np
-
-from firmware_model.asmgen.image import build_image, image_inputs, model_on_latches, run_image
-from firmware_model.compiled_isr import tape_state
-from firmware_model.hostlink import encode_record
-from firmware_model.isr_tapes import isr_tape
+from firmware_model.asmgen.image import check_streams
 from firmware_model.loader import load_tables
 from firmware_model.target import Target, TargetConfig, TargetRun
 from host.features import SETTLE_S
@@ -54,48 +49,24 @@ def _trace(tables, recall, engine: str):
     return trace, time.perf_counter() - start
 
 
-def _words(windows, rec, selection) -> np.ndarray:
-    return np.array([encode_record(w, sample=int(round((w.t - rec.t0) * rec.fs)),
-                                   selection=selection) for w in windows])
-
-
 def _image(tables, recall, want, wait_states: int = 0) -> dict:
-    """The interrupt-driven image (firmware_model.asmgen.image) on each recall record, STRB0
-    at ``wait_states``: its records against ``want``'s (the interpreter's trace of the same
-    records, at 0 wait states: the words do not depend on them)."""
+    """The interrupt-driven image on each recall record, STRB0 at ``wait_states``
+    (firmware_model.asmgen.image.check_streams): its records against ``want``'s (the
+    interpreter's trace of the same records, at 0 wait states: the words do not depend on
+    them)."""
     target = Target(TargetConfig(clock=60, fmt="c3x", settle_s=SETTLE_S,
                                  wait_states=wait_states))
     target.boot(tables)
     run = TargetRun(target, tables.config, recall, tuple(range(len(recall))), None, None)
-    fw = run.firmware(1)
-    img = build_image(fw, period=run.timer.period)
-    state = {name: tape_state(fw, isr_tape(fw, settled))
-             for name, settled in (("isr_settling", False), ("isr", True))}
-    sel = tables.selection.indices
-    equal, given, isr, ends, missed, pulses, late = True, True, 0, 0, 0, 0, 0
     start = time.perf_counter()
-    for i, rec in enumerate(recall):
-        codes, times = image_inputs(run, rec)
-        got = run_image(img, codes, times, t0=rec.t0, regions=target.regions, state=state,
-                        f_h1=2 * run.timer.f_timer)
-        _, _, pulse, ticks = run.inputs([rec])
-        pulse, ticks = pulse.ravel(), ticks.ravel()
-        differ = int(np.count_nonzero((got.pulse != pulse) | (got.ticks != ticks)))
-        pulses, late = pulses + int(got.pulse.sum()), late + differ
-        mine = _words([w for w in want.windows if w.stream == i], rec, sel)
-        same = mine.shape == got.records.shape and bool(np.array_equal(mine, got.records))
-        equal &= same
-        if not same:
-            chip = _words(model_on_latches(target, rec, got.pulse, got.ticks).windows, rec, sel)
-            same = chip.shape == got.records.shape and bool(np.array_equal(chip, got.records))
-        given &= same
-        isr = max(isr, int(got.isr_cycles.max()))
-        ends = max(ends, max(got.background_cycles))
-        missed += got.missed
+    got = check_streams(run, recall, [[w for w in want.windows if w.stream == i]
+                                      for i in range(len(recall))])
     budget = run.timer.budget_cycles
-    return {"equal": bool(equal), "equal_given_latches": bool(given), "pulses": pulses,
-            "latches_differ": late, "isr_worst": isr, "isr_worst_percent": 100.0 * isr / budget,
-            "background_worst": ends, "missed": missed, "run_s": time.perf_counter() - start}
+    return {"equal": got.equal, "equal_given_latches": got.equal_given_latches,
+            "pulses": got.pulses, "latches_differ": got.latches_differ,
+            "isr_worst": got.isr_max, "isr_worst_percent": 100.0 * got.isr_max / budget,
+            "background_worst": got.background_max, "missed": got.missed,
+            "run_s": time.perf_counter() - start}
 
 
 def _case(seed: int, restarts: int, model: str, training, recall) -> dict:

@@ -161,6 +161,10 @@ class RunTrace:
     stream's runs of the tapes holding it."""
     iss_split: IssSplit | None = None
     """The iss engine's periods with the window end moved to a background loop."""
+    iss_image: object = None
+    """The iss engine's interrupt-driven image beside the records
+    (firmware_model.asmgen.image.ImageCheck; None without the engine, the hardware front end,
+    a network or kept records)."""
 
 
 class Target:
@@ -328,6 +332,7 @@ class TargetRun:
         self.iss_isr = KernelStats()           # ISS: the sample ISR without the window end
         self.iss_isr_overruns = 0
         self.iss_background = KernelStats()    # ISS: each window end, run in the background
+        self.iss_image = None                  # ISS: the interrupt-driven image's check
         self.regions = target.regions
         self.image: MemoryImage | None = None
         self.ledger: Ledger | None = None
@@ -350,7 +355,7 @@ class TargetRun:
                         dict(self.var_overflows),
                         self._isr_stats(self.iss_periods, self.iss_overruns)
                         if self.iss_periods.calls else None, self._iss_kernels(),
-                        self._iss_split())
+                        self._iss_split(), self.iss_image)
 
     def firmware(self, batch: int) -> Firmware:
         """A firmware for ``batch`` streams, linked, its ledger attached and scheduled."""
@@ -382,6 +387,12 @@ class TargetRun:
         fw = self.firmware(len(recs))
         self._replay(fw, idx, recs, fw.photo_isr_cycles())
         self._gather_events(fw)
+        if self.cfg.engine == "iss" and self.keep and fw.net is not None \
+                and fw.adc is not None:
+            from firmware_model.asmgen.image import check_streams  # the assembler and the ISS
+            check = check_streams(self, recs, [[r for r in self.records if r.stream == i]
+                                               for i in idx])
+            self.iss_image = check if self.iss_image is None else self.iss_image + check
 
     def _replay(self, fw: Firmware, idx: list[int], recs, photo: int) -> None:
         """Every TINT0 of ``recs`` (one batch) through the firmware."""

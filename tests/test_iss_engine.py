@@ -63,6 +63,9 @@ def test_iss_engine_equals_the_c3x_model(model, recording):  # noqa: F811
     assert split.isr.max < got.iss.max and split.background_max > 0 and split.background_fits
     assert {"chain", "window", "sonfin"} <= set(got.iss_kernels)
     assert all(runs > 0 and per > 0 for runs, per in got.iss_kernels.values())
+    im = got.iss_image                                # and through the interrupt-driven image
+    assert im.streams == 1 and im.windows == 7 and im.equal and im.latches_differ == 0
+    assert im.pulses > 50 and im.missed == 0 and 0 < im.isr_max < got.isr.budget
 
 
 def test_iss_engine_leaves_the_firmware_words_of_the_model(recording):  # noqa: F811

@@ -74,7 +74,7 @@ def test_the_image_sends_the_models_records(model, recording):  # noqa: F811
 
 
 def _same_as_model(target, got, rec) -> bool:
-    want = model_on_latches(target, rec, got.pulse, got.ticks)
+    want = model_on_latches(target.config, target.tables, rec, got.pulse, got.ticks)
     words = _words(target, want, rec)
     return words.shape == got.records.shape and bool(np.array_equal(words, got.records))
 

@@ -274,11 +274,16 @@ def run_image(img: FirmwareImage, codes: np.ndarray, pulse_times: np.ndarray, *,
                     m.missed_events, offset)
 
 
-def model_on_latches(target, rec, pulse: np.ndarray, ticks: np.ndarray):
-    """The c3x model's run of ``rec`` (its ADC codes) with the photo switch's pulse flags and
-    ticks as the image took them: the model's latch has a constant latency
-    (firmware_model.timer), the chip's varies with what the CPU is doing when the edge comes."""
-    from ..target import TargetRun
+def model_on_latches(config, tables, rec, pulse: np.ndarray, ticks: np.ndarray):
+    """The c3x model's run (TargetConfig ``config``, its engine set to the tape interpreter;
+    ``tables``) of ``rec`` (its ADC codes) with the photo switch's pulse flags and ticks as the
+    image took them: the model's latch has a constant latency (firmware_model.timer), the
+    chip's varies with what the CPU is doing when the edge comes."""
+    from dataclasses import replace
+
+    from ..target import Target, TargetRun
+    target = Target(replace(config, engine="interp"))
+    target.boot(tables)
 
     class _Latched(TargetRun):
         def inputs(self, recs):
@@ -337,7 +342,7 @@ def check_streams(run, recs, records) -> ImageCheck:
         pulse, ticks = pulse.ravel(), ticks.ravel()
         equal = _same(got.records, mine, rec, sel)
         given = equal or _same(got.records, model_on_latches(
-            _Booted(run), rec, got.pulse, got.ticks).windows, rec, sel)
+            run.cfg, run.tables, rec, got.pulse, got.ticks).windows, rec, sel)
         one = ImageCheck(1, len(got.records), equal, given, int(got.pulse.sum()),
                          int(np.count_nonzero((got.pulse != pulse) | (got.ticks != ticks))),
                          int(got.isr_cycles.max()), int(got.isr_cycles.sum()),

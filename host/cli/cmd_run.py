@@ -116,7 +116,9 @@ def add_target_options(p) -> None:
                         "(codegen) or interpreted (interp), or the sample-by-sample counting "
                         "path; auto picks (default; all give the same words and cycles); iss "
                         "runs them as C3x programs on the instruction-set simulator (c3x: the "
-                        "same words, and the ISS's cycles beside the modelled ones)")
+                        "same words, and the ISS's cycles beside the modelled ones); rotorfdi "
+                        "run also takes each recording through the interrupt-driven firmware "
+                        "image and checks its host-link records against the model's")
 
 
 def option_error(args) -> str | None:
@@ -293,6 +295,18 @@ def summary(trace, windows: Windows, bounds=None) -> dict:
             "background_worst": split.background_max, "background_mean": split.background_mean,
             "windows": split.windows, "background_floor_per_window": split.background_floor,
             "background_fits": split.background_fits}
+        im = trace.iss_image
+        if im is not None:
+            budget = trace.timer.budget_cycles
+            out["cycles_iss"]["image"] = {
+                "kind": "the interrupt-driven image (ADC codes and photo-switch edges in, "
+                        "host-link records out)",
+                "streams": im.streams, "records": im.windows,
+                "records_equal": im.equal, "records_equal_given_latches": im.equal_given_latches,
+                "pulses": im.pulses, "latches_differ": im.latches_differ,
+                "isr_worst": im.isr_max, "isr_worst_percent": 100.0 * im.isr_max / budget,
+                "isr_mean": im.isr_total / max(im.samples, 1),
+                "background_worst": im.background_max, "tint0_missed": im.missed}
     return out
 
 
@@ -382,6 +396,15 @@ def _print_iss(iss: dict, modelled: dict) -> None:
           f"({bg['isr_worst_percent']:.2f} %), overruns {bg['isr_overruns']}; window end worst "
           f"{bg['background_worst']} cycles of at least {bg['background_floor_per_window']} "
           f"free per window ({'fits' if bg['background_fits'] else 'does NOT fit'})")
+    im = iss.get("image")
+    if im is not None:
+        same = "equal" if im["records_equal"] else (
+            "equal given the chip's latches" if im["records_equal_given_latches"] else "DIFFER")
+        print(f"  the interrupt-driven image: {im['records']} host-link records {same} "
+              f"({im['latches_differ']} of {im['pulses']} pulses latched otherwise than the "
+              f"model's); sample ISR worst {im['isr_worst']} ({im['isr_worst_percent']:.3f} %), "
+              f"mean {im['isr_mean']:.0f}; window end worst {im['background_worst']}; "
+              f"TINT0s missed {im['tint0_missed']}")
     print("ISS cycles per run beside the modelled mean (ISS / modelled):")
     for k, s in iss["per_kernel"].items():
         m = modelled["per_kernel"].get(k)
