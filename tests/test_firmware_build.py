@@ -105,6 +105,8 @@ def test_placement_rules():
     assert on["isr_settling"] == (0x100, 0x300) and on["window_end"][1] != ONCHIP_DATA
     assert place({"isr": (10, 513)})["isr"][1] == 0x200    # too big for RAM0 + RAM1
     assert place({"isr": (10, 20)}, onchip=False)["isr"][1] == 0x200
+    kept = place({"isr_settling": (300, 400), "isr": (300, 500)}, room=448)   # 64 words kept
+    assert kept["isr"][1] != ONCHIP_DATA and kept["isr_settling"][1] == ONCHIP_DATA
     crossing = place({"isr_settling": (0xFE00, 0x400), "isr": (10, 10)}, onchip=False)
     assert crossing["isr_settling"] == (0x100, 0x10000)    # the data moved to the next page
     assert crossing["isr"][0] == 0x10400

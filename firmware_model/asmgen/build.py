@@ -100,10 +100,11 @@ class BuiltProgram:
 
 
 def place(sizes: dict[str, tuple[int, int]], *, onchip: bool = True,
-          start: int = TEXT) -> dict[str, tuple[int, int]]:
+          start: int = TEXT, room: int = ONCHIP_WORDS) -> dict[str, tuple[int, int]]:
     """{name: (text base, data base)} for {name: (code words, data words)} in order, the
-    first code at ``start``: see the module notes."""
-    chip = next((n for n in ONCHIP_PRIORITY if n in sizes and sizes[n][1] <= ONCHIP_WORDS),
+    first code at ``start``: see the module notes; ``room``: the on-chip words a program's
+    data may take (the rest kept for other words)."""
+    chip = next((n for n in ONCHIP_PRIORITY if n in sizes and sizes[n][1] <= room),
                 None) if onchip else None
     out, at = {}, start
     for name, (code, data) in sizes.items():

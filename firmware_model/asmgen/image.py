@@ -99,17 +99,14 @@ def build_image(fw, *, period: int, onchip: bool = True) -> FirmwareImage:
     tapes = {"isr_settling": isr_tape(fw, False), "isr": isr_tape(fw, True),
              "window_end": ends_tape(fw)}
     kernels = {n: generate(t, stop="RETS") for n, t in tapes.items()}
+    need = len(VARS) + STACK_WORDS      # the sample ISR's words and the stack stay on chip
     bases = place({n: (k.code_words, k.data_words) for n, k in kernels.items()},
-                  start=PROGRAMS_AT, onchip=onchip)
+                  start=PROGRAMS_AT, onchip=onchip, room=ONCHIP_WORDS - need)
     programs = {n: (k, assemble(k.source, {".text": bases[n][0], ".data": bases[n][1]},
                                 path=f"{n}.asm")) for n, k in kernels.items()}
     end = max(a for _, p in programs.values() for a in p.image() if a < ONCHIP_DATA)
     wrapper_at = (end + 0x100) & ~0xFF
-    chip_used = kernels["isr"].data_words if bases["isr"][1] == ONCHIP_DATA else 0
-    free, need = ONCHIP_WORDS - chip_used, len(VARS) + STACK_WORDS
-    if free < need:                     # the sample ISR's words and the stack on chip
-        raise ValueError(f"{free} words of RAM0/RAM1 left beside the sample ISR's data: its "
-                         f"words and the stack need {need}")
+    chip_used = sum(k.data_words for n, k in kernels.items() if bases[n][1] == ONCHIP_DATA)
     var_at = ONCHIP_DATA + chip_used
     vars_ = {v: var_at + j for j, v in enumerate(VARS)}
     stack = var_at + len(VARS)
