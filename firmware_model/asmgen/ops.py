@@ -213,11 +213,16 @@ class Emitter:
 
     def _binary(self, k: int, name: str, o: int, a: int, b: int) -> list[str]:
         """ADD, SUB, MUL: the 3-operand form on registers, or the 2-operand form on a
-        register that dies here and a single-precision word (ADDF and MPYF commute)."""
+        register that dies here and a single-precision word (ADDF and MPYF commute), or on two
+        such words: the first loaded into the result's register."""
         rg = self.regs
         code = []
         ra, rb = rg.where(a), rg.where(b)
         wa, wb = rg.short(a), rg.short(b)
+        if ra is None and rb is None and wa is not None and wb is not None and a != b:
+            rg.release_dead(k)                 # two words: one loaded into the result, the
+            rd = rg.result(k, o, code)         # other its direct operand (both stay words)
+            return [*code, f"LDF {at(wa)}, {rd}", f"{FLOAT2[name]} {at(wb)}, {rd}"]
         if ra is None and rb is None:          # one into a register: one without a word
             if a == b or wb is not None or wa is None:
                 code, ra = rg.acquire(k, a)
