@@ -292,8 +292,20 @@ FAULTS = {                                  # (pattern, replacement) of re.sub, 
     "SUBF3 operands swapped": (r"SUBF3 (R\d), (R\d), ", r"SUBF3 \2, \1, "),
     "RND dropped": (r"\bRND (R\d), ", r"LDF \1, "),
     "STORE's hi word left stale": (r"LSH -8, R\d", "NOP"),
+    "SPLIT's mantissa keeps the exponent": (r"XOR (@D\+\d+), (R\d)", r"LDI \1, \2"),
     "SCALE2 saturation dropped": (r"LDFGT R\d, R\d", "NOP"),
 }
+
+
+def _stored_then_read():
+    """A STORE whose word an ADD reads as a register, under a select: its hi word is read."""
+    rng = np.random.default_rng(0)
+    regs = _regs(rng)
+    trip = [(c, a, b) for c in (0, 1) for a, b in zip(regs, regs[::-1])]
+    step = lambda ar, s, x: (s, {"r": ar.where(x["c"], ar.add(ar.store(x["a"]), x["b"]),  # noqa
+                                              x["b"])})
+    ck = compile_step(step, "c3x", {}, {"c": "int", "a": "reg", "b": "reg"})
+    return ck, {k: np.array([t[j] for t in trip], np.int64) for j, k in enumerate("cab")}
 
 
 @pytest.mark.parametrize("fault", FAULTS)
@@ -314,6 +326,9 @@ def test_a_planted_fault_is_caught(fault, monkeypatch):
         step, ispec, ins = _op_case("SCALE2", np.random.default_rng(0))
         ck = compile_step(step, "c3x", {}, ispec)
         bad = _mismatches(ck, {n: np.array(v, np.int64) for n, v in ins.items()})
+    if fault == "STORE's hi word left stale":     # the RLS kernel reads no stored word's hi
+        assert bad == []
+        bad = _mismatches(*_stored_then_read())
     assert bad, fault
 
 

@@ -3,8 +3,9 @@ ISS's devices get the ADC codes and the photo switch's edges, nothing else; on t
 acquisition, the photo-switch latch, the settling and the settled ISR programs under timer 0,
 the background's state handover, window end, decision (class, undecided rule, alarm) and the
 records on the host link.  Those words must be the c3x model's records (firmware_model.hostlink
-.encode_record) word for word, and the photo switch's latches the model's constant-latency
-ones (TargetConfig.latency_cycles) on every pulse.  CT and DT tables, through a keyphasor
+.encode_record) word for word -- given the chip's latches where any differs from the model's
+constant-latency one (TargetConfig.latency_cycles: the idle CPU's), which may only be a few
+ticks later, and for few pulses.  CT and DT tables, through a keyphasor
 dropout (undecided windows: the class word carries the reason).
 
 Exact equality is the tolerance: the programs compute the tapes' c3x rules (docs/asmgen.md);
@@ -32,6 +33,11 @@ from firmware_model.isr_tapes import isr_tape
 from firmware_model.target import Target, TargetConfig, TargetRun
 
 SETTLE_S = 0.73
+LATE_TICKS = 6
+"""How much later than the model's constant-latency latch the chip may read timer 1: INT0 is
+held off at most 8 one-cycle words at a stretch (ANDN to OR of GIE in the sample ISR; the
+TINT0 entry to its OR of GIE; POP ST to RETI), after the instruction in progress (at most 4
+cycles: a branch or CALL): 12 cycles, 6 ticks."""
 
 
 def _image_run(model, rec, period=None):
@@ -59,8 +65,11 @@ def test_the_image_sends_the_models_records(model, recording):  # noqa: F811
     target, run, got = _image_run(model, recording)
     _, _, pulse, ticks = run.inputs([recording])
     assert got.pulse.sum() > 50 and np.array_equal(got.pulse, pulse.ravel())
-    assert np.array_equal(got.ticks[got.pulse], ticks.ravel()[got.pulse])   # the latches
-    want = target.run([recording])
+    late = ticks.ravel()[got.pulse] - got.ticks[got.pulse]      # the model's latch: the idle
+    assert late.min() >= 0 and late.max() <= LATE_TICKS         # CPU's latency, the least
+    assert np.count_nonzero(late) <= got.pulse.sum() // 10
+    want = target.run([recording]) if not late.any() else \
+        model_on_latches(target.config, target.tables, recording, got.pulse, got.ticks)
     assert len(want.windows) == 7
     assert {w.decision for w in want.windows} >= {-1}                  # the dropout's
     assert sum(w.reason is None for w in want.windows) >= 4

@@ -146,7 +146,8 @@ class Emitter:
 
     def _split(self, k: int, o: int, e: int, a: int) -> list[str]:
         """split_c3x from a's stored word (its hi word, or STF of its register): e by ASH,
-        m = LDF of its 24 LSBs, left in o's hi word and read from there."""
+        m = LDF of its 24 LSBs (the word XOR e << 24), left in o's hi word and read from
+        there."""
         rg, lay = self.regs, self.lay
         code = rg.before_write(k, o)
         ra = rg.where(a)
@@ -160,7 +161,7 @@ class Emitter:
             code.append(f"STF {ra}, {word}")
         rg.alias(o, lay.hi(o))
         return code + [f"LDI {word}, {r}", f"ASH -24, {r}", f"STI {r}, {self.ii(e)}",
-                       f"LDI {word}, {r}", f"LSH 8, {r}", f"LSH -8, {r}",
+                       f"LSH 24, {r}", f"XOR {word}, {r}",      # the word's 24 LSBs
                        f"STI {r}, {at(lay.hi(o))}"]
 
     def _scale2(self, k: int, o: int, x: int, n: int) -> list[str]:
