@@ -98,7 +98,7 @@ def test_a_preempted_background_gives_the_same_records(recording):  # noqa: F811
 
 
 def test_a_register_left_unsaved_changes_the_records(recording, monkeypatch):  # noqa: F811
-    monkeypatch.setattr(wrapper_module, "REGISTERS", tuple(f"R{i}" for i in range(1, 8)))
+    monkeypatch.setattr(wrapper_module, "SAVED", tuple(f"R{i}" for i in range(1, 6)))
     target, _, got = _image_run("ct", recording, period=4000)
     assert not _same_as_model(target, got, recording)
 

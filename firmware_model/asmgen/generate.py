@@ -15,7 +15,7 @@ from dsp.trace.tracer import OPS
 from .compact import compact, mnemonic
 from .layout import DataLayout, spec_kind
 from .ops import REFUSED, Emitter, at
-from .regs import Registers
+from .regs import REGISTERS, Registers
 
 __all__ = ["AsmKernel", "GenerateError", "generate"]
 
@@ -268,11 +268,12 @@ def _end(kernel, lay, regs, k: int, leaf: int, need, aliased, stop: str) -> list
             f"STI {r}, {at(lay.leaf_at)}", stop]
 
 
-def generate(kernel, *, stop: str = "IDLE") -> AsmKernel:
+def generate(kernel, *, stop: str = "IDLE", registers=REGISTERS) -> AsmKernel:
     """TI-syntax source of ``kernel`` (a :class:`dsp.trace.interp.CompiledKernel` traced for
     c3x): sections ``.text`` (from label ``start``) and ``.data`` (label ``D``).  ``stop``
     ends every path: ``IDLE`` for a program run alone, ``RETS`` for one called as a
-    subroutine (firmware_model.asmgen.image)."""
+    subroutine (firmware_model.asmgen.image); ``registers``: the extended-precision
+    registers it may use (the image's background program leaves two to the sample ISR)."""
     if kernel.target.name != "c3x":
         raise GenerateError(f"a {kernel.target.name} tape: the generator emits c3x code only")
     lay = DataLayout(kernel)
@@ -292,7 +293,7 @@ def generate(kernel, *, stop: str = "IDLE") -> AsmKernel:
     reach = _reach(tape)
     fused = _fused_selects(kernel, uses)
     lay.share = _coalesce(kernel, uses, reach)
-    regs = Registers(lay, uses, shorts, reach)
+    regs = Registers(lay, uses, shorts, reach, registers)
     emitter = Emitter(lay, regs, need, fused)
     deferred = {k1 for k1, _, _, _ in fused.values()}
     body, label = ["\tLDP D"], ""

@@ -27,7 +27,8 @@ from ..asm import Program, assemble
 from .build import ONCHIP_DATA, ONCHIP_WORDS, STACK_WORDS, place
 from .generate import AsmKernel, generate
 from .layout import M32, hi_lo
-from .wrapper import VARS, wrapper_source
+from .regs import REGISTERS
+from .wrapper import SAVED, VARS, wrapper_source
 
 __all__ = ["FirmwareImage", "ImageRun", "build_image", "run_image", "image_inputs",
            "model_on_latches"]
@@ -98,7 +99,8 @@ def build_image(fw, *, period: int, onchip: bool = True) -> FirmwareImage:
                          "a network")
     tapes = {"isr_settling": isr_tape(fw, False), "isr": isr_tape(fw, True),
              "window_end": ends_tape(fw)}
-    kernels = {n: generate(t, stop="RETS") for n, t in tapes.items()}
+    kernels = {n: generate(t, stop="RETS", registers=SAVED if n == "window_end" else REGISTERS)
+               for n, t in tapes.items()}
     need = len(VARS) + STACK_WORDS      # the sample ISR's words and the stack stay on chip
     bases = place({n: (k.code_words, k.data_words) for n, k in kernels.items()},
                   start=PROGRAMS_AT, onchip=onchip, room=ONCHIP_WORDS - need)

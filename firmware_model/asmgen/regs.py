@@ -26,9 +26,10 @@ class Registers:
     values.  ``uses[s]``: sorted rows reading value slot ``s``; ``shorts``: {slot: word} of the
     values a direct operand reads exactly."""
 
-    def __init__(self, lay, uses: dict, shorts: dict, reach):
+    def __init__(self, lay, uses: dict, shorts: dict, reach, registers=REGISTERS):
         self.lay, self.uses, self.reach = lay, uses, reach
-        self.held: dict[str, int | None] = dict.fromkeys(REGISTERS)   # register -> slot
+        self.registers = tuple(registers)     # the ones the program may use
+        self.held: dict[str, int | None] = dict.fromkeys(self.registers)   # register -> slot
         self.reg: dict[int, str] = {}                                 # slot -> register
         self.stale: set[int] = set()          # slots whose words do not hold their value
         self.words = dict(shorts)             # slot -> a word LDF reads it from exactly
@@ -109,11 +110,11 @@ class Registers:
     def _free(self, k: int, code: list) -> str:
         """A register for this row: a free one, else the furthest-used value's (stored first
         while live and in no word)."""
-        free = [r for r in REGISTERS if self.held[r] is None and r not in self.pinned]
+        free = [r for r in self.registers if self.held[r] is None and r not in self.pinned]
         if free:
             r = free[0]
         else:
-            cand = [r for r in REGISTERS if r not in self.pinned]
+            cand = [r for r in self.registers if r not in self.pinned]
             if not cand:
                 raise RuntimeError("every register is pinned by one row")
             r = max(cand, key=lambda r: (self.next_use(k, self.held[r]),

@@ -6,7 +6,8 @@ sample ISR and the background loop (docs/asmgen.md "The interrupt-driven image")
 * **INT0, the photo-switch ISR**: timer 1's counter into the latch word, the pulse flag set
   (ST, DP, AR0 saved).  INT0 is the highest-priority interrupt and the sample ISR lets it in
   (GIE set after saving ST), so a pulse is latched within a few cycles of its edge.
-* **TINT0, the sample ISR**: ST, DP, R0-R7 (40 bits: PUSH and PUSHF) saved; both ADC codes
+* **TINT0, the sample ISR**: ST, DP and the background's R0-R5 (40 bits: PUSH and PUSHF)
+  saved; both ADC codes
   read on IOSTRB; the software timer-1 count of this sample's instant advanced by the period;
   the latch and its flag taken together (INT0 held off for four words): a pulse latched at or
   before this instant is this sample's, one latched after it (between the TINT0 and the read)
@@ -33,12 +34,14 @@ import re
 from ..memmap import DEVICE_ADDRESSES, PERIPHERAL_REGISTERS
 from ..undecided import CLIPPED, FLAT, KEYPHASOR, flat_features
 
-__all__ = ["wrapper_source", "VARS", "WRAPPER_WORDS", "GIE", "REGISTERS"]
+__all__ = ["wrapper_source", "VARS", "WRAPPER_WORDS", "GIE", "SAVED"]
 
 GIE = 0x2000                     # ST bit 13
 INT0_IE, TINT0_IE = 0x1, 0x100   # IE bits 0 and 8
 TIMER_GO = 0x2C0                 # CLKSRC | HLD_ | GO, pulse mode (tests/test_iss_interrupts.py)
-REGISTERS = tuple(f"R{i}" for i in range(8))
+SAVED = tuple(f"R{i}" for i in range(6))
+"""The registers the background uses (its window-end program is generated with these only,
+its copies and decision too), so the ones the sample ISR saves: R6 and R7 are the ISR's."""
 VARS = ("count", "k", "flag", "inv", "pflag", "latch", "tick", "ticks", "noang", "rail1",
         "rail2", "per", "um", "tk", "rlo", "rhi")
 """The sample ISR's words, on chip beside its program's data: window count, sample count,
@@ -139,11 +142,11 @@ def _background(c: _Code, ctx) -> None:
 
 
 def _copies(c: _Code, pairs) -> None:
-    """Word copies ``(from, to words, hi)`` eight at a time through R0-R7: the word to the last
+    """Word copies ``(from, to words, hi)`` six at a time through R0-R5: the word to the last
     of ``to``, and with ``hi`` its ``>> 8`` to the first (a word input's hi, the image it has
     read as a register: docs/asmgen.md "Memory layout")."""
-    for j in range(0, len(pairs), 8):
-        chunk = pairs[j:j + 8]
+    for j in range(0, len(pairs), len(SAVED)):
+        chunk = pairs[j:j + len(SAVED)]
         for r, (src, _, _) in enumerate(chunk):
             c(f"LDI {c.at(src)}, R{r}")
         for r, (_, dst, hi) in enumerate(chunk):
@@ -153,7 +156,8 @@ def _copies(c: _Code, pairs) -> None:
 
 
 def _decide(c: _Code, ctx) -> None:
-    """The window's decision and record: R2 the class word, R3 the reason, R7 the alarm."""
+    """The window's decision and record (R0-R5 only): R2 the class word, R3 the reason, R1
+    the alarm."""
     fw, w = ctx.fw, {n: n for n in WRAPPER_WORDS}
     scores = ctx.score_words
     c(f"LDF {c.at(scores[0])}, R0", "LDI 0, R2")
@@ -172,13 +176,13 @@ def _decide(c: _Code, ctx) -> None:
             c("LDI 0, R5", f"LDF {c.at(ctx.feature_words[i])}, R0",
               f"LDF {c.at(w['flat'])}, R1", "CMPF R1, R0", f"LDILT {bit}, R5", "OR R5, R3")
     c("NEGI R3, R4", "CMPI 0, R3", "LDINE R4, R2")             # undecided: minus the reason
-    c(f"LDI {c.at(w['runlen'])}, R5", "LDI R5, R6", "ADDI 1, R6", f"CMPI {fw.normal}, R2",
-      "LDIEQ 0, R6", "CMPI 0, R3", "LDINE R5, R6", f"STI R6, {c.at(w['runlen'])}",
-      f"LDI {c.at(w['alarm'])}, R7", f"CMPI {fw.fdi.alarm_latch}, R6", "LDIGE 1, R7",
-      f"STI R7, {c.at(w['alarm'])}")
+    c(f"LDI {c.at(w['runlen'])}, R5", "LDI R5, R4", "ADDI 1, R4", f"CMPI {fw.normal}, R2",
+      "LDIEQ 0, R4", "CMPI 0, R3", "LDINE R5, R4", f"STI R4, {c.at(w['runlen'])}",
+      f"LDI {c.at(w['alarm'])}, R1", f"CMPI {fw.fdi.alarm_latch}, R4", "LDIGE 1, R1",
+      f"STI R1, {c.at(w['alarm'])}")
     c(f"LDI {c.at(w['windex'])}, R0", "STI R0, *AR2", "ADDI 1, R0",
       f"STI R0, {c.at(w['windex'])}", f"LDI {c.at(w['k_w'])}, R0", "SUBI 1, R0",
-      "STI R0, *AR2", "STI R2, *AR2", "STI R7, *AR2")
+      "STI R0, *AR2", "STI R2, *AR2", "STI R1, *AR2")
     for word in (*scores, *(ctx.feature_words[int(i)] for i in fw.tables.selection.indices)):
         c(f"LDI {c.at(word)}, R0", "STI R0, *AR2")
 
@@ -210,7 +214,7 @@ def _sample_isr(c: _Code, ctx) -> None:
     n = fw.win.n_window
     c.label("tint0")
     c("PUSH ST", f"OR {GIE}, ST", "PUSH DP")        # the photo switch may interrupt from here
-    c(*[f"{op} {r}" for r in REGISTERS for op in ("PUSH", "PUSHF")])
+    c(*[f"{op} {r}" for r in SAVED for op in ("PUSH", "PUSHF")])
     c(f"LDI {c.at(DEVICE_ADDRESSES['adc_y1'])}, R4",
       f"LDI {c.at(DEVICE_ADDRESSES['adc_y2'])}, R5")
     c(f"LDI {c.at(v['tick'])}, R1", f"ADDI {c.at(v['per'])}, R1", f"STI R1, {c.at(v['tick'])}",
@@ -228,7 +232,7 @@ def _sample_isr(c: _Code, ctx) -> None:
     _acquire_into(c, ctx, "isr_settling")
     c(f"CALL {ctx.entry['isr_settling']}")
     c.page = None
-    pops = [f"{op} {r}" for r in reversed(REGISTERS) for op in ("POPF", "POP")]
+    pops = [f"{op} {r}" for r in reversed(SAVED) for op in ("POPF", "POP")]
     c(f"LDI {c.at(v['k'])}, R0", f"CMPI {fw.settle}, R0", "BNE leave", "LDI 2, R0",
       f"STI R0, {c.at(v['flag'])}")
     c.label("leave")
