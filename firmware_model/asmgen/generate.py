@@ -14,7 +14,7 @@ from dsp.trace.tracer import OPS
 
 from .compact import compact, mnemonic
 from .layout import DataLayout, spec_kind
-from .ops import REFUSED, Emitter, at
+from .ops import LABEL, REFUSED, Emitter, at
 from .regs import REGISTERS, Registers
 
 __all__ = ["AsmKernel", "GenerateError", "generate"]
@@ -326,6 +326,12 @@ def generate(kernel, *, stop: str = "IDLE", registers=REGISTERS) -> AsmKernel:
         label = f"T{k}" if k in targets else label      # a LOAD has no code: the next row's
         body.append(f"; {k} {name} {' '.join(str(int(x)) for x in row[1:])}")
         for line in code:
+            if line.startswith(LABEL):             # a row's own forward target (SCALE2)
+                if label:
+                    body.append(label)
+                body.append(line[len(LABEL):])
+                label = ""
+                continue
             body.append(f"{label}\t{line}" if not line.startswith(";") else f"\t{line}")
             label = label if line.startswith(";") else ""
     body, words = compact(kernel, lay, body)

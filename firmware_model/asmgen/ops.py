@@ -18,7 +18,10 @@ from __future__ import annotations
 
 from ..asm.encoding import CONDITIONS
 
-__all__ = ["Emitter", "at", "FLOAT3", "UNARY", "REFUSED"]
+__all__ = ["Emitter", "at", "FLOAT3", "UNARY", "REFUSED", "LABEL"]
+
+LABEL = "="
+"""A line the emitter returns as ``=name`` is the label ``name`` on a line of its own."""
 
 FLOAT3 = {"ADD": "ADDF3", "SUB": "SUBF3", "MUL": "MPYF3"}
 FLOAT2 = {"ADD": "ADDF", "SUB": "SUBF", "MUL": "MPYF"}       # Rn op= @x; SUBRF: Rn = @x - Rn
@@ -166,7 +169,8 @@ class Emitter:
 
     def _scale2(self, k: int, o: int, x: int, n: int) -> list[str]:
         """scale2_c3x: MPYF by the word (clamped n) << 24; n > 127 on a nonzero x saturates to
-        the extreme of x's sign (the rule's fix-up, by LDFcond on registers).  n is compared
+        the extreme of x's sign (the rule's fix-up, by LDFcond on registers), branched around
+        (BLED, the product in its delay slots) when n <= 127.  n is compared
         as FLOAT(n) by CMPF (exact): CMPI 127 of n near -2**31 overflows, and the C3x's GT and
         LT read N and Z only."""
         rg, lay = self.regs, self.lay
@@ -176,12 +180,14 @@ class Emitter:
         ni, tmp, sp, sn = self.ii(n), at(lay.tmp_at), lay.const_at["satp"], lay.const_at["satn"]
         return [*code, f"LDI {ni}, {r0}", f"FLOAT {ni}, {r5}", f"CMPF 127.0, {r5}",
                 f"LDIGT 127, {r0}", f"CMPF -127.0, {r5}", f"LDILT -128, {r0}", f"LSH 24, {r0}",
-                f"STI {r0}, {tmp}", f"LDF {tmp}, {r1}", f"MPYF3 {r1}, {rx}, {rd}",
-                f"LDF {at(sp)}, {r0}", f"LDI {at(sp + 1)}, {r0}",
+                f"STI {r0}, {tmp}", f"CMPF 127.0, {r5}", f"BLED Q{k}",   # n <= 127: done
+                f"LDF {tmp}, {r1}", f"MPYF3 {r1}, {rx}, {rd}",          # the delay slots
+                f"LDF {at(sp)}, {r0}",
+                f"LDI {at(sp + 1)}, {r0}",                    # n > 127: the fix-up
                 f"LDF {at(sn)}, {r1}", f"LDI {at(sn + 1)}, {r1}",
                 f"LDI {rx}, {r2}", f"LDFLT {r1}, {r0}",          # N: x's sign
                 f"LDF {rx}, {r2}", f"LDFZ {rd}, {r0}",           # Z: x is zero
-                f"CMPF 127.0, {r5}", f"LDFGT {r0}, {rd}"]
+                f"CMPF 127.0, {r5}", f"LDFGT {r0}, {rd}", f"{LABEL}Q{k}"]
 
     def _where(self, k: int, o: int, cond: int, a: int, b: int) -> list[str]:
         """o = a where cond else b: LDI of cond (none when the flags hold it already), then
