@@ -161,18 +161,21 @@ def band_names(fw: Firmware) -> list:
     return [f"band{i}.z{j}" for i in range(len(fw.band)) for j in (1, 2)]
 
 
-def isr_tape(fw: Firmware, settled: bool) -> CompiledKernel:
+def isr_tape(fw: Firmware, settled: bool, *, cleared: bool = False) -> CompiledKernel:
     """The ISR of ``fw``'s tables as one traced tape (traced once per settings and format):
     inputs pulse, delta, y1, y2 and, once ``settled``, the window count's ``inv_n`` and
     ``first``; state the keyphasor's, the chain's and (settled) the window lanes' words;
-    outputs valid, lost and (settled) every lane's accumulators after the sample."""
-    key = (fw.fdi, fw.fmt, settled)
+    outputs valid, lost and (settled) every lane's accumulators after the sample.  With
+    ``cleared`` the accumulating lanes (Welford, order and moment means) take their state as
+    it is at a window's first sample: whoever runs the tape clears them at each window end
+    (the firmware image's background does), instead of the tape's restart select."""
+    key = (fw.fdi, fw.fmt, settled, cleared)
     if key not in _TAPES:
-        _TAPES[key] = _trace_isr(fw, settled)
+        _TAPES[key] = _trace_isr(fw, settled, cleared)
     return _TAPES[key]
 
 
-def _trace_isr(fw: Firmware, settled: bool) -> CompiledKernel:
+def _trace_isr(fw: Firmware, settled: bool, cleared: bool = False) -> CompiledKernel:
     fs, half, ct = float(fw.fdi.fs), bool(fw.fdi.signal), fw.fdi.model == "ct"
     st0 = (ct_init if ct else dt_init)(fw.cfg, ar=make_arith(fw.fmt))
     zero = fw.ar.encode(0.0)
@@ -182,6 +185,7 @@ def _trace_isr(fw: Firmware, settled: bool) -> CompiledKernel:
     band = band_names(fw)
 
     def step(ar, s, x):
+        restart = (lambda first, word, fresh: word) if cleared else ar.restart  # noqa: E731
         ar.section("keyphasor")
         state, kp = keyphasor_traced(ar, s, x, fs=fs, half=half)
         words = fw.keyphasor_words(kp["phi"], kp["dphi"], kp["ddphi"], kp.get("half"), ar=ar)
@@ -214,17 +218,17 @@ def _trace_isr(fw: Firmware, settled: bool) -> CompiledKernel:
         ar.section("window")
         for j, w in enumerate(coef):
             new[f"win.m{j}"], new[f"win.s{j}"] = welford_update(
-                ar.restart(first, s[f"win.m{j}"], zero), ar.restart(first, s[f"win.s{j}"], zero),
+                restart(first, s[f"win.m{j}"], zero), restart(first, s[f"win.s{j}"], zero),
                 w, inv, ar=ar)
         for j, w in enumerate(prods):
-            new[f"win.p{j}"] = mean_update(ar.restart(first, s[f"win.p{j}"], zero), w, inv,
+            new[f"win.p{j}"] = mean_update(restart(first, s[f"win.p{j}"], zero), w, inv,
                                            ar=ar)
         for j, w in enumerate(st["eps"][:fw.n_range]):
             new[f"win.hi{j}"], new[f"win.lo{j}"] = range_update(s[f"win.hi{j}"], s[f"win.lo{j}"],
                                                                 w, first, ar=ar)
         for i, b in enumerate(outs):
             names = [f"win.b{4 * i + j}" for j in range(4)]
-            new.update(zip(names, moment_update([ar.restart(first, s[n], zero) for n in names],
+            new.update(zip(names, moment_update([restart(first, s[n], zero) for n in names],
                                                 b, inv, ar=ar)))
         state.update(new)
         return state, {**out, **new}

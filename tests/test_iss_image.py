@@ -12,8 +12,8 @@ Exact equality is the tolerance: the programs compute the tapes' c3x rules (docs
 the wrapper's acquisition is the model's FLOAT, MPYF, STF of the same constants.  At a timer
 period shorter than the window end, TINT0 preempts the background mid-computation: the
 records must not change, which holds the ISR's context save -- a planted fault (one register
-left unsaved) breaks them, as does a wrong reason bit.  The cycle counts asserted are the ISS's
-own and bounded by the period only.
+left unsaved) breaks them, as do a wrong reason bit and lanes the background leaves
+uncleared.  The cycle counts asserted are the ISS's own and bounded by the period only.
 """
 
 import re
@@ -25,6 +25,7 @@ from test_compiled_isr import _tables, recording  # noqa: F401  (the fixture)
 
 from firmware_model.asm import assemble_statement, disassemble
 from firmware_model.asm.encoding import CONDITIONS
+from firmware_model.asmgen import image as image_module
 from firmware_model.asmgen import wrapper as wrapper_module
 from firmware_model.asmgen.image import build_image, image_inputs, model_on_latches, run_image
 from firmware_model.compiled_isr import tape_state
@@ -100,6 +101,15 @@ def test_a_preempted_background_gives_the_same_records(recording):  # noqa: F811
 def test_a_register_left_unsaved_changes_the_records(recording, monkeypatch):  # noqa: F811
     monkeypatch.setattr(wrapper_module, "SAVED", tuple(f"R{i}" for i in range(1, 6)))
     target, _, got = _image_run("ct", recording, period=4000)
+    assert not _same_as_model(target, got, recording)
+
+
+def test_lanes_left_uncleared_change_the_records(recording, monkeypatch):  # noqa: F811
+    """The settled ISR program has no restart select (isr_tape's ``cleared``): the background
+    clears the accumulating lanes at each window end -- leave the order means out and the
+    windows after the first differ."""
+    monkeypatch.setattr(image_module, "CLEARED", ("win.m", "win.s", "win.b"))
+    target, _, got = _image_run("ct", recording)
     assert not _same_as_model(target, got, recording)
 
 

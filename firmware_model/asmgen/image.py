@@ -36,6 +36,9 @@ __all__ = ["FirmwareImage", "ImageRun", "build_image", "run_image", "image_input
 VECTORS = 0x000000
 PROGRAMS_AT = 0x000100           # the three programs from here (build.place), the wrapper after
 HEADER_WORDS = 4                 # firmware_model.hostlink: window, sample, class, alarm
+CLEARED = ("win.m", "win.s", "win.p", "win.b")
+"""The lanes the background clears at a window end (isr_tape's ``cleared``): the Welford,
+order-mean and moment accumulators."""
 
 
 @dataclass
@@ -97,7 +100,7 @@ def build_image(fw, *, period: int, onchip: bool = True) -> FirmwareImage:
     if fw.adc is None or fw.tick_s is None or fw.net is None:
         raise ValueError("the image needs the hardware front end (ADC and timer latch) and "
                          "a network")
-    tapes = {"isr_settling": isr_tape(fw, False), "isr": isr_tape(fw, True),
+    tapes = {"isr_settling": isr_tape(fw, False), "isr": isr_tape(fw, True, cleared=True),
              "window_end": ends_tape(fw)}
     kernels = {n: generate(t, stop="RETS", registers=SAVED if n == "window_end" else REGISTERS)
                for n, t in tapes.items()}
@@ -177,6 +180,10 @@ def _context(fw, kernels, programs, bases, vars_, stack, period) -> SimpleNamesp
         hi, lo = _words_of(ends, name)
         lane_copies.append((at("isr", lay_isr.out_at[src] + 1),
                             (at("window_end", hi), at("window_end", lo)), True))
+    zero = hi_lo(int(fw.ar.encode(0.0)))
+    clears = [(at("isr", off), zero[j] if len(offs) == 2 else zero[1])
+              for n, offs in _state_words(kernels["isr"]).items()
+              if n.startswith(CLEARED) for j, off in enumerate(offs)]
     value = lambda n: at("window_end", ends.layout.out_at[n] + 1)     # noqa: E731  (its word)
     names = ends.kernel.output_slots[0][0]
     n_feat = sum(nm.startswith("f") for nm in names)
@@ -184,7 +191,7 @@ def _context(fw, kernels, programs, bases, vars_, stack, period) -> SimpleNamesp
         fw=fw, stack=stack, period=period, var=vars_, inputs=inputs,
         entry={n: f"0x{p.symbols['start']:06X}" for n, (_, p) in programs.items()},
         outputs={n: at("isr", lay_isr.out_at[n]) for n in ("valid", "lost")},
-        handover=handover, lane_copies=lane_copies,
+        handover=handover, lane_copies=lane_copies, clears=clears, zero=zero,
         score_words=[value(f"score{o}") for o in range(sum(nm.startswith("score")
                                                            for nm in names))],
         feature_words=[value(f"f{i}") for i in range(n_feat)],
@@ -353,8 +360,8 @@ def check_streams(run, recs, records) -> ImageCheck:
 def _initial_state(fw) -> dict:
     from ..compiled_isr import tape_state
     from ..isr_tapes import isr_tape
-    return {name: tape_state(fw, isr_tape(fw, settled))
-            for name, settled in (("isr_settling", False), ("isr", True))}
+    return {"isr_settling": tape_state(fw, isr_tape(fw, False)),
+            "isr": tape_state(fw, isr_tape(fw, True, cleared=True))}
 
 
 def _same(words: np.ndarray, records, rec, selection) -> bool:

@@ -99,7 +99,8 @@ def wrapper_source(ctx) -> str:
                 f"k_host\t.word 0x{DEVICE_ADDRESSES['hostlink_fifo']:06X}",
                 f"k_period\t.word {ctx.period}",
                 f"k_go\t.word 0x{TIMER_GO:X}",
-                "k_free\t.word 0xFFFFFFFF"]
+                "k_free\t.word 0xFFFFFFFF",
+                f"k_zhi\t.word 0x{ctx.zero[0]:08X}", f"k_zlo\t.word 0x{ctx.zero[1]:08X}"]
     c.lines += [f"{n}\t.word 0" for n in WRAPPER_WORDS[:-1]]
     c.lines.append(f"flat\t.word 0x{ctx.flat_word:08X}")
     return "\n".join(c.lines) + "\n"
@@ -130,6 +131,9 @@ def _background(c: _Code, ctx) -> None:
       f"STI R0, {c.at(w['noang_w'])}", f"STI R1, {c.at(w['rail1_w'])}",
       f"STI R2, {c.at(w['rail2_w'])}", f"STI R3, {c.at(w['k_w'])}")
     _copies(c, ctx.lane_copies)
+    c(f"LDI {c.at('k_zhi')}, R0", f"LDI {c.at('k_zlo')}, R1")   # the accumulating lanes
+    for address, word in ctx.clears:                # cleared for the next window's first
+        c(f"STI {'R0' if word == ctx.zero[0] else 'R1'}, {c.at(address)}")
     c("LDI 0, R0", f"STI R0, {c.at(ctx.var['flag'])}", f"OR {TINT0_IE}, IE",
       f"CALL {ctx.entry['window_end']}")
     c.page = None
