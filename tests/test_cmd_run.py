@@ -97,6 +97,20 @@ def test_text_report_and_pushed_rate(files, capsys):
     assert "DEGRADED *: timing_study" in out      # 200 Hz samples replayed at 20 kHz: said so
 
 
+def test_the_iss_engine_takes_the_recording_through_the_image(files, capsys):
+    """--engine iss: the tapes' programs on the ISS, and the recording once more through the
+    interrupt-driven image, its host-link records against the run's (JSON and text)."""
+    _, tables, recs = files
+    argv = ["--tables", str(tables), str(recs[0]), "--settle", "0.5", "--engine", "iss"]
+    code, out, _ = _run([*argv, "--json"], capsys)
+    assert code == 0
+    im = json.loads(out)["cycles_iss"]["image"]
+    assert im["streams"] == 1 and im["records"] == 3 and im["records_equal_given_latches"]
+    assert im["tint0_missed"] == 0 and 0 < im["isr_worst_percent"] < 100
+    code, out, _ = _run(argv, capsys)
+    assert code == 0 and "the interrupt-driven image: 3 host-link records equal" in out
+
+
 def test_bad_tables_exit_1_with_one_line(files, capsys):
     d, tables, recs = files
     bad = d / "bad.bin"
