@@ -17,6 +17,7 @@ uncleared.  The cycle counts asserted are the ISS's own and bounded by the perio
 """
 
 import re
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -27,7 +28,13 @@ from firmware_model.asm import assemble_statement, disassemble
 from firmware_model.asm.encoding import CONDITIONS
 from firmware_model.asmgen import image as image_module
 from firmware_model.asmgen import wrapper as wrapper_module
-from firmware_model.asmgen.image import build_image, image_inputs, model_on_latches, run_image
+from firmware_model.asmgen.image import (
+    build_image,
+    check_streams,
+    image_inputs,
+    model_on_latches,
+    run_image,
+)
 from firmware_model.compiled_isr import tape_state
 from firmware_model.hostlink import encode_record
 from firmware_model.isr_tapes import isr_tape
@@ -49,10 +56,10 @@ def _image_run(model, rec, period=None):
     img = build_image(fw, period=period or run.timer.period)
     state = {name: tape_state(fw, isr_tape(fw, settled))
              for name, settled in (("isr_settling", False), ("isr", True))}
-    codes, times = image_inputs(run, rec)
+    codes, times, pulse, ticks = image_inputs(run, rec)
     got = run_image(img, codes, times, t0=rec.t0, regions=target.regions, state=state,
                     f_h1=2 * run.timer.f_timer)
-    return target, run, got
+    return target, run, got, (pulse, ticks)
 
 
 def _words(target, trace, rec) -> np.ndarray:
@@ -63,10 +70,9 @@ def _words(target, trace, rec) -> np.ndarray:
 
 @pytest.mark.parametrize("model", ["ct", "dt"])
 def test_the_image_sends_the_models_records(model, recording):  # noqa: F811
-    target, run, got = _image_run(model, recording)
-    _, _, pulse, ticks = run.inputs([recording])
-    assert got.pulse.sum() > 50 and np.array_equal(got.pulse, pulse.ravel())
-    late = ticks.ravel()[got.pulse] - got.ticks[got.pulse]      # the model's latch: the idle
+    target, run, got, (pulse, ticks) = _image_run(model, recording)
+    assert got.pulse.sum() > 50 and np.array_equal(got.pulse, pulse)
+    late = ticks[got.pulse] - got.ticks[got.pulse]              # the model's latch: the idle
     assert late.min() >= 0 and late.max() <= LATE_TICKS         # CPU's latency, the least
     assert np.count_nonzero(late) <= got.pulse.sum() // 10
     want = target.run([recording]) if not late.any() else \
@@ -93,14 +99,14 @@ def test_a_preempted_background_gives_the_same_records(recording):  # noqa: F811
     """Timer 0 at 4000 ticks (8000 cycles a sample): the window end (~16 000 cycles) is
     interrupted twice or more, the ISR (~3000) still fits its period.  The pulses fall on other
     samples at that rate: the model is given the latches the image took."""
-    target, _, got = _image_run("ct", recording, period=4000)
+    target, _, got, _ = _image_run("ct", recording, period=4000)
     assert got.missed == 0 and got.isr_cycles.max() < 8000
     assert _same_as_model(target, got, recording)
 
 
 def test_a_register_left_unsaved_changes_the_records(recording, monkeypatch):  # noqa: F811
     monkeypatch.setattr(wrapper_module, "SAVED", tuple(f"R{i}" for i in range(1, 6)))
-    target, _, got = _image_run("ct", recording, period=4000)
+    target, _, got, _ = _image_run("ct", recording, period=4000)
     assert not _same_as_model(target, got, recording)
 
 
@@ -109,13 +115,29 @@ def test_lanes_left_uncleared_change_the_records(recording, monkeypatch):  # noq
     clears the accumulating lanes at each window end -- leave the order means out and the
     windows after the first differ."""
     monkeypatch.setattr(image_module, "CLEARED", ("win.m", "win.s", "win.b"))
-    target, _, got = _image_run("ct", recording)
+    target, _, got, _ = _image_run("ct", recording)
     assert not _same_as_model(target, got, recording)
+
+
+def test_the_check_leaves_the_runs_input_events_as_counted(recording):  # noqa: F811
+    """check_streams (rotorfdi run --engine iss) reads each recording's inputs once more: the
+    run's events -- here ADC samples clipped by spikes past the range -- stay counted once."""
+    y1 = np.where(np.arange(len(recording.y1)) % 300 == 7, 1e6, recording.y1)
+    rec = replace(recording, y1=y1)
+    target = Target(TargetConfig(fmt="c3x", settle_s=SETTLE_S, engine="interp"))
+    target.boot(_tables("ct"))
+    want = target.run([rec])
+    run = TargetRun(target, target.tables.config, [rec], ("r",), None, None)
+    run.inputs([rec])                                   # what the run's own replay counts
+    before = dict(run.events)
+    assert before["adc_clipped"] == want.events["adc_clipped"] >= 3
+    check = check_streams(run, [rec], [want.windows])
+    assert dict(run.events) == before and check.equal_given_latches
 
 
 def test_a_wrong_reason_bit_changes_the_records(recording, monkeypatch):  # noqa: F811
     monkeypatch.setattr(wrapper_module, "KEYPHASOR", 2)
-    target, _, got = _image_run("ct", recording)
+    target, _, got, _ = _image_run("ct", recording)
     assert not _same_as_model(target, got, recording)
 
 

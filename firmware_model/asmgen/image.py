@@ -15,6 +15,7 @@ docs/firmware.md "The interrupt-driven image".
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass
 from types import SimpleNamespace
 
@@ -215,12 +216,14 @@ class ImageRun:
     timer_offset: int
 
 
-def image_inputs(run, rec) -> tuple[np.ndarray, np.ndarray]:
-    """What the ISS's devices get for ``rec`` (one stream): the ADC codes (samples, 2), as the
-    card reads them, and the photo switch's pulse times (s, on the recording's time base)."""
-    y1, y2, _, _ = run.inputs([rec])
+def image_inputs(run, rec):
+    """What the ISS's devices get for ``rec`` (one stream) -- the ADC codes (samples, 2), as the
+    card reads them, and the photo switch's pulse times (s, on the recording's time base) --
+    and the model's pulse flags and ticks (its constant-latency latch) for comparison."""
+    y1, y2, pulse, ticks = run.inputs([rec])
     codes = np.stack([np.asarray(y1).reshape(-1), np.asarray(y2).reshape(-1)], axis=1)
-    return codes, np.asarray(rec.keyphasor, np.float64)
+    return (codes, np.asarray(rec.keyphasor, np.float64), np.asarray(pulse).reshape(-1),
+            np.asarray(ticks).reshape(-1))
 
 
 def run_image(img: FirmwareImage, codes: np.ndarray, pulse_times: np.ndarray, *, t0: float,
@@ -339,13 +342,11 @@ def check_streams(run, recs, records) -> ImageCheck:
     img = build_image(fw, period=run.timer.period)
     state = _initial_state(fw)
     sel = run.tables.selection.indices
-    total = None
+    total, events = None, Counter(run.events)  # the run has counted its inputs' events
     for rec, mine in zip(recs, records):
-        codes, times = image_inputs(run, rec)
+        codes, times, pulse, ticks = image_inputs(run, rec)
         got = run_image(img, codes, times, t0=rec.t0, regions=run.regions, state=state,
                         f_h1=2 * run.timer.f_timer)
-        _, _, pulse, ticks = run.inputs([rec])
-        pulse, ticks = pulse.ravel(), ticks.ravel()
         equal = _same(got.records, mine, rec, sel)
         given = equal or _same(got.records, model_on_latches(
             run.cfg, run.tables, rec, got.pulse, got.ticks).windows, rec, sel)
@@ -354,6 +355,8 @@ def check_streams(run, recs, records) -> ImageCheck:
                          int(got.isr_cycles.max()), int(got.isr_cycles.sum()),
                          len(got.isr_cycles), max(got.background_cycles, default=0), got.missed)
         total = one if total is None else total + one
+    run.events.clear()
+    run.events.update(events)
     return total
 
 
