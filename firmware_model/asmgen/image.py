@@ -31,8 +31,8 @@ from .layout import M32, hi_lo
 from .regs import REGISTERS
 from .wrapper import SAVED, VARS, wrapper_source
 
-__all__ = ["FirmwareImage", "ImageRun", "build_image", "run_image", "image_inputs",
-           "model_on_latches"]
+__all__ = ["FirmwareImage", "ImageRun", "ImageCheck", "build_image", "run_image",
+           "image_inputs", "model_on_latches", "check_streams"]
 
 VECTORS = 0x000000
 PROGRAMS_AT = 0x000100           # the three programs from here (build.place), the wrapper after

@@ -7,24 +7,24 @@ sample ISR and the background loop (docs/asmgen.md "The interrupt-driven image")
   (ST, DP, AR0 saved).  INT0 is the highest-priority interrupt and the sample ISR lets it in
   (GIE set after saving ST), so a pulse is latched within a few cycles of its edge.
 * **TINT0, the sample ISR**: ST, DP and the background's R0-R5 (40 bits: PUSH and PUSHF)
-  saved; both ADC codes
-  read on IOSTRB; the software timer-1 count of this sample's instant advanced by the period;
-  the latch and its flag taken together (INT0 held off for four words): a pulse latched at or
-  before this instant is this sample's, one latched after it (between the TINT0 and the read)
-  waits for the next, as firmware_model/timer.py's row rule; ticks = count - latch; then the
-  acquisition -- y = STF(FLOAT(code) * um_per_code), delta = STF(FLOAT(ticks) * tick_s)
-  (firmware_model.adc.scale_codes, program.Firmware._acquire_words) -- into the program's input
-  words.  During the settling time ``CALL isr_settling``; after it the rail counts
-  (undecided.RAILS_MIX), the window count (1/n from a table, the first-sample flag), ``CALL
-  isr``, the keyphasor's no-valid-angle flag ORed into the window's (program._LOST_FLAG); at a
-  window's last sample the window's flags and sample index handed to the background's words
-  and cleared, the handover flag set.
+  saved; both ADC codes read on IOSTRB; the software timer-1 count of this sample's instant
+  advanced by the period; the latch and its flag taken together (INT0 held off for four
+  words): a pulse latched at or before this instant is this sample's, one latched after it
+  (between the TINT0 and the read) waits for the next, as firmware_model/timer.py's row rule;
+  ticks = count - latch; then the acquisition -- y = STF(FLOAT(code) * um_per_code), delta =
+  STF(FLOAT(ticks) * tick_s) (firmware_model.adc.scale_codes, program.Firmware._acquire_words)
+  -- into the program's input words.  During the settling time ``CALL isr_settling``; after it
+  the rail counts (undecided.RAILS_MIX), the window count (1/n from a table walked by AR1, the
+  first-sample flag), ``CALL isr``, the keyphasor's no-valid-angle flag ORed into the window's
+  (program._LOST_FLAG); at a window's last sample the background's flag set.
 * **background**: ``IDLE`` until a flag is set.  At the end of the settling time it copies the
-  state words the settled ISR takes over; at a window end it copies the window lanes into the
-  window-end program's input words with TINT0 masked (INT0 stays enabled), ``CALL
-  window_end``, then the decision -- the first largest score (dsp.sonfin.class_index), the
-  undecided rule (firmware_model.undecided), the alarm run (program.Firmware._decide) -- and
-  the record to the host link (firmware_model.hostlink.encode_record's words).
+  state words the settled ISR takes over; at a window end, with TINT0 masked (INT0 stays
+  enabled), it takes the window's flags, rail counts and sample count and clears them, copies
+  the window lanes into the window-end program's input words and clears the accumulating ones
+  (the settled ISR program has no restart select: image.CLEARED), then ``CALL window_end``,
+  the decision -- the first largest score (dsp.sonfin.class_index), the undecided rule
+  (firmware_model.undecided), the alarm run (program.Firmware._decide) -- and the record to
+  the host link (firmware_model.hostlink.encode_record's words).
 """
 
 from __future__ import annotations
