@@ -603,10 +603,12 @@ def _hostlink(net: SonfinNetwork, wait: int) -> Bound:
 
 
 def _photo_isr() -> Bound:
-    # Entry (5); save ST (the LDI sets flags) and R0 (integer use: 32 bits); LDI the timer-1
-    # counter; STI latch, STI flag; restore; RETI.  The firmware's own ISR is already this.
-    return Bound("photo_isr", _c(TRAP=1, PUSH=2, LDI=1, STI=2, POP=2, RETI=1),
-                 "TRAP + 2 PUSH + LDI + 2 STI + 2 POP + RETI")
+    # Entry (5); save ST (the LDI sets flags), DP (direct addressing: the interrupted code's
+    # page) and AR0 (integer use); DP to the peripherals' page, LDI the timer-1 counter, DP to
+    # the latch's page; STI latch; LDI 1, STI flag; restore; RETI.  The firmware's own ISR is
+    # already this (the image's INT0 ISR, firmware_model.asmgen.wrapper).
+    return Bound("photo_isr", _c(TRAP=1, PUSH=3, LDI=4, STI=2, POP=3, RETI=1),
+                 "TRAP + 3 PUSH + 4 LDI + 2 STI + 3 POP + RETI")
 
 
 def _external(placement: Mapping[str, Region], array: str) -> Region | None:

@@ -116,8 +116,11 @@ __all__ = ["BootStatus", "WindowOut", "Firmware", "boot", "chain_config", "ct_co
 
 ISR_CONTEXT = Counter({"TRAP": 1, "PUSH": 24, "PUSHF": 8, "POP": 24, "POPF": 8, "RETI": 1})
 """Interrupt entry (TRAP class, 5), full context save/restore (docs/reference/c3x.md §7.5), RETI."""
-PHOTO_ISR = Counter({"TRAP": 1, "PUSH": 2, "LDI": 1, "STI": 2, "POP": 2, "RETI": 1})
-"""Photo-switch ISR: save ST, R0; LDI timer-1 counter; STI latch, flag; restore; RETI."""
+PHOTO_ISR = Counter({"TRAP": 1, "PUSH": 3, "LDI": 4, "STI": 2, "POP": 3, "RETI": 1})
+"""Photo-switch ISR: save ST, DP, AR0; LDI the peripheral page into DP, LDI timer-1 counter,
+LDI the latch's page into DP; STI latch; LDI 1, STI flag; restore; RETI -- the image's INT0
+ISR (firmware_model.asmgen.wrapper): direct addressing needs DP, which the interrupted code
+owns.  Until 2026-12-25 it was 2 PUSH, 1 LDI, 2 POP: the DP handling the ISS's image showed."""
 STACK_WORDS = 34
 """32 context words + the interrupt's PC + the PUSHF/POP scratch word (the kernels are inline:
 no return address; an interrupt clears GIE, so the photo-switch ISR never nests in the sample

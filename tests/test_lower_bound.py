@@ -76,7 +76,9 @@ def test_small_configuration_by_hand():
     assert got["isr"] == 5 + 4 + 16 + 32 == 57
     # adc: 2 LDI from IOSTRB, each read 1 + w cycles (docs/reference/c3x.md §7.4; the card's
     #   w = 1): 2 x 2.
-    assert got["acquire"] == 9 and got["adc"] == 2 * 2 and got["photo_isr"] == 16
+    # photo_isr: TRAP 5, PUSH ST, DP, AR0, LDI DP, timer 1, DP, 1, STI latch and flag, three
+    #   POPs, RETI 4: 5 + 3 + 4 + 2 + 3 + 4.
+    assert got["acquire"] == 9 and got["adc"] == 2 * 2 and got["photo_isr"] == 21
     # decision (hardware front end: the rail rule; no signal lanes: no flat rule): stores run,
     #   alarm, flag, 2 rail counts = 5 in the slots of ADDI, AND, NEGI and the 2 ORs
     #   (ADDI||STI, AND||STI, NEGI||STI, 2 OR||STI), 2 LDI presets alone, 3 + 2 CMPI,

@@ -41,7 +41,7 @@ BOTH_OUT = {"sonfin_tables": "STRB0", "sonfin_scratch": "STRB0", "sonfin_constan
 BEFORE = {("ct", "onchip"): 291, ("dt", "onchip"): 315,
           ("ct", "both-out"): 713, ("dt", "both-out"): 780}
 OTHERS = {"acquire": 10, "adc": 4, "amplitudes": 1646, "decision": 26, "hostlink": 27,
-          "isr": 73, "keyphasor": 103, "orders": 138, "photo_isr": 16, "rails": 14}
+          "isr": 73, "keyphasor": 103, "orders": 138, "photo_isr": 21, "rails": 14}
 
 
 def _image(model):
