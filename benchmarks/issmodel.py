@@ -66,6 +66,8 @@ def _image(tables, recall, want, wait_states: int = 0) -> dict:
             "pulses": got.pulses, "latches_differ": got.latches_differ,
             "isr_worst": got.isr_max, "isr_worst_percent": 100.0 * got.isr_max / budget,
             "background_worst": got.background_max, "missed": got.missed,
+            "photo_isr_mean": got.photo_cycles / max(got.photo_calls, 1),
+            "photo_isr_modelled": run.firmware(1).photo_isr_cycles(),
             "run_s": time.perf_counter() - start}
 
 
@@ -128,14 +130,17 @@ def main(json: bool = False) -> dict:
         print("the interrupt-driven image (ADC and photo switch in, records out), per case: "
               "records equal to the model's, pulses latched otherwise than the model's / "
               "pulses (records equal given the chip's latches), sample ISR worst (ISS, entry "
-              "and context included), window end worst, TINT0s missed")
+              "and context included), window end worst, TINT0s missed, the photo-switch ISR's "
+              "cycles a call (ISS, entry included) against the model's")
         yes = lambda b: "yes" if b else "NO"            # noqa: E731
         for c in res["cases"]:
             im = c["image"]
             print(f"  seed {c['seed']} {c['model']}: {yes(im['equal'])}, "
                   f"{im['latches_differ']}/{im['pulses']} ({yes(im['equal_given_latches'])}), "
                   f"{im['isr_worst']} cycles ({im['isr_worst_percent']:.3f} %), "
-                  f"{im['background_worst']} cycles, {im['missed']} missed, {im['run_s']:.1f} s")
+                  f"{im['background_worst']} cycles, {im['missed']} missed, photo ISR "
+                  f"{im['photo_isr_mean']:.1f} / modelled {im['photo_isr_modelled']} cycles a "
+                  f"call, {im['run_s']:.1f} s")
         for c in res["cases"]:
             for w, im in c["image_wait_states"].items():
                 print(f"  seed {c['seed']} {c['model']}, first record, STRB0 at {w} wait "

@@ -33,10 +33,10 @@ from firmware_model.asmgen.image import (
     check_streams,
     image_inputs,
     model_on_latches,
+    record_words,
     run_image,
 )
 from firmware_model.compiled_isr import tape_state
-from firmware_model.hostlink import encode_record
 from firmware_model.isr_tapes import isr_tape
 from firmware_model.target import Target, TargetConfig, TargetRun
 
@@ -63,9 +63,7 @@ def _image_run(model, rec, period=None):
 
 
 def _words(target, trace, rec) -> np.ndarray:
-    sel = target.tables.selection.indices
-    return np.array([encode_record(w, sample=int(round((w.t - rec.t0) * rec.fs)),
-                                   selection=sel) for w in trace.windows])
+    return record_words(trace.windows, rec, target.tables.selection.indices)
 
 
 @pytest.mark.parametrize("model", ["ct", "dt"])
@@ -83,6 +81,8 @@ def test_the_image_sends_the_models_records(model, recording):  # noqa: F811
     assert np.array_equal(got.records, _words(target, want, recording))
     samples = len(recording.y1)
     assert got.interrupts == samples and got.missed == 0
+    assert got.photo_calls >= got.pulse.sum()                   # (and any before sample 0)
+    assert got.photo_cycles >= got.photo_calls * run.firmware(1).photo_isr_cycles()
     budget = run.timer.budget_cycles
     assert 0 < got.isr_cycles.min() and got.isr_cycles.max() < budget
     ends = [c for c in got.background_cycles if c > 1000]       # the window ends

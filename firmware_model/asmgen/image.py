@@ -32,7 +32,7 @@ from .regs import REGISTERS
 from .wrapper import SAVED, VARS, wrapper_source
 
 __all__ = ["FirmwareImage", "ImageRun", "ImageCheck", "build_image", "run_image",
-           "image_inputs", "model_on_latches", "check_streams"]
+           "image_inputs", "model_on_latches", "check_streams", "record_words"]
 
 VECTORS = 0x000000
 PROGRAMS_AT = 0x000100           # the three programs from here (build.place), the wrapper after
@@ -46,7 +46,8 @@ order-mean and moment accumulators."""
 class FirmwareImage:
     """The image: ``words`` {address: word}; ``programs`` {name: (AsmKernel, Program)};
     ``wrapper`` its Program; ``vars`` the sample ISR's words' addresses; ``isr_code`` the
-    address ranges of the sample ISR's code (``background_code`` the background's);
+    address ranges of the sample ISR's code (``background_code`` the background's,
+    ``photo_code`` the photo-switch ISR's);
     ``period`` timer 0's period register; ``settle`` samples; ``window`` samples;
     ``inv_table`` the 1/n table's base (two words an entry); ``stack`` the stack's first word
     (STACK_WORDS of them); ``pulse_word`` {program: its pulse input's address};
@@ -58,6 +59,7 @@ class FirmwareImage:
     vars: dict[str, int]
     isr_code: tuple[tuple[int, int], ...]
     background_code: tuple[tuple[int, int], ...]
+    photo_code: tuple[tuple[int, int], ...]
     period: int
     settle: int
     window: int
@@ -149,8 +151,9 @@ def build_image(fw, *, period: int, onchip: bool = True) -> FirmwareImage:
           (bases["window_end"][0], bases["window_end"][0] + kernels["window_end"].code_words - 1))
     pulse = {n: ctx.inputs[n]["pulse"][0] for n in ("isr_settling", "isr")}
     record = HEADER_WORDS + len(ctx.score_words) + len(fw.tables.selection.indices)
-    return FirmwareImage(words, programs, wrapper, vars_, isr_code, bg, period, fw.settle,
-                         fw.win.n_window, inv_table, stack, source, pulse, record)
+    photo = ((sym["int0"], sym["int0_end"] - 1),)
+    return FirmwareImage(words, programs, wrapper, vars_, isr_code, bg, photo, period,
+                         fw.settle, fw.win.n_window, inv_table, stack, source, pulse, record)
 
 
 def _context(fw, kernels, programs, bases, vars_, stack, period) -> SimpleNamespace:
@@ -204,7 +207,9 @@ class ImageRun:
     """What the image did over a recording: the host-link records (one row of words each);
     per sample period the sample ISR's cycles (entry included), the pulse flag and the ticks
     the sample ISR took from the photo switch's latch; the background's cycles per window end;
-    TINT0s taken and missed; timer 0's start in cycles after timer 1's (``timer_offset``)."""
+    TINT0s taken and missed; timer 0's start in cycles after timer 1's (``timer_offset``); the
+    photo-switch ISR's cycles over every INT0 taken (``photo_cycles``, entries included) and
+    their number (``photo_calls``)."""
 
     records: np.ndarray
     isr_cycles: np.ndarray
@@ -214,6 +219,8 @@ class ImageRun:
     interrupts: int
     missed: int
     timer_offset: int
+    photo_cycles: int
+    photo_calls: int
 
 
 def image_inputs(run, rec):
@@ -279,8 +286,11 @@ def run_image(img: FirmwareImage, codes: np.ndarray, pulse_times: np.ndarray, *,
     host = m.host_link().astype(np.int64)
     records = host[:len(host) // img.record_words * img.record_words].reshape(
         -1, img.record_words)
-    return ImageRun(records, isr, pulse, ticks, bg, m.interrupts().get("TINT0", 0),
-                    m.missed_events, offset)
+    taken = m.interrupts()
+    photo = int(m.profile_rows[m.profile_index(img.photo_code)].sum()) + \
+        taken.get("INT0", 0) * m.interrupt_entry
+    return ImageRun(records, isr, pulse, ticks, bg, taken.get("TINT0", 0), m.missed_events,
+                    offset, photo, taken.get("INT0", 0))
 
 
 def model_on_latches(config, tables, rec, pulse: np.ndarray, ticks: np.ndarray):
@@ -310,7 +320,8 @@ class ImageCheck:
     the chip's latches (:func:`model_on_latches`); ``pulses`` taken and ``latches_differ``
     samples whose pulse or ticks the chip took otherwise than the model's constant-latency
     latch; the sample ISR's worst, total cycles over ``samples`` periods, the window end's
-    worst in the background, TINT0s missed."""
+    worst in the background, TINT0s missed; the photo-switch ISR's cycles over its
+    ``photo_calls`` calls."""
 
     streams: int
     windows: int
@@ -323,6 +334,8 @@ class ImageCheck:
     samples: int
     background_max: int
     missed: int
+    photo_cycles: int
+    photo_calls: int
 
     def __add__(self, other: ImageCheck) -> ImageCheck:
         return ImageCheck(self.streams + other.streams, self.windows + other.windows,
@@ -332,7 +345,8 @@ class ImageCheck:
                           max(self.isr_max, other.isr_max), self.isr_total + other.isr_total,
                           self.samples + other.samples,
                           max(self.background_max, other.background_max),
-                          self.missed + other.missed)
+                          self.missed + other.missed, self.photo_cycles + other.photo_cycles,
+                          self.photo_calls + other.photo_calls)
 
 
 def check_streams(run, recs, records) -> ImageCheck:
@@ -353,7 +367,8 @@ def check_streams(run, recs, records) -> ImageCheck:
         one = ImageCheck(1, len(got.records), equal, given, int(got.pulse.sum()),
                          int(np.count_nonzero((got.pulse != pulse) | (got.ticks != ticks))),
                          int(got.isr_cycles.max()), int(got.isr_cycles.sum()),
-                         len(got.isr_cycles), max(got.background_cycles, default=0), got.missed)
+                         len(got.isr_cycles), max(got.background_cycles, default=0), got.missed,
+                         got.photo_cycles, got.photo_calls)
         total = one if total is None else total + one
     run.events.clear()
     run.events.update(events)
@@ -367,8 +382,14 @@ def _initial_state(fw) -> dict:
             "isr": tape_state(fw, isr_tape(fw, True, cleared=True))}
 
 
-def _same(words: np.ndarray, records, rec, selection) -> bool:
+def record_words(records, rec, selection) -> np.ndarray:
+    """The host-link words the image should send for ``records`` (a run's records of ``rec``,
+    one stream): hostlink.encode_record of each, its sample index from its time."""
     from ..hostlink import encode_record
-    want = np.array([encode_record(w, sample=int(round((w.t - rec.t0) * rec.fs)),
+    return np.array([encode_record(w, sample=int(round((w.t - rec.t0) * rec.fs)),
                                    selection=selection) for w in records])
+
+
+def _same(words: np.ndarray, records, rec, selection) -> bool:
+    want = record_words(records, rec, selection)
     return want.shape == words.shape and bool(np.array_equal(want, words))

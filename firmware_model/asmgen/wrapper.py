@@ -197,6 +197,7 @@ def _photo_isr(c: _Code, ctx) -> None:
     c(f"LDI {c.at(PERIPHERAL_REGISTERS['timer1_count'])}, AR0",
       f"STI AR0, {c.at(ctx.var['latch'])}", "LDI 1, AR0", f"STI AR0, {c.at(ctx.var['pflag'])}",
       "POP AR0", "POP DP", "POP ST", "RETI")
+    c.label("int0_end")
 
 
 def _acquire_into(c: _Code, ctx, name: str) -> None:

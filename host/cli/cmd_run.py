@@ -306,7 +306,8 @@ def summary(trace, windows: Windows, bounds=None) -> dict:
                 "pulses": im.pulses, "latches_differ": im.latches_differ,
                 "isr_worst": im.isr_max, "isr_worst_percent": 100.0 * im.isr_max / budget,
                 "isr_mean": im.isr_total / max(im.samples, 1),
-                "background_worst": im.background_max, "tint0_missed": im.missed}
+                "background_worst": im.background_max, "tint0_missed": im.missed,
+                "photo_isr_mean": im.photo_cycles / max(im.photo_calls, 1)}
     return out
 
 
@@ -404,7 +405,8 @@ def _print_iss(iss: dict, modelled: dict) -> None:
               f"({im['latches_differ']} of {im['pulses']} pulses latched otherwise than the "
               f"model's); sample ISR worst {im['isr_worst']} ({im['isr_worst_percent']:.3f} %), "
               f"mean {im['isr_mean']:.0f}; window end worst {im['background_worst']}; "
-              f"TINT0s missed {im['tint0_missed']}")
+              f"TINT0s missed {im['tint0_missed']}; photo-switch ISR "
+              f"{im['photo_isr_mean']:.1f} cycles a call")
     print("ISS cycles per run beside the modelled mean (ISS / modelled):")
     for k, s in iss["per_kernel"].items():
         m = modelled["per_kernel"].get(k)
