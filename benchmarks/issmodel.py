@@ -17,7 +17,8 @@ scores, selected features); the pulses whose latch on the chip differs from the 
 constant-latency one (TargetConfig.latency_cycles) -- where any does, the records are compared
 once more with the model given the chip's latches; the sample ISR's worst and the window
 end's worst as the ISS counts them under timer 0, and TINT0s missed; for seed 1's CT tables the
-image once more on the first record with STRB0 at 1 and 2 wait states.  ``passed`` is every
+image once more on the first record with STRB0 at 1 and 2 wait states; the photo-switch
+ISR's ISS cycles a call against the model's price (program.PHOTO_ISR).  ``passed`` is every
 case equal on the tapes and on the image (given the chip's latches); the command exits 1
 otherwise.
 """
