@@ -124,12 +124,12 @@ def _background(c: _Code, ctx) -> None:
     c("IDLE")
     c(f"LDI {c.at(ctx.var['flag'])}, R0", "BZ background", f"ANDN {TINT0_IE}, IE",
       "CMPI 2, R0", "BEQ handover")
-    v, w = ctx.var, {n: n for n in WRAPPER_WORDS}     # the window's flags, cleared for the next
+    v = ctx.var                                     # the window's flags, cleared for the next
     c(f"LDI {c.at(v['noang'])}, R0", f"LDI {c.at(v['rail1'])}, R1", f"LDI {c.at(v['rail2'])}, R2",
       f"LDI {c.at(v['k'])}, R3", "LDI 0, R4", f"STI R4, {c.at(v['noang'])}",
       f"STI R4, {c.at(v['rail1'])}", f"STI R4, {c.at(v['rail2'])}",
-      f"STI R0, {c.at(w['noang_w'])}", f"STI R1, {c.at(w['rail1_w'])}",
-      f"STI R2, {c.at(w['rail2_w'])}", f"STI R3, {c.at(w['k_w'])}")
+      f"STI R0, {c.at('noang_w')}", f"STI R1, {c.at('rail1_w')}",
+      f"STI R2, {c.at('rail2_w')}", f"STI R3, {c.at('k_w')}")
     _copies(c, ctx.lane_copies)
     c(f"LDI {c.at('k_zhi')}, R0", f"LDI {c.at('k_zlo')}, R1")   # the accumulating lanes
     for address, word in ctx.clears:                # cleared for the next window's first
@@ -162,30 +162,30 @@ def _copies(c: _Code, pairs) -> None:
 def _decide(c: _Code, ctx) -> None:
     """The window's decision and record (R0-R5 only): R2 the class word, R3 the reason, R1
     the alarm."""
-    fw, w = ctx.fw, {n: n for n in WRAPPER_WORDS}
+    fw = ctx.fw
     scores = ctx.score_words
     c(f"LDF {c.at(scores[0])}, R0", "LDI 0, R2")
     for o, word in enumerate(scores[1:], start=1):            # dsp.sonfin.class_index
         c(f"LDF {c.at(word)}, R1", "CMPF R0, R1", "LDFGT R1, R0", f"LDIGT {o}, R2")
     c("LDI 0, R3")
     if fw.needs_angle:
-        c(f"LDI {c.at(w['noang_w'])}, R0", f"LDINZ {KEYPHASOR}, R3")
+        c(f"LDI {c.at('noang_w')}, R0", f"LDINZ {KEYPHASOR}, R3")
     if fw.adc is not None:
         for bit, name in zip(CLIPPED, ("rail1_w", "rail2_w")):
-            c(f"LDI {c.at(w[name])}, R0", "LDI 0, R5", f"CMPI {fw.fdi.window // 2}, R0",
+            c(f"LDI {c.at(name)}, R0", "LDI 0, R5", f"CMPI {fw.fdi.window // 2}, R0",
               f"LDIGT {bit}, R5", "OR R5, R3")
     flat = flat_features(fw.fdi)
     if flat is not None:
         for bit, i in zip(FLAT, flat):
             c("LDI 0, R5", f"LDF {c.at(ctx.feature_words[i])}, R0",
-              f"LDF {c.at(w['flat'])}, R1", "CMPF R1, R0", f"LDILT {bit}, R5", "OR R5, R3")
+              f"LDF {c.at('flat')}, R1", "CMPF R1, R0", f"LDILT {bit}, R5", "OR R5, R3")
     c("NEGI R3, R4", "CMPI 0, R3", "LDINE R4, R2")             # undecided: minus the reason
-    c(f"LDI {c.at(w['runlen'])}, R5", "LDI R5, R4", "ADDI 1, R4", f"CMPI {fw.normal}, R2",
-      "LDIEQ 0, R4", "CMPI 0, R3", "LDINE R5, R4", f"STI R4, {c.at(w['runlen'])}",
-      f"LDI {c.at(w['alarm'])}, R1", f"CMPI {fw.fdi.alarm_latch}, R4", "LDIGE 1, R1",
-      f"STI R1, {c.at(w['alarm'])}")
-    c(f"LDI {c.at(w['windex'])}, R0", "STI R0, *AR2", "ADDI 1, R0",
-      f"STI R0, {c.at(w['windex'])}", f"LDI {c.at(w['k_w'])}, R0", "SUBI 1, R0",
+    c(f"LDI {c.at('runlen')}, R5", "LDI R5, R4", "ADDI 1, R4", f"CMPI {fw.normal}, R2",
+      "LDIEQ 0, R4", "CMPI 0, R3", "LDINE R5, R4", f"STI R4, {c.at('runlen')}",
+      f"LDI {c.at('alarm')}, R1", f"CMPI {fw.fdi.alarm_latch}, R4", "LDIGE 1, R1",
+      f"STI R1, {c.at('alarm')}")
+    c(f"LDI {c.at('windex')}, R0", "STI R0, *AR2", "ADDI 1, R0",
+      f"STI R0, {c.at('windex')}", f"LDI {c.at('k_w')}, R0", "SUBI 1, R0",
       "STI R0, *AR2", "STI R2, *AR2", "STI R1, *AR2")
     for word in (*scores, *(ctx.feature_words[int(i)] for i in fw.tables.selection.indices)):
         c(f"LDI {c.at(word)}, R0", "STI R0, *AR2")
